@@ -1,0 +1,57 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+cmake_minimum_required(VERSION 3.18)
+
+# The project version lives in one place, include/fluxcal/version.h.
+file(STRINGS include/fluxcal/version.h _fluxcal_version_lines
+     REGEX "^#define FLUXCAL_VERSION_(MAJOR|MINOR|PATCH) [0-9]+$")
+foreach(_line IN LISTS _fluxcal_version_lines)
+  string(REGEX REPLACE "^#define FLUXCAL_VERSION_([A-Z]+) ([0-9]+)$" "\\1;\\2" _pair "${_line}")
+  list(GET _pair 0 _part)
+  list(GET _pair 1 _value)
+  set(FLUXCAL_VERSION_${_part} ${_value})
+endforeach()
+
+project(fluxcal
+  VERSION ${FLUXCAL_VERSION_MAJOR}.${FLUXCAL_VERSION_MINOR}.${FLUXCAL_VERSION_PATCH}
+  DESCRIPTION "Calibration of three-axis fluxgate magnetometers"
+  LANGUAGES C)
+
+# The ABI version is not the project version: SOVERSION changes only on an
+# incompatible change; the minor number counts added interfaces (one node
+# each in lib/libfluxcal.map).
+set(FLUXCAL_SOVERSION 1)
+set(FLUXCAL_ABI_VERSION 1.0.0)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  # Debug information is kept so libabigail can read the ABI.
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(FLUXCAL_BUILD_TESTS "Build the test suite" ON)
+option(FLUXCAL_BUILD_BENCH "Build the benchmarks" ON)
+option(FLUXCAL_BUILD_EXAMPLES "Build the examples" ON)
+set(FLUXCAL_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
+
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+add_compile_options(-Wall -Wextra -pedantic -Werror)
+if(FLUXCAL_SANITIZE)
+  add_compile_options(-fsanitize=${FLUXCAL_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${FLUXCAL_SANITIZE})
+endif()
+
+include(GNUInstallDirs)
+find_package(GSL 2.5 REQUIRED)
+
+add_subdirectory(lib)
+if(FLUXCAL_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(FLUXCAL_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(FLUXCAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,3 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+add_executable(bench_accuracy accuracy.c)
+target_link_libraries(bench_accuracy PRIVATE fluxcal m)

@@ -1,0 +1,3 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+add_executable(paper_simulation paper_simulation.c)
+target_link_libraries(paper_simulation PRIVATE fluxcal m)

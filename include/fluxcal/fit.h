@@ -1,0 +1,104 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#ifndef FLUXCAL_FIT_H
+#define FLUXCAL_FIT_H
+
+#include <stddef.h>
+#include "export.h"
+#include "model.h"
+#include "workspace.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Batch maximum-likelihood fit of the nine parameters.
+ *
+ * With isotropic sensor noise the modulus residual r_k = |u_k| - |B_k|,
+ * u_k = K^-1 A^-1 B2_k - b, is Gaussian with the same variance for every
+ * sample, so least squares on r is maximum likelihood. The fit starts from a
+ * closed-form algebraic ellipsoid fit (no starting guess needed, whatever the
+ * hard-iron offset), then runs Levenberg-Marquardt. Every pass over the data
+ * accumulates 9x9 normal equations: the workspace does not grow with n.
+ *
+ * The field magnitude |B_k| is, in order of preference: the per-sample
+ * reference array, options->field_nT, or, when neither is given, the mean
+ * radius of the data about the fitted centre (a relative calibration: shape
+ * and offsets are right, the overall scale is arbitrary; result->reference
+ * says FLUXCAL_REFERENCE_RELATIVE). */
+
+#define FLUXCAL_FIT_OPTIONS_VERSION 1
+#define FLUXCAL_FIT_RESULT_VERSION 1
+#define FLUXCAL_FIT_MIN_SAMPLES 10
+
+typedef enum fluxcal_reference {
+    FLUXCAL_REFERENCE_CONSTANT = 0,   /* options->field_nT */
+    FLUXCAL_REFERENCE_PER_SAMPLE = 1, /* the reference array */
+    FLUXCAL_REFERENCE_RELATIVE = 2    /* mean radius; overall scale arbitrary */
+} fluxcal_reference;
+
+typedef enum fluxcal_stop {
+    FLUXCAL_STOP_NONE = 0,           /* no iteration ran (refused input) */
+    FLUXCAL_STOP_SMALL_STEP = 1,     /* the step stopped changing the residuals */
+    FLUXCAL_STOP_NO_IMPROVEMENT = 2, /* no step lowers the cost: at machine precision */
+    FLUXCAL_STOP_MAX_ITERATIONS = 3  /* gave up (status FLUXCAL_ERR_NO_CONVERGENCE) */
+} fluxcal_stop;
+
+typedef struct fluxcal_fit_options {
+    unsigned int version;        /* FLUXCAL_FIT_OPTIONS_VERSION */
+    double field_nT;             /* constant |B| (> 0), or 0 */
+    double noise_nT;             /* 1-sigma of the modulus residual (sensor
+                                    noise along the field plus reference noise)
+                                    used for the covariance; 0 = estimate it
+                                    from the residuals (default) */
+    unsigned int max_iterations; /* default 50 */
+    double tolerance;            /* stop when a step would lower the residual
+                                    norm by less than this fraction; default 1e-9 */
+    double unobservable_limit;   /* a parameter whose 1-sigma, as a field error
+                                    (bias in nT, scale and angle times |B|),
+                                    exceeds this fraction of |B| is called
+                                    unobservable; default 0.01 */
+} fluxcal_fit_options;
+
+typedef struct fluxcal_fit_result {
+    unsigned int version;        /* set by fluxcal_fit_result_init */
+    fluxcal_params params;
+    double covariance[81];       /* row-major, x order (nT^2, 1, rad^2) */
+    double stddev[9];            /* square roots of the diagonal */
+    double raw_rms_nT;           /* RMS of |B2_k| - |B_k| before correction */
+    double residual_rms_nT;      /* RMS of |u_k| - |B_k| after */
+    double sigma_nT;             /* residual 1-sigma the covariance assumes */
+    double field_nT;             /* the constant or relative |B|, or the
+                                    mean of the reference array */
+    double condition;            /* condition number of the information
+                                    matrix scaled to unit diagonal */
+    double coverage;             /* fraction of sphere cells hit (coverage.h) */
+    size_t samples;
+    unsigned int iterations;
+    int stop;                    /* fluxcal_stop */
+    int reference;               /* fluxcal_reference */
+    unsigned int unobservable;   /* FLUXCAL_PARAM_BIT mask; non-zero with
+                                    FLUXCAL_ERR_UNOBSERVABLE */
+} fluxcal_fit_result;
+
+FLUXCAL_API int fluxcal_fit_options_init(fluxcal_fit_options *options, unsigned int version);
+FLUXCAL_API int fluxcal_fit_result_init(fluxcal_fit_result *result, unsigned int version);
+
+/* Independent of the number of samples. */
+FLUXCAL_API size_t fluxcal_fit_workspace_size(void);
+
+/* Fit n readings raw_nT (an (n,3) array); reference_nT is NULL or holds n
+ * magnitudes. options may be NULL for the defaults.
+ *
+ * Returns FLUXCAL_OK, or: FLUXCAL_ERR_TOO_FEW_SAMPLES; FLUXCAL_ERR_UNOBSERVABLE
+ * with result->unobservable naming the parameters the attitudes cannot
+ * determine (result->params then holds no estimate); FLUXCAL_ERR_NO_CONVERGENCE
+ * with the last iterate in result; or an argument error. */
+FLUXCAL_API int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_nT,
+                            const double *reference_nT, void *workspace, size_t workspace_size,
+                            fluxcal_fit_result *result);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,17 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#ifndef FLUXCAL_FLUXCAL_H
+#define FLUXCAL_FLUXCAL_H
+
+/* fluxcal: calibration of three-axis fluxgate magnetometers.
+ * Include this umbrella header; the pieces are documented in each file. */
+
+#include "version.h"
+#include "status.h"
+#include "workspace.h"
+#include "model.h"
+#include "coverage.h"
+#include "ekf.h"
+#include "fit.h"
+#include "sim.h"
+
+#endif

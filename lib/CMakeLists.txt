@@ -1,0 +1,79 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+set(FLUXCAL_SOURCES
+  coverage.c
+  ekf.c
+  fit.c
+  linalg.c
+  model.c
+  sim.c
+  status.c
+  version.c
+  workspace.c)
+
+set(FLUXCAL_PUBLIC_HEADERS
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/fluxcal.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/export.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/version.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/status.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/workspace.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/model.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/coverage.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/ekf.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/fit.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/sim.h)
+set(FLUXCAL_PUBLIC_HEADERS ${FLUXCAL_PUBLIC_HEADERS} PARENT_SCOPE)
+
+# Compiled once, linked into both libraries.
+add_library(fluxcal_objects OBJECT ${FLUXCAL_SOURCES})
+set_target_properties(fluxcal_objects PROPERTIES
+  POSITION_INDEPENDENT_CODE ON
+  C_VISIBILITY_PRESET hidden)
+target_compile_definitions(fluxcal_objects PRIVATE FLUXCAL_BUILDING_LIBRARY)
+target_include_directories(fluxcal_objects PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
+target_link_libraries(fluxcal_objects PUBLIC GSL::gsl)
+
+set(FLUXCAL_VERSION_SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/libfluxcal.map)
+add_library(fluxcal SHARED $<TARGET_OBJECTS:fluxcal_objects>)
+set_target_properties(fluxcal PROPERTIES
+  VERSION ${FLUXCAL_ABI_VERSION}
+  SOVERSION ${FLUXCAL_SOVERSION}
+  LINK_DEPENDS ${FLUXCAL_VERSION_SCRIPT})
+target_link_options(fluxcal PRIVATE
+  "LINKER:--version-script=${FLUXCAL_VERSION_SCRIPT}" "LINKER:--no-undefined")
+target_include_directories(fluxcal PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(fluxcal PRIVATE GSL::gsl m)
+
+add_library(fluxcal_static STATIC $<TARGET_OBJECTS:fluxcal_objects>)
+set_target_properties(fluxcal_static PROPERTIES OUTPUT_NAME fluxcal EXPORT_NAME fluxcal_static)
+target_include_directories(fluxcal_static PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_definitions(fluxcal_static INTERFACE FLUXCAL_STATIC_DEFINE)
+target_link_libraries(fluxcal_static PUBLIC GSL::gsl m)
+
+add_library(fluxcal::fluxcal ALIAS fluxcal)
+add_library(fluxcal::fluxcal_static ALIAS fluxcal_static)
+
+# Install: headers, both libraries, pkg-config file and a CMake package.
+include(CMakePackageConfigHelpers)
+install(FILES ${FLUXCAL_PUBLIC_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fluxcal)
+install(TARGETS fluxcal fluxcal_static EXPORT fluxcalTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+set(FLUXCAL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/fluxcal)
+install(EXPORT fluxcalTargets NAMESPACE fluxcal:: DESTINATION ${FLUXCAL_CMAKE_DIR})
+configure_package_config_file(fluxcalConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/fluxcalConfig.cmake
+  INSTALL_DESTINATION ${FLUXCAL_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/fluxcalConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fluxcalConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/fluxcalConfigVersion.cmake
+  DESTINATION ${FLUXCAL_CMAKE_DIR})
+configure_file(fluxcal.pc.in ${CMAKE_CURRENT_BINARY_DIR}/fluxcal.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fluxcal.pc
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -1,0 +1,63 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#ifndef FLUXCAL_LIB_SENSOR_MAP_H
+#define FLUXCAL_LIB_SENSOR_MAP_H
+
+#include "internal.h"
+
+/* The correction u = K^-1 A^-1 B2 - b with its divisions done once, shared by
+ * the correction, the EKF and the batch fit so all three agree to the bit.
+ * A^-1 = [[1, -alpha, alpha gamma - beta], [0, 1, -gamma], [0, 0, 1]]. */
+typedef struct sensor_map {
+    double bias[3];
+    double inv_scale[3];
+    double alpha, beta, gamma;
+    double alpha_gamma_minus_beta;
+} sensor_map;
+
+static inline void sensor_map_from_params(sensor_map *m, const fluxcal_params *p)
+{
+    int i;
+    for (i = 0; i < 3; i++) {
+        m->bias[i] = p->bias_nT[i];
+        m->inv_scale[i] = 1.0 / p->scale[i];
+    }
+    m->alpha = p->nonorth_rad[0];
+    m->beta = p->nonorth_rad[1];
+    m->gamma = p->nonorth_rad[2];
+    m->alpha_gamma_minus_beta = m->alpha * m->gamma - m->beta;
+}
+
+/* w = A^-1 raw; u = K^-1 w - b */
+static inline void sensor_map_correct(const sensor_map *m, const double raw[3], double w[3],
+                                      double u[3])
+{
+    w[0] = raw[0] - m->alpha * raw[1] + m->alpha_gamma_minus_beta * raw[2];
+    w[1] = raw[1] - m->gamma * raw[2];
+    w[2] = raw[2];
+    u[0] = w[0] * m->inv_scale[0] - m->bias[0];
+    u[1] = w[1] * m->inv_scale[1] - m->bias[1];
+    u[2] = w[2] * m->inv_scale[2] - m->bias[2];
+}
+
+/* u as above and g = (du/dx)^T u, so that d|u|^2/dx = 2 g: the one Jacobian
+ * both estimators linearise with (x in the order of fluxcal_params). */
+static inline void sensor_map_gradient(const sensor_map *m, const double raw[3], double u[3],
+                                       double g[9])
+{
+    double w[3];
+    double ux, uy;
+    sensor_map_correct(m, raw, w, u);
+    ux = u[0] * m->inv_scale[0];
+    uy = u[1] * m->inv_scale[1];
+    g[0] = -u[0];
+    g[1] = -u[1];
+    g[2] = -u[2];
+    g[3] = -ux * w[0] * m->inv_scale[0];
+    g[4] = -uy * w[1] * m->inv_scale[1];
+    g[5] = -u[2] * w[2] * m->inv_scale[2] * m->inv_scale[2];
+    g[6] = ux * (m->gamma * raw[2] - raw[1]);
+    g[7] = -ux * raw[2];
+    g[8] = ux * m->alpha * raw[2] - uy * raw[2];
+}
+
+#endif

@@ -1,0 +1,149 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+
+#include "internal.h"
+
+#define DEG (3.14159265358979323846 / 180.0)
+
+struct fluxcal_sim {
+    uint32_t tag;
+    fluxcal_sim_options options;
+    size_t produced;
+    /* GSL's generator object, its state kept in this workspace right after
+     * the struct; the state pointer is re-derived on every call so the
+     * handle never holds a pointer of its own. */
+    gsl_rng rng;
+};
+
+static size_t sim_header_size(void)
+{
+    return FLUXCAL_ALIGN_UP(sizeof(struct fluxcal_sim));
+}
+
+void fluxcal_params_paper_table1(fluxcal_params *params)
+{
+    if (params == NULL)
+        return;
+    params->bias_nT[0] = 53.0;
+    params->bias_nT[1] = 26.0;
+    params->bias_nT[2] = 81.0;
+    params->scale[0] = 1.002;
+    params->scale[1] = 1.001;
+    params->scale[2] = 0.998;
+    params->nonorth_rad[0] = 0.15 * DEG;
+    params->nonorth_rad[1] = 0.08 * DEG;
+    params->nonorth_rad[2] = -0.03 * DEG;
+}
+
+int fluxcal_sim_options_init(fluxcal_sim_options *options, unsigned int version)
+{
+    if (options == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (version != FLUXCAL_SIM_OPTIONS_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    memset(options, 0, sizeof *options);
+    options->version = version;
+    options->seed = 1;
+    options->count = 80;
+    options->rate_hz = 10.0;
+    options->field_nT = 50000.0;
+    options->drift_nT = 0.0;
+    options->noise_nT = 1.0;
+    fluxcal_params_paper_table1(&options->truth);
+    options->reference_noise_nT = 0.0;
+    return FLUXCAL_OK;
+}
+
+size_t fluxcal_sim_workspace_size(void)
+{
+    return sim_header_size() + FLUXCAL_ALIGN_UP(gsl_rng_mt19937->size);
+}
+
+static int check_options(const fluxcal_sim_options *o)
+{
+    if (o->version != FLUXCAL_SIM_OPTIONS_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    if (!isfinite(o->rate_hz) || !isfinite(o->field_nT) || !isfinite(o->drift_nT) ||
+        !isfinite(o->noise_nT) || !isfinite(o->reference_noise_nT))
+        return FLUXCAL_ERR_NONFINITE;
+    if (o->count == 0 || !(o->rate_hz > 0.0) || !(o->field_nT > 0.0) ||
+        !(o->field_nT + o->drift_nT > 0.0) || o->noise_nT < 0.0 || o->reference_noise_nT < 0.0)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    return fluxcal_params_check(&o->truth);
+}
+
+static gsl_rng *sim_rng(fluxcal_sim *sim)
+{
+    sim->rng.type = gsl_rng_mt19937;
+    sim->rng.state = (char *)sim + sim_header_size();
+    return &sim->rng;
+}
+
+int fluxcal_sim_init(void *workspace, size_t workspace_size, const fluxcal_sim_options *options,
+                     fluxcal_sim **sim)
+{
+    struct fluxcal_sim *s;
+    int rc;
+    if (sim == NULL || options == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    *sim = NULL;
+    rc = check_options(options);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    rc = fluxcal_workspace_claim(workspace, workspace_size, fluxcal_sim_workspace_size());
+    if (rc != FLUXCAL_OK)
+        return rc;
+    s = (struct fluxcal_sim *)workspace;
+    s->options = *options;
+    s->produced = 0;
+    gsl_rng_set(sim_rng(s), options->seed);
+    s->tag = FLUXCAL_TAG_SIM;
+    *sim = s;
+    return FLUXCAL_OK;
+}
+
+int fluxcal_sim_read(fluxcal_sim *sim, size_t n, double *raw_nT, double *reference_nT,
+                     double *t_s, double *true_nT, size_t *produced)
+{
+    const fluxcal_sim_options *o;
+    gsl_rng *rng;
+    size_t k, todo;
+    if (produced != NULL)
+        *produced = 0;
+    if (sim == NULL || sim->tag != FLUXCAL_TAG_SIM || (n > 0 && raw_nT == NULL))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    o = &sim->options;
+    rng = sim_rng(sim);
+    todo = o->count - sim->produced;
+    if (todo > n)
+        todo = n;
+    for (k = 0; k < todo; k++) {
+        size_t index = sim->produced + k;
+        double progress = o->count > 1 ? (double)index / (double)(o->count - 1) : 0.0;
+        double field = o->field_nT + o->drift_nT * progress;
+        double dir[3], b[3], noisy[3], ref_noise;
+        int i;
+        /* A fixed number of draws per sample, whatever the caller asks
+         * for, so a seed gives the same readings with or without the
+         * optional outputs. */
+        gsl_ran_dir_3d(rng, &dir[0], &dir[1], &dir[2]);
+        for (i = 0; i < 3; i++) {
+            b[i] = field * dir[i];
+            noisy[i] = b[i] + gsl_ran_gaussian(rng, 1.0) * o->noise_nT;
+        }
+        ref_noise = gsl_ran_gaussian(rng, 1.0) * o->reference_noise_nT;
+        fluxcal_forward(&o->truth, noisy, raw_nT + 3 * k);
+        if (reference_nT)
+            reference_nT[k] = field + ref_noise;
+        if (t_s)
+            t_s[k] = (double)index / o->rate_hz;
+        if (true_nT)
+            for (i = 0; i < 3; i++)
+                true_nT[3 * k + i] = b[i];
+    }
+    sim->produced += todo;
+    if (produced != NULL)
+        *produced = todo;
+    return FLUXCAL_OK;
+}

@@ -1,0 +1,51 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "internal.h"
+
+struct status_text {
+    int code;
+    const char *name;
+    const char *message;
+};
+
+static const struct status_text status_texts[] = {
+    {FLUXCAL_OK, "FLUXCAL_OK", "success"},
+    {FLUXCAL_ERR_INVALID_ARGUMENT, "FLUXCAL_ERR_INVALID_ARGUMENT", "invalid argument"},
+    {FLUXCAL_ERR_NONFINITE, "FLUXCAL_ERR_NONFINITE", "input is not a finite number"},
+    {FLUXCAL_ERR_BAD_PARAMS, "FLUXCAL_ERR_BAD_PARAMS",
+     "calibration parameters do not describe an invertible sensor"},
+    {FLUXCAL_ERR_WORKSPACE_TOO_SMALL, "FLUXCAL_ERR_WORKSPACE_TOO_SMALL", "workspace is too small"},
+    {FLUXCAL_ERR_WORKSPACE_MISALIGNED, "FLUXCAL_ERR_WORKSPACE_MISALIGNED",
+     "workspace is not suitably aligned"},
+    {FLUXCAL_ERR_VERSION, "FLUXCAL_ERR_VERSION", "unknown options or result struct version"},
+    {FLUXCAL_ERR_TOO_FEW_SAMPLES, "FLUXCAL_ERR_TOO_FEW_SAMPLES", "too few samples to fit"},
+    {FLUXCAL_ERR_UNOBSERVABLE, "FLUXCAL_ERR_UNOBSERVABLE",
+     "the attitudes do not determine all parameters"},
+    {FLUXCAL_ERR_NO_CONVERGENCE, "FLUXCAL_ERR_NO_CONVERGENCE", "the fit did not converge"},
+    {FLUXCAL_ERR_NOT_POSITIVE_DEFINITE, "FLUXCAL_ERR_NOT_POSITIVE_DEFINITE",
+     "covariance is not symmetric positive definite"},
+    {FLUXCAL_ERR_BAD_REFERENCE, "FLUXCAL_ERR_BAD_REFERENCE",
+     "reference magnitude is not positive"},
+    {FLUXCAL_ERR_NUMERICAL, "FLUXCAL_ERR_NUMERICAL",
+     "the update would make the state non-finite or invalid"},
+};
+
+static const struct status_text *find_status(int code)
+{
+    size_t i;
+    for (i = 0; i < sizeof status_texts / sizeof status_texts[0]; i++)
+        if (status_texts[i].code == code)
+            return &status_texts[i];
+    return NULL;
+}
+
+const char *fluxcal_strerror(int status)
+{
+    const struct status_text *t = find_status(status);
+    return t ? t->message : "unknown fluxcal status";
+}
+
+const char *fluxcal_status_name(int status)
+{
+    const struct status_text *t = find_status(status);
+    return t ? t->name : NULL;
+}
