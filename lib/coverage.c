@@ -3,31 +3,51 @@
 
 #define FLUXCAL_PI 3.14159265358979323846
 
+/* Cells per ring, from the cap at z = -1 to the cap at z = +1. */
+static const int ring_cells[] = {1, 6, 11, 12, 11, 6, 1};
+#define RINGS ((int)(sizeof ring_cells / sizeof ring_cells[0]))
+
 int fluxcal_coverage_cell(const double direction[3])
 {
-    double norm, z, phi;
-    int band, sector;
+    double norm, height, phi;
+    int ring, first = 0, sector;
     if (direction == NULL || !fluxcal_all_finite(direction, 3))
         return -1;
     norm = sqrt(direction[0] * direction[0] + direction[1] * direction[1] +
                 direction[2] * direction[2]);
     if (!(norm > 0.0) || !isfinite(norm))
         return -1;
-    z = direction[2] / norm;
-    band = (int)floor((z + 1.0) * 0.5 * FLUXCAL_COVERAGE_BANDS);
-    if (band < 0)
-        band = 0;
-    if (band >= FLUXCAL_COVERAGE_BANDS)
-        band = FLUXCAL_COVERAGE_BANDS - 1;
+    /* cells lying below this direction, counted by area from z = -1 */
+    height = (direction[2] / norm + 1.0) * 0.5 * FLUXCAL_COVERAGE_CELLS;
+    for (ring = 0; ring < RINGS - 1; ring++) {
+        if (height < first + ring_cells[ring])
+            break;
+        first += ring_cells[ring];
+    }
     phi = atan2(direction[1], direction[0]);
     if (phi < 0.0)
         phi += 2.0 * FLUXCAL_PI;
-    sector = (int)floor(phi / (2.0 * FLUXCAL_PI) * FLUXCAL_COVERAGE_SECTORS);
+    sector = (int)floor(phi / (2.0 * FLUXCAL_PI) * ring_cells[ring]);
     if (sector < 0)
         sector = 0;
-    if (sector >= FLUXCAL_COVERAGE_SECTORS)
-        sector = FLUXCAL_COVERAGE_SECTORS - 1;
-    return band * FLUXCAL_COVERAGE_SECTORS + sector;
+    if (sector >= ring_cells[ring])
+        sector = ring_cells[ring] - 1;
+    return first + sector;
+}
+
+int fluxcal_coverage_cell_bounds(int cell, double *z_min, double *z_max, double *phi_min,
+                                 double *phi_max)
+{
+    int ring, first = 0;
+    if (cell < 0 || cell >= FLUXCAL_COVERAGE_CELLS || !z_min || !z_max || !phi_min || !phi_max)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    for (ring = 0; cell >= first + ring_cells[ring]; ring++)
+        first += ring_cells[ring];
+    *z_min = 2.0 * first / FLUXCAL_COVERAGE_CELLS - 1.0;
+    *z_max = 2.0 * (first + ring_cells[ring]) / FLUXCAL_COVERAGE_CELLS - 1.0;
+    *phi_min = 2.0 * FLUXCAL_PI * (cell - first) / ring_cells[ring];
+    *phi_max = 2.0 * FLUXCAL_PI * (cell - first + 1) / ring_cells[ring];
+    return FLUXCAL_OK;
 }
 
 int fluxcal_coverage(const fluxcal_params *params, size_t n, const double *raw_nT,

@@ -6,22 +6,24 @@
 
 #include "sensor_map.h"
 
-enum { NP = FLUXCAL_NPARAMS, NQ = 10 };
+enum { NP = FLUXCAL_NPARAMS, NQ = 9, NS = 4 };
 
 /* Everything the fit needs besides the samples: nothing here depends on n. */
 struct fit_workspace {
-    double quad_ata[NQ * NQ]; /* algebraic fit normal equations; U after SVD */
+    double quad_ata[NQ * NQ]; /* algebraic fit normal equations (destroyed) */
     double quad_atb[NQ];
-    double quad_v[NQ * NQ];
-    double quad_s[NQ];
+    double quad_evec[NQ * NQ];
+    double quad_eval[NQ];
     double quad_scale[NQ];
+    double sphere_ata[NS * NS], sphere_atb[NS];
+    double eigen_scratch[4 * NQ];
     double jtj[NP * NP], jtr[NP]; /* normal equations at the current iterate */
     double trial_jtj[NP * NP], trial_jtr[NP];
     double system[NP * NP]; /* damped scaled system, then its LDL^T */
     double system_e[NP];
     size_t system_perm[NP];
     double rhs[NP], step[NP];
-    double info_v[NP * NP], info_s[NP], info_scale[NP];
+    double info_evec[NP * NP], info_eval[NP], info_scale[NP];
 };
 
 /* |B_k| for sample k: a reference array or one constant. */
@@ -45,7 +47,7 @@ int fluxcal_fit_options_init(fluxcal_fit_options *options, unsigned int version)
     options->version = version;
     options->field_nT = 0.0;
     options->noise_nT = 0.0;
-    options->max_iterations = 50;
+    options->max_iterations = 200;
     options->tolerance = 1e-9;
     options->unobservable_limit = 0.01;
     return FLUXCAL_OK;
@@ -160,6 +162,13 @@ static double accumulate(const double x[NP], size_t n, const double *raw, const 
     return cost;
 }
 
+static int valid_state(const double x[NP])
+{
+    fluxcal_params p;
+    fluxcal_params_from_vector(&p, x);
+    return fluxcal_params_check(&p) == FLUXCAL_OK;
+}
+
 /* Square roots of the diagonal, with 1 standing in for an empty column so
  * that scaling never divides by zero. */
 static void column_scales(const double *a, size_t n, double *d)
@@ -169,110 +178,73 @@ static void column_scales(const double *a, size_t n, double *d)
         d[i] = a[i * n + i] > 0.0 ? sqrt(a[i * n + i]) : 1.0;
 }
 
-/* Closed-form start: the algebraic ellipsoid y^T Q y + g^T y + h = t_k in
- * coordinates y = (B2 - mean) / spread, solved by SVD of its column-scaled
- * normal equations. Q = M^T M with M upper triangular is exactly the model's
- * K^-1 A^-1, so the Cholesky factor of Q gives the start. Returns 0, or -1
- * when the data fit no ellipsoid (too few distinct attitudes for all ten
- * coefficients, or an indefinite quadric). */
-static int algebraic_start(struct fit_workspace *ws, size_t n, const double *raw,
-                           const field_source *f, const double mean[3], double spread,
-                           double x[NP])
+/* Solve the symmetric normal equations a theta = b (n unknowns, a
+ * destroyed) by eigen-decomposition after scaling to unit diagonal.
+ * Returns -1 when some combination of unknowns is not determined. */
+static int solve_normal_equations(struct fit_workspace *ws, size_t n, double *a, const double *b,
+                                  double *theta)
 {
-    double *ata = ws->quad_ata, *atb = ws->quad_atb;
-    double theta[NQ], q[9], l[9], centre[3], qc[3], minv[9], m[9];
-    double mean_target = 0.0, ctqc, radius_sq, factor, s_max;
-    size_t k, i, j;
-    gsl_matrix_view a_view = gsl_matrix_view_array(ata, NQ, NQ);
-    gsl_matrix_view v_view = gsl_matrix_view_array(ws->quad_v, NQ, NQ);
-    gsl_vector_view s_view = gsl_vector_view_array(ws->quad_s, NQ);
-
-    memset(ata, 0, sizeof ws->quad_ata);
-    memset(atb, 0, sizeof ws->quad_atb);
-    for (k = 0; k < n; k++) {
-        double y0 = (raw[3 * k] - mean[0]) / spread;
-        double y1 = (raw[3 * k + 1] - mean[1]) / spread;
-        double y2 = (raw[3 * k + 2] - mean[2]) / spread;
-        double fk = field_at(f, k) / spread;
-        double row[NQ];
-        double t = fk * fk;
-        row[0] = y0 * y0;
-        row[1] = y1 * y1;
-        row[2] = y2 * y2;
-        row[3] = 2.0 * y0 * y1;
-        row[4] = 2.0 * y0 * y2;
-        row[5] = 2.0 * y1 * y2;
-        row[6] = y0;
-        row[7] = y1;
-        row[8] = y2;
-        row[9] = 1.0;
-        mean_target += t;
-        for (i = 0; i < NQ; i++) {
-            atb[i] += row[i] * t;
-            for (j = i; j < NQ; j++)
-                ata[i * NQ + j] += row[i] * row[j];
-        }
-    }
-    mean_target /= (double)n;
-    mirror_upper(ata, NQ);
-    column_scales(ata, NQ, ws->quad_scale);
-    for (i = 0; i < NQ; i++)
-        for (j = 0; j < NQ; j++)
-            ata[i * NQ + j] /= ws->quad_scale[i] * ws->quad_scale[j];
-    if (gsl_linalg_SV_decomp_jacobi(&a_view.matrix, &v_view.matrix, &s_view.vector) != GSL_SUCCESS)
+    double *d = ws->quad_scale, *v = ws->quad_evec, *e = ws->quad_eval;
+    size_t i, j;
+    column_scales(a, n, d);
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++)
+            a[i * n + j] /= d[i] * d[j];
+    if (fluxcal_symmetric_eigen(n, a, e, v, ws->eigen_scratch) != 0)
         return -1;
-    /* A singular value this small means some coefficient is not determined
-     * by the attitudes at all; the final analysis names which. */
-    s_max = ws->quad_s[0];
-    if (!(s_max > 0.0) || !(ws->quad_s[NQ - 1] > 1e-13 * s_max))
+    if (!(e[0] > 0.0) || !(e[n - 1] > 1e-13 * e[0]))
         return -1;
-    /* theta = D^-1 V S^-1 U^T D^-1 atb */
-    for (j = 0; j < NQ; j++)
+    /* theta = D^-1 V L^-1 V^T D^-1 b */
+    for (j = 0; j < n; j++)
         theta[j] = 0.0;
-    for (i = 0; i < NQ; i++) {
+    for (i = 0; i < n; i++) {
         double acc = 0.0, coef;
-        for (j = 0; j < NQ; j++)
-            acc += ata[j * NQ + i] * atb[j] / ws->quad_scale[j];
-        coef = acc / ws->quad_s[i];
-        for (j = 0; j < NQ; j++)
-            theta[j] += ws->quad_v[j * NQ + i] * coef;
+        for (j = 0; j < n; j++)
+            acc += v[j * n + i] * b[j] / d[j];
+        coef = acc / e[i];
+        for (j = 0; j < n; j++)
+            theta[j] += v[j * n + i] * coef;
     }
-    for (j = 0; j < NQ; j++)
-        theta[j] /= ws->quad_scale[j];
+    for (j = 0; j < n; j++)
+        theta[j] /= d[j];
+    return fluxcal_all_finite(theta, n) ? 0 : -1;
+}
 
-    q[0] = theta[0];
-    q[4] = theta[1];
-    q[8] = theta[2];
-    q[1] = q[3] = theta[3];
-    q[2] = q[6] = theta[4];
-    q[5] = q[7] = theta[5];
+/* From the quadric y^T Q y + g^T y + h = 0, i.e. (y - c)^T Q (y - c) =
+ * c^T Q c - h, in normalised coordinates, scaled so that the right-hand
+ * side is the mean target, to the model's parameters. Q = M^T M with M upper triangular
+ * is exactly the model's K^-1 A^-1, so the Cholesky factor of Q gives it.
+ * Returns -1 unless the quadric is an ellipsoid. */
+static int params_from_quadric(const double q[9], const double g[3], double h,
+                               double mean_target, const double mean[3], double spread,
+                               double x[NP])
+{
+    double l[9], centre[3], qc[3], minv[9], m[9], b[3], z[3], c_raw[3];
+    double ctqc, radius_sq, factor;
+    size_t i, j;
     if (fluxcal_cholesky_lower(3, q, l) != 0)
         return -1;
-    /* centre = -Q^-1 g / 2 via the factor: L L^T c = -g/2 */
-    {
-        double b[3], z[3];
-        for (i = 0; i < 3; i++)
-            b[i] = -0.5 * theta[6 + i];
-        z[0] = b[0] / l[0];
-        z[1] = (b[1] - l[3] * z[0]) / l[4];
-        z[2] = (b[2] - l[6] * z[0] - l[7] * z[1]) / l[8];
-        centre[2] = z[2] / l[8];
-        centre[1] = (z[1] - l[7] * centre[2]) / l[4];
-        centre[0] = (z[0] - l[3] * centre[1] - l[6] * centre[2]) / l[0];
-    }
+    /* centre = -Q^-1 g / 2, through the factor: L L^T c = -g / 2 */
+    for (i = 0; i < 3; i++)
+        b[i] = -0.5 * g[i];
+    z[0] = b[0] / l[0];
+    z[1] = (b[1] - l[3] * z[0]) / l[4];
+    z[2] = (b[2] - l[6] * z[0] - l[7] * z[1]) / l[8];
+    centre[2] = z[2] / l[8];
+    centre[1] = (z[1] - l[7] * centre[2]) / l[4];
+    centre[0] = (z[0] - l[3] * centre[1] - l[6] * centre[2]) / l[0];
     for (i = 0; i < 3; i++)
         qc[i] = q[3 * i] * centre[0] + q[3 * i + 1] * centre[1] + q[3 * i + 2] * centre[2];
     ctqc = centre[0] * qc[0] + centre[1] * qc[1] + centre[2] * qc[2];
-    /* (y - c)^T Q (y - c) = t - h + c^T Q c: rescale Q so the mean target holds. */
-    radius_sq = mean_target - theta[9] + ctqc;
+    radius_sq = ctqc - h;
     if (!(radius_sq > 0.0))
         return -1;
     factor = sqrt(mean_target / radius_sq);
-    /* M = factor * L^T (upper), in raw units the same matrix: u = M (B2 - c_raw) */
+    /* M = factor L^T; in raw units the same matrix: u = M (B2 - c_raw) */
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++)
             m[i * 3 + j] = factor * l[j * 3 + i];
-    /* M^-1 = A K for upper-triangular M. */
+    /* M^-1 = A K = [[kx, alpha ky, beta kz], [0, ky, gamma kz], [0, 0, kz]] */
     minv[0] = 1.0 / m[0];
     minv[4] = 1.0 / m[4];
     minv[8] = 1.0 / m[8];
@@ -285,15 +257,88 @@ static int algebraic_start(struct fit_workspace *ws, size_t n, const double *raw
     x[6] = minv[1] / minv[4];
     x[7] = minv[2] / minv[8];
     x[8] = minv[5] / minv[8];
-    {
-        double c_raw[3];
-        for (i = 0; i < 3; i++)
-            c_raw[i] = mean[i] + spread * centre[i];
-        x[0] = m[0] * c_raw[0] + m[1] * c_raw[1] + m[2] * c_raw[2];
-        x[1] = m[4] * c_raw[1] + m[5] * c_raw[2];
-        x[2] = m[8] * c_raw[2];
+    for (i = 0; i < 3; i++)
+        c_raw[i] = mean[i] + spread * centre[i];
+    x[0] = m[0] * c_raw[0] + m[1] * c_raw[1] + m[2] * c_raw[2];
+    x[1] = m[4] * c_raw[1] + m[5] * c_raw[2];
+    x[2] = m[8] * c_raw[2];
+    return fluxcal_all_finite(x, NP) && valid_state(x) ? 0 : -1;
+}
+
+/* Closed-form start: the algebraic ellipsoid y^T Q y + g^T y = 1 in
+ * coordinates y = (B2 - mean) / spread, least squares through its normal
+ * equations, then scaled to the field. (With a free constant term instead
+ * of the 1, a constant field makes Q = 0, g = 0 an exact solution.) Partial
+ * coverage often fits a hyperboloid as well as an ellipsoid; then the
+ * sphere q |y|^2 + g^T y = 1, whose normal equations are a fixed combination
+ * of the same sums, gives the start. A per-sample reference enters only
+ * through its mean here; the iterations use every value. Returns -1 when
+ * neither surface is an ellipsoid. */
+static int algebraic_start(struct fit_workspace *ws, size_t n, const double *raw,
+                           const field_source *f, const double mean[3], double spread,
+                           double x[NP])
+{
+    /* sphere unknown i collects ellipsoid unknowns sphere_of[i] */
+    static const int sphere_of[NQ] = {0, 0, 0, -1, -1, -1, 1, 2, 3};
+    double *ata = ws->quad_ata, *atb = ws->quad_atb;
+    double theta[NQ], q[9], mean_target = 0.0;
+    size_t k, i, j;
+
+    memset(ata, 0, sizeof ws->quad_ata);
+    memset(atb, 0, sizeof ws->quad_atb);
+    for (k = 0; k < n; k++) {
+        double y0 = (raw[3 * k] - mean[0]) / spread;
+        double y1 = (raw[3 * k + 1] - mean[1]) / spread;
+        double y2 = (raw[3 * k + 2] - mean[2]) / spread;
+        double fk = field_at(f, k) / spread;
+        double row[NQ];
+        row[0] = y0 * y0;
+        row[1] = y1 * y1;
+        row[2] = y2 * y2;
+        row[3] = 2.0 * y0 * y1;
+        row[4] = 2.0 * y0 * y2;
+        row[5] = 2.0 * y1 * y2;
+        row[6] = y0;
+        row[7] = y1;
+        row[8] = y2;
+        mean_target += fk * fk;
+        for (i = 0; i < NQ; i++) {
+            atb[i] += row[i];
+            for (j = i; j < NQ; j++)
+                ata[i * NQ + j] += row[i] * row[j];
+        }
     }
-    return fluxcal_all_finite(x, NP) ? 0 : -1;
+    mean_target /= (double)n;
+    mirror_upper(ata, NQ);
+
+    memset(ws->sphere_ata, 0, sizeof ws->sphere_ata);
+    memset(ws->sphere_atb, 0, sizeof ws->sphere_atb);
+    for (i = 0; i < NQ; i++) {
+        if (sphere_of[i] < 0)
+            continue;
+        ws->sphere_atb[sphere_of[i]] += atb[i];
+        for (j = 0; j < NQ; j++)
+            if (sphere_of[j] >= 0)
+                ws->sphere_ata[sphere_of[i] * NS + sphere_of[j]] += ata[i * NQ + j];
+    }
+
+    if (solve_normal_equations(ws, NQ, ata, atb, theta) == 0) {
+        q[0] = theta[0];
+        q[4] = theta[1];
+        q[8] = theta[2];
+        q[1] = q[3] = theta[3];
+        q[2] = q[6] = theta[4];
+        q[5] = q[7] = theta[5];
+        if (params_from_quadric(q, theta + 6, -1.0, mean_target, mean, spread, x) == 0)
+            return 0;
+    }
+    if (solve_normal_equations(ws, NS, ws->sphere_ata, ws->sphere_atb, theta) == 0) {
+        memset(q, 0, sizeof q);
+        q[0] = q[4] = q[8] = theta[0];
+        if (params_from_quadric(q, theta + 1, -1.0, mean_target, mean, spread, x) == 0)
+            return 0;
+    }
+    return -1;
 }
 
 /* The mean of |u_k| at x, and the mean distance of the readings from the
@@ -332,13 +377,6 @@ static void rescale_to_field(double x[NP], double current_mean, double field)
     }
 }
 
-static int valid_state(const double x[NP])
-{
-    fluxcal_params p;
-    fluxcal_params_from_vector(&p, x);
-    return fluxcal_params_check(&p) == FLUXCAL_OK;
-}
-
 /* Solve (D^-1 JTJ D^-1 + lambda I) D step = -D^-1 JTr with GSL's modified
  * Cholesky, which factors any symmetric matrix without reaching the error
  * handler. */
@@ -369,18 +407,14 @@ static int damped_step(struct fit_workspace *ws, double lambda, const double *d)
 
 /* Covariance, standard deviations, condition and the unobservable set from
  * J^T J at the solution. The information matrix is scaled to unit diagonal
- * and decomposed by one-sided Jacobi SVD (accurate for the small singular
- * values that matter here); directions with a negligible singular value get
+ * and eigen-decomposed; directions with a negligible eigenvalue get
  * infinite variance, and any parameter they touch is unobservable, as is
  * any whose 1-sigma exceeds the limit as a field error. */
 static void analyse(struct fit_workspace *ws, double sigma, double field, double limit,
                     fluxcal_fit_result *res)
 {
-    double *h = ws->system, *d = ws->info_scale;
-    gsl_matrix_view a = gsl_matrix_view_array(h, NP, NP);
-    gsl_matrix_view v = gsl_matrix_view_array(ws->info_v, NP, NP);
-    gsl_vector_view s = gsl_vector_view_array(ws->info_s, NP);
-    double s_max, s_min, null_weight[NP];
+    double *h = ws->system, *d = ws->info_scale, *v = ws->info_evec, *e = ws->info_eval;
+    double e_max, e_min, null_weight[NP];
     unsigned int mask = 0;
     size_t i, j, k;
 
@@ -391,23 +425,23 @@ static void analyse(struct fit_workspace *ws, double sigma, double field, double
     for (i = 0; i < NP; i++)
         for (j = 0; j < NP; j++)
             h[i * NP + j] = ws->jtj[i * NP + j] / (d[i] * d[j]);
-    if (gsl_linalg_SV_decomp_jacobi(&a.matrix, &v.matrix, &s.vector) != GSL_SUCCESS) {
+    if (fluxcal_symmetric_eigen(NP, h, e, v, ws->eigen_scratch) != 0 || !(e[0] > 0.0)) {
         res->unobservable = FLUXCAL_PARAM_ALL;
         res->condition = HUGE_VAL;
         return;
     }
-    s_max = ws->info_s[0];
-    s_min = ws->info_s[NP - 1];
-    res->condition = s_min > 0.0 ? s_max / s_min : HUGE_VAL;
+    e_max = e[0];
+    e_min = e[NP - 1];
+    res->condition = e_min > 0.0 ? e_max / e_min : HUGE_VAL;
     for (i = 0; i < NP; i++)
         null_weight[i] = 0.0;
     for (i = 0; i < NP; i++)
         for (j = 0; j <= i; j++) {
             double acc = 0.0;
             for (k = 0; k < NP; k++) {
-                double vk_i = ws->info_v[i * NP + k], vk_j = ws->info_v[j * NP + k];
-                if (ws->info_s[k] > 1e-14 * s_max)
-                    acc += vk_i * vk_j / ws->info_s[k];
+                double vk_i = v[i * NP + k], vk_j = v[j * NP + k];
+                if (e[k] > 1e-14 * e_max)
+                    acc += vk_i * vk_j / e[k];
                 else if (i == j)
                     null_weight[i] += vk_i * vk_i;
             }
@@ -429,6 +463,20 @@ static void analyse(struct fit_workspace *ws, double sigma, double field, double
     res->unobservable = mask;
 }
 
+/* Finish a result at x: residuals, sigma, coverage and the analysis. */
+static void finish(struct fit_workspace *ws, const fluxcal_fit_options *o, const double x[NP],
+                   double cost, size_t n, const double *raw, double field,
+                   fluxcal_fit_result *result)
+{
+    double sigma = o->noise_nT > 0.0 ? o->noise_nT : sqrt(cost / (double)(n - NP));
+    result->residual_rms_nT = sqrt(cost / (double)n);
+    result->sigma_nT = sigma;
+    fluxcal_params_from_vector(&result->params, x);
+    if (fluxcal_coverage(&result->params, n, raw, &result->coverage) != FLUXCAL_OK)
+        result->coverage = 0.0;
+    analyse(ws, sigma, field, o->unobservable_limit, result);
+}
+
 int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_nT,
                 const double *reference_nT, void *workspace, size_t workspace_size,
                 fluxcal_fit_result *result)
@@ -438,7 +486,7 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
     struct fit_workspace *ws;
     field_source field;
     double mean[3], spread, mean_reference, x[NP], trial[NP], d[NP];
-    double cost, lambda = 1e-3, sigma;
+    double cost, lambda = 1e-3, lambda_growth = 2.0;
     fluxcal_params start;
     unsigned int iterations = 0;
     int stop = FLUXCAL_STOP_MAX_ITERATIONS, rc;
@@ -488,10 +536,9 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
         return FLUXCAL_ERR_UNOBSERVABLE;
     }
 
-    if (algebraic_start(ws, n, raw_nT, &field, mean, spread, x) != 0 ||
-        !valid_state(x)) {
-        /* No ellipsoid: linearise at the centroid instead, so the analysis
-         * below can still name what the attitudes leave undetermined. */
+    if (algebraic_start(ws, n, raw_nT, &field, mean, spread, x) != 0) {
+        /* No ellipsoid through the data: linearise at their centroid, so
+         * the analysis can name what the attitudes leave undetermined. */
         fluxcal_params_identity(&start);
         for (i = 0; i < 3; i++)
             start.bias_nT[i] = mean[i];
@@ -514,12 +561,26 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
         result->raw_rms_nT = sqrt(accumulate(identity, n, raw_nT, &field, NULL, NULL) / (double)n);
     }
 
+    /* Degenerate attitudes show at the start already; iterating would only
+     * wander along the undetermined directions, so judge them here, where
+     * the linearisation is still the closed-form one (or the centroid). */
     cost = accumulate(x, n, raw_nT, &field, ws->jtj, ws->jtr);
+    finish(ws, o, x, cost, n, raw_nT, field.constant, result);
+    if (result->unobservable != 0) {
+        fluxcal_params_identity(&result->params);
+        result->stop = FLUXCAL_STOP_NONE;
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    }
+
+    /* Levenberg-Marquardt with Marquardt's diagonal scaling and Nielsen's
+     * damping update, which steers along narrow valleys (partial coverage)
+     * far better than fixed factors of ten. */
     while (iterations < o->max_iterations) {
         double predicted = 0.0, trial_cost;
         column_scales(ws->jtj, NP, d);
         if (damped_step(ws, lambda, d) != 0) {
-            lambda *= 10.0;
+            lambda *= lambda_growth;
+            lambda_growth *= 2.0;
             if (lambda > 1e12) {
                 stop = FLUXCAL_STOP_NO_IMPROVEMENT;
                 break;
@@ -541,20 +602,23 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
         trial_cost = valid_state(trial)
                          ? accumulate(trial, n, raw_nT, &field, ws->trial_jtj, ws->trial_jtr)
                          : HUGE_VAL;
-        if (trial_cost < cost) {
-            double reduction = cost - trial_cost;
+        if (trial_cost < cost && predicted > 0.0) {
+            double reduction = cost - trial_cost, rho = reduction / predicted;
+            double shrink = 1.0 - pow(2.0 * rho - 1.0, 3);
             memcpy(x, trial, sizeof x);
             memcpy(ws->jtj, ws->trial_jtj, sizeof ws->jtj);
             memcpy(ws->jtr, ws->trial_jtr, sizeof ws->jtr);
             cost = trial_cost;
             iterations++;
-            lambda = fmax(lambda * 0.1, 1e-12);
+            lambda = fmax(lambda * fmax(shrink, 1.0 / 3.0), 1e-12);
+            lambda_growth = 2.0;
             if (reduction <= 2.0 * o->tolerance * (cost + reduction)) {
                 stop = FLUXCAL_STOP_SMALL_STEP;
                 break;
             }
         } else {
-            lambda *= 10.0;
+            lambda *= lambda_growth;
+            lambda_growth *= 2.0;
             if (lambda > 1e12) {
                 stop = FLUXCAL_STOP_NO_IMPROVEMENT;
                 break;
@@ -574,13 +638,7 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
 
     result->iterations = iterations;
     result->stop = stop;
-    result->residual_rms_nT = sqrt(cost / (double)n);
-    sigma = o->noise_nT > 0.0 ? o->noise_nT : sqrt(cost / (double)(n - NP));
-    result->sigma_nT = sigma;
-    fluxcal_params_from_vector(&result->params, x);
-    if (fluxcal_coverage(&result->params, n, raw_nT, &result->coverage) != FLUXCAL_OK)
-        result->coverage = 0.0;
-    analyse(ws, sigma, field.constant, o->unobservable_limit, result);
+    finish(ws, o, x, cost, n, raw_nT, field.constant, result);
     if (result->unobservable != 0) {
         fluxcal_params_identity(&result->params);
         return FLUXCAL_ERR_UNOBSERVABLE;

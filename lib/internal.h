@@ -22,4 +22,9 @@ int fluxcal_all_finite(const double *v, size_t n);
  * Returns 0, or -1 when a is not (numerically) positive definite. */
 int fluxcal_cholesky_lower(size_t n, const double *a, double *l);
 
+/* Eigenvalues (descending) and eigenvectors (columns of evec, row-major) of
+ * the symmetric matrix a, which is destroyed. scratch holds 4 n doubles.
+ * Returns 0, or -1 for non-finite input. */
+int fluxcal_symmetric_eigen(size_t n, double *a, double *eval, double *evec, double *scratch);
+
 #endif

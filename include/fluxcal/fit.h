@@ -50,7 +50,7 @@ typedef struct fluxcal_fit_options {
                                     noise along the field plus reference noise)
                                     used for the covariance; 0 = estimate it
                                     from the residuals (default) */
-    unsigned int max_iterations; /* default 50 */
+    unsigned int max_iterations; /* accepted steps; default 200 */
     double tolerance;            /* stop when a step would lower the residual
                                     norm by less than this fraction; default 1e-9 */
     double unobservable_limit;   /* a parameter whose 1-sigma, as a field error
