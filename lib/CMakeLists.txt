@@ -74,6 +74,9 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/fluxcalConfigVersio
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fluxcalConfig.cmake
   ${CMAKE_CURRENT_BINARY_DIR}/fluxcalConfigVersion.cmake
   DESTINATION ${FLUXCAL_CMAKE_DIR})
+# Relative to the .pc file, so an installed tree can be moved.
+file(RELATIVE_PATH FLUXCAL_PC_TO_PREFIX
+  ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
 configure_file(fluxcal.pc.in ${CMAKE_CURRENT_BINARY_DIR}/fluxcal.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fluxcal.pc
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -10,3 +10,40 @@ foreach(area api model fit ekf observability sim paper noalloc)
   add_test(NAME ${area} COMMAND test_${area})
 endforeach()
 target_link_libraries(test_noalloc PRIVATE GSL::gsl)
+
+# Every public header compiles alone, as C99 and as C++, with all warnings.
+set(_headertest_dir ${CMAKE_CURRENT_BINARY_DIR}/headertest)
+set(_headertest_c "")
+set(_headertest_cxx "")
+foreach(header ${FLUXCAL_PUBLIC_HEADERS})
+  get_filename_component(name ${header} NAME_WE)
+  file(WRITE ${_headertest_dir}/${name}.c "#include <fluxcal/${name}.h>\nint headertest_${name}_c;\n")
+  file(WRITE ${_headertest_dir}/${name}.cpp "#include <fluxcal/${name}.h>\nint headertest_${name}_cxx;\n")
+  list(APPEND _headertest_c ${_headertest_dir}/${name}.c)
+  list(APPEND _headertest_cxx ${_headertest_dir}/${name}.cpp)
+endforeach()
+add_library(headertest_c OBJECT ${_headertest_c})
+target_include_directories(headertest_c PRIVATE ${PROJECT_SOURCE_DIR}/include)
+include(CheckLanguage)
+check_language(CXX)
+if(CMAKE_CXX_COMPILER)
+  enable_language(CXX)
+  add_library(headertest_cxx OBJECT ${_headertest_cxx})
+  set_target_properties(headertest_cxx PROPERTIES CXX_STANDARD 11 CXX_EXTENSIONS OFF)
+  target_include_directories(headertest_cxx PRIVATE ${PROJECT_SOURCE_DIR}/include)
+else()
+  message(WARNING "no C++ compiler: the C++ header test is not built")
+endif()
+
+add_test(NAME exports COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.sh
+  $<TARGET_FILE:fluxcal> ${PROJECT_SOURCE_DIR}/abi/libfluxcal.symbols)
+add_test(NAME core_objects COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_core_objects.sh
+  $<TARGET_FILE:fluxcal_static>)
+if(NOT FLUXCAL_SANITIZE)
+  # The baseline describes a plain build; instrumented code differs by design.
+  add_test(NAME abi COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_abi.sh
+    $<TARGET_FILE:fluxcal> ${PROJECT_SOURCE_DIR}/abi/libfluxcal.abi)
+  set_tests_properties(abi PROPERTIES SKIP_RETURN_CODE 77)
+  add_test(NAME install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.sh
+    ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install-check)
+endif()

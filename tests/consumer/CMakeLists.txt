@@ -1,0 +1,11 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+cmake_minimum_required(VERSION 3.18)
+project(fluxcal_consumer LANGUAGES C)
+option(CONSUMER_STATIC "Link the static library" OFF)
+find_package(fluxcal 1.0 REQUIRED)
+add_executable(consumer consumer.c)
+if(CONSUMER_STATIC)
+  target_link_libraries(consumer PRIVATE fluxcal::fluxcal_static)
+else()
+  target_link_libraries(consumer PRIVATE fluxcal::fluxcal)
+endif()
