@@ -4,12 +4,19 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 
 # One cmocka executable per area, each a ctest test.
-foreach(area api model fit ekf observability sim paper noalloc)
+set(FLUXCAL_TEST_AREAS api model fit ekf observability sim paper)
+if(NOT FLUXCAL_SANITIZE)
+  # It replaces malloc for the whole process, which the sanitizers own.
+  list(APPEND FLUXCAL_TEST_AREAS noalloc)
+endif()
+foreach(area ${FLUXCAL_TEST_AREAS})
   add_executable(test_${area} test_${area}.c)
   target_link_libraries(test_${area} PRIVATE fluxcal PkgConfig::CMOCKA m)
   add_test(NAME ${area} COMMAND test_${area})
 endforeach()
-target_link_libraries(test_noalloc PRIVATE GSL::gsl)
+if(TARGET test_noalloc)
+  target_link_libraries(test_noalloc PRIVATE GSL::gsl)
+endif()
 
 # Every public header compiles alone, as C99 and as C++, with all warnings.
 set(_headertest_dir ${CMAKE_CURRENT_BINARY_DIR}/headertest)

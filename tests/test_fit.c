@@ -172,6 +172,7 @@ static void test_given_noise_sets_the_covariance_scale(void **state)
     assert_memory_equal(&given.params, &estimated.params, sizeof given.params);
     for (i = 0; i < 9; i++)
         assert_near(given.stddev[i] / estimated.stddev[i], 2.0 / estimated.sigma_nT, 1e-9);
+    sim_run_free(&run);
 }
 
 static void test_iteration_limit(void **state)
