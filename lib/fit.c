@@ -463,18 +463,27 @@ static void analyse(struct fit_workspace *ws, double sigma, double field, double
     res->unobservable = mask;
 }
 
-/* Finish a result at x: residuals, sigma, coverage and the analysis. */
-static void finish(struct fit_workspace *ws, const fluxcal_fit_options *o, const double x[NP],
-                   double cost, size_t n, const double *raw, double field,
-                   fluxcal_fit_result *result)
+/* Residuals, sigma and the observability analysis of a result at x. */
+static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o,
+                   double cost, size_t n, double field, fluxcal_fit_result *result)
 {
     double sigma = o->noise_nT > 0.0 ? o->noise_nT : sqrt(cost / (double)(n - NP));
     result->residual_rms_nT = sqrt(cost / (double)n);
     result->sigma_nT = sigma;
+    analyse(ws, sigma, field, o->unobservable_limit, result);
+}
+
+/* Coverage as seen through x; on a refusal, the parameters are withheld. */
+static int conclude(const double x[NP], size_t n, const double *raw, fluxcal_fit_result *result)
+{
     fluxcal_params_from_vector(&result->params, x);
     if (fluxcal_coverage(&result->params, n, raw, &result->coverage) != FLUXCAL_OK)
         result->coverage = 0.0;
-    analyse(ws, sigma, field, o->unobservable_limit, result);
+    if (result->unobservable != 0) {
+        fluxcal_params_identity(&result->params);
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    }
+    return result->stop == FLUXCAL_STOP_MAX_ITERATIONS ? FLUXCAL_ERR_NO_CONVERGENCE : FLUXCAL_OK;
 }
 
 int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_nT,
@@ -565,12 +574,9 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
      * wander along the undetermined directions, so judge them here, where
      * the linearisation is still the closed-form one (or the centroid). */
     cost = accumulate(x, n, raw_nT, &field, ws->jtj, ws->jtr);
-    finish(ws, o, x, cost, n, raw_nT, field.constant, result);
-    if (result->unobservable != 0) {
-        fluxcal_params_identity(&result->params);
-        result->stop = FLUXCAL_STOP_NONE;
-        return FLUXCAL_ERR_UNOBSERVABLE;
-    }
+    assess(ws, o, cost, n, field.constant, result);
+    if (result->unobservable != 0)
+        return conclude(x, n, raw_nT, result);
 
     /* Levenberg-Marquardt with Marquardt's diagonal scaling and Nielsen's
      * damping update, which steers along narrow valleys (partial coverage)
@@ -638,12 +644,6 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
 
     result->iterations = iterations;
     result->stop = stop;
-    finish(ws, o, x, cost, n, raw_nT, field.constant, result);
-    if (result->unobservable != 0) {
-        fluxcal_params_identity(&result->params);
-        return FLUXCAL_ERR_UNOBSERVABLE;
-    }
-    if (stop == FLUXCAL_STOP_MAX_ITERATIONS)
-        return FLUXCAL_ERR_NO_CONVERGENCE;
-    return FLUXCAL_OK;
+    assess(ws, o, cost, n, field.constant, result);
+    return conclude(x, n, raw_nT, result);
 }
