@@ -410,8 +410,8 @@ static int damped_step(struct fit_workspace *ws, double lambda, const double *d)
  * and eigen-decomposed; directions with a negligible eigenvalue get
  * infinite variance, and any parameter they touch is unobservable, as is
  * any whose 1-sigma exceeds the limit as a field error. */
-static void analyse(struct fit_workspace *ws, double sigma, double field, double limit,
-                    fluxcal_fit_result *res)
+static void analyse(struct fit_workspace *ws, const double x[NP], double sigma, double field,
+                    double limit, fluxcal_fit_result *res)
 {
     double *h = ws->system, *d = ws->info_scale, *v = ws->info_evec, *e = ws->info_eval;
     double e_max, e_min, null_weight[NP];
@@ -451,7 +451,10 @@ static void analyse(struct fit_workspace *ws, double sigma, double field, double
         }
     for (i = 0; i < NP; i++) {
         double sd = sqrt(fmax(res->covariance[i * NP + i], 0.0));
-        double as_field = i < 3 ? sd : sd * field;
+        /* A large offset ties the bias to the scales (db ~ |b| dk), so its
+         * own sigma is judged against the offset once that exceeds |B|. */
+        double bias_scale = fmax(field, sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]));
+        double as_field = i < 3 ? sd * field / bias_scale : sd * field;
         if (null_weight[i] > 1e-6) {
             sd = HUGE_VAL;
             as_field = HUGE_VAL;
@@ -464,13 +467,13 @@ static void analyse(struct fit_workspace *ws, double sigma, double field, double
 }
 
 /* Residuals, sigma and the observability analysis of a result at x. */
-static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o,
+static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o, const double x[NP],
                    double cost, size_t n, double field, fluxcal_fit_result *result)
 {
     double sigma = o->noise_nT > 0.0 ? o->noise_nT : sqrt(cost / (double)(n - NP));
     result->residual_rms_nT = sqrt(cost / (double)n);
     result->sigma_nT = sigma;
-    analyse(ws, sigma, field, o->unobservable_limit, result);
+    analyse(ws, x, sigma, field, o->unobservable_limit, result);
 }
 
 /* Coverage as seen through x; on a refusal, the parameters are withheld. */
@@ -574,7 +577,7 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
      * wander along the undetermined directions, so judge them here, where
      * the linearisation is still the closed-form one (or the centroid). */
     cost = accumulate(x, n, raw_nT, &field, ws->jtj, ws->jtr);
-    assess(ws, o, cost, n, field.constant, result);
+    assess(ws, o, x, cost, n, field.constant, result);
     if (result->unobservable != 0)
         return conclude(x, n, raw_nT, result);
 
@@ -644,6 +647,6 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
 
     result->iterations = iterations;
     result->stop = stop;
-    assess(ws, o, cost, n, field.constant, result);
+    assess(ws, o, x, cost, n, field.constant, result);
     return conclude(x, n, raw_nT, result);
 }

@@ -4,7 +4,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 
 # One cmocka executable per area, each a ctest test.
-set(FLUXCAL_TEST_AREAS api model fit ekf observability sim paper)
+set(FLUXCAL_TEST_AREAS api model fit ekf observability sim paper realdata)
 if(NOT FLUXCAL_SANITIZE)
   # It replaces malloc for the whole process, which the sanitizers own.
   list(APPEND FLUXCAL_TEST_AREAS noalloc)
@@ -14,6 +14,9 @@ foreach(area ${FLUXCAL_TEST_AREAS})
   target_link_libraries(test_${area} PRIVATE fluxcal PkgConfig::CMOCKA m)
   add_test(NAME ${area} COMMAND test_${area})
 endforeach()
+# A user's clone has no ../shared; the test skips then.
+target_compile_definitions(test_realdata PRIVATE
+  FLUXCAL_REALDATA_DIR="${PROJECT_SOURCE_DIR}/../shared/realdata")
 if(TARGET test_noalloc)
   target_link_libraries(test_noalloc PRIVATE GSL::gsl)
 endif()

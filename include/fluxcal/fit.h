@@ -54,9 +54,11 @@ typedef struct fluxcal_fit_options {
     double tolerance;            /* stop when a step would lower the residual
                                     norm by less than this fraction; default 1e-9 */
     double unobservable_limit;   /* a parameter whose 1-sigma, as a field error
-                                    (bias in nT, scale and angle times |B|),
-                                    exceeds this fraction of |B| is called
-                                    unobservable; default 0.01 */
+                                    (scale and angle times |B|; bias in nT,
+                                    against max(|B|, |b|) since a large
+                                    offset ties b to the scales), exceeds
+                                    this fraction is called unobservable;
+                                    default 0.01 */
 } fluxcal_fit_options;
 
 typedef struct fluxcal_fit_result {
