@@ -262,7 +262,7 @@ static int params_from_quadric(const double q[9], const double g[3], double h,
     x[0] = m[0] * c_raw[0] + m[1] * c_raw[1] + m[2] * c_raw[2];
     x[1] = m[4] * c_raw[1] + m[5] * c_raw[2];
     x[2] = m[8] * c_raw[2];
-    return fluxcal_all_finite(x, NP) && valid_state(x) ? 0 : -1;
+    return valid_state(x) ? 0 : -1;
 }
 
 /* Closed-form start: the algebraic ellipsoid y^T Q y + g^T y = 1 in
@@ -414,7 +414,7 @@ static void analyse(struct fit_workspace *ws, const double x[NP], double sigma, 
                     double limit, fluxcal_fit_result *res)
 {
     double *h = ws->system, *d = ws->info_scale, *v = ws->info_evec, *e = ws->info_eval;
-    double e_max, e_min, null_weight[NP];
+    double e_max, e_min, bias_scale, null_weight[NP];
     unsigned int mask = 0;
     size_t i, j, k;
 
@@ -449,11 +449,11 @@ static void analyse(struct fit_workspace *ws, const double x[NP], double sigma, 
             res->covariance[i * NP + j] = acc;
             res->covariance[j * NP + i] = acc;
         }
+    /* A large offset ties the bias to the scales (db ~ |b| dk), so its own
+     * sigma is judged against the offset once that exceeds |B|. */
+    bias_scale = fmax(field, sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]));
     for (i = 0; i < NP; i++) {
         double sd = sqrt(fmax(res->covariance[i * NP + i], 0.0));
-        /* A large offset ties the bias to the scales (db ~ |b| dk), so its
-         * own sigma is judged against the offset once that exceeds |B|. */
-        double bias_scale = fmax(field, sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]));
         double as_field = i < 3 ? sd * field / bias_scale : sd * field;
         if (null_weight[i] > 1e-6) {
             sd = HUGE_VAL;
@@ -585,32 +585,24 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
      * damping update, which steers along narrow valleys (partial coverage)
      * far better than fixed factors of ten. */
     while (iterations < o->max_iterations) {
-        double predicted = 0.0, trial_cost;
+        double predicted = 0.0, trial_cost = HUGE_VAL;
         column_scales(ws->jtj, NP, d);
-        if (damped_step(ws, lambda, d) != 0) {
-            lambda *= lambda_growth;
-            lambda_growth *= 2.0;
-            if (lambda > 1e12) {
-                stop = FLUXCAL_STOP_NO_IMPROVEMENT;
+        if (damped_step(ws, lambda, d) == 0) {
+            for (i = 0; i < NP; i++) {
+                size_t j;
+                double jtj_step = 0.0;
+                for (j = 0; j < NP; j++)
+                    jtj_step += ws->jtj[i * NP + j] * ws->step[j];
+                predicted -= ws->step[i] * (2.0 * ws->jtr[i] + jtj_step);
+                trial[i] = x[i] + ws->step[i];
+            }
+            if (lambda <= 1e-3 && predicted <= 2.0 * o->tolerance * cost) {
+                stop = FLUXCAL_STOP_SMALL_STEP;
                 break;
             }
-            continue;
+            if (valid_state(trial))
+                trial_cost = accumulate(trial, n, raw_nT, &field, ws->trial_jtj, ws->trial_jtr);
         }
-        for (i = 0; i < NP; i++) {
-            size_t j;
-            double jtj_step = 0.0;
-            for (j = 0; j < NP; j++)
-                jtj_step += ws->jtj[i * NP + j] * ws->step[j];
-            predicted -= ws->step[i] * (2.0 * ws->jtr[i] + jtj_step);
-            trial[i] = x[i] + ws->step[i];
-        }
-        if (lambda <= 1e-3 && predicted <= 2.0 * o->tolerance * cost) {
-            stop = FLUXCAL_STOP_SMALL_STEP;
-            break;
-        }
-        trial_cost = valid_state(trial)
-                         ? accumulate(trial, n, raw_nT, &field, ws->trial_jtj, ws->trial_jtr)
-                         : HUGE_VAL;
         if (trial_cost < cost && predicted > 0.0) {
             double reduction = cost - trial_cost, rho = reduction / predicted;
             double shrink = 1.0 - pow(2.0 * rho - 1.0, 3);
@@ -626,6 +618,7 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
                 break;
             }
         } else {
+            /* no usable step (unsolvable, outside the model, or uphill) */
             lambda *= lambda_growth;
             lambda_growth *= 2.0;
             if (lambda > 1e12) {
