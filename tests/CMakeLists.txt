@@ -57,3 +57,29 @@ if(NOT FLUXCAL_SANITIZE)
   add_test(NAME install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_install.sh
     ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install-check)
 endif()
+
+if(TARGET fluxcal-cli)
+  add_executable(test_cli_io test_cli_io.c)
+  target_link_libraries(test_cli_io PRIVATE fluxcal_cli_internal PkgConfig::CMOCKA m)
+  add_test(NAME cli_io COMMAND test_cli_io)
+
+  # Golden tests of the command line: exit status, stdout, stderr, files.
+  find_package(Python3 COMPONENTS Interpreter REQUIRED)
+  foreach(mode paper signals locale)
+    add_test(NAME cli-e2e-${mode} COMMAND Python3::Interpreter
+      ${CMAKE_CURRENT_SOURCE_DIR}/cli/end_to_end.py $<TARGET_FILE:fluxcal-cli> ${mode})
+  endforeach()
+  add_test(NAME cli-e2e-realdata COMMAND Python3::Interpreter
+    ${CMAKE_CURRENT_SOURCE_DIR}/cli/end_to_end.py $<TARGET_FILE:fluxcal-cli> realdata
+    ${PROJECT_SOURCE_DIR}/../shared/realdata)
+  add_test(NAME cli-report-render COMMAND Python3::Interpreter
+    ${CMAKE_CURRENT_SOURCE_DIR}/cli/report_render.py $<TARGET_FILE:fluxcal-cli>)
+  set_tests_properties(cli-e2e-realdata cli-report-render PROPERTIES SKIP_RETURN_CODE 77)
+
+  file(GLOB _golden_cases CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/golden/*.sh)
+  foreach(case ${_golden_cases})
+    get_filename_component(name ${case} NAME_WE)
+    add_test(NAME cli-${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/golden.sh
+      $<TARGET_FILE_DIR:fluxcal-cli> ${case})
+  endforeach()
+endif()

@@ -1,0 +1,28 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# fluxcal-cli links libfluxcal's public API only (the shared library, whose
+# other symbols are hidden). Everything but main.c is a static library so
+# the tests can reach the parsers and writers directly.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.10)
+
+add_library(fluxcal_cli_internal STATIC
+  cli.c
+  numtext.c
+  samples.c
+  calfile.c
+  outfile.c
+  report.c
+  cmd_acquire.c
+  cmd_fit.c
+  cmd_apply.c
+  cmd_devices.c
+  device/device.c
+  device/sim.c)
+target_include_directories(fluxcal_cli_internal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# POSIX for mkstemp, fsync, sigaction, clock_gettime, isatty.
+target_compile_definitions(fluxcal_cli_internal PUBLIC _POSIX_C_SOURCE=200809L)
+target_link_libraries(fluxcal_cli_internal PUBLIC fluxcal PkgConfig::JANSSON m)
+
+add_executable(fluxcal-cli main.c)
+target_link_libraries(fluxcal-cli PRIVATE fluxcal_cli_internal)
+install(TARGETS fluxcal-cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

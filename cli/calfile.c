@@ -1,0 +1,355 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "calfile.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <jansson.h>
+
+/* The value CPython uses for math.pi, so conversions agree with it. */
+#define CALFILE_PI 3.14159265358979323846
+
+static const char *const parameter_names[9] = {"bx", "by", "bz", "kx", "ky", "kz",
+                                               "alpha", "beta", "gamma"};
+static const char *const parameter_units[9] = {"nT", "nT", "nT", "1", "1", "1",
+                                               "deg", "deg", "deg"};
+
+double calfile_deg(double rad) { return rad * (180.0 / CALFILE_PI); }
+double calfile_rad(double deg) { return deg * (CALFILE_PI / 180.0); }
+
+/* The factor taking x-order parameter i from memory units to file units. */
+static int is_angle(int i) { return i >= FLUXCAL_P_ALPHA; }
+
+const char *calfile_reference_name(int reference)
+{
+    switch (reference) {
+    case FLUXCAL_REFERENCE_CONSTANT:
+        return "constant";
+    case FLUXCAL_REFERENCE_PER_SAMPLE:
+        return "column";
+    default:
+        return "relative";
+    }
+}
+
+static json_t *triple(const double *v, int angles)
+{
+    json_t *a = json_array();
+    int i;
+    for (i = 0; i < 3; i++)
+        json_array_append_new(a, json_real(angles ? calfile_deg(v[i]) : v[i]));
+    return a;
+}
+
+char *calfile_format(const calibration *c, const char *input, const char *const *warnings,
+                     size_t n_warnings)
+{
+    json_t *root = json_object(), *sd = json_object(), *cov = json_array(), *names, *units;
+    char *text = NULL, *with_newline;
+    size_t i, j, length;
+    if (root == NULL || sd == NULL || cov == NULL)
+        goto done;
+    json_object_set_new(root, "format", json_string(CALFILE_FORMAT));
+    json_object_set_new(root, "version", json_integer(CALFILE_VERSION));
+    json_object_set_new(root, "fluxcal_version", json_string(c->fluxcal_version));
+    json_object_set_new(root, "method", json_string(c->method));
+    json_object_set_new(root, "reference", json_string(calfile_reference_name(c->reference)));
+    if (c->reference == FLUXCAL_REFERENCE_CONSTANT)
+        json_object_set_new(root, "field_nT", json_real(c->field_nT));
+    else
+        json_object_set_new(root, "mean_field_nT", json_real(c->field_nT));
+    json_object_set_new(root, "bias_nT", triple(c->params.bias_nT, 0));
+    json_object_set_new(root, "scale", triple(c->params.scale, 0));
+    json_object_set_new(root, "nonorthogonality_deg", triple(c->params.nonorth_rad, 1));
+    json_object_set_new(sd, "bias_nT", triple(c->stddev, 0));
+    json_object_set_new(sd, "scale", triple(c->stddev + 3, 0));
+    json_object_set_new(sd, "nonorthogonality_deg", triple(c->stddev + 6, 1));
+    json_object_set_new(root, "stddev", sd);
+    sd = NULL;
+    for (i = 0; i < 9; i++) {
+        json_t *row = json_array();
+        for (j = 0; j < 9; j++) {
+            double v = c->covariance[9 * i + j];
+            if (is_angle((int)i))
+                v = calfile_deg(v);
+            if (is_angle((int)j))
+                v = calfile_deg(v);
+            json_array_append_new(row, json_real(v));
+        }
+        json_array_append_new(cov, row);
+    }
+    json_object_set_new(root, "covariance", cov);
+    cov = NULL;
+    names = json_array();
+    units = json_array();
+    for (i = 0; i < 9; i++) {
+        json_array_append_new(names, json_string(parameter_names[i]));
+        json_array_append_new(units, json_string(parameter_units[i]));
+    }
+    json_object_set_new(root, "covariance_parameters", names);
+    json_object_set_new(root, "covariance_units", units);
+    json_object_set_new(root, "samples", json_integer((json_int_t)c->samples));
+    json_object_set_new(root, "raw_rms_nT", json_real(c->raw_rms_nT));
+    json_object_set_new(root, "residual_rms_nT", json_real(c->residual_rms_nT));
+    json_object_set_new(root, "coverage", json_real(c->coverage));
+    if (c->sigma_nT > 0.0)
+        json_object_set_new(root, "sigma_nT", json_real(c->sigma_nT));
+    if (c->stop != NULL) {
+        json_object_set_new(root, "iterations", json_integer(c->iterations));
+        json_object_set_new(root, "stop", json_string(c->stop));
+    }
+    if (c->condition > 0.0)
+        json_object_set_new(root, "condition", json_real(c->condition));
+    if (input != NULL)
+        json_object_set_new(root, "input", json_string(input));
+    {
+        json_t *w = json_array();
+        for (i = 0; i < n_warnings; i++)
+            json_array_append_new(w, json_string(warnings[i]));
+        json_object_set_new(root, "warnings", w);
+    }
+    text = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(17));
+done:
+    json_decref(root);
+    json_decref(sd);
+    json_decref(cov);
+    if (text == NULL)
+        return NULL;
+    length = strlen(text);
+    with_newline = realloc(text, length + 2);
+    if (with_newline == NULL) {
+        free(text);
+        return NULL;
+    }
+    with_newline[length] = '\n';
+    with_newline[length + 1] = '\0';
+    return with_newline;
+}
+
+static int get_triple(json_t *parent, const char *key, double out[3], const char *where,
+                      const char *path, char *message, size_t size)
+{
+    json_t *a = json_object_get(parent, key);
+    size_t i;
+    if (a == NULL) {
+        snprintf(message, size, "%s: incomplete calibration: no \"%s\"%s", path, key, where);
+        return -1;
+    }
+    if (!json_is_array(a) || json_array_size(a) != 3) {
+        snprintf(message, size, "%s: \"%s\"%s must be an array of 3 numbers", path, key, where);
+        return -1;
+    }
+    for (i = 0; i < 3; i++) {
+        json_t *v = json_array_get(a, i);
+        if (!json_is_number(v)) {
+            snprintf(message, size, "%s: \"%s\"%s must be an array of 3 numbers", path, key,
+                     where);
+            return -1;
+        }
+        out[i] = json_number_value(v);
+    }
+    return 0;
+}
+
+static int get_number(json_t *root, const char *key, double *out, const char *path,
+                      char *message, size_t size)
+{
+    json_t *v = json_object_get(root, key);
+    if (v == NULL) {
+        snprintf(message, size, "%s: incomplete calibration: no \"%s\"", path, key);
+        return -1;
+    }
+    if (!json_is_number(v)) {
+        snprintf(message, size, "%s: \"%s\" must be a number", path, key);
+        return -1;
+    }
+    *out = json_number_value(v);
+    return 0;
+}
+
+static int get_string(json_t *root, const char *key, const char **out, const char *path,
+                      char *message, size_t size)
+{
+    json_t *v = json_object_get(root, key);
+    if (v == NULL) {
+        snprintf(message, size, "%s: incomplete calibration: no \"%s\"", path, key);
+        return -1;
+    }
+    if (!json_is_string(v)) {
+        snprintf(message, size, "%s: \"%s\" must be a string", path, key);
+        return -1;
+    }
+    *out = json_string_value(v);
+    return 0;
+}
+
+static int parse(json_t *root, const char *path, calibration *c, char *message, size_t size)
+{
+    const char *s;
+    double v, scale_sd[3], angle_sd[3];
+    json_t *version, *sd, *cov, *samples;
+    size_t i, j;
+    int k;
+    if (!json_is_object(root)) {
+        snprintf(message, size, "%s: not a calibration file (the JSON is not an object)", path);
+        return -1;
+    }
+    if (get_string(root, "format", &s, path, message, size) < 0)
+        return -1;
+    if (strcmp(s, CALFILE_FORMAT) != 0) {
+        snprintf(message, size, "%s: not a calibration file (\"format\" is \"%.40s\")", path, s);
+        return -1;
+    }
+    version = json_object_get(root, "version");
+    if (!json_is_integer(version)) {
+        snprintf(message, size, "%s: \"version\" must be an integer", path);
+        return -1;
+    }
+    if (json_integer_value(version) != CALFILE_VERSION) {
+        snprintf(message, size, "%s: calibration format version %lld is not supported (this "
+                 "fluxcal reads version %d)", path, (long long)json_integer_value(version),
+                 CALFILE_VERSION);
+        return -1;
+    }
+    if (get_triple(root, "bias_nT", c->params.bias_nT, "", path, message, size) < 0 ||
+        get_triple(root, "scale", c->params.scale, "", path, message, size) < 0 ||
+        get_triple(root, "nonorthogonality_deg", c->params.nonorth_rad, "", path, message,
+                   size) < 0)
+        return -1;
+    for (k = 0; k < 3; k++)
+        c->params.nonorth_rad[k] = calfile_rad(c->params.nonorth_rad[k]);
+    for (k = 0; k < 3; k++)
+        if (!(c->params.scale[k] > 0.0)) {
+            snprintf(message, size, "%s: singular calibration: scale %c = %g cannot be inverted",
+                     path, "xyz"[k], c->params.scale[k]);
+            return -1;
+        }
+    if (fluxcal_params_check(&c->params) != FLUXCAL_OK) {
+        snprintf(message, size, "%s: unusable calibration: non-orthogonality beyond %g deg",
+                 path, calfile_deg(FLUXCAL_MAX_ANGLE_RAD));
+        return -1;
+    }
+    sd = json_object_get(root, "stddev");
+    if (!json_is_object(sd)) {
+        snprintf(message, size, sd == NULL ? "%s: incomplete calibration: no \"stddev\""
+                                           : "%s: \"stddev\" must be an object", path);
+        return -1;
+    }
+    if (get_triple(sd, "bias_nT", c->stddev, " in \"stddev\"", path, message, size) < 0 ||
+        get_triple(sd, "scale", scale_sd, " in \"stddev\"", path, message, size) < 0 ||
+        get_triple(sd, "nonorthogonality_deg", angle_sd, " in \"stddev\"", path, message,
+                   size) < 0)
+        return -1;
+    for (k = 0; k < 3; k++) {
+        c->stddev[3 + k] = scale_sd[k];
+        c->stddev[6 + k] = calfile_rad(angle_sd[k]);
+    }
+    cov = json_object_get(root, "covariance");
+    if (cov == NULL) {
+        snprintf(message, size, "%s: incomplete calibration: no \"covariance\"", path);
+        return -1;
+    }
+    if (!json_is_array(cov) || json_array_size(cov) != 9) {
+        snprintf(message, size, "%s: \"covariance\" must be 9 rows of 9 numbers", path);
+        return -1;
+    }
+    for (i = 0; i < 9; i++) {
+        json_t *row = json_array_get(cov, i);
+        if (!json_is_array(row) || json_array_size(row) != 9) {
+            snprintf(message, size, "%s: \"covariance\" must be 9 rows of 9 numbers", path);
+            return -1;
+        }
+        for (j = 0; j < 9; j++) {
+            json_t *e = json_array_get(row, j);
+            if (!json_is_number(e)) {
+                snprintf(message, size, "%s: \"covariance\" must be 9 rows of 9 numbers", path);
+                return -1;
+            }
+            v = json_number_value(e);
+            if (is_angle((int)i))
+                v = calfile_rad(v);
+            if (is_angle((int)j))
+                v = calfile_rad(v);
+            c->covariance[9 * i + j] = v;
+        }
+    }
+    if (get_string(root, "reference", &s, path, message, size) < 0)
+        return -1;
+    if (strcmp(s, "constant") == 0)
+        c->reference = FLUXCAL_REFERENCE_CONSTANT;
+    else if (strcmp(s, "column") == 0)
+        c->reference = FLUXCAL_REFERENCE_PER_SAMPLE;
+    else if (strcmp(s, "relative") == 0)
+        c->reference = FLUXCAL_REFERENCE_RELATIVE;
+    else {
+        snprintf(message, size, "%s: \"reference\" must be \"constant\", \"column\" or "
+                 "\"relative\", not \"%.40s\"", path, s);
+        return -1;
+    }
+    c->field_nT = 0.0;
+    if (c->reference == FLUXCAL_REFERENCE_CONSTANT) {
+        if (get_number(root, "field_nT", &c->field_nT, path, message, size) < 0)
+            return -1;
+        if (!(c->field_nT > 0.0)) {
+            snprintf(message, size, "%s: \"field_nT\" must be positive", path);
+            return -1;
+        }
+    } else if (json_is_number(json_object_get(root, "mean_field_nT"))) {
+        c->field_nT = json_number_value(json_object_get(root, "mean_field_nT"));
+    }
+    if (get_string(root, "method", &s, path, message, size) < 0)
+        return -1;
+    snprintf(c->method, sizeof c->method, "%s", s);
+    samples = json_object_get(root, "samples");
+    if (samples == NULL) {
+        snprintf(message, size, "%s: incomplete calibration: no \"samples\"", path);
+        return -1;
+    }
+    if (!json_is_integer(samples) || json_integer_value(samples) < 0) {
+        snprintf(message, size, "%s: \"samples\" must be a count", path);
+        return -1;
+    }
+    c->samples = (size_t)json_integer_value(samples);
+    if (get_number(root, "raw_rms_nT", &c->raw_rms_nT, path, message, size) < 0 ||
+        get_number(root, "residual_rms_nT", &c->residual_rms_nT, path, message, size) < 0 ||
+        get_number(root, "coverage", &c->coverage, path, message, size) < 0 ||
+        get_string(root, "fluxcal_version", &s, path, message, size) < 0)
+        return -1;
+    snprintf(c->fluxcal_version, sizeof c->fluxcal_version, "%s", s);
+    return 0;
+}
+
+int calfile_load(const char *path, calibration *c, char *message, size_t size)
+{
+    json_error_t error;
+    json_t *root;
+    int status;
+    FILE *fp;
+    memset(c, 0, sizeof *c);
+    fp = fopen(path, "rb");
+    if (fp == NULL) {
+        snprintf(message, size, "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    if (fgetc(fp) == EOF) {
+        snprintf(message, size, "%s: empty file (not a calibration)", path);
+        fclose(fp);
+        return -1;
+    }
+    rewind(fp);
+    root = json_loadf(fp, JSON_REJECT_DUPLICATES, &error);
+    fclose(fp);
+    if (root == NULL) {
+        if (error.line <= 0)
+            snprintf(message, size, "%s: %s", path, error.text);
+        else
+            snprintf(message, size, "%s:%d:%d: not a calibration file (invalid JSON: %s)", path,
+                     error.line, error.column, error.text);
+        return -1;
+    }
+    status = parse(root, path, c, message, size);
+    json_decref(root);
+    return status;
+}

@@ -1,0 +1,47 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* Calibration files (docs/formats.md): JSON, read and written with
+ * jansson. Angles are degrees in the file and radians in memory; the
+ * conversions are the ones Python's math.degrees/radians perform, so the
+ * bindings read and write the same values bit for bit. */
+#ifndef FLUXCAL_CLI_CALFILE_H
+#define FLUXCAL_CLI_CALFILE_H
+
+#include <stddef.h>
+
+#include <fluxcal/fluxcal.h>
+
+#define CALFILE_FORMAT "fluxcal-calibration"
+#define CALFILE_VERSION 1
+
+typedef struct calibration {
+    fluxcal_params params;
+    double covariance[81]; /* x order; nT, 1, rad */
+    double stddev[9];      /* x order; nT, 1, rad */
+    int reference;         /* fluxcal_reference */
+    double field_nT;       /* the constant field, the reference mean, or the
+                              relative radius */
+    char method[16];       /* "batch" or "ekf" */
+    size_t samples;
+    double raw_rms_nT, residual_rms_nT, coverage;
+    char fluxcal_version[32];
+    /* Written by fit for people; not needed to apply. */
+    double sigma_nT;
+    unsigned int iterations;
+    const char *stop;      /* NULL: not written */
+    double condition;
+} calibration;
+
+double calfile_deg(double rad);
+double calfile_rad(double deg);
+
+/* The file's text (malloc'd, NUL-terminated, ending in a newline), or NULL
+ * when out of memory. 'warnings' (count n) go into a "warnings" array;
+ * 'input' (may be NULL) names the sample file. */
+char *calfile_format(const calibration *cal, const char *input, const char *const *warnings,
+                     size_t n_warnings);
+/* Read and check a calibration file; 0, or -1 with message set. */
+int calfile_load(const char *path, calibration *cal, char *message, size_t size);
+/* The reference kind's name in the file. */
+const char *calfile_reference_name(int reference);
+
+#endif

@@ -1,0 +1,151 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "cli.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <string.h>
+
+#include "numtext.h"
+
+static void vmessage(const char *prefix, const char *format, va_list ap)
+{
+    fputs("fluxcal-cli: ", stderr);
+    fputs(prefix, stderr);
+    vfprintf(stderr, format, ap);
+    fputc('\n', stderr);
+}
+
+void cli_error(const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    vmessage("", format, ap);
+    va_end(ap);
+}
+
+void cli_warning(const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    vmessage("warning: ", format, ap);
+    va_end(ap);
+}
+
+int cli_usage_error(const cli_command *cmd, const char *format, ...)
+{
+    va_list ap;
+    fprintf(stderr, "fluxcal-cli: %s: ", cmd->name);
+    va_start(ap, format);
+    vfprintf(stderr, format, ap);
+    va_end(ap);
+    fprintf(stderr, " (see 'fluxcal-cli %s --help')\n", cmd->name);
+    return CLI_USAGE;
+}
+
+static int find_option(const cli_command *cmd, const char *name, size_t len)
+{
+    int i;
+    for (i = 0; cmd->options[i].name != NULL; i++)
+        if (strlen(cmd->options[i].name) == len && memcmp(cmd->options[i].name, name, len) == 0)
+            return i;
+    return -1;
+}
+
+int cli_parse(const cli_command *cmd, int argc, char **argv, cli_args *args)
+{
+    int i, only_positional = 0;
+    memset(args, 0, sizeof *args);
+    for (i = 0; i < argc; i++) {
+        const char *arg = argv[i];
+        if (!only_positional && strcmp(arg, "--") == 0) {
+            only_positional = 1;
+        } else if (!only_positional && (strcmp(arg, "--help") == 0 || strcmp(arg, "-h") == 0)) {
+            cli_command_help(cmd, stdout);
+            return CLI_OK;
+        } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
+            const char *eq = strchr(arg, '=');
+            size_t len = eq != NULL ? (size_t)(eq - arg) : strlen(arg);
+            int k = find_option(cmd, arg, len);
+            if (k < 0)
+                return cli_usage_error(cmd, "unknown option '%.*s'", (int)len, arg);
+            if (args->value[k] != NULL)
+                return cli_usage_error(cmd, "%s given twice", cmd->options[k].name);
+            if (cmd->options[k].metavar == NULL) {
+                if (eq != NULL)
+                    return cli_usage_error(cmd, "%s takes no value", cmd->options[k].name);
+                args->value[k] = "";
+            } else if (eq != NULL) {
+                args->value[k] = eq + 1;
+            } else if (i + 1 < argc) {
+                args->value[k] = argv[++i];
+            } else {
+                return cli_usage_error(cmd, "%s needs a value (%s)", cmd->options[k].name,
+                                       cmd->options[k].metavar);
+            }
+        } else {
+            if (args->n_positional >= cmd->max_positional)
+                return cli_usage_error(cmd, "unexpected argument '%s'", arg);
+            args->positional[args->n_positional++] = arg;
+        }
+    }
+    return -1;
+}
+
+void cli_command_help(const cli_command *cmd, FILE *out)
+{
+    int i;
+    size_t width = 0;
+    fprintf(out, "usage: fluxcal-cli %s %s\n\n%s\n", cmd->name, cmd->usage, cmd->description);
+    for (i = 0; cmd->options[i].name != NULL; i++) {
+        size_t w = strlen(cmd->options[i].name) +
+                   (cmd->options[i].metavar ? strlen(cmd->options[i].metavar) + 1 : 0);
+        if (w > width)
+            width = w;
+    }
+    fprintf(out, "\noptions:\n");
+    for (i = 0; cmd->options[i].name != NULL; i++) {
+        char left[64];
+        snprintf(left, sizeof left, "%s%s%s", cmd->options[i].name,
+                 cmd->options[i].metavar ? " " : "",
+                 cmd->options[i].metavar ? cmd->options[i].metavar : "");
+        fprintf(out, "  %-*s  %s\n", (int)width, left, cmd->options[i].help);
+    }
+    fprintf(out, "  %-*s  %s\n", (int)width, "--help", "show this help");
+}
+
+const char *cli_get(const cli_command *cmd, const cli_args *args, const char *name)
+{
+    int k = find_option(cmd, name, strlen(name));
+    return k < 0 ? NULL : args->value[k];
+}
+
+int cli_get_number(const cli_command *cmd, const cli_args *args, const char *name, double *value)
+{
+    const char *text = cli_get(cmd, args, name);
+    num_status st;
+    if (text == NULL)
+        return 0;
+    st = num_parse(text, strlen(text), value);
+    if (st != NUM_OK) {
+        cli_usage_error(cmd, "%s: '%s' is %s", name, text, num_status_reason(st));
+        return -1;
+    }
+    return 1;
+}
+
+FILE *cli_open_input(const char *path)
+{
+    FILE *fp;
+    if (strcmp(path, "-") == 0)
+        return stdin;
+    fp = fopen(path, "rb");
+    if (fp == NULL)
+        cli_error("%s: %s", path, strerror(errno));
+    return fp;
+}
+
+void cli_close_input(FILE *fp)
+{
+    if (fp != NULL && fp != stdin)
+        fclose(fp);
+}

@@ -1,0 +1,76 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* The command table and what every command shares: option parsing from a
+ * per-command option table (which also writes the help), messages, exit
+ * codes. Adding a command: write cmd_NAME.c defining a cli_command, declare
+ * it below, add it to the table in main.c, document it in docs/cli.md. */
+#ifndef FLUXCAL_CLI_CLI_H
+#define FLUXCAL_CLI_CLI_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+enum cli_exit { CLI_OK = 0, CLI_FAILURE = 1, CLI_USAGE = 2 };
+
+#define CLI_MAX_OPTIONS 16
+#define CLI_MAX_POSITIONAL 4
+
+typedef struct cli_option {
+    const char *name;    /* "--field" */
+    const char *metavar; /* "NT"; NULL for a flag */
+    const char *help;
+} cli_option;
+
+typedef struct cli_args {
+    const char *value[CLI_MAX_OPTIONS]; /* by option index; flags get "" */
+    const char *positional[CLI_MAX_POSITIONAL];
+    int n_positional;
+} cli_args;
+
+typedef struct cli_command {
+    const char *name;
+    const char *summary;     /* one line, for the command list */
+    const char *usage;       /* after "fluxcal-cli NAME " */
+    const char *description; /* paragraphs for NAME --help */
+    const cli_option *options; /* ends with {NULL} */
+    int max_positional;
+    int (*run)(const struct cli_command *self, const cli_args *args);
+} cli_command;
+
+extern const cli_command cli_cmd_acquire;
+extern const cli_command cli_cmd_fit;
+extern const cli_command cli_cmd_apply;
+extern const cli_command cli_cmd_devices;
+
+/* Parse argv (after the command name). Returns -1 to go on, else the exit
+ * code (0 after --help, 2 after a usage error, which it reports). */
+int cli_parse(const cli_command *cmd, int argc, char **argv, cli_args *args);
+void cli_command_help(const cli_command *cmd, FILE *out);
+
+/* The option's value, or NULL when not given; flags give "". */
+const char *cli_get(const cli_command *cmd, const cli_args *args, const char *name);
+/* A number option; 1 when given (in *value), 0 when absent, -1 after
+ * reporting a bad value as a usage error. */
+int cli_get_number(const cli_command *cmd, const cli_args *args, const char *name, double *value);
+
+/* "fluxcal-cli: ..." on stderr; warnings add "warning: ". */
+void cli_error(const char *format, ...)
+#ifdef __GNUC__
+    __attribute__((format(printf, 1, 2)))
+#endif
+    ;
+void cli_warning(const char *format, ...)
+#ifdef __GNUC__
+    __attribute__((format(printf, 1, 2)))
+#endif
+    ;
+int cli_usage_error(const cli_command *cmd, const char *format, ...)
+#ifdef __GNUC__
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/* Open an input ("-" is stdin); NULL after reporting the error. */
+FILE *cli_open_input(const char *path);
+void cli_close_input(FILE *fp);
+
+#endif

@@ -1,0 +1,297 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* acquire: readings from a device into a sample file. Rows are flushed as
+ * they arrive into FILE.partial-XXXXXX, which becomes FILE when the run
+ * ends, whether it ends by count, duration, the device, an error or a
+ * signal: whatever was read is kept in a valid file. */
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <fluxcal/fluxcal.h>
+
+#include "cli.h"
+#include "device/device.h"
+#include "numtext.h"
+#include "outfile.h"
+
+static volatile sig_atomic_t stop_signal;
+
+static void on_signal(int signo) { stop_signal = signo; }
+
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* Sphere coverage for the progress line, from a bounded sample of the
+ * readings (every stride-th; the stride doubles when the store fills) around
+ * their running mean, which stands in for the unknown bias. */
+#define PROGRESS_KEEP 4096
+typedef struct progress {
+    int enabled;
+    double sum[3];
+    size_t seen, kept, stride;
+    double kept_raw[3 * PROGRESS_KEEP];
+    double started, last_shown;
+} progress;
+
+static void progress_add(progress *p, const double b[3])
+{
+    int k;
+    for (k = 0; k < 3; k++)
+        p->sum[k] += b[k];
+    if (p->seen++ % p->stride == 0) {
+        if (p->kept == PROGRESS_KEEP) {
+            size_t i;
+            for (i = 0; i < PROGRESS_KEEP / 2; i++)
+                memcpy(p->kept_raw + 3 * i, p->kept_raw + 6 * i, 3 * sizeof(double));
+            p->kept = PROGRESS_KEEP / 2;
+            p->stride *= 2;
+        }
+        memcpy(p->kept_raw + 3 * p->kept++, b, 3 * sizeof(double));
+    }
+}
+
+static double progress_coverage(const progress *p)
+{
+    unsigned long long cells = 0;
+    size_t i;
+    int hit = 0, k;
+    double mean[3];
+    for (k = 0; k < 3; k++)
+        mean[k] = p->seen ? p->sum[k] / (double)p->seen : 0.0;
+    for (i = 0; i < p->kept; i++) {
+        double d[3];
+        int cell;
+        for (k = 0; k < 3; k++)
+            d[k] = p->kept_raw[3 * i + k] - mean[k];
+        cell = fluxcal_coverage_cell(d);
+        if (cell >= 0 && !(cells & (1ull << cell))) {
+            cells |= 1ull << cell;
+            hit++;
+        }
+    }
+    return (double)hit / FLUXCAL_COVERAGE_CELLS;
+}
+
+static void progress_show(progress *p, int final)
+{
+    double t = now_s(), elapsed = t - p->started;
+    if (!p->enabled || (!final && t - p->last_shown < 0.25))
+        return;
+    p->last_shown = t;
+    fprintf(stderr, "\racquire: %zu samples, %.1f /s, coverage %.0f %%   ", p->seen,
+            elapsed > 0 ? (double)p->seen / elapsed : 0.0, 100.0 * progress_coverage(p));
+    if (final)
+        fputc('\n', stderr);
+    fflush(stderr);
+}
+
+static int write_row(FILE *fp, const device_reading *r, int with_ref)
+{
+    char line[5 * NUM_TEXT_MAX + 8], *p = line;
+    int k;
+    p += num_format(r->t_s, p);
+    for (k = 0; k < 3; k++) {
+        *p++ = ',';
+        p += num_format(r->b_nT[k], p);
+    }
+    if (with_ref) {
+        *p++ = ',';
+        p += num_format(r->ref_nT, p);
+    }
+    *p++ = '\n';
+    return fwrite(line, 1, (size_t)(p - line), fp) == (size_t)(p - line) ? 0 : -1;
+}
+
+static void write_preamble(FILE *fp, const device *dev, int with_ref)
+{
+    const char *key, *value, *epoch = getenv("SOURCE_DATE_EPOCH");
+    time_t when = epoch != NULL ? (time_t)strtoll(epoch, NULL, 10) : time(NULL);
+    struct tm utc;
+    char stamp[32];
+    size_t i;
+    gmtime_r(&when, &utc);
+    strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", &utc);
+    fprintf(fp, "# fluxcal sample file (docs/formats.md)\n# fluxcal_version: %s\n"
+                "# acquired: %s\n",
+            fluxcal_version_string(), stamp);
+    for (i = 0; device_metadata(dev, i, &key, &value); i++)
+        fprintf(fp, "# %s: %s\n", key, value);
+    fprintf(fp, "t,bx,by,bz%s\n", with_ref ? ",ref" : "");
+}
+
+static int run_acquire(const cli_command *self, const cli_args *args)
+{
+    const char *uri = cli_get(self, args, "--device");
+    const char *output = cli_get(self, args, "--output");
+    int quiet = cli_get(self, args, "--quiet") != NULL;
+    double count_value = 0.0, duration = 0.0, started, deadline = 0.0;
+    size_t count = 0, total = 0;
+    int have_count, have_duration, with_ref, result = CLI_OK, status;
+    char message[512], device_message[512] = "";
+    device *dev = NULL;
+    device_reading batch[256];
+    outfile out;
+    progress *prog;
+    struct sigaction action, old_int, old_term;
+    device_status ds = DEVICE_OK;
+
+    if (uri == NULL)
+        return cli_usage_error(self, "--device is required (try --device sim)");
+    if (output == NULL)
+        output = "-";
+    if ((have_count = cli_get_number(self, args, "--count", &count_value)) < 0 ||
+        (have_duration = cli_get_number(self, args, "--duration", &duration)) < 0)
+        return CLI_USAGE;
+    if (have_count && !(count_value >= 1 && count_value == floor(count_value) &&
+                        count_value <= 1e15))
+        return cli_usage_error(self, "--count must be a whole number of samples >= 1");
+    if (have_duration && !(duration > 0.0 && duration < 1e9))
+        return cli_usage_error(self, "--duration must be a positive number of seconds");
+    count = have_count ? (size_t)count_value : 0;
+
+    status = device_open(uri, count, &dev, message, sizeof message);
+    if (status != DEVICE_OK) {
+        if (status == DEVICE_ERR_USAGE)
+            return cli_usage_error(self, "%s", message);
+        cli_error("%s", message);
+        return CLI_FAILURE;
+    }
+    with_ref = device_has_reference(dev);
+    if (outfile_open(&out, output, cli_get(self, args, "--force") != NULL, NULL, message,
+                     sizeof message) < 0) {
+        cli_error("%s", message);
+        device_close(dev);
+        return CLI_FAILURE;
+    }
+    prog = calloc(1, sizeof *prog);
+    if (prog == NULL) {
+        cli_error("out of memory");
+        outfile_abort(&out);
+        device_close(dev);
+        return CLI_FAILURE;
+    }
+    prog->stride = 1;
+    prog->enabled = !quiet && isatty(STDERR_FILENO);
+
+    memset(&action, 0, sizeof action);
+    action.sa_handler = on_signal;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, &old_int);
+    sigaction(SIGTERM, &action, &old_term);
+
+    write_preamble(out.fp, dev, with_ref);
+    fflush(out.fp);
+    started = prog->started = now_s();
+    if (have_duration)
+        deadline = started + duration;
+    while (!stop_signal && (count == 0 || total < count)) {
+        size_t want = sizeof batch / sizeof batch[0], got = 0, i;
+        int timeout_ms = 200;
+        if (count > 0 && count - total < want)
+            want = count - total;
+        if (have_duration) {
+            double left = deadline - now_s();
+            if (left <= 0.0)
+                break;
+            if (left * 1000.0 < timeout_ms)
+                timeout_ms = (int)(left * 1000.0) + 1;
+        }
+        ds = device_read(dev, batch, want, timeout_ms, &got, device_message,
+                         sizeof device_message);
+        for (i = 0; i < got; i++) {
+            if (write_row(out.fp, &batch[i], with_ref) < 0)
+                break;
+            progress_add(prog, batch[i].b_nT);
+        }
+        total += i;
+        if (fflush(out.fp) != 0 || i < got) {
+            snprintf(device_message, sizeof device_message, "%s: write error",
+                     out.to_stdout ? "<stdout>" : output);
+            ds = DEVICE_ERR_IO;
+        }
+        progress_show(prog, 0);
+        if (ds == DEVICE_END || ds < 0)
+            break;
+    }
+    progress_show(prog, 1);
+    sigaction(SIGINT, &old_int, NULL);
+    sigaction(SIGTERM, &old_term, NULL);
+
+    if (total == 0) {
+        outfile_abort(&out);
+        if (ds < 0)
+            cli_error("%s", device_message);
+        else if (stop_signal)
+            cli_error("interrupted (%s) before any sample arrived; nothing written",
+                      stop_signal == SIGINT ? "SIGINT" : "SIGTERM");
+        else
+            cli_error("%s: no samples arrived; nothing written", uri);
+        result = CLI_FAILURE;
+    } else if (outfile_commit(&out, message, sizeof message) < 0) {
+        cli_error("%s", message);
+        result = CLI_FAILURE;
+    } else {
+        const char *where = out.to_stdout ? "standard output" : output;
+        if (ds < 0) {
+            cli_error("%s; stopped after %zu samples, every one of them in %s", device_message,
+                      total, where);
+            result = CLI_FAILURE;
+        } else if (stop_signal) {
+            cli_error("interrupted (%s) after %zu samples; %s holds every one of them",
+                      stop_signal == SIGINT ? "SIGINT" : "SIGTERM", total, where);
+            /* Without a limit, a signal is how a run is meant to end. */
+            result = (have_count || have_duration) ? CLI_FAILURE : CLI_OK;
+        } else {
+            if (ds == DEVICE_END && count > 0 && total < count)
+                cli_warning("%s ended after %zu of %zu samples", uri, total, count);
+            if (!quiet)
+                fprintf(stderr, "fluxcal-cli: acquired %zu samples from %s into %s\n", total,
+                        uri, where);
+        }
+    }
+    free(prog);
+    device_close(dev);
+    return result;
+}
+
+static const cli_option acquire_options[] = {
+    {"--device", "URI", "where to read: sim[:options] (see below)"},
+    {"--count", "N", "stop after N samples"},
+    {"--duration", "SEC", "stop after SEC seconds"},
+    {"--output", "FILE", "the sample file to write, or - for standard output (default -)"},
+    {"--force", NULL, "replace FILE if it exists"},
+    {"--quiet", NULL, "no progress line and no summary"},
+    {NULL, NULL, NULL}};
+
+const cli_command cli_cmd_acquire = {
+    "acquire",
+    "read samples from a device into a sample file",
+    "--device URI [--count N] [--duration SEC] [--output FILE|-]",
+    "Reads three-axis readings from a device and writes them as a sample file\n"
+    "(columns t,bx,by,bz and ref when the device has a scalar reference; the\n"
+    "device's facts go into '#' comment lines). On a terminal a progress line\n"
+    "shows the samples, their rate and how much of the sphere they cover.\n"
+    "\n"
+    "Rows are written as they arrive. If the run is interrupted (Ctrl-C,\n"
+    "SIGTERM) or the device fails, the file still holds every sample read so far.\n"
+    "A run with no --count or --duration ends at Ctrl-C with exit status 0.\n"
+    "\n"
+    "Devices ('fluxcal-cli devices' lists them):\n"
+    "  sim   the paper's simulation: 80 random attitudes, |B| = 50000 nT, noise\n"
+    "        1 nT, Table 1's errors. Options after a colon, comma-separated:\n"
+    "        seed=N count=N (0: endless) rate=HZ field=NT noise=NT\n"
+    "        bias=X/Y/Z (nT) scale=X/Y/Z nonorth_deg=ALPHA/BETA/GAMMA\n"
+    "        ref=NT (add a scalar-reference column with this noise)\n"
+    "        drift=NT (|B| drifts by this much over the run) realtime=1 (pace at rate)\n"
+    "        e.g. sim:seed=7,count=500,field=48000,noise=2,ref=0.05",
+    acquire_options,
+    0,
+    run_acquire};

@@ -1,0 +1,263 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* The built-in simulator: the paper's set-up by default (80 random
+ * attitudes, |B| = 50000 nT, 1 nT noise, Table 1's errors), every part of
+ * it an option: sim:seed=7,count=500,field=48000,noise=2,bias=100/-50/20,
+ * scale=1/1/1,nonorth_deg=0/0/0,ref=0.05,drift=30,rate=10,realtime=1. */
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include <fluxcal/fluxcal.h>
+
+#include "../numtext.h"
+#include "backend.h"
+
+#define SIM_PI 3.14159265358979323846
+
+typedef struct sim_device {
+    void *workspace;
+    fluxcal_sim *sim;
+    int has_reference;
+    int realtime;
+    double rate_hz;
+    size_t count, produced; /* count 0: endless */
+    struct timespec start;
+} sim_device;
+
+static const char sim_keys[] =
+    "seed, count, rate, field, noise, bias, scale, nonorth_deg, ref, drift, realtime";
+
+static int parse_numbers(const char *text, size_t len, double *out, size_t n)
+{
+    size_t i = 0;
+    const char *p = text, *end = text + len;
+    for (;;) {
+        const char *slash = memchr(p, '/', (size_t)(end - p));
+        const char *stop = slash != NULL ? slash : end;
+        if (i == n || num_parse(p, (size_t)(stop - p), &out[i]) != NUM_OK)
+            return -1;
+        i++;
+        if (slash == NULL)
+            break;
+        p = slash + 1;
+    }
+    return i == n ? 0 : -1;
+}
+
+static void meta_number(device *dev, const char *key, double v)
+{
+    char text[NUM_TEXT_MAX];
+    snprintf(text, sizeof text, "%.12g", v);
+    device_add_metadata(dev, key, text);
+}
+
+static void meta_triple(device *dev, const char *key, const double v[3], double factor)
+{
+    char text[3 * NUM_TEXT_MAX];
+    snprintf(text, sizeof text, "%.12g %.12g %.12g", v[0] * factor, v[1] * factor,
+             v[2] * factor);
+    device_add_metadata(dev, key, text);
+}
+
+static device_status bad(char *message, size_t size, const char *what, size_t len,
+                         const char *why)
+{
+    snprintf(message, size, "sim: option '%.*s': %s", (int)len, what, why);
+    return DEVICE_ERR_USAGE;
+}
+
+static device_status sim_open(device *dev, void *priv, const char *options, size_t count_hint,
+                              char *message, size_t size)
+{
+    sim_device *s = priv;
+    fluxcal_sim_options o;
+    const char *p = options;
+    int count_given = 0, status;
+    fluxcal_sim_options_init(&o, FLUXCAL_SIM_OPTIONS_VERSION);
+    while (*p != '\0') {
+        const char *comma = strchr(p, ','), *eq;
+        size_t len = comma != NULL ? (size_t)(comma - p) : strlen(p), key_len;
+        const char *value;
+        size_t value_len;
+        double v[3];
+        eq = memchr(p, '=', len);
+        if (eq == NULL)
+            return bad(message, size, p, len, "expected key=value");
+        key_len = (size_t)(eq - p);
+        value = eq + 1;
+        value_len = len - key_len - 1;
+#define KEY(name) (key_len == sizeof(name) - 1 && memcmp(p, name, key_len) == 0)
+        if (KEY("bias") || KEY("scale") || KEY("nonorth_deg")) {
+            if (parse_numbers(value, value_len, v, 3) < 0)
+                return bad(message, size, p, len, "expected three numbers x/y/z");
+            if (KEY("bias"))
+                memcpy(o.truth.bias_nT, v, sizeof v);
+            else if (KEY("scale"))
+                memcpy(o.truth.scale, v, sizeof v);
+            else {
+                int k;
+                for (k = 0; k < 3; k++)
+                    o.truth.nonorth_rad[k] = v[k] * (SIM_PI / 180.0);
+            }
+        } else {
+            if (num_parse(value, value_len, &v[0]) != NUM_OK)
+                return bad(message, size, p, len, "expected a number");
+            if (KEY("seed") || KEY("count") || KEY("realtime")) {
+                if (!(v[0] >= 0.0 && v[0] == floor(v[0]) && v[0] <= 4294967295.0))
+                    return bad(message, size, p, len, "expected a whole number");
+                if (KEY("seed"))
+                    o.seed = (unsigned long)v[0];
+                else if (KEY("count")) {
+                    o.count = (size_t)v[0];
+                    count_given = 1;
+                } else
+                    s->realtime = v[0] != 0.0;
+            } else if (KEY("rate")) {
+                o.rate_hz = v[0];
+            } else if (KEY("field")) {
+                o.field_nT = v[0];
+            } else if (KEY("noise")) {
+                o.noise_nT = v[0];
+            } else if (KEY("ref")) {
+                if (!(v[0] >= 0.0))
+                    return bad(message, size, p, len, "the reference noise must be >= 0");
+                o.reference_noise_nT = v[0];
+                s->has_reference = 1;
+            } else if (KEY("drift")) {
+                o.drift_nT = v[0];
+            } else {
+                snprintf(message, size, "sim: unknown option '%.*s' (options: %s)",
+                         (int)key_len, p, sim_keys);
+                return DEVICE_ERR_USAGE;
+            }
+        }
+#undef KEY
+        if (comma == NULL)
+            break;
+        p = comma + 1;
+    }
+    if (!count_given && count_hint > 0)
+        o.count = count_hint;
+    s->count = o.count;
+    if (o.count == 0) {
+        if (o.drift_nT != 0.0) {
+            snprintf(message, size, "sim: drift needs a finite count");
+            return DEVICE_ERR_USAGE;
+        }
+        o.count = SIZE_MAX; /* endless */
+    }
+    s->workspace = malloc(fluxcal_sim_workspace_size());
+    if (s->workspace == NULL) {
+        snprintf(message, size, "out of memory");
+        return DEVICE_ERR_MEMORY;
+    }
+    status = fluxcal_sim_init(s->workspace, fluxcal_sim_workspace_size(), &o, &s->sim);
+    if (status != FLUXCAL_OK) {
+        free(s->workspace);
+        s->workspace = NULL;
+        snprintf(message, size, "sim: %s", fluxcal_strerror(status));
+        return DEVICE_ERR_USAGE;
+    }
+    s->rate_hz = o.rate_hz;
+    clock_gettime(CLOCK_MONOTONIC, &s->start);
+    device_set_reference(dev, s->has_reference);
+    {
+        char text[32];
+        snprintf(text, sizeof text, "%lu", o.seed);
+        device_add_metadata(dev, "sim.seed", text);
+    }
+    if (s->count > 0) {
+        char text[32];
+        snprintf(text, sizeof text, "%zu", s->count);
+        device_add_metadata(dev, "sim.count", text);
+    }
+    meta_number(dev, "sim.rate_hz", o.rate_hz);
+    meta_number(dev, "sim.field_nT", o.field_nT);
+    meta_number(dev, "sim.drift_nT", o.drift_nT);
+    meta_number(dev, "sim.noise_nT", o.noise_nT);
+    if (s->has_reference)
+        meta_number(dev, "sim.reference_noise_nT", o.reference_noise_nT);
+    meta_triple(dev, "sim.true_bias_nT", o.truth.bias_nT, 1.0);
+    meta_triple(dev, "sim.true_scale", o.truth.scale, 1.0);
+    meta_triple(dev, "sim.true_nonorthogonality_deg", o.truth.nonorth_rad, 180.0 / SIM_PI);
+    return DEVICE_OK;
+}
+
+static double elapsed_s(const struct timespec *start)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)(now.tv_sec - start->tv_sec) + 1e-9 * (double)(now.tv_nsec - start->tv_nsec);
+}
+
+static device_status sim_read(void *priv, device_reading *out, size_t max, int timeout_ms,
+                              size_t *got, char *message, size_t size)
+{
+    sim_device *s = priv;
+    double raw[3 * 64], ref[64], t[64];
+    size_t want = max < 64 ? max : 64, produced = 0, k;
+    int status;
+    if (s->count > 0 && s->produced >= s->count)
+        return DEVICE_END;
+    if (s->realtime) {
+        /* Readings come when their time is due, as from an instrument. */
+        double due = (double)s->produced / s->rate_hz, now = elapsed_s(&s->start);
+        if (due > now) {
+            double wait = due - now;
+            struct timespec pause;
+            if (wait * 1000.0 > timeout_ms)
+                wait = timeout_ms / 1000.0;
+            pause.tv_sec = (time_t)wait;
+            pause.tv_nsec = (long)((wait - (double)pause.tv_sec) * 1e9);
+            if (nanosleep(&pause, NULL) != 0 && errno == EINTR)
+                return DEVICE_TIMEOUT;
+            now = elapsed_s(&s->start);
+            if (due > now)
+                return DEVICE_TIMEOUT;
+        }
+        k = (size_t)(now * s->rate_hz) + 1 - s->produced;
+        if (k < want)
+            want = k;
+    }
+    status = fluxcal_sim_read(s->sim, want, raw, ref, t, NULL, &produced);
+    if (status != FLUXCAL_OK) {
+        snprintf(message, size, "sim: %s", fluxcal_strerror(status));
+        return DEVICE_ERR_IO;
+    }
+    if (produced == 0)
+        return DEVICE_END;
+    for (k = 0; k < produced; k++) {
+        out[k].t_s = t[k];
+        memcpy(out[k].b_nT, raw + 3 * k, sizeof out[k].b_nT);
+        out[k].ref_nT = s->has_reference ? ref[k] : NAN;
+    }
+    s->produced += produced;
+    *got = produced;
+    return DEVICE_OK;
+}
+
+static void sim_close(void *priv)
+{
+    sim_device *s = priv;
+    free(s->workspace);
+}
+
+static void sim_enumerate(void (*found)(void *context, const char *uri, const char *description),
+                          void *context)
+{
+    found(context, "sim", "built-in simulator (the paper's set-up; options: sim:seed=N,...)");
+}
+
+const device_backend device_backend_sim = {
+    "sim",
+    "built-in simulator: sim[:seed=N,count=N,field=NT,noise=NT,bias=X/Y/Z,scale=X/Y/Z,"
+    "nonorth_deg=A/B/G,ref=NT,drift=NT,rate=HZ,realtime=0|1]",
+    sizeof(sim_device),
+    sim_open,
+    sim_read,
+    sim_close,
+    sim_enumerate};

@@ -1,0 +1,31 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* Numbers as text, the same in every locale: a strict decimal syntax for
+ * reading (no hex, no "nan", no "inf", no decimal comma) and the shortest
+ * text that reads back to the same double for writing. */
+#ifndef FLUXCAL_CLI_NUMTEXT_H
+#define FLUXCAL_CLI_NUMTEXT_H
+
+#include <stddef.h>
+
+typedef enum num_status {
+    NUM_OK = 0,
+    NUM_EMPTY,        /* nothing but blanks */
+    NUM_SYNTAX,       /* not a decimal number */
+    NUM_DECIMAL_COMMA,/* "1,5": a decimal comma where a point belongs */
+    NUM_NONFINITE,    /* "nan", "inf", "infinity" in any case and sign */
+    NUM_RANGE         /* overflows a double */
+} num_status;
+
+/* Parse text[0..len) (blanks around it allowed) into *value. */
+num_status num_parse(const char *text, size_t len, double *value);
+
+/* A sentence for a failed parse of 'text', for messages. */
+const char *num_status_reason(num_status status);
+
+/* The shortest decimal text (at most 17 significant digits) that reads back
+ * as exactly v; v must be finite. Writes a NUL-terminated string of at most
+ * NUM_TEXT_MAX - 1 characters and returns its length. */
+#define NUM_TEXT_MAX 32
+size_t num_format(double v, char out[NUM_TEXT_MAX]);
+
+#endif

@@ -1,0 +1,142 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "outfile.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+static int same_file(const char *a, const char *b)
+{
+    struct stat sa, sb;
+    if (strcmp(b, "-") == 0)
+        return 0;
+    if (stat(a, &sa) != 0 || stat(b, &sb) != 0)
+        return 0;
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+int outfile_open(outfile *out, const char *path, int replace, const char *const *inputs,
+                 char *message, size_t size)
+{
+    struct stat st;
+    mode_t mask;
+    int fd;
+    memset(out, 0, sizeof *out);
+    out->replace = replace;
+    if (strcmp(path, "-") == 0) {
+        out->fp = stdout;
+        out->to_stdout = 1;
+        return 0;
+    }
+    for (; inputs != NULL && *inputs != NULL; inputs++)
+        if (same_file(path, *inputs)) {
+            snprintf(message, size, "%s: refusing to write over an input file", path);
+            return -1;
+        }
+    if (stat(path, &st) == 0) {
+        if (!replace) {
+            snprintf(message, size, "%s: file exists (use --force to replace it)", path);
+            return -1;
+        }
+        if (!S_ISREG(st.st_mode)) {
+            snprintf(message, size, "%s: not a regular file", path);
+            return -1;
+        }
+    }
+    if (strlen(path) + 16 > sizeof out->temp) {
+        snprintf(message, size, "%.200s...: path too long", path);
+        return -1;
+    }
+    snprintf(out->path, sizeof out->path, "%s", path);
+    snprintf(out->temp, sizeof out->temp, "%s.partial-XXXXXX", path);
+    fd = mkstemp(out->temp);
+    if (fd < 0) {
+        snprintf(message, size, "%s: cannot create: %s", path, strerror(errno));
+        return -1;
+    }
+    /* mkstemp makes the file private; a finished output gets the usual mode. */
+    mask = umask(0);
+    umask(mask);
+    if (fchmod(fd, 0666 & ~mask) != 0 || (out->fp = fdopen(fd, "w")) == NULL) {
+        snprintf(message, size, "%s: %s", out->temp, strerror(errno));
+        close(fd);
+        unlink(out->temp);
+        return -1;
+    }
+    return 0;
+}
+
+const char *outfile_partial_path(const outfile *out)
+{
+    return out->to_stdout ? "" : out->temp;
+}
+
+int outfile_commit(outfile *out, char *message, size_t size)
+{
+    if (out->to_stdout) {
+        if (fflush(stdout) != 0 || ferror(stdout)) {
+            snprintf(message, size, "<stdout>: write error: %s", strerror(errno));
+            return -1;
+        }
+        return 0;
+    }
+    if (fflush(out->fp) != 0 || ferror(out->fp) || fsync(fileno(out->fp)) != 0) {
+        snprintf(message, size, "%s: write error: %s", out->path, strerror(errno));
+        outfile_abort(out);
+        return -1;
+    }
+    if (fclose(out->fp) != 0) {
+        out->fp = NULL;
+        snprintf(message, size, "%s: write error: %s", out->path, strerror(errno));
+        outfile_abort(out);
+        return -1;
+    }
+    out->fp = NULL;
+    if (!out->replace) {
+        /* link() fails rather than replace a file that appeared meanwhile. */
+        if (link(out->temp, out->path) == 0) {
+            unlink(out->temp);
+            return 0;
+        }
+        if (errno == EEXIST) {
+            snprintf(message, size, "%s: file exists (use --force to replace it)", out->path);
+            outfile_abort(out);
+            return -1;
+        }
+    }
+    if (rename(out->temp, out->path) != 0) {
+        snprintf(message, size, "%s: cannot rename into place: %s", out->path, strerror(errno));
+        outfile_abort(out);
+        return -1;
+    }
+    return 0;
+}
+
+void outfile_abort(outfile *out)
+{
+    if (out->to_stdout)
+        return;
+    if (out->fp != NULL)
+        fclose(out->fp);
+    out->fp = NULL;
+    if (out->temp[0] != '\0')
+        unlink(out->temp);
+    out->temp[0] = '\0';
+}
+
+int outfile_write_all(const char *path, int replace, const char *text, size_t length,
+                      const char *const *inputs, char *message, size_t size)
+{
+    outfile out;
+    if (outfile_open(&out, path, replace, inputs, message, size) < 0)
+        return -1;
+    if (fwrite(text, 1, length, out.fp) != length) {
+        snprintf(message, size, "%s: write error: %s", path, strerror(errno));
+        outfile_abort(&out);
+        return -1;
+    }
+    return outfile_commit(&out, message, size);
+}

@@ -1,0 +1,34 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* Output files that appear whole or not at all: written to a temporary
+ * file beside the target, flushed to disk, then renamed into place. An
+ * existing file is replaced only when the caller allows it, and never when
+ * it is one of the command's inputs. "-" is standard output. */
+#ifndef FLUXCAL_CLI_OUTFILE_H
+#define FLUXCAL_CLI_OUTFILE_H
+
+#include <stdio.h>
+
+typedef struct outfile {
+    FILE *fp;
+    char path[4096];
+    char temp[4096];
+    int to_stdout;
+    int replace;
+} outfile;
+
+/* 0 on success; -1 with message set. 'inputs' (may be NULL) lists paths the
+ * output must not be, ending with NULL. */
+int outfile_open(outfile *out, const char *path, int replace, const char *const *inputs,
+                 char *message, size_t size);
+/* The temporary file's path while writing ("" for stdout). */
+const char *outfile_partial_path(const outfile *out);
+/* Flush, sync and move into place. 0 on success; -1 with message set (the
+ * temporary file is removed). */
+int outfile_commit(outfile *out, char *message, size_t size);
+/* Throw the output away. */
+void outfile_abort(outfile *out);
+/* Whole-file convenience: write text to path atomically. */
+int outfile_write_all(const char *path, int replace, const char *text, size_t length,
+                      const char *const *inputs, char *message, size_t size);
+
+#endif

@@ -1,0 +1,504 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "samples.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "numtext.h"
+
+static const char *const known_names[COL_KNOWN] = {"bx", "by", "bz", "t", "ref"};
+
+const char *sample_display_name(const char *path)
+{
+    return strcmp(path, "-") == 0 ? "<stdin>" : path;
+}
+
+static void fail(sample_reader *r, const char *format, ...)
+{
+    char reason[400];
+    va_list ap;
+    va_start(ap, format);
+    vsnprintf(reason, sizeof reason, format, ap);
+    va_end(ap);
+    if (r->line > 0)
+        snprintf(r->message, sizeof r->message, "%s:%lu: %s", r->name, r->line, reason);
+    else
+        snprintf(r->message, sizeof r->message, "%s: %s", r->name, reason);
+}
+
+int sample_reader_init(sample_reader *r, FILE *fp, const char *name)
+{
+    memset(r, 0, sizeof *r);
+    r->fp = fp;
+    snprintf(r->name, sizeof r->name, "%s", sample_display_name(name));
+    r->capacity = 1u << 16;
+    r->buffer = malloc(r->capacity);
+    if (r->buffer == NULL) {
+        fail(r, "out of memory");
+        return -1;
+    }
+    return 0;
+}
+
+void sample_reader_free(sample_reader *r)
+{
+    free(r->buffer);
+    free(r->fields);
+    r->buffer = NULL;
+    r->fields = NULL;
+}
+
+/* 1 with a line, 0 at the end, -1 on error. */
+static int next_line(sample_reader *r, char **line, size_t *length)
+{
+    for (;;) {
+        char *start = r->buffer + r->start;
+        char *newline = memchr(start, '\n', r->end - r->start);
+        size_t got;
+        if (newline != NULL || (r->eof && r->start < r->end)) {
+            size_t n = newline != NULL ? (size_t)(newline - start) : r->end - r->start;
+            r->start += n + (newline != NULL);
+            if (n > 0 && start[n - 1] == '\r')
+                n--;
+            r->line++;
+            if (r->line == 1 && n >= 3 && memcmp(start, "\xEF\xBB\xBF", 3) == 0) {
+                start += 3;
+                n -= 3;
+            }
+            *line = start;
+            *length = n;
+            return 1;
+        }
+        if (r->eof)
+            return 0;
+        if (r->start > 0) {
+            memmove(r->buffer, r->buffer + r->start, r->end - r->start);
+            r->end -= r->start;
+            r->start = 0;
+        }
+        if (r->end == r->capacity) {
+            char *bigger;
+            if (r->capacity >= SAMPLE_MAX_LINE) {
+                r->line++;
+                fail(r, "line longer than %u bytes (binary data?)", SAMPLE_MAX_LINE);
+                return -1;
+            }
+            bigger = realloc(r->buffer, r->capacity * 2);
+            if (bigger == NULL) {
+                fail(r, "out of memory");
+                return -1;
+            }
+            r->buffer = bigger;
+            r->capacity *= 2;
+        }
+        got = fread(r->buffer + r->end, 1, r->capacity - r->end, r->fp);
+        if (got == 0) {
+            if (ferror(r->fp)) {
+                fail(r, "read error");
+                return -1;
+            }
+            r->eof = 1;
+        }
+        r->end += got;
+    }
+}
+
+/* Split a line at commas outside double quotes. Returns the number of
+ * fields (at most max; one more means "too many"), or 0 on a bad byte or
+ * quote, with the message set. */
+static size_t split(sample_reader *r, const char *line, size_t length, sample_field *fields,
+                    size_t max)
+{
+    size_t count = 0, i = 0;
+    for (;;) {
+        size_t start = i;
+        if (i < length && line[i] == '"') {
+            for (i++;; i++) {
+                if (i >= length) {
+                    fail(r, "unterminated quote in field %zu", count + 1);
+                    return 0;
+                }
+                if (line[i] == '"') {
+                    if (i + 1 < length && line[i + 1] == '"') {
+                        i++;
+                        continue;
+                    }
+                    i++;
+                    break;
+                }
+            }
+            if (i < length && line[i] != ',') {
+                fail(r, "text after a closing quote in field %zu", count + 1);
+                return 0;
+            }
+        } else {
+            for (; i < length && line[i] != ','; i++) {
+                unsigned char c = (unsigned char)line[i];
+                if (c < 0x20 && c != '\t') {
+                    fail(r, "binary data (byte 0x%02x at column %zu)", c, i + 1);
+                    return 0;
+                }
+            }
+        }
+        if (count < max) {
+            fields[count].start = start;
+            fields[count].length = i - start;
+        }
+        count++;
+        if (i >= length || count > max)
+            return count;
+        i++; /* the comma */
+    }
+}
+
+static void trim(const char **s, size_t *n)
+{
+    while (*n > 0 && (**s == ' ' || **s == '\t')) {
+        (*s)++;
+        (*n)--;
+    }
+    while (*n > 0 && ((*s)[*n - 1] == ' ' || (*s)[*n - 1] == '\t'))
+        (*n)--;
+    if (*n >= 2 && (*s)[0] == '"' && (*s)[*n - 1] == '"') {
+        (*s)++;
+        *n -= 2;
+    }
+}
+
+static int check_bytes(sample_reader *r, const char *line, size_t length)
+{
+    size_t i;
+    for (i = 0; i < length; i++) {
+        unsigned char c = (unsigned char)line[i];
+        if (c < 0x20 && c != '\t') {
+            fail(r, "binary data (byte 0x%02x at column %zu)", c, i + 1);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static int all_numbers(const char *line, const sample_field *f, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++) {
+        double v;
+        const char *s = line + f[i].start;
+        size_t len = f[i].length;
+        trim(&s, &len);
+        if (num_parse(s, len, &v) != NUM_OK)
+            return 0;
+    }
+    return 1;
+}
+
+static int parse_header(sample_reader *r, const char *line, size_t length)
+{
+    sample_field probe[64];
+    size_t n = 0, i, j, k, cap = 64;
+    sample_field *fields = probe;
+    for (;;) {
+        n = split(r, line, length, fields, cap);
+        if (n == 0)
+            return -1;
+        if (n <= cap)
+            break;
+        cap = n * 2;
+        if (fields != probe)
+            free(fields);
+        fields = malloc(cap * sizeof *fields);
+        if (fields == NULL) {
+            fail(r, "out of memory");
+            return -1;
+        }
+    }
+    if (all_numbers(line, fields, n)) {
+        fail(r, "no header: the first line is data; name the columns first (bx,by,bz)");
+        goto fail;
+    }
+    r->fields = malloc((n + 1) * sizeof *r->fields);
+    if (r->fields == NULL) {
+        fail(r, "out of memory");
+        goto fail;
+    }
+    for (k = 0; k < COL_KNOWN; k++)
+        r->column[k] = -1;
+    for (i = 0; i < n; i++) {
+        const char *name = line + fields[i].start;
+        size_t len = fields[i].length;
+        trim(&name, &len);
+        if (len == 0) {
+            fail(r, "column %zu of the header has no name", i + 1);
+            goto fail;
+        }
+        for (j = 0; j < i; j++) {
+            const char *other = line + fields[j].start;
+            size_t other_len = fields[j].length;
+            trim(&other, &other_len);
+            if (other_len == len && memcmp(other, name, len) == 0) {
+                fail(r, "duplicate column '%.*s' (columns %zu and %zu)", (int)len, name, j + 1,
+                     i + 1);
+                goto fail;
+            }
+        }
+        for (k = 0; k < COL_KNOWN; k++)
+            if (strlen(known_names[k]) == len && memcmp(known_names[k], name, len) == 0)
+                r->column[k] = (int)i;
+    }
+    for (k = COL_BX; k <= COL_BZ; k++)
+        if (r->column[k] < 0) {
+            fail(r, "missing column '%s' (a sample file needs bx, by and bz)", known_names[k]);
+            goto fail;
+        }
+    r->columns = n;
+    if (fields != probe)
+        free(fields);
+    return 0;
+fail:
+    if (fields != probe)
+        free(fields);
+    free(r->fields);
+    r->fields = NULL;
+    return -1;
+}
+
+static int parse_row(sample_reader *r, const char *line, size_t length, double value[COL_KNOWN])
+{
+    size_t n = split(r, line, length, r->fields, r->columns), k;
+    if (n == 0)
+        return -1;
+    if (n != r->columns) {
+        if (n > r->columns)
+            fail(r, "more fields than the header's %zu (a decimal comma or a stray separator?)",
+                 r->columns);
+        else
+            fail(r, "%zu fields where the header has %zu", n, r->columns);
+        return -1;
+    }
+    for (k = 0; k < COL_KNOWN; k++) {
+        const char *s;
+        size_t len;
+        num_status st;
+        double v;
+        if (r->column[k] < 0) {
+            value[k] = NAN;
+            continue;
+        }
+        s = line + r->fields[r->column[k]].start;
+        len = r->fields[r->column[k]].length;
+        trim(&s, &len);
+        st = num_parse(s, len, &v);
+        if (st == NUM_EMPTY) {
+            fail(r, "column '%s' is empty", known_names[k]);
+            return -1;
+        }
+        if (st != NUM_OK) {
+            fail(r, "column '%s': '%.*s' is %s", known_names[k], (int)(len > 40 ? 40 : len), s,
+                 num_status_reason(st));
+            return -1;
+        }
+        if (k <= COL_BZ && !(fabs(v) <= SAMPLE_LIMIT_NT)) {
+            fail(r, "column '%s': %.*s nT is out of range (|value| > 1e9 nT)", known_names[k],
+                 (int)len, s);
+            return -1;
+        }
+        if (k == COL_REF && !(v > 0.0 && v <= SAMPLE_LIMIT_NT)) {
+            fail(r, "column 'ref': %.*s nT is not a field magnitude (0 < ref <= 1e9 nT)",
+                 (int)len, s);
+            return -1;
+        }
+        value[k] = v;
+    }
+    return 0;
+}
+
+static int is_blank_line(const char *s, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (s[i] != ' ' && s[i] != '\t')
+            return 0;
+    return 1;
+}
+
+sample_kind sample_reader_next(sample_reader *r, sample_item *item)
+{
+    char *line = NULL;
+    size_t length = 0;
+    int got = next_line(r, &line, &length);
+    item->text = line;
+    item->length = length;
+    if (got < 0)
+        return item->kind = SAMPLE_ERROR;
+    if (got == 0) {
+        if (!r->header_seen) {
+            if (r->line == 0)
+                fail(r, "empty file");
+            else
+                fail(r, "no header line (a sample file names its columns: bx,by,bz)");
+            return item->kind = SAMPLE_ERROR;
+        }
+        if (r->rows == 0) {
+            fail(r, "no samples (only a header)");
+            return item->kind = SAMPLE_ERROR;
+        }
+        return item->kind = SAMPLE_END;
+    }
+    if (length > 0 && line[0] == '#') {
+        if (check_bytes(r, line, length) < 0)
+            return item->kind = SAMPLE_ERROR;
+        return item->kind = SAMPLE_COMMENT;
+    }
+    if (is_blank_line(line, length))
+        return item->kind = SAMPLE_BLANK;
+    if (!r->header_seen) {
+        if (parse_header(r, line, length) < 0)
+            return item->kind = SAMPLE_ERROR;
+        r->header_seen = 1;
+        return item->kind = SAMPLE_HEADER;
+    }
+    if (parse_row(r, line, length, item->value) < 0)
+        return item->kind = SAMPLE_ERROR;
+    r->rows++;
+    return item->kind = SAMPLE_ROW;
+}
+
+const char *sample_field_text(const sample_reader *r, const sample_item *item, size_t i,
+                              size_t *length)
+{
+    *length = r->fields[i].length;
+    return item->text + r->fields[i].start;
+}
+
+static int add_meta(sample_set *set, const char *text, size_t length)
+{
+    const char *colon, *key = text + 1, *value;
+    size_t key_len, value_len;
+    char **keys, **values;
+    colon = memchr(text, ':', length);
+    if (colon == NULL)
+        return 0;
+    while (*key == ' ')
+        key++;
+    key_len = (size_t)(colon - key);
+    value = colon + 1;
+    value_len = length - (size_t)(value - text);
+    while (value_len > 0 && *value == ' ') {
+        value++;
+        value_len--;
+    }
+    if (key_len == 0 || memchr(key, ' ', key_len) != NULL)
+        return 0;
+    keys = realloc(set->meta_key, (set->meta_count + 1) * sizeof *keys);
+    if (keys == NULL)
+        return -1;
+    set->meta_key = keys;
+    values = realloc(set->meta_value, (set->meta_count + 1) * sizeof *values);
+    if (values == NULL)
+        return -1;
+    set->meta_value = values;
+    keys[set->meta_count] = malloc(key_len + 1);
+    values[set->meta_count] = malloc(value_len + 1);
+    if (keys[set->meta_count] == NULL || values[set->meta_count] == NULL) {
+        free(keys[set->meta_count]);
+        free(values[set->meta_count]);
+        return -1;
+    }
+    memcpy(keys[set->meta_count], key, key_len);
+    keys[set->meta_count][key_len] = '\0';
+    memcpy(values[set->meta_count], value, value_len);
+    values[set->meta_count][value_len] = '\0';
+    set->meta_count++;
+    return 0;
+}
+
+static int grow(sample_set *set)
+{
+    size_t capacity = set->capacity ? set->capacity * 2 : 4096;
+    double *raw = realloc(set->raw, 3 * capacity * sizeof(double));
+    double *ref, *t;
+    if (raw == NULL)
+        return -1;
+    set->raw = raw;
+    ref = realloc(set->ref, capacity * sizeof(double));
+    if (ref == NULL)
+        return -1;
+    set->ref = ref;
+    t = realloc(set->t, capacity * sizeof(double));
+    if (t == NULL)
+        return -1;
+    set->t = t;
+    set->capacity = capacity;
+    return 0;
+}
+
+int sample_set_read(sample_set *set, FILE *fp, const char *name, char *message, size_t size)
+{
+    sample_reader r;
+    sample_item item;
+    int status = -1;
+    memset(set, 0, sizeof *set);
+    if (sample_reader_init(&r, fp, name) < 0) {
+        snprintf(message, size, "%s", r.message);
+        return -1;
+    }
+    for (;;) {
+        sample_kind kind = sample_reader_next(&r, &item);
+        if (kind == SAMPLE_ERROR) {
+            snprintf(message, size, "%s", r.message);
+            break;
+        }
+        if (kind == SAMPLE_END) {
+            status = 0;
+            break;
+        }
+        if (kind == SAMPLE_HEADER) {
+            set->has_ref = r.column[COL_REF] >= 0;
+            set->has_t = r.column[COL_T] >= 0;
+        } else if (kind == SAMPLE_COMMENT && !r.header_seen) {
+            if (add_meta(set, item.text, item.length) < 0) {
+                snprintf(message, size, "%s: out of memory", r.name);
+                break;
+            }
+        } else if (kind == SAMPLE_ROW) {
+            if (set->count == set->capacity && grow(set) < 0) {
+                snprintf(message, size, "%s:%lu: out of memory", r.name, r.line);
+                break;
+            }
+            memcpy(set->raw + 3 * set->count, item.value, 3 * sizeof(double));
+            set->ref[set->count] = item.value[COL_REF];
+            set->t[set->count] = item.value[COL_T];
+            set->count++;
+        }
+    }
+    sample_reader_free(&r);
+    if (status < 0)
+        sample_set_free(set);
+    return status;
+}
+
+void sample_set_free(sample_set *set)
+{
+    size_t i;
+    for (i = 0; i < set->meta_count; i++) {
+        free(set->meta_key[i]);
+        free(set->meta_value[i]);
+    }
+    free(set->meta_key);
+    free(set->meta_value);
+    free(set->raw);
+    free(set->ref);
+    free(set->t);
+    memset(set, 0, sizeof *set);
+}
+
+const char *sample_set_meta(const sample_set *set, const char *key)
+{
+    size_t i;
+    for (i = 0; i < set->meta_count; i++)
+        if (strcmp(set->meta_key[i], key) == 0)
+            return set->meta_value[i];
+    return NULL;
+}

@@ -1,0 +1,175 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""fluxcal-cli end to end, with the standard library only.
+
+    end_to_end.py CLI paper|signals|locale
+    end_to_end.py CLI realdata DIR     (exit 77, a skip, when DIR is absent)
+"""
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+CLI = sys.argv[1]
+
+
+def run(*args, stdin=None, env=None, cwd=None, check=True):
+    p = subprocess.run([CLI, *args], input=stdin, capture_output=True, env=env, cwd=cwd)
+    if check and p.returncode != 0:
+        sys.exit(f"{' '.join(args)}: exit {p.returncode}\n{p.stderr.decode()}")
+    return p
+
+
+def read_samples(path):
+    """Rows of a sample file as dicts of floats (known columns only)."""
+    meta, rows, header = {}, [], None
+    with open(path, encoding="utf-8") as f:
+        for line in f:
+            line = line.rstrip("\n")
+            if line.startswith("#"):
+                if ":" in line and header is None:
+                    k, v = line[1:].split(":", 1)
+                    meta[k.strip()] = v.strip()
+                continue
+            if header is None:
+                header = line.split(",")
+                continue
+            fields = line.split(",")
+            rows.append({k: float(fields[i]) for i, k in enumerate(header)
+                         if k in ("t", "bx", "by", "bz", "ref")})
+    return meta, rows
+
+
+def correct(cal, b):
+    """The model's inverse, u = K^-1 A^-1 b2 - b, written out independently."""
+    a, be, g = (math.radians(x) for x in cal["nonorthogonality_deg"])
+    k = cal["scale"]
+    z = b[2]
+    y = b[1] - g * z
+    x = b[0] - a * y - be * z
+    return [x / k[0] - cal["bias_nT"][0], y / k[1] - cal["bias_nT"][1],
+            z / k[2] - cal["bias_nT"][2]]
+
+
+def modulus_rms(rows, field):
+    return math.sqrt(sum((math.sqrt(r["bx"] ** 2 + r["by"] ** 2 + r["bz"] ** 2) - field) ** 2
+                         for r in rows) / len(rows))
+
+
+def paper(tmp):
+    """acquire -> fit -> apply beats Table 1: every bias error under 1 nT (5 sigma)."""
+    worst = 0.0
+    for seed in (1, 2, 3, 4, 5):
+        for method in ("batch", "ekf"):
+            s = os.path.join(tmp, f"s{seed}{method}.csv")
+            cal_path = os.path.join(tmp, f"cal{seed}{method}.json")
+            out = os.path.join(tmp, f"c{seed}{method}.csv")
+            run("acquire", "--device", f"sim:seed={seed}", "--output", s, "--quiet")
+            run("fit", s, "--field", "50000", "--method", method, "--output", cal_path,
+                "--report", os.path.join(tmp, f"r{seed}{method}.svg"))
+            run("apply", "--cal", cal_path, s, "--output", out)
+            meta, raw = read_samples(s)
+            cal = json.load(open(cal_path))
+            truth = [float(x) for x in meta["sim.true_bias_nT"].split()]
+            for axis in range(3):
+                err = cal["bias_nT"][axis] - truth[axis]
+                worst = max(worst, abs(err))
+                assert abs(err) < 1.0, f"seed {seed} {method}: bias error {err} nT"
+                assert cal["stddev"]["bias_nT"][axis] < 0.3, cal["stddev"]
+            _, corrected = read_samples(out)
+            assert len(corrected) == len(raw) == 80
+            for r, c in zip(raw, corrected):
+                u = correct(cal, [r["bx"], r["by"], r["bz"]])
+                for axis, key in enumerate(("bx", "by", "bz")):
+                    assert abs(c[key] - u[axis]) <= 1e-9 * 50000, (c, u)
+                assert c["t"] == r["t"]
+            rms = modulus_rms(corrected, 50000.0)
+            assert abs(rms - cal["residual_rms_nT"]) < 1e-6, (rms, cal["residual_rms_nT"])
+            assert rms < 1.5, rms  # noise 1 nT per axis
+            assert modulus_rms(raw, 50000.0) > 50 * rms
+    print(f"paper: 5 seeds x batch/ekf, worst bias error {worst:.3f} nT (paper 4.06 nT)")
+
+
+def signals(tmp):
+    """An interrupted run keeps every sample read in a valid file and says so."""
+    for sig, args, want_rc in ((signal.SIGINT, [], 0),
+                               (signal.SIGTERM, ["--count", "1000000"], 1)):
+        out = os.path.join(tmp, f"live{int(sig)}.csv")
+        p = subprocess.Popen([CLI, "acquire", "--device", "sim:count=0,realtime=1,rate=400",
+                              "--output", out, *args], stderr=subprocess.PIPE)
+        time.sleep(0.8)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=10)
+        err = err.decode()
+        assert p.returncode == want_rc, (p.returncode, err)
+        assert "interrupted" in err and out in err, err
+        _, rows = read_samples(out)
+        assert len(rows) >= 50, len(rows)
+        stated = int(err.split(" after ")[1].split()[0])
+        assert stated == len(rows), (stated, len(rows))
+        assert not [f for f in os.listdir(tmp) if ".partial-" in f]
+        fit = run("fit", out, "--field", "50000", "--json")
+        assert json.loads(fit.stdout)["samples"] == len(rows)
+    print("signals: SIGINT and SIGTERM leave complete files")
+
+
+def locale(tmp):
+    """Numbers are the same whatever the locale says."""
+    s = os.path.join(tmp, "s.csv")
+    run("acquire", "--device", "sim:seed=4,ref=0.1", "--output", s, "--quiet")
+    outputs = []
+    for lc in ("C", "de_DE.UTF-8"):
+        env = dict(os.environ, LC_ALL=lc, LANG=lc, LC_NUMERIC=lc)
+        where = os.path.join(tmp, lc)
+        os.mkdir(where)
+        fit = run("fit", s, "--output", "cal.json", "--json", env=env, cwd=where)
+        applied = run("apply", "--cal", "cal.json", s, env=env, cwd=where)
+        piped = run("apply", "--cal", "cal.json", "-", stdin=open(s, "rb").read(), env=env,
+                    cwd=where)
+        assert applied.stdout == piped.stdout
+        outputs.append((fit.stdout, open(os.path.join(where, "cal.json"), "rb").read(),
+                        applied.stdout))
+    assert outputs[0] == outputs[1]
+    print("locale: de_DE.UTF-8 output is byte-identical to C")
+
+
+def realdata(tmp, folder):
+    """Fit the even rows of a phone recording, check the odd rows."""
+    files = {"tyrex_calib_mag_Nexus5_d1.csv": 300, "tyrex_calib_mag_iPhone4S_d2.csv": 250}
+    field = 47055.9  # WMM-2015 at the recording site (the files' comments)
+    if not os.path.isdir(folder):
+        print(f"realdata: {folder} absent, skipped")
+        sys.exit(77)
+    for name, factor in files.items():
+        lines = open(os.path.join(folder, name), encoding="utf-8").read().splitlines()
+        head = [l for l in lines if l.startswith("#")]
+        header_at = next(i for i, l in enumerate(lines) if not l.startswith("#"))
+        rows = lines[header_at + 1:]
+        halves = []
+        for part in (0, 1):
+            path = os.path.join(tmp, f"{part}-{name}")
+            with open(path, "w") as f:
+                f.write("\n".join(head + [lines[header_at]] + rows[part::2]) + "\n")
+            halves.append(path)
+        cal = os.path.join(tmp, f"cal-{name}.json")
+        run("fit", halves[0], "--field", str(field), "--output", cal)
+        out = os.path.join(tmp, f"c-{name}")
+        run("apply", "--cal", cal, halves[1], "--output", out)
+        before = modulus_rms(read_samples(halves[1])[1], field)
+        after = modulus_rms(read_samples(out)[1], field)
+        print(f"realdata {name}: held-out modulus RMS {before:.0f} -> {after:.0f} nT "
+              f"({before / after:.0f}x)")
+        assert before / after > factor, (before, after)
+
+
+if __name__ == "__main__":
+    with tempfile.TemporaryDirectory() as tmp:
+        mode = sys.argv[2]
+        if mode == "realdata":
+            realdata(tmp, sys.argv[3])
+        else:
+            {"paper": paper, "signals": signals, "locale": locale}[mode](tmp)

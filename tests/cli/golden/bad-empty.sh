@@ -1,0 +1,3 @@
+# golden case (tests/cli/golden.sh)
+: > empty.csv
+fluxcal-cli fit empty.csv --output cal.json

@@ -1,0 +1,3 @@
+# golden case (tests/cli/golden.sh)
+{ echo 'bx,by,bz'; rows 20; echo '12.5,NaN,3'; } > t.csv
+fluxcal-cli fit t.csv --output cal.json

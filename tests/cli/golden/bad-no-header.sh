@@ -1,0 +1,3 @@
+# golden case (tests/cli/golden.sh)
+rows 20 > n.csv
+fluxcal-cli fit n.csv --output cal.json

@@ -1,0 +1,4 @@
+# golden case (tests/cli/golden.sh)
+samples s.csv
+echo '{}' > cal.json
+fluxcal-cli fit s.csv --field 50000 --output cal.json
