@@ -84,6 +84,7 @@ static int run_apply(const cli_command *self, const cli_args *args)
         cli_close_input(fp);
         return CLI_FAILURE;
     }
+    setvbuf(out.fp, NULL, _IOFBF, 1u << 16);
     while (!done) {
         sample_kind kind = sample_reader_next(&reader, &item);
         switch (kind) {
@@ -101,7 +102,7 @@ static int run_apply(const cli_command *self, const cli_args *args)
         case SAMPLE_ROW: {
             double u[3];
             size_t i, n, length = 0;
-            char *p = reserve(&line, item.length + 3 * NUM_TEXT_MAX + 2);
+            char *p = reserve(&line, item.length + 3 * NUM_TEXT_MAX + 3);
             if (p == NULL) {
                 cli_error("out of memory");
                 goto fail;
@@ -122,7 +123,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
                     length += n;
                 }
             }
-            if (write_line(out.fp, p, length) < 0)
+            p[length++] = '\n';
+            if (fwrite(p, 1, length, out.fp) != length)
                 goto write_error;
             break;
         }

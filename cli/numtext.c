@@ -1,14 +1,10 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* The CLI never calls setlocale(), so strtod() and printf() run in the C
- * locale; the syntax check here makes the accepted text independent of
- * what strtod() would also take (hex, nan, inf, leading junk). */
+/* The strict syntax check is ours; the conversions are double-conversion's
+ * (decimal.cc), which know no locale. */
 #include "numtext.h"
 
-#include <errno.h>
 #include <math.h>
 #include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 static int is_blank(char c) { return c == ' ' || c == '\t'; }
@@ -37,7 +33,6 @@ num_status num_parse(const char *text, size_t len, double *value)
     int negative = 0, digits = 0, significant = 0, exp10 = 0, exp_sign = 1, exp_value = 0;
     int seen_point = 0;
     uint64_t mantissa = 0;
-    char copy[400];
 
     while (s < end && is_blank(*s))
         s++;
@@ -48,8 +43,9 @@ num_status num_parse(const char *text, size_t len, double *value)
     p = s;
     if (*p == '+' || *p == '-')
         negative = *p++ == '-';
-    if (equals_word(p, (size_t)(end - p), "nan") || equals_word(p, (size_t)(end - p), "inf") ||
-        equals_word(p, (size_t)(end - p), "infinity"))
+    if (p < end && !is_digit(*p) && *p != '.' &&
+        (equals_word(p, (size_t)(end - p), "nan") || equals_word(p, (size_t)(end - p), "inf") ||
+         equals_word(p, (size_t)(end - p), "infinity")))
         return NUM_NONFINITE;
     for (; p < end; p++) {
         if (is_digit(*p)) {
@@ -108,15 +104,8 @@ num_status num_parse(const char *text, size_t len, double *value)
         *value = negative ? -0.0 : 0.0;
         return NUM_OK;
     }
-    if ((size_t)(end - s) >= sizeof copy)
-        return NUM_SYNTAX;
-    memcpy(copy, s, (size_t)(end - s));
-    copy[end - s] = '\0';
-    errno = 0;
-    *value = strtod(copy, NULL);
-    if (errno == ERANGE && isinf(*value))
-        return NUM_RANGE;
-    return NUM_OK;
+    *value = num_convert(s, (size_t)(end - s));
+    return isinf(*value) ? NUM_RANGE : NUM_OK;
 }
 
 const char *num_status_reason(num_status status)
@@ -136,15 +125,4 @@ const char *num_status_reason(num_status status)
         return "out of range";
     }
     return "not a number";
-}
-
-size_t num_format(double v, char out[NUM_TEXT_MAX])
-{
-    int precision, n = 0;
-    for (precision = 15; precision <= 17; precision++) {
-        n = snprintf(out, NUM_TEXT_MAX, "%.*g", precision, v);
-        if (precision == 17 || strtod(out, NULL) == v)
-            break;
-    }
-    return (size_t)n;
 }

@@ -24,8 +24,17 @@ const char *num_status_reason(num_status status);
 
 /* The shortest decimal text (at most 17 significant digits) that reads back
  * as exactly v; v must be finite. Writes a NUL-terminated string of at most
- * NUM_TEXT_MAX - 1 characters and returns its length. */
+ * NUM_TEXT_MAX - 1 characters and returns its length. (decimal.cc) */
 #define NUM_TEXT_MAX 32
+#ifdef __cplusplus
+extern "C" {
+#endif
 size_t num_format(double v, char out[NUM_TEXT_MAX]);
+/* Text num_parse has checked, to the correctly rounded double (infinite on
+ * overflow). (decimal.cc) */
+double num_convert(const char *text, size_t length);
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -4,7 +4,8 @@
 # locale the tests run the CLI under (it must not change any number).
 set -eu
 packages="build-essential g++ cmake ninja-build pkg-config binutils libgsl-dev libcmocka-dev
-  abigail-tools libjansson-dev libxml2-utils locales python3 chromium-headless-shell"
+  abigail-tools libjansson-dev libdouble-conversion-dev libxml2-utils locales python3
+  chromium-headless-shell"
 missing=""
 for p in $packages; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""fluxcal-cli apply and fit on big files, against numpy in the same run.
+
+    python3 bench/cli_apply.py build/cli/fluxcal-cli [--rows N]
+
+apply: fluxcal-cli against a numpy loadtxt -> correction -> savetxt pipeline
+doing the same job (same columns, full precision), on the same file; the
+ratio is what counts (target: >= 3x faster), and the peak RSS of apply on
+files of N and 2N rows (target: <= 16 MB whatever the size). fit: 10^6 rows
+end to end, time and peak RSS. Needs numpy (pip install numpy) and GNU time (apt-get install time)."""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+
+def timed(cmd):
+    """Wall time and peak RSS (MB) of a command. The RSS comes from GNU time
+    (Debian package 'time'): a child forked from this process would count
+    this process's pages (numpy, the loaded arrays) in its own peak."""
+    start = time.perf_counter()
+    p = subprocess.run(["/usr/bin/time", "-f", "%M", *cmd], stdout=subprocess.DEVNULL,
+                       stderr=subprocess.PIPE)
+    elapsed = time.perf_counter() - start
+    if p.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed: {p.stderr.decode()}")
+    return elapsed, int(p.stderr.decode().split()[-1]) / 1024.0
+
+
+def numpy_apply(cal, src, dst):
+    """The same correction with numpy: u = K^-1 A^-1 b2 - b, at full precision."""
+    with open(src) as f:
+        skip = 0
+        comments = []
+        for line in f:
+            skip += 1
+            if not line.startswith("#"):
+                header = line.strip()
+                break
+            comments.append(line.rstrip("\n"))
+    data = np.loadtxt(src, delimiter=",", skiprows=skip, comments="#")
+    cols = header.split(",")
+    ix, iy, iz = (cols.index(c) for c in ("bx", "by", "bz"))
+    a, be, g = np.radians(cal["nonorthogonality_deg"])
+    k, b = np.array(cal["scale"]), np.array(cal["bias_nT"])
+    z = data[:, iz]
+    y = data[:, iy] - g * z
+    x = data[:, ix] - a * y - be * z
+    data[:, ix], data[:, iy], data[:, iz] = x / k[0] - b[0], y / k[1] - b[1], z / k[2] - b[2]
+    np.savetxt(dst, data, fmt="%.17g", delimiter=",", header="\n".join(comments + [header]),
+               comments="")
+
+
+def first_rows(name, n=1000):
+    with open(name) as f:
+        lines = [l for l in f if not l.startswith("#")][1:n + 1]
+    return np.array([[float(x) for x in l.split(",")] for l in lines])
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("cli")
+    ap.add_argument("--rows", type=int, default=2_000_000)
+    args = ap.parse_args()
+    cli = os.path.abspath(args.cli)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = lambda name: os.path.join(tmp, name)
+        subprocess.run([cli, "acquire", "--quiet", "--device", "sim:seed=5",
+                        "--output", path("cal.csv")], check=True)
+        subprocess.run([cli, "fit", path("cal.csv"), "--field", "50000",
+                        "--output", path("cal.json")], check=True, stdout=subprocess.DEVNULL)
+        cal = json.load(open(path("cal.json")))
+        rss = {}
+        for rows in (args.rows, 2 * args.rows):
+            src = path(f"in{rows}.csv")
+            subprocess.run([cli, "acquire", "--quiet", "--device", f"sim:seed=9,count={rows}",
+                            "--output", src], check=True)
+            t_cli, rss[rows] = timed([cli, "apply", "--cal", path("cal.json"), src,
+                                      "--output", path(f"out{rows}.csv")])
+            if rows == args.rows:
+                start = time.perf_counter()
+                numpy_apply(cal, src, path("numpy.csv"))
+                t_np = time.perf_counter() - start
+                # The same job: the same numbers to rounding either way.
+                a, b = (first_rows(path(n)) for n in (f"out{rows}.csv", "numpy.csv"))
+                assert np.allclose(a, b, rtol=1e-12, atol=0), "fluxcal and numpy disagree"
+                mb = os.path.getsize(src) / 1e6
+                print(f"apply {rows} rows ({mb:.0f} MB): fluxcal-cli {t_cli:.2f} s, "
+                      f"numpy loadtxt/savetxt {t_np:.2f} s: {t_np / t_cli:.1f}x faster "
+                      f"(target >= 3x) [{'PASS' if t_np / t_cli >= 3 else 'FAIL'}]")
+            os.remove(src)
+            os.remove(path(f"out{rows}.csv"))
+        worst = max(rss.values())
+        print("apply peak RSS: " + ", ".join(f"{r} rows {m:.1f} MB" for r, m in rss.items()) +
+              f" (target <= 16 MB) [{'PASS' if worst <= 16 else 'FAIL'}]")
+        src = path("fit.csv")
+        subprocess.run([cli, "acquire", "--quiet", "--device", "sim:seed=3,count=1000000",
+                        "--output", src], check=True)
+        t_fit, rss_fit = timed([cli, "fit", src, "--field", "50000", "--output",
+                                path("fit.json")])
+        print(f"fit 1000000 rows end to end (parse + fit + summary): {t_fit:.2f} s, "
+              f"peak RSS {rss_fit:.1f} MB")
+
+
+if __name__ == "__main__":
+    main()
