@@ -2,7 +2,8 @@
 /* The command table and what every command shares: option parsing from a
  * per-command option table (which also writes the help), messages, exit
  * codes. Adding a command: write cmd_NAME.c defining a cli_command, declare
- * it below, add it to the table in main.c, document it in docs/cli.md. */
+ * it below, add it to the table in main.c, describe it in the README and give
+ * it golden cases in tests/cli/golden/. */
 #ifndef FLUXCAL_CLI_CLI_H
 #define FLUXCAL_CLI_CLI_H
 

@@ -418,7 +418,7 @@ static int grow(sample_set *set)
 {
     size_t capacity = set->capacity ? set->capacity * 2 : 4096;
     double *raw = realloc(set->raw, 3 * capacity * sizeof(double));
-    double *ref, *t;
+    double *ref;
     if (raw == NULL)
         return -1;
     set->raw = raw;
@@ -426,10 +426,6 @@ static int grow(sample_set *set)
     if (ref == NULL)
         return -1;
     set->ref = ref;
-    t = realloc(set->t, capacity * sizeof(double));
-    if (t == NULL)
-        return -1;
-    set->t = t;
     set->capacity = capacity;
     return 0;
 }
@@ -456,7 +452,6 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, char *message, 
         }
         if (kind == SAMPLE_HEADER) {
             set->has_ref = r.column[COL_REF] >= 0;
-            set->has_t = r.column[COL_T] >= 0;
         } else if (kind == SAMPLE_COMMENT && !r.header_seen) {
             if (add_meta(set, item.text, item.length) < 0) {
                 snprintf(message, size, "%s: out of memory", r.name);
@@ -469,7 +464,6 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, char *message, 
             }
             memcpy(set->raw + 3 * set->count, item.value, 3 * sizeof(double));
             set->ref[set->count] = item.value[COL_REF];
-            set->t[set->count] = item.value[COL_T];
             set->count++;
         }
     }
@@ -490,7 +484,6 @@ void sample_set_free(sample_set *set)
     free(set->meta_value);
     free(set->raw);
     free(set->ref);
-    free(set->t);
     memset(set, 0, sizeof *set);
 }
 

@@ -66,8 +66,7 @@ typedef struct sample_set {
     size_t count, capacity;
     double *raw;   /* 3 per sample */
     double *ref;   /* per sample when has_ref */
-    double *t;     /* per sample when has_t */
-    int has_ref, has_t;
+    int has_ref;
     /* "# key: value" comment lines, for the simulator's truth */
     char **meta_key, **meta_value;
     size_t meta_count;

@@ -11,7 +11,6 @@
 
 typedef struct device_backend {
     const char *scheme;
-    const char *summary;
     size_t priv_size; /* device.c allocates this much, zeroed, for the back-end */
     device_status (*open)(device *dev, void *priv, const char *options, size_t count_hint,
                           char *message, size_t size);

@@ -111,11 +111,3 @@ void device_enumerate(void (*found)(void *context, const char *uri, const char *
         if (backends[i]->enumerate != NULL)
             backends[i]->enumerate(found, context);
 }
-
-void device_schemes(void (*scheme)(void *context, const char *name, const char *summary),
-                    void *context)
-{
-    size_t i;
-    for (i = 0; i < N_BACKENDS; i++)
-        scheme(context, backends[i]->scheme, backends[i]->summary);
-}

@@ -45,8 +45,5 @@ void device_close(device *dev);
 /* Every device the back-ends can see: one call per device. */
 void device_enumerate(void (*found)(void *context, const char *uri, const char *description),
                       void *context);
-/* One line per scheme for help texts. */
-void device_schemes(void (*scheme)(void *context, const char *name, const char *summary),
-                    void *context);
 
 #endif

@@ -254,8 +254,6 @@ static void sim_enumerate(void (*found)(void *context, const char *uri, const ch
 
 const device_backend device_backend_sim = {
     "sim",
-    "built-in simulator: sim[:seed=N,count=N,field=NT,noise=NT,bias=X/Y/Z,scale=X/Y/Z,"
-    "nonorth_deg=A/B/G,ref=NT,drift=NT,rate=HZ,realtime=0|1]",
     sizeof(sim_device),
     sim_open,
     sim_read,
