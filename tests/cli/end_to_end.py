@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """fluxcal-cli end to end, with the standard library only.
 
-    end_to_end.py CLI paper|signals|locale
+    end_to_end.py CLI paper|signals|progress|locale
     end_to_end.py CLI realdata DIR     (exit 77, a skip, when DIR is absent)
 """
 import json
@@ -117,6 +117,42 @@ def signals(tmp):
     print("signals: SIGINT and SIGTERM leave complete files")
 
 
+def progress(tmp):
+    """On a terminal a progress line shows samples, rate and coverage; --quiet
+    silences it; off a terminal there is none."""
+    import pty
+    out = os.path.join(tmp, "p.csv")
+    for quiet in (False, True):
+        pid, fd = pty.fork()
+        if pid == 0:
+            os.execv(CLI, [CLI, "acquire", "--device", "sim:count=300,realtime=1,rate=500",
+                           "--output", out, "--force"] + (["--quiet"] if quiet else []))
+        seen = b""
+        while True:
+            try:
+                chunk = os.read(fd, 4096)
+            except OSError:
+                break
+            if not chunk:
+                break
+            seen += chunk
+        _, status = os.waitpid(pid, 0)
+        assert os.waitstatus_to_exitcode(status) == 0, seen
+        text = seen.decode()
+        if quiet:
+            assert text == "", text
+        else:
+            lines = [l for l in text.replace("\r\n", "\n").split("\r") if "samples," in l]
+            assert len(lines) >= 2, text
+            last = lines[-1].split("\n")[0]
+            assert last.startswith("acquire: 300 samples,") and "/s, coverage" in last, last
+            assert int(last.split("coverage ")[1].split()[0]) > 50, last
+    piped = run("acquire", "--device", "sim:count=300,realtime=1,rate=500", "--output",
+                out, "--force")
+    assert b"\r" not in piped.stderr and b"coverage" not in piped.stderr, piped.stderr
+    print("progress: shown on a terminal, silenced by --quiet, absent in a pipe")
+
+
 def locale(tmp):
     """Numbers are the same whatever the locale says."""
     s = os.path.join(tmp, "s.csv")
@@ -172,4 +208,4 @@ if __name__ == "__main__":
         if mode == "realdata":
             realdata(tmp, sys.argv[3])
         else:
-            {"paper": paper, "signals": signals, "locale": locale}[mode](tmp)
+            {"paper": paper, "signals": signals, "progress": progress, "locale": locale}[mode](tmp)
