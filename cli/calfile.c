@@ -8,16 +8,14 @@
 
 #include <jansson.h>
 
-/* The value CPython uses for math.pi, so conversions agree with it. */
-#define CALFILE_PI 3.14159265358979323846
+#include "angles.h"
 
-static const char *const parameter_names[9] = {"bx", "by", "bz", "kx", "ky", "kz",
+
+const char *const calfile_parameter_names[9] = {"bx", "by", "bz", "kx", "ky", "kz",
                                                "alpha", "beta", "gamma"};
 static const char *const parameter_units[9] = {"nT", "nT", "nT", "1", "1", "1",
                                                "deg", "deg", "deg"};
 
-double calfile_deg(double rad) { return rad * (180.0 / CALFILE_PI); }
-double calfile_rad(double deg) { return deg * (CALFILE_PI / 180.0); }
 
 /* The factor taking x-order parameter i from memory units to file units. */
 static int is_angle(int i) { return i >= FLUXCAL_P_ALPHA; }
@@ -39,7 +37,7 @@ static json_t *triple(const double *v, int angles)
     json_t *a = json_array();
     int i;
     for (i = 0; i < 3; i++)
-        json_array_append_new(a, json_real(angles ? calfile_deg(v[i]) : v[i]));
+        json_array_append_new(a, json_real(angles ? angle_deg(v[i]) : v[i]));
     return a;
 }
 
@@ -73,9 +71,9 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
         for (j = 0; j < 9; j++) {
             double v = c->covariance[9 * i + j];
             if (is_angle((int)i))
-                v = calfile_deg(v);
+                v = angle_deg(v);
             if (is_angle((int)j))
-                v = calfile_deg(v);
+                v = angle_deg(v);
             json_array_append_new(row, json_real(v));
         }
         json_array_append_new(cov, row);
@@ -85,7 +83,7 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
     names = json_array();
     units = json_array();
     for (i = 0; i < 9; i++) {
-        json_array_append_new(names, json_string(parameter_names[i]));
+        json_array_append_new(names, json_string(calfile_parameter_names[i]));
         json_array_append_new(units, json_string(parameter_units[i]));
     }
     json_object_set_new(root, "covariance_parameters", names);
@@ -219,7 +217,7 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
                    size) < 0)
         return -1;
     for (k = 0; k < 3; k++)
-        c->params.nonorth_rad[k] = calfile_rad(c->params.nonorth_rad[k]);
+        c->params.nonorth_rad[k] = angle_rad(c->params.nonorth_rad[k]);
     for (k = 0; k < 3; k++)
         if (!(c->params.scale[k] > 0.0)) {
             snprintf(message, size, "%s: singular calibration: scale %c = %g cannot be inverted",
@@ -228,7 +226,7 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
         }
     if (fluxcal_params_check(&c->params) != FLUXCAL_OK) {
         snprintf(message, size, "%s: unusable calibration: non-orthogonality beyond %g deg",
-                 path, calfile_deg(FLUXCAL_MAX_ANGLE_RAD));
+                 path, angle_deg(FLUXCAL_MAX_ANGLE_RAD));
         return -1;
     }
     sd = json_object_get(root, "stddev");
@@ -244,7 +242,7 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
         return -1;
     for (k = 0; k < 3; k++) {
         c->stddev[3 + k] = scale_sd[k];
-        c->stddev[6 + k] = calfile_rad(angle_sd[k]);
+        c->stddev[6 + k] = angle_rad(angle_sd[k]);
     }
     cov = json_object_get(root, "covariance");
     if (cov == NULL) {
@@ -269,9 +267,9 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
             }
             v = json_number_value(e);
             if (is_angle((int)i))
-                v = calfile_rad(v);
+                v = angle_rad(v);
             if (is_angle((int)j))
-                v = calfile_rad(v);
+                v = angle_rad(v);
             c->covariance[9 * i + j] = v;
         }
     }

@@ -1,8 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* Calibration files (docs/formats.md): JSON, read and written with
- * jansson. Angles are degrees in the file and radians in memory; the
- * conversions are the ones Python's math.degrees/radians perform, so the
- * bindings read and write the same values bit for bit. */
+ * jansson. Angles are degrees in the file and radians in memory (angles.h). */
 #ifndef FLUXCAL_CLI_CALFILE_H
 #define FLUXCAL_CLI_CALFILE_H
 
@@ -31,8 +29,8 @@ typedef struct calibration {
     double condition;
 } calibration;
 
-double calfile_deg(double rad);
-double calfile_rad(double deg);
+/* bx by bz kx ky kz alpha beta gamma: the x order's names. */
+extern const char *const calfile_parameter_names[9];
 
 /* The file's text (malloc'd, NUL-terminated, ending in a newline), or NULL
  * when out of memory. 'warnings' (count n) go into a "warnings" array;

@@ -9,6 +9,7 @@
 
 #include <fluxcal/fluxcal.h>
 
+#include "angles.h"
 #include "calfile.h"
 #include "cli.h"
 #include "numtext.h"
@@ -18,8 +19,6 @@
 
 #define MAX_WARNINGS 8
 
-static const char *const parameter_names[9] = {"bx", "by", "bz", "kx", "ky", "kz",
-                                               "alpha", "beta", "gamma"};
 
 typedef struct fit_job {
     const char *input;
@@ -75,7 +74,7 @@ static void read_truth(fit_job *job)
         parse_triple(s, job->truth + 3) < 0 || parse_triple(a, job->truth + 6) < 0)
         return;
     for (k = 6; k < 9; k++)
-        job->truth[k] = calfile_rad(job->truth[k]);
+        job->truth[k] = angle_rad(job->truth[k]);
     job->has_truth = 1;
 }
 
@@ -87,7 +86,7 @@ static void mask_names(unsigned int mask, char *out, size_t size)
         if (mask & FLUXCAL_PARAM_BIT(i)) {
             if (out[0] != '\0')
                 strncat(out, ", ", size - strlen(out) - 1);
-            strncat(out, parameter_names[i], size - strlen(out) - 1);
+            strncat(out, calfile_parameter_names[i], size - strlen(out) - 1);
         }
 }
 
@@ -244,7 +243,7 @@ static void row(FILE *out, const char *label, const double x[9])
     int k;
     fprintf(out, "  %-14s", label);
     for (k = 6; k < 9; k++)
-        cell(out, calfile_deg(x[k]), 5);
+        cell(out, angle_deg(x[k]), 5);
     fprintf(out, "  ");
     for (k = 3; k < 6; k++)
         cell(out, x[k], 6);

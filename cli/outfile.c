@@ -126,17 +126,3 @@ void outfile_abort(outfile *out)
         unlink(out->temp);
     out->temp[0] = '\0';
 }
-
-int outfile_write_all(const char *path, int replace, const char *text, size_t length,
-                      const char *const *inputs, char *message, size_t size)
-{
-    outfile out;
-    if (outfile_open(&out, path, replace, inputs, message, size) < 0)
-        return -1;
-    if (fwrite(text, 1, length, out.fp) != length) {
-        snprintf(message, size, "%s: write error: %s", path, strerror(errno));
-        outfile_abort(&out);
-        return -1;
-    }
-    return outfile_commit(&out, message, size);
-}

@@ -27,8 +27,5 @@ const char *outfile_partial_path(const outfile *out);
 int outfile_commit(outfile *out, char *message, size_t size);
 /* Throw the output away. */
 void outfile_abort(outfile *out);
-/* Whole-file convenience: write text to path atomically. */
-int outfile_write_all(const char *path, int replace, const char *text, size_t length,
-                      const char *const *inputs, char *message, size_t size);
 
 #endif

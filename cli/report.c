@@ -5,7 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define REPORT_PI 3.14159265358979323846
+#include "angles.h"
+
 #define WIDTH 1000
 #define PLOT_LEFT 90
 #define PLOT_WIDTH 870
@@ -255,8 +256,8 @@ static int histogram_panel(FILE *out, double top, const report_input *in)
     }
     for (i = 0; i < bins; i++)
         peak = (double)count[i] > peak ? (double)count[i] : peak;
-    if (sd > 0.0 && (double)n * width / (sd * sqrt(2.0 * REPORT_PI)) > peak)
-        peak = (double)n * width / (sd * sqrt(2.0 * REPORT_PI));
+    if (sd > 0.0 && (double)n * width / (sd * sqrt(2.0 * ANGLE_PI)) > peak)
+        peak = (double)n * width / (sd * sqrt(2.0 * ANGLE_PI));
     a.left = PLOT_LEFT;
     a.top = top;
     a.width = PLOT_WIDTH;
@@ -280,7 +281,7 @@ static int histogram_panel(FILE *out, double top, const report_input *in)
         fprintf(out, "<path fill=\"none\" stroke=\"%s\" stroke-width=\"2\" d=\"", colour_normal);
         for (k = 0; k <= 200; k++) {
             double x = a.x_min + (a.x_max - a.x_min) * k / 200.0, z = (x - mean) / sd;
-            double y = (double)n * width * exp(-0.5 * z * z) / (sd * sqrt(2.0 * REPORT_PI));
+            double y = (double)n * width * exp(-0.5 * z * z) / (sd * sqrt(2.0 * ANGLE_PI));
             fprintf(out, "%c%.2f %.2f", k == 0 ? 'M' : 'L', to_x(&a, x), to_y(&a, y));
         }
         fputs("\"/>\n", out);
@@ -331,8 +332,8 @@ static void map_panel(FILE *out, double top, const report_input *in)
         fluxcal_coverage_cell_bounds(c, &z0, &z1, &p0, &p1);
         fprintf(out, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"%s\" "
                      "stroke=\"#888888\" stroke-width=\"0.5\"/>",
-                to_x(&a, p0 * 180.0 / REPORT_PI), to_y(&a, z1),
-                to_x(&a, p1 * 180.0 / REPORT_PI) - to_x(&a, p0 * 180.0 / REPORT_PI),
+                to_x(&a, angle_deg(p0)), to_y(&a, z1),
+                to_x(&a, angle_deg(p1)) - to_x(&a, angle_deg(p0)),
                 to_y(&a, z0) - to_y(&a, z1), hit[c] ? colour_covered : colour_empty);
     }
     fputc('\n', out);
@@ -343,7 +344,7 @@ static void map_panel(FILE *out, double top, const report_input *in)
         norm = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
         if (!(norm > 0.0))
             continue;
-        phi = atan2(u[1], u[0]) * 180.0 / REPORT_PI;
+        phi = angle_deg(atan2(u[1], u[0]));
         if (phi < 0.0)
             phi += 360.0;
         fprintf(out, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"2.2\" fill=\"%s\"/>", to_x(&a, phi),

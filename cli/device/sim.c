@@ -13,10 +13,9 @@
 
 #include <fluxcal/fluxcal.h>
 
+#include "../angles.h"
 #include "../numtext.h"
 #include "backend.h"
-
-#define SIM_PI 3.14159265358979323846
 
 typedef struct sim_device {
     void *workspace;
@@ -55,11 +54,12 @@ static void meta_number(device *dev, const char *key, double v)
     device_add_metadata(dev, key, text);
 }
 
-static void meta_triple(device *dev, const char *key, const double v[3], double factor)
+/* degrees: v is in radians and is shown in degrees. */
+static void meta_triple(device *dev, const char *key, const double v[3], int degrees)
 {
     char text[3 * NUM_TEXT_MAX];
-    snprintf(text, sizeof text, "%.12g %.12g %.12g", v[0] * factor, v[1] * factor,
-             v[2] * factor);
+    snprintf(text, sizeof text, "%.12g %.12g %.12g", degrees ? angle_deg(v[0]) : v[0],
+             degrees ? angle_deg(v[1]) : v[1], degrees ? angle_deg(v[2]) : v[2]);
     device_add_metadata(dev, key, text);
 }
 
@@ -101,7 +101,7 @@ static device_status sim_open(device *dev, void *priv, const char *options, size
             else {
                 int k;
                 for (k = 0; k < 3; k++)
-                    o.truth.nonorth_rad[k] = v[k] * (SIM_PI / 180.0);
+                    o.truth.nonorth_rad[k] = angle_rad(v[k]);
             }
         } else {
             if (num_parse(value, value_len, &v[0]) != NUM_OK)
@@ -181,9 +181,9 @@ static device_status sim_open(device *dev, void *priv, const char *options, size
     meta_number(dev, "sim.noise_nT", o.noise_nT);
     if (s->has_reference)
         meta_number(dev, "sim.reference_noise_nT", o.reference_noise_nT);
-    meta_triple(dev, "sim.true_bias_nT", o.truth.bias_nT, 1.0);
-    meta_triple(dev, "sim.true_scale", o.truth.scale, 1.0);
-    meta_triple(dev, "sim.true_nonorthogonality_deg", o.truth.nonorth_rad, 180.0 / SIM_PI);
+    meta_triple(dev, "sim.true_bias_nT", o.truth.bias_nT, 0);
+    meta_triple(dev, "sim.true_scale", o.truth.scale, 0);
+    meta_triple(dev, "sim.true_nonorthogonality_deg", o.truth.nonorth_rad, 1);
     return DEVICE_OK;
 }
 
