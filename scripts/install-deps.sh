@@ -4,7 +4,7 @@
 # locale the tests run the CLI under (it must not change any number).
 set -eu
 packages="build-essential g++ cmake ninja-build pkg-config binutils libgsl-dev libcmocka-dev
-  abigail-tools libjansson-dev libdouble-conversion-dev libxml2-utils locales python3
+  abigail-tools libjansson-dev libdouble-conversion-dev libxml2-utils locales python3 python3-venv
   chromium-headless-shell"
 missing=""
 for p in $packages; do

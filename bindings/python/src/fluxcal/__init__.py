@@ -1,0 +1,42 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""fluxcal: calibration of three-axis fluxgate magnetometers.
+
+Estimates and removes zero bias, scale-factor and non-orthogonality errors,
+B2 = A K (B + b), from readings taken in many attitudes, through libfluxcal
+(loaded with ctypes; see ``library_path``)::
+
+    import fluxcal
+    run = fluxcal.simulate(seed=7)
+    cal = fluxcal.fit(run.samples, field=50000)
+    corrected = cal.apply(run.samples)
+    cal.save("sensor.json")   # the file fluxcal-cli apply reads
+
+Angles are in degrees throughout this package, as in the calibration file.
+"""
+from . import _native
+from .calibration import Calibration
+from .ekf import Ekf
+from .errors import (BadParamsError, BadReferenceError, CalibrationFileError, Error,
+                     InvalidArgumentError, NoConvergenceError, NonFiniteError,
+                     NotPositiveDefiniteError, NumericalError, TooFewSamplesError,
+                     UnobservableError, VersionError, WorkspaceMisalignedError,
+                     WorkspaceTooSmallError)
+from .fitting import CalibrationWarning, fit
+from .model import Parameters
+from .simulation import Simulation, simulate
+
+__version__ = "1.0.0"
+#: The libfluxcal in use: its version and the file the loader mapped.
+library_version: str = _native.library_version
+library_path: str = _native.library_path
+#: The fewest samples fit accepts.
+FIT_MIN_SAMPLES = _native.FIT_MIN_SAMPLES
+
+__all__ = [
+    "BadParamsError", "BadReferenceError", "Calibration", "CalibrationFileError",
+    "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES", "InvalidArgumentError",
+    "NoConvergenceError", "NonFiniteError", "NotPositiveDefiniteError", "NumericalError",
+    "Parameters", "Simulation", "TooFewSamplesError", "UnobservableError", "VersionError",
+    "WorkspaceMisalignedError", "WorkspaceTooSmallError", "fit", "library_path",
+    "library_version", "simulate",
+]

@@ -1,0 +1,237 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The ctypes layer: finding libfluxcal, checking its version, the C structs
+and a prototype for every exported function.
+
+Array arguments are declared ``c_void_p`` rather than ``POINTER(c_double)``:
+the callers pass a numpy array's address as an int, which ctypes takes
+without building a pointer object, and that is most of a small call's cost.
+The shapes behind those addresses are checked in ``_arrays`` before any call.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+from ctypes import (POINTER, Structure, c_char_p, c_double, c_int, c_size_t, c_uint, c_ulong,
+                    c_void_p)
+from pathlib import Path
+from typing import List, Optional, Tuple
+
+#: The soname this package was written against; a new major version may
+#: change anything and is refused.
+SONAME = "libfluxcal.so.1"
+#: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
+MIN_VERSION_NUMBER = 10000
+
+FIT_OPTIONS_VERSION = 1
+FIT_RESULT_VERSION = 1
+EKF_OPTIONS_VERSION = 1
+SIM_OPTIONS_VERSION = 1
+FIT_MIN_SAMPLES = 10
+COVERAGE_CELLS = 48
+WORKSPACE_ALIGNMENT = 8
+
+REFERENCE_CONSTANT = 0
+REFERENCE_PER_SAMPLE = 1
+REFERENCE_RELATIVE = 2
+
+#: fluxcal_stop values, as the calibration file spells them.
+STOP_NAMES = ("none", "small step", "no improvement", "iteration limit")
+
+
+class Params(Structure):
+    _fields_ = [("bias_nT", c_double * 3), ("scale", c_double * 3),
+                ("nonorth_rad", c_double * 3)]
+
+
+class FitOptions(Structure):
+    _fields_ = [("version", c_uint), ("field_nT", c_double), ("noise_nT", c_double),
+                ("max_iterations", c_uint), ("tolerance", c_double),
+                ("unobservable_limit", c_double)]
+
+
+class FitResult(Structure):
+    _fields_ = [("version", c_uint), ("params", Params), ("covariance", c_double * 81),
+                ("stddev", c_double * 9), ("raw_rms_nT", c_double),
+                ("residual_rms_nT", c_double), ("sigma_nT", c_double), ("field_nT", c_double),
+                ("condition", c_double), ("coverage", c_double), ("samples", c_size_t),
+                ("iterations", c_uint), ("stop", c_int), ("reference", c_int),
+                ("unobservable", c_uint)]
+
+
+class EkfOptions(Structure):
+    _fields_ = [("version", c_uint), ("initial", Params), ("initial_stddev", c_double * 9),
+                ("initial_covariance", c_void_p), ("noise_nT", c_double * 3),
+                ("field_nT", c_double), ("reference_noise_nT", c_double),
+                ("forgetting", c_double)]
+
+
+class SimOptions(Structure):
+    _fields_ = [("version", c_uint), ("seed", c_ulong), ("count", c_size_t),
+                ("rate_hz", c_double), ("field_nT", c_double), ("drift_nT", c_double),
+                ("noise_nT", c_double), ("truth", Params), ("reference_noise_nT", c_double)]
+
+
+_size_p = POINTER(c_size_t)
+
+#: name: (restype, argtypes) for every symbol of libfluxcal.map's FLUXCAL_1.0.
+PROTOTYPES = {
+    "fluxcal_version_number": (c_uint, []),
+    "fluxcal_version_string": (c_char_p, []),
+    "fluxcal_strerror": (c_char_p, [c_int]),
+    "fluxcal_status_name": (c_char_p, [c_int]),
+    "fluxcal_params_identity": (None, [POINTER(Params)]),
+    "fluxcal_params_check": (c_int, [POINTER(Params)]),
+    "fluxcal_params_to_vector": (None, [POINTER(Params), c_void_p]),
+    "fluxcal_params_from_vector": (None, [POINTER(Params), c_void_p]),
+    "fluxcal_params_paper_table1": (None, [POINTER(Params)]),
+    "fluxcal_forward": (c_int, [POINTER(Params), c_void_p, c_void_p]),
+    "fluxcal_correct": (c_int, [POINTER(Params), c_void_p, c_void_p]),
+    "fluxcal_forward_n": (c_int, [POINTER(Params), c_size_t, c_void_p, c_void_p]),
+    "fluxcal_correct_n": (c_int, [POINTER(Params), c_size_t, c_void_p, c_void_p]),
+    "fluxcal_coverage_cell": (c_int, [c_void_p]),
+    "fluxcal_coverage_cell_bounds": (c_int, [c_int, POINTER(c_double), POINTER(c_double),
+                                             POINTER(c_double), POINTER(c_double)]),
+    "fluxcal_coverage": (c_int, [POINTER(Params), c_size_t, c_void_p, POINTER(c_double)]),
+    "fluxcal_fit_options_init": (c_int, [POINTER(FitOptions), c_uint]),
+    "fluxcal_fit_result_init": (c_int, [POINTER(FitResult), c_uint]),
+    "fluxcal_fit_workspace_size": (c_size_t, []),
+    "fluxcal_fit": (c_int, [POINTER(FitOptions), c_size_t, c_void_p, c_void_p, c_void_p,
+                            c_size_t, POINTER(FitResult)]),
+    "fluxcal_ekf_options_init": (c_int, [POINTER(EkfOptions), c_uint]),
+    "fluxcal_ekf_workspace_size": (c_size_t, []),
+    "fluxcal_ekf_init": (c_int, [c_void_p, c_size_t, POINTER(EkfOptions), POINTER(c_void_p)]),
+    "fluxcal_ekf_update": (c_int, [c_void_p, c_void_p, c_void_p]),
+    "fluxcal_ekf_update_n": (c_int, [c_void_p, c_size_t, c_void_p, c_void_p, _size_p]),
+    "fluxcal_ekf_estimate": (c_int, [c_void_p, POINTER(Params)]),
+    "fluxcal_ekf_covariance": (c_int, [c_void_p, c_void_p]),
+    "fluxcal_ekf_count": (c_size_t, [c_void_p]),
+    "fluxcal_sim_options_init": (c_int, [POINTER(SimOptions), c_uint]),
+    "fluxcal_sim_workspace_size": (c_size_t, []),
+    "fluxcal_sim_init": (c_int, [c_void_p, c_size_t, POINTER(SimOptions), POINTER(c_void_p)]),
+    "fluxcal_sim_read": (c_int, [c_void_p, c_size_t, c_void_p, c_void_p, c_void_p, c_void_p,
+                                 _size_p]),
+}
+
+
+class _DlInfo(Structure):
+    _fields_ = [("dli_fname", c_char_p), ("dli_fbase", c_void_p), ("dli_sname", c_char_p),
+                ("dli_saddr", c_void_p)]
+
+
+def _loaded_path(lib: ctypes.CDLL, fallback: str) -> str:
+    """The file the dynamic loader actually mapped (a soname says only what
+    was asked for)."""
+    try:
+        libc = ctypes.CDLL(None)
+        dladdr = libc.dladdr
+    except (OSError, AttributeError):
+        return fallback
+    dladdr.argtypes = [c_void_p, POINTER(_DlInfo)]
+    dladdr.restype = c_int
+    info = _DlInfo()
+    address = ctypes.cast(lib.fluxcal_version_number, c_void_p).value
+    if dladdr(address, ctypes.byref(info)) == 0 or not info.dli_fname:
+        return fallback
+    return os.path.abspath(os.fsdecode(info.dli_fname))
+
+
+def _bind(lib: ctypes.CDLL) -> None:
+    for name, (restype, argtypes) in PROTOTYPES.items():
+        function = getattr(lib, name)
+        function.restype = restype
+        function.argtypes = argtypes
+
+
+def _version_problem(lib: ctypes.CDLL) -> Optional[str]:
+    number = lib.fluxcal_version_number()
+    text = lib.fluxcal_version_string().decode("ascii", "replace")
+    if number // 10000 != MIN_VERSION_NUMBER // 10000 or number < MIN_VERSION_NUMBER:
+        return (f"it is libfluxcal {text}; this package needs 1.x, at least "
+                f"{MIN_VERSION_NUMBER // 10000}.{MIN_VERSION_NUMBER // 100 % 100}")
+    return None
+
+
+def _try(path: str) -> Tuple[Optional[ctypes.CDLL], str]:
+    try:
+        lib = ctypes.CDLL(path)
+    except OSError as error:
+        return None, str(error)
+    missing = [name for name in PROTOTYPES if not hasattr(lib, name)]
+    if missing:
+        return None, f"not libfluxcal 1.x: no {', '.join(missing[:3])}"
+    _bind(lib)
+    problem = _version_problem(lib)
+    if problem is not None:
+        return None, problem
+    return lib, ""
+
+
+def bundled_library() -> Path:
+    """Where a library shipped inside the package sits."""
+    return Path(__file__).resolve().parent / "_lib" / SONAME
+
+
+def load() -> Tuple[ctypes.CDLL, str]:
+    """Find libfluxcal: $FLUXCAL_LIBRARY when set (and then only it: an
+    explicit choice that fails must not quietly become another library),
+    else the copy inside the package, else the soname through the dynamic
+    loader's search (LD_LIBRARY_PATH, the ld.so cache, the system paths)."""
+    tried: List[str] = []
+    explicit = os.environ.get("FLUXCAL_LIBRARY")
+    if explicit:
+        lib, why = _try(explicit)
+        if lib is not None:
+            return lib, _loaded_path(lib, explicit)
+        raise ImportError(f"fluxcal: cannot use FLUXCAL_LIBRARY={explicit}: {why} "
+                          "(unset it to use the bundled or the system libfluxcal)")
+    candidates = []
+    if bundled_library().exists():
+        candidates.append(str(bundled_library()))
+    else:
+        tried.append(f"{bundled_library()}: not bundled with this package")
+    candidates.append(SONAME)
+    for candidate in candidates:
+        lib, why = _try(candidate)
+        if lib is not None:
+            return lib, _loaded_path(lib, candidate)
+        tried.append(f"{candidate}: {why}")
+    raise ImportError("fluxcal: libfluxcal not found; tried, in order:\n  " +
+                      "\n  ".join(["FLUXCAL_LIBRARY: not set"] + tried) +
+                      "\nInstall libfluxcal (cmake --install), or set FLUXCAL_LIBRARY to the "
+                      "path of libfluxcal.so.1.")
+
+
+lib, library_path = load()
+library_version: str = lib.fluxcal_version_string().decode("ascii")
+
+
+def message(status: int) -> str:
+    return lib.fluxcal_strerror(status).decode("utf-8", "replace")
+
+
+def status_name(status: int) -> Optional[str]:
+    name = lib.fluxcal_status_name(status)
+    return None if name is None else name.decode("ascii")
+
+
+def fit_options() -> FitOptions:
+    options = FitOptions()
+    lib.fluxcal_fit_options_init(ctypes.byref(options), FIT_OPTIONS_VERSION)
+    return options
+
+
+def ekf_options() -> EkfOptions:
+    options = EkfOptions()
+    lib.fluxcal_ekf_options_init(ctypes.byref(options), EKF_OPTIONS_VERSION)
+    return options
+
+
+def sim_options() -> SimOptions:
+    options = SimOptions()
+    lib.fluxcal_sim_options_init(ctypes.byref(options), SIM_OPTIONS_VERSION)
+    return options
+
+
+FIT_WORKSPACE_SIZE: int = lib.fluxcal_fit_workspace_size()
+EKF_WORKSPACE_SIZE: int = lib.fluxcal_ekf_workspace_size()
+SIM_WORKSPACE_SIZE: int = lib.fluxcal_sim_workspace_size()

@@ -1,0 +1,227 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The calibration file (docs/formats.md), written byte for byte as
+fluxcal-cli writes it (jansson, 17 significant digits, two-space indent)
+and read with the same checks and the same messages as ``fluxcal-cli apply``."""
+from __future__ import annotations
+
+import json
+import math
+import re
+from typing import Any, Dict, List, Optional, Tuple
+
+FORMAT = "fluxcal-calibration"
+VERSION = 1
+PARAMETER_NAMES = ("bx", "by", "bz", "kx", "ky", "kz", "alpha", "beta", "gamma")
+PARAMETER_UNITS = ("nT", "nT", "nT", "1", "1", "1", "deg", "deg", "deg")
+#: FLUXCAL_MAX_ANGLE_RAD in degrees, as the CLI's message shows it.
+MAX_ANGLE_DEG = math.degrees(0.5)
+
+_EXPONENT = re.compile(r"e([+-])0*(\d+)$")
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\f": "\\f", "\n": "\\n", "\r": "\\r",
+            "\t": "\\t"}
+
+
+def real(value: float) -> str:
+    """jansson's JSON_REAL_PRECISION(17): "%.17g", a ".0" when that reads as
+    an integer, and the exponent without "+" or leading zeros."""
+    if not math.isfinite(value):
+        raise ValueError(f"a calibration file cannot hold {value!r}")
+    text = format(value, ".17g")
+    if "." not in text and "e" not in text:
+        return text + ".0"
+    return _EXPONENT.sub(lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), text)
+
+
+def string(value: str) -> str:
+    out = []
+    for ch in value:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ch < " ":
+            out.append("\\u%04X" % ord(ch))
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def _dump(value: Any, indent: int, out: List[str]) -> None:
+    pad = "  " * (indent + 1)
+    if isinstance(value, bool):
+        out.append("true" if value else "false")
+    elif isinstance(value, int):
+        out.append(str(value))
+    elif isinstance(value, float):
+        out.append(real(value))
+    elif isinstance(value, str):
+        out.append(string(value))
+    elif isinstance(value, (list, tuple)):
+        if not value:
+            out.append("[]")
+            return
+        out.append("[\n")
+        for i, item in enumerate(value):
+            out.append(pad)
+            _dump(item, indent + 1, out)
+            out.append(",\n" if i + 1 < len(value) else "\n")
+        out.append("  " * indent + "]")
+    elif isinstance(value, dict):
+        if not value:
+            out.append("{}")
+            return
+        out.append("{\n")
+        for i, (key, item) in enumerate(value.items()):
+            out.append(pad + string(key) + ": ")
+            _dump(item, indent + 1, out)
+            out.append(",\n" if i + 1 < len(value) else "\n")
+        out.append("  " * indent + "}")
+    else:
+        raise TypeError(f"cannot write {type(value).__name__} to a calibration file")
+
+
+def dumps(document: Dict[str, Any]) -> str:
+    """The file's text for an ordered document of str, int, float, lists and dicts."""
+    out: List[str] = []
+    _dump(document, 0, out)
+    out.append("\n")
+    return "".join(out)
+
+
+class FileProblem(Exception):
+    """What is wrong with a file, in the CLI's words (without the path);
+    ``position`` is "LINE:COLUMN" for a JSON syntax error."""
+
+    def __init__(self, message: str, position: Optional[str] = None):
+        super().__init__(message)
+        self.position = position
+
+
+def _reject_duplicates(pairs: List[Tuple[str, Any]]) -> Dict[str, Any]:
+    document: Dict[str, Any] = {}
+    for key, value in pairs:
+        if key in document:
+            raise FileProblem(f"not a calibration file (invalid JSON: duplicate object key "
+                              f"\"{key}\")")
+        document[key] = value
+    return document
+
+
+def _reject_constant(name: str) -> None:
+    raise FileProblem(f"not a calibration file (invalid JSON: {name} is not a number)")
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_integer(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _triple(parent: Dict[str, Any], key: str, where: str = "") -> List[float]:
+    if key not in parent:
+        raise FileProblem(f"incomplete calibration: no \"{key}\"{where}")
+    value = parent[key]
+    if not isinstance(value, list) or len(value) != 3 or not all(map(_is_number, value)):
+        raise FileProblem(f"\"{key}\"{where} must be an array of 3 numbers")
+    return [float(v) for v in value]
+
+
+def _number(root: Dict[str, Any], key: str) -> float:
+    if key not in root:
+        raise FileProblem(f"incomplete calibration: no \"{key}\"")
+    if not _is_number(root[key]):
+        raise FileProblem(f"\"{key}\" must be a number")
+    return float(root[key])
+
+
+def _string(root: Dict[str, Any], key: str) -> str:
+    if key not in root:
+        raise FileProblem(f"incomplete calibration: no \"{key}\"")
+    if not isinstance(root[key], str):
+        raise FileProblem(f"\"{key}\" must be a string")
+    return root[key]
+
+
+def parse(data: bytes, check_params) -> Dict[str, Any]:
+    """The file's fields (angles still in degrees), checked in the order the
+    CLI checks them. ``check_params(bias, scale, nonorth_deg)`` is the
+    library's model check. Raises FileProblem."""
+    if not data:
+        raise FileProblem("empty file (not a calibration)")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise FileProblem(f"not a calibration file (invalid JSON: not UTF-8 at byte "
+                          f"{e.start})") from None
+    try:
+        root = json.loads(text, object_pairs_hook=_reject_duplicates,
+                          parse_constant=_reject_constant)
+    except json.JSONDecodeError as e:
+        raise FileProblem(f"not a calibration file (invalid JSON: {e.msg})",
+                          f"{e.lineno}:{e.colno}") from None
+    if not isinstance(root, dict):
+        raise FileProblem("not a calibration file (the JSON is not an object)")
+    if _string(root, "format") != FORMAT:
+        raise FileProblem(f"not a calibration file (\"format\" is \"{root['format'][:40]}\")")
+    version = root.get("version")
+    if not _is_integer(version):
+        raise FileProblem("\"version\" must be an integer")
+    if version != VERSION:
+        raise FileProblem(f"calibration format version {version} is not supported (this "
+                          f"fluxcal reads version {VERSION})")
+    fields: Dict[str, Any] = {
+        "bias_nT": _triple(root, "bias_nT"),
+        "scale": _triple(root, "scale"),
+        "nonorthogonality_deg": _triple(root, "nonorthogonality_deg"),
+    }
+    for axis, k in zip("xyz", fields["scale"]):
+        if not k > 0.0:
+            raise FileProblem(f"singular calibration: scale {axis} = {k:g} cannot be inverted")
+    if not check_params(fields["bias_nT"], fields["scale"], fields["nonorthogonality_deg"]):
+        raise FileProblem(f"unusable calibration: non-orthogonality beyond {MAX_ANGLE_DEG:g} deg")
+    sd = root.get("stddev")
+    if not isinstance(sd, dict):
+        raise FileProblem("incomplete calibration: no \"stddev\"" if sd is None else
+                          "\"stddev\" must be an object")
+    fields["stddev"] = {key: _triple(sd, key, " in \"stddev\"")
+                        for key in ("bias_nT", "scale", "nonorthogonality_deg")}
+    if "covariance" not in root:
+        raise FileProblem("incomplete calibration: no \"covariance\"")
+    cov = root["covariance"]
+    if not isinstance(cov, list) or len(cov) != 9 or not all(
+            isinstance(row, list) and len(row) == 9 and all(map(_is_number, row))
+            for row in cov):
+        raise FileProblem("\"covariance\" must be 9 rows of 9 numbers")
+    fields["covariance"] = [[float(v) for v in row] for row in cov]
+    reference = _string(root, "reference")
+    if reference not in ("constant", "column", "relative"):
+        raise FileProblem(f"\"reference\" must be \"constant\", \"column\" or \"relative\", "
+                          f"not \"{reference[:40]}\"")
+    fields["reference"] = reference
+    fields["field_nT"] = None
+    if reference == "constant":
+        fields["field_nT"] = _number(root, "field_nT")
+        if not fields["field_nT"] > 0.0:
+            raise FileProblem("\"field_nT\" must be positive")
+    elif _is_number(root.get("mean_field_nT")):
+        fields["field_nT"] = float(root["mean_field_nT"])
+    fields["method"] = _string(root, "method")
+    if "samples" not in root:
+        raise FileProblem("incomplete calibration: no \"samples\"")
+    if not _is_integer(root["samples"]) or root["samples"] < 0:
+        raise FileProblem("\"samples\" must be a count")
+    fields["samples"] = root["samples"]
+    for key in ("raw_rms_nT", "residual_rms_nT", "coverage"):
+        fields[key] = _number(root, key)
+    fields["fluxcal_version"] = _string(root, "fluxcal_version")
+    # Written for people; kept so that a file read and written again is the same file.
+    fields["sigma_nT"] = float(root["sigma_nT"]) if _is_number(root.get("sigma_nT")) else None
+    fields["iterations"] = root["iterations"] if _is_integer(root.get("iterations")) else None
+    fields["stop"] = root["stop"] if isinstance(root.get("stop"), str) else None
+    fields["condition"] = float(root["condition"]) if _is_number(root.get("condition")) \
+        else None
+    fields["input"] = root["input"] if isinstance(root.get("input"), str) else None
+    warnings = root.get("warnings")
+    fields["warnings"] = tuple(w for w in warnings if isinstance(w, str)) \
+        if isinstance(warnings, list) else ()
+    return fields

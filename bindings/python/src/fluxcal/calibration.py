@@ -1,0 +1,347 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""A calibration: the parameters with their uncertainty and how they were
+found, applied to readings, saved and loaded in fluxcal-cli's file format."""
+from __future__ import annotations
+
+import ctypes
+import errno
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Dict, Optional, Tuple, Union
+
+import numpy as np
+
+from . import _arrays, _native, calfile
+from .errors import CalibrationFileError, check
+from .model import ArrayLike, Parameters, _frozen, covariance_to_deg
+
+PathLike = Union[str, "os.PathLike[str]"]
+REFERENCE_KINDS = ("constant", "column", "relative")
+
+
+class Figures:
+    """How well parameters describe a set of readings, computed as
+    fluxcal-cli fit computes them (the same operations in the same order,
+    so the same doubles): the modulus error RMS against the reference
+    before and after correction, the field, and the sphere coverage."""
+
+    __slots__ = ("raw_rms_nT", "residual_rms_nT", "field_nT", "coverage")
+
+    def __init__(self, struct: _native.Params, raw: np.ndarray, reference: Optional[np.ndarray],
+                 field: float):
+        n = raw.shape[0]
+        corrected = np.empty_like(raw)
+        check(_native.lib.fluxcal_correct_n(ctypes.byref(struct), n, _arrays.address(raw),
+                                            _arrays.address(corrected)), "samples")
+        target = reference if reference is not None else field
+        before = _modulus(raw) - target
+        after = _modulus(corrected) - target
+        # np.cumsum adds in sequence, as the CLI's loop does; np.sum would pair.
+        self.raw_rms_nT = math.sqrt(float(np.cumsum(before * before)[-1]) / n)
+        self.residual_rms_nT = math.sqrt(float(np.cumsum(after * after)[-1]) / n)
+        self.field_nT = float(np.cumsum(reference / float(n))[-1]) if reference is not None \
+            else field
+        fraction = ctypes.c_double()
+        check(_native.lib.fluxcal_coverage(ctypes.byref(struct), n, _arrays.address(raw),
+                                           ctypes.byref(fraction)), "samples")
+        self.coverage = fraction.value
+
+
+def _modulus(v: np.ndarray) -> np.ndarray:
+    x, y, z = v[:, 0], v[:, 1], v[:, 2]
+    return np.sqrt(x * x + y * y + z * z)
+
+
+class Calibration:
+    """Calibration parameters as fluxcal finds them, with what a
+    calibration file records about them.
+
+    Angles are in degrees and ``covariance`` is 9x9 in the x order
+    (bx by bz kx ky kz alpha beta gamma) in (nT^2, 1, deg^2), as in the
+    file. ``reference`` says where |B| came from: "constant" (``field_nT``
+    given), "column" (a per-sample scalar reference; ``field_nT`` is its
+    mean) or "relative" (the data's mean radius: the overall scale is not
+    calibrated). ``raw_rms_nT``, ``residual_rms_nT`` and ``coverage`` are
+    None for an estimate that has not been evaluated on readings
+    (``Ekf.estimate``; see ``evaluate``).
+    """
+
+    def __init__(self, bias_nT: ArrayLike = (0.0, 0.0, 0.0), scale: ArrayLike = (1.0, 1.0, 1.0),
+                 nonorthogonality_deg: ArrayLike = (0.0, 0.0, 0.0), *,
+                 stddev: Optional[Dict[str, ArrayLike]] = None,
+                 covariance: Optional[ArrayLike] = None, method: str = "manual",
+                 reference: str = "relative", field_nT: Optional[float] = None,
+                 samples: int = 0, raw_rms_nT: Optional[float] = None,
+                 residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
+                 sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
+                 stop: Optional[str] = None, condition: Optional[float] = None,
+                 input: Optional[str] = None, warnings: Tuple[str, ...] = (),
+                 fluxcal_version: Optional[str] = None):
+        self._parameters = Parameters(bias_nT, scale, nonorthogonality_deg)
+        if reference not in REFERENCE_KINDS:
+            raise ValueError(f"reference must be one of {', '.join(REFERENCE_KINDS)}, not "
+                             f"{reference!r}")
+        if reference == "constant" and not (field_nT is not None and field_nT > 0.0):
+            raise ValueError("a constant reference needs field_nT > 0")
+        self._stddev = None if stddev is None else {
+            key: _frozen(_arrays.triple(stddev[key], f"stddev[{key!r}]"))
+            for key in ("bias_nT", "scale", "nonorthogonality_deg")}
+        if covariance is None:
+            self._covariance = None
+        else:
+            cov = _arrays._real(covariance, "covariance")
+            if cov.shape != (9, 9):
+                raise ValueError(f"covariance must be 9x9; got shape {cov.shape}")
+            self._covariance = _frozen(cov)
+        self._set_fields(method=method, reference=reference, field_nT=field_nT, samples=samples,
+                         raw_rms_nT=raw_rms_nT, residual_rms_nT=residual_rms_nT,
+                         coverage=coverage, sigma_nT=sigma_nT, iterations=iterations, stop=stop,
+                         condition=condition, input=input, warnings=warnings,
+                         fluxcal_version=fluxcal_version)
+
+    def _set_fields(self, method: str, reference: str, field_nT: Optional[float] = None,
+                    samples: int = 0, raw_rms_nT: Optional[float] = None,
+                    residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
+                    sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
+                    stop: Optional[str] = None, condition: Optional[float] = None,
+                    input: Optional[str] = None, warnings: Tuple[str, ...] = (),
+                    fluxcal_version: Optional[str] = None) -> None:
+        self.method = method
+        self.reference = reference
+        self.field_nT = None if field_nT is None else float(field_nT)
+        self.samples = int(samples)
+        self.raw_rms_nT = raw_rms_nT
+        self.residual_rms_nT = residual_rms_nT
+        self.coverage = coverage
+        self.sigma_nT = sigma_nT
+        self.iterations = iterations
+        self.stop = stop
+        self.condition = condition
+        self.input = input
+        self.warnings = tuple(warnings)
+        self.fluxcal_version = fluxcal_version or _native.library_version
+
+    @classmethod
+    def _from_library(cls, params: _native.Params, covariance_rad: np.ndarray,
+                      stddev_rad: np.ndarray, **fields) -> "Calibration":
+        """From the library's units (rad) to the file's (deg), as the CLI
+        converts; the values are the library's, so they are not checked
+        again."""
+        self = cls.__new__(cls)
+        self._parameters = Parameters._from_struct(params)
+        self._stddev = {"bias_nT": _frozen(stddev_rad[0:3]), "scale": _frozen(stddev_rad[3:6]),
+                        "nonorthogonality_deg": _frozen([math.degrees(a)
+                                                         for a in stddev_rad[6:9]])}
+        self._covariance = _frozen(covariance_to_deg(covariance_rad.reshape(9, 9)))
+        self._set_fields(**fields)
+        return self
+
+    # The model -------------------------------------------------------------
+
+    @property
+    def parameters(self) -> Parameters:
+        return self._parameters
+
+    @property
+    def bias_nT(self) -> np.ndarray:
+        """bx, by, bz in nT."""
+        return self._parameters.bias_nT
+
+    @property
+    def scale(self) -> np.ndarray:
+        """kx, ky, kz."""
+        return self._parameters.scale
+
+    @property
+    def nonorthogonality_deg(self) -> np.ndarray:
+        """alpha, beta, gamma in degrees."""
+        return self._parameters.nonorthogonality_deg
+
+    @property
+    def stddev(self) -> Optional[Dict[str, np.ndarray]]:
+        """1-sigma of each parameter, keyed like the parameters: bias_nT,
+        scale, nonorthogonality_deg (deg)."""
+        return None if self._stddev is None else dict(self._stddev)
+
+    @property
+    def covariance(self) -> Optional[np.ndarray]:
+        """9x9, x order, (nT^2, 1, deg^2)."""
+        return self._covariance
+
+    def apply(self, samples: ArrayLike, out: Optional[np.ndarray] = None) -> np.ndarray:
+        """The corrected field for raw readings: an (N, 3) array, or one (3,)
+        reading. Gives the same doubles as ``fluxcal-cli apply`` with this
+        calibration's file."""
+        return self._parameters.correct(samples, out)
+
+    def evaluate(self, samples: ArrayLike, reference: Optional[ArrayLike] = None,
+                 field: Optional[float] = None) -> "Calibration":
+        """This calibration with its figures (modulus error RMS before and
+        after, coverage, sample count; the reference mean when a reference is
+        given) computed on these readings, e.g. held-out data or what an
+        Ekf took in. The field defaults to this calibration's."""
+        raw = _arrays.samples(samples)
+        ref = _arrays.reference(reference, raw.shape[0])
+        if raw.shape[0] == 0:
+            raise ValueError("samples is empty: nothing to evaluate on")
+        if ref is None:
+            field = self.field_nT if field is None else _arrays.number(field, "field")
+            if field is None or not field > 0.0:
+                raise ValueError("give the field (nT) or a reference array to evaluate on")
+        figures = Figures(self._parameters._struct, raw, ref, field or 0.0)
+        fields = self._fields()
+        fields.update(samples=raw.shape[0], raw_rms_nT=figures.raw_rms_nT,
+                      residual_rms_nT=figures.residual_rms_nT, coverage=figures.coverage)
+        if ref is not None:
+            fields.update(reference="column", field_nT=figures.field_nT)
+        elif self.reference != "constant" or field != self.field_nT:
+            fields.update(reference="constant", field_nT=field)
+        return Calibration(**fields)
+
+    def _fields(self) -> dict:
+        return dict(bias_nT=self.bias_nT, scale=self.scale,
+                    nonorthogonality_deg=self.nonorthogonality_deg, stddev=self._stddev,
+                    covariance=self._covariance, method=self.method, reference=self.reference,
+                    field_nT=self.field_nT, samples=self.samples, raw_rms_nT=self.raw_rms_nT,
+                    residual_rms_nT=self.residual_rms_nT, coverage=self.coverage,
+                    sigma_nT=self.sigma_nT, iterations=self.iterations, stop=self.stop,
+                    condition=self.condition, input=self.input, warnings=self.warnings,
+                    fluxcal_version=self.fluxcal_version)
+
+    # The file ----------------------------------------------------------------
+
+    def to_json(self) -> str:
+        """The calibration file's text, as fluxcal-cli writes it."""
+        missing = [name for name, value in (("stddev", self._stddev),
+                                            ("covariance", self._covariance),
+                                            ("raw_rms_nT", self.raw_rms_nT),
+                                            ("residual_rms_nT", self.residual_rms_nT),
+                                            ("coverage", self.coverage)) if value is None]
+        if missing:
+            raise ValueError(f"a calibration file needs {', '.join(missing)}; this calibration "
+                             "has none (evaluate it on readings first: cal.evaluate(samples))")
+        doc: dict = {"format": calfile.FORMAT, "version": calfile.VERSION,
+                     "fluxcal_version": self.fluxcal_version, "method": self.method,
+                     "reference": self.reference}
+        doc["field_nT" if self.reference == "constant" else "mean_field_nT"] = \
+            float(self.field_nT or 0.0)
+        doc["bias_nT"] = self.bias_nT.tolist()
+        doc["scale"] = self.scale.tolist()
+        doc["nonorthogonality_deg"] = self.nonorthogonality_deg.tolist()
+        doc["stddev"] = {key: self._stddev[key].tolist()
+                         for key in ("bias_nT", "scale", "nonorthogonality_deg")}
+        doc["covariance"] = self._covariance.tolist()
+        doc["covariance_parameters"] = list(calfile.PARAMETER_NAMES)
+        doc["covariance_units"] = list(calfile.PARAMETER_UNITS)
+        doc["samples"] = self.samples
+        doc["raw_rms_nT"] = float(self.raw_rms_nT)
+        doc["residual_rms_nT"] = float(self.residual_rms_nT)
+        doc["coverage"] = float(self.coverage)
+        if self.sigma_nT is not None and self.sigma_nT > 0.0:
+            doc["sigma_nT"] = float(self.sigma_nT)
+        if self.stop is not None:
+            doc["iterations"] = int(self.iterations or 0)
+            doc["stop"] = self.stop
+        if self.condition is not None and self.condition > 0.0:
+            doc["condition"] = float(self.condition)
+        if self.input is not None:
+            doc["input"] = self.input
+        doc["warnings"] = list(self.warnings)
+        return calfile.dumps(doc)
+
+    def save(self, path: PathLike, *, overwrite: bool = False) -> None:
+        """Write the calibration file. An existing file is kept unless
+        ``overwrite``; the file appears complete or not at all (written
+        beside the target, flushed to disk, then renamed over it)."""
+        text = self.to_json().encode("utf-8")
+        target = Path(path)
+        if not overwrite and os.path.lexists(target):
+            raise FileExistsError(f"{target}: exists (pass overwrite=True to replace it)")
+        fd, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial",
+                                         dir=target.parent if str(target.parent) else ".")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+            os.chmod(temporary, 0o666 & ~_umask())
+            if overwrite:
+                os.replace(temporary, target)
+            else:
+                _publish_new(temporary, target)
+        except BaseException:
+            if os.path.lexists(temporary):
+                os.unlink(temporary)
+            raise
+
+    @classmethod
+    def from_json(cls, data: Union[str, bytes], path: str = "<string>") -> "Calibration":
+        """Read a calibration file's text; CalibrationFileError (a
+        ValueError) says what is wrong, in fluxcal-cli's words."""
+        if isinstance(data, str):
+            data = data.encode("utf-8")
+        try:
+            fields = calfile.parse(data, _params_ok)
+        except calfile.FileProblem as problem:
+            where = path if problem.position is None else f"{path}:{problem.position}"
+            raise CalibrationFileError(f"{where}: {problem}", path) from None
+        return cls(**fields)
+
+    @classmethod
+    def load(cls, path: PathLike) -> "Calibration":
+        """Read a calibration file written by fluxcal-cli or by ``save``."""
+        name = os.fspath(path)
+        try:
+            with open(name, "rb") as f:
+                data = f.read()
+        except OSError as e:
+            raise CalibrationFileError(f"{name}: {e.strerror}", name) from e
+        return cls.from_json(data, name)
+
+    def __repr__(self) -> str:
+        p = self._parameters
+        def show(v, digits):
+            return "(" + ", ".join(f"{x:.{digits}g}" for x in v) + ")"
+        rms = "" if self.residual_rms_nT is None else f", residual_rms_nT={self.residual_rms_nT:.4g}"
+        return (f"Calibration(method={self.method!r}, reference={self.reference!r}, "
+                f"bias_nT={show(p.bias_nT, 6)}, scale={show(p.scale, 7)}, "
+                f"nonorthogonality_deg={show(p.nonorthogonality_deg, 5)}{rms})")
+
+
+def _params_ok(bias, scale, angles_deg) -> bool:
+    struct = _native.Params()
+    struct.bias_nT[:] = bias
+    struct.scale[:] = scale
+    struct.nonorth_rad[:] = [math.radians(a) for a in angles_deg]
+    return _native.lib.fluxcal_params_check(ctypes.byref(struct)) == 0
+
+
+def _publish_new(temporary: str, target: Path) -> None:
+    """Rename into place unless the target exists: link() refuses an
+    existing name, so a file that appeared since the check is not lost."""
+    try:
+        os.link(temporary, target)
+    except FileExistsError:
+        raise FileExistsError(f"{target}: exists (pass overwrite=True to replace it)") from None
+    except OSError as e:
+        if e.errno not in (errno.EPERM, errno.EXDEV, errno.ENOTSUP, errno.EOPNOTSUPP):
+            raise
+        # A file system without hard links: the check above is all there is.
+        os.replace(temporary, target)
+        return
+    os.unlink(temporary)
+
+
+def _umask() -> int:
+    """The process's umask, read without setting it (os.umask would change
+    it for every thread for a moment)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0o022

@@ -1,0 +1,179 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""fluxcal.Ekf: the paper's extended Kalman filter, one sample at a time."""
+from __future__ import annotations
+
+import ctypes
+import threading
+from typing import Optional, Union
+
+import numpy as np
+
+from . import _arrays, _native
+from .calibration import Calibration
+from .errors import error
+from .model import _TO_RAD, ArrayLike, Parameters, covariance_to_deg, covariance_to_rad
+
+class Ekf:
+    """The online filter on z = |B2|^2 - |B|^2 (libfluxcal's fluxcal_ekf).
+
+    field:      the constant |B| in nT; None when every update brings its
+                own ``reference`` magnitude.
+    noise:      sensor noise 1-sigma per axis in nT (one number or three).
+    initial:    the starting estimate (Parameters or a Calibration);
+                default no error.
+    initial_stddev: prior 1-sigma per parameter, x order, (nT, 1, deg);
+                default 1000 nT, 0.05, 0.05 rad (2.86 deg).
+    initial_covariance: a 9x9 prior in (nT^2, 1, deg^2) instead; must be
+                symmetric positive definite (NotPositiveDefiniteError).
+    reference_noise: 1-sigma of a per-sample reference in nT.
+    forgetting: in (0, 1]; below 1 the filter follows slowly drifting
+                parameters.
+
+    One filter may be shared between threads: its calls are serialised.
+    """
+
+    def __init__(self, field: Optional[float] = None, *, noise: Union[float, ArrayLike] = 1.0,
+                 initial: Optional[Union[Parameters, Calibration]] = None,
+                 initial_stddev: Optional[ArrayLike] = None,
+                 initial_covariance: Optional[ArrayLike] = None, reference_noise: float = 0.0,
+                 forgetting: float = 1.0):
+        options = _native.ekf_options()
+        if field is not None:
+            field = _arrays.number(field, "field")
+            if not field > 0.0:
+                raise ValueError(f"field must be a positive magnitude in nT, not {field!r}")
+            options.field_nT = field
+        options.noise_nT[:] = [_arrays.number(noise, "noise")] * 3 if np.ndim(noise) == 0 \
+            else _arrays.triple(noise, "noise").tolist()
+        if initial is not None:
+            if isinstance(initial, Calibration):
+                initial = initial.parameters
+            if not isinstance(initial, Parameters):
+                raise TypeError("initial must be Parameters or a Calibration")
+            ctypes.memmove(ctypes.byref(options.initial), ctypes.byref(initial._struct),
+                           ctypes.sizeof(_native.Params))
+        if initial_stddev is not None:
+            sd = _arrays._real(initial_stddev, "initial_stddev")
+            if sd.shape != (9,):
+                raise ValueError(f"initial_stddev must be 9 values in the x order; got shape "
+                                 f"{sd.shape}")
+            options.initial_stddev[:] = (sd * _TO_RAD).tolist()
+        self._prior = None
+        if initial_covariance is not None:
+            cov = _arrays._real(initial_covariance, "initial_covariance")
+            if cov.shape != (9, 9):
+                raise ValueError(f"initial_covariance must be 9x9; got shape {cov.shape}")
+            self._prior = np.ascontiguousarray(covariance_to_rad(cov))
+            options.initial_covariance = _arrays.address(self._prior)
+        options.reference_noise_nT = _arrays.number(reference_noise, "reference_noise")
+        options.forgetting = _arrays.number(forgetting, "forgetting")
+        self._workspace = np.empty(-(-_native.EKF_WORKSPACE_SIZE // 8), dtype=np.float64)
+        handle = ctypes.c_void_p()
+        status = _native.lib.fluxcal_ekf_init(_arrays.address(self._workspace),
+                                              _native.EKF_WORKSPACE_SIZE, ctypes.byref(options),
+                                              ctypes.byref(handle))
+        if status != 0:
+            raise error(status, "Ekf options")
+        self._handle = handle
+        self._field = options.field_nT if field is not None else None
+        self._sigma = options.noise_nT[0]
+        self._lock = threading.Lock()
+        self._reference_sum = 0.0
+        self._reference_count = 0
+
+    def update(self, sample: ArrayLike, reference: Optional[float] = None) -> None:
+        """Take in one (3,) raw reading, with its reference magnitude when
+        the filter has no constant field. A reading the filter refuses
+        raises and leaves the state as it was."""
+        raw = _arrays.sample(sample)
+        ref = None
+        if reference is not None:
+            ref = ctypes.c_double(_arrays.number(reference, "reference"))
+        elif self._field is None:
+            raise ValueError("this filter has no constant field: give each update its "
+                             "reference magnitude")
+        with self._lock:
+            status = _native.lib.fluxcal_ekf_update(self._handle, _arrays.address(raw),
+                                                    None if ref is None else ctypes.byref(ref))
+            if status != 0:
+                raise error(status, "Ekf.update")
+            if ref is not None:
+                self._reference_sum += ref.value
+                self._reference_count += 1
+
+    def update_many(self, samples: ArrayLike, reference: Optional[ArrayLike] = None) -> None:
+        """Take in (N, 3) readings in order, with (N,) references when the
+        filter has no constant field. On a reading it refuses the filter
+        keeps the ones before it and raises; the exception's ``processed``
+        is how many it took."""
+        raw = _arrays.samples(samples)
+        ref = _arrays.reference(reference, raw.shape[0])
+        if ref is None and self._field is None:
+            raise ValueError("this filter has no constant field: give update_many a reference "
+                             "array")
+        processed = ctypes.c_size_t(0)
+        with self._lock:
+            status = _native.lib.fluxcal_ekf_update_n(self._handle, raw.shape[0],
+                                                      _arrays.address(raw),
+                                                      _arrays.address(ref),
+                                                      ctypes.byref(processed))
+            if ref is not None:
+                self._reference_sum += float(ref[:processed.value].sum())
+                self._reference_count += processed.value
+        if status != 0:
+            failure = error(status, f"Ekf.update_many: sample {processed.value} (0-based)")
+            failure.processed = processed.value
+            raise failure
+
+    @property
+    def count(self) -> int:
+        """Samples taken in since the filter was made."""
+        with self._lock:
+            return _native.lib.fluxcal_ekf_count(self._handle)
+
+    @property
+    def parameters(self) -> Parameters:
+        """The current estimate's parameters."""
+        with self._lock:
+            return Parameters._from_struct(self._estimate())
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """The state covariance, 9x9 in the x order, (nT^2, 1, deg^2)."""
+        with self._lock:
+            return covariance_to_deg(self._covariance_rad())
+
+    @property
+    def estimate(self) -> Calibration:
+        """The current estimate as a Calibration (method "ekf"). Its modulus
+        figures are None: the filter keeps no readings. ``evaluate`` it on
+        readings to have them (and to save it)."""
+        with self._lock:
+            params = self._estimate()
+            cov = self._covariance_rad()
+            count = _native.lib.fluxcal_ekf_count(self._handle)
+            mean_reference = self._reference_sum / self._reference_count \
+                if self._reference_count else None
+        return Calibration._from_library(
+            params, cov, np.sqrt(np.diagonal(cov)), method="ekf",
+            reference="constant" if self._field is not None else "column",
+            field_nT=self._field if self._field is not None else mean_reference,
+            samples=count, sigma_nT=self._sigma)
+
+    def _estimate(self) -> _native.Params:
+        params = _native.Params()
+        status = _native.lib.fluxcal_ekf_estimate(self._handle, ctypes.byref(params))
+        if status != 0:
+            raise error(status, "Ekf.estimate")
+        return params
+
+    def _covariance_rad(self) -> np.ndarray:
+        cov = np.empty((9, 9))
+        status = _native.lib.fluxcal_ekf_covariance(self._handle, _arrays.address(cov))
+        if status != 0:
+            raise error(status, "Ekf.covariance")
+        return cov
+
+    def __repr__(self) -> str:
+        field = "per-sample reference" if self._field is None else f"field={self._field:g} nT"
+        return f"Ekf({field}, {self.count} samples)"

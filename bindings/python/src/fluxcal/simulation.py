@@ -1,0 +1,87 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""fluxcal.simulate: the library's simulator, with the options of
+``fluxcal-cli acquire --device sim:...``."""
+from __future__ import annotations
+
+import ctypes
+import math
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from . import _arrays, _native
+from .errors import error
+from .model import ArrayLike, Parameters
+
+
+class Simulation(NamedTuple):
+    """One simulated run. ``samples`` is what the sensor read (N, 3),
+    ``reference`` the scalar reference channel (N,) or None, ``t_s`` the
+    sample times, ``true_nT`` the field it was exposed to (N, 3) and
+    ``truth`` the sensor errors it was given."""
+    samples: np.ndarray
+    reference: Optional[np.ndarray]
+    t_s: np.ndarray
+    true_nT: np.ndarray
+    truth: Parameters
+
+
+def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
+             rate: Optional[float] = None, field: Optional[float] = None,
+             noise: Optional[float] = None, bias: Optional[ArrayLike] = None,
+             scale: Optional[ArrayLike] = None, nonorth_deg: Optional[ArrayLike] = None,
+             ref: Optional[float] = None, drift: Optional[float] = None) -> Simulation:
+    """The paper's simulation: random attitudes of a sensor with known
+    errors in a field of known magnitude. Every option left out takes the
+    library's default, which is also the CLI's: seed 1, count 80 samples,
+    rate 10 Hz, field 50000 nT, noise 1 nT per axis, Table 1's bias,
+    scale and nonorth_deg (deg), drift 0 nT over the run, and no reference
+    channel. ``ref`` adds one with that noise 1-sigma (nT). The same
+    options give the same readings as ``fluxcal-cli acquire --device
+    sim:seed=...,count=...``."""
+    options = _native.sim_options()
+    if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or \
+                not 0 <= seed <= 0xFFFFFFFF:
+            raise ValueError(f"seed must be a whole number from 0 to 4294967295, not {seed!r}")
+        options.seed = int(seed)
+    if count is not None:
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+            raise ValueError(f"count must be a whole number of samples >= 1, not {count!r} "
+                             "(the CLI's endless count=0 has no array to return)")
+        options.count = int(count)
+    for name, value, attribute in (("rate", rate, "rate_hz"), ("field", field, "field_nT"),
+                                   ("noise", noise, "noise_nT"), ("drift", drift, "drift_nT")):
+        if value is not None:
+            setattr(options, attribute, _arrays.number(value, name))
+    if bias is not None:
+        options.truth.bias_nT[:] = _arrays.triple(bias, "bias").tolist()
+    if scale is not None:
+        options.truth.scale[:] = _arrays.triple(scale, "scale").tolist()
+    if nonorth_deg is not None:
+        options.truth.nonorth_rad[:] = [math.radians(a) for a in
+                                        _arrays.triple(nonorth_deg, "nonorth_deg").tolist()]
+    if ref is not None:
+        ref = _arrays.number(ref, "ref")
+        if not ref >= 0.0:
+            raise ValueError(f"ref is the reference channel's noise in nT (>= 0), not {ref!r}")
+        options.reference_noise_nT = ref
+    workspace = np.empty(-(-_native.SIM_WORKSPACE_SIZE // 8), dtype=np.float64)
+    handle = ctypes.c_void_p()
+    status = _native.lib.fluxcal_sim_init(_arrays.address(workspace), _native.SIM_WORKSPACE_SIZE,
+                                          ctypes.byref(options), ctypes.byref(handle))
+    if status != 0:
+        raise error(status, "simulate options")
+    n = options.count
+    samples = np.empty((n, 3))
+    reference = np.empty(n)
+    t_s = np.empty(n)
+    true_nT = np.empty((n, 3))
+    produced = ctypes.c_size_t(0)
+    status = _native.lib.fluxcal_sim_read(handle, n, _arrays.address(samples),
+                                          _arrays.address(reference), _arrays.address(t_s),
+                                          _arrays.address(true_nT), ctypes.byref(produced))
+    if status != 0:
+        raise error(status, "simulate")
+    return Simulation(samples, reference if ref is not None else None, t_s, true_nT,
+                      Parameters._from_struct(options.truth))

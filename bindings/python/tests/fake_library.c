@@ -1,0 +1,38 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* Not libfluxcal: every name libfluxcal 1 exports, as a stub, under a
+ * version number of 2.0.0. The binding must refuse it. */
+#define STUB(name) int name(void); int name(void) { return 0; }
+unsigned int fluxcal_version_number(void);
+unsigned int fluxcal_version_number(void) { return 20000; }
+const char *fluxcal_version_string(void);
+const char *fluxcal_version_string(void) { return "2.0.0"; }
+STUB(fluxcal_correct)
+STUB(fluxcal_correct_n)
+STUB(fluxcal_coverage)
+STUB(fluxcal_coverage_cell)
+STUB(fluxcal_coverage_cell_bounds)
+STUB(fluxcal_ekf_count)
+STUB(fluxcal_ekf_covariance)
+STUB(fluxcal_ekf_estimate)
+STUB(fluxcal_ekf_init)
+STUB(fluxcal_ekf_options_init)
+STUB(fluxcal_ekf_update)
+STUB(fluxcal_ekf_update_n)
+STUB(fluxcal_ekf_workspace_size)
+STUB(fluxcal_fit)
+STUB(fluxcal_fit_options_init)
+STUB(fluxcal_fit_result_init)
+STUB(fluxcal_fit_workspace_size)
+STUB(fluxcal_forward)
+STUB(fluxcal_forward_n)
+STUB(fluxcal_params_check)
+STUB(fluxcal_params_from_vector)
+STUB(fluxcal_params_identity)
+STUB(fluxcal_params_paper_table1)
+STUB(fluxcal_params_to_vector)
+STUB(fluxcal_sim_init)
+STUB(fluxcal_sim_options_init)
+STUB(fluxcal_sim_read)
+STUB(fluxcal_sim_workspace_size)
+STUB(fluxcal_status_name)
+STUB(fluxcal_strerror)

@@ -1,0 +1,116 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""fluxcal.Ekf, the online filter."""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import fluxcal
+
+
+def test_one_at_a_time_is_many_at_once():
+    run = fluxcal.simulate(seed=41, count=200)
+    one, many = fluxcal.Ekf(50000), fluxcal.Ekf(50000)
+    for sample in run.samples:
+        one.update(sample)
+    many.update_many(run.samples)
+    assert one.count == many.count == 200
+    assert one.parameters == many.parameters
+    assert np.array_equal(one.covariance, many.covariance)
+
+
+def test_the_filter_is_fit_method_ekf():
+    run = fluxcal.simulate(seed=42, count=300)
+    ekf = fluxcal.Ekf(50000)
+    ekf.update_many(run.samples)
+    cal = fluxcal.fit(run.samples, field=50000, method="ekf")
+    assert ekf.estimate.evaluate(run.samples).to_json() == cal.to_json()
+
+
+def test_converges_within_its_uncertainty():
+    run = fluxcal.simulate(seed=43, count=500)
+    ekf = fluxcal.Ekf(50000)
+    start = np.sqrt(np.diagonal(ekf.covariance))
+    ekf.update_many(run.samples)
+    sd = np.sqrt(np.diagonal(ekf.covariance))
+    assert np.all(sd < start)
+    assert np.all(np.abs(ekf.parameters.vector - run.truth.vector) < 5 * sd)
+    est = ekf.estimate
+    assert est.method == "ekf" and est.reference == "constant" and est.samples == 500
+    assert est.residual_rms_nT is None and est.coverage is None
+
+
+def test_default_prior_in_degrees():
+    sd = np.sqrt(np.diagonal(fluxcal.Ekf(50000).covariance))
+    assert np.allclose(sd, [1000] * 3 + [0.05] * 3 + [np.degrees(0.05)] * 3, rtol=1e-12)
+
+
+def test_per_sample_reference():
+    run = fluxcal.simulate(seed=44, count=400, ref=0.1, drift=1000)
+    ekf = fluxcal.Ekf(noise=1.0)
+    with pytest.raises(ValueError, match="reference"):
+        ekf.update(run.samples[0])
+    with pytest.raises(ValueError, match="reference"):
+        ekf.update_many(run.samples)
+    ekf.update_many(run.samples[:200], run.reference[:200])
+    for sample, ref in zip(run.samples[200:], run.reference[200:]):
+        ekf.update(sample, ref)
+    est = ekf.estimate
+    assert est.reference == "column"
+    assert est.field_nT == pytest.approx(run.reference.mean(), rel=1e-12)
+    cal = fluxcal.fit(run.samples, reference=run.reference, method="ekf", sigma=1.0)
+    assert est.evaluate(run.samples, run.reference).to_json() == cal.to_json()
+
+
+def test_a_bad_sample_stops_update_many_where_it_is():
+    run = fluxcal.simulate(seed=45, count=50)
+    samples = run.samples.copy()
+    samples[30, 1] = np.nan
+    ekf = fluxcal.Ekf(50000)
+    with pytest.raises(fluxcal.NonFiniteError, match="sample 30") as caught:
+        ekf.update_many(samples)
+    assert caught.value.processed == 30 and ekf.count == 30
+
+
+def test_prior_options():
+    start = fluxcal.Parameters(bias_nT=(100, 0, 0))
+    ekf = fluxcal.Ekf(50000, initial=start, noise=(1, 2, 3),
+                      initial_stddev=[10] * 3 + [0.01] * 3 + [0.5] * 3)
+    assert ekf.parameters == start
+    assert np.allclose(np.sqrt(np.diagonal(ekf.covariance)), [10] * 3 + [0.01] * 3 + [0.5] * 3)
+    prior = np.diag([4.0] * 3 + [1e-4] * 3 + [0.25] * 3)
+    assert np.allclose(fluxcal.Ekf(50000, initial_covariance=prior).covariance, prior,
+                       rtol=1e-12)
+    with pytest.raises(ValueError, match="9x9"):
+        fluxcal.Ekf(50000, initial_covariance=np.eye(3))
+    with pytest.raises(ValueError, match="9 values"):
+        fluxcal.Ekf(50000, initial_stddev=[1, 2])
+    with pytest.raises(TypeError, match="initial"):
+        fluxcal.Ekf(50000, initial=(0, 0, 0))
+    with pytest.raises(fluxcal.InvalidArgumentError):
+        fluxcal.Ekf(50000, noise=-1)
+
+
+def test_forgetting_tracks_a_change():
+    before = fluxcal.simulate(seed=46, count=1500)
+    after = fluxcal.simulate(seed=47, count=1500, bias=(80, 26, 81))
+    plain, forgetful = fluxcal.Ekf(50000), fluxcal.Ekf(50000, forgetting=0.99)
+    for ekf in (plain, forgetful):
+        ekf.update_many(before.samples)
+        ekf.update_many(after.samples)
+    assert abs(forgetful.parameters.bias_nT[0] - 80) < abs(plain.parameters.bias_nT[0] - 80)
+
+
+def test_one_filter_shared_by_threads():
+    run = fluxcal.simulate(seed=48, count=4000)
+    ekf = fluxcal.Ekf(50000)
+    chunks = np.array_split(run.samples, 40)
+    threads = [threading.Thread(target=lambda c=c: ekf.update_many(c)) for c in chunks]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert ekf.count == 4000
+    assert np.all(np.isfinite(ekf.covariance))

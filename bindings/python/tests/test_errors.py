@@ -1,0 +1,124 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Every status the library returns becomes its own exception class,
+carrying the library's message; each one is reached here through the
+library itself."""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import pytest
+
+import fluxcal
+from fluxcal import _native, errors
+
+lib = _native.lib
+
+
+def planar(n=200):
+    angle = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.stack([50000 * np.cos(angle), 50000 * np.sin(angle), np.zeros(n)], axis=1)
+
+
+def raw_ekf_init(size, offset=0):
+    options = _native.ekf_options()
+    buffer = np.zeros(_native.EKF_WORKSPACE_SIZE // 8 + 2)
+    handle = ctypes.c_void_p()
+    return lib.fluxcal_ekf_init(buffer.ctypes.data + offset, size, ctypes.byref(options),
+                                ctypes.byref(handle))
+
+
+def wild_filter():
+    # The C suite's test_wild_sample_rejected: only the angles may move,
+    # and a reading pushes them far beyond the small-angle model.
+    sd = [1.0] * 3 + [1e-6] * 3 + [np.degrees(10.0)] * 3
+    return fluxcal.Ekf(50000, initial_stddev=sd)
+
+
+def drifting():
+    run = fluxcal.simulate(seed=21, count=300, ref=0, drift=5000)
+    needed = fluxcal.fit(run.samples, reference=run.reference).iterations
+    assert needed >= 2
+    return run, needed
+
+
+REACH = {
+    fluxcal.InvalidArgumentError: lambda: fluxcal.Ekf(50000, forgetting=1.5),
+    fluxcal.NonFiniteError: lambda: fluxcal.fit(np.full((20, 3), np.nan), field=50000),
+    fluxcal.BadParamsError: lambda: fluxcal.Parameters(scale=(1, 0, 1)),
+    fluxcal.WorkspaceTooSmallError: lambda: errors.check(raw_ekf_init(16)),
+    fluxcal.WorkspaceMisalignedError:
+        lambda: errors.check(raw_ekf_init(_native.EKF_WORKSPACE_SIZE, offset=1)),
+    fluxcal.VersionError: lambda: errors.check(
+        lib.fluxcal_fit_options_init(ctypes.byref(_native.FitOptions()), 99)),
+    fluxcal.TooFewSamplesError:
+        lambda: fluxcal.fit(fluxcal.simulate(count=9).samples, field=50000),
+    fluxcal.UnobservableError: lambda: fluxcal.fit(planar(), field=50000),
+    fluxcal.NoConvergenceError: lambda: fluxcal.fit(
+        drifting()[0].samples, reference=drifting()[0].reference,
+        max_iterations=drifting()[1] - 1),
+    fluxcal.NotPositiveDefiniteError: lambda: fluxcal.Ekf(50000, initial_covariance=-np.eye(9)),
+    fluxcal.BadReferenceError: lambda: fluxcal.fit(
+        fluxcal.simulate(count=20).samples, reference=np.r_[np.full(19, 5e4), 0.0]),
+    fluxcal.NumericalError: lambda: wild_filter().update([1e6, 1e3, 0.0]),
+}
+
+
+def test_every_status_has_its_class():
+    statuses = []
+    code = -1
+    while _native.status_name(code) is not None:
+        statuses.append(code)
+        code -= 1
+    assert statuses == list(range(-1, -13, -1))
+    assert sorted(errors.BY_STATUS) == sorted(statuses)
+    assert set(errors.BY_STATUS.values()) == set(REACH)
+    for code, cls in errors.BY_STATUS.items():
+        assert issubclass(cls, fluxcal.Error) and cls.status == code
+
+
+@pytest.mark.parametrize("cls", sorted(REACH, key=lambda c: -c.status), ids=lambda c: c.__name__)
+def test_each_class_is_raised_by_the_library(cls):
+    with pytest.raises(cls) as caught:
+        REACH[cls]()
+    error = caught.value
+    assert type(error) is cls
+    assert error.status == cls.status
+    assert error.status_name == _native.status_name(cls.status)
+    assert _native.message(cls.status) in str(error)
+
+
+def test_unobservable_names_the_parameters():
+    with pytest.raises(fluxcal.UnobservableError) as caught:
+        fluxcal.fit(planar(), field=50000)
+    assert "bz" in caught.value.parameters and "kz" in caught.value.parameters
+    assert caught.value.coverage < 0.3
+    assert "turn the sensor through more attitudes" in str(caught.value)
+
+
+def test_unobservable_by_the_filter():
+    with pytest.raises(fluxcal.UnobservableError, match="filter's uncertainty") as caught:
+        fluxcal.fit(planar(), field=50000, method="ekf")
+    assert "kz" in caught.value.parameters
+
+
+def test_a_refused_update_changes_nothing():
+    ekf = wild_filter()
+    before = ekf.estimate
+    with pytest.raises(fluxcal.NumericalError):
+        ekf.update([1e6, 1e3, 0.0])
+    assert ekf.count == 0 and ekf.parameters == before.parameters
+    assert np.array_equal(ekf.covariance, before.covariance)
+
+
+def test_argument_errors_are_value_errors():
+    for cls in (fluxcal.InvalidArgumentError, fluxcal.NonFiniteError, fluxcal.BadParamsError,
+                fluxcal.TooFewSamplesError, fluxcal.BadReferenceError,
+                fluxcal.NotPositiveDefiniteError, fluxcal.CalibrationFileError):
+        assert issubclass(cls, ValueError)
+
+
+def test_unknown_status_is_the_base_class():
+    error = errors.error(-999)
+    assert type(error) is fluxcal.Error and error.status == -999
+    assert str(error) == "unknown fluxcal status" and error.status_name is None
