@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-# fluxcal-cli links libfluxcal's public API only (the shared library, whose
-# other symbols are hidden). Everything but main.c is a static library so
+# fluxcal-cli links the public APIs of libfluxcal and libfluxcal-device only
+# (the shared libraries, whose other symbols are hidden). Everything but main.c is a static library so
 # the tests can reach the parsers and writers directly.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.10)
@@ -18,13 +18,12 @@ add_library(fluxcal_cli_internal STATIC
   cmd_acquire.c
   cmd_fit.c
   cmd_apply.c
-  cmd_devices.c
-  device/device.c
-  device/sim.c)
-target_include_directories(fluxcal_cli_internal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  cmd_devices.c)
+target_include_directories(fluxcal_cli_internal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  ${PROJECT_SOURCE_DIR}/common)
 # POSIX for mkstemp, fsync, sigaction, clock_gettime, isatty.
 target_compile_definitions(fluxcal_cli_internal PUBLIC _POSIX_C_SOURCE=200809L)
-target_link_libraries(fluxcal_cli_internal PUBLIC fluxcal PkgConfig::JANSSON
+target_link_libraries(fluxcal_cli_internal PUBLIC fluxcal fluxcal-device PkgConfig::JANSSON
   double-conversion::double-conversion m)
 set_target_properties(fluxcal_cli_internal PROPERTIES CXX_STANDARD 11 CXX_EXTENSIONS OFF)
 

@@ -11,10 +11,10 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <fluxcal/device.h>
 #include <fluxcal/fluxcal.h>
 
 #include "cli.h"
-#include "device/device.h"
 #include "numtext.h"
 #include "outfile.h"
 
@@ -93,7 +93,7 @@ static void progress_show(progress *p, int final)
     fflush(stderr);
 }
 
-static int write_row(FILE *fp, const device_reading *r, int with_ref)
+static int write_row(FILE *fp, const fluxcal_reading *r, int with_ref)
 {
     char line[5 * NUM_TEXT_MAX + 8], *p = line;
     int k;
@@ -110,7 +110,7 @@ static int write_row(FILE *fp, const device_reading *r, int with_ref)
     return fwrite(line, 1, (size_t)(p - line), fp) == (size_t)(p - line) ? 0 : -1;
 }
 
-static void write_preamble(FILE *fp, const device *dev, int with_ref)
+static void write_preamble(FILE *fp, const fluxcal_device *dev, int with_ref)
 {
     const char *key, *value, *epoch = getenv("SOURCE_DATE_EPOCH");
     time_t when = epoch != NULL ? (time_t)strtoll(epoch, NULL, 10) : time(NULL);
@@ -122,9 +122,38 @@ static void write_preamble(FILE *fp, const device *dev, int with_ref)
     fprintf(fp, "# fluxcal sample file (docs/formats.md)\n# fluxcal_version: %s\n"
                 "# acquired: %s\n",
             fluxcal_version_string(), stamp);
-    for (i = 0; device_metadata(dev, i, &key, &value); i++)
+    for (i = 0; fluxcal_device_metadata(dev, i, &key, &value); i++)
         fprintf(fp, "# %s: %s\n", key, value);
     fprintf(fp, "t,bx,by,bz%s\n", with_ref ? ",ref" : "");
+}
+
+/* What went missing on the way, as "lost 3 samples in 2 gaps, ...", or ""
+ * when nothing did. */
+static void describe_losses(const fluxcal_device *dev, char *text, size_t size)
+{
+    static const struct {
+        int counter;
+        const char *format;
+    } items[] = {{FLUXCAL_DEVICE_LOST, "lost %llu samples"},
+                 {FLUXCAL_DEVICE_GAPS, "in %llu gaps"},
+                 {FLUXCAL_DEVICE_CORRUPT, "dropped %llu corrupt frames"},
+                 {FLUXCAL_DEVICE_STALLS, "cleared %llu stalls"},
+                 {FLUXCAL_DEVICE_SKIPPED, "skipped %llu lines or reports that were not readings"}};
+    size_t i, used = 0;
+    text[0] = '\0';
+    for (i = 0; i < sizeof items / sizeof items[0]; i++) {
+        unsigned long long n = fluxcal_device_counter(dev, items[i].counter);
+        int written;
+        if (n == 0)
+            continue;
+        written = snprintf(text + used, size - used, "%s", used > 0 ? (items[i].counter ==
+                           FLUXCAL_DEVICE_GAPS ? " " : ", ") : "");
+        if (written > 0 && (size_t)written < size - used)
+            used += (size_t)written;
+        written = snprintf(text + used, size - used, items[i].format, n);
+        if (written > 0 && (size_t)written < size - used)
+            used += (size_t)written;
+    }
 }
 
 static int run_acquire(const cli_command *self, const cli_args *args)
@@ -135,13 +164,14 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     double count_value = 0.0, duration = 0.0, started, deadline = 0.0;
     size_t count = 0, total = 0;
     int have_count, have_duration, with_ref, result = CLI_OK, status;
-    char message[512], device_message[512] = "";
-    device *dev = NULL;
-    device_reading batch[256];
+    char message[512], device_message[512] = "", losses[256];
+    fluxcal_device *dev = NULL;
+    fluxcal_device_options device_options;
+    fluxcal_reading batch[256];
     outfile out;
     progress *prog;
     struct sigaction action, old_int, old_term;
-    device_status ds = DEVICE_OK;
+    int ds = FLUXCAL_DEVICE_OK;
 
     if (uri == NULL)
         return cli_usage_error(self, "--device is required (try --device sim)");
@@ -157,25 +187,27 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         return cli_usage_error(self, "--duration must be a positive number of seconds");
     count = have_count ? (size_t)count_value : 0;
 
-    status = device_open(uri, count, &dev, message, sizeof message);
-    if (status != DEVICE_OK) {
-        if (status == DEVICE_ERR_USAGE)
+    fluxcal_device_options_init(&device_options, FLUXCAL_DEVICE_OPTIONS_VERSION);
+    device_options.count_hint = count;
+    status = fluxcal_device_open(uri, &device_options, &dev, message, sizeof message);
+    if (status != FLUXCAL_DEVICE_OK) {
+        if (status == FLUXCAL_DEVICE_ERR_USAGE)
             return cli_usage_error(self, "%s", message);
         cli_error("%s", message);
         return CLI_FAILURE;
     }
-    with_ref = device_has_reference(dev);
+    with_ref = fluxcal_device_has_reference(dev);
     if (outfile_open(&out, output, cli_get(self, args, "--force") != NULL, NULL, message,
                      sizeof message) < 0) {
         cli_error("%s", message);
-        device_close(dev);
+        fluxcal_device_close(dev);
         return CLI_FAILURE;
     }
     prog = calloc(1, sizeof *prog);
     if (prog == NULL) {
         cli_error("out of memory");
         outfile_abort(&out);
-        device_close(dev);
+        fluxcal_device_close(dev);
         return CLI_FAILURE;
     }
     prog->stride = 1;
@@ -204,7 +236,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             if (left * 1000.0 < timeout_ms)
                 timeout_ms = (int)(left * 1000.0) + 1;
         }
-        ds = device_read(dev, batch, want, timeout_ms, &got, device_message,
+        ds = fluxcal_device_read(dev, batch, want, timeout_ms, &got, device_message,
                          sizeof device_message);
         for (i = 0; i < got; i++) {
             if (write_row(out.fp, &batch[i], with_ref) < 0)
@@ -215,15 +247,21 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         if (fflush(out.fp) != 0 || i < got) {
             snprintf(device_message, sizeof device_message, "%s: write error",
                      out.to_stdout ? "<stdout>" : output);
-            ds = DEVICE_ERR_IO;
+            ds = FLUXCAL_DEVICE_ERR_IO;
         }
         progress_show(prog, 0);
-        if (ds == DEVICE_END || ds < 0)
+        if (ds == FLUXCAL_DEVICE_END || ds < 0)
             break;
     }
     progress_show(prog, 1);
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
+    describe_losses(dev, losses, sizeof losses);
+    /* Comment lines may come anywhere: the file says what it is missing. */
+    if (total > 0 && losses[0] != '\0') {
+        fprintf(out.fp, "# device.losses: %s\n", losses);
+        fflush(out.fp);
+    }
 
     if (total == 0) {
         outfile_abort(&out);
@@ -250,15 +288,17 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             /* Without a limit, a signal is how a run is meant to end. */
             result = (have_count || have_duration) ? CLI_FAILURE : CLI_OK;
         } else {
-            if (ds == DEVICE_END && count > 0 && total < count)
+            if (ds == FLUXCAL_DEVICE_END && count > 0 && total < count)
                 cli_warning("%s ended after %zu of %zu samples", uri, total, count);
+            if (losses[0] != '\0')
+                cli_warning("%s: %s", uri, losses);
             if (!quiet)
                 fprintf(stderr, "fluxcal-cli: acquired %zu samples from %s into %s\n", total,
                         uri, where);
         }
     }
     free(prog);
-    device_close(dev);
+    fluxcal_device_close(dev);
     return result;
 }
 

@@ -1,8 +1,9 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include <stdio.h>
 
+#include <fluxcal/device.h>
+
 #include "cli.h"
-#include "device/device.h"
 
 static void print_device(void *context, const char *uri, const char *description)
 {
@@ -14,7 +15,7 @@ static int run_devices(const cli_command *self, const cli_args *args)
 {
     (void)self;
     (void)args;
-    device_enumerate(print_device, NULL);
+    fluxcal_device_enumerate(print_device, NULL);
     if (fflush(stdout) != 0)
         return CLI_FAILURE;
     return CLI_OK;

@@ -76,6 +76,20 @@ if(TARGET fluxcal-cli)
     ${CMAKE_CURRENT_SOURCE_DIR}/cli/report_render.py $<TARGET_FILE:fluxcal-cli>)
   set_tests_properties(cli-e2e-realdata cli-report-render PROPERTIES SKIP_RETURN_CODE 77)
 
+  # The device back-ends end to end: emulated instruments under umockdev
+  # (tests/device/fakedev.py needs Debian's python3-gi, hence /usr/bin's
+  # python) and a pseudo-terminal for the serial line.
+  find_program(FLUXCAL_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(NOT FLUXCAL_SYSTEM_PYTHON)
+    set(FLUXCAL_SYSTEM_PYTHON ${Python3_EXECUTABLE})
+  endif()
+  foreach(mode usb-stream usb-faults usb-stall usb-unplug usb-timeout usb-absent
+          hid-hidraw-a hid-hidraw-b hid-libusb-a hid-libusb-b hid-unplug hid-fit-apply
+          enumerate serial serial-hangup serial-bad-options file)
+    add_test(NAME device-${mode} COMMAND ${FLUXCAL_SYSTEM_PYTHON}
+      ${CMAKE_CURRENT_SOURCE_DIR}/device/device_e2e.py $<TARGET_FILE_DIR:fluxcal-cli> ${mode})
+    set_tests_properties(device-${mode} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  endforeach()
   file(GLOB _golden_cases CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/golden/*.sh)
   foreach(case ${_golden_cases})
     get_filename_component(name ${case} NAME_WE)

@@ -2,8 +2,8 @@
 /* Degrees in files and on screen, radians in the library. The conversions
  * are the ones CPython's math.degrees/radians perform, with the same pi, so
  * the Python bindings get the same doubles. */
-#ifndef FLUXCAL_CLI_ANGLES_H
-#define FLUXCAL_CLI_ANGLES_H
+#ifndef FLUXCAL_COMMON_ANGLES_H
+#define FLUXCAL_COMMON_ANGLES_H
 
 #define ANGLE_PI 3.14159265358979323846
 

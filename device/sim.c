@@ -13,9 +13,9 @@
 
 #include <fluxcal/fluxcal.h>
 
-#include "../angles.h"
-#include "../numtext.h"
+#include "angles.h"
 #include "backend.h"
+#include "number.h"
 
 typedef struct sim_device {
     void *workspace;
@@ -37,7 +37,7 @@ static int parse_numbers(const char *text, size_t len, double *out, size_t n)
     for (;;) {
         const char *slash = memchr(p, '/', (size_t)(end - p));
         const char *stop = slash != NULL ? slash : end;
-        if (i == n || num_parse(p, (size_t)(stop - p), &out[i]) != NUM_OK)
+        if (i == n || number_parse(p, (size_t)(stop - p), &out[i]) != 0)
             return -1;
         i++;
         if (slash == NULL)
@@ -47,30 +47,30 @@ static int parse_numbers(const char *text, size_t len, double *out, size_t n)
     return i == n ? 0 : -1;
 }
 
-static void meta_number(device *dev, const char *key, double v)
+static void meta_number(fluxcal_device *dev, const char *key, double v)
 {
-    char text[NUM_TEXT_MAX];
+    char text[32];
     snprintf(text, sizeof text, "%.12g", v);
     device_add_metadata(dev, key, text);
 }
 
 /* degrees: v is in radians and is shown in degrees. */
-static void meta_triple(device *dev, const char *key, const double v[3], int degrees)
+static void meta_triple(fluxcal_device *dev, const char *key, const double v[3], int degrees)
 {
-    char text[3 * NUM_TEXT_MAX];
+    char text[3 * 32];
     snprintf(text, sizeof text, "%.12g %.12g %.12g", degrees ? angle_deg(v[0]) : v[0],
              degrees ? angle_deg(v[1]) : v[1], degrees ? angle_deg(v[2]) : v[2]);
     device_add_metadata(dev, key, text);
 }
 
-static device_status bad(char *message, size_t size, const char *what, size_t len,
+static int bad(char *message, size_t size, const char *what, size_t len,
                          const char *why)
 {
     snprintf(message, size, "sim: option '%.*s': %s", (int)len, what, why);
-    return DEVICE_ERR_USAGE;
+    return FLUXCAL_DEVICE_ERR_USAGE;
 }
 
-static device_status sim_open(device *dev, void *priv, const char *options, size_t count_hint,
+static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t count_hint,
                               char *message, size_t size)
 {
     sim_device *s = priv;
@@ -104,7 +104,7 @@ static device_status sim_open(device *dev, void *priv, const char *options, size
                     o.truth.nonorth_rad[k] = angle_rad(v[k]);
             }
         } else {
-            if (num_parse(value, value_len, &v[0]) != NUM_OK)
+            if (number_parse(value, value_len, &v[0]) != 0)
                 return bad(message, size, p, len, "expected a number");
             if (KEY("seed") || KEY("count") || KEY("realtime")) {
                 if (!(v[0] >= 0.0 && v[0] == floor(v[0]) && v[0] <= 4294967295.0))
@@ -132,7 +132,7 @@ static device_status sim_open(device *dev, void *priv, const char *options, size
             } else {
                 snprintf(message, size, "sim: unknown option '%.*s' (options: %s)",
                          (int)key_len, p, sim_keys);
-                return DEVICE_ERR_USAGE;
+                return FLUXCAL_DEVICE_ERR_USAGE;
             }
         }
 #undef KEY
@@ -146,21 +146,21 @@ static device_status sim_open(device *dev, void *priv, const char *options, size
     if (o.count == 0) {
         if (o.drift_nT != 0.0) {
             snprintf(message, size, "sim: drift needs a finite count");
-            return DEVICE_ERR_USAGE;
+            return FLUXCAL_DEVICE_ERR_USAGE;
         }
         o.count = SIZE_MAX; /* endless */
     }
     s->workspace = malloc(fluxcal_sim_workspace_size());
     if (s->workspace == NULL) {
         snprintf(message, size, "out of memory");
-        return DEVICE_ERR_MEMORY;
+        return FLUXCAL_DEVICE_ERR_MEMORY;
     }
     status = fluxcal_sim_init(s->workspace, fluxcal_sim_workspace_size(), &o, &s->sim);
     if (status != FLUXCAL_OK) {
         free(s->workspace);
         s->workspace = NULL;
         snprintf(message, size, "sim: %s", fluxcal_strerror(status));
-        return DEVICE_ERR_USAGE;
+        return FLUXCAL_DEVICE_ERR_USAGE;
     }
     s->rate_hz = o.rate_hz;
     clock_gettime(CLOCK_MONOTONIC, &s->start);
@@ -184,7 +184,7 @@ static device_status sim_open(device *dev, void *priv, const char *options, size
     meta_triple(dev, "sim.true_bias_nT", o.truth.bias_nT, 0);
     meta_triple(dev, "sim.true_scale", o.truth.scale, 0);
     meta_triple(dev, "sim.true_nonorthogonality_deg", o.truth.nonorth_rad, 1);
-    return DEVICE_OK;
+    return FLUXCAL_DEVICE_OK;
 }
 
 static double elapsed_s(const struct timespec *start)
@@ -194,15 +194,16 @@ static double elapsed_s(const struct timespec *start)
     return (double)(now.tv_sec - start->tv_sec) + 1e-9 * (double)(now.tv_nsec - start->tv_nsec);
 }
 
-static device_status sim_read(void *priv, device_reading *out, size_t max, int timeout_ms,
-                              size_t *got, char *message, size_t size)
+static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
+                    int timeout_ms, size_t *got, char *message, size_t size)
 {
     sim_device *s = priv;
+    (void)dev;
     double raw[3 * 64], ref[64], t[64];
     size_t want = max < 64 ? max : 64, produced = 0, k;
     int status;
     if (s->count > 0 && s->produced >= s->count)
-        return DEVICE_END;
+        return FLUXCAL_DEVICE_END;
     if (s->realtime) {
         /* Readings come when their time is due, as from an instrument. */
         double due = (double)s->produced / s->rate_hz, now = elapsed_s(&s->start);
@@ -214,10 +215,10 @@ static device_status sim_read(void *priv, device_reading *out, size_t max, int t
             pause.tv_sec = (time_t)wait;
             pause.tv_nsec = (long)((wait - (double)pause.tv_sec) * 1e9);
             if (nanosleep(&pause, NULL) != 0 && errno == EINTR)
-                return DEVICE_TIMEOUT;
+                return FLUXCAL_DEVICE_TIMEOUT;
             now = elapsed_s(&s->start);
             if (due > now)
-                return DEVICE_TIMEOUT;
+                return FLUXCAL_DEVICE_TIMEOUT;
         }
         k = (size_t)(now * s->rate_hz) + 1 - s->produced;
         if (k < want)
@@ -226,10 +227,10 @@ static device_status sim_read(void *priv, device_reading *out, size_t max, int t
     status = fluxcal_sim_read(s->sim, want, raw, ref, t, NULL, &produced);
     if (status != FLUXCAL_OK) {
         snprintf(message, size, "sim: %s", fluxcal_strerror(status));
-        return DEVICE_ERR_IO;
+        return FLUXCAL_DEVICE_ERR_IO;
     }
     if (produced == 0)
-        return DEVICE_END;
+        return FLUXCAL_DEVICE_END;
     for (k = 0; k < produced; k++) {
         out[k].t_s = t[k];
         memcpy(out[k].b_nT, raw + 3 * k, sizeof out[k].b_nT);
@@ -237,7 +238,7 @@ static device_status sim_read(void *priv, device_reading *out, size_t max, int t
     }
     s->produced += produced;
     *got = produced;
-    return DEVICE_OK;
+    return FLUXCAL_DEVICE_OK;
 }
 
 static void sim_close(void *priv)

@@ -1,0 +1,59 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* What a device back-end provides. Adding one: write NAME.c with a const
+ * device_backend, declare it here and list it in device.c's table. */
+#ifndef FLUXCAL_DEVICE_BACKEND_H
+#define FLUXCAL_DEVICE_BACKEND_H
+
+#include <stddef.h>
+
+#include <fluxcal/device.h>
+
+#define DEVICE_META_MAX 24
+#define DEVICE_META_KEY 40
+#define DEVICE_META_VALUE 128
+#define DEVICE_COUNTERS 6
+
+typedef struct device_backend {
+    const char *scheme;
+    size_t priv_size; /* device.c allocates this much, zeroed, for the back-end */
+    int (*open)(fluxcal_device *dev, void *priv, const char *options, size_t count_hint,
+                char *message, size_t size);
+    int (*read)(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
+                int timeout_ms, size_t *got, char *message, size_t size);
+    void (*close)(void *priv);
+    void (*enumerate)(void (*found)(void *context, const char *uri, const char *description),
+                      void *context);
+} device_backend;
+
+/* For back-ends. */
+void device_set_reference(fluxcal_device *dev, int has_reference);
+void device_add_metadata(fluxcal_device *dev, const char *key, const char *value);
+void device_count(fluxcal_device *dev, int counter, unsigned long long n);
+/* message = "SCHEME: ..." with printf formatting; returns status. */
+int device_fail(char *message, size_t size, int status, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+
+/* One "key=value" option at a time from "a=1,b=2": 1 with key/value set,
+ * 0 at the end, -1 for an item without '='. *cursor advances. */
+int device_next_option(const char **cursor, const char **key, size_t *key_len,
+                       const char **value, size_t *value_len);
+int device_key_is(const char *key, size_t key_len, const char *name);
+
+/* "VVVV:PPPP[:SERIAL]" (hex ids) up to the first comma; *rest is after it. */
+typedef struct device_ids {
+    unsigned vid, pid;
+    char serial[128];
+} device_ids;
+int device_parse_ids(const char *scheme, const char *text, device_ids *ids, const char **rest,
+                     char *message, size_t size);
+
+extern const device_backend device_backend_sim;
+extern const device_backend device_backend_file;
+extern const device_backend device_backend_serial;
+extern const device_backend device_backend_usb;
+extern const device_backend device_backend_hid;
+
+#endif

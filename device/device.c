@@ -1,0 +1,285 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "backend.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <fluxcal/version.h>
+
+static const device_backend *const backends[] = {
+    &device_backend_hid, &device_backend_usb, &device_backend_serial, &device_backend_file,
+    &device_backend_sim};
+#define N_BACKENDS (sizeof backends / sizeof backends[0])
+
+struct fluxcal_device {
+    const device_backend *backend;
+    void *priv;
+    int has_reference;
+    unsigned long long counters[DEVICE_COUNTERS];
+    size_t meta_count;
+    char meta_key[DEVICE_META_MAX][DEVICE_META_KEY];
+    char meta_value[DEVICE_META_MAX][DEVICE_META_VALUE];
+};
+
+static void say(char *message, size_t size, const char *format, ...)
+{
+    va_list ap;
+    if (message == NULL || size == 0)
+        return;
+    va_start(ap, format);
+    vsnprintf(message, size, format, ap);
+    va_end(ap);
+}
+
+int device_fail(char *message, size_t size, int status, const char *format, ...)
+{
+    va_list ap;
+    if (message != NULL && size > 0) {
+        va_start(ap, format);
+        vsnprintf(message, size, format, ap);
+        va_end(ap);
+    }
+    return status;
+}
+
+int fluxcal_device_options_init(fluxcal_device_options *options, unsigned int version)
+{
+    if (options == NULL || version != FLUXCAL_DEVICE_OPTIONS_VERSION)
+        return FLUXCAL_DEVICE_ERR_USAGE;
+    memset(options, 0, sizeof *options);
+    options->version = version;
+    return FLUXCAL_DEVICE_OK;
+}
+
+int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
+                        fluxcal_device **out, char *message, size_t size)
+{
+    const char *colon;
+    size_t scheme_len, i, count_hint = 0;
+    char scratch[2];
+    if (message == NULL || size == 0) {
+        message = scratch;
+        size = sizeof scratch;
+    }
+    if (out == NULL || uri == NULL) {
+        say(message, size, "no device URI");
+        return FLUXCAL_DEVICE_ERR_USAGE;
+    }
+    *out = NULL;
+    if (options != NULL) {
+        if (options->version != FLUXCAL_DEVICE_OPTIONS_VERSION) {
+            say(message, size, "%s: device options version %u is not known", uri,
+                options->version);
+            return FLUXCAL_DEVICE_ERR_USAGE;
+        }
+        count_hint = options->count_hint;
+    }
+    colon = strchr(uri, ':');
+    scheme_len = colon != NULL ? (size_t)(colon - uri) : strlen(uri);
+    for (i = 0; i < N_BACKENDS; i++) {
+        const device_backend *b = backends[i];
+        fluxcal_device *dev;
+        int status;
+        if (strlen(b->scheme) != scheme_len || memcmp(b->scheme, uri, scheme_len) != 0)
+            continue;
+        dev = calloc(1, sizeof *dev);
+        if (dev == NULL || (b->priv_size > 0 && (dev->priv = calloc(1, b->priv_size)) == NULL)) {
+            free(dev);
+            say(message, size, "out of memory");
+            return FLUXCAL_DEVICE_ERR_MEMORY;
+        }
+        dev->backend = b;
+        device_add_metadata(dev, "device", uri);
+        status = b->open(dev, dev->priv, colon != NULL ? colon + 1 : "", count_hint, message,
+                         size);
+        if (status != FLUXCAL_DEVICE_OK) {
+            free(dev->priv);
+            free(dev);
+            return status;
+        }
+        *out = dev;
+        return FLUXCAL_DEVICE_OK;
+    }
+    {
+        char known[128] = "";
+        for (i = 0; i < N_BACKENDS; i++) {
+            strncat(known, i > 0 ? ", " : "", sizeof known - strlen(known) - 1);
+            strncat(known, backends[i]->scheme, sizeof known - strlen(known) - 1);
+        }
+        say(message, size, "%s: unknown device type '%.*s' (known: %s)", uri, (int)scheme_len,
+            uri, known);
+    }
+    return FLUXCAL_DEVICE_ERR_USAGE;
+}
+
+int fluxcal_device_read(fluxcal_device *dev, fluxcal_reading *out, size_t max, int timeout_ms,
+                        size_t *got, char *message, size_t size)
+{
+    char scratch[2];
+    int status;
+    size_t dummy;
+    if (got == NULL)
+        got = &dummy;
+    *got = 0;
+    if (message == NULL || size == 0) {
+        message = scratch;
+        size = sizeof scratch;
+    }
+    if (dev == NULL || (out == NULL && max > 0)) {
+        say(message, size, "no device or no buffer");
+        return FLUXCAL_DEVICE_ERR_USAGE;
+    }
+    if (max == 0)
+        return FLUXCAL_DEVICE_OK;
+    if (timeout_ms < 0)
+        timeout_ms = 0;
+    status = dev->backend->read(dev, dev->priv, out, max, timeout_ms, got, message, size);
+    dev->counters[FLUXCAL_DEVICE_READINGS] += *got;
+    return status;
+}
+
+int fluxcal_device_has_reference(const fluxcal_device *dev)
+{
+    return dev != NULL && dev->has_reference;
+}
+
+int fluxcal_device_metadata(const fluxcal_device *dev, size_t index, const char **key,
+                            const char **value)
+{
+    if (dev == NULL || index >= dev->meta_count || key == NULL || value == NULL)
+        return 0;
+    *key = dev->meta_key[index];
+    *value = dev->meta_value[index];
+    return 1;
+}
+
+unsigned long long fluxcal_device_counter(const fluxcal_device *dev, int counter)
+{
+    if (dev == NULL || counter < 0 || counter >= DEVICE_COUNTERS)
+        return 0;
+    return dev->counters[counter];
+}
+
+void fluxcal_device_close(fluxcal_device *dev)
+{
+    if (dev == NULL)
+        return;
+    if (dev->backend->close != NULL)
+        dev->backend->close(dev->priv);
+    free(dev->priv);
+    free(dev);
+}
+
+void fluxcal_device_enumerate(void (*found)(void *context, const char *uri,
+                                            const char *description),
+                              void *context)
+{
+    size_t i;
+    if (found == NULL)
+        return;
+    for (i = 0; i < N_BACKENDS; i++)
+        if (backends[i]->enumerate != NULL)
+            backends[i]->enumerate(found, context);
+}
+
+const char *fluxcal_device_strerror(int status)
+{
+    switch (status) {
+    case FLUXCAL_DEVICE_OK: return "success";
+    case FLUXCAL_DEVICE_END: return "the device has no more readings";
+    case FLUXCAL_DEVICE_TIMEOUT: return "no reading arrived in time";
+    case FLUXCAL_DEVICE_ERR_USAGE: return "the device URI or an option is wrong";
+    case FLUXCAL_DEVICE_ERR_NOT_FOUND: return "no such device";
+    case FLUXCAL_DEVICE_ERR_IO: return "the device failed";
+    case FLUXCAL_DEVICE_ERR_GONE: return "the device went away";
+    case FLUXCAL_DEVICE_ERR_MEMORY: return "out of memory";
+    case FLUXCAL_DEVICE_ERR_PROTOCOL: return "the device is not one fluxcal can read";
+    case FLUXCAL_DEVICE_ERR_UNSUPPORTED: return "this build or system lacks the back-end";
+    default: return "unknown device status";
+    }
+}
+
+unsigned int fluxcal_device_version_number(void) { return FLUXCAL_VERSION_NUMBER; }
+
+void device_set_reference(fluxcal_device *dev, int has_reference)
+{
+    dev->has_reference = has_reference;
+}
+
+void device_add_metadata(fluxcal_device *dev, const char *key, const char *value)
+{
+    if (dev->meta_count == DEVICE_META_MAX)
+        return;
+    snprintf(dev->meta_key[dev->meta_count], sizeof dev->meta_key[0], "%s", key);
+    snprintf(dev->meta_value[dev->meta_count], sizeof dev->meta_value[0], "%s", value);
+    dev->meta_count++;
+}
+
+void device_count(fluxcal_device *dev, int counter, unsigned long long n)
+{
+    if (counter >= 0 && counter < DEVICE_COUNTERS)
+        dev->counters[counter] += n;
+}
+
+int device_next_option(const char **cursor, const char **key, size_t *key_len,
+                       const char **value, size_t *value_len)
+{
+    const char *p = *cursor, *comma, *eq;
+    size_t len;
+    if (*p == '\0')
+        return 0;
+    comma = strchr(p, ',');
+    len = comma != NULL ? (size_t)(comma - p) : strlen(p);
+    *cursor = comma != NULL ? comma + 1 : p + len;
+    eq = memchr(p, '=', len);
+    *key = p;
+    if (eq == NULL) {
+        *key_len = len;
+        *value = p + len;
+        *value_len = 0;
+        return -1;
+    }
+    *key_len = (size_t)(eq - p);
+    *value = eq + 1;
+    *value_len = len - *key_len - 1;
+    return 1;
+}
+
+int device_key_is(const char *key, size_t key_len, const char *name)
+{
+    return strlen(name) == key_len && memcmp(key, name, key_len) == 0;
+}
+
+int device_parse_ids(const char *scheme, const char *text, device_ids *m, const char **rest,
+                     char *message, size_t size)
+{
+    char *end;
+    const char *comma = strchr(text, ','), *stop = comma != NULL ? comma : text + strlen(text);
+    unsigned long vid, pid;
+    memset(m, 0, sizeof *m);
+    vid = strtoul(text, &end, 16);
+    if (end == text || end - text > 4 || *end != ':')
+        goto bad;
+    text = end + 1;
+    pid = strtoul(text, &end, 16);
+    if (end == text || end - text > 4 || (end != stop && *end != ':'))
+        goto bad;
+    if (*end == ':') {
+        size_t len = (size_t)(stop - end - 1);
+        if (len == 0 || len >= sizeof m->serial)
+            goto bad;
+        memcpy(m->serial, end + 1, len);
+        m->serial[len] = '\0';
+    }
+    m->vid = (unsigned)vid;
+    m->pid = (unsigned)pid;
+    *rest = comma != NULL ? comma + 1 : stop;
+    return 0;
+bad:
+    device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
+                "%s: expected %s:VVVV:PPPP[:SERIAL] with hex vendor and product ids", scheme,
+                scheme);
+    return -1;
+}
