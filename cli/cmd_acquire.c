@@ -303,7 +303,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
 }
 
 static const cli_option acquire_options[] = {
-    {"--device", "URI", "where to read: sim[:options] (see below)"},
+    {"--device", "URI", "where to read: hid:, usb:, serial:, file: or sim (see below)"},
     {"--count", "N", "stop after N samples"},
     {"--duration", "SEC", "stop after SEC seconds"},
     {"--output", "FILE", "the sample file to write, or - for standard output (default -)"},
@@ -324,14 +324,28 @@ const cli_command cli_cmd_acquire = {
     "SIGTERM) or the device fails, the file still holds every sample read so far.\n"
     "A run with no --count or --duration ends at Ctrl-C with exit status 0.\n"
     "\n"
-    "Devices ('fluxcal-cli devices' lists them):\n"
+    "Devices ('fluxcal-cli devices' lists the ones present):\n"
+    "  hid:VVVV:PPPP[:SERIAL]  a HID Sensor magnetometer (usage page 0x20, Compass\n"
+    "        3D), ids in hex. Options: backend=hidraw|libusb (hidapi's two builds),\n"
+    "        interval_ms=N (Report Interval), unit_nT=F (nT per count, when the\n"
+    "        descriptor's unit is not Gauss)\n"
+    "  usb:VVVV:PPPP[:SERIAL]  an instrument speaking docs/usb-protocol.md.\n"
+    "        Options: rate=HZ, transfers=N (bulk transfers in flight, default 8)\n"
+    "  serial:/dev/ttyX  ASCII lines of numbers. Options: baud=N (default 115200),\n"
+    "        sep=C|space|comma|tab|semicolon, columns=xyz (x y z, r reference,\n"
+    "        t time, _ ignored), scale=F (to nT, e.g. 1000 for microtesla)\n"
+    "  file:PATH  replays a sample file; realtime=1 at its timestamps\n"
     "  sim   the paper's simulation: 80 random attitudes, |B| = 50000 nT, noise\n"
     "        1 nT, Table 1's errors. Options after a colon, comma-separated:\n"
     "        seed=N count=N (0: endless) rate=HZ field=NT noise=NT\n"
     "        bias=X/Y/Z (nT) scale=X/Y/Z nonorth_deg=ALPHA/BETA/GAMMA\n"
     "        ref=NT (add a scalar-reference column with this noise)\n"
     "        drift=NT (|B| drifts by this much over the run) realtime=1 (pace at rate)\n"
-    "        e.g. sim:seed=7,count=500,field=48000,noise=2,ref=0.05",
+    "        e.g. sim:seed=7,count=500,field=48000,noise=2,ref=0.05\n"
+    "\n"
+    "Samples a device reports lost (sequence gaps), corrupt frames, cleared\n"
+    "stalls and skipped lines are counted; a run with any ends with a warning\n"
+    "and a '# device.losses:' comment line in the file.",
     acquire_options,
     0,
     run_acquire};

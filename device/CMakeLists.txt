@@ -16,18 +16,20 @@ set(FLUXCAL_DEVICE_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/device_export.h)
 set(FLUXCAL_DEVICE_PUBLIC_HEADERS ${FLUXCAL_DEVICE_PUBLIC_HEADERS} PARENT_SCOPE)
 
-# The decoders of what devices send: pure functions over bytes, also built
-# alone for the fuzzers and the corpus replay (fuzz/).
-add_library(fluxcal_device_decoders STATIC usb_frame.c hid_descriptor.c)
+# The decoders of what devices send (frames, report descriptors, numbers,
+# lines): built alone too, for the unit tests, the fuzzers and the corpus
+# replay (fuzz/).
+add_library(fluxcal_device_decoders STATIC usb_frame.c hid_descriptor.c number.c lines.c)
 set_target_properties(fluxcal_device_decoders PROPERTIES POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden)
+target_compile_definitions(fluxcal_device_decoders PRIVATE _DEFAULT_SOURCE)
 target_include_directories(fluxcal_device_decoders PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(fluxcal_device_decoders PUBLIC ZLIB::ZLIB m)
 
 set(FLUXCAL_DEVICE_MAP ${CMAKE_CURRENT_SOURCE_DIR}/libfluxcal-device.map)
 add_library(fluxcal-device SHARED
-  device.c number.c lines.c sim.c file.c serial.c usb.c hid.c)
+  device.c sim.c file.c serial.c usb.c hid.c)
 set_target_properties(fluxcal-device PROPERTIES
   VERSION ${FLUXCAL_DEVICE_ABI_VERSION}
   SOVERSION ${FLUXCAL_DEVICE_SOVERSION}
@@ -44,8 +46,14 @@ target_include_directories(fluxcal-device PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(fluxcal-device PRIVATE fluxcal fluxcal_device_decoders PkgConfig::LIBUSB
   ${CMAKE_DL_LIBS} m)
+set_target_properties(fluxcal-device PROPERTIES EXPORT_NAME device)
 add_library(fluxcal::device ALIAS fluxcal-device)
 
 install(FILES ${FLUXCAL_DEVICE_PUBLIC_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fluxcal)
 install(TARGETS fluxcal-device EXPORT fluxcalTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+file(RELATIVE_PATH FLUXCAL_PC_TO_PREFIX
+  ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
+configure_file(fluxcal-device.pc.in ${CMAKE_CURRENT_BINARY_DIR}/fluxcal-device.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fluxcal-device.pc
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -25,7 +25,6 @@ typedef struct hidapi {
     void *library;
     const char *name;
     int (*init)(void);
-    int (*exit)(void);
     struct hid_device_info *(*enumerate)(unsigned short, unsigned short);
     void (*free_enumeration)(struct hid_device_info *);
     hid_device *(*open_path)(const char *);
@@ -54,10 +53,10 @@ static int load_hidapi(hidapi *api, const char *which)
     api->name = which;
     api->library = dlopen(strcmp(which, "libusb") == 0 ? "libhidapi-libusb.so.0"
                                                        : "libhidapi-hidraw.so.0",
-                          RTLD_NOW | RTLD_LOCAL);
+                          RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
     if (api->library == NULL)
         return -1;
-    if (SYMBOL(api, init, "hid_init") || SYMBOL(api, exit, "hid_exit") ||
+    if (SYMBOL(api, init, "hid_init") ||
         SYMBOL(api, enumerate, "hid_enumerate") ||
         SYMBOL(api, free_enumeration, "hid_free_enumeration") ||
         SYMBOL(api, open_path, "hid_open_path") ||
@@ -73,11 +72,13 @@ static int load_hidapi(hidapi *api, const char *which)
     return 0;
 }
 
+/* hid_exit would pull hidapi's process-wide state from under any other
+ * device still open, so the library stays loaded (RTLD_NODELETE) with its
+ * state until the process ends. */
 static void unload_hidapi(hidapi *api)
 {
     if (api->library == NULL)
         return;
-    api->exit();
     dlclose(api->library);
     api->library = NULL;
 }
@@ -297,7 +298,10 @@ static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out
             char why[200];
             struct hid_device_info *list, *d;
             int present = 0, error = errno;
-            if (error == ENODEV || error == ENXIO)
+            /* hidapi-libusb fails a read only once its reader thread has
+             * stopped, which it does when the device is gone; hidraw says
+             * so in errno. */
+            if (error == ENODEV || error == ENXIO || strcmp(s->api.name, "libusb") == 0)
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_GONE,
                                    "hid:%s: the device went away (unplugged?)", s->path);
             narrow(s->api.error(s->handle), why, sizeof why);
@@ -308,7 +312,8 @@ static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out
             if (!present)
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_GONE,
                                    "hid:%s: the device went away (unplugged?)", s->path);
-            return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "hid:%s: %s", s->path,
+            return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO,
+                               "hid:%s: reading failed (hidapi %s: %s)", s->path, s->api.name,
                                why);
         }
         len = (size_t)n;

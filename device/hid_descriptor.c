@@ -1,7 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "hid_descriptor.h"
 
-#include <math.h>
 #include <string.h>
 
 #define STACK_DEPTH 8
@@ -11,7 +10,6 @@
 /* The HID Sensor Usages' Gauss: mass^1 time^-2 current^-1 in SI linear
  * (HidSensorSpec.h, 0x01 0xE1 0xF0 0x00). */
 #define HID_UNIT_GAUSS 0x00F0E101u
-#define NT_PER_GAUSS 1e5
 
 typedef struct globals {
     unsigned page;
@@ -51,11 +49,22 @@ static long exponent_of(const unsigned char *p, unsigned size)
     return signed_value(p, size);
 }
 
+/* 10^k, exact for |k| <= 22 (and correctly rounded for negative k), so
+ * that a count in 1e-5 G is 1 nT exactly and not 1.0000000000000002. */
+static double power_of_ten(long k)
+{
+    double p = 1.0;
+    long i;
+    for (i = 0; i < (k < 0 ? -k : k); i++)
+        p *= 10.0;
+    return k < 0 ? 1.0 / p : p;
+}
+
 static double scale_of(const globals *g)
 {
     if (g->unit != HID_UNIT_GAUSS || g->unit_exponent < -20 || g->unit_exponent > 20)
         return 0.0;
-    return NT_PER_GAUSS * pow(10.0, (double)g->unit_exponent);
+    return power_of_ten(5 + g->unit_exponent); /* 1 G = 10^5 nT */
 }
 
 int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetometer *m,

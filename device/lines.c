@@ -59,6 +59,8 @@ int line_reader_next(line_reader *r, int timeout_ms, char **line, size_t *length
                 r->overlong = 0;
                 continue;
             }
+            if (len > LINE_MAX_BYTES)
+                return LINE_TOO_LONG;
             if (len > 0 && start[len - 1] == '\r')
                 len--;
             start[len] = '\0';

@@ -25,7 +25,7 @@ endif()
 set(_headertest_dir ${CMAKE_CURRENT_BINARY_DIR}/headertest)
 set(_headertest_c "")
 set(_headertest_cxx "")
-foreach(header ${FLUXCAL_PUBLIC_HEADERS})
+foreach(header ${FLUXCAL_PUBLIC_HEADERS} ${FLUXCAL_DEVICE_PUBLIC_HEADERS})
   get_filename_component(name ${header} NAME_WE)
   file(WRITE ${_headertest_dir}/${name}.c "#include <fluxcal/${name}.h>\nint headertest_${name}_c;\n")
   file(WRITE ${_headertest_dir}/${name}.cpp "#include <fluxcal/${name}.h>\nint headertest_${name}_cxx;\n")
@@ -47,6 +47,19 @@ endif()
 
 add_test(NAME exports COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.sh
   $<TARGET_FILE:fluxcal> ${PROJECT_SOURCE_DIR}/abi/libfluxcal.symbols)
+if(TARGET fluxcal-device)
+  add_executable(test_device test_device.c)
+  target_compile_definitions(test_device PRIVATE _DEFAULT_SOURCE)
+  target_link_libraries(test_device PRIVATE fluxcal_device_decoders PkgConfig::CMOCKA m)
+  add_test(NAME device COMMAND test_device)
+  add_test(NAME exports-device COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.sh
+    $<TARGET_FILE:fluxcal-device> ${PROJECT_SOURCE_DIR}/abi/libfluxcal-device.symbols)
+  if(NOT FLUXCAL_SANITIZE)
+    add_test(NAME abi-device COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_abi.sh
+      $<TARGET_FILE:fluxcal-device> ${PROJECT_SOURCE_DIR}/abi/libfluxcal-device.abi)
+    set_tests_properties(abi-device PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
+endif()
 add_test(NAME core_objects COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_core_objects.sh
   $<TARGET_FILE:fluxcal_static>)
 if(NOT FLUXCAL_SANITIZE)

@@ -10,7 +10,7 @@
 # libabigail.
 #   check_abi.sh LIB BASELINE
 # To record a new baseline after a deliberate, compatible addition:
-#   abidw --headers-dir include/fluxcal --no-show-locs --out-file abi/libfluxcal.abi LIB
+#   abidw --headers-dir include/fluxcal --no-show-locs --out-file abi/LIBNAME.abi LIB
 set -u
 lib=$1 baseline=$2
 if ! command -v abidiff >/dev/null 2>&1; then

@@ -214,13 +214,15 @@ def test_hid_libusb_b(tmp):
 def test_hid_unplug(tmp):
     path = os.path.join(tmp, "counts.json")
     json.dump([(k, k, k) for k in range(100)], open(path, "w"))
-    out = os.path.join(tmp, "s.csv")
-    r = run("acquire", "--device", "hid:1209:0002", "--count", "100", "--output", out,
-            wrap=fakedev("hidraw", "--counts", path, "--unplug", "30"))
-    check(r.returncode == 1 and "went away" in r.stderr and "stopped after 30 samples"
-          in r.stderr, r.stderr)
-    check(len(rows(out)[1]) == 30, "30 rows kept")
-    print("hid unplug:", r.stderr.strip())
+    for mode, backend in (("hidraw", "hidraw"), ("hidusb", "libusb")):
+        out = os.path.join(tmp, f"{mode}.csv")
+        r = run("acquire", "--device", f"hid:1209:0002,backend={backend}", "--count", "100",
+                "--output", out, wrap=fakedev(mode, "--counts", path, "--unplug", "30"))
+        check(r.returncode == 1 and "went away" in r.stderr and "stopped after 30 samples"
+              in r.stderr, r.stderr)
+        _, table, _ = rows(out)
+        check([row[1:] for row in table] == [[k, k, k] for k in range(30)], "30 rows kept")
+        print(f"hid unplug ({backend}):", r.stderr.strip())
 
 
 def test_hid_fit_apply(tmp):

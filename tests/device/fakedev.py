@@ -267,6 +267,8 @@ class HidUsb(UsbFs):
     def in_data(self, u):
         if u.ep != 0x81:
             return None
+        if self.gone:
+            return (-errno.ENODEV, b"")
         # A sensor reports at its interval (here at most 5 ms, to keep the
         # tests short); hidapi-libusb keeps only the newest 30 reports the
         # program has not read yet, so a flood would lose the first ones.

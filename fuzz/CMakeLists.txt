@@ -1,0 +1,37 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# The decoders of what devices send, fuzzed. Two ways:
+#  - fuzz-replay-*: the checked-in corpus through each target, with the
+#    build's own compiler (and sanitizers, in the sanitized build);
+#  - fuzz-*: libFuzzer itself (clang -fsanitize=fuzzer) for a bounded time,
+#    FLUXCAL_FUZZ_SECONDS each, when clang is there.
+set(FLUXCAL_FUZZ_SECONDS 15 CACHE STRING "How long each libFuzzer target runs in ctest")
+set(_decoders ${PROJECT_SOURCE_DIR}/device/usb_frame.c
+  ${PROJECT_SOURCE_DIR}/device/hid_descriptor.c)
+find_program(FLUXCAL_CLANG NAMES clang clang-14)
+
+foreach(target hid_descriptor usb_frames)
+  add_executable(fuzz_replay_${target} replay.c fuzz_${target}.c)
+  target_compile_definitions(fuzz_replay_${target} PRIVATE _DEFAULT_SOURCE)
+  target_link_libraries(fuzz_replay_${target} PRIVATE fluxcal_device_decoders)
+  add_test(NAME fuzz-replay-${target} COMMAND fuzz_replay_${target}
+    ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${target})
+
+  if(FLUXCAL_CLANG AND NOT FLUXCAL_SANITIZE)
+    set(_binary ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target})
+    add_custom_command(OUTPUT ${_binary}
+      COMMAND ${FLUXCAL_CLANG} -std=c99 -D_DEFAULT_SOURCE -g -O1
+        -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+        -I${PROJECT_SOURCE_DIR}/device -I${PROJECT_SOURCE_DIR}/include
+        ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${target}.c ${_decoders} -lz -lm -o ${_binary}
+      DEPENDS fuzz_${target}.c ${_decoders}
+        ${PROJECT_SOURCE_DIR}/device/usb_frame.h ${PROJECT_SOURCE_DIR}/device/hid_descriptor.h
+      COMMENT "libFuzzer target fuzz_${target}")
+    add_custom_target(fuzz_${target}_build ALL DEPENDS ${_binary})
+    add_test(NAME fuzz-${target} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer.sh
+      ${_binary} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${target} ${FLUXCAL_FUZZ_SECONDS})
+    set_tests_properties(fuzz-${target} PROPERTIES TIMEOUT 300)
+  endif()
+endforeach()
+if(NOT FLUXCAL_CLANG)
+  message(STATUS "fluxcal: no clang; the libFuzzer runs are not built (the corpus replays are)")
+endif()
