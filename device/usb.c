@@ -181,7 +181,7 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
         return device_fail(message, size, FLUXCAL_DEVICE_ERR_UNSUPPORTED, "usb: libusb: %s",
                            libusb_strerror(rc));
     n = libusb_get_device_list(u->ctx, &list);
-    for (i = 0; n > 0 && i < n && u->handle == NULL; i++) {
+    for (i = 0; i < n && u->handle == NULL; i++) {
         struct libusb_device_descriptor d;
         libusb_device_handle *h;
         int interface, endpoint;
@@ -199,7 +199,7 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
         u->interface = interface;
         u->endpoint = endpoint;
     }
-    if (n > 0)
+    if (n >= 0) /* even an empty list is allocated */
         libusb_free_device_list(list, 1);
     if (u->handle == NULL) {
         libusb_exit(u->ctx);
@@ -386,7 +386,7 @@ static void usb_enumerate(void (*found)(void *context, const char *uri, const ch
                  product[0] ? product : "USB instrument");
         found(context, uri, description);
     }
-    if (n > 0)
+    if (n >= 0) /* even an empty list is allocated */
         libusb_free_device_list(list, 1);
     libusb_exit(ctx);
 }
