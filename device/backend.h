@@ -5,6 +5,7 @@
 #define FLUXCAL_DEVICE_BACKEND_H
 
 #include <stddef.h>
+#include <time.h>
 
 #include <fluxcal/device.h>
 
@@ -29,6 +30,8 @@ typedef struct device_backend {
 void device_set_reference(fluxcal_device *dev, int has_reference);
 void device_add_metadata(fluxcal_device *dev, const char *key, const char *value);
 void device_count(fluxcal_device *dev, int counter, unsigned long long n);
+/* Seconds of CLOCK_MONOTONIC since start. */
+double device_elapsed_s(const struct timespec *start);
 /* message = "SCHEME: ..." with printf formatting; returns status. */
 int device_fail(char *message, size_t size, int status, const char *format, ...)
 #if defined(__GNUC__)

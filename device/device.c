@@ -217,6 +217,13 @@ void device_add_metadata(fluxcal_device *dev, const char *key, const char *value
     dev->meta_count++;
 }
 
+double device_elapsed_s(const struct timespec *start)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return (double)(now.tv_sec - start->tv_sec) + 1e-9 * (double)(now.tv_nsec - start->tv_nsec);
+}
+
 void device_count(fluxcal_device *dev, int counter, unsigned long long n)
 {
     if (counter >= 0 && counter < DEVICE_COUNTERS)

@@ -32,13 +32,6 @@ typedef struct file_device {
     int has_pending;
 } file_device;
 
-static double elapsed_s(const struct timespec *start)
-{
-    struct timespec now;
-    clock_gettime(CLOCK_MONOTONIC, &now);
-    return (double)(now.tv_sec - start->tv_sec) + 1e-9 * (double)(now.tv_nsec - start->tv_nsec);
-}
-
 /* Split a line at commas into at most FILE_COLUMNS fields. */
 static size_t split(char *line, char **field, size_t *length)
 {
@@ -230,7 +223,7 @@ static int wait_until_due(file_device *f, double t, int timeout_ms)
     if (isnan(f->first_t))
         f->first_t = t;
     due = t - f->first_t;
-    now = elapsed_s(&f->start);
+    now = device_elapsed_s(&f->start);
     if (due <= now)
         return 1;
     wait = due - now;

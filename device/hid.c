@@ -287,7 +287,6 @@ static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out
     unsigned char report[HID_REPORT_MAX + 1];
     while (*got < max) {
         const unsigned char *data = report;
-        struct timespec now;
         int n = s->api.read_timeout(s->handle, report, sizeof report, *got > 0 ? 0 : timeout_ms);
         size_t len;
         int64_t v[3];
@@ -331,9 +330,7 @@ static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out
             device_count(dev, FLUXCAL_DEVICE_CORRUPT, 1);
             continue;
         }
-        clock_gettime(CLOCK_MONOTONIC, &now);
-        out[*got].t_s = (double)(now.tv_sec - s->start.tv_sec) +
-                        1e-9 * (double)(now.tv_nsec - s->start.tv_nsec);
+        out[*got].t_s = device_elapsed_s(&s->start);
         for (k = 0; k < 3; k++)
             out[*got].b_nT[k] = (double)v[k] * s->scale[k];
         out[*got].ref_nT = NAN;

@@ -226,7 +226,6 @@ static int serial_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, si
     while (*got < max) {
         char *line;
         size_t len;
-        struct timespec now;
         int status = line_reader_next(&s->lines, *got > 0 ? 0 : timeout_ms, &line, &len);
         if (status == LINE_TIMEOUT)
             return *got > 0 ? FLUXCAL_DEVICE_OK : FLUXCAL_DEVICE_TIMEOUT;
@@ -241,10 +240,7 @@ static int serial_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, si
         if (status != LINE_OK)
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "serial:%s: %s", s->path,
                                strerror(errno));
-        clock_gettime(CLOCK_MONOTONIC, &now);
-        if (parse_line(s, line, &out[*got],
-                       (double)(now.tv_sec - s->start.tv_sec) +
-                           1e-9 * (double)(now.tv_nsec - s->start.tv_nsec)))
+        if (parse_line(s, line, &out[*got], device_elapsed_s(&s->start)))
             (*got)++;
         else if (len > 0)
             device_count(dev, FLUXCAL_DEVICE_SKIPPED, 1);

@@ -63,37 +63,31 @@ static void meta_triple(fluxcal_device *dev, const char *key, const double v[3],
     device_add_metadata(dev, key, text);
 }
 
-static int bad(char *message, size_t size, const char *what, size_t len,
-                         const char *why)
+/* item: "key=value" as given, for the message. */
+static int bad(char *message, size_t size, const char *item, size_t len, const char *why)
 {
-    snprintf(message, size, "sim: option '%.*s': %s", (int)len, what, why);
-    return FLUXCAL_DEVICE_ERR_USAGE;
+    return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE, "sim: option '%.*s': %s",
+                       (int)len, item, why);
 }
 
 static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t count_hint,
-                              char *message, size_t size)
+                    char *message, size_t size)
 {
     sim_device *s = priv;
     fluxcal_sim_options o;
-    const char *p = options;
-    int count_given = 0, status;
+    const char *cursor = options, *key, *value;
+    size_t key_len, value_len;
+    int count_given = 0, status, item;
     fluxcal_sim_options_init(&o, FLUXCAL_SIM_OPTIONS_VERSION);
-    while (*p != '\0') {
-        const char *comma = strchr(p, ','), *eq;
-        size_t len = comma != NULL ? (size_t)(comma - p) : strlen(p), key_len;
-        const char *value;
-        size_t value_len;
+    while ((item = device_next_option(&cursor, &key, &key_len, &value, &value_len)) != 0) {
+        size_t len = item > 0 ? key_len + 1 + value_len : key_len;
         double v[3];
-        eq = memchr(p, '=', len);
-        if (eq == NULL)
-            return bad(message, size, p, len, "expected key=value");
-        key_len = (size_t)(eq - p);
-        value = eq + 1;
-        value_len = len - key_len - 1;
-#define KEY(name) (key_len == sizeof(name) - 1 && memcmp(p, name, key_len) == 0)
+#define KEY(name) device_key_is(key, key_len, name)
+        if (item < 0)
+            return bad(message, size, key, len, "expected key=value");
         if (KEY("bias") || KEY("scale") || KEY("nonorth_deg")) {
             if (parse_numbers(value, value_len, v, 3) < 0)
-                return bad(message, size, p, len, "expected three numbers x/y/z");
+                return bad(message, size, key, len, "expected three numbers x/y/z");
             if (KEY("bias"))
                 memcpy(o.truth.bias_nT, v, sizeof v);
             else if (KEY("scale"))
@@ -105,10 +99,10 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
             }
         } else {
             if (number_parse(value, value_len, &v[0]) != 0)
-                return bad(message, size, p, len, "expected a number");
+                return bad(message, size, key, len, "expected a number");
             if (KEY("seed") || KEY("count") || KEY("realtime")) {
                 if (!(v[0] >= 0.0 && v[0] == floor(v[0]) && v[0] <= 4294967295.0))
-                    return bad(message, size, p, len, "expected a whole number");
+                    return bad(message, size, key, len, "expected a whole number");
                 if (KEY("seed"))
                     o.seed = (unsigned long)v[0];
                 else if (KEY("count")) {
@@ -124,21 +118,18 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
                 o.noise_nT = v[0];
             } else if (KEY("ref")) {
                 if (!(v[0] >= 0.0))
-                    return bad(message, size, p, len, "the reference noise must be >= 0");
+                    return bad(message, size, key, len, "the reference noise must be >= 0");
                 o.reference_noise_nT = v[0];
                 s->has_reference = 1;
             } else if (KEY("drift")) {
                 o.drift_nT = v[0];
             } else {
-                snprintf(message, size, "sim: unknown option '%.*s' (options: %s)",
-                         (int)key_len, p, sim_keys);
-                return FLUXCAL_DEVICE_ERR_USAGE;
+                return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
+                                   "sim: unknown option '%.*s' (options: %s)", (int)key_len,
+                                   key, sim_keys);
             }
         }
 #undef KEY
-        if (comma == NULL)
-            break;
-        p = comma + 1;
     }
     if (!count_given && count_hint > 0)
         o.count = count_hint;
@@ -187,13 +178,6 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
     return FLUXCAL_DEVICE_OK;
 }
 
-static double elapsed_s(const struct timespec *start)
-{
-    struct timespec now;
-    clock_gettime(CLOCK_MONOTONIC, &now);
-    return (double)(now.tv_sec - start->tv_sec) + 1e-9 * (double)(now.tv_nsec - start->tv_nsec);
-}
-
 static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
                     int timeout_ms, size_t *got, char *message, size_t size)
 {
@@ -206,7 +190,7 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
         return FLUXCAL_DEVICE_END;
     if (s->realtime) {
         /* Readings come when their time is due, as from an instrument. */
-        double due = (double)s->produced / s->rate_hz, now = elapsed_s(&s->start);
+        double due = (double)s->produced / s->rate_hz, now = device_elapsed_s(&s->start);
         if (due > now) {
             double wait = due - now;
             struct timespec pause;
@@ -216,7 +200,7 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
             pause.tv_nsec = (long)((wait - (double)pause.tv_sec) * 1e9);
             if (nanosleep(&pause, NULL) != 0 && errno == EINTR)
                 return FLUXCAL_DEVICE_TIMEOUT;
-            now = elapsed_s(&s->start);
+            now = device_elapsed_s(&s->start);
             if (due > now)
                 return FLUXCAL_DEVICE_TIMEOUT;
         }

@@ -310,7 +310,7 @@ static int usb_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
                     int timeout_ms, size_t *got, char *message, size_t size)
 {
     usb_device *u = priv;
-    struct timespec start, now;
+    struct timespec start;
     clock_gettime(CLOCK_MONOTONIC, &start);
     for (;;) {
         long waited_ms, left_ms;
@@ -339,9 +339,7 @@ static int usb_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
                 else
                     submit(u, i);
             }
-        clock_gettime(CLOCK_MONOTONIC, &now);
-        waited_ms = (long)(now.tv_sec - start.tv_sec) * 1000 +
-                    (now.tv_nsec - start.tv_nsec) / 1000000;
+        waited_ms = (long)(device_elapsed_s(&start) * 1000.0);
         left_ms = timeout_ms - waited_ms;
         if (left_ms <= 0 && waited_ms > 0)
             return FLUXCAL_DEVICE_TIMEOUT;
