@@ -288,9 +288,9 @@ static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out
     while (*got < max) {
         const unsigned char *data = report;
         int n = s->api.read_timeout(s->handle, report, sizeof report, *got > 0 ? 0 : timeout_ms);
-        size_t len;
+        size_t len, longest;
         int64_t v[3];
-        int k, ok = 1;
+        int k, ok;
         if (n == 0)
             return *got > 0 ? FLUXCAL_DEVICE_OK : FLUXCAL_DEVICE_TIMEOUT;
         if (n < 0) {
@@ -324,7 +324,10 @@ static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out
             data = report + 1;
             len--;
         }
-        for (k = 0; k < 3; k++)
+        /* Padding up to a full-speed packet is common; more is not this report. */
+        longest = s->m.input_bytes > 64 ? s->m.input_bytes : 64;
+        ok = len >= s->m.input_bytes && len <= longest;
+        for (k = 0; ok && k < 3; k++)
             ok &= hid_field_get(&s->m.axis[k], data, len, &v[k]) == 0;
         if (!ok) {
             device_count(dev, FLUXCAL_DEVICE_CORRUPT, 1);

@@ -211,6 +211,23 @@ def test_hid_libusb_b(tmp):
     hid_case(tmp, "hidusb", "B")
 
 
+def test_hid_bad_reports(tmp):
+    """Reports of another ID are skipped, short ones dropped as corrupt; the
+    readings around them arrive intact."""
+    path = os.path.join(tmp, "counts.json")
+    json.dump([(k, -k, 2 * k) for k in range(20)], open(path, "w"))
+    junk = "5:0201020304,9:01010300,9:01,14:" + "01" * 4000
+    out = os.path.join(tmp, "s.csv")
+    r = run("acquire", "--device", "hid:1209:0002", "--count", "20", "--output", out,
+            wrap=fakedev("hidraw", "--counts", path, "--junk", junk))
+    ok(r, "acquire")
+    _, table, comments = rows(out)
+    check([row[1:] for row in table] == [[k, -k, 2 * k] for k in range(20)], "readings")
+    check("# device.losses: dropped 3 corrupt frames, skipped 1 lines or reports that were "
+          "not readings" in comments, comments)
+    print("hid bad reports:", comments[-1])
+
+
 def test_hid_unplug(tmp):
     path = os.path.join(tmp, "counts.json")
     json.dump([(k, k, k) for k in range(100)], open(path, "w"))

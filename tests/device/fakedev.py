@@ -218,6 +218,7 @@ class HidModel:
         self.log = log
         self.log["feature_writes"] = []
         self.unplug = args.unplug
+        self.junk = list(args.junk or [])
         self.gone = False
 
     def next_report(self):
@@ -230,6 +231,8 @@ class HidModel:
             return None
         if self.k >= len(self.counts):
             return None
+        if self.junk and self.junk[0][0] == self.k:
+            return self.junk.pop(0)[1]
         r = fixtures.hid_report(self.layout, self.counts[self.k], self.k)
         self.k += 1
         self.log["reports_sent"] = self.k
@@ -338,6 +341,9 @@ def main():
     p.add_argument("--silent", action="store_true", help="never send a frame")
     p.add_argument("--layout", default="A")
     p.add_argument("--counts")
+    p.add_argument("--junk", type=lambda s: [(int(k), bytes.fromhex(h)) for k, h in
+                                             (item.split(":") for item in s.split(","))],
+                   help="K:HEX,...: before reading K, send these bytes as a report")
     p.add_argument("--log")
     if "--" not in sys.argv:
         p.error("give the command to run after --")
