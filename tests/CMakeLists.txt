@@ -111,3 +111,9 @@ if(TARGET fluxcal-cli)
       $<TARGET_FILE_DIR:fluxcal-cli> ${case})
   endforeach()
 endif()
+# The device-to-filter example ends near the simulator's Table 1 bias (53, 26, 81 nT).
+if(TARGET online_calibration)
+  add_test(NAME example-online-calibration COMMAND online_calibration sim:count=2000 50000)
+  set_tests_properties(example-online-calibration PROPERTIES PASS_REGULAR_EXPRESSION
+    "2000 readings: bias +5[23]\\.[0-9]+ +2[56]\\.[0-9]+ +8[01]\\.[0-9]+ nT")
+endif()
