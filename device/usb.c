@@ -120,12 +120,14 @@ static int submit(usb_device *u, int i)
 
 static void shut_down(usb_device *u)
 {
-    int i;
+    int i, tries;
     struct timeval tv = {0, 100000};
     for (i = 0; i < u->n_transfers; i++)
         if (u->transfer[i] != NULL)
             libusb_cancel_transfer(u->transfer[i]);
-    while (u->in_flight > 0 && !u->gone)
+    /* Reap them all (a device that went away still completes them, with an
+     * error), but give up after a second rather than hang in close. */
+    for (tries = 0; u->in_flight > 0 && tries < 10; tries++)
         if (libusb_handle_events_timeout_completed(u->ctx, &tv, NULL) != 0)
             break;
     if (u->streaming && !u->gone)
