@@ -214,22 +214,33 @@ def status_name(status: int) -> Optional[str]:
     return None if name is None else name.decode("ascii")
 
 
+def _defaults(struct, init, version):
+    template = struct()
+    init(ctypes.byref(template), version)
+    return template
+
+
+# The library's defaults, filled once; each call gets a copy.
+_FIT_OPTIONS = _defaults(FitOptions, lib.fluxcal_fit_options_init, FIT_OPTIONS_VERSION)
+_FIT_RESULT = _defaults(FitResult, lib.fluxcal_fit_result_init, FIT_RESULT_VERSION)
+_EKF_OPTIONS = _defaults(EkfOptions, lib.fluxcal_ekf_options_init, EKF_OPTIONS_VERSION)
+_SIM_OPTIONS = _defaults(SimOptions, lib.fluxcal_sim_options_init, SIM_OPTIONS_VERSION)
+
+
 def fit_options() -> FitOptions:
-    options = FitOptions()
-    lib.fluxcal_fit_options_init(ctypes.byref(options), FIT_OPTIONS_VERSION)
-    return options
+    return FitOptions.from_buffer_copy(_FIT_OPTIONS)
+
+
+def fit_result() -> FitResult:
+    return FitResult.from_buffer_copy(_FIT_RESULT)
 
 
 def ekf_options() -> EkfOptions:
-    options = EkfOptions()
-    lib.fluxcal_ekf_options_init(ctypes.byref(options), EKF_OPTIONS_VERSION)
-    return options
+    return EkfOptions.from_buffer_copy(_EKF_OPTIONS)
 
 
 def sim_options() -> SimOptions:
-    options = SimOptions()
-    lib.fluxcal_sim_options_init(ctypes.byref(options), SIM_OPTIONS_VERSION)
-    return options
+    return SimOptions.from_buffer_copy(_SIM_OPTIONS)
 
 
 FIT_WORKSPACE_SIZE: int = lib.fluxcal_fit_workspace_size()

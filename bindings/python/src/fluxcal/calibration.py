@@ -38,11 +38,11 @@ class Figures:
         target = reference if reference is not None else field
         before = _modulus(raw) - target
         after = _modulus(corrected) - target
-        # np.cumsum adds in sequence, as the CLI's loop does; np.sum would pair.
-        self.raw_rms_nT = math.sqrt(float(np.cumsum(before * before)[-1]) / n)
-        self.residual_rms_nT = math.sqrt(float(np.cumsum(after * after)[-1]) / n)
-        self.field_nT = float(np.cumsum(reference / float(n))[-1]) if reference is not None \
-            else field
+        # add.accumulate adds in sequence, as the CLI's loop does; np.sum would pair.
+        self.raw_rms_nT = math.sqrt(float(np.add.accumulate(before * before)[-1]) / n)
+        self.residual_rms_nT = math.sqrt(float(np.add.accumulate(after * after)[-1]) / n)
+        self.field_nT = float(np.add.accumulate(reference / float(n))[-1]) \
+            if reference is not None else field
         fraction = ctypes.c_double()
         check(_native.lib.fluxcal_coverage(ctypes.byref(struct), n, _arrays.address(raw),
                                            ctypes.byref(fraction)), "samples")
@@ -50,8 +50,9 @@ class Figures:
 
 
 def _modulus(v: np.ndarray) -> np.ndarray:
-    x, y, z = v[:, 0], v[:, 1], v[:, 2]
-    return np.sqrt(x * x + y * y + z * z)
+    """|v| per row, added as (x^2 + y^2) + z^2, the C expression's order."""
+    squares = v * v
+    return np.sqrt(squares[:, 0] + squares[:, 1] + squares[:, 2])
 
 
 class Calibration:

@@ -117,8 +117,7 @@ def _batch(raw, ref, field, sigma, max_iterations, tolerance):
         options.max_iterations = max_iterations
     if tolerance is not None:
         options.tolerance = _arrays.number(tolerance, "tolerance")
-    result = _native.FitResult()
-    _native.lib.fluxcal_fit_result_init(ctypes.byref(result), _native.FIT_RESULT_VERSION)
+    result = _native.fit_result()
     workspace = np.empty(-(-_native.FIT_WORKSPACE_SIZE // 8), dtype=np.float64)
     status = _native.lib.fluxcal_fit(ctypes.byref(options), raw.shape[0], _arrays.address(raw),
                                      _arrays.address(ref), _arrays.address(workspace),
@@ -143,8 +142,8 @@ def _batch(raw, ref, field, sigma, max_iterations, tolerance):
 def _ekf(raw, ref, field, sigma):
     n = raw.shape[0]
     options = _native.ekf_options()
-    mean = np.cumsum(raw / float(n), axis=0)[-1].tolist()
-    magnitude = float(np.cumsum(ref / float(n))[-1]) if ref is not None else field
+    mean = np.add.accumulate(raw / float(n), axis=0)[-1].tolist()
+    magnitude = float(np.add.accumulate(ref / float(n))[-1]) if ref is not None else field
     # The paper's filter starts at no error. A centroid far from zero is a
     # hard-iron offset that start cannot reach by linearised steps; begin
     # there instead, with a prior a tenth of the field wide (cmd_fit.c).
