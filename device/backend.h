@@ -32,6 +32,13 @@ void device_add_metadata(fluxcal_device *dev, const char *key, const char *value
 void device_count(fluxcal_device *dev, int counter, unsigned long long n);
 /* Seconds of CLOCK_MONOTONIC since start. */
 double device_elapsed_s(const struct timespec *start);
+/* Sleep until due_s after start, or for timeout_ms if that comes first:
+ * 1 when the time is due, 0 when it is not yet (a timeout, or a signal). */
+int device_wait_until(const struct timespec *start, double due_s, int timeout_ms);
+/* The "SCHEME.id" (VVVV:PPPP), "SCHEME.serial" and "SCHEME.product"
+ * metadata of a USB device; empty strings are left out. */
+void device_add_identity(fluxcal_device *dev, const char *scheme, unsigned vid, unsigned pid,
+                         const char *serial, const char *product);
 /* message = "SCHEME: ..." with printf formatting; returns status. */
 int device_fail(char *message, size_t size, int status, const char *format, ...)
 #if defined(__GNUC__)

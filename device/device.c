@@ -224,6 +224,37 @@ double device_elapsed_s(const struct timespec *start)
     return (double)(now.tv_sec - start->tv_sec) + 1e-9 * (double)(now.tv_nsec - start->tv_nsec);
 }
 
+int device_wait_until(const struct timespec *start, double due_s, int timeout_ms)
+{
+    double wait = due_s - device_elapsed_s(start);
+    struct timespec pause;
+    if (wait <= 0.0)
+        return 1;
+    if (wait * 1000.0 > timeout_ms)
+        wait = timeout_ms / 1000.0;
+    pause.tv_sec = (time_t)wait;
+    pause.tv_nsec = (long)((wait - (double)pause.tv_sec) * 1e9);
+    nanosleep(&pause, NULL);
+    return device_elapsed_s(start) >= due_s;
+}
+
+void device_add_identity(fluxcal_device *dev, const char *scheme, unsigned vid, unsigned pid,
+                         const char *serial, const char *product)
+{
+    char key[DEVICE_META_KEY], text[16];
+    snprintf(text, sizeof text, "%04x:%04x", vid, pid);
+    snprintf(key, sizeof key, "%s.id", scheme);
+    device_add_metadata(dev, key, text);
+    if (serial[0] != '\0') {
+        snprintf(key, sizeof key, "%s.serial", scheme);
+        device_add_metadata(dev, key, serial);
+    }
+    if (product[0] != '\0') {
+        snprintf(key, sizeof key, "%s.product", scheme);
+        device_add_metadata(dev, key, product);
+    }
+}
+
 void device_count(fluxcal_device *dev, int counter, unsigned long long n)
 {
     if (counter >= 0 && counter < DEVICE_COUNTERS)

@@ -218,23 +218,9 @@ static int parse_row(file_device *f, char *line, fluxcal_reading *r, char *messa
 /* Sleep until the reading's time is due, or for timeout_ms: 1 when due. */
 static int wait_until_due(file_device *f, double t, int timeout_ms)
 {
-    double due, now, wait;
-    struct timespec pause;
     if (isnan(f->first_t))
         f->first_t = t;
-    due = t - f->first_t;
-    now = device_elapsed_s(&f->start);
-    if (due <= now)
-        return 1;
-    wait = due - now;
-    if (wait * 1000.0 > timeout_ms) {
-        wait = timeout_ms / 1000.0;
-        due = -1.0;
-    }
-    pause.tv_sec = (time_t)wait;
-    pause.tv_nsec = (long)((wait - (double)pause.tv_sec) * 1e9);
-    nanosleep(&pause, NULL);
-    return due >= 0.0;
+    return device_wait_until(&f->start, t - f->first_t, timeout_ms);
 }
 
 static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,

@@ -264,12 +264,7 @@ static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
         unload_hidapi(&s->api);
         return status;
     }
-    snprintf(text, sizeof text, "%04x:%04x", ids.vid, ids.pid);
-    device_add_metadata(dev, "hid.id", text);
-    if (serial[0] != '\0')
-        device_add_metadata(dev, "hid.serial", serial);
-    if (product[0] != '\0')
-        device_add_metadata(dev, "hid.product", product);
+    device_add_identity(dev, "hid", ids.vid, ids.pid, serial, product);
     device_add_metadata(dev, "hid.backend", backend);
     snprintf(text, sizeof text, "report %u, %u/%u/%u-bit %s fields, %.6g/%.6g/%.6g nT per count",
              s->m.axis[0].report_id, s->m.axis[0].bit_size, s->m.axis[1].bit_size,

@@ -260,12 +260,18 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
     return 0;
 }
 
+/* The field is a real one and lies within len bytes. */
+static int field_fits(const hid_field *f, size_t len)
+{
+    return f->present && f->bit_size > 0 && f->bit_size <= 32 &&
+           (size_t)f->bit_offset + f->bit_size <= 8 * len;
+}
+
 int hid_field_get(const hid_field *f, const unsigned char *data, size_t len, int64_t *value)
 {
     uint64_t raw = 0;
     unsigned b;
-    if (!f->present || f->bit_size == 0 || f->bit_size > 32 ||
-        (size_t)f->bit_offset + f->bit_size > 8 * len)
+    if (!field_fits(f, len))
         return -1;
     for (b = 0; b < f->bit_size; b++) {
         unsigned bit = f->bit_offset + b;
@@ -282,8 +288,7 @@ int hid_field_get(const hid_field *f, const unsigned char *data, size_t len, int
 int hid_field_set(const hid_field *f, unsigned char *data, size_t len, int64_t value)
 {
     unsigned b;
-    if (!f->present || f->bit_size == 0 || f->bit_size > 32 ||
-        (size_t)f->bit_offset + f->bit_size > 8 * len)
+    if (!field_fits(f, len))
         return -1;
     for (b = 0; b < f->bit_size; b++) {
         unsigned bit = f->bit_offset + b;

@@ -8,10 +8,19 @@
 
 #define NUMBER_MAX 64
 
+/* Past the decimal digits at text[*i]; how many there were. */
+static size_t skip_digits(const char *text, size_t *i)
+{
+    size_t start = *i;
+    while (text[*i] >= '0' && text[*i] <= '9')
+        (*i)++;
+    return *i - start;
+}
+
 int number_parse(const char *text, size_t len, double *out)
 {
     char buffer[NUMBER_MAX + 1];
-    size_t i = 0, end = len, digits = 0;
+    size_t i = 0, end = len, digits;
     locale_t c_locale, previous;
     double value;
     char *stop;
@@ -27,29 +36,18 @@ int number_parse(const char *text, size_t len, double *out)
     i = 0;
     if (buffer[i] == '+' || buffer[i] == '-')
         i++;
-    while (buffer[i] >= '0' && buffer[i] <= '9') {
-        i++;
-        digits++;
-    }
+    digits = skip_digits(buffer, &i);
     if (buffer[i] == '.') {
         i++;
-        while (buffer[i] >= '0' && buffer[i] <= '9') {
-            i++;
-            digits++;
-        }
+        digits += skip_digits(buffer, &i);
     }
     if (digits == 0)
         return -1;
     if (buffer[i] == 'e' || buffer[i] == 'E') {
-        size_t exponent_digits = 0;
         i++;
         if (buffer[i] == '+' || buffer[i] == '-')
             i++;
-        while (buffer[i] >= '0' && buffer[i] <= '9') {
-            i++;
-            exponent_digits++;
-        }
-        if (exponent_digits == 0)
+        if (skip_digits(buffer, &i) == 0)
             return -1;
     }
     if (buffer[i] != '\0')

@@ -3,7 +3,6 @@
  * attitudes, |B| = 50000 nT, 1 nT noise, Table 1's errors), every part of
  * it an option: sim:seed=7,count=500,field=48000,noise=2,bias=100/-50/20,
  * scale=1/1/1,nonorth_deg=0/0/0,ref=0.05,drift=30,rate=10,realtime=1. */
-#include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -190,21 +189,9 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
         return FLUXCAL_DEVICE_END;
     if (s->realtime) {
         /* Readings come when their time is due, as from an instrument. */
-        double due = (double)s->produced / s->rate_hz, now = device_elapsed_s(&s->start);
-        if (due > now) {
-            double wait = due - now;
-            struct timespec pause;
-            if (wait * 1000.0 > timeout_ms)
-                wait = timeout_ms / 1000.0;
-            pause.tv_sec = (time_t)wait;
-            pause.tv_nsec = (long)((wait - (double)pause.tv_sec) * 1e9);
-            if (nanosleep(&pause, NULL) != 0 && errno == EINTR)
-                return FLUXCAL_DEVICE_TIMEOUT;
-            now = device_elapsed_s(&s->start);
-            if (due > now)
-                return FLUXCAL_DEVICE_TIMEOUT;
-        }
-        k = (size_t)(now * s->rate_hz) + 1 - s->produced;
+        if (!device_wait_until(&s->start, (double)s->produced / s->rate_hz, timeout_ms))
+            return FLUXCAL_DEVICE_TIMEOUT;
+        k = (size_t)(device_elapsed_s(&s->start) * s->rate_hz) + 1 - s->produced;
         if (k < want)
             want = k;
     }

@@ -269,12 +269,7 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
                                "usb:%04x:%04x: cannot start the bulk transfers", m.vid, m.pid);
         }
     device_set_reference(dev, info[1] & 1);
-    snprintf(text, sizeof text, "%04x:%04x", m.vid, m.pid);
-    device_add_metadata(dev, "usb.id", text);
-    if (serial[0] != '\0')
-        device_add_metadata(dev, "usb.serial", serial);
-    if (product[0] != '\0')
-        device_add_metadata(dev, "usb.product", product);
+    device_add_identity(dev, "usb", m.vid, m.pid, serial, product);
     if (rate == 0.0)
         rate = (double)((unsigned long)info[4] | (unsigned long)info[5] << 8 |
                         (unsigned long)info[6] << 16 | (unsigned long)info[7] << 24) / 1000.0;
