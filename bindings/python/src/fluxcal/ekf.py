@@ -67,6 +67,17 @@ class Ekf:
             options.initial_covariance = _arrays.address(self._prior)
         options.reference_noise_nT = _arrays.number(reference_noise, "reference_noise")
         options.forgetting = _arrays.number(forgetting, "forgetting")
+        self._start(options)
+
+    @classmethod
+    def _from_options(cls, options: _native.EkfOptions) -> "Ekf":
+        """A filter from library options as they are (fit's start, cmd_fit.c's)."""
+        self = cls.__new__(cls)
+        self._prior = None
+        self._start(options)
+        return self
+
+    def _start(self, options: _native.EkfOptions) -> None:
         self._workspace = np.empty(-(-_native.EKF_WORKSPACE_SIZE // 8), dtype=np.float64)
         handle = ctypes.c_void_p()
         status = _native.lib.fluxcal_ekf_init(_arrays.address(self._workspace),
@@ -75,7 +86,7 @@ class Ekf:
         if status != 0:
             raise error(status, "Ekf options")
         self._handle = handle
-        self._field = options.field_nT if field is not None else None
+        self._field = options.field_nT if options.field_nT > 0.0 else None
         self._sigma = options.noise_nT[0]
         self._lock = threading.Lock()
         self._reference_sum = 0.0

@@ -17,7 +17,8 @@ import numpy as np
 
 from . import _arrays, _native, calfile
 from .calibration import Calibration, Figures
-from .errors import UnobservableError, error
+from .ekf import Ekf
+from .errors import Error, UnobservableError, error
 from .model import ArrayLike
 
 #: The ekf rule's limit, the batch fit's default unobservable_limit (fit.h).
@@ -155,26 +156,17 @@ def _ekf(raw, ref, field, sigma):
     if sigma is not None:
         options.noise_nT[:] = [sigma] * 3
     options.field_nT = 0.0 if ref is not None else field
-    workspace = np.empty(-(-_native.EKF_WORKSPACE_SIZE // 8), dtype=np.float64)
-    handle = ctypes.c_void_p()
-    status = _native.lib.fluxcal_ekf_init(_arrays.address(workspace), _native.EKF_WORKSPACE_SIZE,
-                                          ctypes.byref(options), ctypes.byref(handle))
-    processed = ctypes.c_size_t(0)
-    if status == 0:
-        status = _native.lib.fluxcal_ekf_update_n(handle, n, _arrays.address(raw),
-                                                  _arrays.address(ref), ctypes.byref(processed))
-    params = _native.Params()
-    covariance = np.empty(81)
-    if status == 0:
-        status = _native.lib.fluxcal_ekf_estimate(handle, ctypes.byref(params))
-    if status == 0:
-        status = _native.lib.fluxcal_ekf_covariance(handle, _arrays.address(covariance))
-    if status != 0:
-        raise error(status, f"the Kalman filter failed at sample {processed.value} (0-based) "
-                    "(is sigma the sensor's real noise? method='batch' does not need it)")
-    stddev = np.array([math.sqrt(covariance[10 * k]) for k in range(9)])
-    return params, dict(covariance_rad=covariance, stddev_rad=stddev,
-                        sigma_nT=options.noise_nT[0])
+    try:
+        ekf = Ekf._from_options(options)
+        ekf.update_many(raw, ref)
+    except Error as failure:
+        raise error(failure.status, f"the Kalman filter failed at sample "
+                    f"{getattr(failure, 'processed', 0)} (0-based) (is sigma the sensor's real "
+                    "noise? method='batch' does not need it)") from None
+    covariance = ekf._covariance_rad()
+    return ekf._estimate(), dict(covariance_rad=covariance,
+                                 stddev_rad=np.sqrt(np.diagonal(covariance)),
+                                 sigma_nT=options.noise_nT[0])
 
 
 def _ekf_observability(stddev, params, figures) -> None:
