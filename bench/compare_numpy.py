@@ -16,7 +16,6 @@ import tempfile
 import time
 
 import numpy as np
-from scipy.optimize import least_squares
 
 FIELD = 50000.0
 DEG = np.pi / 180.0
@@ -55,7 +54,8 @@ def jacobian(x, raw):
                      ex * (g * r2 - r1), -ex * r2, ex * a * r2 - ey * r2], axis=1)
 
 
-def numpy_fit(raw):
+def algebraic_fit(raw):
+    """The closed-form ellipsoid: x = [b, k, alpha beta gamma (rad)]."""
     mean = raw.mean(axis=0)
     y = raw - mean
     spread = np.sqrt((y ** 2).sum(axis=1).mean())
@@ -71,8 +71,14 @@ def numpy_fit(raw):
     ak = np.linalg.inv(m)
     k = np.diag(ak)
     c_raw = mean + spread * centre
-    x0 = np.concatenate([m @ c_raw, k, [ak[0, 1] / k[1], ak[0, 2] / k[2], ak[1, 2] / k[2]]])
-    return least_squares(residual, x0, jac=jacobian, method="lm", args=(raw,)).x
+    return np.concatenate([m @ c_raw, k, [ak[0, 1] / k[1], ak[0, 2] / k[2], ak[1, 2] / k[2]]])
+
+
+def numpy_fit(raw):
+    """The algebraic start refined by Levenberg-Marquardt: the estimator fluxcal_fit is."""
+    from scipy.optimize import least_squares
+    return least_squares(residual, algebraic_fit(raw), jac=jacobian, method="lm",
+                         args=(raw,)).x
 
 
 def best_time(fn, reps, rounds=5):

@@ -5,65 +5,31 @@ least-squares ellipsoid fit of the same readings, timed in this one
 script, reported as ratios (the binding's overhead included: array checks,
 the ctypes call, the figures and the Calibration object).
 
-The reference is the textbook algebraic fit: the quadric
-y'Qy + g'y = 1 by np.linalg.lstsq on the centred, scaled readings, then
-the centre and the Cholesky factor of Q turned into bias, scale and the
-three angles. It has no iterations, no covariance and no observability
+The reference is the textbook algebraic fit (compare_numpy.algebraic_fit):
+the quadric y'Qy + g'y = 1 by np.linalg.lstsq on the centred, scaled
+readings, then the centre and the Cholesky factor of Q turned into bias,
+scale and the three angles. It has no iterations, no covariance and no observability
 check, so it is a floor for what a numpy user would write.
 
 usage: FLUXCAL_LIBRARY=build/lib/libfluxcal.so.1 \\
        PYTHONPATH=bindings/python/src python3 bench/python_fit.py
 """
+import importlib.util
 import os
 import sys
-import time
 
 import numpy as np
 
 import fluxcal
 
-FIELD = 50000.0
-
-
-def numpy_ellipsoid_fit(raw):
-    mean = raw.mean(axis=0)
-    y = raw - mean
-    spread = np.sqrt((y ** 2).sum(axis=1).mean())
-    y = y / spread
-    design = np.column_stack([y[:, 0] ** 2, y[:, 1] ** 2, y[:, 2] ** 2, 2 * y[:, 0] * y[:, 1],
-                              2 * y[:, 0] * y[:, 2], 2 * y[:, 1] * y[:, 2], y])
-    theta = np.linalg.lstsq(design, np.ones(len(y)), rcond=None)[0]
-    q = np.array([[theta[0], theta[3], theta[4]], [theta[3], theta[1], theta[5]],
-                  [theta[4], theta[5], theta[2]]])
-    centre = -0.5 * np.linalg.solve(q, theta[6:])
-    q *= (FIELD / spread) ** 2 / (centre @ q @ centre + 1.0)
-    m = np.linalg.cholesky(q).T
-    ak = np.linalg.inv(m)
-    k = np.diag(ak)
-    bias = m @ (mean + spread * centre)
-    angles = np.degrees([ak[0, 1] / k[1], ak[0, 2] / k[2], ak[1, 2] / k[2]])
-    return bias, k, angles
-
-
-def best_time(fn, reps, rounds):
-    best = float("inf")
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        for _ in range(reps):
-            result = fn()
-        best = min(best, (time.perf_counter() - t0) / reps)
-    return best, result
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from compare_numpy import FIELD, algebraic_fit, best_time, numpy_fit  # noqa: E402
 
 
 def same_estimator():
     """compare_numpy.py's numpy/scipy maximum-likelihood fit (the estimator
     fluxcal_fit is), when scipy is there."""
-    try:
-        sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-        from compare_numpy import numpy_fit
-    except ImportError:
-        return None
-    return numpy_fit
+    return numpy_fit if importlib.util.find_spec("scipy") is not None else None
 
 
 def main():
@@ -73,7 +39,8 @@ def main():
     for n, reps, rounds in ((80, 2000, 7), (1000000, 1, 5)):
         run = fluxcal.simulate(seed=1, count=n)
         ours, cal = best_time(lambda: fluxcal.fit(run.samples, field=FIELD), reps, rounds)
-        theirs, (bias, _, _) = best_time(lambda: numpy_ellipsoid_fit(run.samples), reps, rounds)
+        theirs, x = best_time(lambda: algebraic_fit(run.samples), reps, rounds)
+        bias = x[:3]
         print(f"n = {n:>7}: fluxcal.fit {ours * 1e6:10.1f} us, numpy lstsq ellipsoid "
               f"{theirs * 1e6:10.1f} us, ratio {theirs / ours:5.2f}x  (bias error: fluxcal "
               f"{np.abs(cal.bias_nT - run.truth.bias_nT).max():.3f} nT, numpy "

@@ -39,6 +39,15 @@ URB_SIZE, T_INTR, T_CTRL, T_BULK = 56, 1, 2, 3
 HIDIOCGRDESCSIZE, HIDIOCGRDESC, HIDIOCGRAWINFO = 0x80044801, 0x90044802, 0x80084803
 
 
+def string_descriptor(index, product, serial):
+    """GET_DESCRIPTOR(STRING): index 0 the language list (US English), then
+    the device descriptor's iManufacturer 1, iProduct 2, iSerialNumber 3."""
+    if index == 0:
+        return bytes([4, 3, 0x09, 0x04])
+    text = {1: "fluxcal test", 2: product, 3: serial}.get(index, "").encode("utf-16-le")
+    return bytes([2 + len(text), 3]) + text
+
+
 class Urb:
     def __init__(self, data, buf, kind, ep, length):
         self.data, self.buf, self.kind, self.ep, self.length = data, buf, kind, ep, length
@@ -174,11 +183,7 @@ class Streamer(UsbFs):
             self.rate_mhz = struct.unpack("<I", data)[0]
             return b""
         if (rt, rq) == (0x80, 6) and value >> 8 == 3:
-            strings = {1: "fluxcal test", 2: "Fake Fluxgate", 3: "FAKE0001"}
-            if value & 0xFF == 0:
-                return bytes([4, 3, 0x09, 0x04])
-            text = strings.get(value & 0xFF, "").encode("utf-16-le")
-            return bytes([2 + len(text), 3]) + text
+            return string_descriptor(value & 0xFF, "Fake Fluxgate", "FAKE0001")
         return None
 
     def in_data(self, u):
@@ -251,11 +256,7 @@ class HidUsb(UsbFs):
 
     def control(self, rt, rq, value, index, length, data):
         if (rt, rq) == (0x80, 6) and value >> 8 == 3:
-            strings = {1: "fluxcal test", 2: "Fake HID Magnetometer", 3: "FAKE0002"}
-            if value & 0xFF == 0:
-                return bytes([4, 3, 0x09, 0x04])
-            text = strings.get(value & 0xFF, "").encode("utf-16-le")
-            return bytes([2 + len(text), 3]) + text
+            return string_descriptor(value & 0xFF, "Fake HID Magnetometer", "FAKE0002")
         if (rt, rq, value) == (0x81, 6, 0x2200):
             return self.rdesc
         if (rt, rq) == (0xA1, 0x01) and value >> 8 == 3:
