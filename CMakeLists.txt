@@ -20,7 +20,7 @@ project(fluxcal
 # incompatible change; the minor number counts added interfaces (one node
 # each in lib/libfluxcal.map).
 set(FLUXCAL_SOVERSION 1)
-set(FLUXCAL_ABI_VERSION 1.0.0)
+set(FLUXCAL_ABI_VERSION 1.1.0)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   # Debug information is kept so libabigail can read the ABI.
@@ -55,6 +55,9 @@ if(FLUXCAL_BUILD_CLI)
 endif()
 if(FLUXCAL_BUILD_EXAMPLES)
   add_subdirectory(examples)
+endif()
+if(FLUXCAL_BUILD_BENCH OR FLUXCAL_BUILD_TESTS)
+  add_subdirectory(tests/scenario)
 endif()
 if(FLUXCAL_BUILD_BENCH)
   add_subdirectory(bench)

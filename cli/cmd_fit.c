@@ -30,6 +30,9 @@ typedef struct fit_job {
     size_t n_warnings;
     int has_truth;
     double truth[9]; /* x order, angles in rad */
+    size_t handover;    /* ekf */
+    double consistency; /* ekf */
+    int sigma_given;
 } fit_job;
 
 static void warn(fit_job *job, const char *format, double a, double b)
@@ -90,123 +93,57 @@ static void mask_names(unsigned int mask, char *out, size_t size)
         }
 }
 
-/* The filter does not refuse data; hold its posterior to the rule the batch
- * fit applies (fit.h: a 1-sigma above 1 % of the field). */
-static unsigned int ekf_unobservable(const double stddev[9], const fluxcal_params *p,
-                                     double field)
+/* The core's warnings, in the command line's words. */
+static void word_warnings(fit_job *job, const fluxcal_calibrate_result *r, double sigma)
 {
-    double offset = sqrt(p->bias_nT[0] * p->bias_nT[0] + p->bias_nT[1] * p->bias_nT[1] +
-                         p->bias_nT[2] * p->bias_nT[2]);
-    double bias_scale = offset > field ? offset : field;
-    unsigned int mask = 0;
-    int i;
-    for (i = 0; i < 9; i++) {
-        double limit = i < 3 ? 0.01 * bias_scale : 0.01;
-        if (!(stddev[i] <= limit))
-            mask |= FLUXCAL_PARAM_BIT(i);
-    }
-    return mask;
+    if (r->warnings & FLUXCAL_WARN_RELATIVE)
+        warn(job, "no --field and no ref column: relative calibration (|B| taken as the data's "
+                  "mean radius; the overall scale is not calibrated)", 0, 0);
+    if (r->warnings & FLUXCAL_WARN_LOW_COVERAGE)
+        warn(job, "the readings cover only %.0f %% of the sphere; more attitudes would "
+                  "tighten the estimate", 100.0 * r->coverage, 0);
+    if (r->warnings & FLUXCAL_WARN_NOISE_ABOVE_SIGMA)
+        warn(job, "the residual RMS (%.3g nT) is well above --sigma %.3g nT: the noise, the "
+                  "field or the model is not what was assumed", r->residual_rms_nT, sigma);
+    if (r->warnings & FLUXCAL_WARN_REFUSED)
+        warn(job, "the filter refused %.0f of %.0f samples (not finite, out of the model or "
+                  "beyond its innovation gate)", (double)r->refused, (double)r->samples);
+    if (r->warnings & FLUXCAL_WARN_INCONSISTENT)
+        warn(job, "the filter's innovations are %.3g times the variance its covariance "
+                  "predicts (1 is consistent): the noise is not white or not as assumed; the "
+                  "1-sigma values may not hold", r->consistency, 0);
+    if (r->warnings & FLUXCAL_WARN_NO_HANDOVER)
+        warn(job, "the readings never surrounded a well-determined centre, so the paper's "
+                  "filter did not take over: the estimate is the quadric stage's", 0, 0);
 }
 
-static int run_ekf(fit_job *job, double field, double sigma, char *message, size_t size)
+static void take_result(fit_job *job, const fluxcal_calibrate_result *r)
 {
-    fluxcal_ekf_options o;
-    fluxcal_ekf *ekf;
-    void *ws = malloc(fluxcal_ekf_workspace_size());
-    double mean[3] = {0, 0, 0}, magnitude = 0.0, offset;
-    size_t i, processed = 0;
-    int k, status;
-    if (ws == NULL) {
-        snprintf(message, size, "out of memory");
-        return -1;
-    }
-    fluxcal_ekf_options_init(&o, FLUXCAL_EKF_OPTIONS_VERSION);
-    for (i = 0; i < job->set.count; i++) {
-        for (k = 0; k < 3; k++)
-            mean[k] += job->set.raw[3 * i + k] / (double)job->set.count;
-        if (job->set.has_ref)
-            magnitude += job->set.ref[i] / (double)job->set.count;
-    }
-    if (!job->set.has_ref)
-        magnitude = field;
-    /* The paper's filter starts at no error. A centroid far from zero is a
-     * hard-iron offset that start cannot reach by linearised steps; begin
-     * there instead, with a prior a tenth of the field wide. */
-    offset = sqrt(mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]);
-    if (offset > magnitude)
-        for (k = 0; k < 3; k++) {
-            o.initial.bias_nT[k] = mean[k];
-            o.initial_stddev[k] = 0.3 * magnitude > o.initial_stddev[k] ? 0.3 * magnitude
-                                                                        : o.initial_stddev[k];
-        }
-    if (sigma > 0.0)
-        for (k = 0; k < 3; k++)
-            o.noise_nT[k] = sigma;
-    o.field_nT = job->set.has_ref ? 0.0 : field;
-    status = fluxcal_ekf_init(ws, fluxcal_ekf_workspace_size(), &o, &ekf);
-    if (status == FLUXCAL_OK)
-        status = fluxcal_ekf_update_n(ekf, job->set.count, job->set.raw,
-                                      job->set.has_ref ? job->set.ref : NULL, &processed);
-    if (status == FLUXCAL_OK)
-        status = fluxcal_ekf_estimate(ekf, &job->cal.params);
-    if (status == FLUXCAL_OK)
-        status = fluxcal_ekf_covariance(ekf, job->cal.covariance);
-    free(ws);
-    if (status != FLUXCAL_OK) {
-        snprintf(message, size, "%s: the Kalman filter failed at sample %zu: %s (is --sigma the "
-                 "sensor's real noise? --method batch does not need it)",
-                 sample_display_name(job->input), processed + 1, fluxcal_strerror(status));
-        return -1;
-    }
-    for (k = 0; k < 9; k++)
-        job->cal.stddev[k] = sqrt(job->cal.covariance[10 * k]);
-    job->cal.sigma_nT = o.noise_nT[0];
-    return 0;
-}
-
-static int run_batch(fit_job *job, double field, double sigma, unsigned int *unobservable,
-                     char *message, size_t size)
-{
-    fluxcal_fit_options o;
-    fluxcal_fit_result r;
-    void *ws = malloc(fluxcal_fit_workspace_size());
-    int status;
     static const char *const stops[] = {"none", "small step", "no improvement",
                                         "iteration limit"};
-    if (ws == NULL) {
-        snprintf(message, size, "out of memory");
-        return -1;
+    job->cal.params = r->params;
+    memcpy(job->cal.covariance, r->covariance, sizeof r->covariance);
+    memcpy(job->cal.stddev, r->stddev, sizeof r->stddev);
+    job->cal.sigma_nT = r->sigma_nT;
+    job->cal.field_nT = r->field_nT;
+    job->cal.raw_rms_nT = r->raw_rms_nT;
+    job->cal.residual_rms_nT = r->residual_rms_nT;
+    job->cal.coverage = r->coverage;
+    job->cal.samples = r->samples;
+    job->handover = r->handover;
+    job->consistency = r->consistency;
+    if (r->method == FLUXCAL_METHOD_BATCH) {
+        job->cal.iterations = r->iterations;
+        job->cal.stop = stops[r->stop >= 0 && r->stop <= 3 ? r->stop : 0];
+        job->cal.condition = r->condition;
     }
-    fluxcal_fit_options_init(&o, FLUXCAL_FIT_OPTIONS_VERSION);
-    o.field_nT = job->set.has_ref ? 0.0 : field;
-    if (sigma > 0.0)
-        o.noise_nT = sigma;
-    fluxcal_fit_result_init(&r, FLUXCAL_FIT_RESULT_VERSION);
-    status = fluxcal_fit(&o, job->set.count, job->set.raw, job->set.has_ref ? job->set.ref : NULL,
-                         ws, fluxcal_fit_workspace_size(), &r);
-    free(ws);
-    if (status != FLUXCAL_OK) {
-        *unobservable = r.unobservable;
-        snprintf(message, size, "%s: %s", sample_display_name(job->input),
-                 fluxcal_strerror(status));
-        return -1;
-    }
-    job->cal.params = r.params;
-    memcpy(job->cal.covariance, r.covariance, sizeof r.covariance);
-    memcpy(job->cal.stddev, r.stddev, sizeof r.stddev);
-    job->cal.sigma_nT = r.sigma_nT;
-    job->cal.iterations = r.iterations;
-    job->cal.stop = stops[r.stop >= 0 && r.stop <= 3 ? r.stop : 0];
-    job->cal.condition = r.condition;
-    job->cal.field_nT = r.field_nT;
-    return 0;
 }
 
-/* The modulus before and after, against the reference, for every sample. */
-static int moduli(fit_job *job, double field)
+/* The modulus before and after, against the reference, for every sample:
+ * what the report draws. */
+static int moduli(fit_job *job)
 {
     size_t n = job->set.count, i;
-    double before = 0.0, after = 0.0, mean_ref = 0.0;
     job->modulus_before = malloc(n * sizeof(double));
     job->modulus_after = malloc(n * sizeof(double));
     job->reference = malloc(n * sizeof(double));
@@ -214,19 +151,12 @@ static int moduli(fit_job *job, double field)
         return -1;
     for (i = 0; i < n; i++) {
         const double *b = job->set.raw + 3 * i;
-        double u[3], ref = job->set.has_ref ? job->set.ref[i] : field;
+        double u[3];
         fluxcal_correct(&job->cal.params, b, u);
         job->modulus_before[i] = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
         job->modulus_after[i] = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-        job->reference[i] = ref;
-        before += (job->modulus_before[i] - ref) * (job->modulus_before[i] - ref);
-        after += (job->modulus_after[i] - ref) * (job->modulus_after[i] - ref);
-        mean_ref += ref / (double)n;
+        job->reference[i] = job->set.has_ref ? job->set.ref[i] : job->cal.field_nT;
     }
-    job->cal.raw_rms_nT = sqrt(before / (double)n);
-    job->cal.residual_rms_nT = sqrt(after / (double)n);
-    if (job->set.has_ref)
-        job->cal.field_nT = mean_ref;
     return 0;
 }
 
@@ -264,9 +194,13 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
         fprintf(out, "  method      batch maximum likelihood (closed-form start + %u "
                      "Levenberg-Marquardt step%s; stop: %s)\n",
                 c->iterations, c->iterations == 1 ? "" : "s", c->stop);
+    else if (job->handover > 0)
+        fprintf(out, "  method      online filter, one pass: least squares on the quadric, then "
+                     "the paper's\n              extended Kalman filter from sample %zu\n",
+                job->handover + 1);
     else
-        fprintf(out, "  method      extended Kalman filter, one pass (noise %g nT per axis)\n",
-                c->sigma_nT);
+        fprintf(out, "  method      online filter, one pass: least squares on the quadric (the "
+                     "paper's\n              extended Kalman filter did not take over)\n");
     fprintf(out, "  reference   %s\n\n", reference_text);
     fprintf(out, "  %-14s %-32s  %-32s  %s\n", "", "  non-orthogonality (deg)",
             "  scale factor", "  zero bias (nT)");
@@ -286,9 +220,13 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
     }
     fprintf(out, "\n  modulus error RMS  %.4g nT before, %.4g nT after correction\n",
             c->raw_rms_nT, c->residual_rms_nT);
-    if (strcmp(c->method, "batch") == 0)
-        fprintf(out, "  noise sigma        %.4g nT (%s)\n", c->sigma_nT,
-                "of the modulus residual; the covariance assumes it");
+    fprintf(out, "  noise sigma        %.4g nT (%s)\n", c->sigma_nT,
+            job->sigma_given          ? "--sigma; the covariance assumes it"
+            : strcmp(c->method, "batch") == 0 ? "of the modulus residual; the covariance assumes it"
+                                      : "per axis, from the innovations; the covariance assumes it");
+    if (strcmp(c->method, "ekf") == 0 && job->consistency > 0.0)
+        fprintf(out, "  consistency        %.3g (innovation variance over the predicted; 1 is "
+                     "consistent)\n", job->consistency);
     fprintf(out, "  coverage           %.0f %% of the sphere (%d of %d equal-area cells)\n",
             100.0 * c->coverage, cells, FLUXCAL_COVERAGE_CELLS);
     if (c->condition > 0.0)
@@ -315,9 +253,11 @@ static int run_fit(const cli_command *self, const cli_args *args)
     int json = cli_get(self, args, "--json") != NULL;
     int force = cli_get(self, args, "--force") != NULL;
     double field = 0.0, sigma = 0.0;
-    int have_field, have_sigma, is_ekf, status = CLI_FAILURE;
+    int have_field, have_sigma, is_ekf, calibrated, status = CLI_FAILURE;
     char message[768], reference_text[160];
-    unsigned int unobservable = 0;
+    fluxcal_calibrate_options options;
+    fluxcal_calibrate_result result;
+    void *workspace;
     const char *inputs[2];
     fit_job *job;
     FILE *fp;
@@ -363,77 +303,60 @@ static int run_fit(const cli_command *self, const cli_args *args)
         return CLI_FAILURE;
     }
     cli_close_input(fp);
-    if (job->set.count < FLUXCAL_FIT_MIN_SAMPLES) {
+    read_truth(job);
+
+    if (job->set.has_ref && have_field)
+        warn(job, "the file has a ref column; --field %g nT is not used", field, 0);
+    fluxcal_calibrate_options_init(&options, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    options.method = is_ekf ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH;
+    options.field_nT = job->set.has_ref || !have_field ? 0.0 : field;
+    options.noise_nT = have_sigma ? sigma : 0.0;
+    fluxcal_calibrate_result_init(&result, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    workspace = malloc(fluxcal_calibrate_workspace_size());
+    if (workspace == NULL) {
+        cli_error("out of memory");
+        goto done;
+    }
+    calibrated = fluxcal_calibrate(&options, job->set.count, job->set.raw,
+                                   job->set.has_ref ? job->set.ref : NULL, workspace,
+                                   fluxcal_calibrate_workspace_size(), &result);
+    free(workspace);
+    if (calibrated == FLUXCAL_ERR_NO_FIELD) {
+        status = cli_usage_error(self, "--method ekf needs the field: give --field NT or a "
+                                       "file with a ref column");
+        goto done;
+    }
+    if (calibrated == FLUXCAL_ERR_TOO_FEW_SAMPLES) {
         cli_error("%s: too few samples to fit: %zu (at least %d, from many attitudes)",
                   sample_display_name(job->input), job->set.count, FLUXCAL_FIT_MIN_SAMPLES);
         goto done;
     }
-    read_truth(job);
-
-    job->cal.reference = job->set.has_ref ? FLUXCAL_REFERENCE_PER_SAMPLE
-                         : have_field     ? FLUXCAL_REFERENCE_CONSTANT
-                                          : FLUXCAL_REFERENCE_RELATIVE;
-    if (job->set.has_ref && have_field)
-        warn(job, "the file has a ref column; --field %g nT is not used", field, 0);
-    if (job->cal.reference == FLUXCAL_REFERENCE_RELATIVE) {
-        if (is_ekf) {
-            status = cli_usage_error(self, "--method ekf needs the field: give --field NT or a "
-                                           "file with a ref column");
-            goto done;
-        }
-        warn(job, "no --field and no ref column: relative calibration (|B| taken as the data's "
-                  "mean radius; the overall scale is not calibrated)", 0, 0);
+    if (calibrated == FLUXCAL_ERR_UNOBSERVABLE) {
+        char names[96];
+        mask_names(result.unobservable, names, sizeof names);
+        cli_error("%s: %s (%s%s); the readings cover %.0f %% of the sphere: turn the sensor "
+                  "through more attitudes; no calibration written",
+                  sample_display_name(job->input), fluxcal_strerror(calibrated), names,
+                  is_ekf ? ": the filter's uncertainty stays above 1 % of the field" : "",
+                  100.0 * result.coverage);
+        goto done;
     }
-
+    if (calibrated != FLUXCAL_OK) {
+        cli_error("%s: %s; no calibration written", sample_display_name(job->input),
+                  fluxcal_strerror(calibrated));
+        goto done;
+    }
+    job->cal.reference = result.reference;
     snprintf(job->cal.method, sizeof job->cal.method, "%s", method);
     snprintf(job->cal.fluxcal_version, sizeof job->cal.fluxcal_version, "%s",
              fluxcal_version_string());
-    job->cal.samples = job->set.count;
-    job->cal.field_nT = field;
-    if ((is_ekf ? run_ekf(job, field, sigma, message, sizeof message)
-                : run_batch(job, field, sigma, &unobservable, message, sizeof message)) < 0) {
-        if (unobservable != 0) {
-            char names[96];
-            double coverage = 0.0;
-            fluxcal_params identity;
-            fluxcal_params_identity(&identity);
-            fluxcal_coverage(&identity, job->set.count, job->set.raw, &coverage);
-            mask_names(unobservable, names, sizeof names);
-            cli_error("%s (%s); the readings cover %.0f %% of the sphere: turn the sensor "
-                      "through more attitudes; no calibration written",
-                      message, names, 100.0 * coverage);
-        } else {
-            cli_error("%s; no calibration written", message);
-        }
-        goto done;
-    }
-    if (job->cal.reference == FLUXCAL_REFERENCE_RELATIVE)
-        field = job->cal.field_nT;
-    if (moduli(job, field) < 0) {
+    take_result(job, &result);
+    job->sigma_given = have_sigma;
+    word_warnings(job, &result, sigma);
+    if (report != NULL && moduli(job) < 0) {
         cli_error("out of memory");
         goto done;
     }
-    fluxcal_coverage(&job->cal.params, job->set.count, job->set.raw, &job->cal.coverage);
-    if (is_ekf) {
-        unsigned int mask = ekf_unobservable(job->cal.stddev, &job->cal.params,
-                                             job->cal.field_nT);
-        if (mask != 0) {
-            char names[96];
-            mask_names(mask, names, sizeof names);
-            cli_error("%s: %s (%s: the filter's uncertainty stays above 1 %% of the field); the "
-                      "readings cover %.0f %% of the sphere; no calibration written",
-                      sample_display_name(job->input),
-                      fluxcal_strerror(FLUXCAL_ERR_UNOBSERVABLE), names,
-                      100.0 * job->cal.coverage);
-            goto done;
-        }
-    }
-    if (job->cal.coverage < 0.5)
-        warn(job, "the readings cover only %.0f %% of the sphere; more attitudes would "
-                  "tighten the estimate", 100.0 * job->cal.coverage, 0);
-    if (have_sigma && job->cal.residual_rms_nT > 2.0 * sigma)
-        warn(job, "the residual RMS (%.3g nT) is well above --sigma %.3g nT: the noise, the "
-                  "field or the model is not what was assumed", job->cal.residual_rms_nT, sigma);
 
     if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT)
         snprintf(reference_text, sizeof reference_text, "constant |B| = %g nT (--field)",

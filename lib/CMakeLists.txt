@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 set(FLUXCAL_SOURCES
+  calibrate.c
   coverage.c
   ekf.c
   fit.c
   linalg.c
   model.c
+  observability.c
   sim.c
   status.c
   version.c
@@ -20,6 +22,7 @@ set(FLUXCAL_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/coverage.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/ekf.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/fit.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/calibrate.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/sim.h)
 set(FLUXCAL_PUBLIC_HEADERS ${FLUXCAL_PUBLIC_HEADERS} PARENT_SCOPE)
 

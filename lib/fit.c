@@ -210,61 +210,6 @@ static int solve_normal_equations(struct fit_workspace *ws, size_t n, double *a,
     return fluxcal_all_finite(theta, n) ? 0 : -1;
 }
 
-/* From the quadric y^T Q y + g^T y + h = 0, i.e. (y - c)^T Q (y - c) =
- * c^T Q c - h, in normalised coordinates, scaled so that the right-hand
- * side is the mean target, to the model's parameters. Q = M^T M with M upper triangular
- * is exactly the model's K^-1 A^-1, so the Cholesky factor of Q gives it.
- * Returns -1 unless the quadric is an ellipsoid. */
-static int params_from_quadric(const double q[9], const double g[3], double h,
-                               double mean_target, const double mean[3], double spread,
-                               double x[NP])
-{
-    double l[9], centre[3], qc[3], minv[9], m[9], b[3], z[3], c_raw[3];
-    double ctqc, radius_sq, factor;
-    size_t i, j;
-    if (fluxcal_cholesky_lower(3, q, l) != 0)
-        return -1;
-    /* centre = -Q^-1 g / 2, through the factor: L L^T c = -g / 2 */
-    for (i = 0; i < 3; i++)
-        b[i] = -0.5 * g[i];
-    z[0] = b[0] / l[0];
-    z[1] = (b[1] - l[3] * z[0]) / l[4];
-    z[2] = (b[2] - l[6] * z[0] - l[7] * z[1]) / l[8];
-    centre[2] = z[2] / l[8];
-    centre[1] = (z[1] - l[7] * centre[2]) / l[4];
-    centre[0] = (z[0] - l[3] * centre[1] - l[6] * centre[2]) / l[0];
-    for (i = 0; i < 3; i++)
-        qc[i] = q[3 * i] * centre[0] + q[3 * i + 1] * centre[1] + q[3 * i + 2] * centre[2];
-    ctqc = centre[0] * qc[0] + centre[1] * qc[1] + centre[2] * qc[2];
-    radius_sq = ctqc - h;
-    if (!(radius_sq > 0.0))
-        return -1;
-    factor = sqrt(mean_target / radius_sq);
-    /* M = factor L^T; in raw units the same matrix: u = M (B2 - c_raw) */
-    for (i = 0; i < 3; i++)
-        for (j = 0; j < 3; j++)
-            m[i * 3 + j] = factor * l[j * 3 + i];
-    /* M^-1 = A K = [[kx, alpha ky, beta kz], [0, ky, gamma kz], [0, 0, kz]] */
-    minv[0] = 1.0 / m[0];
-    minv[4] = 1.0 / m[4];
-    minv[8] = 1.0 / m[8];
-    minv[1] = -m[1] * minv[0] * minv[4];
-    minv[5] = -m[5] * minv[4] * minv[8];
-    minv[2] = (m[1] * m[5] - m[2] * m[4]) * minv[0] * minv[4] * minv[8];
-    x[3] = minv[0];
-    x[4] = minv[4];
-    x[5] = minv[8];
-    x[6] = minv[1] / minv[4];
-    x[7] = minv[2] / minv[8];
-    x[8] = minv[5] / minv[8];
-    for (i = 0; i < 3; i++)
-        c_raw[i] = mean[i] + spread * centre[i];
-    x[0] = m[0] * c_raw[0] + m[1] * c_raw[1] + m[2] * c_raw[2];
-    x[1] = m[4] * c_raw[1] + m[5] * c_raw[2];
-    x[2] = m[8] * c_raw[2];
-    return valid_state(x) ? 0 : -1;
-}
-
 /* Closed-form start: the algebraic ellipsoid y^T Q y + g^T y = 1 in
  * coordinates y = (B2 - mean) / spread, least squares through its normal
  * equations, then scaled to the field. (With a free constant term instead
@@ -329,13 +274,13 @@ static int algebraic_start(struct fit_workspace *ws, size_t n, const double *raw
         q[1] = q[3] = theta[3];
         q[2] = q[6] = theta[4];
         q[5] = q[7] = theta[5];
-        if (params_from_quadric(q, theta + 6, -1.0, mean_target, mean, spread, x) == 0)
+        if (fluxcal_params_from_quadric(q, theta + 6, -1.0, mean_target, mean, spread, x) == 0)
             return 0;
     }
     if (solve_normal_equations(ws, NS, ws->sphere_ata, ws->sphere_atb, theta) == 0) {
         memset(q, 0, sizeof q);
         q[0] = q[4] = q[8] = theta[0];
-        if (params_from_quadric(q, theta + 1, -1.0, mean_target, mean, spread, x) == 0)
+        if (fluxcal_params_from_quadric(q, theta + 1, -1.0, mean_target, mean, spread, x) == 0)
             return 0;
     }
     return -1;
@@ -414,7 +359,7 @@ static void analyse(struct fit_workspace *ws, const double x[NP], double sigma, 
                     double limit, fluxcal_fit_result *res)
 {
     double *h = ws->system, *d = ws->info_scale, *v = ws->info_evec, *e = ws->info_eval;
-    double e_max, e_min, bias_scale, null_weight[NP];
+    double e_max, e_min, null_weight[NP];
     unsigned int mask = 0;
     size_t i, j, k;
 
@@ -449,20 +394,10 @@ static void analyse(struct fit_workspace *ws, const double x[NP], double sigma, 
             res->covariance[i * NP + j] = acc;
             res->covariance[j * NP + i] = acc;
         }
-    /* A large offset ties the bias to the scales (db ~ |b| dk), so its own
-     * sigma is judged against the offset once that exceeds |B|. */
-    bias_scale = fmax(field, sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]));
-    for (i = 0; i < NP; i++) {
-        double sd = sqrt(fmax(res->covariance[i * NP + i], 0.0));
-        double as_field = i < 3 ? sd * field / bias_scale : sd * field;
-        if (null_weight[i] > 1e-6) {
-            sd = HUGE_VAL;
-            as_field = HUGE_VAL;
-        }
-        res->stddev[i] = sd;
-        if (!(as_field <= limit * field))
-            mask |= FLUXCAL_PARAM_BIT(i);
-    }
+    for (i = 0; i < NP; i++)
+        res->stddev[i] = null_weight[i] > 1e-6 ? HUGE_VAL
+                                               : sqrt(fmax(res->covariance[i * NP + i], 0.0));
+    mask |= fluxcal_unobservable_mask(res->stddev, x, field, limit);
     res->unobservable = mask;
 }
 

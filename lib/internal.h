@@ -27,4 +27,22 @@ int fluxcal_cholesky_lower(size_t n, const double *a, double *l);
  * Returns 0, or -1 for non-finite input. */
 int fluxcal_symmetric_eigen(size_t n, double *a, double *eval, double *evec, double *scratch);
 
+/* The parameters of the quadric y^T Q y + g^T y + h = 0 in coordinates
+ * y = (B2 - origin) / scale, scaled so that the corrected field's squared
+ * modulus is `target` (in scale^2 units) on it: Q = M^T M with M upper
+ * triangular is exactly the model's K^-1 A^-1 (fit.c's start and the
+ * filter's quadric stage both read their parameters off it). Returns 0, or
+ * -1 unless the quadric is an ellipsoid giving a usable model. */
+/* A parameter's 1-sigma as a field error (nT): scale and angle times |B|;
+ * the bias against max(|B|, |b|), because a hard-iron offset ties the bias
+ * to the scales (db ~ |b| dk) without making the corrected field uncertain. */
+double fluxcal_field_error(int i, double sd, const double x[9], double field);
+/* The observability rule both estimators are held to: the parameters whose
+ * field error exceeds limit |B| (or whose 1-sigma is not finite). */
+unsigned int fluxcal_unobservable_mask(const double stddev[9], const double x[9], double field,
+                                       double limit);
+
+int fluxcal_params_from_quadric(const double q[9], const double g[3], double h, double target,
+                                const double origin[3], double scale, double x[9]);
+
 #endif

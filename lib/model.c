@@ -116,3 +116,56 @@ int fluxcal_correct(const fluxcal_params *params, const double raw_nT[3], double
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     return fluxcal_correct_n(params, 1, raw_nT, true_nT);
 }
+
+/* (y - c)^T Q (y - c) = c^T Q c - h with c = -Q^-1 g / 2; internal.h. */
+int fluxcal_params_from_quadric(const double q[9], const double g[3], double h,
+                               double mean_target, const double mean[3], double spread,
+                               double x[9])
+{
+    double l[9], centre[3], qc[3], minv[9], m[9], b[3], z[3], c_raw[3];
+    double ctqc, radius_sq, factor;
+    fluxcal_params p;
+    size_t i, j;
+    if (fluxcal_cholesky_lower(3, q, l) != 0)
+        return -1;
+    /* centre = -Q^-1 g / 2, through the factor: L L^T c = -g / 2 */
+    for (i = 0; i < 3; i++)
+        b[i] = -0.5 * g[i];
+    z[0] = b[0] / l[0];
+    z[1] = (b[1] - l[3] * z[0]) / l[4];
+    z[2] = (b[2] - l[6] * z[0] - l[7] * z[1]) / l[8];
+    centre[2] = z[2] / l[8];
+    centre[1] = (z[1] - l[7] * centre[2]) / l[4];
+    centre[0] = (z[0] - l[3] * centre[1] - l[6] * centre[2]) / l[0];
+    for (i = 0; i < 3; i++)
+        qc[i] = q[3 * i] * centre[0] + q[3 * i + 1] * centre[1] + q[3 * i + 2] * centre[2];
+    ctqc = centre[0] * qc[0] + centre[1] * qc[1] + centre[2] * qc[2];
+    radius_sq = ctqc - h;
+    if (!(radius_sq > 0.0))
+        return -1;
+    factor = sqrt(mean_target / radius_sq);
+    /* M = factor L^T; in raw units the same matrix: u = M (B2 - c_raw) */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++)
+            m[i * 3 + j] = factor * l[j * 3 + i];
+    /* M^-1 = A K = [[kx, alpha ky, beta kz], [0, ky, gamma kz], [0, 0, kz]] */
+    minv[0] = 1.0 / m[0];
+    minv[4] = 1.0 / m[4];
+    minv[8] = 1.0 / m[8];
+    minv[1] = -m[1] * minv[0] * minv[4];
+    minv[5] = -m[5] * minv[4] * minv[8];
+    minv[2] = (m[1] * m[5] - m[2] * m[4]) * minv[0] * minv[4] * minv[8];
+    x[3] = minv[0];
+    x[4] = minv[4];
+    x[5] = minv[8];
+    x[6] = minv[1] / minv[4];
+    x[7] = minv[2] / minv[8];
+    x[8] = minv[5] / minv[8];
+    for (i = 0; i < 3; i++)
+        c_raw[i] = mean[i] + spread * centre[i];
+    x[0] = m[0] * c_raw[0] + m[1] * c_raw[1] + m[2] * c_raw[2];
+    x[1] = m[4] * c_raw[1] + m[5] * c_raw[2];
+    x[2] = m[8] * c_raw[2];
+    fluxcal_params_from_vector(&p, x);
+    return fluxcal_params_check(&p) == FLUXCAL_OK ? 0 : -1;
+}

@@ -27,6 +27,10 @@ static const struct status_text status_texts[] = {
      "reference magnitude is not positive"},
     {FLUXCAL_ERR_NUMERICAL, "FLUXCAL_ERR_NUMERICAL",
      "the update would make the state non-finite or invalid"},
+    {FLUXCAL_ERR_GATED, "FLUXCAL_ERR_GATED",
+     "the sample lies beyond the filter's innovation gate"},
+    {FLUXCAL_ERR_NO_FIELD, "FLUXCAL_ERR_NO_FIELD",
+     "the method needs the field's magnitude: a constant or a per-sample reference"},
 };
 
 static const struct status_text *find_status(int code)

@@ -14,6 +14,7 @@ foreach(area ${FLUXCAL_TEST_AREAS})
   target_link_libraries(test_${area} PRIVATE fluxcal PkgConfig::CMOCKA m)
   add_test(NAME ${area} COMMAND test_${area})
 endforeach()
+target_link_libraries(test_ekf PRIVATE fluxcal_scenarios)
 # A user's clone has no ../shared; the test skips then.
 target_compile_definitions(test_realdata PRIVATE
   FLUXCAL_REALDATA_DIR="${PROJECT_SOURCE_DIR}/../shared/realdata")

@@ -6,7 +6,8 @@
 # only removals as incompatible, bit 8, and sub-type changes as bit 4).
 # A deliberate addition that changes a reported type (a new options
 # version appended, say) is recorded by re-baselining in the same commit,
-# beside the new node in lib/libfluxcal.map. Exit 77 (skipped) without
+# beside the new node in lib/libfluxcal.map. The layouts behind opaque
+# handles are suppressed (abi/LIBNAME.suppr). Exit 77 (skipped) without
 # libabigail.
 #   check_abi.sh LIB BASELINE
 # To record a new baseline after a deliberate, compatible addition:
@@ -17,7 +18,12 @@ if ! command -v abidiff >/dev/null 2>&1; then
   echo "check_abi: abidiff not installed (Debian: abigail-tools); skipped"
   exit 77
 fi
-abidiff --no-added-syms "$baseline" "$lib"
+suppressions=${baseline%.abi}.suppr
+if [ -f "$suppressions" ]; then
+  abidiff --no-added-syms --suppressions "$suppressions" "$baseline" "$lib"
+else
+  abidiff --no-added-syms "$baseline" "$lib"
+fi
 rc=$?
 # abidiff's status bits: 1 error, 2 usage, 4 ABI change, 8 incompatible change
 if [ $rc -ne 0 ]; then

@@ -1,17 +1,28 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* The online extended Kalman filter. */
+/* The online extended Kalman filter: the paper's filter from a given start
+ * (START_INITIAL, the noise as given, no gate), then the default filter
+ * that starts from nothing. */
 #include "support.h"
+
+#include <stddef.h>
+
+#include "scenario.h"
 
 typedef struct filter {
     double mem[FLUXCAL_EKF_WORKSPACE_MAX / sizeof(double)];
     fluxcal_ekf *ekf;
 } filter;
 
+/* The paper's filter as version 1 of the options had it. */
 static fluxcal_ekf_options options_for(double field, double noise)
 {
     fluxcal_ekf_options o;
     int i;
     fluxcal_ekf_options_init(&o, FLUXCAL_EKF_OPTIONS_VERSION);
+    o.start = FLUXCAL_EKF_START_INITIAL;
+    o.estimate_noise = 0;
+    o.skip_refused = 0;
+    o.gate = 0.0;
     o.field_nT = field;
     for (i = 0; i < 3; i++)
         o.noise_nT[i] = noise;
@@ -153,21 +164,31 @@ static void test_bad_samples_leave_the_state_untouched(void **state)
     sim_run run = sim_run_make(&so);
     fluxcal_ekf_options o = options_for(so.field_nT, 1.0);
     filter f;
-    char before[sizeof f.mem];
+    fluxcal_params p_before, p_after;
+    fluxcal_ekf_stats stats;
+    double cov_before[81], cov_after[81];
     double bad[3] = {1000.0, NAN, 2000.0}, inf[3] = {INFINITY, 0.0, 0.0};
     double zero = 0.0, negative = -50000.0, nan_ref = NAN;
     size_t processed = 99;
     (void)state;
     filter_init(&f, &o);
     assert_status(fluxcal_ekf_update_n(f.ekf, 20, run.raw, NULL, NULL), FLUXCAL_OK);
-    memcpy(before, f.mem, sizeof before);
+    fluxcal_ekf_estimate(f.ekf, &p_before);
+    fluxcal_ekf_covariance(f.ekf, cov_before);
     assert_status(fluxcal_ekf_update(f.ekf, bad, NULL), FLUXCAL_ERR_NONFINITE);
     assert_status(fluxcal_ekf_update(f.ekf, inf, NULL), FLUXCAL_ERR_NONFINITE);
     assert_status(fluxcal_ekf_update(f.ekf, run.raw, &zero), FLUXCAL_ERR_BAD_REFERENCE);
     assert_status(fluxcal_ekf_update(f.ekf, run.raw, &negative), FLUXCAL_ERR_BAD_REFERENCE);
     assert_status(fluxcal_ekf_update(f.ekf, run.raw, &nan_ref), FLUXCAL_ERR_NONFINITE);
     assert_status(fluxcal_ekf_update(f.ekf, NULL, NULL), FLUXCAL_ERR_INVALID_ARGUMENT);
-    assert_memory_equal(before, f.mem, sizeof before);
+    fluxcal_ekf_estimate(f.ekf, &p_after);
+    fluxcal_ekf_covariance(f.ekf, cov_after);
+    assert_memory_equal(&p_before, &p_after, sizeof p_before);
+    assert_memory_equal(cov_before, cov_after, sizeof cov_before);
+    assert_int_equal(fluxcal_ekf_count(f.ekf), 20);
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    assert_status(fluxcal_ekf_get_stats(f.ekf, &stats), FLUXCAL_OK);
+    assert_int_equal(stats.refused, 5); /* the NULL is an argument error, not a sample */
 
     /* an array call stops at the bad sample and says how far it got */
     run.raw[3 * 25 + 1] = NAN;
@@ -189,16 +210,18 @@ static void test_wild_sample_rejected(void **state)
 {
     fluxcal_ekf_options o = options_for(50000.0, 1.0);
     filter f;
-    char before[sizeof f.mem];
+    fluxcal_params p;
     double wild[3] = {1e6, 1e3, 0.0};
     int i;
     (void)state;
     for (i = 0; i < 9; i++)
         o.initial_stddev[i] = i < 3 ? 1.0 : i < 6 ? 1e-6 : 10.0;
     filter_init(&f, &o);
-    memcpy(before, f.mem, sizeof before);
     assert_status(fluxcal_ekf_update(f.ekf, wild, NULL), FLUXCAL_ERR_NUMERICAL);
-    assert_memory_equal(before, f.mem, sizeof before);
+    fluxcal_ekf_estimate(f.ekf, &p);
+    for (i = 0; i < 3; i++) {
+        assert_true(p.bias_nT[i] == 0.0 && p.scale[i] == 1.0 && p.nonorth_rad[i] == 0.0);
+    }
     assert_int_equal(fluxcal_ekf_count(f.ekf), 0);
 }
 
@@ -261,8 +284,18 @@ static void test_bad_options(void **state)
     o.initial.scale[0] = -1.0;
     assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_BAD_PARAMS);
     o = options_for(50000.0, 1.0);
-    o.version = 2;
+    o.start = 7;
+    assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o = options_for(50000.0, 1.0);
+    o.gate = -1.0;
+    assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o = options_for(50000.0, 0.0);
+    o.estimate_noise = 1; /* a factor of no noise */
+    assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o = options_for(50000.0, 1.0);
+    o.version = 3;
     assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_VERSION);
+    assert_status(fluxcal_ekf_options_init(&o, 0), FLUXCAL_ERR_VERSION);
     assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, NULL, &f.ekf), FLUXCAL_ERR_INVALID_ARGUMENT);
     assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, NULL), FLUXCAL_ERR_INVALID_ARGUMENT);
 }
@@ -316,6 +349,274 @@ static void test_long_run_stays_healthy(void **state)
     sim_run_free(&run);
 }
 
+
+/* A version 1 caller's struct is read only up to its own size and gives the
+ * paper's filter exactly as before. */
+static void test_version1_options_keep_version1_behaviour(void **state)
+{
+    fluxcal_sim_options so = sim_defaults(12, 200);
+    sim_run run = sim_run_make(&so);
+    fluxcal_ekf_options v1, v2 = options_for(so.field_nT, 1.0);
+    filter a, b;
+    fluxcal_params pa, pb;
+    double ca[81], cb[81];
+    (void)state;
+    memset(&v1, 0x7f, sizeof v1); /* what lies beyond a version 1 struct */
+    assert_status(fluxcal_ekf_options_init(&v1, 1), FLUXCAL_OK);
+    assert_int_equal(v1.start, 0x7f7f7f7f);
+    v1.field_nT = so.field_nT;
+    filter_init(&a, &v1);
+    filter_init(&b, &v2);
+    assert_status(fluxcal_ekf_update_n(a.ekf, run.n, run.raw, NULL, NULL), FLUXCAL_OK);
+    assert_status(fluxcal_ekf_update_n(b.ekf, run.n, run.raw, NULL, NULL), FLUXCAL_OK);
+    fluxcal_ekf_estimate(a.ekf, &pa);
+    fluxcal_ekf_estimate(b.ekf, &pb);
+    fluxcal_ekf_covariance(a.ekf, ca);
+    fluxcal_ekf_covariance(b.ekf, cb);
+    assert_memory_equal(&pa, &pb, sizeof pa);
+    assert_memory_equal(ca, cb, sizeof ca);
+    sim_run_free(&run);
+}
+
+/* The default filter, fed sample by sample from its default start. */
+static void run_default_filter(const scenario_run *run, const double *reference, double field,
+                               filter *f, fluxcal_params *est, double cov[81],
+                               fluxcal_ekf_stats *stats)
+{
+    fluxcal_ekf_options o;
+    size_t processed = 0;
+    fluxcal_ekf_options_init(&o, FLUXCAL_EKF_OPTIONS_VERSION);
+    o.field_nT = reference != NULL ? 0.0 : field;
+    filter_init(f, &o);
+    assert_status(fluxcal_ekf_update_n(f->ekf, run->n, run->raw, reference, &processed),
+                  FLUXCAL_OK);
+    assert_int_equal(processed, run->n);
+    assert_status(fluxcal_ekf_estimate(f->ekf, est), FLUXCAL_OK);
+    assert_status(fluxcal_ekf_covariance(f->ekf, cov), FLUXCAL_OK);
+    fluxcal_ekf_stats_init(stats, FLUXCAL_EKF_STATS_VERSION);
+    assert_status(fluxcal_ekf_get_stats(f->ekf, stats), FLUXCAL_OK);
+}
+
+/* Squared errors over stated variances, summed into *z_sq (count in *z_n). */
+static void add_z(const fluxcal_params *truth, const fluxcal_params *est, const double cov[81],
+                  double *z_sq, int *z_n)
+{
+    double xt[9], xe[9];
+    int i;
+    fluxcal_params_to_vector(truth, xt);
+    fluxcal_params_to_vector(est, xe);
+    for (i = 0; i < 9; i++) {
+        *z_sq += (xe[i] - xt[i]) * (xe[i] - xt[i]) / cov[i * 9 + i];
+        (*z_n)++;
+    }
+}
+
+/* Over the whole range: offsets up to 10x the field, scales within 20 %,
+ * angles within 10 deg, noise from 1 nT to 5 % of the field, in each order
+ * of attitudes; from the default start. Each run hands over to the paper's
+ * filter, lands within 5 sigma, within 1.5x the batch fit's error, and the
+ * stated sigmas hold over the set. */
+static void test_converges_over_the_range_in_every_order(void **state)
+{
+    static const int orders[] = {SCENARIO_RANDOM, SCENARIO_WALK, SCENARIO_RASTER};
+    size_t ws_size = fluxcal_calibrate_workspace_size();
+    void *ws = malloc(ws_size);
+    int o, seed;
+    (void)state;
+    assert_non_null(ws);
+    for (o = 0; o < 3; o++) {
+        double z_sq = 0.0, ekf_err_sq = 0.0, batch_err_sq = 0.0;
+        int z_n = 0;
+        for (seed = 1; seed <= 8; seed++) {
+            scenario s;
+            scenario_rng rng;
+            scenario_run run;
+            filter f;
+            fluxcal_params est;
+            fluxcal_ekf_stats stats;
+            fluxcal_calibrate_options co;
+            fluxcal_calibrate_result cr;
+            double cov[81];
+            scenario_rng_seed(&rng, 100u * (unsigned)o + (unsigned)seed);
+            s.n = 2000;
+            s.order = orders[o];
+            s.field_nT = 50000.0;
+            s.drift_nT = 0.0;
+            s.noise_nT = exp(log(1.0) + scenario_uniform(&rng) * (log(2500.0) - log(1.0)));
+            s.reference_noise_nT = 0.0;
+            scenario_random_truth(&rng, 500000.0, 0.2, 10.0 * DEG, &s.truth);
+            assert_int_equal(scenario_make(&s, &rng, &run), 0);
+            run_default_filter(&run, NULL, s.field_nT, &f, &est, cov, &stats);
+            assert_int_equal(stats.stage, FLUXCAL_EKF_STAGE_PAPER);
+            assert_int_equal(stats.refused, 0);
+            assert_within_sigma(&s.truth, &est, cov, 5.0);
+            add_z(&s.truth, &est, cov, &z_sq, &z_n);
+            ekf_err_sq += pow(scenario_field_error(&s.truth, &est, s.field_nT), 2);
+            fluxcal_calibrate_options_init(&co, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+            co.field_nT = s.field_nT;
+            fluxcal_calibrate_result_init(&cr, FLUXCAL_CALIBRATE_RESULT_VERSION);
+            assert_status(fluxcal_calibrate(&co, run.n, run.raw, NULL, ws, ws_size, &cr),
+                          FLUXCAL_OK);
+            batch_err_sq += pow(scenario_field_error(&s.truth, &cr.params, s.field_nT), 2);
+            scenario_run_free(&run);
+        }
+        if (!(sqrt(z_sq / z_n) > 0.6 && sqrt(z_sq / z_n) < 1.5) ||
+            !(ekf_err_sq <= 1.5 * 1.5 * batch_err_sq)) {
+            print_error("order %d: RMS(error/sigma) %.3f, error %.4g nT against the batch fit's "
+                        "%.4g nT\n", orders[o], sqrt(z_sq / z_n), sqrt(ekf_err_sq / 8.0),
+                        sqrt(batch_err_sq / 8.0));
+            fail();
+        }
+    }
+    free(ws);
+}
+
+/* The noise is estimated from the innovations: a 7 nT sensor described as
+ * 1 nT is found at 7 nT, and the figure of consistency stays near 1; told
+ * to keep the 1 nT, the filter says its innovations are 49 times too big. */
+static void test_estimates_its_noise_and_knows_when_it_is_wrong(void **state)
+{
+    scenario s;
+    scenario_rng rng;
+    scenario_run run;
+    filter f;
+    fluxcal_params est;
+    fluxcal_ekf_stats stats;
+    fluxcal_ekf_options o;
+    double cov[81];
+    (void)state;
+    scenario_rng_seed(&rng, 77);
+    s.n = 1500;
+    s.order = SCENARIO_WALK;
+    s.field_nT = 48000.0;
+    s.drift_nT = 0.0;
+    s.noise_nT = 7.0;
+    s.reference_noise_nT = 0.0;
+    scenario_random_truth(&rng, 3000.0, 0.05, 2.0 * DEG, &s.truth);
+    assert_int_equal(scenario_make(&s, &rng, &run), 0);
+    run_default_filter(&run, NULL, s.field_nT, &f, &est, cov, &stats);
+    assert_near(stats.sigma_nT, 7.0, 0.5);
+    assert_true(stats.consistency > 0.85 && stats.consistency < 1.2);
+    assert_true(stats.consistency_samples > 1000);
+    assert_within_sigma(&s.truth, &est, cov, 4.5);
+
+    fluxcal_ekf_options_init(&o, FLUXCAL_EKF_OPTIONS_VERSION);
+    o.field_nT = s.field_nT;
+    o.estimate_noise = 0;
+    o.gate = 0.0;
+    filter_init(&f, &o);
+    assert_status(fluxcal_ekf_update_n(f.ekf, run.n, run.raw, NULL, NULL), FLUXCAL_OK);
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    fluxcal_ekf_get_stats(f.ekf, &stats);
+    assert_near(stats.sigma_nT, 1.0, 1e-12);
+    assert_true(stats.consistency > 30.0);
+    scenario_run_free(&run);
+}
+
+/* A turntable raster with a scalar reference on a drifting field. */
+static void test_turntable_with_reference(void **state)
+{
+    scenario s;
+    scenario_rng rng;
+    scenario_run run;
+    filter f;
+    fluxcal_params est;
+    fluxcal_ekf_stats stats;
+    double cov[81];
+    (void)state;
+    scenario_rng_seed(&rng, 5);
+    s.n = 600;
+    s.order = SCENARIO_RASTER;
+    s.field_nT = 50000.0;
+    s.drift_nT = 400.0;
+    s.noise_nT = 1.0;
+    s.reference_noise_nT = 0.1;
+    scenario_random_truth(&rng, 800.0, 0.01, 0.5 * DEG, &s.truth);
+    assert_int_equal(scenario_make(&s, &rng, &run), 0);
+    run_default_filter(&run, run.reference, 0.0, &f, &est, cov, &stats);
+    assert_int_equal(stats.stage, FLUXCAL_EKF_STAGE_PAPER);
+    assert_within_sigma(&s.truth, &est, cov, 4.5);
+    assert_true(scenario_field_error(&s.truth, &est, s.field_nT) < 1.0);
+    scenario_run_free(&run);
+}
+
+/* NaN, infinities, values near the largest double and wild spikes mixed
+ * into the stream (the first reading among them) are refused and counted;
+ * the state stays finite and the estimate is what the clean readings give. */
+static void test_hostile_stream(void **state)
+{
+    scenario s;
+    scenario_rng rng;
+    scenario_run run;
+    filter f;
+    fluxcal_params est;
+    fluxcal_ekf_stats stats;
+    double cov[81], x[9];
+    size_t k, bad = 0;
+    int i;
+    (void)state;
+    scenario_rng_seed(&rng, 9);
+    s.n = 1200;
+    s.order = SCENARIO_RANDOM;
+    s.field_nT = 50000.0;
+    s.drift_nT = 0.0;
+    s.noise_nT = 5.0;
+    s.reference_noise_nT = 0.0;
+    scenario_random_truth(&rng, 100000.0, 0.05, 2.0 * DEG, &s.truth);
+    assert_int_equal(scenario_make(&s, &rng, &run), 0);
+    for (k = 0; k < run.n; k += 29) {
+        static const double wild[] = {5e8, NAN, INFINITY, -INFINITY, 1e300, -1.7e308};
+        run.raw[3 * k + k % 3] = wild[(k / 29) % 6];
+        bad++;
+    }
+    run_default_filter(&run, NULL, s.field_nT, &f, &est, cov, &stats);
+    /* The spike at 0 became the origin; the 24 readings after it were
+     * refused as too far from it, then the quadric started over at the
+     * 25th, dropping the spike. */
+    assert_int_equal(stats.refused, (bad - 1) + 24);
+    assert_int_equal(stats.accepted, run.n - stats.refused - 1);
+    assert_int_equal(stats.stage, FLUXCAL_EKF_STAGE_PAPER);
+    fluxcal_params_to_vector(&est, x);
+    for (i = 0; i < 9; i++)
+        assert_true(isfinite(x[i]) && isfinite(cov[i * 9 + i]));
+    assert_within_sigma(&s.truth, &est, cov, 4.5);
+    assert_covariance_healthy(f.ekf);
+    scenario_run_free(&run);
+}
+
+/* Attitudes in one plane (a vehicle on the ground) never make a trusted
+ * ellipsoid: the filter stays in its quadric stage and its covariance says
+ * what is not determined. */
+static void test_planar_attitudes_are_not_trusted(void **state)
+{
+    fluxcal_params truth, est;
+    filter f;
+    fluxcal_ekf_stats stats;
+    fluxcal_ekf_options o;
+    double cov[81], b[3], raw[3];
+    int k;
+    (void)state;
+    fluxcal_params_paper_table1(&truth);
+    fluxcal_ekf_options_init(&o, FLUXCAL_EKF_OPTIONS_VERSION);
+    o.field_nT = 50000.0;
+    filter_init(&f, &o);
+    for (k = 0; k < 500; k++) {
+        double a = 0.0123 * k * k;
+        b[0] = 50000.0 * cos(a);
+        b[1] = 50000.0 * sin(a);
+        b[2] = 0.0;
+        fluxcal_forward(&truth, b, raw);
+        fluxcal_ekf_update(f.ekf, raw, NULL);
+    }
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    fluxcal_ekf_get_stats(f.ekf, &stats);
+    assert_int_equal(stats.stage, FLUXCAL_EKF_STAGE_QUADRIC);
+    fluxcal_ekf_estimate(f.ekf, &est);
+    fluxcal_ekf_covariance(f.ekf, cov);
+    /* kz and bz are out of the plane: at least a percent of the field */
+    assert_true(sqrt(cov[5 * 9 + 5]) > 0.01 || sqrt(cov[2 * 9 + 2]) > 500.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -329,6 +630,12 @@ int main(void)
         cmocka_unit_test(test_bad_options),
         cmocka_unit_test(test_forgetting_tracks_a_change),
         cmocka_unit_test(test_long_run_stays_healthy),
+        cmocka_unit_test(test_version1_options_keep_version1_behaviour),
+        cmocka_unit_test(test_converges_over_the_range_in_every_order),
+        cmocka_unit_test(test_estimates_its_noise_and_knows_when_it_is_wrong),
+        cmocka_unit_test(test_turntable_with_reference),
+        cmocka_unit_test(test_hostile_stream),
+        cmocka_unit_test(test_planar_attitudes_are_not_trusted),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

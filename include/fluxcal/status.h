@@ -38,7 +38,13 @@ typedef enum fluxcal_status {
     FLUXCAL_ERR_BAD_REFERENCE = -11,
     /* A step would have produced a non-finite or indefinite state; the
      * state was left as it was before the call. */
-    FLUXCAL_ERR_NUMERICAL = -12
+    FLUXCAL_ERR_NUMERICAL = -12,
+    /* The filter refused a sample whose innovation lies beyond its gate
+     * (fluxcal_ekf_options.gate); the state was left as it was. */
+    FLUXCAL_ERR_GATED = -13,
+    /* The method needs the field's magnitude (a constant or a per-sample
+     * reference) and was given neither. */
+    FLUXCAL_ERR_NO_FIELD = -14
 } fluxcal_status;
 
 /* A sentence for a person, e.g. "workspace is too small". Never NULL; an

@@ -51,6 +51,67 @@ int main(void)
     FIELD(fluxcal_ekf_options, "EkfOptions", field_nT);
     FIELD(fluxcal_ekf_options, "EkfOptions", reference_noise_nT);
     FIELD(fluxcal_ekf_options, "EkfOptions", forgetting);
+    FIELD(fluxcal_ekf_options, "EkfOptions", start);
+    FIELD(fluxcal_ekf_options, "EkfOptions", estimate_noise);
+    FIELD(fluxcal_ekf_options, "EkfOptions", skip_refused);
+    FIELD(fluxcal_ekf_options, "EkfOptions", gate);
+
+    SIZE(fluxcal_ekf_stats, "EkfStats");
+    FIELD(fluxcal_ekf_stats, "EkfStats", version);
+    FIELD(fluxcal_ekf_stats, "EkfStats", accepted);
+    FIELD(fluxcal_ekf_stats, "EkfStats", refused);
+    FIELD(fluxcal_ekf_stats, "EkfStats", gated);
+    FIELD(fluxcal_ekf_stats, "EkfStats", stage);
+    FIELD(fluxcal_ekf_stats, "EkfStats", handover);
+    FIELD(fluxcal_ekf_stats, "EkfStats", has_estimate);
+    FIELD(fluxcal_ekf_stats, "EkfStats", noise_factor);
+    FIELD(fluxcal_ekf_stats, "EkfStats", sigma_nT);
+    FIELD(fluxcal_ekf_stats, "EkfStats", dof);
+    FIELD(fluxcal_ekf_stats, "EkfStats", consistency);
+    FIELD(fluxcal_ekf_stats, "EkfStats", consistency_samples);
+
+    SIZE(fluxcal_calibrate_options, "CalibrateOptions");
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", version);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", method);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", field_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", noise_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", reference_noise_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", max_iterations);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", tolerance);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", unobservable_limit);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", coverage_warning);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", consistency_limit);
+
+    SIZE(fluxcal_calibrate_result, "CalibrateResult");
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", method);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", reference);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", params);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", covariance);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", stddev);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", raw_rms_nT);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", residual_rms_nT);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", sigma_nT);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", field_nT);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", coverage_raw);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", coverage);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", condition);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", iterations);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", stop);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", unobservable);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", warnings);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", samples);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", refused);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", handover);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", consistency);
+
+    SIZE(fluxcal_figures, "Figures");
+    FIELD(fluxcal_figures, "Figures", version);
+    FIELD(fluxcal_figures, "Figures", raw_rms_nT);
+    FIELD(fluxcal_figures, "Figures", residual_rms_nT);
+    FIELD(fluxcal_figures, "Figures", field_nT);
+    FIELD(fluxcal_figures, "Figures", coverage_raw);
+    FIELD(fluxcal_figures, "Figures", coverage);
 
     SIZE(fluxcal_sim_options, "SimOptions");
     FIELD(fluxcal_sim_options, "SimOptions", version);

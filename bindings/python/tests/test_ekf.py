@@ -49,7 +49,7 @@ def test_default_prior_in_degrees():
 
 def test_per_sample_reference():
     run = fluxcal.simulate(seed=44, count=400, ref=0.1, drift=1000)
-    ekf = fluxcal.Ekf(noise=1.0)
+    ekf = fluxcal.Ekf(noise=1.0, estimate_noise=False)
     with pytest.raises(ValueError, match="reference"):
         ekf.update(run.samples[0])
     with pytest.raises(ValueError, match="reference"):
@@ -64,14 +64,34 @@ def test_per_sample_reference():
     assert est.evaluate(run.samples, run.reference).to_json() == cal.to_json()
 
 
-def test_a_bad_sample_stops_update_many_where_it_is():
-    run = fluxcal.simulate(seed=45, count=50)
+def test_bad_samples_are_refused_and_counted():
+    run = fluxcal.simulate(seed=45, count=300, bias=(3000, -2000, 40000))
     samples = run.samples.copy()
     samples[30, 1] = np.nan
+    samples[120] = [1e300, 0.0, 0.0]
+    samples[200] = [2e6, -3e6, 1e5]
     ekf = fluxcal.Ekf(50000)
-    with pytest.raises(fluxcal.NonFiniteError, match="sample 30") as caught:
-        ekf.update_many(samples)
-    assert caught.value.processed == 30 and ekf.count == 30
+    ekf.update_many(samples)
+    stats = ekf.stats
+    # 1e300 overflows on the way (refused as numerical), 2e6 is beyond the gate
+    assert ekf.count == 297 and stats["refused"] == 3 and stats["gated"] == 1
+    assert stats["stage"] == "paper" and 0 < stats["handover"] < 100
+    assert abs(stats["sigma_nT"] - 1.0) < 0.15
+    est = ekf.estimate
+    assert np.all(np.abs(est.bias_nT - (3000, -2000, 40000)) < 5 * est.stddev["bias_nT"])
+    before = ekf.parameters
+    with pytest.raises(fluxcal.NonFiniteError):
+        ekf.update([np.inf, 0.0, 0.0])
+    with pytest.raises(fluxcal.GatedError):
+        ekf.update([1e6, 0.0, 0.0])
+    assert ekf.parameters == before and ekf.stats["refused"] == 5
+
+
+def test_the_paper_filter_from_a_given_start():
+    run = fluxcal.simulate(seed=46, count=400)
+    seeded = fluxcal.Ekf(50000, initial=fluxcal.fit(run.samples[:80], field=50000))
+    seeded.update_many(run.samples[80:])
+    assert seeded.stats["stage"] == "paper" and seeded.stats["handover"] == 0
 
 
 def test_prior_options():

@@ -35,6 +35,13 @@ def wild_filter():
     return fluxcal.Ekf(50000, initial_stddev=sd)
 
 
+def gated_filter():
+    # Settled on clean readings, the filter refuses one 10000 nT off the field.
+    ekf = fluxcal.Ekf(50000)
+    ekf.update_many(fluxcal.simulate(seed=3, count=200).samples)
+    return ekf
+
+
 def drifting():
     run = fluxcal.simulate(seed=21, count=300, ref=0, drift=5000)
     needed = fluxcal.fit(run.samples, reference=run.reference).iterations
@@ -61,6 +68,8 @@ REACH = {
     fluxcal.BadReferenceError: lambda: fluxcal.fit(
         fluxcal.simulate(count=20).samples, reference=np.r_[np.full(19, 5e4), 0.0]),
     fluxcal.NumericalError: lambda: wild_filter().update([1e6, 1e3, 0.0]),
+    fluxcal.GatedError: lambda: gated_filter().update([60000.0, 0.0, 0.0]),
+    fluxcal.NoFieldError: lambda: fluxcal.fit(fluxcal.simulate(count=80).samples, method="ekf"),
 }
 
 
@@ -70,7 +79,7 @@ def test_every_status_has_its_class():
     while _native.status_name(code) is not None:
         statuses.append(code)
         code -= 1
-    assert statuses == list(range(-1, -13, -1))
+    assert statuses == list(range(-1, -15, -1))
     assert sorted(errors.BY_STATUS) == sorted(statuses)
     assert set(errors.BY_STATUS.values()) == set(REACH)
     for code, cls in errors.BY_STATUS.items():

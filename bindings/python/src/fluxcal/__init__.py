@@ -17,7 +17,8 @@ from . import _native
 from .calibration import Calibration
 from .ekf import Ekf
 from .errors import (BadParamsError, BadReferenceError, CalibrationFileError, Error,
-                     InvalidArgumentError, NoConvergenceError, NonFiniteError,
+                     GatedError, InvalidArgumentError, NoConvergenceError, NoFieldError,
+                     NonFiniteError,
                      NotPositiveDefiniteError, NumericalError, TooFewSamplesError,
                      UnobservableError, VersionError, WorkspaceMisalignedError,
                      WorkspaceTooSmallError)
@@ -25,7 +26,7 @@ from .fitting import CalibrationWarning, fit
 from .model import Parameters
 from .simulation import Simulation, simulate
 
-__version__ = "1.0.0"
+__version__ = "1.1.0"
 #: The libfluxcal in use: its version and the file the loader mapped.
 library_version: str = _native.library_version
 library_path: str = _native.library_path
@@ -34,8 +35,8 @@ FIT_MIN_SAMPLES = _native.FIT_MIN_SAMPLES
 
 __all__ = [
     "BadParamsError", "BadReferenceError", "Calibration", "CalibrationFileError",
-    "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES", "InvalidArgumentError",
-    "NoConvergenceError", "NonFiniteError", "NotPositiveDefiniteError", "NumericalError",
+    "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES", "GatedError",
+    "InvalidArgumentError", "NoConvergenceError", "NoFieldError", "NonFiniteError", "NotPositiveDefiniteError", "NumericalError",
     "Parameters", "Simulation", "TooFewSamplesError", "UnobservableError", "VersionError",
     "WorkspaceMisalignedError", "WorkspaceTooSmallError", "fit", "library_path",
     "library_version", "simulate",

@@ -20,11 +20,15 @@ from typing import List, Optional, Tuple
 #: change anything and is refused.
 SONAME = "libfluxcal.so.1"
 #: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
-MIN_VERSION_NUMBER = 10000
+MIN_VERSION_NUMBER = 10100
 
 FIT_OPTIONS_VERSION = 1
 FIT_RESULT_VERSION = 1
-EKF_OPTIONS_VERSION = 1
+EKF_OPTIONS_VERSION = 2
+EKF_STATS_VERSION = 1
+CALIBRATE_OPTIONS_VERSION = 1
+CALIBRATE_RESULT_VERSION = 1
+FIGURES_VERSION = 1
 SIM_OPTIONS_VERSION = 1
 FIT_MIN_SAMPLES = 10
 COVERAGE_CELLS = 48
@@ -33,6 +37,21 @@ WORKSPACE_ALIGNMENT = 8
 REFERENCE_CONSTANT = 0
 REFERENCE_PER_SAMPLE = 1
 REFERENCE_RELATIVE = 2
+
+METHOD_BATCH = 0
+METHOD_EKF = 1
+EKF_START_GLOBAL = 0
+EKF_START_INITIAL = 1
+EKF_STAGE_QUADRIC = 0
+EKF_STAGE_PAPER = 1
+
+#: FLUXCAL_WARN_* (calibrate.h)
+WARN_RELATIVE = 0x1
+WARN_LOW_COVERAGE = 0x2
+WARN_NOISE_ABOVE_SIGMA = 0x4
+WARN_INCONSISTENT = 0x8
+WARN_REFUSED = 0x10
+WARN_NO_HANDOVER = 0x20
 
 #: fluxcal_stop values, as the calibration file spells them.
 STOP_NAMES = ("none", "small step", "no improvement", "iteration limit")
@@ -62,7 +81,40 @@ class EkfOptions(Structure):
     _fields_ = [("version", c_uint), ("initial", Params), ("initial_stddev", c_double * 9),
                 ("initial_covariance", c_void_p), ("noise_nT", c_double * 3),
                 ("field_nT", c_double), ("reference_noise_nT", c_double),
-                ("forgetting", c_double)]
+                ("forgetting", c_double), ("start", c_int), ("estimate_noise", c_int),
+                ("skip_refused", c_int), ("gate", c_double)]
+
+
+class EkfStats(Structure):
+    _fields_ = [("version", c_uint), ("accepted", c_size_t), ("refused", c_size_t),
+                ("gated", c_size_t), ("stage", c_int), ("handover", c_size_t),
+                ("has_estimate", c_int), ("noise_factor", c_double), ("sigma_nT", c_double),
+                ("dof", c_double), ("consistency", c_double),
+                ("consistency_samples", c_size_t)]
+
+
+class CalibrateOptions(Structure):
+    _fields_ = [("version", c_uint), ("method", c_int), ("field_nT", c_double),
+                ("noise_nT", c_double), ("reference_noise_nT", c_double),
+                ("max_iterations", c_uint), ("tolerance", c_double),
+                ("unobservable_limit", c_double), ("coverage_warning", c_double),
+                ("consistency_limit", c_double)]
+
+
+class CalibrateResult(Structure):
+    _fields_ = [("version", c_uint), ("method", c_int), ("reference", c_int),
+                ("params", Params), ("covariance", c_double * 81), ("stddev", c_double * 9),
+                ("raw_rms_nT", c_double), ("residual_rms_nT", c_double),
+                ("sigma_nT", c_double), ("field_nT", c_double), ("coverage_raw", c_double),
+                ("coverage", c_double), ("condition", c_double), ("iterations", c_uint),
+                ("stop", c_int), ("unobservable", c_uint), ("warnings", c_uint),
+                ("samples", c_size_t), ("refused", c_size_t), ("handover", c_size_t),
+                ("consistency", c_double)]
+
+
+class Figures(Structure):
+    _fields_ = [("version", c_uint), ("raw_rms_nT", c_double), ("residual_rms_nT", c_double),
+                ("field_nT", c_double), ("coverage_raw", c_double), ("coverage", c_double)]
 
 
 class SimOptions(Structure):
@@ -73,7 +125,8 @@ class SimOptions(Structure):
 
 _size_p = POINTER(c_size_t)
 
-#: name: (restype, argtypes) for every symbol of libfluxcal.map's FLUXCAL_1.0.
+#: name: (restype, argtypes) for every symbol of libfluxcal.map's FLUXCAL_1.0
+#: and FLUXCAL_1.1.
 PROTOTYPES = {
     "fluxcal_version_number": (c_uint, []),
     "fluxcal_version_string": (c_char_p, []),
@@ -105,6 +158,16 @@ PROTOTYPES = {
     "fluxcal_ekf_estimate": (c_int, [c_void_p, POINTER(Params)]),
     "fluxcal_ekf_covariance": (c_int, [c_void_p, c_void_p]),
     "fluxcal_ekf_count": (c_size_t, [c_void_p]),
+    "fluxcal_ekf_stats_init": (c_int, [POINTER(EkfStats), c_uint]),
+    "fluxcal_ekf_get_stats": (c_int, [c_void_p, POINTER(EkfStats)]),
+    "fluxcal_calibrate_options_init": (c_int, [POINTER(CalibrateOptions), c_uint]),
+    "fluxcal_calibrate_result_init": (c_int, [POINTER(CalibrateResult), c_uint]),
+    "fluxcal_calibrate_workspace_size": (c_size_t, []),
+    "fluxcal_calibrate": (c_int, [POINTER(CalibrateOptions), c_size_t, c_void_p, c_void_p,
+                                  c_void_p, c_size_t, POINTER(CalibrateResult)]),
+    "fluxcal_figures_init": (c_int, [POINTER(Figures), c_uint]),
+    "fluxcal_evaluate": (c_int, [POINTER(Params), c_size_t, c_void_p, c_void_p, c_double,
+                                 POINTER(Figures)]),
     "fluxcal_sim_options_init": (c_int, [POINTER(SimOptions), c_uint]),
     "fluxcal_sim_workspace_size": (c_size_t, []),
     "fluxcal_sim_init": (c_int, [c_void_p, c_size_t, POINTER(SimOptions), POINTER(c_void_p)]),
@@ -225,6 +288,12 @@ _FIT_OPTIONS = _defaults(FitOptions, lib.fluxcal_fit_options_init, FIT_OPTIONS_V
 _FIT_RESULT = _defaults(FitResult, lib.fluxcal_fit_result_init, FIT_RESULT_VERSION)
 _EKF_OPTIONS = _defaults(EkfOptions, lib.fluxcal_ekf_options_init, EKF_OPTIONS_VERSION)
 _SIM_OPTIONS = _defaults(SimOptions, lib.fluxcal_sim_options_init, SIM_OPTIONS_VERSION)
+_EKF_STATS = _defaults(EkfStats, lib.fluxcal_ekf_stats_init, EKF_STATS_VERSION)
+_CALIBRATE_OPTIONS = _defaults(CalibrateOptions, lib.fluxcal_calibrate_options_init,
+                               CALIBRATE_OPTIONS_VERSION)
+_CALIBRATE_RESULT = _defaults(CalibrateResult, lib.fluxcal_calibrate_result_init,
+                              CALIBRATE_RESULT_VERSION)
+_FIGURES = _defaults(Figures, lib.fluxcal_figures_init, FIGURES_VERSION)
 
 
 def fit_options() -> FitOptions:
@@ -243,6 +312,23 @@ def sim_options() -> SimOptions:
     return SimOptions.from_buffer_copy(_SIM_OPTIONS)
 
 
+def ekf_stats() -> EkfStats:
+    return EkfStats.from_buffer_copy(_EKF_STATS)
+
+
+def calibrate_options() -> CalibrateOptions:
+    return CalibrateOptions.from_buffer_copy(_CALIBRATE_OPTIONS)
+
+
+def calibrate_result() -> CalibrateResult:
+    return CalibrateResult.from_buffer_copy(_CALIBRATE_RESULT)
+
+
+def figures() -> Figures:
+    return Figures.from_buffer_copy(_FIGURES)
+
+
 FIT_WORKSPACE_SIZE: int = lib.fluxcal_fit_workspace_size()
 EKF_WORKSPACE_SIZE: int = lib.fluxcal_ekf_workspace_size()
 SIM_WORKSPACE_SIZE: int = lib.fluxcal_sim_workspace_size()
+CALIBRATE_WORKSPACE_SIZE: int = lib.fluxcal_calibrate_workspace_size()

@@ -21,40 +21,6 @@ PathLike = Union[str, "os.PathLike[str]"]
 REFERENCE_KINDS = ("constant", "column", "relative")
 
 
-class Figures:
-    """How well parameters describe a set of readings, computed as
-    fluxcal-cli fit computes them (the same operations in the same order,
-    so the same doubles): the modulus error RMS against the reference
-    before and after correction, the field, and the sphere coverage."""
-
-    __slots__ = ("raw_rms_nT", "residual_rms_nT", "field_nT", "coverage")
-
-    def __init__(self, struct: _native.Params, raw: np.ndarray, reference: Optional[np.ndarray],
-                 field: float):
-        n = raw.shape[0]
-        corrected = np.empty_like(raw)
-        check(_native.lib.fluxcal_correct_n(ctypes.byref(struct), n, _arrays.address(raw),
-                                            _arrays.address(corrected)), "samples")
-        target = reference if reference is not None else field
-        before = _modulus(raw) - target
-        after = _modulus(corrected) - target
-        # add.accumulate adds in sequence, as the CLI's loop does; np.sum would pair.
-        self.raw_rms_nT = math.sqrt(float(np.add.accumulate(before * before)[-1]) / n)
-        self.residual_rms_nT = math.sqrt(float(np.add.accumulate(after * after)[-1]) / n)
-        self.field_nT = float(np.add.accumulate(reference / float(n))[-1]) \
-            if reference is not None else field
-        fraction = ctypes.c_double()
-        check(_native.lib.fluxcal_coverage(ctypes.byref(struct), n, _arrays.address(raw),
-                                           ctypes.byref(fraction)), "samples")
-        self.coverage = fraction.value
-
-
-def _modulus(v: np.ndarray) -> np.ndarray:
-    """|v| per row, added as (x^2 + y^2) + z^2, the C expression's order."""
-    squares = v * v
-    return np.sqrt(squares[:, 0] + squares[:, 1] + squares[:, 2])
-
-
 class Calibration:
     """Calibration parameters as fluxcal finds them, with what a
     calibration file records about them.
@@ -191,7 +157,10 @@ class Calibration:
             field = self.field_nT if field is None else _arrays.number(field, "field")
             if field is None or not field > 0.0:
                 raise ValueError("give the field (nT) or a reference array to evaluate on")
-        figures = Figures(self._parameters._struct, raw, ref, field or 0.0)
+        figures = _native.figures()
+        check(_native.lib.fluxcal_evaluate(ctypes.byref(self._parameters._struct), raw.shape[0],
+                                           _arrays.address(raw), _arrays.address(ref),
+                                           field or 0.0, ctypes.byref(figures)), "samples")
         fields = self._fields()
         fields.update(samples=raw.shape[0], raw_rms_nT=figures.raw_rms_nT,
                       residual_rms_nT=figures.residual_rms_nT, coverage=figures.coverage)

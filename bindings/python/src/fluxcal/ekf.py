@@ -16,11 +16,21 @@ from .model import _TO_RAD, ArrayLike, Parameters, covariance_to_deg, covariance
 class Ekf:
     """The online filter on z = |B2|^2 - |B|^2 (libfluxcal's fluxcal_ekf).
 
+    By default it starts from nothing: least squares on the quadric
+    |B|^2 = B2^T Q B2 + g^T B2 + c, exact from any start and in any order
+    of attitudes, then the paper's extended Kalman filter once the quadric
+    is a well-determined ellipsoid (``stats`` says when). It estimates its
+    noise from the innovations and refuses samples it cannot take
+    (non-finite, out of the model, beyond its gate), counting them.
+
     field:      the constant |B| in nT; None when every update brings its
                 own ``reference`` magnitude.
-    noise:      sensor noise 1-sigma per axis in nT (one number or three).
-    initial:    the starting estimate (Parameters or a Calibration);
-                default no error.
+    noise:      sensor noise 1-sigma per axis in nT (one number or three);
+                with estimate_noise only their ratios and the start matter.
+    estimate_noise: estimate the noise from the innovations (default True).
+    initial:    a starting estimate (Parameters or a Calibration): the
+                paper's filter then starts there, with initial_stddev or
+                initial_covariance as its prior (seed it from a batch fit).
     initial_stddev: prior 1-sigma per parameter, x order, (nT, 1, deg);
                 default 1000 nT, 0.05, 0.05 rad (2.86 deg).
     initial_covariance: a 9x9 prior in (nT^2, 1, deg^2) instead; must be
@@ -28,6 +38,11 @@ class Ekf:
     reference_noise: 1-sigma of a per-sample reference in nT.
     forgetting: in (0, 1]; below 1 the filter follows slowly drifting
                 parameters.
+    gate:       refuse a sample whose innovation exceeds this many of its
+                standard deviations (default 8; 0: never).
+
+    ``update`` raises for a refused sample (NonFiniteError, GatedError, ...);
+    ``update_many`` passes over them and counts them in ``stats``.
 
     One filter may be shared between threads: its calls are serialised.
     """
@@ -36,8 +51,10 @@ class Ekf:
                  initial: Optional[Union[Parameters, Calibration]] = None,
                  initial_stddev: Optional[ArrayLike] = None,
                  initial_covariance: Optional[ArrayLike] = None, reference_noise: float = 0.0,
-                 forgetting: float = 1.0):
+                 forgetting: float = 1.0, estimate_noise: bool = True, gate: float = 8.0):
         options = _native.ekf_options()
+        options.estimate_noise = bool(estimate_noise)
+        options.gate = _arrays.number(gate, "gate")
         if field is not None:
             field = _arrays.number(field, "field")
             if not field > 0.0:
@@ -52,6 +69,8 @@ class Ekf:
                 raise TypeError("initial must be Parameters or a Calibration")
             ctypes.memmove(ctypes.byref(options.initial), ctypes.byref(initial._struct),
                            ctypes.sizeof(_native.Params))
+        if initial is not None or initial_stddev is not None or initial_covariance is not None:
+            options.start = _native.EKF_START_INITIAL
         if initial_stddev is not None:
             sd = _arrays._real(initial_stddev, "initial_stddev")
             if sd.shape != (9,):
@@ -69,14 +88,6 @@ class Ekf:
         options.forgetting = _arrays.number(forgetting, "forgetting")
         self._start(options)
 
-    @classmethod
-    def _from_options(cls, options: _native.EkfOptions) -> "Ekf":
-        """A filter from library options as they are (fit's start, cmd_fit.c's)."""
-        self = cls.__new__(cls)
-        self._prior = None
-        self._start(options)
-        return self
-
     def _start(self, options: _native.EkfOptions) -> None:
         self._workspace = np.empty(-(-_native.EKF_WORKSPACE_SIZE // 8), dtype=np.float64)
         handle = ctypes.c_void_p()
@@ -87,7 +98,6 @@ class Ekf:
             raise error(status, "Ekf options")
         self._handle = handle
         self._field = options.field_nT if options.field_nT > 0.0 else None
-        self._sigma = options.noise_nT[0]
         self._lock = threading.Lock()
         self._reference_sum = 0.0
         self._reference_count = 0
@@ -114,9 +124,8 @@ class Ekf:
 
     def update_many(self, samples: ArrayLike, reference: Optional[ArrayLike] = None) -> None:
         """Take in (N, 3) readings in order, with (N,) references when the
-        filter has no constant field. On a reading it refuses the filter
-        keeps the ones before it and raises; the exception's ``processed``
-        is how many it took."""
+        filter has no constant field. Readings the filter refuses are passed
+        over and counted (``stats``)."""
         raw = _arrays.samples(samples)
         ref = _arrays.reference(reference, raw.shape[0])
         if ref is None and self._field is None:
@@ -129,8 +138,9 @@ class Ekf:
                                                       _arrays.address(ref),
                                                       ctypes.byref(processed))
             if ref is not None:
-                self._reference_sum += float(ref[:processed.value].sum())
-                self._reference_count += processed.value
+                usable = np.isfinite(ref[:processed.value]) & (ref[:processed.value] > 0.0)
+                self._reference_sum += float(ref[:processed.value][usable].sum())
+                self._reference_count += int(usable.sum())
         if status != 0:
             failure = error(status, f"Ekf.update_many: sample {processed.value} (0-based)")
             failure.processed = processed.value
@@ -141,6 +151,29 @@ class Ekf:
         """Samples taken in since the filter was made."""
         with self._lock:
             return _native.lib.fluxcal_ekf_count(self._handle)
+
+    @property
+    def stats(self) -> dict:
+        """What the filter has done: samples accepted and refused (gated:
+        refused by the gate), its stage ("quadric" or "paper") and the
+        sample count at the handover (0: none yet), the noise estimate
+        (sigma_nT, its degrees of freedom) and the consistency figure
+        (mean normalised innovation squared; 1 is consistent)."""
+        with self._lock:
+            stats = self._stats()
+        return {"accepted": stats.accepted, "refused": stats.refused, "gated": stats.gated,
+                "stage": "paper" if stats.stage == _native.EKF_STAGE_PAPER else "quadric",
+                "handover": stats.handover, "has_estimate": bool(stats.has_estimate),
+                "sigma_nT": stats.sigma_nT, "noise_dof": stats.dof,
+                "consistency": stats.consistency,
+                "consistency_samples": stats.consistency_samples}
+
+    def _stats(self) -> _native.EkfStats:
+        stats = _native.ekf_stats()
+        status = _native.lib.fluxcal_ekf_get_stats(self._handle, ctypes.byref(stats))
+        if status != 0:
+            raise error(status, "Ekf.stats")
+        return stats
 
     @property
     def parameters(self) -> Parameters:
@@ -163,13 +196,14 @@ class Ekf:
             params = self._estimate()
             cov = self._covariance_rad()
             count = _native.lib.fluxcal_ekf_count(self._handle)
+            sigma = self._stats().sigma_nT
             mean_reference = self._reference_sum / self._reference_count \
                 if self._reference_count else None
         return Calibration._from_library(
             params, cov, np.sqrt(np.diagonal(cov)), method="ekf",
             reference="constant" if self._field is not None else "column",
             field_nT=self._field if self._field is not None else mean_reference,
-            samples=count, sigma_nT=self._sigma)
+            samples=count, sigma_nT=sigma)
 
     def _estimate(self) -> _native.Params:
         params = _native.Params()

@@ -97,6 +97,18 @@ class NumericalError(Error, ArithmeticError):
     status = -12
 
 
+class GatedError(Error):
+    """FLUXCAL_ERR_GATED: the filter refused a sample beyond its innovation
+    gate; the state is unchanged."""
+    status = -13
+
+
+class NoFieldError(Error, ValueError):
+    """FLUXCAL_ERR_NO_FIELD: the method needs the field's magnitude, a
+    constant or a per-sample reference."""
+    status = -14
+
+
 class CalibrationFileError(Error, ValueError):
     """A calibration file that cannot be read: ``path`` names it and the
     message says what is wrong, in the words fluxcal-cli uses."""
@@ -110,7 +122,8 @@ BY_STATUS: Dict[int, Type[Error]] = {
     cls.status: cls for cls in (
         InvalidArgumentError, NonFiniteError, BadParamsError, WorkspaceTooSmallError,
         WorkspaceMisalignedError, VersionError, TooFewSamplesError, UnobservableError,
-        NoConvergenceError, NotPositiveDefiniteError, BadReferenceError, NumericalError)
+        NoConvergenceError, NotPositiveDefiniteError, BadReferenceError, NumericalError,
+        GatedError, NoFieldError)
 }
 
 

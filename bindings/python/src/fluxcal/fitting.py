@@ -1,29 +1,18 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""fluxcal.fit: what ``fluxcal-cli fit`` does, from arrays.
-
-The steps around the library calls (the filter's start, its observability
-rule, the figures, the warnings) follow cli/cmd_fit.c operation for
-operation, so that the same readings give the same doubles through either
-front end; tests/test_cli_parity.py holds the two to that.
-"""
+"""fluxcal.fit: a calibration from arrays, by libfluxcal's fluxcal_calibrate,
+the pipeline ``fluxcal-cli fit`` runs too (same readings, same doubles)."""
 from __future__ import annotations
 
 import ctypes
-import math
 import warnings as _warnings
 from typing import List, Optional
 
 import numpy as np
 
 from . import _arrays, _native, calfile
-from .calibration import Calibration, Figures
-from .ekf import Ekf
-from .errors import Error, UnobservableError, error
+from .calibration import Calibration
+from .errors import NoFieldError, UnobservableError, error
 from .model import ArrayLike
-
-#: The ekf rule's limit, the batch fit's default unobservable_limit (fit.h).
-_UNOBSERVABLE_FRACTION = 0.01
-_COVERAGE_WARNING = 0.5
 
 
 class CalibrationWarning(UserWarning):
@@ -44,23 +33,27 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
     radius, the overall scale is not calibrated, and the result says so.
     method:    "batch" (maximum likelihood: closed-form start, then
                Levenberg-Marquardt; reaches the Cramer-Rao bound) or "ekf"
-               (the paper's extended Kalman filter, one pass; needs field
-               or reference).
-    sigma:     sensor noise 1-sigma in nT. batch: the covariance assumes it
-               (default: estimated from the residuals); ekf: per axis
-               (default 1).
+               (the online filter, one pass in sample order: least squares
+               on the quadric, then the paper's extended Kalman filter;
+               needs field or reference; refuses non-finite or wild samples
+               one by one and says how many).
+    sigma:     the sensor's noise 1-sigma in nT, fixed (the covariance
+               assumes it); default: estimated (batch: from the residuals,
+               ekf: from the innovations).
     max_iterations, tolerance: the batch fit's stopping rule (defaults
                200 and 1e-9, fit.h).
 
     Raises TooFewSamplesError, UnobservableError (``parameters`` names the
-    undetermined ones), NonFiniteError, BadReferenceError,
-    NoConvergenceError, NumericalError (ekf) and ValueError/TypeError for
-    arrays of the wrong shape or kind.
+    undetermined ones), NonFiniteError, BadReferenceError (batch),
+    NoConvergenceError, NoFieldError (ekf without a field) and
+    ValueError/TypeError for arrays of the wrong shape or kind.
     """
     raw = _arrays.samples(samples)
     ref = _arrays.reference(reference, raw.shape[0])
     if method not in ("batch", "ekf"):
         raise ValueError(f"method is 'batch' or 'ekf', not {method!r}")
+    options = _native.calibrate_options()
+    options.method = _native.METHOD_EKF if method == "ekf" else _native.METHOD_BATCH
     if field is not None:
         field = _arrays.number(field, "field")
         if not 0.0 < field <= 1e9:
@@ -68,47 +61,11 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
         if ref is not None:
             raise ValueError("give field or reference, not both: a per-sample reference "
                              "replaces the constant field")
+        options.field_nT = field
     if sigma is not None:
         sigma = _arrays.number(sigma, "sigma")
         if not 0.0 < sigma < 1e9:
             raise ValueError(f"sigma must be a noise level in nT (> 0), not {sigma!r}")
-    kind = "column" if ref is not None else "constant" if field is not None else "relative"
-    notes: List[str] = []
-    if kind == "relative":
-        if method == "ekf":
-            raise ValueError("method='ekf' needs the field: give field= or reference=")
-        notes.append("no field and no reference: relative calibration (|B| taken as the "
-                     "data's mean radius; the overall scale is not calibrated)")
-    # The batch fit reports the field it used: the constant, or the relative radius.
-    if method == "batch":
-        params, cal_fields, used_field = _batch(raw, ref, field or 0.0, sigma, max_iterations,
-                                                tolerance)
-    else:
-        params, cal_fields = _ekf(raw, ref, field or 0.0, sigma)
-        used_field = field or 0.0
-    figures = Figures(params, raw, ref, used_field)
-    if method == "ekf":
-        _ekf_observability(cal_fields["stddev_rad"], params, figures)
-    if figures.coverage < _COVERAGE_WARNING:
-        notes.append(f"the readings cover only {100.0 * figures.coverage:.0f} % of the sphere; "
-                     "more attitudes would tighten the estimate")
-    if sigma is not None and figures.residual_rms_nT > 2.0 * sigma:
-        notes.append(f"the residual RMS ({figures.residual_rms_nT:.3g} nT) is well above sigma "
-                     f"{sigma:.3g} nT: the noise, the field or the model is not what was "
-                     "assumed")
-    for note in notes:
-        _warnings.warn(note, CalibrationWarning, stacklevel=2)
-    return Calibration._from_library(
-        params, cal_fields.pop("covariance_rad"), cal_fields.pop("stddev_rad"),
-        method=method, reference=kind, field_nT=figures.field_nT, samples=raw.shape[0],
-        raw_rms_nT=figures.raw_rms_nT, residual_rms_nT=figures.residual_rms_nT,
-        coverage=figures.coverage, warnings=tuple(notes), **cal_fields)
-
-
-def _batch(raw, ref, field, sigma, max_iterations, tolerance):
-    options = _native.fit_options()
-    options.field_nT = 0.0 if ref is not None else field
-    if sigma is not None:
         options.noise_nT = sigma
     if max_iterations is not None:
         if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or \
@@ -118,76 +75,71 @@ def _batch(raw, ref, field, sigma, max_iterations, tolerance):
         options.max_iterations = max_iterations
     if tolerance is not None:
         options.tolerance = _arrays.number(tolerance, "tolerance")
-    result = _native.fit_result()
-    workspace = np.empty(-(-_native.FIT_WORKSPACE_SIZE // 8), dtype=np.float64)
-    status = _native.lib.fluxcal_fit(ctypes.byref(options), raw.shape[0], _arrays.address(raw),
-                                     _arrays.address(ref), _arrays.address(workspace),
-                                     _native.FIT_WORKSPACE_SIZE, ctypes.byref(result))
-    if status == -8:  # FLUXCAL_ERR_UNOBSERVABLE: name the parameters, as the CLI does
-        identity = _native.Params()
-        _native.lib.fluxcal_params_identity(ctypes.byref(identity))
-        coverage = ctypes.c_double()
-        _native.lib.fluxcal_coverage(ctypes.byref(identity), raw.shape[0],
-                                     _arrays.address(raw), ctypes.byref(coverage))
-        raise _unobservable(result.unobservable, coverage.value,
-                            "turn the sensor through more attitudes")
+    result = _native.calibrate_result()
+    workspace = np.empty(-(-_native.CALIBRATE_WORKSPACE_SIZE // 8), dtype=np.float64)
+    status = _native.lib.fluxcal_calibrate(ctypes.byref(options), raw.shape[0],
+                                           _arrays.address(raw), _arrays.address(ref),
+                                           _arrays.address(workspace),
+                                           _native.CALIBRATE_WORKSPACE_SIZE,
+                                           ctypes.byref(result))
+    if status == NoFieldError.status:
+        raise NoFieldError(f"{_native.message(status)}: method='ekf' needs field= or "
+                           "reference=", status)
+    if status == UnobservableError.status:
+        raise _unobservable(result, method)
     if status != 0:
         raise error(status)
+    notes = _words(result, sigma)
+    for note in notes:
+        _warnings.warn(note, CalibrationWarning, stacklevel=2)
     stop = result.stop if 0 <= result.stop < len(_native.STOP_NAMES) else 0
-    return result.params, dict(covariance_rad=np.frombuffer(result.covariance),
-                               stddev_rad=np.frombuffer(result.stddev), sigma_nT=result.sigma_nT,
-                               iterations=result.iterations, stop=_native.STOP_NAMES[stop],
-                               condition=result.condition), result.field_nT
+    batch = method == "batch"
+    return Calibration._from_library(
+        result.params, np.frombuffer(result.covariance), np.frombuffer(result.stddev),
+        method=method, reference=_REFERENCE_KINDS[result.reference], field_nT=result.field_nT,
+        samples=raw.shape[0], raw_rms_nT=result.raw_rms_nT,
+        residual_rms_nT=result.residual_rms_nT, coverage=result.coverage,
+        sigma_nT=result.sigma_nT, iterations=result.iterations if batch else None,
+        stop=_native.STOP_NAMES[stop] if batch else None,
+        condition=result.condition if batch else None, warnings=tuple(notes))
 
 
-def _ekf(raw, ref, field, sigma):
-    n = raw.shape[0]
-    options = _native.ekf_options()
-    mean = np.add.accumulate(raw / float(n), axis=0)[-1].tolist()
-    magnitude = float(np.add.accumulate(ref / float(n))[-1]) if ref is not None else field
-    # The paper's filter starts at no error. A centroid far from zero is a
-    # hard-iron offset that start cannot reach by linearised steps; begin
-    # there instead, with a prior a tenth of the field wide (cmd_fit.c).
-    offset = math.sqrt(mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2])
-    if offset > magnitude:
-        for k in range(3):
-            options.initial.bias_nT[k] = mean[k]
-            options.initial_stddev[k] = max(0.3 * magnitude, options.initial_stddev[k])
-    if sigma is not None:
-        options.noise_nT[:] = [sigma] * 3
-    options.field_nT = 0.0 if ref is not None else field
-    try:
-        ekf = Ekf._from_options(options)
-        ekf.update_many(raw, ref)
-    except Error as failure:
-        raise error(failure.status, f"the Kalman filter failed at sample "
-                    f"{getattr(failure, 'processed', 0)} (0-based) (is sigma the sensor's real "
-                    "noise? method='batch' does not need it)") from None
-    covariance = ekf._covariance_rad()
-    return ekf._estimate(), dict(covariance_rad=covariance,
-                                 stddev_rad=np.sqrt(np.diagonal(covariance)),
-                                 sigma_nT=options.noise_nT[0])
+_REFERENCE_KINDS = {_native.REFERENCE_CONSTANT: "constant",
+                    _native.REFERENCE_PER_SAMPLE: "column",
+                    _native.REFERENCE_RELATIVE: "relative"}
 
 
-def _ekf_observability(stddev, params, figures) -> None:
-    """The filter never refuses data; hold its posterior to the batch fit's
-    rule (fit.h: a 1-sigma above 1 % of the field, the bias against
-    max(|B|, |b|))."""
-    b = params.bias_nT
-    offset = math.sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
-    bias_scale = max(offset, figures.field_nT)
-    mask = 0
-    for i in range(9):
-        limit = _UNOBSERVABLE_FRACTION * bias_scale if i < 3 else _UNOBSERVABLE_FRACTION
-        if not stddev[i] <= limit:
-            mask |= 1 << i
-    if mask:
-        raise _unobservable(mask, figures.coverage,
-                            "the filter's uncertainty stays above 1 % of the field")
+def _words(r: _native.CalibrateResult, sigma: Optional[float]) -> List[str]:
+    """The library's warnings in this package's words (its arguments' names)."""
+    notes = []
+    if r.warnings & _native.WARN_RELATIVE:
+        notes.append("no field and no reference: relative calibration (|B| taken as the "
+                     "data's mean radius; the overall scale is not calibrated)")
+    if r.warnings & _native.WARN_LOW_COVERAGE:
+        notes.append(f"the readings cover only {100.0 * r.coverage:.0f} % of the sphere; "
+                     "more attitudes would tighten the estimate")
+    if r.warnings & _native.WARN_NOISE_ABOVE_SIGMA:
+        notes.append(f"the residual RMS ({r.residual_rms_nT:.3g} nT) is well above sigma "
+                     f"{sigma:.3g} nT: the noise, the field or the model is not what was "
+                     "assumed")
+    if r.warnings & _native.WARN_REFUSED:
+        notes.append(f"the filter refused {r.refused} of {r.samples} samples (not finite, "
+                     "out of the model or beyond its innovation gate)")
+    if r.warnings & _native.WARN_INCONSISTENT:
+        notes.append(f"the filter's innovations are {r.consistency:.3g} times the variance "
+                     "its covariance predicts (1 is consistent): the noise is not white or "
+                     "not as assumed; the 1-sigma values may not hold")
+    if r.warnings & _native.WARN_NO_HANDOVER:
+        notes.append("the readings never surrounded a well-determined centre, so the paper's "
+                     "filter did not take over: the estimate is the quadric stage's")
+    return notes
 
 
-def _unobservable(mask: int, coverage: float, advice: str) -> UnobservableError:
-    names = tuple(name for i, name in enumerate(calfile.PARAMETER_NAMES) if mask & (1 << i))
-    return UnobservableError(f"{_native.message(-8)} ({', '.join(names)}); the readings cover "
-                             f"{100.0 * coverage:.0f} % of the sphere: {advice}", -8,
-                             parameters=names, coverage=coverage)
+def _unobservable(r: _native.CalibrateResult, method: str) -> UnobservableError:
+    names = tuple(name for i, name in enumerate(calfile.PARAMETER_NAMES)
+                  if r.unobservable & (1 << i))
+    why = ": the filter's uncertainty stays above 1 % of the field" if method == "ekf" else ""
+    return UnobservableError(f"{_native.message(UnobservableError.status)} ({', '.join(names)}"
+                             f"{why}); the readings cover {100.0 * r.coverage:.0f} % of the "
+                             "sphere: turn the sensor through more attitudes",
+                             UnobservableError.status, parameters=names, coverage=r.coverage)

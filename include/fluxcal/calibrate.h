@@ -1,0 +1,138 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#ifndef FLUXCAL_CALIBRATE_H
+#define FLUXCAL_CALIBRATE_H
+
+#include <stddef.h>
+#include "export.h"
+#include "fit.h"
+#include "model.h"
+#include "workspace.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* A sample set to a calibration, the whole way: what `fluxcal-cli fit` and
+ * the Python `fit` do, so every front end gets the same answer from the same
+ * readings. It picks the reference (a per-sample array, a constant field, or
+ * relative to the data's mean radius for the batch fit), runs the batch
+ * maximum-likelihood fit or the online filter over the samples in order,
+ * holds either to one observability rule (fit.h: a parameter whose 1-sigma,
+ * as a field error, exceeds unobservable_limit is refused, named in the
+ * mask), and computes the figures a user judges the result by. */
+
+#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 1
+#define FLUXCAL_CALIBRATE_RESULT_VERSION 1
+#define FLUXCAL_FIGURES_VERSION 1
+
+typedef enum fluxcal_method {
+    FLUXCAL_METHOD_BATCH = 0, /* fluxcal_fit(): closed-form start, Levenberg-Marquardt */
+    FLUXCAL_METHOD_EKF = 1    /* the online filter (ekf.h), one pass, in sample order */
+} fluxcal_method;
+
+/* Warnings: each a bit of fluxcal_calibrate_result.warnings, for the front
+ * end to word. None of them withholds the calibration. */
+#define FLUXCAL_WARN_RELATIVE 0x1u        /* no field and no reference: the
+                                             overall scale is not calibrated */
+#define FLUXCAL_WARN_LOW_COVERAGE 0x2u    /* coverage below coverage_warning */
+#define FLUXCAL_WARN_NOISE_ABOVE_SIGMA 0x4u /* the residual RMS exceeds twice
+                                             the noise the caller fixed */
+#define FLUXCAL_WARN_INCONSISTENT 0x8u    /* ekf: the innovations do not match
+                                             the covariance (consistency) */
+#define FLUXCAL_WARN_REFUSED 0x10u        /* ekf: samples were refused */
+#define FLUXCAL_WARN_NO_HANDOVER 0x20u    /* ekf: the paper's filter never took
+                                             over; the estimate is the quadric's */
+
+typedef struct fluxcal_calibrate_options {
+    unsigned int version;        /* FLUXCAL_CALIBRATE_OPTIONS_VERSION */
+    int method;                  /* fluxcal_method; default BATCH */
+    double field_nT;             /* constant |B| (> 0), or 0 for the reference
+                                    array or, with neither, relative (batch) */
+    double noise_nT;             /* the sensor's noise 1-sigma, fixed; 0 =
+                                    estimate it (default) */
+    double reference_noise_nT;   /* ekf: 1-sigma of the per-sample reference */
+    unsigned int max_iterations; /* batch; default 200 */
+    double tolerance;            /* batch; default 1e-9 */
+    double unobservable_limit;   /* both; default 0.01 (fit.h) */
+    double coverage_warning;     /* warn below this coverage; default 0.5 */
+    double consistency_limit;    /* ekf: warn when the consistency figure is
+                                    outside [1/limit, limit]; default 1.5 */
+} fluxcal_calibrate_options;
+
+typedef struct fluxcal_calibrate_result {
+    unsigned int version;        /* set by fluxcal_calibrate_result_init */
+    int method;                  /* fluxcal_method */
+    int reference;               /* fluxcal_reference */
+    fluxcal_params params;       /* identity on a refusal */
+    double covariance[81];       /* row-major, x order (nT^2, 1, rad^2) */
+    double stddev[9];
+    double raw_rms_nT;           /* RMS of |B2_k| - |B_k| */
+    double residual_rms_nT;      /* RMS of |u_k| - |B_k| */
+    double sigma_nT;             /* noise 1-sigma the covariance assumes */
+    double field_nT;             /* the constant, the relative radius, or the
+                                    reference array's mean */
+    double coverage_raw;         /* sphere coverage of the readings as they are */
+    double coverage;             /* as seen through the estimate (on a
+                                    refusal, through the best one there was) */
+    double condition;            /* batch: of the scaled information matrix;
+                                    0 for ekf */
+    unsigned int iterations;     /* batch */
+    int stop;                    /* batch: fluxcal_stop */
+    unsigned int unobservable;   /* FLUXCAL_PARAM_BIT mask with
+                                    FLUXCAL_ERR_UNOBSERVABLE */
+    unsigned int warnings;       /* FLUXCAL_WARN_* */
+    size_t samples;              /* given */
+    size_t refused;              /* ekf: samples the filter refused */
+    size_t handover;             /* ekf: samples taken in when the paper's
+                                    filter took over (0: it did not) */
+    double consistency;          /* ekf: mean normalised innovation squared
+                                    (fluxcal_ekf_stats); 0 for batch */
+} fluxcal_calibrate_result;
+
+FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options,
+                                               unsigned int version);
+FLUXCAL_API int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result,
+                                              unsigned int version);
+
+/* Independent of the number of samples. */
+FLUXCAL_API size_t fluxcal_calibrate_workspace_size(void);
+
+/* Calibrate from n readings raw_nT ((n,3)) with reference_nT NULL or n
+ * magnitudes; options may be NULL for the defaults.
+ *
+ * Returns FLUXCAL_OK (result complete), or: FLUXCAL_ERR_TOO_FEW_SAMPLES;
+ * FLUXCAL_ERR_UNOBSERVABLE with result->unobservable naming the parameters
+ * and result->coverage_raw/coverage filled; FLUXCAL_ERR_NO_FIELD for the
+ * filter without a field or reference; FLUXCAL_ERR_NO_CONVERGENCE with the
+ * last batch iterate; FLUXCAL_ERR_NONFINITE / BAD_REFERENCE for the batch
+ * fit's inputs (the filter refuses such samples one by one instead); or an
+ * argument error. */
+FLUXCAL_API int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n,
+                                  const double *raw_nT, const double *reference_nT,
+                                  void *workspace, size_t workspace_size,
+                                  fluxcal_calibrate_result *result);
+
+/* How well parameters describe readings: the figures fluxcal_calibrate()
+ * reports, for any parameters on any readings (held-out data, say). */
+typedef struct fluxcal_figures {
+    unsigned int version;    /* FLUXCAL_FIGURES_VERSION */
+    double raw_rms_nT;       /* RMS of |B2_k| - |B_k| */
+    double residual_rms_nT;  /* RMS of |u_k| - |B_k| */
+    double field_nT;         /* the constant, or the reference array's mean */
+    double coverage_raw;     /* of the readings as they are */
+    double coverage;         /* of the corrected readings */
+} fluxcal_figures;
+
+FLUXCAL_API int fluxcal_figures_init(fluxcal_figures *figures, unsigned int version);
+
+/* |B_k| is reference_nT[k] when it is not NULL, else field_nT (> 0). The
+ * samples must be finite (FLUXCAL_ERR_NONFINITE) and n > 0. */
+FLUXCAL_API int fluxcal_evaluate(const fluxcal_params *params, size_t n, const double *raw_nT,
+                                 const double *reference_nT, double field_nT,
+                                 fluxcal_figures *figures);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,294 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "sensor_map.h"
+
+int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options, unsigned int version)
+{
+    fluxcal_fit_options fit;
+    if (options == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (version != FLUXCAL_CALIBRATE_OPTIONS_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    fluxcal_fit_options_init(&fit, FLUXCAL_FIT_OPTIONS_VERSION);
+    memset(options, 0, sizeof *options);
+    options->version = version;
+    options->method = FLUXCAL_METHOD_BATCH;
+    options->max_iterations = fit.max_iterations;
+    options->tolerance = fit.tolerance;
+    options->unobservable_limit = fit.unobservable_limit;
+    options->coverage_warning = 0.5;
+    options->consistency_limit = 1.5;
+    return FLUXCAL_OK;
+}
+
+int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result, unsigned int version)
+{
+    if (result == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (version != FLUXCAL_CALIBRATE_RESULT_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    memset(result, 0, sizeof *result);
+    result->version = version;
+    fluxcal_params_identity(&result->params);
+    return FLUXCAL_OK;
+}
+
+size_t fluxcal_calibrate_workspace_size(void)
+{
+    size_t fit = fluxcal_fit_workspace_size(), ekf = fluxcal_ekf_workspace_size();
+    return fit > ekf ? fit : ekf;
+}
+
+int fluxcal_figures_init(fluxcal_figures *figures, unsigned int version)
+{
+    if (figures == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (version != FLUXCAL_FIGURES_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    memset(figures, 0, sizeof *figures);
+    figures->version = version;
+    return FLUXCAL_OK;
+}
+
+static int usable_sample(const double *raw, const double *reference, size_t k)
+{
+    return fluxcal_all_finite(raw + 3 * k, 3) &&
+           (reference == NULL || (isfinite(reference[k]) && reference[k] > 0.0));
+}
+
+/* The figures over the usable samples (all of them, unless skip_unusable
+ * lets the filter's refusals of non-finite input pass). */
+static int figures_over(const fluxcal_params *params, size_t n, const double *raw,
+                        const double *reference, double field, int skip_unusable,
+                        fluxcal_figures *fig)
+{
+    fluxcal_params identity;
+    sensor_map m;
+    double before = 0.0, after = 0.0, ref_sum = 0.0;
+    size_t k, used = 0;
+    sensor_map_from_params(&m, params);
+    for (k = 0; k < n; k++) {
+        const double *b = raw + 3 * k;
+        double w[3], u[3], ref, rb, ru;
+        if (!usable_sample(raw, reference, k)) {
+            if (!skip_unusable)
+                return reference != NULL && isfinite(reference[k]) && fluxcal_all_finite(b, 3)
+                           ? FLUXCAL_ERR_BAD_REFERENCE
+                           : FLUXCAL_ERR_NONFINITE;
+            continue;
+        }
+        ref = reference != NULL ? reference[k] : field;
+        sensor_map_correct(&m, b, w, u);
+        rb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]) - ref;
+        ru = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) - ref;
+        before += rb * rb;
+        after += ru * ru;
+        ref_sum += ref;
+        used++;
+    }
+    if (used == 0)
+        return FLUXCAL_ERR_NONFINITE;
+    fig->raw_rms_nT = sqrt(before / (double)used);
+    fig->residual_rms_nT = sqrt(after / (double)used);
+    fig->field_nT = reference != NULL ? ref_sum / (double)used : field;
+    fluxcal_params_identity(&identity);
+    fluxcal_coverage(&identity, n, raw, &fig->coverage_raw);
+    fluxcal_coverage(params, n, raw, &fig->coverage);
+    return FLUXCAL_OK;
+}
+
+int fluxcal_evaluate(const fluxcal_params *params, size_t n, const double *raw_nT,
+                     const double *reference_nT, double field_nT, fluxcal_figures *figures)
+{
+    int rc;
+    if (figures == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (figures->version != FLUXCAL_FIGURES_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    rc = fluxcal_params_check(params);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    if (n == 0 || raw_nT == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (reference_nT == NULL) {
+        if (!isfinite(field_nT))
+            return FLUXCAL_ERR_NONFINITE;
+        if (!(field_nT > 0.0))
+            return FLUXCAL_ERR_INVALID_ARGUMENT;
+    }
+    return figures_over(params, n, raw_nT, reference_nT, field_nT, 0, figures);
+}
+
+static int check_options(const fluxcal_calibrate_options *o)
+{
+    if (o->version != FLUXCAL_CALIBRATE_OPTIONS_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    if (!isfinite(o->field_nT) || !isfinite(o->noise_nT) || !isfinite(o->reference_noise_nT) ||
+        !isfinite(o->tolerance) || !isfinite(o->unobservable_limit) ||
+        !isfinite(o->coverage_warning) || !isfinite(o->consistency_limit))
+        return FLUXCAL_ERR_NONFINITE;
+    if (o->method != FLUXCAL_METHOD_BATCH && o->method != FLUXCAL_METHOD_EKF)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (o->field_nT < 0.0 || o->noise_nT < 0.0 || o->reference_noise_nT < 0.0 ||
+        o->coverage_warning < 0.0 || !(o->consistency_limit > 1.0))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    /* max_iterations, tolerance and unobservable_limit: fluxcal_fit's checks */
+    return FLUXCAL_OK;
+}
+
+static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                     const double *reference, void *ws, size_t ws_size,
+                     fluxcal_calibrate_result *res)
+{
+    fluxcal_fit_options fo;
+    fluxcal_fit_result fr;
+    int rc;
+    fluxcal_fit_options_init(&fo, FLUXCAL_FIT_OPTIONS_VERSION);
+    fo.field_nT = reference != NULL ? 0.0 : o->field_nT;
+    fo.noise_nT = o->noise_nT;
+    fo.max_iterations = o->max_iterations;
+    fo.tolerance = o->tolerance;
+    fo.unobservable_limit = o->unobservable_limit;
+    fluxcal_fit_result_init(&fr, FLUXCAL_FIT_RESULT_VERSION);
+    rc = fluxcal_fit(&fo, n, raw, reference, ws, ws_size, &fr);
+    res->params = fr.params;
+    memcpy(res->covariance, fr.covariance, sizeof fr.covariance);
+    memcpy(res->stddev, fr.stddev, sizeof fr.stddev);
+    res->sigma_nT = fr.sigma_nT;
+    res->field_nT = fr.field_nT;
+    res->condition = fr.condition;
+    res->coverage = fr.coverage;
+    res->iterations = fr.iterations;
+    res->stop = fr.stop;
+    res->unobservable = fr.unobservable;
+    return rc;
+}
+
+static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                   const double *reference, void *ws, size_t ws_size,
+                   fluxcal_calibrate_result *res)
+{
+    fluxcal_ekf_options eo;
+    fluxcal_ekf_stats stats;
+    fluxcal_ekf *ekf;
+    double x[9], field = o->field_nT;
+    size_t k, used = 0;
+    int i, rc;
+    fluxcal_ekf_options_init(&eo, FLUXCAL_EKF_OPTIONS_VERSION);
+    eo.field_nT = reference != NULL ? 0.0 : o->field_nT;
+    eo.reference_noise_nT = o->reference_noise_nT;
+    if (o->noise_nT > 0.0) {
+        for (i = 0; i < 3; i++)
+            eo.noise_nT[i] = o->noise_nT;
+        eo.estimate_noise = 0;
+    }
+    rc = fluxcal_ekf_init(ws, ws_size, &eo, &ekf);
+    if (rc == FLUXCAL_OK)
+        rc = fluxcal_ekf_update_n(ekf, n, raw, reference, NULL);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    fluxcal_ekf_estimate(ekf, &res->params);
+    fluxcal_ekf_covariance(ekf, res->covariance);
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    fluxcal_ekf_get_stats(ekf, &stats);
+    for (i = 0; i < 9; i++)
+        res->stddev[i] = sqrt(fmax(res->covariance[10 * i], 0.0));
+    res->sigma_nT = stats.sigma_nT;
+    res->refused = stats.refused;
+    res->handover = stats.handover;
+    res->consistency = stats.consistency;
+    if (reference != NULL) {
+        field = 0.0;
+        for (k = 0; k < n; k++)
+            if (usable_sample(raw, reference, k)) {
+                field += reference[k];
+                used++;
+            }
+        field = used > 0 ? field / (double)used : 0.0;
+    }
+    res->field_nT = field;
+    fluxcal_coverage(&res->params, n, raw, &res->coverage);
+    fluxcal_params_to_vector(&res->params, x);
+    res->unobservable = stats.has_estimate && stats.accepted >= FLUXCAL_FIT_MIN_SAMPLES
+                            ? fluxcal_unobservable_mask(res->stddev, x, field,
+                                                        o->unobservable_limit)
+                            : FLUXCAL_PARAM_ALL;
+    if (stats.refused > 0)
+        res->warnings |= FLUXCAL_WARN_REFUSED;
+    if (stats.stage != FLUXCAL_EKF_STAGE_PAPER)
+        res->warnings |= FLUXCAL_WARN_NO_HANDOVER;
+    if (stats.consistency_samples > 0 && !(stats.consistency <= o->consistency_limit &&
+                                           stats.consistency >= 1.0 / o->consistency_limit))
+        res->warnings |= FLUXCAL_WARN_INCONSISTENT;
+    return res->unobservable != 0 ? FLUXCAL_ERR_UNOBSERVABLE : FLUXCAL_OK;
+}
+
+int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const double *raw_nT,
+                      const double *reference_nT, void *workspace, size_t workspace_size,
+                      fluxcal_calibrate_result *result)
+{
+    fluxcal_calibrate_options defaults;
+    const fluxcal_calibrate_options *o = options;
+    fluxcal_figures fig;
+    fluxcal_params identity;
+    int rc;
+
+    if (result == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (result->version != FLUXCAL_CALIBRATE_RESULT_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    fluxcal_calibrate_result_init(result, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    if (o == NULL) {
+        fluxcal_calibrate_options_init(&defaults, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+        o = &defaults;
+    }
+    rc = check_options(o);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    if (raw_nT == NULL && n > 0)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    rc = fluxcal_workspace_claim(workspace, workspace_size, fluxcal_calibrate_workspace_size());
+    if (rc != FLUXCAL_OK)
+        return rc;
+    result->method = o->method;
+    result->samples = n;
+    result->reference = reference_nT != NULL ? FLUXCAL_REFERENCE_PER_SAMPLE
+                        : o->field_nT > 0.0  ? FLUXCAL_REFERENCE_CONSTANT
+                                             : FLUXCAL_REFERENCE_RELATIVE;
+    if (n < FLUXCAL_FIT_MIN_SAMPLES) {
+        result->unobservable = FLUXCAL_PARAM_ALL;
+        return FLUXCAL_ERR_TOO_FEW_SAMPLES;
+    }
+    if (o->method == FLUXCAL_METHOD_EKF && result->reference == FLUXCAL_REFERENCE_RELATIVE)
+        return FLUXCAL_ERR_NO_FIELD;
+    if (result->reference == FLUXCAL_REFERENCE_RELATIVE)
+        result->warnings |= FLUXCAL_WARN_RELATIVE;
+
+    rc = o->method == FLUXCAL_METHOD_EKF
+             ? run_ekf(o, n, raw_nT, reference_nT, workspace, workspace_size, result)
+             : run_batch(o, n, raw_nT, reference_nT, workspace, workspace_size, result);
+    fluxcal_params_identity(&identity);
+    if (rc == FLUXCAL_ERR_UNOBSERVABLE) {
+        fluxcal_params_identity(&result->params);
+        fluxcal_coverage(&identity, n, raw_nT, &result->coverage_raw);
+        return rc;
+    }
+    if (rc != FLUXCAL_OK)
+        return rc;
+
+    if (figures_over(&result->params, n, raw_nT, reference_nT, result->field_nT,
+                     o->method == FLUXCAL_METHOD_EKF, &fig) != FLUXCAL_OK) {
+        result->unobservable = FLUXCAL_PARAM_ALL;
+        fluxcal_params_identity(&result->params);
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    }
+    result->raw_rms_nT = fig.raw_rms_nT;
+    result->residual_rms_nT = fig.residual_rms_nT;
+    result->field_nT = fig.field_nT;
+    result->coverage_raw = fig.coverage_raw;
+    result->coverage = fig.coverage;
+    if (result->coverage < o->coverage_warning)
+        result->warnings |= FLUXCAL_WARN_LOW_COVERAGE;
+    if (o->noise_nT > 0.0 && result->residual_rms_nT > 2.0 * o->noise_nT)
+        result->warnings |= FLUXCAL_WARN_NOISE_ABOVE_SIGMA;
+    return FLUXCAL_OK;
+}

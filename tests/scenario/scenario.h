@@ -1,0 +1,65 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+#ifndef FLUXCAL_TESTS_SCENARIO_H
+#define FLUXCAL_TESTS_SCENARIO_H
+
+/* Simulated acquisitions beyond the core simulator's uniformly random
+ * attitudes: a sensor turned by hand (a smooth walk of the field direction)
+ * and a turntable raster, with truth drawn over a whole range of sensors.
+ * Shared by the tests and the bench, so both judge the same cases. */
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include <fluxcal/fluxcal.h>
+
+typedef enum scenario_order {
+    SCENARIO_RANDOM = 0, /* independent uniform directions */
+    SCENARIO_WALK = 1,   /* a smooth random walk of the direction */
+    SCENARIO_RASTER = 2  /* turntable: rows of elevation, azimuth sweeps */
+} scenario_order;
+
+typedef struct scenario {
+    size_t n;
+    int order;                 /* scenario_order */
+    double field_nT;           /* |B| at the first sample */
+    double drift_nT;           /* |B| changes linearly by this over the run */
+    double noise_nT;           /* sensor noise per axis */
+    double reference_noise_nT; /* of the reference channel */
+    fluxcal_params truth;
+} scenario;
+
+typedef struct scenario_run {
+    size_t n;
+    double *raw;       /* (n,3) */
+    double *reference; /* (n) |B_k| + reference noise */
+    double *field;     /* (n,3) the true field */
+} scenario_run;
+
+/* splitmix64: small, seedable, the same everywhere. */
+typedef struct scenario_rng {
+    uint64_t state;
+} scenario_rng;
+
+void scenario_rng_seed(scenario_rng *rng, uint64_t seed);
+double scenario_uniform(scenario_rng *rng); /* [0, 1) */
+double scenario_gaussian(scenario_rng *rng);
+void scenario_direction(scenario_rng *rng, double d[3]);
+
+/* A sensor drawn uniformly from: offsets of magnitude up to max_offset_nT in
+ * a uniform direction, scale factors within 1 +- max_scale_error, angles
+ * within +-max_angle_rad. */
+void scenario_random_truth(scenario_rng *rng, double max_offset_nT, double max_scale_error,
+                           double max_angle_rad, fluxcal_params *truth);
+
+/* Fill run (malloc'd arrays; free with scenario_run_free). Returns 0, or -1
+ * out of memory. */
+int scenario_make(const scenario *s, scenario_rng *rng, scenario_run *run);
+void scenario_run_free(scenario_run *run);
+
+/* The calibration error of params for a sensor with truth: the RMS over
+ * `directions` uniformly spread field directions of |B| = field_nT of the
+ * corrected field's vector error (nT). */
+double scenario_field_error(const fluxcal_params *truth, const fluxcal_params *params,
+                            double field_nT);
+
+#endif
