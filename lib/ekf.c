@@ -6,8 +6,13 @@ enum { NP = FLUXCAL_NPARAMS, NQ = 10, NQ_PACKED = NQ * (NQ + 1) / 2 };
 /* The noise estimate gates samples and the innovations count towards the
  * consistency figure once it has this many degrees of freedom. */
 #define SETTLED_DOF 20.0
-/* After this many gated samples in a row the next one is taken. */
+/* After this many gated samples in a row the next one is taken; the paper's
+ * filter, refusing this many in a row, has lost the data and falls back on
+ * the quadric. */
 #define GATE_RUN_LIMIT 25
+/* So has it when its normalised innovations average this much over some
+ * 32 samples (1 is consistent). */
+#define LOST_NIS 25.0
 /* Before the quadric is trusted, readings this many fields (the first
  * sample's) from the first sample are refused as no sensor's. */
 #define FAR_FROM_ORIGIN 64.0
@@ -30,7 +35,6 @@ struct quadric_stage {
     double info_target[NQ]; /* sum phi t / r */
     double target_sq;       /* sum t^2 / r */
     double target_sum;      /* sum t, for the normalisation */
-    double chol[NP * NP];   /* lower factor of the reduced information T^T A T */
     double theta[NQ];       /* its solution */
     double trace;           /* tau */
     double level;           /* mean target of the samples in the solution */
@@ -52,10 +56,14 @@ struct paper_stage {
 struct fluxcal_ekf {
     uint32_t tag;
     int stage;
-    int estimate_noise, skip_refused, has_quadric;
+    int estimate_noise, skip_refused, has_quadric, global;
     double gate;
+    /* With a global start the quadric's statistics go on gathering every
+     * accepted reading after the handover too, so the filter can fall back
+     * on them when the paper's filter loses the data. */
+    struct quadric_stage q;
     union {
-        struct quadric_stage q;
+        double chol[NP * NP]; /* quadric stage: the lower factor of T^T A T */
         struct paper_stage p;
     } s;
     double prior_x[NP], prior_sd[NP];
@@ -68,8 +76,18 @@ struct fluxcal_ekf {
     double dof_offset; /* parameters the data have to determine */
     double rss;        /* paper stage: the quadric's rss, then + innovation^2 / variance */
     double nis_sum;
-    size_t count, refused, gated, gated_run, handover, nis_count;
+    double recent_nis; /* paper stage: a running mean over some 32 samples */
+    size_t count, refused, gated, gated_run, refused_run, handover, handover_floor, nis_count;
 };
+
+static void quadric_reset(struct quadric_stage *q)
+{
+    size_t i, k;
+    memset(q, 0, sizeof *q);
+    for (i = 0, k = 0; i < NQ; k += NQ - i, i++)
+        q->info[k] = 1.0 / (QUADRIC_PRIOR_SD * QUADRIC_PRIOR_SD);
+    q->trace = 3.0;
+}
 
 /* The part of the options a version 1 caller's struct holds. */
 #define EKF_OPTIONS_V1_SIZE offsetof(fluxcal_ekf_options, start)
@@ -214,9 +232,8 @@ int fluxcal_ekf_init(void *workspace, size_t workspace_size, const fluxcal_ekf_o
     } else {
         /* The origin and scale are set by the first sample. */
         f->stage = FLUXCAL_EKF_STAGE_QUADRIC;
-        for (i = 0, k = 0; i < NQ; k += NQ - i, i++)
-            f->s.q.info[k] = 1.0 / (QUADRIC_PRIOR_SD * QUADRIC_PRIOR_SD);
-        f->s.q.trace = 3.0;
+        f->global = 1;
+        quadric_reset(&f->q);
         f->dof_offset = NP;
     }
     f->noise_trace = 0.0;
@@ -246,7 +263,7 @@ static int valid_handle(const fluxcal_ekf *ekf)
 static double noise_dof(const struct fluxcal_ekf *f)
 {
     if (f->stage == FLUXCAL_EKF_STAGE_QUADRIC)
-        return f->s.q.solved_at > 0 ? (double)f->s.q.solved_at - NP : 0.0;
+        return f->q.solved_at > 0 ? (double)f->q.solved_at - NP : 0.0;
     return (double)f->count - f->dof_offset;
 }
 
@@ -254,7 +271,7 @@ static double noise_dof(const struct fluxcal_ekf *f)
 static double noise_factor(const struct fluxcal_ekf *f)
 {
     double dof = noise_dof(f);
-    double rss = f->stage == FLUXCAL_EKF_STAGE_QUADRIC ? f->s.q.rss : f->rss;
+    double rss = f->stage == FLUXCAL_EKF_STAGE_QUADRIC ? f->q.rss : f->rss;
     if (!f->estimate_noise || dof < 1.0)
         return 1.0;
     return fmax(rss / dof, 1e-30);
@@ -515,7 +532,7 @@ static int quadric_pass(const struct quadric_stage *q, double v, double samples_
  * ellipsoid yet, tau starts over. */
 static int quadric_solve(struct fluxcal_ekf *f)
 {
-    struct quadric_stage *q = &f->s.q;
+    struct quadric_stage *q = &f->q;
     double theta[NQ], chol[NP * NP], x[NP], rss, ratio, factor, v;
     double dof = (double)f->count - NP, s2 = q->scale * q->scale;
     int pass;
@@ -549,7 +566,7 @@ static int quadric_solve(struct fluxcal_ekf *f)
             q->target_mean = trial.target_mean;
         }
         memcpy(q->theta, theta, sizeof theta);
-        memcpy(q->chol, chol, sizeof chol);
+        memcpy(f->s.chol, chol, sizeof chol);
         q->rss = rss;
         q->solved_at = f->count;
         q->trace = ratio * q->target_mean / q->level * (theta[0] + theta[1] + theta[2]);
@@ -565,7 +582,7 @@ static int quadric_solve(struct fluxcal_ekf *f)
  * noise factor. */
 static int quadric_estimate(const struct fluxcal_ekf *f, double x[NP], double cov[NP * NP])
 {
-    const struct quadric_stage *q = &f->s.q;
+    const struct quadric_stage *q = &f->q;
     double theta[NQ], plus[NP], minus[NP], jt[NQ * NP], z[NP * NP];
     size_t i, j, k;
     if (q->solved_at == 0 || quadric_params_at(q, q->theta, x) != 0)
@@ -591,7 +608,7 @@ static int quadric_estimate(const struct fluxcal_ekf *f, double x[NP], double co
         for (i = 0; i < NQ; i++)
             v[i] = jt[i * NP + j];
         reduce(v, out);
-        forward_solve(q->chol, out);
+        forward_solve(f->s.chol, out);
         for (i = 0; i < NP; i++)
             z[i * NP + j] = out[i];
     }
@@ -658,15 +675,15 @@ static int surrounds_centre(const struct quadric_stage *q, const double theta[NQ
 static void try_handover(struct fluxcal_ekf *f)
 {
     double x[NP], p[NP * NP], s[NP * NP];
-    double factor = noise_factor(f), field, sigma, limit, rss = f->s.q.rss;
+    double factor = noise_factor(f), field, sigma, limit, rss = f->q.rss;
     size_t i;
     if (quadric_estimate(f, x, p) != 0)
         return;
     f->has_quadric = 1;
-    f->s.q.surrounded = surrounds_centre(&f->s.q, f->s.q.theta);
-    if (noise_dof(f) < SETTLED_DOF || !f->s.q.surrounded)
+    f->q.surrounded = surrounds_centre(&f->q, f->q.theta);
+    if (noise_dof(f) < SETTLED_DOF || !f->q.surrounded || f->count < f->handover_floor)
         return;
-    field = f->s.q.scale * sqrt(f->s.q.target_mean);
+    field = f->q.scale * sqrt(f->q.target_mean);
     sigma = sqrt(factor * f->noise_trace / 3.0 + factor * f->reference_var);
     limit = 0.1 * sqrt(sigma * field);
     for (i = 0; i < NP; i++)
@@ -679,6 +696,7 @@ static void try_handover(struct fluxcal_ekf *f)
     f->rss = rss;
     f->stage = FLUXCAL_EKF_STAGE_PAPER;
     f->handover = f->count;
+    f->recent_nis = 1.0;
 }
 
 /* Solve after every sample at first, then at every eighth of the count. */
@@ -691,6 +709,8 @@ static int quadric_due(const struct quadric_stage *q, size_t count)
 static int refuse(struct fluxcal_ekf *f, int status)
 {
     f->refused++;
+    if (status == FLUXCAL_ERR_GATED || status == FLUXCAL_ERR_NUMERICAL)
+        f->refused_run++;
     if (status == FLUXCAL_ERR_GATED) {
         f->gated++;
         f->gated_run++;
@@ -706,41 +726,61 @@ static int gated(const struct fluxcal_ekf *f, double nu, double variance)
 
 static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double field);
 
+/* The reading's quadric row phi, target t and equation variance r (the
+ * equation error |u|^2 - |B|^2 has variance 4 u^T Sigma u, + the
+ * reference's; the direction of B is not known to the quadric, so u^T
+ * Sigma u is taken as |B|^2 tr(Sigma) / 3). -1 when they are not finite. */
+static int quadric_equation(const struct fluxcal_ekf *f, const double raw[3], double field,
+                            double phi[NQ], double *t, double *r)
+{
+    const struct quadric_stage *q = &f->q;
+    double s2 = q->scale * q->scale;
+    quadric_row(q, raw, phi);
+    *t = field * field / s2;
+    *r = 4.0 * field * field * (f->noise_trace / 3.0 + f->reference_var) / (s2 * s2);
+    return fluxcal_all_finite(phi, NQ) && isfinite(*t) && *r > 0.0 && isfinite(*r) &&
+                   isfinite(*t * *t / *r) && isfinite(phi[0] * phi[0] / *r) &&
+                   isfinite(phi[1] * phi[1] / *r) && isfinite(phi[2] * phi[2] / *r)
+               ? 0
+               : -1;
+}
+
+static void quadric_take(struct fluxcal_ekf *f, const double phi[NQ], double t, double r)
+{
+    struct quadric_stage *q = &f->q;
+    double w = 1.0 / r;
+    size_t i, j, k;
+    for (i = 0, k = 0; i < NQ; i++) {
+        for (j = i; j < NQ; j++, k++)
+            q->info[k] = f->forgetting * q->info[k] + w * phi[i] * phi[j];
+        q->info_target[i] = f->forgetting * q->info_target[i] + w * phi[i] * t;
+    }
+    q->target_sq = f->forgetting * q->target_sq + w * t * t;
+    q->target_sum += t;
+}
+
 /* Drop everything the quadric stage has taken in and begin again at this
  * reading (the refusals stay counted). */
 static void restart_quadric(struct fluxcal_ekf *f, const double raw[3], double field)
 {
-    size_t refused = f->refused, gated = f->gated, i, k;
-    memset(&f->s.q, 0, sizeof f->s.q);
-    for (i = 0, k = 0; i < NQ; k += NQ - i, i++)
-        f->s.q.info[k] = 1.0 / (QUADRIC_PRIOR_SD * QUADRIC_PRIOR_SD);
-    f->s.q.trace = 3.0;
+    quadric_reset(&f->q);
     f->count = 0;
     f->has_quadric = 0;
     f->gated_run = 0;
-    f->refused = refused;
-    f->gated = gated;
+    f->refused_run = 0;
     quadric_update(f, raw, field);
 }
 
-/* The equation error |u|^2 - |B|^2 has variance 4 u^T Sigma u (+ the
- * reference's); the direction of B is not known to the quadric, so u^T
- * Sigma u is taken as |B|^2 tr(Sigma) / 3. */
 static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double field)
 {
-    struct quadric_stage *q = &f->s.q;
-    double phi[NQ], factor, s2, t, r, w;
-    size_t i, j, k;
+    struct quadric_stage *q = &f->q;
+    double phi[NQ], t, r;
+    size_t i;
     if (f->count == 0) {
         memcpy(q->origin, raw, sizeof q->origin);
         q->scale = field;
     }
-    factor = noise_factor(f);
-    s2 = q->scale * q->scale;
-    quadric_row(q, raw, phi);
-    t = field * field / s2;
-    r = 4.0 * field * field * (f->noise_trace / 3.0 + f->reference_var) / (s2 * s2);
-    if (!fluxcal_all_finite(phi, NQ) || !isfinite(t) || !(r > 0.0) || !isfinite(r))
+    if (quadric_equation(f, raw, field, phi, &t, &r) != 0)
         return refuse(f, FLUXCAL_ERR_NUMERICAL);
     if (q->solved_at > 0 && q->surrounded) {
         double nu = t, v[NP], spread = 0.0;
@@ -748,10 +788,10 @@ static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double fie
             nu -= phi[i] * q->theta[i];
         /* phi^T T (T^T A T)^-1 T^T phi through the factor */
         reduce(phi, v);
-        forward_solve(q->chol, v);
+        forward_solve(f->s.chol, v);
         for (i = 0; i < NP; i++)
             spread += v[i] * v[i];
-        if (gated(f, nu, factor * (r + spread)))
+        if (gated(f, nu, noise_factor(f) * (r + spread)))
             return refuse(f, FLUXCAL_ERR_GATED);
     } else if (f->gate > 0.0 && f->count > 0 &&
                phi[0] + phi[1] + phi[2] > FAR_FROM_ORIGIN * FAR_FROM_ORIGIN) {
@@ -763,18 +803,9 @@ static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double fie
         restart_quadric(f, raw, field);
         return FLUXCAL_OK;
     }
-    w = 1.0 / r;
-    if (!isfinite(w * t * t) || !isfinite(w * phi[0] * phi[0]) ||
-        !isfinite(w * phi[1] * phi[1]) || !isfinite(w * phi[2] * phi[2]))
-        return refuse(f, FLUXCAL_ERR_NUMERICAL);
-    for (i = 0, k = 0; i < NQ; i++) {
-        for (j = i; j < NQ; j++, k++)
-            q->info[k] = f->forgetting * q->info[k] + w * phi[i] * phi[j];
-        q->info_target[i] = f->forgetting * q->info_target[i] + w * phi[i] * t;
-    }
-    q->target_sq = f->forgetting * q->target_sq + w * t * t;
-    q->target_sum += t;
+    quadric_take(f, phi, t, r);
     f->gated_run = 0;
+    f->refused_run = 0;
     f->count++;
     if (quadric_due(q, f->count)) {
         if (quadric_solve(f) == 0)
@@ -783,6 +814,21 @@ static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double fie
             q->solved_at = 0, f->has_quadric = 0;
     }
     return FLUXCAL_OK;
+}
+
+/* The paper's filter has lost the data: back to the quadric, which has
+ * every reading, and hand over again only when twice as many are in. */
+static void fall_back(struct fluxcal_ekf *f)
+{
+    f->stage = FLUXCAL_EKF_STAGE_QUADRIC;
+    f->handover_floor = 2 * f->count;
+    f->gated_run = 0;
+    f->refused_run = 0;
+    f->recent_nis = 0.0;
+    if (quadric_solve(f) != 0)
+        f->q.solved_at = 0, f->has_quadric = 0;
+    else
+        f->has_quadric = 1;
 }
 
 /* Potter's scalar update of the paper's filter. z - h(x) = |u|^2 - |B|^2 -
@@ -838,11 +884,27 @@ static int paper_update(struct fluxcal_ekf *f, const double raw[3], double field
     if (noise_dof(f) >= SETTLED_DOF) {
         f->nis_sum += nu * nu / (factor * a);
         f->nis_count++;
+        f->recent_nis += (nu * nu / (factor * a) - f->recent_nis) / 32.0;
     }
     f->rss += nu * nu / a;
     f->gated_run = 0;
+    f->refused_run = 0;
     f->count++;
+    if (f->global) {
+        double row[NQ], t, rq;
+        if (quadric_equation(f, raw, field, row, &t, &rq) == 0)
+            quadric_take(f, row, t, rq);
+    }
     return FLUXCAL_OK;
+}
+
+static int paper_stage_update(struct fluxcal_ekf *f, const double raw[3], double field)
+{
+    int rc = paper_update(f, raw, field);
+    if (f->global && (f->refused_run >= GATE_RUN_LIMIT ||
+                      (f->count >= f->handover + 32 && f->recent_nis > LOST_NIS)))
+        fall_back(f);
+    return rc;
 }
 
 int fluxcal_ekf_update(fluxcal_ekf *ekf, const double raw_nT[3], const double *reference_nT)
@@ -864,7 +926,7 @@ int fluxcal_ekf_update(fluxcal_ekf *ekf, const double raw_nT[3], const double *r
         field = ekf->field_nT;
     }
     return ekf->stage == FLUXCAL_EKF_STAGE_QUADRIC ? quadric_update(ekf, raw_nT, field)
-                                                   : paper_update(ekf, raw_nT, field);
+                                                   : paper_stage_update(ekf, raw_nT, field);
 }
 
 static int is_refusal(int status)

@@ -3,7 +3,11 @@
  * magnetometers with ~400 uT hard-iron offsets around a ~47 uT field. The
  * fit must converge from nothing, and a calibration fitted on the even rows
  * must bring the odd rows' modulus error down by well over an order of
- * magnitude. */
+ * magnitude. Then every recording there through the online filter and the
+ * batch fit alike. */
+#define _POSIX_C_SOURCE 200809L
+#include <dirent.h>
+
 #include "support.h"
 
 #ifndef FLUXCAL_REALDATA_DIR
@@ -93,6 +97,119 @@ static void check_recording(const char *name)
     free(ws);
 }
 
+/* The RMS distance of the readings from their centroid: a field for the
+ * recordings that state none and that no relative fit accepts. */
+static double spread_of(const double *raw, size_t n)
+{
+    double mean[3] = {0, 0, 0}, sum = 0.0;
+    size_t k;
+    int i;
+    for (k = 0; k < n; k++)
+        for (i = 0; i < 3; i++)
+            mean[i] += raw[3 * k + i] / (double)n;
+    for (k = 0; k < n; k++)
+        for (i = 0; i < 3; i++)
+            sum += (raw[3 * k + i] - mean[i]) * (raw[3 * k + i] - mean[i]);
+    return sqrt(sum / (double)n);
+}
+
+static int calibrate(int method, double field, const double *raw, size_t n,
+                     fluxcal_calibrate_result *r)
+{
+    fluxcal_calibrate_options o;
+    size_t size = fluxcal_calibrate_workspace_size();
+    void *ws = malloc(size);
+    int rc;
+    assert_non_null(ws);
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.method = method;
+    o.field_nT = field;
+    fluxcal_calibrate_result_init(r, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    rc = fluxcal_calibrate(&o, n, raw, NULL, ws, size, r);
+    free(ws);
+    return rc;
+}
+
+static double held_out(const fluxcal_params *p, const double *odd, size_t n, double field)
+{
+    fluxcal_figures fig;
+    fluxcal_figures_init(&fig, FLUXCAL_FIGURES_VERSION);
+    assert_status(fluxcal_evaluate(p, n, odd, NULL, field, &fig), FLUXCAL_OK);
+    return fig.residual_rms_nT;
+}
+
+/* Every recording, fitted on its even rows by the online filter and the
+ * batch fit with the same field (the stated one, else the batch fit's
+ * relative radius): where the batch fit accepts, the filter accepts and
+ * its held-out modulus error is within 1.5x the batch fit's; where the
+ * batch fit refuses, so does the filter. */
+static void test_filter_against_batch_on_every_recording(void **state)
+{
+    DIR *dir = opendir(FLUXCAL_REALDATA_DIR);
+    struct dirent *entry;
+    int files = 0, compared = 0;
+    (void)state;
+    if (dir == NULL)
+        skip();
+    while ((entry = readdir(dir)) != NULL) {
+        const char *name = entry->d_name;
+        size_t len = strlen(name), n, half, k;
+        double *raw = NULL, *even, *odd, field, batch_error, ekf_error;
+        fluxcal_calibrate_result batch, ekf;
+        int rc_batch, rc_ekf;
+        if (len < 5 || strcmp(name + len - 4, ".csv") != 0)
+            continue;
+        n = load(name, &raw);
+        assert_true(n >= 20);
+        /* the two recordings kept in their sources' units, gauss */
+        if (strstr(name, "ck_explorer") != NULL || strstr(name, "sunsided") != NULL)
+            for (k = 0; k < 3 * n; k++)
+                raw[k] *= 1e5;
+        half = n / 2;
+        even = malloc(3 * half * sizeof(double));
+        odd = malloc(3 * half * sizeof(double));
+        assert_true(even != NULL && odd != NULL);
+        for (k = 0; k < half; k++) {
+            memcpy(even + 3 * k, raw + 6 * k, 3 * sizeof(double));
+            memcpy(odd + 3 * k, raw + 6 * k + 3, 3 * sizeof(double));
+        }
+        field = TYREX_FIELD_NT;
+        if (strncmp(name, "tyrex", 5) != 0)
+            field = calibrate(FLUXCAL_METHOD_BATCH, 0.0, even, half, &batch) == FLUXCAL_OK
+                        ? batch.field_nT
+                        : spread_of(even, half);
+        rc_batch = calibrate(FLUXCAL_METHOD_BATCH, field, even, half, &batch);
+        rc_ekf = calibrate(FLUXCAL_METHOD_EKF, field, even, half, &ekf);
+        files++;
+        if (rc_batch == FLUXCAL_OK) {
+            if (rc_ekf != FLUXCAL_OK) {
+                print_error("%s: the batch fit accepts, the filter says %s\n", name,
+                            fluxcal_strerror(rc_ekf));
+                fail();
+            }
+            batch_error = held_out(&batch.params, odd, half, field);
+            ekf_error = held_out(&ekf.params, odd, half, field);
+            print_message("%s: held-out modulus RMS, batch %.1f nT, filter %.1f nT (%.3fx); "
+                          "filter refused %zu, handover at %zu, consistency %.2f\n",
+                          name, batch_error, ekf_error, ekf_error / batch_error, ekf.refused,
+                          ekf.handover, ekf.consistency);
+            assert_true(ekf_error <= 1.5 * batch_error);
+            compared++;
+        } else {
+            print_message("%s: refused by both (%s)\n", name, fluxcal_strerror(rc_batch));
+            assert_int_equal(rc_batch, FLUXCAL_ERR_UNOBSERVABLE);
+            assert_int_equal(rc_ekf, FLUXCAL_ERR_UNOBSERVABLE);
+        }
+        free(even);
+        free(odd);
+        free(raw);
+    }
+    closedir(dir);
+    if (files == 0)
+        skip();
+    assert_true(compared >= 10);
+}
+
 static void test_nexus5(void **state)
 {
     (void)state;
@@ -110,6 +227,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_nexus5),
         cmocka_unit_test(test_iphone4s),
+        cmocka_unit_test(test_filter_against_batch_on_every_recording),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -174,7 +174,8 @@ def locale(tmp):
 
 
 def realdata(tmp, folder):
-    """Fit the even rows of a phone recording, check the odd rows."""
+    """Fit the even rows of a phone recording, check the odd rows; the
+    online filter within 1.5x the batch fit there."""
     files = {"tyrex_calib_mag_Nexus5_d1.csv": 300, "tyrex_calib_mag_iPhone4S_d2.csv": 250}
     field = 47055.9  # WMM-2015 at the recording site (the files' comments)
     if not os.path.isdir(folder):
@@ -191,15 +192,18 @@ def realdata(tmp, folder):
             with open(path, "w") as f:
                 f.write("\n".join(head + [lines[header_at]] + rows[part::2]) + "\n")
             halves.append(path)
-        cal = os.path.join(tmp, f"cal-{name}.json")
-        run("fit", halves[0], "--field", str(field), "--output", cal)
-        out = os.path.join(tmp, f"c-{name}")
-        run("apply", "--cal", cal, halves[1], "--output", out)
         before = modulus_rms(read_samples(halves[1])[1], field)
-        after = modulus_rms(read_samples(out)[1], field)
-        print(f"realdata {name}: held-out modulus RMS {before:.0f} -> {after:.0f} nT "
-              f"({before / after:.0f}x)")
-        assert before / after > factor, (before, after)
+        after = {}
+        for method in ("batch", "ekf"):
+            cal = os.path.join(tmp, f"cal-{method}-{name}.json")
+            run("fit", halves[0], "--field", str(field), "--method", method, "--output", cal)
+            out = os.path.join(tmp, f"c-{method}-{name}")
+            run("apply", "--cal", cal, halves[1], "--output", out)
+            after[method] = modulus_rms(read_samples(out)[1], field)
+            print(f"realdata {name} ({method}): held-out modulus RMS {before:.0f} -> "
+                  f"{after[method]:.0f} nT ({before / after[method]:.0f}x)")
+        assert before / after["batch"] > factor, (before, after)
+        assert after["ekf"] <= 1.5 * after["batch"], after
 
 
 if __name__ == "__main__":
