@@ -1,6 +1,8 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* Speed of the core on this machine: batch fit of 80 and of 10^6 samples,
- * EKF updates and corrections per second.
+ * the whole pipeline (fluxcal_calibrate) against the bare fit it runs, EKF
+ * updates (the default filter, from its global start, and the paper's
+ * filter alone) and corrections per second.
  *
  * usage: bench_speed                 all figures, one line each
  *        bench_speed --fit-file F N  time fluxcal_fit on N samples read from
@@ -64,6 +66,50 @@ static double time_fit(const double *raw, size_t n, int reps, int rounds)
     return best;
 }
 
+/* Seconds per fluxcal_calibrate (batch, constant field), as time_fit. */
+static double time_calibrate(const double *raw, size_t n, int reps, int rounds)
+{
+    static double ws[8192];
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_result r;
+    double best = 1e300;
+    int i, k;
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.field_nT = 50000.0;
+    for (k = 0; k < rounds; k++) {
+        double t0 = now(), t;
+        for (i = 0; i < reps; i++) {
+            fluxcal_calibrate_result_init(&r, FLUXCAL_CALIBRATE_RESULT_VERSION);
+            if (fluxcal_calibrate(&o, n, raw, NULL, ws, sizeof ws, &r) != FLUXCAL_OK) {
+                fprintf(stderr, "bench_speed: calibrate failed\n");
+                exit(1);
+            }
+        }
+        t = (now() - t0) / reps;
+        best = t < best ? t : best;
+    }
+    return best;
+}
+
+/* Updates per second of a filter over n samples, best of 3. */
+static double ekf_rate(const fluxcal_ekf_options *o, const double *raw, size_t n)
+{
+    double mem[FLUXCAL_EKF_WORKSPACE_MAX / sizeof(double)], best = 0.0;
+    fluxcal_ekf *ekf;
+    int k;
+    for (k = 0; k < 3; k++) {
+        double t0 = now(), rate;
+        if (fluxcal_ekf_init(mem, sizeof mem, o, &ekf) != FLUXCAL_OK ||
+            fluxcal_ekf_update_n(ekf, n, raw, NULL, NULL) != FLUXCAL_OK) {
+            fprintf(stderr, "bench_speed: EKF failed\n");
+            exit(1);
+        }
+        rate = (double)n / (now() - t0);
+        best = rate > best ? rate : best;
+    }
+    return best;
+}
+
 static int fit_file(const char *path, size_t n)
 {
     FILE *f = fopen(path, "rb");
@@ -81,7 +127,7 @@ static int fit_file(const char *path, size_t n)
 int main(int argc, char **argv)
 {
     enum { BIG = 1000000, CORR = 100000 };
-    double *raw80, *raw_big, *out, t0, t, ekf_rate, corr_cache, corr_stream;
+    double *raw80, *raw_big, *out, t0, t, corr_cache, corr_stream;
     double ekf_mem[FLUXCAL_EKF_WORKSPACE_MAX / sizeof(double)];
     fluxcal_ekf_options eo;
     fluxcal_ekf *ekf;
@@ -99,21 +145,36 @@ int main(int argc, char **argv)
     raw_big = simulate(BIG);
     out = malloc(3 * BIG * sizeof(double));
 
-    printf("batch fit, 80 samples:     %8.2f us\n", 1e6 * time_fit(raw80, 80, 5000, 5));
+    {
+        /* interleaved, so that both see the same machine */
+        double fit80 = 1e300, cal80 = 1e300;
+        for (i = 0; i < 5; i++) {
+            double a = time_fit(raw80, 80, 2000, 1), b = time_calibrate(raw80, 80, 2000, 1);
+            fit80 = a < fit80 ? a : fit80;
+            cal80 = b < cal80 ? b : cal80;
+        }
+        printf("batch fit, 80 samples:     %8.2f us (fluxcal_fit)\n", 1e6 * fit80);
+        printf("pipeline, 80 samples:      %8.2f us (fluxcal_calibrate: the fit, figures, "
+               "coverage before and after; %.1f %% more)\n",
+               1e6 * cal80, 100.0 * (cal80 / fit80 - 1.0));
+    }
     printf("batch fit, 10^6 samples:   %8.3f s (workspace %zu bytes, any n)\n",
            time_fit(raw_big, BIG, 1, 3), fluxcal_fit_workspace_size());
 
     fluxcal_ekf_options_init(&eo, FLUXCAL_EKF_OPTIONS_VERSION);
     eo.field_nT = 50000.0;
+    printf("EKF, default (global start): %6.2f million updates/s (10^6 samples)\n",
+           ekf_rate(&eo, raw_big, BIG) / 1e6);
+    printf("EKF, default, first 1000:  %8.2f million updates/s (mostly the quadric stage)\n",
+           ekf_rate(&eo, raw_big, 1000) / 1e6);
+    eo.start = FLUXCAL_EKF_START_INITIAL;
+    eo.estimate_noise = 0;
+    eo.gate = 0.0;
+    printf("EKF, the paper's filter alone: %4.2f million updates/s\n",
+           ekf_rate(&eo, raw_big, BIG) / 1e6);
+    eo.start = FLUXCAL_EKF_START_GLOBAL;
     fluxcal_ekf_init(ekf_mem, sizeof ekf_mem, &eo, &ekf);
-    t0 = now();
-    if (fluxcal_ekf_update_n(ekf, BIG, raw_big, NULL, NULL) != FLUXCAL_OK) {
-        fprintf(stderr, "bench_speed: EKF failed\n");
-        return 1;
-    }
-    ekf_rate = BIG / (now() - t0);
-    printf("EKF:                       %8.2f million updates/s\n", ekf_rate / 1e6);
-
+    fluxcal_ekf_update_n(ekf, 2000, raw_big, NULL, NULL);
     fluxcal_ekf_estimate(ekf, &p);
     t0 = now();
     for (i = 0; i < 200; i++)

@@ -153,6 +153,10 @@ static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double 
     res->params = fr.params;
     memcpy(res->covariance, fr.covariance, sizeof fr.covariance);
     memcpy(res->stddev, fr.stddev, sizeof fr.stddev);
+    /* The fit's own figures are the ones figures_over would compute (the
+     * same corrections, sums and order), so they are taken as they are. */
+    res->raw_rms_nT = fr.raw_rms_nT;
+    res->residual_rms_nT = fr.residual_rms_nT;
     res->sigma_nT = fr.sigma_nT;
     res->field_nT = fr.field_nT;
     res->condition = fr.condition;
@@ -275,17 +279,21 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     if (rc != FLUXCAL_OK)
         return rc;
 
-    if (figures_over(&result->params, n, raw_nT, reference_nT, result->field_nT,
-                     o->method == FLUXCAL_METHOD_EKF, &fig) != FLUXCAL_OK) {
-        result->unobservable = FLUXCAL_PARAM_ALL;
-        fluxcal_params_identity(&result->params);
-        return FLUXCAL_ERR_UNOBSERVABLE;
+    if (o->method == FLUXCAL_METHOD_BATCH) {
+        fluxcal_coverage(&identity, n, raw_nT, &result->coverage_raw);
+    } else {
+        if (figures_over(&result->params, n, raw_nT, reference_nT, result->field_nT, 1, &fig) !=
+            FLUXCAL_OK) {
+            result->unobservable = FLUXCAL_PARAM_ALL;
+            fluxcal_params_identity(&result->params);
+            return FLUXCAL_ERR_UNOBSERVABLE;
+        }
+        result->raw_rms_nT = fig.raw_rms_nT;
+        result->residual_rms_nT = fig.residual_rms_nT;
+        result->field_nT = fig.field_nT;
+        result->coverage_raw = fig.coverage_raw;
+        result->coverage = fig.coverage;
     }
-    result->raw_rms_nT = fig.raw_rms_nT;
-    result->residual_rms_nT = fig.residual_rms_nT;
-    result->field_nT = fig.field_nT;
-    result->coverage_raw = fig.coverage_raw;
-    result->coverage = fig.coverage;
     if (result->coverage < o->coverage_warning)
         result->warnings |= FLUXCAL_WARN_LOW_COVERAGE;
     if (o->noise_nT > 0.0 && result->residual_rms_nT > 2.0 * o->noise_nT)

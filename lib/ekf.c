@@ -731,31 +731,37 @@ static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double fie
  * reference's; the direction of B is not known to the quadric, so u^T
  * Sigma u is taken as |B|^2 tr(Sigma) / 3). -1 when they are not finite. */
 static int quadric_equation(const struct fluxcal_ekf *f, const double raw[3], double field,
-                            double phi[NQ], double *t, double *r)
+                            double phi[NQ], double *t, double *w)
 {
     const struct quadric_stage *q = &f->q;
-    double s2 = q->scale * q->scale;
+    double inv_s2 = 1.0 / (q->scale * q->scale), check;
     quadric_row(q, raw, phi);
-    *t = field * field / s2;
-    *r = 4.0 * field * field * (f->noise_trace / 3.0 + f->reference_var) / (s2 * s2);
-    return fluxcal_all_finite(phi, NQ) && isfinite(*t) && *r > 0.0 && isfinite(*r) &&
-                   isfinite(*t * *t / *r) && isfinite(phi[0] * phi[0] / *r) &&
-                   isfinite(phi[1] * phi[1] / *r) && isfinite(phi[2] * phi[2] / *r)
-               ? 0
-               : -1;
+    *t = field * field * inv_s2;
+    *w = 1.0 / (4.0 * field * field * (f->noise_trace / 3.0 + f->reference_var) * inv_s2 *
+                inv_s2);
+    /* every product quadric_take forms is finite when this is */
+    check = *w * (*t * *t + phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]);
+    return isfinite(check) && *w > 0.0 ? 0 : -1;
 }
 
-static void quadric_take(struct fluxcal_ekf *f, const double phi[NQ], double t, double r)
+static void quadric_take(struct fluxcal_ekf *f, const double phi[NQ], double t, double w)
 {
     struct quadric_stage *q = &f->q;
-    double w = 1.0 / r;
     size_t i, j, k;
-    for (i = 0, k = 0; i < NQ; i++) {
-        for (j = i; j < NQ; j++, k++)
-            q->info[k] = f->forgetting * q->info[k] + w * phi[i] * phi[j];
-        q->info_target[i] = f->forgetting * q->info_target[i] + w * phi[i] * t;
+    if (f->forgetting < 1.0) {
+        for (k = 0; k < NQ_PACKED; k++)
+            q->info[k] *= f->forgetting;
+        for (i = 0; i < NQ; i++)
+            q->info_target[i] *= f->forgetting;
+        q->target_sq *= f->forgetting;
     }
-    q->target_sq = f->forgetting * q->target_sq + w * t * t;
+    for (i = 0, k = 0; i < NQ; i++) {
+        double wi = w * phi[i];
+        for (j = i; j < NQ; j++, k++)
+            q->info[k] += wi * phi[j];
+        q->info_target[i] += wi * t;
+    }
+    q->target_sq += w * t * t;
     q->target_sum += t;
 }
 
@@ -774,15 +780,26 @@ static void restart_quadric(struct fluxcal_ekf *f, const double raw[3], double f
 static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double field)
 {
     struct quadric_stage *q = &f->q;
-    double phi[NQ], t, r;
+    double phi[NQ], t, w;
     size_t i;
     if (f->count == 0) {
         memcpy(q->origin, raw, sizeof q->origin);
         q->scale = field;
     }
-    if (quadric_equation(f, raw, field, phi, &t, &r) != 0)
+    if (quadric_equation(f, raw, field, phi, &t, &w) != 0)
         return refuse(f, FLUXCAL_ERR_NUMERICAL);
+    if (f->gate > 0.0 && f->count > 0 &&
+        phi[0] + phi[1] + phi[2] > FAR_FROM_ORIGIN * FAR_FROM_ORIGIN) {
+        /* Whatever the quadric, what no sensor could read is refused: a
+         * reading this many fields from the first one. When that goes on,
+         * the first reading was the odd one: start over. */
+        if (f->gated_run + 1 < GATE_RUN_LIMIT)
+            return refuse(f, FLUXCAL_ERR_GATED);
+        restart_quadric(f, raw, field);
+        return FLUXCAL_OK;
+    }
     if (q->solved_at > 0 && q->surrounded) {
+        /* the innovation gate, once the quadric can be trusted */
         double nu = t, v[NP], spread = 0.0;
         for (i = 0; i < NQ; i++)
             nu -= phi[i] * q->theta[i];
@@ -791,19 +808,10 @@ static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double fie
         forward_solve(f->s.chol, v);
         for (i = 0; i < NP; i++)
             spread += v[i] * v[i];
-        if (gated(f, nu, noise_factor(f) * (r + spread)))
+        if (gated(f, nu, noise_factor(f) * (1.0 / w + spread)))
             return refuse(f, FLUXCAL_ERR_GATED);
-    } else if (f->gate > 0.0 && f->count > 0 &&
-               phi[0] + phi[1] + phi[2] > FAR_FROM_ORIGIN * FAR_FROM_ORIGIN) {
-        /* Before the quadric can be trusted only what no sensor could read
-         * is refused: a reading this many fields from the first one. When
-         * that goes on, the first reading was the odd one: start over. */
-        if (f->gated_run + 1 < GATE_RUN_LIMIT)
-            return refuse(f, FLUXCAL_ERR_GATED);
-        restart_quadric(f, raw, field);
-        return FLUXCAL_OK;
     }
-    quadric_take(f, phi, t, r);
+    quadric_take(f, phi, t, w);
     f->gated_run = 0;
     f->refused_run = 0;
     f->count++;
@@ -842,7 +850,7 @@ static int paper_update(struct fluxcal_ekf *f, const double raw[3], double field
     sensor_map m;
     double u[3], g[NP], phi[NP], gain[NP], x_new[NP], s_new[NP * NP];
     double field_sq = field * field, factor = noise_factor(f), gain_s = 1.0 / sqrt(f->forgetting);
-    double u_sq, nu, r, a, gamma;
+    double u_sq, nu, r, a, gamma, inv_a, nis;
     size_t i, j;
 
     fluxcal_params_from_vector(&current, p->x);
@@ -866,11 +874,12 @@ static int paper_update(struct fluxcal_ekf *f, const double raw[3], double field
     if (gated(f, nu, factor * a))
         return refuse(f, FLUXCAL_ERR_GATED);
     gamma = 1.0 / (1.0 + sqrt(r / a));
+    inv_a = gain_s / a;
     for (i = 0; i < NP; i++) {
         double acc = 0.0;
         for (j = 0; j < NP; j++)
             acc += p->sqrt_cov[i * NP + j] * phi[j];
-        gain[i] = gain_s * acc / a;
+        gain[i] = acc * inv_a;
         x_new[i] = p->x[i] + gain[i] * nu;
     }
     for (i = 0; i < NP; i++)
@@ -882,18 +891,19 @@ static int paper_update(struct fluxcal_ekf *f, const double raw[3], double field
     memcpy(p->x, x_new, sizeof x_new);
     memcpy(p->sqrt_cov, s_new, sizeof s_new);
     if (noise_dof(f) >= SETTLED_DOF) {
-        f->nis_sum += nu * nu / (factor * a);
+        nis = nu * nu / (factor * a);
+        f->nis_sum += nis;
         f->nis_count++;
-        f->recent_nis += (nu * nu / (factor * a) - f->recent_nis) / 32.0;
+        f->recent_nis += (nis - f->recent_nis) * (1.0 / 32.0);
     }
     f->rss += nu * nu / a;
     f->gated_run = 0;
     f->refused_run = 0;
     f->count++;
     if (f->global) {
-        double row[NQ], t, rq;
-        if (quadric_equation(f, raw, field, row, &t, &rq) == 0)
-            quadric_take(f, row, t, rq);
+        double row[NQ], t, w;
+        if (quadric_equation(f, raw, field, row, &t, &w) == 0)
+            quadric_take(f, row, t, w);
     }
     return FLUXCAL_OK;
 }

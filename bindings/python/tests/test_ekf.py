@@ -2,6 +2,8 @@
 """fluxcal.Ekf, the online filter."""
 from __future__ import annotations
 
+import json
+
 import threading
 
 import numpy as np
@@ -26,7 +28,15 @@ def test_the_filter_is_fit_method_ekf():
     ekf = fluxcal.Ekf(50000)
     ekf.update_many(run.samples)
     cal = fluxcal.fit(run.samples, field=50000, method="ekf")
-    assert ekf.estimate.evaluate(run.samples).to_json() == cal.to_json()
+    same_but_rounding(ekf.estimate.evaluate(run.samples), cal)
+
+
+def same_but_rounding(evaluated, fitted):
+    """The same file, but for the residual: evaluate corrects with the angles
+    as the file holds them (degrees, read back), the fit with its own."""
+    a, b = json.loads(evaluated.to_json()), json.loads(fitted.to_json())
+    assert a.pop("residual_rms_nT") == pytest.approx(b.pop("residual_rms_nT"), rel=1e-12)
+    assert a == b
 
 
 def test_converges_within_its_uncertainty():
@@ -61,7 +71,7 @@ def test_per_sample_reference():
     assert est.reference == "column"
     assert est.field_nT == pytest.approx(run.reference.mean(), rel=1e-12)
     cal = fluxcal.fit(run.samples, reference=run.reference, method="ekf", sigma=1.0)
-    assert est.evaluate(run.samples, run.reference).to_json() == cal.to_json()
+    same_but_rounding(est.evaluate(run.samples, run.reference), cal)
 
 
 def test_bad_samples_are_refused_and_counted():
