@@ -17,7 +17,8 @@ static const char *const parameter_units[9] = {"nT", "nT", "nT", "1", "1", "1",
                                                "deg", "deg", "deg"};
 
 
-/* The factor taking x-order parameter i from memory units to file units. */
+/* Angles are radians in memory and degrees in the file; the other parameters
+ * keep their units. */
 static int is_angle(int i) { return i >= FLUXCAL_P_ALPHA; }
 
 const char *calfile_reference_name(int reference)

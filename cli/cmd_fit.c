@@ -438,9 +438,10 @@ done:
 
 static const cli_option fit_options[] = {
     {"--field", "NT", "the constant |B| (used when the file has no ref column)"},
-    {"--method", "M", "batch (maximum likelihood, default) or ekf (the paper's filter)"},
-    {"--sigma", "NT", "sensor noise 1-sigma; batch: the covariance assumes it (default: "
-                      "estimated), ekf: per axis (default 1)"},
+    {"--method", "M", "batch (maximum likelihood, default) or ekf (the online filter, one "
+                      "pass)"},
+    {"--sigma", "NT", "the sensor's noise 1-sigma, which the covariance then assumes "
+                      "(default: estimated)"},
     {"--output", "FILE", "write the calibration file (JSON, docs/formats.md)"},
     {"--report", "FILE", "write an SVG report: modulus before and after, residuals, attitudes"},
     {"--json", NULL, "print the calibration as JSON instead of the summary"},

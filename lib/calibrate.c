@@ -220,8 +220,13 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
         res->warnings |= FLUXCAL_WARN_REFUSED;
     if (stats.stage != FLUXCAL_EKF_STAGE_PAPER)
         res->warnings |= FLUXCAL_WARN_NO_HANDOVER;
-    if (stats.consistency_samples > 0 && !(stats.consistency <= o->consistency_limit &&
-                                           stats.consistency >= 1.0 / o->consistency_limit))
+    /* The mean of m normalised squared innovations has a standard error of
+     * sqrt(2 / m) for a consistent filter: a departure must be both outside
+     * the limits and beyond four of those to be called one. */
+    if (stats.consistency_samples > 0 &&
+        !(stats.consistency <= o->consistency_limit &&
+          stats.consistency >= 1.0 / o->consistency_limit) &&
+        fabs(stats.consistency - 1.0) > 4.0 * sqrt(2.0 / (double)stats.consistency_samples))
         res->warnings |= FLUXCAL_WARN_INCONSISTENT;
     return res->unobservable != 0 ? FLUXCAL_ERR_UNOBSERVABLE : FLUXCAL_OK;
 }

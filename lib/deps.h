@@ -4,7 +4,7 @@
 
 /* Every piece of the C library the core uses comes in through this file:
  * math and memory copies only. The core must not reach malloc, stdio, exit or
- * abort; tests/check_core_symbols.sh holds the objects to that. */
+ * abort; tests/check_core_objects.sh holds the objects to that. */
 #include <float.h>
 #include <math.h>
 #include <stddef.h>

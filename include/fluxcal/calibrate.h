@@ -56,7 +56,9 @@ typedef struct fluxcal_calibrate_options {
     double unobservable_limit;   /* both; default 0.01 (fit.h) */
     double coverage_warning;     /* warn below this coverage; default 0.5 */
     double consistency_limit;    /* ekf: warn when the consistency figure is
-                                    outside [1/limit, limit]; default 1.5 */
+                                    outside [1/limit, limit] and more than
+                                    four standard errors, 4 sqrt(2/m) for m
+                                    innovations, from 1; default 1.5 */
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {

@@ -3,7 +3,7 @@
 
 Angles are degrees here, as in the calibration file and on screen, and
 radians in the library; the conversions are math.radians/math.degrees,
-the same operations fluxcal-cli performs (cli/angles.h), so a value read
+the same operations fluxcal-cli performs (common/angles.h), so a value read
 from a file reaches the library as the same double either way.
 """
 from __future__ import annotations
