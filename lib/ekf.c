@@ -1,4 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
+#include "quadric.h"
 #include "sensor_map.h"
 
 enum { NP = FLUXCAL_NPARAMS, NQ = 10, NQ_PACKED = NQ * (NQ + 1) / 2 };
@@ -284,17 +285,11 @@ static double quadric_target(const struct quadric_stage *q, size_t count)
 
 static void quadric_row(const struct quadric_stage *q, const double raw[3], double phi[NQ])
 {
-    double y0 = (raw[0] - q->origin[0]) / q->scale, y1 = (raw[1] - q->origin[1]) / q->scale,
-           y2 = (raw[2] - q->origin[2]) / q->scale;
-    phi[0] = y0 * y0;
-    phi[1] = y1 * y1;
-    phi[2] = y2 * y2;
-    phi[3] = 2.0 * y0 * y1;
-    phi[4] = 2.0 * y0 * y2;
-    phi[5] = 2.0 * y1 * y2;
-    phi[6] = y0;
-    phi[7] = y1;
-    phi[8] = y2;
+    double y[3];
+    int i;
+    for (i = 0; i < 3; i++)
+        y[i] = (raw[i] - q->origin[i]) / q->scale;
+    quadric_row9(y, phi);
     phi[9] = 1.0;
 }
 
@@ -302,12 +297,7 @@ static int quadric_params_at(const struct quadric_stage *q, const double theta[N
                              double x[NP])
 {
     double m[9];
-    m[0] = theta[0];
-    m[4] = theta[1];
-    m[8] = theta[2];
-    m[1] = m[3] = theta[3];
-    m[2] = m[6] = theta[4];
-    m[5] = m[7] = theta[5];
+    quadric_matrix(theta, m);
     return fluxcal_params_from_quadric(m, theta + 6, theta[9] - q->level, q->target_mean, q->origin,
                                        q->scale, x);
 }
@@ -370,25 +360,38 @@ static void unpack(const double *packed, double *a)
             a[i * NQ + j] = a[j * NQ + i] = packed[k];
 }
 
+/* The centre -Q^-1 g / 2 of the quadric theta; -1 unless Q is positive
+ * definite. */
+static int quadric_centre(const double theta[NQ], double centre[3])
+{
+    double qm[9], l3[9];
+    int i;
+    quadric_matrix(theta, qm);
+    if (fluxcal_cholesky_lower(3, qm, l3) != 0)
+        return -1;
+    for (i = 0; i < 3; i++)
+        centre[i] = -0.5 * theta[6 + i];
+    centre[0] /= l3[0];
+    centre[1] = (centre[1] - l3[3] * centre[0]) / l3[4];
+    centre[2] = (centre[2] - l3[6] * centre[0] - l3[7] * centre[1]) / l3[8];
+    centre[2] /= l3[8];
+    centre[1] = (centre[1] - l3[7] * centre[2]) / l3[4];
+    centre[0] = (centre[0] - l3[3] * centre[1] - l3[6] * centre[2]) / l3[0];
+    return 0;
+}
+
 /* The quadric's value at its centre, relative to the surface's level:
  * level / (level - c + g^T Q^-1 g / 4) is the factor lambda^-1 by which
  * the gauge tr(Q) = tau scaled the physical quadric (lambda = 1 puts |u| = 0
  * at the centre). -1 unless Q is positive definite. */
 static int gauge_ratio(const double theta[NQ], double level, double *ratio)
 {
-    double qm[9], l3[9], z[3], depth;
-    qm[0] = theta[0];
-    qm[4] = theta[1];
-    qm[8] = theta[2];
-    qm[1] = qm[3] = theta[3];
-    qm[2] = qm[6] = theta[4];
-    qm[5] = qm[7] = theta[5];
-    if (fluxcal_cholesky_lower(3, qm, l3) != 0)
+    double centre[3], depth;
+    if (quadric_centre(theta, centre) != 0)
         return -1;
-    z[0] = theta[6] / l3[0];
-    z[1] = (theta[7] - l3[3] * z[0]) / l3[4];
-    z[2] = (theta[8] - l3[6] * z[0] - l3[7] * z[1]) / l3[8];
-    depth = level - theta[9] + 0.25 * (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]);
+    /* level - (the quadric's value at its centre) = level - c + g^T Q^-1 g / 4 */
+    depth = level - theta[9] - 0.5 * (theta[6] * centre[0] + theta[7] * centre[1] +
+                                      theta[8] * centre[2]);
     *ratio = level / depth;
     return *ratio > 0.0 && isfinite(*ratio) ? 0 : -1;
 }
@@ -630,26 +633,10 @@ static int quadric_estimate(const struct fluxcal_ekf *f, double x[NP], double co
  * axis). The moments come from the information matrix. */
 static int surrounds_centre(const struct quadric_stage *q, const double theta[NQ])
 {
-    double qm[9], l3[9], centre[3], mean[3], cov[9], lcov[9], weight, radius_sq = 0.0;
-    double offset_sq = 0.0;
+    double centre[3], mean[3], cov[9], lcov[9], weight, radius_sq = 0.0, offset_sq = 0.0;
     int i, j;
-    qm[0] = theta[0];
-    qm[4] = theta[1];
-    qm[8] = theta[2];
-    qm[1] = qm[3] = theta[3];
-    qm[2] = qm[6] = theta[4];
-    qm[5] = qm[7] = theta[5];
-    if (fluxcal_cholesky_lower(3, qm, l3) != 0)
+    if (quadric_centre(theta, centre) != 0)
         return 0;
-    /* centre = -Q^-1 g / 2 */
-    for (i = 0; i < 3; i++)
-        centre[i] = -0.5 * theta[6 + i];
-    centre[0] /= l3[0];
-    centre[1] = (centre[1] - l3[3] * centre[0]) / l3[4];
-    centre[2] = (centre[2] - l3[6] * centre[0] - l3[7] * centre[1]) / l3[8];
-    centre[2] /= l3[8];
-    centre[1] = (centre[1] - l3[7] * centre[2]) / l3[4];
-    centre[0] = (centre[0] - l3[3] * centre[1] - l3[6] * centre[2]) / l3[0];
     weight = q->info[NQ_PACKED - 1];
     for (i = 0; i < 3; i++)
         mean[i] = packed_at(q->info, 6 + i, 9) / weight;

@@ -4,6 +4,7 @@
 #include <gsl/gsl_permutation.h>
 #include <gsl/gsl_vector.h>
 
+#include "quadric.h"
 #include "sensor_map.h"
 
 enum { NP = FLUXCAL_NPARAMS, NQ = 9, NS = 4 };
@@ -232,20 +233,10 @@ static int algebraic_start(struct fit_workspace *ws, size_t n, const double *raw
     memset(ata, 0, sizeof ws->quad_ata);
     memset(atb, 0, sizeof ws->quad_atb);
     for (k = 0; k < n; k++) {
-        double y0 = (raw[3 * k] - mean[0]) / spread;
-        double y1 = (raw[3 * k + 1] - mean[1]) / spread;
-        double y2 = (raw[3 * k + 2] - mean[2]) / spread;
-        double fk = field_at(f, k) / spread;
-        double row[NQ];
-        row[0] = y0 * y0;
-        row[1] = y1 * y1;
-        row[2] = y2 * y2;
-        row[3] = 2.0 * y0 * y1;
-        row[4] = 2.0 * y0 * y2;
-        row[5] = 2.0 * y1 * y2;
-        row[6] = y0;
-        row[7] = y1;
-        row[8] = y2;
+        double y[3], fk = field_at(f, k) / spread, row[NQ];
+        for (i = 0; i < 3; i++)
+            y[i] = (raw[3 * k + i] - mean[i]) / spread;
+        quadric_row9(y, row);
         mean_target += fk * fk;
         for (i = 0; i < NQ; i++) {
             atb[i] += row[i];
@@ -268,12 +259,7 @@ static int algebraic_start(struct fit_workspace *ws, size_t n, const double *raw
     }
 
     if (solve_normal_equations(ws, NQ, ata, atb, theta) == 0) {
-        q[0] = theta[0];
-        q[4] = theta[1];
-        q[8] = theta[2];
-        q[1] = q[3] = theta[3];
-        q[2] = q[6] = theta[4];
-        q[5] = q[7] = theta[5];
+        quadric_matrix(theta, q);
         if (fluxcal_params_from_quadric(q, theta + 6, -1.0, mean_target, mean, spread, x) == 0)
             return 0;
     }

@@ -378,6 +378,20 @@ static void test_version1_options_keep_version1_behaviour(void **state)
     sim_run_free(&run);
 }
 
+static scenario scenario_of(size_t n, int order, double field, double drift, double noise,
+                            double reference_noise)
+{
+    scenario s;
+    s.n = n;
+    s.order = order;
+    s.field_nT = field;
+    s.drift_nT = drift;
+    s.noise_nT = noise;
+    s.reference_noise_nT = reference_noise;
+    fluxcal_params_identity(&s.truth);
+    return s;
+}
+
 /* The default filter, fed sample by sample from its default start. */
 static void run_default_filter(const scenario_run *run, const double *reference, double field,
                                filter *f, fluxcal_params *est, double cov[81],
@@ -438,12 +452,9 @@ static void test_converges_over_the_range_in_every_order(void **state)
             fluxcal_calibrate_result cr;
             double cov[81];
             scenario_rng_seed(&rng, 100u * (unsigned)o + (unsigned)seed);
-            s.n = 2000;
-            s.order = orders[o];
-            s.field_nT = 50000.0;
-            s.drift_nT = 0.0;
-            s.noise_nT = exp(log(1.0) + scenario_uniform(&rng) * (log(2500.0) - log(1.0)));
-            s.reference_noise_nT = 0.0;
+            /* noise log-uniform from 1 nT to 5 % of the field */
+            s = scenario_of(2000, orders[o], 50000.0, 0.0, exp(scenario_uniform(&rng) * log(2500.0)),
+                            0.0);
             scenario_random_truth(&rng, 500000.0, 0.2, 10.0 * DEG, &s.truth);
             assert_int_equal(scenario_make(&s, &rng, &run), 0);
             run_default_filter(&run, NULL, s.field_nT, &f, &est, cov, &stats);
@@ -486,12 +497,7 @@ static void test_estimates_its_noise_and_knows_when_it_is_wrong(void **state)
     double cov[81];
     (void)state;
     scenario_rng_seed(&rng, 77);
-    s.n = 1500;
-    s.order = SCENARIO_WALK;
-    s.field_nT = 48000.0;
-    s.drift_nT = 0.0;
-    s.noise_nT = 7.0;
-    s.reference_noise_nT = 0.0;
+    s = scenario_of(1500, SCENARIO_WALK, 48000.0, 0.0, 7.0, 0.0);
     scenario_random_truth(&rng, 3000.0, 0.05, 2.0 * DEG, &s.truth);
     assert_int_equal(scenario_make(&s, &rng, &run), 0);
     run_default_filter(&run, NULL, s.field_nT, &f, &est, cov, &stats);
@@ -525,12 +531,7 @@ static void test_turntable_with_reference(void **state)
     double cov[81];
     (void)state;
     scenario_rng_seed(&rng, 5);
-    s.n = 600;
-    s.order = SCENARIO_RASTER;
-    s.field_nT = 50000.0;
-    s.drift_nT = 400.0;
-    s.noise_nT = 1.0;
-    s.reference_noise_nT = 0.1;
+    s = scenario_of(600, SCENARIO_RASTER, 50000.0, 400.0, 1.0, 0.1);
     scenario_random_truth(&rng, 800.0, 0.01, 0.5 * DEG, &s.truth);
     assert_int_equal(scenario_make(&s, &rng, &run), 0);
     run_default_filter(&run, run.reference, 0.0, &f, &est, cov, &stats);
@@ -556,12 +557,7 @@ static void test_hostile_stream(void **state)
     int i;
     (void)state;
     scenario_rng_seed(&rng, 9);
-    s.n = 1200;
-    s.order = SCENARIO_RANDOM;
-    s.field_nT = 50000.0;
-    s.drift_nT = 0.0;
-    s.noise_nT = 5.0;
-    s.reference_noise_nT = 0.0;
+    s = scenario_of(1200, SCENARIO_RANDOM, 50000.0, 0.0, 5.0, 0.0);
     scenario_random_truth(&rng, 100000.0, 0.05, 2.0 * DEG, &s.truth);
     assert_int_equal(scenario_make(&s, &rng, &run), 0);
     for (k = 0; k < run.n; k += 29) {
