@@ -210,7 +210,6 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
         field = used > 0 ? field / (double)used : 0.0;
     }
     res->field_nT = field;
-    fluxcal_coverage(&res->params, n, raw, &res->coverage);
     fluxcal_params_to_vector(&res->params, x);
     res->unobservable = stats.has_estimate && stats.accepted >= FLUXCAL_FIT_MIN_SAMPLES
                             ? fluxcal_unobservable_mask(res->stddev, x, field,
@@ -228,7 +227,11 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
           stats.consistency >= 1.0 / o->consistency_limit) &&
         fabs(stats.consistency - 1.0) > 4.0 * sqrt(2.0 / (double)stats.consistency_samples))
         res->warnings |= FLUXCAL_WARN_INCONSISTENT;
-    return res->unobservable != 0 ? FLUXCAL_ERR_UNOBSERVABLE : FLUXCAL_OK;
+    if (res->unobservable == 0)
+        return FLUXCAL_OK;
+    /* the figures come later on success; a refusal says what the filter saw */
+    fluxcal_coverage(&res->params, n, raw, &res->coverage);
+    return FLUXCAL_ERR_UNOBSERVABLE;
 }
 
 int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const double *raw_nT,

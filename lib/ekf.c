@@ -14,8 +14,8 @@ enum { NP = FLUXCAL_NPARAMS, NQ = 10, NQ_PACKED = NQ * (NQ + 1) / 2 };
 /* So has it when its normalised innovations average this much over some
  * 32 samples (1 is consistent). */
 #define LOST_NIS 25.0
-/* Before the quadric is trusted, readings this many fields (the first
- * sample's) from the first sample are refused as no sensor's. */
+/* In the quadric stage, readings this many fields (the first sample's)
+ * from the first sample are refused as no sensor's. */
 #define FAR_FROM_ORIGIN 64.0
 /* Prior 1-sigma of each quadric coefficient in its normalised coordinates,
  * where the true values are of order one: diffuse, yet finite. */

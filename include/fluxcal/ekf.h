@@ -30,13 +30,15 @@ extern "C" {
  * An EKF is a local method: from no error it diverges on a sensor whose
  * offsets are of the order of the field. So the filter first solves the
  * problem where it is linear: |B|^2 = B2^T Q B2 + g^T B2 + c holds exactly
- * for the true quadric (Q = M^T M, M = K^-1 A^-1, centre A K b), and a
- * square-root recursive least-squares update of those ten numbers converges
- * from a diffuse prior whatever the offsets, scales, angles or the order of
- * the attitudes. Once the quadric is an ellipsoid whose parameters are known
- * well enough for the linearisation to hold (every 1-sigma, as a field error,
- * within a tenth of sqrt(sigma |B|) -- the point where the neglected second
- * order term falls to a tenth of the noise), the mean and covariance are
+ * for the true quadric (Q = M^T M, M = K^-1 A^-1, centre A K b), and least
+ * squares on those ten numbers, kept as its sufficient statistics (66
+ * numbers) and adjusted for the noise's bias, is the exact solution over all
+ * readings so far, whatever the offsets, scales, angles or the order of the
+ * attitudes. Once the quadric is an ellipsoid whose parameters are known
+ * well enough for the linearisation to hold (the readings surround its
+ * centre, and every 1-sigma, as a field error, is within a tenth of
+ * sqrt(sigma |B|), where the neglected second-order term falls below 1 % of
+ * the noise), the mean and covariance are
  * mapped through the Cholesky factor of Q to the nine parameters and the
  * paper's filter takes over. FLUXCAL_EKF_START_INITIAL is the paper's filter
  * from options->initial, as in version 1 (seed it from fluxcal_fit() then).
@@ -50,9 +52,13 @@ extern "C" {
  * samples after that estimate has settled are averaged into a consistency
  * figure (1 for a filter whose covariance describes its errors). A sample
  * the filter cannot take -- non-finite, a non-positive reference, a step that
- * would leave the model, or an innovation beyond `gate` standard deviations
- * -- is refused, counted and leaves the state as it was; the state never
- * becomes non-finite. */
+ * would leave the model, an innovation beyond `gate` standard deviations,
+ * or, in the quadric stage, a reading more than 64 fields from the first --
+ * is refused, counted and leaves the state as it was; the state never
+ * becomes non-finite. With a global start the quadric goes on gathering
+ * every reading, and the filter falls back on it when the paper's filter
+ * loses the data (25 refusals in a row, or normalised innovations averaging
+ * over 25). docs/online-filter.md has the details. */
 
 typedef struct fluxcal_ekf fluxcal_ekf;
 
