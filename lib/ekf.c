@@ -42,7 +42,8 @@ struct quadric_stage {
     double target_mean;     /* level plus the noise's tr(Sigma) / scale^2:
                                |u|^2 / scale^2 on the surface phi.theta = level */
     double rss;             /* residual sum of squares of the solution */
-    double origin[3], scale;
+    double origin[3], scale, inv_scale;
+    double equation_var; /* r |B|^-2 scale^4: the variance's part that is fixed */
     size_t solved_at;       /* samples in the last solution; 0: none */
     int surrounded;         /* the readings surround the last solution's centre */
 };
@@ -74,6 +75,7 @@ struct fluxcal_ekf {
     double field_nT;
     double reference_var;
     double forgetting;
+    double forgetting_gain; /* 1/sqrt(forgetting), applied to S */
     double dof_offset; /* parameters the data have to determine */
     double rss;        /* paper stage: the quadric's rss, then + innovation^2 / variance */
     double nis_sum;
@@ -247,6 +249,7 @@ int fluxcal_ekf_init(void *workspace, size_t workspace_size, const fluxcal_ekf_o
     f->field_nT = o.field_nT;
     f->reference_var = o.reference_noise_nT * o.reference_noise_nT;
     f->forgetting = o.forgetting;
+    f->forgetting_gain = 1.0 / sqrt(o.forgetting);
     f->estimate_noise = o.estimate_noise != 0;
     f->skip_refused = o.skip_refused != 0;
     f->gate = o.gate;
@@ -288,7 +291,7 @@ static void quadric_row(const struct quadric_stage *q, const double raw[3], doub
     double y[3];
     int i;
     for (i = 0; i < 3; i++)
-        y[i] = (raw[i] - q->origin[i]) / q->scale;
+        y[i] = (raw[i] - q->origin[i]) * q->inv_scale;
     quadric_row9(y, phi);
     phi[9] = 1.0;
 }
@@ -721,11 +724,10 @@ static int quadric_equation(const struct fluxcal_ekf *f, const double raw[3], do
                             double phi[NQ], double *t, double *w)
 {
     const struct quadric_stage *q = &f->q;
-    double inv_s2 = 1.0 / (q->scale * q->scale), check;
+    double check;
     quadric_row(q, raw, phi);
-    *t = field * field * inv_s2;
-    *w = 1.0 / (4.0 * field * field * (f->noise_trace / 3.0 + f->reference_var) * inv_s2 *
-                inv_s2);
+    *t = field * field * q->inv_scale * q->inv_scale;
+    *w = 1.0 / (q->equation_var * field * field);
     /* every product quadric_take forms is finite when this is */
     check = *w * (*t * *t + phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]);
     return isfinite(check) && *w > 0.0 ? 0 : -1;
@@ -772,6 +774,9 @@ static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double fie
     if (f->count == 0) {
         memcpy(q->origin, raw, sizeof q->origin);
         q->scale = field;
+        q->inv_scale = 1.0 / field;
+        q->equation_var = 4.0 * (f->noise_trace / 3.0 + f->reference_var) /
+                          (field * field * field * field);
     }
     if (quadric_equation(f, raw, field, phi, &t, &w) != 0)
         return refuse(f, FLUXCAL_ERR_NUMERICAL);
@@ -836,7 +841,7 @@ static int paper_update(struct fluxcal_ekf *f, const double raw[3], double field
     fluxcal_params current, next;
     sensor_map m;
     double u[3], g[NP], phi[NP], gain[NP], x_new[NP], s_new[NP * NP];
-    double field_sq = field * field, factor = noise_factor(f), gain_s = 1.0 / sqrt(f->forgetting);
+    double field_sq = field * field, factor = noise_factor(f), gain_s = f->forgetting_gain;
     double u_sq, nu, r, a, gamma, inv_a, nis;
     size_t i, j;
 
