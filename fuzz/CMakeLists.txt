@@ -32,6 +32,30 @@ foreach(target hid_descriptor usb_frames)
     set_tests_properties(fuzz-${target} PROPERTIES TIMEOUT 300)
   endif()
 endforeach()
+# The core's public API (fuzz_core.c): the replay links the library as
+# built; the libFuzzer binary compiles the core's sources with clang.
+add_executable(fuzz_replay_core replay.c fuzz_core.c)
+target_compile_definitions(fuzz_replay_core PRIVATE _DEFAULT_SOURCE)
+target_link_libraries(fuzz_replay_core PRIVATE fluxcal m)
+add_test(NAME fuzz-replay-core COMMAND fuzz_replay_core ${CMAKE_CURRENT_SOURCE_DIR}/corpus/core)
+if(FLUXCAL_CLANG AND NOT FLUXCAL_SANITIZE)
+  file(GLOB _core_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/*.c)
+  file(GLOB _core_headers CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/lib/*.h
+    ${PROJECT_SOURCE_DIR}/include/fluxcal/*.h)
+  set(_binary ${CMAKE_CURRENT_BINARY_DIR}/fuzz_core)
+  add_custom_command(OUTPUT ${_binary}
+    COMMAND ${FLUXCAL_CLANG} -std=c99 -g -O1 -DFLUXCAL_STATIC_DEFINE
+      -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+      -I${PROJECT_SOURCE_DIR}/include -I${PROJECT_SOURCE_DIR}/lib -I${GSL_INCLUDE_DIR}
+      ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_core.c ${_core_sources} -lgsl -lgslcblas -lm
+      -o ${_binary}
+    DEPENDS fuzz_core.c ${_core_sources} ${_core_headers}
+    COMMENT "libFuzzer target fuzz_core")
+  add_custom_target(fuzz_core_build ALL DEPENDS ${_binary})
+  add_test(NAME fuzz-core COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer.sh
+    ${_binary} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/core ${FLUXCAL_FUZZ_SECONDS})
+  set_tests_properties(fuzz-core PROPERTIES TIMEOUT 300)
+endif()
 if(NOT FLUXCAL_CLANG)
   message(STATUS "fluxcal: no clang; the libFuzzer runs are not built (the corpus replays are)")
 endif()

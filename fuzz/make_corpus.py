@@ -2,8 +2,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Writes the fuzzers' seed corpus (checked in under fuzz/corpus/) from the
 test fixtures' devices: the two HID descriptor layouts, frame streams with
-gaps, corruption and splits, and a few hand-made edge cases.
+gaps, corruption and splits, and a few hand-made edge cases; and for the
+core's API, readings of a sensor on a sphere, hostile numbers and the
+degenerate set that once hung the eigensolver.
     python3 fuzz/make_corpus.py"""
+import math
 import os
 import struct
 import sys
@@ -18,6 +21,38 @@ def write(kind, name, data):
     os.makedirs(folder, exist_ok=True)
     with open(os.path.join(folder, name), "wb") as f:
         f.write(data)
+
+
+def core_input(mode, values):
+    """fuzz_core.c's layout: a mode byte, then doubles (a field, readings
+    x y z, then one reference per reading)."""
+    return bytes([mode]) + struct.pack(f"<{len(values)}d", *values)
+
+
+def sphere(n, offset=(300.0, -200.0, 4000.0), radius=50000.0):
+    readings = []
+    for i in range(n):
+        z = 1 - (2 * i + 1) / n
+        r = (1 - z * z) ** 0.5
+        p = i * 2.399963229728653
+        readings += [radius * r * math.cos(p) * 1.01 + offset[0],
+                     radius * r * math.sin(p) + offset[1], radius * z + offset[2]]
+    return readings
+
+
+def core_corpus():
+    n = 40
+    write("core", "sphere_batch", core_input(1, [50000.0] + sphere(n) + [50000.0] * n))
+    write("core", "sphere_ekf", core_input(3, [50000.0] + sphere(n) + [50000.0] * n))
+    write("core", "sphere_reference", core_input(11, [50000.0] + sphere(n) + [50000.0] * n))
+    write("core", "sphere_relative", core_input(5, [50000.0] + sphere(n) + [50000.0] * n))
+    hostile = sphere(n)
+    for k, v in enumerate([float("nan"), float("inf"), 1e300, -1.7e308, 5e-324, 1e9]):
+        hostile[7 * k] = v
+    write("core", "hostile_ekf", core_input(3, [50000.0] + hostile + [50000.0] * n))
+    degenerate = [1e9, 1e-310, 1.0] + [0.0] * 150
+    write("core", "degenerate", core_input(0, [50000.0] + degenerate + [50000.0] * 51))
+    write("core", "degenerate_ekf", core_input(2, [50000.0] + degenerate + [50000.0] * 51))
 
 
 def main():
@@ -38,6 +73,7 @@ def main():
         fixtures.usb_frame(2, 2)
     write("usb_frames", "corrupt", b"\x03" + bad)
     write("usb_frames", "garbage", b"\x01FXFXFX\x01\x00" + frames[:57] + b"FX")
+    core_corpus()
     wrap = fixtures.usb_frame(0xFFFFFFFF, 0) + fixtures.usb_frame(0, 1)
     write("usb_frames", "wrap", b"\x30" + wrap)
     nan_scale = bytearray(fixtures.usb_frame(0, 0))

@@ -49,47 +49,84 @@ int fluxcal_figures_init(fluxcal_figures *figures, unsigned int version)
     return FLUXCAL_OK;
 }
 
+/* |v| without overflow or underflow on the way: the plain expression where
+ * it is exact enough, scaled by the largest component outside that range.
+ * HUGE_VAL when the modulus itself is beyond the doubles. */
+static double modulus(const double v[3])
+{
+    double m = fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2]))), a, b, c;
+    if (m > 1e-150 && m < 1e150)
+        return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (m == 0.0)
+        return 0.0;
+    a = v[0] / m;
+    b = v[1] / m;
+    c = v[2] / m;
+    return m * sqrt(a * a + b * b + c * c);
+}
+
 static int usable_sample(const double *raw, const double *reference, size_t k)
 {
-    return fluxcal_all_finite(raw + 3 * k, 3) &&
+    return fluxcal_all_finite(raw + 3 * k, 3) && isfinite(modulus(raw + 3 * k)) &&
            (reference == NULL || (isfinite(reference[k]) && reference[k] > 0.0));
 }
 
 /* The figures over the usable samples (all of them, unless skip_unusable
- * lets the filter's refusals of non-finite input pass). */
+ * lets the filter's refusals pass). The sums run in sample order; when one
+ * overflows, a second pass sums the residuals scaled by the largest. */
 static int figures_over(const fluxcal_params *params, size_t n, const double *raw,
                         const double *reference, double field, int skip_unusable,
                         fluxcal_figures *fig)
 {
     fluxcal_params identity;
     sensor_map m;
-    double before = 0.0, after = 0.0, ref_sum = 0.0;
+    double largest_before = 0.0, largest_after = 0.0;
     size_t k, used = 0;
+    int pass;
     sensor_map_from_params(&m, params);
-    for (k = 0; k < n; k++) {
-        const double *b = raw + 3 * k;
-        double w[3], u[3], ref, rb, ru;
-        if (!usable_sample(raw, reference, k)) {
-            if (!skip_unusable)
-                return reference != NULL && isfinite(reference[k]) && fluxcal_all_finite(b, 3)
-                           ? FLUXCAL_ERR_BAD_REFERENCE
-                           : FLUXCAL_ERR_NONFINITE;
-            continue;
+    for (pass = 0; pass < 2; pass++) {
+        double before = 0.0, after = 0.0, ref_sum = 0.0;
+        double scale_b = pass && largest_before > 0.0 ? largest_before : 1.0;
+        double scale_a = pass && largest_after > 0.0 ? largest_after : 1.0;
+        used = 0;
+        for (k = 0; k < n; k++) {
+            const double *b = raw + 3 * k;
+            double w[3], u[3], ref, eb, ea;
+            if (!usable_sample(raw, reference, k)) {
+                if (!skip_unusable)
+                    return reference != NULL && isfinite(reference[k]) &&
+                                   fluxcal_all_finite(b, 3)
+                               ? FLUXCAL_ERR_BAD_REFERENCE
+                               : FLUXCAL_ERR_NONFINITE;
+                continue;
+            }
+            ref = reference != NULL ? reference[k] : field;
+            sensor_map_correct(&m, b, w, u);
+            if (!isfinite(modulus(u))) { /* the correction overflows */
+                if (!skip_unusable)
+                    return FLUXCAL_ERR_NONFINITE;
+                continue;
+            }
+            eb = (modulus(b) - ref) / scale_b;
+            ea = (modulus(u) - ref) / scale_a;
+            before += eb * eb;
+            after += ea * ea;
+            largest_before = fmax(largest_before, fabs(eb));
+            largest_after = fmax(largest_after, fabs(ea));
+            ref_sum += pass ? ref / (double)n : ref;
+            used++;
         }
-        ref = reference != NULL ? reference[k] : field;
-        sensor_map_correct(&m, b, w, u);
-        rb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]) - ref;
-        ru = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) - ref;
-        before += rb * rb;
-        after += ru * ru;
-        ref_sum += ref;
-        used++;
+        if (used == 0)
+            return FLUXCAL_ERR_NONFINITE;
+        fig->raw_rms_nT = scale_b * sqrt(before / (double)used);
+        fig->residual_rms_nT = scale_a * sqrt(after / (double)used);
+        fig->field_nT = reference == NULL ? field
+                        : pass            ? ref_sum * ((double)n / (double)used)
+                                          : ref_sum / (double)used;
+        if (isfinite(fig->raw_rms_nT) && isfinite(fig->residual_rms_nT) &&
+            isfinite(fig->field_nT))
+            break;
     }
-    if (used == 0)
-        return FLUXCAL_ERR_NONFINITE;
-    fig->raw_rms_nT = sqrt(before / (double)used);
-    fig->residual_rms_nT = sqrt(after / (double)used);
-    fig->field_nT = reference != NULL ? ref_sum / (double)used : field;
     fluxcal_params_identity(&identity);
     fluxcal_coverage(&identity, n, raw, &fig->coverage_raw);
     fluxcal_coverage(params, n, raw, &fig->coverage);
@@ -133,6 +170,59 @@ static int check_options(const fluxcal_calibrate_options *o)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     /* max_iterations, tolerance and unobservable_limit: fluxcal_fit's checks */
     return FLUXCAL_OK;
+}
+
+/* The filter's covariance assumes its noise estimate. Its final estimate's
+ * modulus residuals must not be larger than that noise allows (the batch
+ * fit's sigma is its residuals' by construction). Readings beyond the
+ * filter's gate (8 sigma) are left out, as the filter left them out; if
+ * more than a quarter lie there, the estimate does not describe the
+ * readings and all of them count. Beyond 1.25 times the noise, the
+ * covariance is widened to the residuals, the filter is said to be
+ * inconsistent, and the observability rule is applied again. */
+static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                              const double *reference, fluxcal_calibrate_result *r)
+{
+    sensor_map m;
+    double sum = 0.0, x[9], ratio, limit = 8.0 * r->sigma_nT;
+    size_t k, inside = 0, usable = 0;
+    int i;
+    if (!(r->sigma_nT > 0.0))
+        return FLUXCAL_OK;
+    sensor_map_from_params(&m, &r->params);
+    for (k = 0; k < n; k++) {
+        double w[3], u[3], e;
+        if (!usable_sample(raw, reference, k))
+            continue;
+        sensor_map_correct(&m, raw + 3 * k, w, u);
+        e = modulus(u) - (reference != NULL ? reference[k] : r->field_nT);
+        if (!isfinite(e))
+            continue;
+        usable++;
+        if (fabs(e) <= limit) {
+            sum += e * e;
+            inside++;
+        }
+    }
+    ratio = 4 * inside >= 3 * usable && inside > 0
+                ? sqrt(sum / (double)inside) / r->sigma_nT
+                : r->residual_rms_nT / r->sigma_nT;
+    if (ratio <= 1.25)
+        return FLUXCAL_OK;
+    for (i = 0; i < 81; i++)
+        r->covariance[i] *= ratio * ratio;
+    for (i = 0; i < 9; i++)
+        r->stddev[i] *= ratio;
+    r->sigma_nT *= ratio;
+    r->warnings |= FLUXCAL_WARN_INCONSISTENT;
+    fluxcal_params_to_vector(&r->params, x);
+    r->unobservable = fluxcal_unobservable_mask(r->stddev, x, r->field_nT, o->unobservable_limit);
+    if (r->unobservable == 0 && fluxcal_all_finite(r->covariance, 81))
+        return FLUXCAL_OK;
+    if (r->unobservable == 0)
+        r->unobservable = FLUXCAL_PARAM_ALL;
+    fluxcal_params_identity(&r->params);
+    return FLUXCAL_ERR_UNOBSERVABLE;
 }
 
 static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double *raw,
@@ -287,11 +377,12 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     if (rc != FLUXCAL_OK)
         return rc;
 
-    if (o->method == FLUXCAL_METHOD_BATCH) {
+    if (o->method == FLUXCAL_METHOD_BATCH && isfinite(result->raw_rms_nT) &&
+        isfinite(result->residual_rms_nT)) {
         fluxcal_coverage(&identity, n, raw_nT, &result->coverage_raw);
     } else {
-        if (figures_over(&result->params, n, raw_nT, reference_nT, result->field_nT, 1, &fig) !=
-            FLUXCAL_OK) {
+        if (figures_over(&result->params, n, raw_nT, reference_nT, result->field_nT,
+                         o->method == FLUXCAL_METHOD_EKF, &fig) != FLUXCAL_OK) {
             result->unobservable = FLUXCAL_PARAM_ALL;
             fluxcal_params_identity(&result->params);
             return FLUXCAL_ERR_UNOBSERVABLE;
@@ -301,6 +392,9 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
         result->field_nT = fig.field_nT;
         result->coverage_raw = fig.coverage_raw;
         result->coverage = fig.coverage;
+        if (o->method == FLUXCAL_METHOD_EKF &&
+            widen_to_residuals(o, n, raw_nT, reference_nT, result) != FLUXCAL_OK)
+            return FLUXCAL_ERR_UNOBSERVABLE;
     }
     if (result->coverage < o->coverage_warning)
         result->warnings |= FLUXCAL_WARN_LOW_COVERAGE;

@@ -878,7 +878,8 @@ static int paper_update(struct fluxcal_ekf *f, const double raw[3], double field
         for (j = 0; j < NP; j++)
             s_new[i * NP + j] = gain_s * p->sqrt_cov[i * NP + j] - gamma * gain[i] * phi[j];
     fluxcal_params_from_vector(&next, x_new);
-    if (fluxcal_params_check(&next) != FLUXCAL_OK || !fluxcal_all_finite(s_new, NP * NP))
+    if (fluxcal_params_check(&next) != FLUXCAL_OK || !fluxcal_all_finite(s_new, NP * NP) ||
+        !isfinite(f->rss + nu * nu / a))
         return refuse(f, FLUXCAL_ERR_NUMERICAL);
     memcpy(p->x, x_new, sizeof x_new);
     memcpy(p->sqrt_cov, s_new, sizeof s_new);

@@ -32,15 +32,42 @@ int fluxcal_cholesky_lower(size_t n, const double *a, double *l)
 
 /* GSL's symmetric QR eigensolver has no error path but dimension checks
  * (its SVD routines report non-convergence through the aborting handler),
- * and its workspace is a plain struct, pointed here at caller memory. */
+ * and its workspace is a plain struct, pointed here at caller memory. It
+ * has no iteration bound either: an off-diagonal entry that is subnormal
+ * beside zero diagonal entries is never deflated, and the sweep never ends.
+ * So the matrix is first scaled by a power of two (exact) to a largest
+ * entry in [0.5, 1), and entries below the rounding of that (DBL_EPSILON)
+ * are set to zero: a perturbation within the backward error the solver has
+ * anyway, and no entry left is subnormal. The eigenvalues are scaled back. */
 int fluxcal_symmetric_eigen(size_t n, double *a, double *eval, double *evec, double *scratch)
 {
     gsl_matrix_view a_view = gsl_matrix_view_array(a, n, n);
     gsl_matrix_view v_view = gsl_matrix_view_array(evec, n, n);
     gsl_vector_view e_view = gsl_vector_view_array(eval, n);
     gsl_eigen_symmv_workspace w;
+    double largest = 0.0, scale_a, scale_b;
+    size_t i;
+    int exponent;
     if (!fluxcal_all_finite(a, n * n))
         return -1;
+    for (i = 0; i < n * n; i++)
+        largest = fmax(largest, fabs(a[i]));
+    if (largest == 0.0) {
+        for (i = 0; i < n * n; i++)
+            evec[i] = i % (n + 1) == 0 ? 1.0 : 0.0;
+        for (i = 0; i < n; i++)
+            eval[i] = 0.0;
+        return 0;
+    }
+    /* in two halves, as 2^-exponent alone overflows for a subnormal largest */
+    frexp(largest, &exponent);
+    scale_a = ldexp(1.0, -exponent / 2);
+    scale_b = ldexp(1.0, -exponent - (-exponent / 2));
+    for (i = 0; i < n * n; i++) {
+        a[i] = a[i] * scale_a * scale_b;
+        if (fabs(a[i]) < DBL_EPSILON)
+            a[i] = 0.0;
+    }
     w.size = n;
     w.d = scratch;
     w.sd = scratch + n;
@@ -49,5 +76,7 @@ int fluxcal_symmetric_eigen(size_t n, double *a, double *eval, double *evec, dou
     if (gsl_eigen_symmv(&a_view.matrix, &e_view.vector, &v_view.matrix, &w) != GSL_SUCCESS)
         return -1;
     gsl_eigen_symmv_sort(&e_view.vector, &v_view.matrix, GSL_EIGEN_SORT_VAL_DESC);
+    for (i = 0; i < n; i++)
+        eval[i] = eval[i] / scale_a / scale_b;
     return 0;
 }

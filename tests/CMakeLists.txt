@@ -15,6 +15,8 @@ foreach(area ${FLUXCAL_TEST_AREAS})
   add_test(NAME ${area} COMMAND test_${area})
 endforeach()
 target_link_libraries(test_ekf PRIVATE fluxcal_scenarios)
+# A hang (the observability test's degenerate numbers) fails, not stalls.
+set_tests_properties(observability PROPERTIES TIMEOUT 60)
 # A user's clone has no ../shared; the test skips then.
 target_compile_definitions(test_realdata PRIVATE
   FLUXCAL_REALDATA_DIR="${PROJECT_SOURCE_DIR}/../shared/realdata")

@@ -143,6 +143,48 @@ static void test_hemisphere_is_observable(void **state)
     free(raw);
 }
 
+/* Readings whose normal equations hold zeros and subnormals (one reading of
+ * 1e9 nT with a 1e-310 component among fifty zero readings; then readings
+ * of subnormal size only) once sent GSL's eigensolver into a sweep that
+ * never ended. Every such set must come back, refused, by both methods and
+ * without and with a field. */
+static void test_degenerate_numbers_terminate(void **state)
+{
+    double raw[3 * 51];
+    fluxcal_fit_result r;
+    fluxcal_calibrate_options co;
+    fluxcal_calibrate_result cr;
+    size_t size = fluxcal_calibrate_workspace_size(), k;
+    void *ws = malloc(size);
+    int set, method;
+    (void)state;
+    assert_non_null(ws);
+    for (set = 0; set < 3; set++) {
+        memset(raw, 0, sizeof raw);
+        if (set == 0) {
+            raw[0] = 1e9;
+            raw[1] = 1e-310;
+            raw[2] = 1.0;
+        } else {
+            for (k = 0; k < 51; k++) {
+                raw[3 * k] = (set == 1 ? 1e-310 : 4.9e-324) * (double)(k % 7);
+                raw[3 * k + 1] = (set == 1 ? -3e-312 : 0.0) * (double)(k % 5);
+                raw[3 * k + 2] = 1e-320 * (double)(k % 3);
+            }
+        }
+        assert_status(fit(raw, 51, &r), FLUXCAL_ERR_UNOBSERVABLE);
+        for (method = 0; method < 2; method++) {
+            fluxcal_calibrate_options_init(&co, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+            co.method = method;
+            co.field_nT = method == 0 && set == 1 ? 0.0 : 50000.0;
+            fluxcal_calibrate_result_init(&cr, FLUXCAL_CALIBRATE_RESULT_VERSION);
+            assert_status(fluxcal_calibrate(&co, 51, raw, NULL, ws, size, &cr),
+                          FLUXCAL_ERR_UNOBSERVABLE);
+        }
+    }
+    free(ws);
+}
+
 static void test_coverage_cells(void **state)
 {
     double up[3] = {0.0, 0.0, 1.0}, down[3] = {0.0, 0.0, -1.0}, px[3] = {1.0, 0.0, 0.0};
@@ -226,6 +268,7 @@ int main(void)
         cmocka_unit_test(test_identical_samples),
         cmocka_unit_test(test_too_few_samples),
         cmocka_unit_test(test_hemisphere_is_observable),
+        cmocka_unit_test(test_degenerate_numbers_terminate),
         cmocka_unit_test(test_coverage_cells),
         cmocka_unit_test(test_cells_have_equal_area),
         cmocka_unit_test(test_coverage_fraction),

@@ -131,3 +131,12 @@ def test_unknown_status_is_the_base_class():
     error = errors.error(-999)
     assert type(error) is fluxcal.Error and error.status == -999
     assert str(error) == "unknown fluxcal status" and error.status_name is None
+
+
+@pytest.mark.parametrize("method", ["batch", "ekf"])
+def test_degenerate_numbers_come_back_refused(method):
+    # once a sweep in the eigensolver that never ended (libfluxcal 1.0)
+    samples = np.zeros((51, 3))
+    samples[0] = [1e9, 1e-310, 1.0]
+    with pytest.raises(fluxcal.UnobservableError):
+        fluxcal.fit(samples, field=50000, method=method)

@@ -1,0 +1,123 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* libFuzzer target: any bytes as readings, a field and parameters, through
+ * the core's public API (the calibration pipeline by both methods, the
+ * filter sample by sample, the model both ways, the figures). Every call
+ * must return, and what it calls a success must be finite. The first byte
+ * chooses the field's kind and the method; the rest is read as doubles, so
+ * NaN, infinities, subnormals and every exponent come up. libFuzzer's
+ * -timeout turns a hang into a failure. */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <fluxcal/fluxcal.h>
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+enum { MAX_SAMPLES = 256 };
+
+static double calibrate_ws[8192 / sizeof(double) + 2048];
+static double ekf_ws[FLUXCAL_EKF_WORKSPACE_MAX / sizeof(double)];
+
+static void require(int ok)
+{
+    if (!ok)
+        __builtin_trap();
+}
+
+static int all_finite(const double *v, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+static void fuzz_calibrate(int method, double field, size_t n, const double *raw,
+                           const double *reference)
+{
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_result r;
+    double x[9];
+    int rc;
+    require(fluxcal_calibrate_workspace_size() <= sizeof calibrate_ws);
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.method = method;
+    o.field_nT = field;
+    fluxcal_calibrate_result_init(&r, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    rc = fluxcal_calibrate(&o, n, raw, reference, calibrate_ws, sizeof calibrate_ws, &r);
+    if (rc != FLUXCAL_OK)
+        return;
+    fluxcal_params_to_vector(&r.params, x);
+    require(all_finite(x, 9) && fluxcal_params_check(&r.params) == FLUXCAL_OK);
+    require(all_finite(r.stddev, 9) && isfinite(r.residual_rms_nT) && isfinite(r.sigma_nT));
+    require(r.coverage >= 0.0 && r.coverage <= 1.0);
+}
+
+static void fuzz_filter(double field, size_t n, const double *raw, const double *reference)
+{
+    fluxcal_ekf_options o;
+    fluxcal_ekf *ekf;
+    fluxcal_ekf_stats stats;
+    fluxcal_params p;
+    double cov[81], x[9];
+    size_t k;
+    if (reference == NULL && !(field > 0.0 && isfinite(field)))
+        return;
+    fluxcal_ekf_options_init(&o, FLUXCAL_EKF_OPTIONS_VERSION);
+    o.field_nT = reference != NULL ? 0.0 : field;
+    if (fluxcal_ekf_init(ekf_ws, sizeof ekf_ws, &o, &ekf) != FLUXCAL_OK)
+        return;
+    for (k = 0; k < n; k++)
+        fluxcal_ekf_update(ekf, raw + 3 * k, reference != NULL ? reference + k : NULL);
+    require(fluxcal_ekf_estimate(ekf, &p) == FLUXCAL_OK);
+    require(fluxcal_ekf_covariance(ekf, cov) == FLUXCAL_OK);
+    fluxcal_params_to_vector(&p, x);
+    require(all_finite(x, 9) && all_finite(cov, 81));
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    require(fluxcal_ekf_get_stats(ekf, &stats) == FLUXCAL_OK);
+    /* a restarted quadric stage drops the reading it had started at */
+    require(stats.accepted + stats.refused <= n && stats.accepted + stats.refused + 1 >= n);
+}
+
+static void fuzz_model(const double *values, size_t n, const double *raw)
+{
+    fluxcal_params p;
+    fluxcal_figures fig;
+    double out[3 * 8];
+    size_t m = n < 8 ? n : 8;
+    fluxcal_params_from_vector(&p, values);
+    if (fluxcal_params_check(&p) != FLUXCAL_OK)
+        return;
+    fluxcal_correct_n(&p, m, raw, out);
+    fluxcal_forward_n(&p, m, raw, out);
+    fluxcal_figures_init(&fig, FLUXCAL_FIGURES_VERSION);
+    fluxcal_evaluate(&p, m, raw, NULL, 50000.0, &fig);
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    double values[4 * MAX_SAMPLES + 9], field;
+    size_t count, n;
+    int mode;
+    if (size < 1 + sizeof(double))
+        return 0;
+    mode = data[0];
+    count = (size - 1) / sizeof(double);
+    if (count > sizeof values / sizeof values[0])
+        count = sizeof values / sizeof values[0];
+    memcpy(values, data + 1, count * sizeof(double));
+    /* a field: the first value, or a plain one */
+    field = mode & 1 ? fabs(values[0]) : 50000.0;
+    n = (count - 1) / 4; /* 3 per reading, and a reference each */
+    if (n == 0)
+        return 0;
+    fuzz_calibrate(mode & 2 ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH, mode & 4 ? 0.0 : field,
+                   n, values + 1, mode & 8 ? values + 1 + 3 * n : NULL);
+    fuzz_filter(field, n, values + 1, mode & 8 ? values + 1 + 3 * n : NULL);
+    if (count >= 9 + 3)
+        fuzz_model(values, (count - 9) / 3, values + 9);
+    return 0;
+}
