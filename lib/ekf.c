@@ -169,9 +169,13 @@ static int check_options(const fluxcal_ekf_options *o)
         !(o->noise_nT[0] + o->noise_nT[1] + o->noise_nT[2] + o->reference_noise_nT > 0.0))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     if (o->initial_covariance == NULL) {
-        for (i = 0; i < 9; i++)
+        for (i = 0; i < 9; i++) {
             if (!(o->initial_stddev[i] > 0.0))
                 return FLUXCAL_ERR_NOT_POSITIVE_DEFINITE;
+            /* the covariance it makes must be a number too */
+            if (!isfinite(o->initial_stddev[i] * o->initial_stddev[i] * 1e3))
+                return FLUXCAL_ERR_INVALID_ARGUMENT;
+        }
     }
     return fluxcal_params_check(&o->initial);
 }

@@ -293,6 +293,9 @@ static void test_bad_options(void **state)
     o.estimate_noise = 1; /* a factor of no noise */
     assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_INVALID_ARGUMENT);
     o = options_for(50000.0, 1.0);
+    o.initial_stddev[0] = 1e160; /* its square overflows */
+    assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o = options_for(50000.0, 1.0);
     o.version = 3;
     assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_VERSION);
     assert_status(fluxcal_ekf_options_init(&o, 0), FLUXCAL_ERR_VERSION);
