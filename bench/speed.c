@@ -146,10 +146,11 @@ int main(int argc, char **argv)
     out = malloc(3 * BIG * sizeof(double));
 
     {
-        /* interleaved, so that both see the same machine */
+        /* interleaved, so that both see the same machine, and the best of
+         * many short rounds, which a shared machine's noise cannot lower */
         double fit80 = 1e300, cal80 = 1e300;
-        for (i = 0; i < 5; i++) {
-            double a = time_fit(raw80, 80, 2000, 1), b = time_calibrate(raw80, 80, 2000, 1);
+        for (i = 0; i < 25; i++) {
+            double a = time_fit(raw80, 80, 400, 1), b = time_calibrate(raw80, 80, 400, 1);
             fit80 = a < fit80 ? a : fit80;
             cal80 = b < cal80 ? b : cal80;
         }

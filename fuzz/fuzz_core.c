@@ -75,11 +75,13 @@ static void fuzz_filter(double field, size_t n, const double *raw, const double 
     require(fluxcal_ekf_estimate(ekf, &p) == FLUXCAL_OK);
     require(fluxcal_ekf_covariance(ekf, cov) == FLUXCAL_OK);
     fluxcal_params_to_vector(&p, x);
-    require(all_finite(x, 9) && all_finite(cov, 81));
+    require(all_finite(x, 9));
+    /* a variance too large for a double is infinite, never NaN (ekf.h) */
+    for (k = 0; k < 81; k++)
+        require(!isnan(cov[k]) && (k % 10 != 0 || cov[k] >= 0.0));
     fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
     require(fluxcal_ekf_get_stats(ekf, &stats) == FLUXCAL_OK);
-    /* a restarted quadric stage drops the reading it had started at */
-    require(stats.accepted + stats.refused <= n && stats.accepted + stats.refused + 1 >= n);
+    require(stats.accepted + stats.refused == n);
 }
 
 static void fuzz_model(const double *values, size_t n, const double *raw)

@@ -7,9 +7,30 @@
 static const int ring_cells[] = {1, 6, 11, 12, 11, 6, 1};
 #define RINGS ((int)(sizeof ring_cells / sizeof ring_cells[0]))
 
+/* atan2(y, x) in [0, 2 pi) to within 2e-5 rad: a minimax polynomial for
+ * atan on [0, 1] (Abramowitz & Stegun 4.4.49's form), folded by octant. */
+static double approx_angle(double y, double x)
+{
+    double ax = fabs(x), ay = fabs(y), a, s, r;
+    if (ax == 0.0 && ay == 0.0)
+        return 0.0;
+    a = ax < ay ? ax / ay : ay / ax;
+    s = a * a;
+    r = a * (0.99997726 +
+             s * (-0.33262347 + s * (0.19354346 + s * (-0.11643287 +
+                                                      s * (0.05265332 + s * -0.01172120)))));
+    if (ay > ax)
+        r = 0.5 * FLUXCAL_PI - r;
+    if (x < 0.0)
+        r = FLUXCAL_PI - r;
+    if (y < 0.0)
+        r = -r;
+    return r < 0.0 ? r + 2.0 * FLUXCAL_PI : r;
+}
+
 int fluxcal_coverage_cell(const double direction[3])
 {
-    double norm, height, phi;
+    double norm, height, phi, position, fraction;
     int ring, first = 0, sector;
     if (direction == NULL || !fluxcal_all_finite(direction, 3))
         return -1;
@@ -24,10 +45,18 @@ int fluxcal_coverage_cell(const double direction[3])
             break;
         first += ring_cells[ring];
     }
-    phi = atan2(direction[1], direction[0]);
-    if (phi < 0.0)
-        phi += 2.0 * FLUXCAL_PI;
-    sector = (int)floor(phi / (2.0 * FLUXCAL_PI) * ring_cells[ring]);
+    /* The polynomial decides the sector unless the angle lies within 1e-4
+     * of a sector's edge (its error is under 2e-5 rad, an edge is 0.5 rad or
+     * more wide); there atan2 decides, so the cells are atan2's exactly. */
+    position = approx_angle(direction[1], direction[0]) / (2.0 * FLUXCAL_PI) * ring_cells[ring];
+    fraction = position - floor(position);
+    if (fraction < 1e-4 || fraction > 1.0 - 1e-4) {
+        phi = atan2(direction[1], direction[0]);
+        if (phi < 0.0)
+            phi += 2.0 * FLUXCAL_PI;
+        position = phi / (2.0 * FLUXCAL_PI) * ring_cells[ring];
+    }
+    sector = (int)floor(position);
     if (sector < 0)
         sector = 0;
     if (sector >= ring_cells[ring])

@@ -758,11 +758,12 @@ static void quadric_take(struct fluxcal_ekf *f, const double phi[NQ], double t, 
     q->target_sum += t;
 }
 
-/* Drop everything the quadric stage has taken in and begin again at this
- * reading (the refusals stay counted). */
+/* Drop everything the quadric stage has taken in, counting it as refused,
+ * and begin again at this reading. */
 static void restart_quadric(struct fluxcal_ekf *f, const double raw[3], double field)
 {
     quadric_reset(&f->q);
+    f->refused += f->count; /* the readings taken so far are thrown away */
     f->count = 0;
     f->has_quadric = 0;
     f->gated_run = 0;

@@ -571,9 +571,9 @@ static void test_hostile_stream(void **state)
     run_default_filter(&run, NULL, s.field_nT, &f, &est, cov, &stats);
     /* The spike at 0 became the origin; the 24 readings after it were
      * refused as too far from it, then the quadric started over at the
-     * 25th, dropping the spike. */
-    assert_int_equal(stats.refused, (bad - 1) + 24);
-    assert_int_equal(stats.accepted, run.n - stats.refused - 1);
+     * 25th, throwing the spike away too. */
+    assert_int_equal(stats.refused, bad + 24);
+    assert_int_equal(stats.accepted, run.n - stats.refused);
     assert_int_equal(stats.stage, FLUXCAL_EKF_STAGE_PAPER);
     fluxcal_params_to_vector(&est, x);
     for (i = 0; i < 9; i++)

@@ -220,6 +220,57 @@ static void test_coverage_cells(void **state)
 }
 
 /* Equal area: uniformly random directions fill every cell alike. */
+/* The cell of a direction, as the first release computed it with atan2:
+ * the library's faster path must agree everywhere, on sector edges too. */
+static int reference_cell(const double d[3])
+{
+    static const int ring_cells[] = {1, 6, 11, 12, 11, 6, 1};
+    double norm = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    double height = (d[2] / norm + 1.0) * 0.5 * FLUXCAL_COVERAGE_CELLS, phi;
+    int ring, first = 0, sector;
+    for (ring = 0; ring < 6; ring++) {
+        if (height < first + ring_cells[ring])
+            break;
+        first += ring_cells[ring];
+    }
+    phi = atan2(d[1], d[0]);
+    if (phi < 0.0)
+        phi += 2.0 * PI;
+    sector = (int)floor(phi / (2.0 * PI) * ring_cells[ring]);
+    if (sector < 0)
+        sector = 0;
+    if (sector >= ring_cells[ring])
+        sector = ring_cells[ring] - 1;
+    return first + sector;
+}
+
+static void test_cells_are_the_atan2_cells(void **state)
+{
+    static const int ring_cells[] = {1, 6, 11, 12, 11, 6, 1};
+    double d[3];
+    int k, ring, j;
+    (void)state;
+    srand(5);
+    for (k = 0; k < 200000; k++) {
+        int i;
+        for (i = 0; i < 3; i++)
+            d[i] = 2.0 * rand() / (double)RAND_MAX - 1.0;
+        if (d[0] == 0.0 && d[1] == 0.0 && d[2] == 0.0)
+            continue;
+        assert_int_equal(fluxcal_coverage_cell(d), reference_cell(d));
+    }
+    /* on and beside every sector edge of every ring */
+    for (ring = 1; ring < 6; ring++)
+        for (j = 0; j < ring_cells[ring]; j++)
+            for (k = -3; k <= 3; k++) {
+                double phi = 2.0 * PI * j / ring_cells[ring] + k * 1e-9, z = -0.9 + 0.3 * ring;
+                d[0] = sqrt(1.0 - z * z) * cos(phi);
+                d[1] = sqrt(1.0 - z * z) * sin(phi);
+                d[2] = z;
+                assert_int_equal(fluxcal_coverage_cell(d), reference_cell(d));
+            }
+}
+
 static void test_cells_have_equal_area(void **state)
 {
     enum { PER_CELL = 4000, N = PER_CELL * FLUXCAL_COVERAGE_CELLS };
@@ -271,6 +322,7 @@ int main(void)
         cmocka_unit_test(test_degenerate_numbers_terminate),
         cmocka_unit_test(test_coverage_cells),
         cmocka_unit_test(test_cells_have_equal_area),
+        cmocka_unit_test(test_cells_are_the_atan2_cells),
         cmocka_unit_test(test_coverage_fraction),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

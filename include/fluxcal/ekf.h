@@ -144,7 +144,8 @@ FLUXCAL_API int fluxcal_ekf_update_n(fluxcal_ekf *ekf, size_t n, const double *r
  * before the quadric is an ellipsoid it is the prior (stats.has_estimate 0). */
 FLUXCAL_API int fluxcal_ekf_estimate(const fluxcal_ekf *ekf, fluxcal_params *params);
 /* The 9x9 state covariance, row-major, in x order (nT^2, 1, rad^2), with the
- * estimated noise factor applied. */
+ * estimated noise factor applied. An entry too large for a double (readings
+ * of absurd size) is infinite; none is NaN. */
 FLUXCAL_API int fluxcal_ekf_covariance(const fluxcal_ekf *ekf, double covariance[81]);
 /* Samples taken in since init. */
 FLUXCAL_API size_t fluxcal_ekf_count(const fluxcal_ekf *ekf);
@@ -154,7 +155,10 @@ FLUXCAL_API size_t fluxcal_ekf_count(const fluxcal_ekf *ekf);
 typedef struct fluxcal_ekf_stats {
     unsigned int version;     /* FLUXCAL_EKF_STATS_VERSION */
     size_t accepted;          /* samples taken in */
-    size_t refused;           /* samples refused, for any reason */
+    size_t refused;           /* samples refused, for any reason, or thrown
+                                 away when the quadric started over (so
+                                 accepted + refused counts every sample
+                                 update was given) */
     size_t gated;             /* of those, refused by the gate */
     int stage;                /* fluxcal_ekf_stage */
     size_t handover;          /* accepted samples when the paper's filter took
