@@ -112,6 +112,9 @@ static void word_warnings(fit_job *job, const fluxcal_calibrate_result *r, doubl
         warn(job, "the filter's innovations are %.3g times the variance its covariance "
                   "predicts (1 is consistent): the noise is not white or not as assumed; the "
                   "1-sigma values may not hold", r->consistency, 0);
+    if (r->warnings & FLUXCAL_WARN_REPEATED)
+        warn(job, "%.0f readings repeat the one before them exactly (a stale value logged "
+                  "again?); they are not counted as information", (double)r->repeated, 0);
     if (r->warnings & FLUXCAL_WARN_NO_HANDOVER)
         warn(job, "the readings never surrounded a well-determined centre, so the paper's "
                   "filter did not take over: the estimate is the quadric stage's", 0, 0);

@@ -225,6 +225,54 @@ static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, cons
     return FLUXCAL_ERR_UNOBSERVABLE;
 }
 
+/* Readings identical to the one before them, reference included. */
+static size_t repeats(size_t n, const double *raw, const double *reference)
+{
+    size_t k, count = 0;
+    for (k = 1; k < n; k++)
+        if (raw[3 * k] == raw[3 * k - 3] && raw[3 * k + 1] == raw[3 * k - 2] &&
+            raw[3 * k + 2] == raw[3 * k - 1] &&
+            (reference == NULL || reference[k] == reference[k - 1]))
+            count++;
+    return count;
+}
+
+/* The widening calibrate.h describes, and the observability rule on the
+ * result. */
+static int widen_for_information(const fluxcal_calibrate_options *o, size_t taken,
+                                 double dof, fluxcal_calibrate_result *r)
+{
+    /* the filter's refusals may hold repeats too: the repeats among the
+     * readings taken in are estimated pro rata */
+    double repeated = (double)r->repeated * (double)taken / (double)r->samples;
+    double variance = 1.0, x[9];
+    int i;
+    if (repeated > 0.0 && (double)taken > repeated)
+        variance = (double)taken / ((double)taken - repeated);
+    if (o->noise_nT == 0.0) {
+        double t;
+        r->noise_dof = fmax(dof - repeated, 0.0);
+        t = fluxcal_dof_widening(r->noise_dof);
+        variance *= t * t;
+    }
+    if (variance != 1.0) {
+        for (i = 0; i < 81; i++)
+            r->covariance[i] *= variance;
+        for (i = 0; i < 9; i++)
+            r->stddev[i] *= sqrt(variance);
+    }
+    if (r->repeated >= 2 && 20 * r->repeated > r->samples)
+        r->warnings |= FLUXCAL_WARN_REPEATED;
+    fluxcal_params_to_vector(&r->params, x);
+    r->unobservable = fluxcal_unobservable_mask(r->stddev, x, r->field_nT, o->unobservable_limit);
+    if (r->unobservable == 0 && fluxcal_all_finite(r->covariance, 81))
+        return FLUXCAL_OK;
+    if (r->unobservable == 0)
+        r->unobservable = FLUXCAL_PARAM_ALL;
+    fluxcal_params_identity(&r->params);
+    return FLUXCAL_ERR_UNOBSERVABLE;
+}
+
 static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double *raw,
                      const double *reference, void *ws, size_t ws_size,
                      fluxcal_calibrate_result *res)
@@ -287,6 +335,7 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
     for (i = 0; i < 9; i++)
         res->stddev[i] = sqrt(fmax(res->covariance[10 * i], 0.0));
     res->sigma_nT = stats.sigma_nT;
+    res->noise_dof = stats.dof;
     res->refused = stats.refused;
     res->handover = stats.handover;
     res->consistency = stats.consistency;
@@ -396,6 +445,12 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
             widen_to_residuals(o, n, raw_nT, reference_nT, result) != FLUXCAL_OK)
             return FLUXCAL_ERR_UNOBSERVABLE;
     }
+    result->repeated = repeats(n, raw_nT, reference_nT);
+    if (widen_for_information(o, n - result->refused,
+                              o->method == FLUXCAL_METHOD_EKF ? result->noise_dof
+                                                              : (double)n - 9.0,
+                              result) != FLUXCAL_OK)
+        return FLUXCAL_ERR_UNOBSERVABLE;
     if (result->coverage < o->coverage_warning)
         result->warnings |= FLUXCAL_WARN_LOW_COVERAGE;
     if (o->noise_nT > 0.0 && result->residual_rms_nT > 2.0 * o->noise_nT)

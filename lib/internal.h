@@ -42,6 +42,12 @@ double fluxcal_field_error(int i, double sd, const double x[9], double field);
 unsigned int fluxcal_unobservable_mask(const double stddev[9], const double x[9], double field,
                                        double limit);
 
+/* With the noise estimated from dof residual degrees of freedom, the
+ * parameters' errors over their stated 1-sigma follow Student's t: this
+ * factor, t_dof(Phi(3)) / 3, widens the 1-sigma so that 3-sigma keeps the
+ * normal coverage (99.73 %). 1.036 at 71, 78.6 at 1; HUGE_VAL below 1. */
+double fluxcal_dof_widening(double dof);
+
 int fluxcal_params_from_quadric(const double q[9], const double g[3], double h, double target,
                                 const double origin[3], double scale, double x[9]);
 

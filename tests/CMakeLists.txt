@@ -4,7 +4,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 
 # One cmocka executable per area, each a ctest test.
-set(FLUXCAL_TEST_AREAS api model fit ekf observability sim paper realdata)
+set(FLUXCAL_TEST_AREAS api model fit calibrate ekf observability sim paper realdata)
 if(NOT FLUXCAL_SANITIZE)
   # It replaces malloc for the whole process, which the sanitizers own.
   list(APPEND FLUXCAL_TEST_AREAS noalloc)

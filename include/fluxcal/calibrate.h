@@ -19,7 +19,16 @@ extern "C" {
  * maximum-likelihood fit or the online filter over the samples in order,
  * holds either to one observability rule (fit.h: a parameter whose 1-sigma,
  * as a field error, exceeds unobservable_limit is refused, named in the
- * mask), and computes the figures a user judges the result by. */
+ * mask), and computes the figures a user judges the result by.
+ *
+ * The stated uncertainty is for the readings as they are: readings that
+ * repeat the one before them exactly carry no new information, so the
+ * covariance is widened by n / (n - repeats); and with the noise estimated
+ * from nu residual degrees of freedom, the 1-sigma values are widened by
+ * t_nu(Phi(3)) / 3 (Student's t; 1.036 at 80 readings, 78.6 at 10), so that
+ * 3-sigma keeps its normal coverage however few the readings. The
+ * observability rule then applies to the widened values. fluxcal_fit()'s
+ * own covariance is the textbook one, sigma^2 (J^T J)^-1. */
 
 #define FLUXCAL_CALIBRATE_OPTIONS_VERSION 1
 #define FLUXCAL_CALIBRATE_RESULT_VERSION 1
@@ -42,6 +51,10 @@ typedef enum fluxcal_method {
 #define FLUXCAL_WARN_REFUSED 0x10u        /* ekf: samples were refused */
 #define FLUXCAL_WARN_NO_HANDOVER 0x20u    /* ekf: the paper's filter never took
                                              over; the estimate is the quadric's */
+#define FLUXCAL_WARN_REPEATED 0x40u       /* over 5 % of the readings repeat the
+                                             one before them exactly (a logger
+                                             that repeats a stale value); they
+                                             are not counted as information */
 
 typedef struct fluxcal_calibrate_options {
     unsigned int version;        /* FLUXCAL_CALIBRATE_OPTIONS_VERSION */
@@ -89,6 +102,10 @@ typedef struct fluxcal_calibrate_result {
                                     filter took over (0: it did not) */
     double consistency;          /* ekf: mean normalised innovation squared
                                     (fluxcal_ekf_stats); 0 for batch */
+    size_t repeated;             /* readings identical to the one before */
+    double noise_dof;            /* residual degrees of freedom of the noise
+                                    estimate (readings less repeats less 9);
+                                    0 when the noise was given */
 } fluxcal_calibrate_result;
 
 FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options,

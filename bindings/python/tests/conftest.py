@@ -71,3 +71,12 @@ def read_samples(path: Path) -> Tuple[np.ndarray, Optional[np.ndarray], List[str
 def acquire(cli: str, path: Path, uri: str) -> Path:
     run_cli(cli, "acquire", "--device", uri, "--output", str(path))
     return path
+
+
+def dof_widening(dof):
+    """t_dof(Phi(3)) / 3 by the Cornish-Fisher series (calibrate.h): the
+    factor the calibration pipeline applies to the 1-sigma values of an
+    estimated noise with dof residual degrees of freedom (dof > 100 here)."""
+    z, v = 3.0, float(dof)
+    return (z + (z ** 3 + z) / (4 * v) + (5 * z ** 5 + 16 * z ** 3 + 3 * z) / (96 * v * v)
+            + (3 * z ** 7 + 19 * z ** 5 + 17 * z ** 3 - 15 * z) / (384 * v ** 3)) / z

@@ -104,6 +104,8 @@ int main(void)
     FIELD(fluxcal_calibrate_result, "CalibrateResult", refused);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", handover);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", consistency);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", repeated);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", noise_dof);
 
     SIZE(fluxcal_figures, "Figures");
     FIELD(fluxcal_figures, "Figures", version);

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import fluxcal
-from conftest import acquire, read_samples, run_cli
+from conftest import dof_widening, acquire, read_samples, run_cli
 
 # Two warnings name each front end's own way of giving an option.
 WORDING = (("no field and no reference", "no --field and no ref column"),
@@ -127,9 +127,14 @@ def test_ekf_estimate_saved_after_evaluation_is_read_by_the_cli(cli, tmp_path):
     cli_cal = json.loads(run_cli(cli, "fit", str(samples), "--method", "ekf", "--field",
                                  "50000", "--json").stdout)
     ours = json.loads(cal.to_json())
-    for key in ("bias_nT", "scale", "nonorthogonality_deg", "covariance", "stddev",
-                "raw_rms_nT", "residual_rms_nT", "coverage", "samples", "sigma_nT"):
+    for key in ("bias_nT", "scale", "nonorthogonality_deg", "raw_rms_nT", "residual_rms_nT",
+                "coverage", "samples", "sigma_nT"):
         assert ours[key] == cli_cal[key], key
+    # The calibration widens the filter's own covariance for its 291 degrees
+    # of freedom (calibrate.h); the filter's estimate is the bare one.
+    factor = dof_widening(300 - 9) ** 2
+    assert np.allclose(np.array(cli_cal["covariance"]), factor * np.array(ours["covariance"]),
+                       rtol=1e-9, atol=0)
 
 
 @pytest.mark.parametrize("uri,kwargs", [

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import fluxcal
+from conftest import dof_widening
 
 
 def test_one_at_a_time_is_many_at_once():
@@ -31,11 +32,20 @@ def test_the_filter_is_fit_method_ekf():
     same_but_rounding(ekf.estimate.evaluate(run.samples), cal)
 
 
-def same_but_rounding(evaluated, fitted):
+def same_but_rounding(evaluated, fitted, noise_given=False):
     """The same file, but for the residual: evaluate corrects with the angles
-    as the file holds them (degrees, read back), the fit with its own."""
+    as the file holds them (degrees, read back), the fit with its own; and
+    for the uncertainty, which the calibration widens for its degrees of
+    freedom (calibrate.h) while the filter's estimate is the bare one."""
     a, b = json.loads(evaluated.to_json()), json.loads(fitted.to_json())
     assert a.pop("residual_rms_nT") == pytest.approx(b.pop("residual_rms_nT"), rel=1e-12)
+    factor = 1.0 if noise_given else dof_widening(a["samples"] - 9)
+    assert np.allclose(np.array(b.pop("covariance")), factor ** 2 * np.array(a.pop("covariance")),
+                       rtol=1e-9, atol=0)
+    for key in ("bias_nT", "scale", "nonorthogonality_deg"):
+        assert np.allclose(b["stddev"][key], factor * np.array(a["stddev"][key]), rtol=1e-9)
+    a.pop("stddev")
+    b.pop("stddev")
     assert a == b
 
 
@@ -71,7 +81,7 @@ def test_per_sample_reference():
     assert est.reference == "column"
     assert est.field_nT == pytest.approx(run.reference.mean(), rel=1e-12)
     cal = fluxcal.fit(run.samples, reference=run.reference, method="ekf", sigma=1.0)
-    same_but_rounding(est.evaluate(run.samples, run.reference), cal)
+    same_but_rounding(est.evaluate(run.samples, run.reference), cal, noise_given=True)
 
 
 def test_bad_samples_are_refused_and_counted():

@@ -52,6 +52,7 @@ WARN_NOISE_ABOVE_SIGMA = 0x4
 WARN_INCONSISTENT = 0x8
 WARN_REFUSED = 0x10
 WARN_NO_HANDOVER = 0x20
+WARN_REPEATED = 0x40
 
 #: fluxcal_stop values, as the calibration file spells them.
 STOP_NAMES = ("none", "small step", "no improvement", "iteration limit")
@@ -109,7 +110,7 @@ class CalibrateResult(Structure):
                 ("coverage", c_double), ("condition", c_double), ("iterations", c_uint),
                 ("stop", c_int), ("unobservable", c_uint), ("warnings", c_uint),
                 ("samples", c_size_t), ("refused", c_size_t), ("handover", c_size_t),
-                ("consistency", c_double)]
+                ("consistency", c_double), ("repeated", c_size_t), ("noise_dof", c_double)]
 
 
 class Figures(Structure):

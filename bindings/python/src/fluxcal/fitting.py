@@ -129,6 +129,9 @@ def _words(r: _native.CalibrateResult, sigma: Optional[float]) -> List[str]:
         notes.append(f"the filter's innovations are {r.consistency:.3g} times the variance "
                      "its covariance predicts (1 is consistent): the noise is not white or "
                      "not as assumed; the 1-sigma values may not hold")
+    if r.warnings & _native.WARN_REPEATED:
+        notes.append(f"{r.repeated} readings repeat the one before them exactly (a stale "
+                     "value logged again?); they are not counted as information")
     if r.warnings & _native.WARN_NO_HANDOVER:
         notes.append("the readings never surrounded a well-determined centre, so the paper's "
                      "filter did not take over: the estimate is the quadric stage's")
