@@ -3,6 +3,7 @@
  * they arrive into FILE.partial-XXXXXX, which becomes FILE when the run
  * ends, whether it ends by count, duration, the device, an error or a
  * signal: whatever was read is kept in a valid file. */
+#include <errno.h>
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
@@ -158,6 +159,7 @@ static void describe_losses(const fluxcal_device *dev, char *text, size_t size)
 
 static int run_acquire(const cli_command *self, const cli_args *args)
 {
+    int write_failed = 0;
     const char *uri = cli_get(self, args, "--device");
     const char *output = cli_get(self, args, "--output");
     int quiet = cli_get(self, args, "--quiet") != NULL;
@@ -218,6 +220,8 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     sigemptyset(&action.sa_mask);
     sigaction(SIGINT, &action, &old_int);
     sigaction(SIGTERM, &action, &old_term);
+    /* A file size limit (ulimit -f) is a write error to report, not a kill. */
+    signal(SIGXFSZ, SIG_IGN);
 
     write_preamble(out.fp, dev, with_ref);
     fflush(out.fp);
@@ -245,9 +249,10 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         }
         total += i;
         if (fflush(out.fp) != 0 || i < got) {
-            snprintf(device_message, sizeof device_message, "%s: write error",
-                     out.to_stdout ? "<stdout>" : output);
+            snprintf(device_message, sizeof device_message, "%s: write error: %s",
+                     out.to_stdout ? "<stdout>" : output, strerror(errno));
             ds = FLUXCAL_DEVICE_ERR_IO;
+            write_failed = 1;
         }
         progress_show(prog, 0);
         if (ds == FLUXCAL_DEVICE_END || ds < 0)
@@ -263,7 +268,26 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         fflush(out.fp);
     }
 
-    if (total == 0) {
+    /* The disk may refuse only now (delayed allocation): find out before the
+     * file is committed, so that a refusal keeps it rather than drops it. */
+    if (!write_failed && total > 0 && !out.to_stdout &&
+        (fflush(out.fp) != 0 || ferror(out.fp) || fsync(fileno(out.fp)) != 0)) {
+        snprintf(device_message, sizeof device_message, "%s: write error: %s", output,
+                 strerror(errno));
+        write_failed = 1;
+    }
+    if (write_failed && total > 0) {
+        /* What reached the disk stays: a full disk must not cost the run. */
+        char where[4200];
+        long rows = outfile_salvage(&out, where, sizeof where);
+        if (rows > 0)
+            cli_error("%s after %zu samples; the %ld complete rows that reached the disk are "
+                      "in %s", device_message, total, rows - 1, where);
+        else
+            cli_error("%s after %zu samples; none of them could be kept", device_message,
+                      total);
+        result = CLI_FAILURE;
+    } else if (total == 0) {
         outfile_abort(&out);
         if (ds < 0)
             cli_error("%s", device_message);

@@ -126,3 +126,75 @@ void outfile_abort(outfile *out)
         unlink(out->temp);
     out->temp[0] = '\0';
 }
+
+/* Cut the file after its last newline; the number of lines that hold
+ * neither a comment nor nothing. */
+static long trim_and_count(int fd)
+{
+    char buffer[65536];
+    off_t size = lseek(fd, 0, SEEK_END), pos = 0, last_newline = -1;
+    long lines = 0;
+    int at_line_start = 1, comment = 0, blank = 1;
+    if (size < 0 || lseek(fd, 0, SEEK_SET) != 0)
+        return -1;
+    while (pos < size) {
+        ssize_t got = read(fd, buffer, sizeof buffer), i;
+        if (got <= 0)
+            return -1;
+        for (i = 0; i < got; i++) {
+            char c = buffer[i];
+            if (at_line_start) {
+                comment = c == '#';
+                blank = 1;
+                at_line_start = 0;
+            }
+            if (c == '\n') {
+                last_newline = pos + i;
+                if (!comment && !blank)
+                    lines++;
+                at_line_start = 1;
+            } else if (c != '\r') {
+                blank = 0;
+            }
+        }
+        pos += got;
+    }
+    if (ftruncate(fd, last_newline + 1) != 0)
+        return -1;
+    return lines;
+}
+
+long outfile_salvage(outfile *out, char *where, size_t where_size)
+{
+    long lines;
+    int fd;
+    if (out->to_stdout) {
+        snprintf(where, where_size, "standard output");
+        return 0;
+    }
+    if (out->fp != NULL) {
+        fflush(out->fp); /* what fits still goes; errors are expected here */
+        fclose(out->fp);
+        out->fp = NULL;
+    }
+    fd = open(out->temp, O_RDWR);
+    if (fd < 0) {
+        outfile_abort(out);
+        return -1;
+    }
+    lines = trim_and_count(fd);
+    fsync(fd);
+    close(fd);
+    if (lines < 0) {
+        outfile_abort(out);
+        return -1;
+    }
+    if (out->replace ? rename(out->temp, out->path) == 0
+                     : link(out->temp, out->path) == 0 && unlink(out->temp) == 0) {
+        snprintf(where, where_size, "%s", out->path);
+    } else {
+        snprintf(where, where_size, "%s", out->temp);
+    }
+    out->temp[0] = '\0';
+    return lines;
+}

@@ -27,5 +27,12 @@ const char *outfile_partial_path(const outfile *out);
 int outfile_commit(outfile *out, char *message, size_t size);
 /* Throw the output away. */
 void outfile_abort(outfile *out);
+/* After a write error: keep what reached the disk. A last line cut off by
+ * the error is removed, the file is moved into place when that needs no
+ * space and replaces nothing it may not (else it stays at its partial
+ * path), and *where (size where_size) names where it is. Returns the number
+ * of complete lines in it that are not comments, or -1 when nothing could
+ * be kept (the file is then removed). */
+long outfile_salvage(outfile *out, char *where, size_t where_size);
 
 #endif
