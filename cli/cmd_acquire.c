@@ -160,6 +160,8 @@ static void describe_losses(const fluxcal_device *dev, char *text, size_t size)
 static int run_acquire(const cli_command *self, const cli_args *args)
 {
     int write_failed = 0;
+    char replay_path[4096];
+    const char *inputs[2] = {NULL, NULL};
     const char *uri = cli_get(self, args, "--device");
     const char *output = cli_get(self, args, "--output");
     int quiet = cli_get(self, args, "--quiet") != NULL;
@@ -199,7 +201,16 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         return CLI_FAILURE;
     }
     with_ref = fluxcal_device_has_reference(dev);
-    if (outfile_open(&out, output, cli_get(self, args, "--force") != NULL, NULL, message,
+    /* A file: device reads a file, which the output must not replace. */
+    if (strncmp(uri, "file:", 5) == 0) {
+        size_t len = strcspn(uri + 5, ",");
+        if (len < sizeof replay_path) {
+            memcpy(replay_path, uri + 5, len);
+            replay_path[len] = '\0';
+            inputs[0] = replay_path;
+        }
+    }
+    if (outfile_open(&out, output, cli_get(self, args, "--force") != NULL, inputs, message,
                      sizeof message) < 0) {
         cli_error("%s", message);
         fluxcal_device_close(dev);

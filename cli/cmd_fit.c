@@ -279,7 +279,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
     if (strcmp(method, "batch") != 0 && strcmp(method, "ekf") != 0)
         return cli_usage_error(self, "--method is batch or ekf, not '%s'", method);
     is_ekf = strcmp(method, "ekf") == 0;
-    if (output != NULL && report != NULL && strcmp(output, report) == 0)
+    if (output != NULL && report != NULL && outfile_same_target(output, report))
         return cli_usage_error(self, "--output and --report name the same file");
     if ((output != NULL && strcmp(output, "-") == 0) ||
         (report != NULL && strcmp(report, "-") == 0))

@@ -1,4 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
+/* realpath() is XSI */
+#define _XOPEN_SOURCE 700
 #include "outfile.h"
 
 #include <errno.h>
@@ -8,14 +10,49 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+/* The file a name leads to, as device and inode; "-" is standard input. */
+static int identity(const char *name, struct stat *st)
+{
+    return strcmp(name, "-") == 0 ? fstat(STDIN_FILENO, st) : stat(name, st);
+}
+
 static int same_file(const char *a, const char *b)
 {
     struct stat sa, sb;
-    if (strcmp(b, "-") == 0)
-        return 0;
-    if (stat(a, &sa) != 0 || stat(b, &sb) != 0)
+    if (identity(a, &sa) != 0 || identity(b, &sb) != 0)
         return 0;
     return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+/* Where a name would be created: its folder's real path and its last part. */
+static int resolved(const char *name, char *out, size_t size)
+{
+    char folder[4096], real[4096];
+    const char *slash = strrchr(name, '/');
+    size_t len = slash ? (size_t)(slash - name) : 0;
+    if (len >= sizeof folder)
+        return -1;
+    if (slash == NULL)
+        strcpy(folder, ".");
+    else if (len == 0)
+        strcpy(folder, "/");
+    else {
+        memcpy(folder, name, len);
+        folder[len] = '\0';
+    }
+    if (realpath(folder, real) == NULL)
+        return -1;
+    return snprintf(out, size, "%s/%s", real, slash ? slash + 1 : name) < (int)size ? 0 : -1;
+}
+
+int outfile_same_target(const char *a, const char *b)
+{
+    char ra[8300], rb[8300];
+    if (same_file(a, b))
+        return 1;
+    if (resolved(a, ra, sizeof ra) != 0 || resolved(b, rb, sizeof rb) != 0)
+        return strcmp(a, b) == 0;
+    return strcmp(ra, rb) == 0;
 }
 
 int outfile_open(outfile *out, const char *path, int replace, const char *const *inputs,

@@ -20,6 +20,9 @@ typedef struct outfile {
  * output must not be, ending with NULL. */
 int outfile_open(outfile *out, const char *path, int replace, const char *const *inputs,
                  char *message, size_t size);
+/* Whether two names are one output: the same file, or, for files yet to be
+ * made, the same place ("r.json" and "./r.json"). */
+int outfile_same_target(const char *a, const char *b);
 /* The temporary file's path while writing ("" for stdout). */
 const char *outfile_partial_path(const outfile *out);
 /* Flush, sync and move into place. 0 on success; -1 with message set (the
