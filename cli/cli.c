@@ -149,3 +149,47 @@ void cli_close_input(FILE *fp)
     if (fp != NULL && fp != stdin)
         fclose(fp);
 }
+
+/* The one piece of mutable state a signal handler may touch. */
+volatile sig_atomic_t cli_stop_signal;
+
+static const int caught_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT};
+static struct sigaction saved_actions[sizeof caught_signals / sizeof caught_signals[0]];
+
+static void on_stop_signal(int signo) { cli_stop_signal = signo; }
+
+void cli_catch_signals(void)
+{
+    struct sigaction action;
+    size_t i;
+    memset(&action, 0, sizeof action);
+    action.sa_handler = on_stop_signal;
+    sigemptyset(&action.sa_mask);
+    cli_stop_signal = 0;
+    for (i = 0; i < sizeof caught_signals / sizeof caught_signals[0]; i++)
+        sigaction(caught_signals[i], &action, &saved_actions[i]);
+    signal(SIGXFSZ, SIG_IGN);
+}
+
+void cli_release_signals(void)
+{
+    size_t i;
+    for (i = 0; i < sizeof caught_signals / sizeof caught_signals[0]; i++)
+        sigaction(caught_signals[i], &saved_actions[i], NULL);
+}
+
+const char *cli_signal_name(int signo)
+{
+    switch (signo) {
+    case SIGINT:
+        return "SIGINT";
+    case SIGTERM:
+        return "SIGTERM";
+    case SIGHUP:
+        return "SIGHUP";
+    case SIGQUIT:
+        return "SIGQUIT";
+    default:
+        return "a signal";
+    }
+}

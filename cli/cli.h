@@ -8,6 +8,7 @@
 #define FLUXCAL_CLI_CLI_H
 
 #include <stddef.h>
+#include <signal.h>
 #include <stdio.h>
 
 enum cli_exit { CLI_OK = 0, CLI_FAILURE = 1, CLI_USAGE = 2 };
@@ -73,5 +74,15 @@ int cli_usage_error(const cli_command *cmd, const char *format, ...)
 /* Open an input ("-" is stdin); NULL after reporting the error. */
 FILE *cli_open_input(const char *path);
 void cli_close_input(FILE *fp);
+
+/* The signals that end a command the way Ctrl-C does: SIGINT, SIGTERM,
+ * SIGHUP and SIGQUIT. While caught, cli_stop_signal holds the last one
+ * (0 for none) and blocking reads return early; restored by
+ * cli_release_signals. A file size limit (SIGXFSZ) is ignored, so that it
+ * is a write error the command reports. */
+extern volatile sig_atomic_t cli_stop_signal;
+void cli_catch_signals(void);
+void cli_release_signals(void);
+const char *cli_signal_name(int signo);
 
 #endif

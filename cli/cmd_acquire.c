@@ -19,9 +19,7 @@
 #include "numtext.h"
 #include "outfile.h"
 
-static volatile sig_atomic_t stop_signal;
 
-static void on_signal(int signo) { stop_signal = signo; }
 
 static double now_s(void)
 {
@@ -174,7 +172,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     fluxcal_reading batch[256];
     outfile out;
     progress *prog;
-    struct sigaction action, old_int, old_term;
+
     int ds = FLUXCAL_DEVICE_OK;
 
     if (uri == NULL)
@@ -226,20 +224,14 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     prog->stride = 1;
     prog->enabled = !quiet && isatty(STDERR_FILENO);
 
-    memset(&action, 0, sizeof action);
-    action.sa_handler = on_signal;
-    sigemptyset(&action.sa_mask);
-    sigaction(SIGINT, &action, &old_int);
-    sigaction(SIGTERM, &action, &old_term);
-    /* A file size limit (ulimit -f) is a write error to report, not a kill. */
-    signal(SIGXFSZ, SIG_IGN);
+    cli_catch_signals();
 
     write_preamble(out.fp, dev, with_ref);
     fflush(out.fp);
     started = prog->started = now_s();
     if (have_duration)
         deadline = started + duration;
-    while (!stop_signal && (count == 0 || total < count)) {
+    while (!cli_stop_signal && (count == 0 || total < count)) {
         size_t want = sizeof batch / sizeof batch[0], got = 0, i;
         int timeout_ms = 200;
         if (count > 0 && count - total < want)
@@ -270,8 +262,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             break;
     }
     progress_show(prog, 1);
-    sigaction(SIGINT, &old_int, NULL);
-    sigaction(SIGTERM, &old_term, NULL);
+    cli_release_signals();
     describe_losses(dev, losses, sizeof losses);
     /* Comment lines may come anywhere: the file says what it is missing. */
     if (total > 0 && losses[0] != '\0') {
@@ -302,9 +293,9 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         outfile_abort(&out);
         if (ds < 0)
             cli_error("%s", device_message);
-        else if (stop_signal)
+        else if (cli_stop_signal)
             cli_error("interrupted (%s) before any sample arrived; nothing written",
-                      stop_signal == SIGINT ? "SIGINT" : "SIGTERM");
+                      cli_signal_name(cli_stop_signal));
         else
             cli_error("%s: no samples arrived; nothing written", uri);
         result = CLI_FAILURE;
@@ -317,9 +308,9 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             cli_error("%s; stopped after %zu samples, every one of them in %s", device_message,
                       total, where);
             result = CLI_FAILURE;
-        } else if (stop_signal) {
+        } else if (cli_stop_signal) {
             cli_error("interrupted (%s) after %zu samples; %s holds every one of them",
-                      stop_signal == SIGINT ? "SIGINT" : "SIGTERM", total, where);
+                      cli_signal_name(cli_stop_signal), total, where);
             /* Without a limit, a signal is how a run is meant to end. */
             result = (have_count || have_duration) ? CLI_FAILURE : CLI_OK;
         } else {

@@ -85,7 +85,15 @@ static int run_apply(const cli_command *self, const cli_args *args)
         return CLI_FAILURE;
     }
     setvbuf(out.fp, NULL, _IOFBF, 1u << 16);
+    cli_catch_signals();
     while (!done) {
+        if (cli_stop_signal) {
+            /* as Ctrl-C ends every command: the output does not appear */
+            cli_error("interrupted (%s); %s", cli_signal_name(cli_stop_signal),
+                      out.to_stdout ? "standard output has the rows before it"
+                                    : "nothing written");
+            goto fail;
+        }
         sample_kind kind = sample_reader_next(&reader, &item);
         switch (kind) {
         case SAMPLE_COMMENT:
@@ -132,6 +140,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
             done = 1;
             break;
         case SAMPLE_ERROR:
+            if (cli_stop_signal)
+                continue; /* the read was cut short by it: said above */
             cli_error("%s", reader.message);
             goto fail;
         }
@@ -148,6 +158,7 @@ write_error:
 fail:
     outfile_abort(&out);
 cleanup:
+    cli_release_signals();
     free(line.data);
     sample_reader_free(&reader);
     cli_close_input(fp);

@@ -97,7 +97,8 @@ def paper(tmp):
 def signals(tmp):
     """An interrupted run keeps every sample read in a valid file and says so."""
     for sig, args, want_rc in ((signal.SIGINT, [], 0),
-                               (signal.SIGTERM, ["--count", "1000000"], 1)):
+                               (signal.SIGTERM, ["--count", "1000000"], 1),
+                               (signal.SIGHUP, [], 0), (signal.SIGQUIT, [], 0)):
         out = os.path.join(tmp, f"live{int(sig)}.csv")
         p = subprocess.Popen([CLI, "acquire", "--device", "sim:count=0,realtime=1,rate=400",
                               "--output", out, *args], stderr=subprocess.PIPE)
@@ -114,7 +115,26 @@ def signals(tmp):
         assert not [f for f in os.listdir(tmp) if ".partial-" in f]
         fit = run("fit", out, "--field", "50000", "--json")
         assert json.loads(fit.stdout)["samples"] == len(rows)
-    print("signals: SIGINT and SIGTERM leave complete files")
+    # apply, stopped by any of them while it streams from a pipe that stays
+    # open, leaves no file behind
+    cal = os.path.join(tmp, "cal.json")
+    run("fit", out, "--field", "50000", "--output", cal)
+    header = open(out, encoding="utf-8").read()
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT):
+        target = os.path.join(tmp, f"applied{int(sig)}.csv")
+        p = subprocess.Popen([CLI, "apply", "--cal", cal, "-", "--output", target],
+                             stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        p.stdin.write(header.encode())
+        p.stdin.flush()
+        time.sleep(0.5)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=10)
+        err = err.decode()
+        assert p.returncode == 1 and "interrupted" in err and "nothing written" in err, err
+        assert not os.path.exists(target)
+        assert not [f for f in os.listdir(tmp) if ".partial-" in f]
+    print("signals: SIGINT, SIGTERM, SIGHUP and SIGQUIT leave complete files from acquire "
+          "and none from apply")
 
 
 def progress(tmp):
