@@ -5,6 +5,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include <jansson.h>
 
@@ -332,12 +333,23 @@ int calfile_load(const char *path, calibration *c, char *message, size_t size)
         snprintf(message, size, "%s: %s", path, strerror(errno));
         return -1;
     }
-    if (fgetc(fp) == EOF) {
-        snprintf(message, size, "%s: empty file (not a calibration)", path);
-        fclose(fp);
-        return -1;
+    {
+        struct stat st;
+        int first;
+        if (fstat(fileno(fp), &st) == 0 && S_ISDIR(st.st_mode)) {
+            snprintf(message, size, "%s: is a directory, not a calibration file", path);
+            fclose(fp);
+            return -1;
+        }
+        /* ungetc, not rewind: a pipe or a FIFO cannot go back */
+        first = fgetc(fp);
+        if (first == EOF) {
+            snprintf(message, size, "%s: empty file (not a calibration)", path);
+            fclose(fp);
+            return -1;
+        }
+        ungetc(first, fp);
     }
-    rewind(fp);
     root = json_loadf(fp, JSON_REJECT_DUPLICATES, &error);
     fclose(fp);
     if (root == NULL) {

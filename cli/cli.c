@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <stdarg.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "numtext.h"
 
@@ -139,9 +140,22 @@ FILE *cli_open_input(const char *path)
     if (strcmp(path, "-") == 0)
         return stdin;
     fp = fopen(path, "rb");
-    if (fp == NULL)
+    if (fp == NULL) {
         cli_error("%s: %s", path, strerror(errno));
+        return NULL;
+    }
+    if (cli_is_directory(fp)) {
+        cli_error("%s: is a directory, not a sample file", path);
+        fclose(fp);
+        return NULL;
+    }
     return fp;
+}
+
+int cli_is_directory(FILE *fp)
+{
+    struct stat st;
+    return fstat(fileno(fp), &st) == 0 && S_ISDIR(st.st_mode);
 }
 
 void cli_close_input(FILE *fp)

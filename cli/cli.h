@@ -74,6 +74,8 @@ int cli_usage_error(const cli_command *cmd, const char *format, ...)
 /* Open an input ("-" is stdin); NULL after reporting the error. */
 FILE *cli_open_input(const char *path);
 void cli_close_input(FILE *fp);
+/* Whether an open stream is a directory (fopen opens those for reading). */
+int cli_is_directory(FILE *fp);
 
 /* The signals that end a command the way Ctrl-C does: SIGINT, SIGTERM,
  * SIGHUP and SIGQUIT. While caught, cli_stop_signal holds the last one

@@ -16,9 +16,7 @@ static int run_devices(const cli_command *self, const cli_args *args)
     (void)self;
     (void)args;
     fluxcal_device_enumerate(print_device, NULL);
-    if (fflush(stdout) != 0)
-        return CLI_FAILURE;
-    return CLI_OK;
+    return CLI_OK; /* main checks that standard output took it */
 }
 
 static const cli_option devices_options[] = {{NULL, NULL, NULL}};

@@ -431,7 +431,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
         fputs(text, stdout);
     } else
         print_summary(stdout, job, reference_text);
-    status = fflush(stdout) == 0 ? CLI_OK : CLI_FAILURE;
+    status = CLI_OK; /* main checks that standard output took it */
 done:
     free(text);
     free_job(job);

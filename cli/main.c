@@ -3,6 +3,7 @@
  *
  * The program never calls setlocale(), so every number it reads or writes
  * is in the C locale whatever LC_ALL or LC_NUMERIC say. */
+#include <errno.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -43,7 +44,18 @@ static const cli_command *find(const char *name)
     return NULL;
 }
 
-int main(int argc, char **argv)
+/* What a command wrote to standard output reached it, or the run failed
+ * and says so: a full disk or a closed pipe is not a success. */
+static int finish(int status)
+{
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        cli_error("<stdout>: write error: %s", strerror(errno));
+        return CLI_FAILURE;
+    }
+    return status;
+}
+
+static int dispatch(int argc, char **argv)
 {
     const cli_command *cmd;
     cli_args args;
@@ -80,4 +92,11 @@ int main(int argc, char **argv)
     if (status >= 0)
         return status;
     return cmd->run(cmd, &args);
+}
+
+int main(int argc, char **argv)
+{
+    int status = dispatch(argc, argv);
+    /* a failure has said why already; a success must have been written */
+    return status == CLI_OK ? finish(status) : (fflush(stdout), status);
 }
