@@ -207,3 +207,22 @@ const char *cli_signal_name(int signo)
         return "a signal";
     }
 }
+
+void cli_write_comment_text(FILE *fp, const char *text)
+{
+    const unsigned char *p;
+    for (p = (const unsigned char *)text; *p != '\0'; p++) {
+        if (*p == '\\')
+            fputs("\\\\", fp);
+        else if (*p == '\n')
+            fputs("\\n", fp);
+        else if (*p == '\t')
+            fputs("\\t", fp);
+        else if (*p == '\r')
+            fputs("\\r", fp);
+        else if (*p < 0x20 || *p == 0x7f)
+            fprintf(fp, "\\x%02x", *p);
+        else
+            fputc(*p, fp);
+    }
+}

@@ -74,6 +74,9 @@ int cli_usage_error(const cli_command *cmd, const char *format, ...)
 /* Open an input ("-" is stdin); NULL after reporting the error. */
 FILE *cli_open_input(const char *path);
 void cli_close_input(FILE *fp);
+/* Text inside a comment line, kept on that line: control characters are
+ * written as \n, \t, \r or \xHH and a backslash as two. */
+void cli_write_comment_text(FILE *fp, const char *text);
 /* Whether an open stream is a directory (fopen opens those for reading). */
 int cli_is_directory(FILE *fp);
 

@@ -109,10 +109,31 @@ static int write_row(FILE *fp, const fluxcal_reading *r, int with_ref)
     return fwrite(line, 1, (size_t)(p - line), fp) == (size_t)(p - line) ? 0 : -1;
 }
 
-static void write_preamble(FILE *fp, const fluxcal_device *dev, int with_ref)
+/* The time the file says it was acquired: now, or SOURCE_DATE_EPOCH for a
+ * reproducible file, which must be whole seconds from 1970 to the end of
+ * 9999. -1 when it is not. */
+static int acquisition_time(time_t *when)
 {
-    const char *key, *value, *epoch = getenv("SOURCE_DATE_EPOCH");
-    time_t when = epoch != NULL ? (time_t)strtoll(epoch, NULL, 10) : time(NULL);
+    const char *epoch = getenv("SOURCE_DATE_EPOCH"), *p;
+    long long seconds = 0;
+    if (epoch == NULL) {
+        *when = time(NULL);
+        return 0;
+    }
+    for (p = epoch; *p != '\0'; p++) {
+        if (*p < '0' || *p > '9' || seconds > 253402300799LL / 10)
+            return -1;
+        seconds = seconds * 10 + (*p - '0');
+    }
+    if (p == epoch || seconds > 253402300799LL)
+        return -1;
+    *when = (time_t)seconds;
+    return 0;
+}
+
+static void write_preamble(FILE *fp, const fluxcal_device *dev, int with_ref, time_t when)
+{
+    const char *key, *value;
     struct tm utc;
     char stamp[32];
     size_t i;
@@ -121,8 +142,13 @@ static void write_preamble(FILE *fp, const fluxcal_device *dev, int with_ref)
     fprintf(fp, "# fluxcal sample file (docs/formats.md)\n# fluxcal_version: %s\n"
                 "# acquired: %s\n",
             fluxcal_version_string(), stamp);
-    for (i = 0; fluxcal_device_metadata(dev, i, &key, &value); i++)
-        fprintf(fp, "# %s: %s\n", key, value);
+    for (i = 0; fluxcal_device_metadata(dev, i, &key, &value); i++) {
+        fputs("# ", fp);
+        cli_write_comment_text(fp, key);
+        fputs(": ", fp);
+        cli_write_comment_text(fp, value);
+        fputc('\n', fp);
+    }
     fprintf(fp, "t,bx,by,bz%s\n", with_ref ? ",ref" : "");
 }
 
@@ -158,6 +184,7 @@ static void describe_losses(const fluxcal_device *dev, char *text, size_t size)
 static int run_acquire(const cli_command *self, const cli_args *args)
 {
     int write_failed = 0;
+    time_t acquired;
     char replay_path[4096];
     const char *inputs[2] = {NULL, NULL};
     const char *uri = cli_get(self, args, "--device");
@@ -189,6 +216,9 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         return cli_usage_error(self, "--duration must be a positive number of seconds");
     count = have_count ? (size_t)count_value : 0;
 
+    if (acquisition_time(&acquired) < 0)
+        return cli_usage_error(self, "SOURCE_DATE_EPOCH must be whole seconds from 1970 to "
+                                     "9999, not '%s'", getenv("SOURCE_DATE_EPOCH"));
     fluxcal_device_options_init(&device_options, FLUXCAL_DEVICE_OPTIONS_VERSION);
     device_options.count_hint = count;
     status = fluxcal_device_open(uri, &device_options, &dev, message, sizeof message);
@@ -226,7 +256,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
 
     cli_catch_signals();
 
-    write_preamble(out.fp, dev, with_ref);
+    write_preamble(out.fp, dev, with_ref, acquired);
     fflush(out.fp);
     started = prog->started = now_s();
     if (have_duration)

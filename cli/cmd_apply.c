@@ -102,8 +102,10 @@ static int run_apply(const cli_command *self, const cli_args *args)
                 goto write_error;
             break;
         case SAMPLE_HEADER:
-            fprintf(out.fp, "# fluxcal_applied: %s (%s calibration, fluxcal %s)\n", cal_path,
-                    cal.method, fluxcal_version_string());
+            fputs("# fluxcal_applied: ", out.fp);
+            cli_write_comment_text(out.fp, cal_path);
+            fprintf(out.fp, " (%s calibration, fluxcal %s)\n", cal.method,
+                    fluxcal_version_string());
             if (write_line(out.fp, item.text, item.length) < 0)
                 goto write_error;
             break;

@@ -82,8 +82,9 @@ num_status num_parse(const char *text, size_t len, double *value)
         p++;
         if (p < end && (*p == '+' || *p == '-'))
             exp_sign = *p++ == '-' ? -1 : 1;
+        /* saturates far beyond any double, yet within an int */
         for (; p < end && is_digit(*p); p++, exp_digits++)
-            if (exp_value < 100000)
+            if (exp_value < 100000000)
                 exp_value = exp_value * 10 + (*p - '0');
         if (exp_digits == 0)
             return NUM_SYNTAX;
@@ -91,6 +92,19 @@ num_status num_parse(const char *text, size_t len, double *value)
     if (p != end)
         return NUM_SYNTAX;
 
+    /* The leading digit's order of magnitude decides before any
+     * conversion: leading zeros and the exponent may cancel over any
+     * length, and no converter's own exponent limit must cut that short. */
+    if (mantissa != 0) {
+        long long magnitude = (long long)exp10 + (long long)exp_sign * exp_value +
+                              (significant < 19 ? significant : 19) - 1;
+        if (magnitude > 308)
+            return NUM_RANGE;
+        if (magnitude < -330) {
+            *value = negative ? -0.0 : 0.0;
+            return NUM_OK;
+        }
+    }
     exp10 += exp_sign * exp_value;
     /* Clinger's fast path: an exact mantissa times an exact power of ten is
      * rounded once, so the result is the correctly rounded value. */

@@ -240,12 +240,43 @@ static void test_calibration_round_trip(void **state)
     assert_string_equal(back.method, "batch");
 }
 
+/* Leading zeros and an exponent that cancel over any length: the order of
+ * magnitude is decided before a converter's own limits can cut it short
+ * (0. + 99996 zeros + 1e1000000 once read as 1000). */
+static void test_long_zeros_and_exponents(void **state)
+{
+    char *text = malloc(200000);
+    double v;
+    size_t n;
+    (void)state;
+    assert_non_null(text);
+    strcpy(text, "0.");
+    n = 2;
+    memset(text + n, '0', 99996);
+    n += 99996;
+    strcpy(text + n, "1e1000000");
+    assert_int_equal(parse(text, &v), NUM_RANGE);
+    strcpy(text + n, "1e99999");
+    assert_int_equal(parse(text, &v), NUM_OK);
+    assert_near(v, 100.0, 1e-12);
+    strcpy(text + n, "1e-5");
+    assert_int_equal(parse(text, &v), NUM_OK);
+    assert_true(v == 0.0);
+    assert_int_equal(parse("1e99999999999", &v), NUM_RANGE);
+    assert_int_equal(parse("-1e-99999999999", &v), NUM_OK);
+    assert_true(v == 0.0 && signbit(v));
+    assert_int_equal(parse("123456789012345678901234567890e-29", &v), NUM_OK);
+    assert_near(v, 1.2345678901234568, 1e-15);
+    free(text);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_numbers_accepted),
         cmocka_unit_test(test_numbers_rejected),
         cmocka_unit_test(test_numbers_match_strtod),
+        cmocka_unit_test(test_long_zeros_and_exponents),
         cmocka_unit_test(test_format_round_trips),
         cmocka_unit_test(test_reader_forms),
         cmocka_unit_test(test_reader_errors_name_the_line),
