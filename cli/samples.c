@@ -202,7 +202,7 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
     for (;;) {
         n = split(r, line, length, fields, cap);
         if (n == 0)
-            return -1;
+            goto fail; /* the grown array too, past 64 columns */
         if (n <= cap)
             break;
         cap = n * 2;
