@@ -194,10 +194,68 @@ static int all_numbers(const char *line, const sample_field *f, size_t n)
     return 1;
 }
 
+typedef struct column_name {
+    const char *text;
+    size_t length, index;
+} column_name;
+
+static int compare_names(const void *a, const void *b)
+{
+    const column_name *x = a, *y = b;
+    size_t common = x->length < y->length ? x->length : y->length;
+    int c = memcmp(x->text, y->text, common);
+    if (c != 0)
+        return c;
+    if (x->length != y->length)
+        return x->length < y->length ? -1 : 1;
+    return x->index < y->index ? -1 : x->index > y->index;
+}
+
+/* A name given twice, found by sorting (a header of a hundred thousand
+ * columns must not take minutes), reported as the earliest column that
+ * repeats an earlier one, as a scan in order would. -1 with the message set,
+ * or 0. */
+static int find_duplicate(sample_reader *r, const char *line, const sample_field *fields,
+                          size_t n)
+{
+    column_name *names = malloc(n * sizeof *names), *best = NULL;
+    size_t i, run, best_first = 0;
+    int found;
+    if (names == NULL) {
+        fail(r, "out of memory");
+        return -1;
+    }
+    for (i = 0; i < n; i++) {
+        names[i].text = line + fields[i].start;
+        names[i].length = fields[i].length;
+        trim(&names[i].text, &names[i].length);
+        names[i].index = i;
+    }
+    qsort(names, n, sizeof *names, compare_names);
+    for (i = 1, run = 0; i < n; i++) {
+        if (names[i].length != names[run].length ||
+            memcmp(names[i].text, names[run].text, names[i].length) != 0) {
+            run = i;
+            continue;
+        }
+        /* the second of a run: the first column repeating an earlier one */
+        if (i == run + 1 && (best == NULL || names[i].index < best->index)) {
+            best = &names[i];
+            best_first = names[run].index;
+        }
+    }
+    if (best != NULL)
+        fail(r, "duplicate column '%.*s' (columns %zu and %zu)", (int)best->length, best->text,
+             best_first + 1, best->index + 1);
+    found = best != NULL;
+    free(names);
+    return found ? -1 : 0;
+}
+
 static int parse_header(sample_reader *r, const char *line, size_t length)
 {
     sample_field probe[64];
-    size_t n = 0, i, j, k, cap = 64;
+    size_t n = 0, i, k, cap = 64;
     sample_field *fields = probe;
     for (;;) {
         n = split(r, line, length, fields, cap);
@@ -233,20 +291,12 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
             fail(r, "column %zu of the header has no name", i + 1);
             goto fail;
         }
-        for (j = 0; j < i; j++) {
-            const char *other = line + fields[j].start;
-            size_t other_len = fields[j].length;
-            trim(&other, &other_len);
-            if (other_len == len && memcmp(other, name, len) == 0) {
-                fail(r, "duplicate column '%.*s' (columns %zu and %zu)", (int)len, name, j + 1,
-                     i + 1);
-                goto fail;
-            }
-        }
         for (k = 0; k < COL_KNOWN; k++)
             if (strlen(known_names[k]) == len && memcmp(known_names[k], name, len) == 0)
                 r->column[k] = (int)i;
     }
+    if (find_duplicate(r, line, fields, n) != 0)
+        goto fail;
     for (k = COL_BX; k <= COL_BZ; k++)
         if (r->column[k] < 0) {
             fail(r, "missing column '%s' (a sample file needs bx, by and bz)", known_names[k]);
