@@ -18,6 +18,7 @@
 #include "cli.h"
 #include "numtext.h"
 #include "outfile.h"
+#include "samples.h"
 
 
 
@@ -184,6 +185,7 @@ static void describe_losses(const fluxcal_device *dev, char *text, size_t size)
 static int run_acquire(const cli_command *self, const cli_args *args)
 {
     int write_failed = 0;
+    size_t out_of_range = 0, written = 0;
     time_t acquired;
     char replay_path[4096];
     const char *inputs[2] = {NULL, NULL};
@@ -261,11 +263,12 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     started = prog->started = now_s();
     if (have_duration)
         deadline = started + duration;
-    while (!cli_stop_signal && (count == 0 || total < count)) {
+    /* --count counts readings taken from the device, left out or not */
+    while (!cli_stop_signal && (count == 0 || total + out_of_range < count)) {
         size_t want = sizeof batch / sizeof batch[0], got = 0, i;
         int timeout_ms = 200;
-        if (count > 0 && count - total < want)
-            want = count - total;
+        if (count > 0 && count - total - out_of_range < want)
+            want = count - total - out_of_range;
         if (have_duration) {
             double left = deadline - now_s();
             if (left <= 0.0)
@@ -276,11 +279,22 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         ds = fluxcal_device_read(dev, batch, want, timeout_ms, &got, device_message,
                          sizeof device_message);
         for (i = 0; i < got; i++) {
-            if (write_row(out.fp, &batch[i], with_ref) < 0)
+            const fluxcal_reading *b = &batch[i];
+            if (!sample_value_ok(COL_T, b->t_s) || !sample_value_ok(COL_BX, b->b_nT[0]) ||
+                !sample_value_ok(COL_BY, b->b_nT[1]) || !sample_value_ok(COL_BZ, b->b_nT[2]) ||
+                (with_ref && !sample_value_ok(COL_REF, b->ref_nT))) {
+                /* A sample file cannot hold it (the reader would refuse the
+                 * file): left out, counted and said, like the device's
+                 * own losses; the run goes on. */
+                out_of_range++;
+                continue;
+            }
+            if (write_row(out.fp, b, with_ref) < 0)
                 break;
-            progress_add(prog, batch[i].b_nT);
+            written++;
+            progress_add(prog, b->b_nT);
         }
-        total += i;
+        total = written;
         if (fflush(out.fp) != 0 || i < got) {
             snprintf(device_message, sizeof device_message, "%s: write error: %s",
                      out.to_stdout ? "<stdout>" : output, strerror(errno));
@@ -294,6 +308,13 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     progress_show(prog, 1);
     cli_release_signals();
     describe_losses(dev, losses, sizeof losses);
+    if (out_of_range > 0) {
+        size_t used = strlen(losses);
+        snprintf(losses + used, sizeof losses - used,
+                 "%sleft out %zu readings beyond what a sample file holds (|b| <= 1e9 nT, "
+                 "0 < ref <= 1e9 nT, t finite)",
+                 used > 0 ? ", " : "", out_of_range);
+    }
     /* Comment lines may come anywhere: the file says what it is missing. */
     if (total > 0 && losses[0] != '\0') {
         fprintf(out.fp, "# device.losses: %s\n", losses);
@@ -323,6 +344,9 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         outfile_abort(&out);
         if (ds < 0)
             cli_error("%s", device_message);
+        else if (out_of_range > 0)
+            cli_error("%s: all %zu readings were beyond what a sample file holds (|b| <= 1e9 "
+                      "nT, 0 < ref <= 1e9 nT, t finite); nothing written", uri, out_of_range);
         else if (cli_stop_signal)
             cli_error("interrupted (%s) before any sample arrived; nothing written",
                       cli_signal_name(cli_stop_signal));
@@ -344,7 +368,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             /* Without a limit, a signal is how a run is meant to end. */
             result = (have_count || have_duration) ? CLI_FAILURE : CLI_OK;
         } else {
-            if (ds == FLUXCAL_DEVICE_END && count > 0 && total < count)
+            if (ds == FLUXCAL_DEVICE_END && count > 0 && total + out_of_range < count)
                 cli_warning("%s ended after %zu of %zu samples", uri, total, count);
             if (losses[0] != '\0')
                 cli_warning("%s: %s", uri, losses);

@@ -118,6 +118,15 @@ static int run_apply(const cli_command *self, const cli_args *args)
                 goto fail;
             }
             fluxcal_correct(&cal.params, item.value, u);
+            for (i = 0; i < 3; i++)
+                if (!sample_value_ok(COL_BX + (int)i, u[i])) {
+                    cli_error("%s:%lu: the corrected field (%g, %g, %g nT) is beyond what a "
+                              "sample file holds (|b| <= 1e9 nT): is %s this sensor's "
+                              "calibration?%s",
+                              reader.name, reader.line, u[0], u[1], u[2], cal_path,
+                              out.to_stdout ? "" : " Nothing written");
+                    goto fail;
+                }
             for (i = 0; i < reader.columns; i++) {
                 int k;
                 if (i > 0)

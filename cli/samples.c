@@ -349,14 +349,13 @@ static int parse_row(sample_reader *r, const char *line, size_t length, double v
                  num_status_reason(st));
             return -1;
         }
-        if (k <= COL_BZ && !(fabs(v) <= SAMPLE_LIMIT_NT)) {
-            fail(r, "column '%s': %.*s nT is out of range (|value| > 1e9 nT)", known_names[k],
-                 (int)len, s);
-            return -1;
-        }
-        if (k == COL_REF && !(v > 0.0 && v <= SAMPLE_LIMIT_NT)) {
-            fail(r, "column 'ref': %.*s nT is not a field magnitude (0 < ref <= 1e9 nT)",
-                 (int)len, s);
+        if (!sample_value_ok(k, v)) {
+            if (k == COL_REF)
+                fail(r, "column 'ref': %.*s nT is not a field magnitude (0 < ref <= 1e9 nT)",
+                     (int)len, s);
+            else
+                fail(r, "column '%s': %.*s nT is out of range (|value| > 1e9 nT)",
+                     known_names[k], (int)len, s);
             return -1;
         }
         value[k] = v;
@@ -544,4 +543,13 @@ const char *sample_set_meta(const sample_set *set, const char *key)
         if (strcmp(set->meta_key[i], key) == 0)
             return set->meta_value[i];
     return NULL;
+}
+
+int sample_value_ok(int column, double v)
+{
+    if (column >= COL_BX && column <= COL_BZ)
+        return fabs(v) <= SAMPLE_LIMIT_NT;
+    if (column == COL_REF)
+        return v > 0.0 && v <= SAMPLE_LIMIT_NT;
+    return isfinite(v);
 }

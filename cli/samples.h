@@ -14,6 +14,11 @@ enum sample_column { COL_BX, COL_BY, COL_BZ, COL_T, COL_REF, COL_KNOWN };
 
 /* Readings beyond this are not magnetometer data (1 T). */
 #define SAMPLE_LIMIT_NT 1e9
+
+/* Whether a value may stand in a column of a sample file (docs/formats.md):
+ * bx, by, bz within 1e9 nT, ref in (0, 1e9], t finite. The reader refuses
+ * the rest, so the writers never write it. */
+int sample_value_ok(int column, double v);
 #define SAMPLE_MAX_LINE (1u << 20)
 
 typedef enum sample_kind {

@@ -171,7 +171,9 @@ def hid_case(tmp, mode, layout):
     counts = [(100 + k, -200 - 3 * k, 300 + 7 * k) for k in range(40)]
     counts += [(-32768 // (1 if layout == "B" else 1), 32767, -1), (0, 0, 0)]
     if layout == "A":
-        counts += [(-2**31, 2**31 - 1, 123456789)]
+        # 32 bits end to end; then the extremes, beyond what a sample file
+        # holds (1e9 nT): acquire leaves that reading out and says so
+        counts += [(-999_999_999, 999_999_999, 123456789), (-2**31, 2**31 - 1, 5)]
     path = os.path.join(tmp, "counts.json")
     json.dump(counts, open(path, "w"))
     log = os.path.join(tmp, "log.json")
@@ -184,9 +186,14 @@ def hid_case(tmp, mode, layout):
     header, table, comments = rows(out)
     check(header == ["t", "bx", "by", "bz"], header)
     step = fixtures.LAYOUTS[layout]["nT_per_count"]
-    check(len(table) == len(counts), len(table))
-    for row, c in zip(table, counts):
+    kept = counts[:-1] if layout == "A" else counts
+    check(len(table) == len(kept), len(table))
+    for row, c in zip(table, kept):
         check(row[1:] == [v * step for v in c], f"{row} != {c} x {step}")
+    if layout == "A":
+        check("left out 1 readings beyond what a sample file holds" in r.stderr, r.stderr)
+        check(any(c.startswith("# device.losses:") and "left out 1" in c for c in comments),
+              comments)
     writes = json.load(open(log))["feature_writes"]
     feature_id = fixtures.LAYOUTS[layout]["feature_id"]
     # Reporting State "all events" (index 1), Power State D0 (index 1), 25 ms.
