@@ -230,3 +230,29 @@ def test_files_that_are_not_json(tmp_path, text, where):
 def test_missing_file(tmp_path):
     with pytest.raises(fluxcal.CalibrationFileError, match="No such file"):
         fluxcal.Calibration.load(tmp_path / "absent.json")
+
+
+HOSTILE_JSON = {
+    # what jansson refuses in the CLI, each with the reason it gives
+    "too deep": (lambda d: "[" * 3000 + "]" * 3000, "maximum parsing depth reached"),
+    "real overflow": (lambda d: json.dumps(d).replace("{", '{"extra": 1e309,', 1),
+                      "real number overflow"),
+    "too big integer": (lambda d: mutate(d, lambda x: x.update(samples=10 ** 400)),
+                        "too big integer"),
+    "nul in a string": (lambda d: mutate(d, lambda x: x.update(method="ba\u0000tch")),
+                        "is not allowed"),
+    "huge samples": (lambda d: mutate(d, lambda x: x.update(samples=1e30)),
+                     '"samples" must be a count'),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE_JSON))
+def test_hostile_json_is_refused_by_both(cli, tmp_path, case):
+    make, reason = HOSTILE_JSON[case]
+    path = tmp_path / "bad.json"
+    path.write_text(make(good_file(cli, tmp_path)))
+    result = run_cli(cli, "apply", str(tmp_path / "s.csv"), "--cal", str(path),
+                     "--output", str(tmp_path / "out.csv"), check=False)
+    assert result.returncode == 1 and reason in result.stderr, result.stderr
+    with pytest.raises(fluxcal.CalibrationFileError, match=re.escape(reason)):
+        fluxcal.Calibration.load(path)

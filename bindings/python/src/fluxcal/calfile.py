@@ -109,6 +109,67 @@ def _reject_constant(name: str) -> None:
     raise FileProblem(f"not a calibration file (invalid JSON: {name} is not a number)")
 
 
+#: jansson's limits, which the CLI's reader has: nesting depth, 64-bit integers.
+_MAX_DEPTH = 2048
+_INT_RANGE = (-2**63, 2**63 - 1)
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise FileProblem(f"not a calibration file (invalid JSON: real number overflow near "
+                          f"'{text[:40]}')")
+    return value
+
+
+def _bounded_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:  # more digits than Python converts
+        value = None
+    if value is None or not _INT_RANGE[0] <= value <= _INT_RANGE[1]:
+        raise FileProblem("not a calibration file (invalid JSON: too big integer)")
+    return value
+
+
+def _check_depth(text: str) -> None:
+    """Refuse nesting deeper than jansson allows, before the parser recurses."""
+    depth, in_string, escaped = 0, False, False
+    for c in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif c == "\\":
+                escaped = True
+            elif c == '"':
+                in_string = False
+        elif c == '"':
+            in_string = True
+        elif c in "[{":
+            depth += 1
+            if depth > _MAX_DEPTH:
+                raise FileProblem("not a calibration file (invalid JSON: maximum parsing depth "
+                                  "reached)")
+        elif c in "]}":
+            depth -= 1
+
+
+def _check_no_nul(root: Any) -> None:
+    """jansson refuses \\u0000 in strings (and keys); so does this reader."""
+    stack = [root]
+    while stack:
+        value = stack.pop()
+        if isinstance(value, str):
+            if "\x00" in value:
+                raise FileProblem("not a calibration file (invalid JSON: \\u0000 is not "
+                                  "allowed)")
+        elif isinstance(value, dict):
+            stack.extend(value.keys())
+            stack.extend(value.values())
+        elif isinstance(value, list):
+            stack.extend(value)
+
+
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
@@ -153,12 +214,18 @@ def parse(data: bytes, check_params) -> Dict[str, Any]:
     except UnicodeDecodeError as e:
         raise FileProblem(f"not a calibration file (invalid JSON: not UTF-8 at byte "
                           f"{e.start})") from None
+    _check_depth(text)
     try:
         root = json.loads(text, object_pairs_hook=_reject_duplicates,
-                          parse_constant=_reject_constant)
+                          parse_constant=_reject_constant, parse_float=_finite_float,
+                          parse_int=_bounded_int)
     except json.JSONDecodeError as e:
         raise FileProblem(f"not a calibration file (invalid JSON: {e.msg})",
                           f"{e.lineno}:{e.colno}") from None
+    except RecursionError:
+        raise FileProblem("not a calibration file (invalid JSON: maximum parsing depth "
+                          "reached)") from None
+    _check_no_nul(root)
     if not isinstance(root, dict):
         raise FileProblem("not a calibration file (the JSON is not an object)")
     if _string(root, "format") != FORMAT:
