@@ -60,6 +60,7 @@ static int next_line(sample_reader *r, char **line, size_t *length)
         if (newline != NULL || (r->eof && r->start < r->end)) {
             size_t n = newline != NULL ? (size_t)(newline - start) : r->end - r->start;
             r->start += n + (newline != NULL);
+            r->unterminated = newline == NULL;
             if (n > 0 && start[n - 1] == '\r')
                 n--;
             r->line++;
@@ -105,6 +106,9 @@ static int next_line(sample_reader *r, char **line, size_t *length)
     }
 }
 
+/* A control character other than tab: no text file of ours holds one. */
+static int bad_byte(unsigned char c) { return (c < 0x20 && c != '\t') || c == 0x7f; }
+
 /* Split a line at commas outside double quotes. Returns the number of
  * fields (at most max; one more means "too many"), or 0 on a bad byte or
  * quote, with the message set. */
@@ -118,6 +122,11 @@ static size_t split(sample_reader *r, const char *line, size_t length, sample_fi
             for (i++;; i++) {
                 if (i >= length) {
                     fail(r, "unterminated quote in field %zu", count + 1);
+                    return 0;
+                }
+                if (bad_byte((unsigned char)line[i])) { /* quotes hide no binary data */
+                    fail(r, "binary data (byte 0x%02x at column %zu)", (unsigned char)line[i],
+                         i + 1);
                     return 0;
                 }
                 if (line[i] == '"') {
@@ -136,7 +145,7 @@ static size_t split(sample_reader *r, const char *line, size_t length, sample_fi
         } else {
             for (; i < length && line[i] != ','; i++) {
                 unsigned char c = (unsigned char)line[i];
-                if (c < 0x20 && c != '\t') {
+                if (bad_byte(c)) {
                     fail(r, "binary data (byte 0x%02x at column %zu)", c, i + 1);
                     return 0;
                 }
@@ -172,7 +181,7 @@ static int check_bytes(sample_reader *r, const char *line, size_t length)
     size_t i;
     for (i = 0; i < length; i++) {
         unsigned char c = (unsigned char)line[i];
-        if (c < 0x20 && c != '\t') {
+        if (bad_byte(c)) {
             fail(r, "binary data (byte 0x%02x at column %zu)", c, i + 1);
             return -1;
         }
@@ -407,6 +416,12 @@ sample_kind sample_reader_next(sample_reader *r, sample_item *item)
             return item->kind = SAMPLE_ERROR;
         r->header_seen = 1;
         return item->kind = SAMPLE_HEADER;
+    }
+    if (r->unterminated) {
+        /* a writer stopped in the middle of it, as likely as not */
+        fail(r, "the last line has no line end (was the file cut off?); end it with a "
+                "newline to use it");
+        return item->kind = SAMPLE_ERROR;
     }
     if (parse_row(r, line, length, item->value) < 0)
         return item->kind = SAMPLE_ERROR;

@@ -49,6 +49,7 @@ typedef struct sample_reader {
     char *buffer;
     size_t capacity, start, end;
     int eof, header_seen;
+    int unterminated;         /* the line just read had no line end */
     unsigned long rows;
     size_t columns;
     int column[COL_KNOWN];    /* index of each known column, or -1 */

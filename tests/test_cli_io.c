@@ -144,13 +144,17 @@ static long read_text(const char *text, size_t length, double first[COL_KNOWN], 
 static void test_reader_forms(void **state)
 {
     static const char dos[] = "\xEF\xBB\xBF# note\r\nref,\"bz\", by ,bx,t\r\n"
-                              "50000,3.5,-2,1e3,0.25\r\n\r\n# later\r\n1,2,3,4,5";
+                              "50000,3.5,-2,1e3,0.25\r\n\r\n# later\r\n1,2,3,4,5\r\n";
+    static const char cut[] = "bx,by,bz\n1,2,3\n4,5,6";
     double v[COL_KNOWN];
     char message[800];
     (void)state;
     assert_int_equal(read_text(dos, sizeof dos - 1, v, message), 2);
     assert_true(v[COL_BX] == 1000.0 && v[COL_BY] == -2.0 && v[COL_BZ] == 3.5);
     assert_true(v[COL_T] == 0.25 && v[COL_REF] == 50000.0);
+    /* a last row without its line end is taken for a torn one */
+    assert_int_equal(read_text(cut, sizeof cut - 1, v, message), -3);
+    assert_non_null(strstr(message, "no line end"));
 }
 
 static void test_reader_errors_name_the_line(void **state)
@@ -171,6 +175,9 @@ static void test_reader_errors_name_the_line(void **state)
         {"bx,by,bz\n1,2,3\n\"4,5\",5,6\n", -3, "decimal comma"},
         {"bx,by,bz\n1,2\0013\n", -2, "binary data"},
         {"bx,by,bz,n\n1,2,3,\"x\n", -2, "unterminated quote"},
+        /* quotes hide no control characters (ESC, DEL) */
+        {"bx,by,bz,n\n1,2,3,\"a\033[2Jb\"\n", -2, "binary data (byte 0x1b"},
+        {"bx,by,bz,n\n1,2,3,\"a\177\"\n", -2, "binary data (byte 0x7f"},
     };
     size_t i;
     (void)state;
