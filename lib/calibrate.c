@@ -172,6 +172,29 @@ static int check_options(const fluxcal_calibrate_options *o)
     return FLUXCAL_OK;
 }
 
+/* The covariance times variance (the 1-sigma values times its root), held
+ * to the observability rule again: a refusal when it then says nothing. */
+static int widen(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r,
+                 double variance)
+{
+    double x[9];
+    int i;
+    if (variance != 1.0) {
+        for (i = 0; i < 81; i++)
+            r->covariance[i] *= variance;
+        for (i = 0; i < 9; i++)
+            r->stddev[i] *= sqrt(variance);
+    }
+    fluxcal_params_to_vector(&r->params, x);
+    r->unobservable = fluxcal_unobservable_mask(r->stddev, x, r->field_nT, o->unobservable_limit);
+    if (r->unobservable == 0 && fluxcal_all_finite(r->covariance, 81))
+        return FLUXCAL_OK;
+    if (r->unobservable == 0)
+        r->unobservable = FLUXCAL_PARAM_ALL;
+    fluxcal_params_identity(&r->params);
+    return FLUXCAL_ERR_UNOBSERVABLE;
+}
+
 /* The filter's covariance assumes its noise estimate. Its final estimate's
  * modulus residuals must not be larger than that noise allows (the batch
  * fit's sigma is its residuals' by construction). Readings beyond the
@@ -184,9 +207,8 @@ static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, cons
                               const double *reference, fluxcal_calibrate_result *r)
 {
     sensor_map m;
-    double sum = 0.0, x[9], ratio, limit = 8.0 * r->sigma_nT;
+    double sum = 0.0, ratio, limit = 8.0 * r->sigma_nT;
     size_t k, inside = 0, usable = 0;
-    int i;
     if (!(r->sigma_nT > 0.0))
         return FLUXCAL_OK;
     sensor_map_from_params(&m, &r->params);
@@ -209,20 +231,9 @@ static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, cons
                 : r->residual_rms_nT / r->sigma_nT;
     if (ratio <= 1.25)
         return FLUXCAL_OK;
-    for (i = 0; i < 81; i++)
-        r->covariance[i] *= ratio * ratio;
-    for (i = 0; i < 9; i++)
-        r->stddev[i] *= ratio;
     r->sigma_nT *= ratio;
     r->warnings |= FLUXCAL_WARN_INCONSISTENT;
-    fluxcal_params_to_vector(&r->params, x);
-    r->unobservable = fluxcal_unobservable_mask(r->stddev, x, r->field_nT, o->unobservable_limit);
-    if (r->unobservable == 0 && fluxcal_all_finite(r->covariance, 81))
-        return FLUXCAL_OK;
-    if (r->unobservable == 0)
-        r->unobservable = FLUXCAL_PARAM_ALL;
-    fluxcal_params_identity(&r->params);
-    return FLUXCAL_ERR_UNOBSERVABLE;
+    return widen(o, r, ratio * ratio);
 }
 
 /* Readings identical to the one before them, reference included. */
@@ -245,8 +256,7 @@ static int widen_for_information(const fluxcal_calibrate_options *o, size_t take
     /* the filter's refusals may hold repeats too: the repeats among the
      * readings taken in are estimated pro rata */
     double repeated = (double)r->repeated * (double)taken / (double)r->samples;
-    double variance = 1.0, x[9];
-    int i;
+    double variance = 1.0;
     if (repeated > 0.0 && (double)taken > repeated)
         variance = (double)taken / ((double)taken - repeated);
     if (o->noise_nT == 0.0) {
@@ -255,22 +265,9 @@ static int widen_for_information(const fluxcal_calibrate_options *o, size_t take
         t = fluxcal_dof_widening(r->noise_dof);
         variance *= t * t;
     }
-    if (variance != 1.0) {
-        for (i = 0; i < 81; i++)
-            r->covariance[i] *= variance;
-        for (i = 0; i < 9; i++)
-            r->stddev[i] *= sqrt(variance);
-    }
     if (r->repeated >= 2 && 20 * r->repeated > r->samples)
         r->warnings |= FLUXCAL_WARN_REPEATED;
-    fluxcal_params_to_vector(&r->params, x);
-    r->unobservable = fluxcal_unobservable_mask(r->stddev, x, r->field_nT, o->unobservable_limit);
-    if (r->unobservable == 0 && fluxcal_all_finite(r->covariance, 81))
-        return FLUXCAL_OK;
-    if (r->unobservable == 0)
-        r->unobservable = FLUXCAL_PARAM_ALL;
-    fluxcal_params_identity(&r->params);
-    return FLUXCAL_ERR_UNOBSERVABLE;
+    return widen(o, r, variance);
 }
 
 static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double *raw,

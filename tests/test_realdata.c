@@ -113,22 +113,6 @@ static double spread_of(const double *raw, size_t n)
     return sqrt(sum / (double)n);
 }
 
-static int calibrate(int method, double field, const double *raw, size_t n,
-                     fluxcal_calibrate_result *r)
-{
-    fluxcal_calibrate_options o;
-    size_t size = fluxcal_calibrate_workspace_size();
-    void *ws = malloc(size);
-    int rc;
-    assert_non_null(ws);
-    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
-    o.method = method;
-    o.field_nT = field;
-    fluxcal_calibrate_result_init(r, FLUXCAL_CALIBRATE_RESULT_VERSION);
-    rc = fluxcal_calibrate(&o, n, raw, NULL, ws, size, r);
-    free(ws);
-    return rc;
-}
 
 static double held_out(const fluxcal_params *p, const double *odd, size_t n, double field)
 {
@@ -175,11 +159,11 @@ static void test_filter_against_batch_on_every_recording(void **state)
         }
         field = TYREX_FIELD_NT;
         if (strncmp(name, "tyrex", 5) != 0)
-            field = calibrate(FLUXCAL_METHOD_BATCH, 0.0, even, half, &batch) == FLUXCAL_OK
+            field = calibrate(FLUXCAL_METHOD_BATCH, 0.0, half, even, NULL, 0.0, &batch) == FLUXCAL_OK
                         ? batch.field_nT
                         : spread_of(even, half);
-        rc_batch = calibrate(FLUXCAL_METHOD_BATCH, field, even, half, &batch);
-        rc_ekf = calibrate(FLUXCAL_METHOD_EKF, field, even, half, &ekf);
+        rc_batch = calibrate(FLUXCAL_METHOD_BATCH, field, half, even, NULL, 0.0, &batch);
+        rc_ekf = calibrate(FLUXCAL_METHOD_EKF, field, half, even, NULL, 0.0, &ekf);
         files++;
         if (rc_batch == FLUXCAL_OK) {
             if (rc_ekf != FLUXCAL_OK) {
