@@ -308,10 +308,10 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
 {
     fluxcal_ekf_options eo;
     fluxcal_ekf_stats stats;
+    fluxcal_figures fig;
     fluxcal_ekf *ekf;
-    double x[9], field = o->field_nT;
-    size_t k, used = 0;
-    int i, rc;
+    double x[9];
+    int i, rc, measured;
     fluxcal_ekf_options_init(&eo, FLUXCAL_EKF_OPTIONS_VERSION);
     eo.field_nT = reference != NULL ? 0.0 : o->field_nT;
     eo.reference_noise_nT = o->reference_noise_nT;
@@ -336,19 +336,20 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
     res->refused = stats.refused;
     res->handover = stats.handover;
     res->consistency = stats.consistency;
-    if (reference != NULL) {
-        field = 0.0;
-        for (k = 0; k < n; k++)
-            if (usable_sample(raw, reference, k)) {
-                field += reference[k];
-                used++;
-            }
-        field = used > 0 ? field / (double)used : 0.0;
+    /* The figures over the readings the filter could look at; the field
+     * among them is the one the observability rule judges by. */
+    measured = figures_over(&res->params, n, raw, reference, o->field_nT, 1, &fig) == FLUXCAL_OK;
+    if (measured) {
+        res->raw_rms_nT = fig.raw_rms_nT;
+        res->residual_rms_nT = fig.residual_rms_nT;
+        res->field_nT = fig.field_nT;
+        res->coverage_raw = fig.coverage_raw;
+        res->coverage = fig.coverage;
     }
-    res->field_nT = field;
     fluxcal_params_to_vector(&res->params, x);
-    res->unobservable = stats.has_estimate && stats.accepted >= FLUXCAL_FIT_MIN_SAMPLES
-                            ? fluxcal_unobservable_mask(res->stddev, x, field,
+    res->unobservable = measured && stats.has_estimate &&
+                                stats.accepted >= FLUXCAL_FIT_MIN_SAMPLES
+                            ? fluxcal_unobservable_mask(res->stddev, x, res->field_nT,
                                                         o->unobservable_limit)
                             : FLUXCAL_PARAM_ALL;
     if (stats.refused > 0)
@@ -363,11 +364,9 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
           stats.consistency >= 1.0 / o->consistency_limit) &&
         fabs(stats.consistency - 1.0) > 4.0 * sqrt(2.0 / (double)stats.consistency_samples))
         res->warnings |= FLUXCAL_WARN_INCONSISTENT;
-    if (res->unobservable == 0)
-        return FLUXCAL_OK;
-    /* the figures come later on success; a refusal says what the filter saw */
-    fluxcal_coverage(&res->params, n, raw, &res->coverage);
-    return FLUXCAL_ERR_UNOBSERVABLE;
+    if (res->unobservable != 0)
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    return widen_to_residuals(o, n, raw, reference, res);
 }
 
 int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const double *raw_nT,
@@ -423,24 +422,23 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     if (rc != FLUXCAL_OK)
         return rc;
 
-    if (o->method == FLUXCAL_METHOD_BATCH && isfinite(result->raw_rms_nT) &&
-        isfinite(result->residual_rms_nT)) {
-        fluxcal_coverage(&identity, n, raw_nT, &result->coverage_raw);
-    } else {
-        if (figures_over(&result->params, n, raw_nT, reference_nT, result->field_nT,
-                         o->method == FLUXCAL_METHOD_EKF, &fig) != FLUXCAL_OK) {
+    /* The batch fit's figures, unless they overflowed (readings of absurd
+     * size): then figures_over's, which do not. */
+    if (o->method == FLUXCAL_METHOD_BATCH) {
+        if (isfinite(result->raw_rms_nT) && isfinite(result->residual_rms_nT)) {
+            fluxcal_coverage(&identity, n, raw_nT, &result->coverage_raw);
+        } else if (figures_over(&result->params, n, raw_nT, reference_nT, result->field_nT, 0,
+                                &fig) == FLUXCAL_OK) {
+            result->raw_rms_nT = fig.raw_rms_nT;
+            result->residual_rms_nT = fig.residual_rms_nT;
+            result->field_nT = fig.field_nT;
+            result->coverage_raw = fig.coverage_raw;
+            result->coverage = fig.coverage;
+        } else {
             result->unobservable = FLUXCAL_PARAM_ALL;
             fluxcal_params_identity(&result->params);
             return FLUXCAL_ERR_UNOBSERVABLE;
         }
-        result->raw_rms_nT = fig.raw_rms_nT;
-        result->residual_rms_nT = fig.residual_rms_nT;
-        result->field_nT = fig.field_nT;
-        result->coverage_raw = fig.coverage_raw;
-        result->coverage = fig.coverage;
-        if (o->method == FLUXCAL_METHOD_EKF &&
-            widen_to_residuals(o, n, raw_nT, reference_nT, result) != FLUXCAL_OK)
-            return FLUXCAL_ERR_UNOBSERVABLE;
     }
     result->repeated = repeats(n, raw_nT, reference_nT);
     if (widen_for_information(o, n - result->refused,
