@@ -276,13 +276,17 @@ static double noise_dof(const struct fluxcal_ekf *f)
 }
 
 /* The measurement noise is the nominal one times this factor. */
-static double noise_factor(const struct fluxcal_ekf *f)
+static double factor_from(const struct fluxcal_ekf *f, double rss, double dof)
 {
-    double dof = noise_dof(f);
-    double rss = f->stage == FLUXCAL_EKF_STAGE_QUADRIC ? f->q.rss : f->rss;
     if (!f->estimate_noise || dof < 1.0)
         return 1.0;
     return fmax(rss / dof, 1e-30);
+}
+
+static double noise_factor(const struct fluxcal_ekf *f)
+{
+    return factor_from(f, f->stage == FLUXCAL_EKF_STAGE_QUADRIC ? f->q.rss : f->rss,
+                       noise_dof(f));
 }
 
 static double quadric_target(const struct quadric_stage *q, size_t count)
@@ -300,13 +304,21 @@ static void quadric_row(const struct quadric_stage *q, const double raw[3], doub
     phi[9] = 1.0;
 }
 
-static int quadric_params_at(const struct quadric_stage *q, const double theta[NQ],
-                             double x[NP])
+/* The parameters of theta, whose surface phi.theta = level is where
+ * |u|^2 / scale^2 = target. */
+static int quadric_params_for(const struct quadric_stage *q, const double theta[NQ],
+                              double target, double x[NP])
 {
     double m[9];
     quadric_matrix(theta, m);
-    return fluxcal_params_from_quadric(m, theta + 6, theta[9] - q->level, q->target_mean, q->origin,
+    return fluxcal_params_from_quadric(m, theta + 6, theta[9] - q->level, target, q->origin,
                                        q->scale, x);
+}
+
+static int quadric_params_at(const struct quadric_stage *q, const double theta[NQ],
+                             double x[NP])
+{
+    return quadric_params_for(q, theta, q->target_mean, x);
 }
 
 /* The constraint tr(Q) = tau is eliminated exactly: theta = tau e2 + T psi
@@ -543,7 +555,7 @@ static int quadric_pass(const struct quadric_stage *q, double v, double samples_
 static int quadric_solve(struct fluxcal_ekf *f)
 {
     struct quadric_stage *q = &f->q;
-    double theta[NQ], chol[NP * NP], x[NP], rss, ratio, factor, v;
+    double theta[NQ], chol[NP * NP], x[NP], rss, ratio, target, v;
     double dof = (double)f->count - NP, s2 = q->scale * q->scale;
     int pass;
     q->level = quadric_target(q, f->count);
@@ -551,8 +563,7 @@ static int quadric_solve(struct fluxcal_ekf *f)
         if (pass == 0) {
             v = 0.0;
         } else {
-            factor = f->estimate_noise && dof >= 1.0 ? fmax(q->rss / dof, 1e-30) : 1.0;
-            v = factor * f->noise_trace / 3.0 / s2;
+            v = factor_from(f, q->rss, dof) * f->noise_trace / 3.0 / s2;
         }
         if (quadric_pass(q, v, (double)f->count * s2 / (f->noise_trace / 3.0), theta, chol, &rss,
                          &ratio) != 0) {
@@ -560,21 +571,16 @@ static int quadric_solve(struct fluxcal_ekf *f)
                 break;
             continue;
         }
-        factor = f->estimate_noise && dof >= 1.0 ? fmax(rss / dof, 1e-30) : 1.0;
-        {
-            /* The targets leave out E|eps|^2 = tr(Sigma), a constant that c
-             * takes up: on the surface phi.theta = level, |u|^2 = |B|^2 +
-             * tr(Sigma) on average. */
-            struct quadric_stage trial = *q;
-            memcpy(trial.theta, theta, sizeof theta);
-            trial.target_mean = q->level + factor * f->noise_trace / s2;
-            if (quadric_params_at(&trial, theta, x) != 0) {
-                if (pass == 0)
-                    break;
-                continue;
-            }
-            q->target_mean = trial.target_mean;
+        /* The targets leave out E|eps|^2 = tr(Sigma), a constant that c takes
+         * up: on the surface phi.theta = level, |u|^2 = |B|^2 + tr(Sigma) on
+         * average. */
+        target = q->level + factor_from(f, rss, dof) * f->noise_trace / s2;
+        if (quadric_params_for(q, theta, target, x) != 0) {
+            if (pass == 0)
+                break;
+            continue;
         }
+        q->target_mean = target;
         memcpy(q->theta, theta, sizeof theta);
         memcpy(f->s.chol, chol, sizeof chol);
         q->rss = rss;
