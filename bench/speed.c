@@ -41,50 +41,44 @@ static double *simulate(size_t n)
     return raw;
 }
 
-/* Seconds per fit, the best of `rounds` rounds of `reps` fits each. */
-static double time_fit(const double *raw, size_t n, int reps, int rounds)
+/* One fit of n readings in a constant 50000 nT field: the bare fit, or the
+ * pipeline around it. Returns the library's status. */
+typedef int (*fit_call)(const double *raw, size_t n);
+
+static int bare_fit(const double *raw, size_t n)
 {
     static double ws[8192];
     fluxcal_fit_options o;
     fluxcal_fit_result r;
-    double best = 1e300;
-    int i, k;
     fluxcal_fit_options_init(&o, FLUXCAL_FIT_OPTIONS_VERSION);
     o.field_nT = 50000.0;
-    for (k = 0; k < rounds; k++) {
-        double t0 = now(), t;
-        for (i = 0; i < reps; i++) {
-            fluxcal_fit_result_init(&r, FLUXCAL_FIT_RESULT_VERSION);
-            if (fluxcal_fit(&o, n, raw, NULL, ws, sizeof ws, &r) != FLUXCAL_OK) {
-                fprintf(stderr, "bench_speed: fit failed\n");
-                exit(1);
-            }
-        }
-        t = (now() - t0) / reps;
-        best = t < best ? t : best;
-    }
-    return best;
+    fluxcal_fit_result_init(&r, FLUXCAL_FIT_RESULT_VERSION);
+    return fluxcal_fit(&o, n, raw, NULL, ws, sizeof ws, &r);
 }
 
-/* Seconds per fluxcal_calibrate (batch, constant field), as time_fit. */
-static double time_calibrate(const double *raw, size_t n, int reps, int rounds)
+static int pipeline_fit(const double *raw, size_t n)
 {
     static double ws[8192];
     fluxcal_calibrate_options o;
     fluxcal_calibrate_result r;
-    double best = 1e300;
-    int i, k;
     fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
     o.field_nT = 50000.0;
+    fluxcal_calibrate_result_init(&r, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    return fluxcal_calibrate(&o, n, raw, NULL, ws, sizeof ws, &r);
+}
+
+/* Seconds per call, the best of `rounds` rounds of `reps` calls each. */
+static double time_calls(fit_call call, const double *raw, size_t n, int reps, int rounds)
+{
+    double best = 1e300;
+    int i, k;
     for (k = 0; k < rounds; k++) {
         double t0 = now(), t;
-        for (i = 0; i < reps; i++) {
-            fluxcal_calibrate_result_init(&r, FLUXCAL_CALIBRATE_RESULT_VERSION);
-            if (fluxcal_calibrate(&o, n, raw, NULL, ws, sizeof ws, &r) != FLUXCAL_OK) {
-                fprintf(stderr, "bench_speed: calibrate failed\n");
+        for (i = 0; i < reps; i++)
+            if (call(raw, n) != FLUXCAL_OK) {
+                fprintf(stderr, "bench_speed: fit failed\n");
                 exit(1);
             }
-        }
         t = (now() - t0) / reps;
         best = t < best ? t : best;
     }
@@ -119,7 +113,7 @@ static int fit_file(const char *path, size_t n)
         return 1;
     }
     fclose(f);
-    printf("%.9g\n", time_fit(raw, n, n <= 1000 ? 2000 : 3, 5));
+    printf("%.9g\n", time_calls(bare_fit, raw, n, n <= 1000 ? 2000 : 3, 5));
     free(raw);
     return 0;
 }
@@ -150,7 +144,8 @@ int main(int argc, char **argv)
          * many short rounds, which a shared machine's noise cannot lower */
         double fit80 = 1e300, cal80 = 1e300;
         for (i = 0; i < 25; i++) {
-            double a = time_fit(raw80, 80, 400, 1), b = time_calibrate(raw80, 80, 400, 1);
+            double a = time_calls(bare_fit, raw80, 80, 400, 1);
+            double b = time_calls(pipeline_fit, raw80, 80, 400, 1);
             fit80 = a < fit80 ? a : fit80;
             cal80 = b < cal80 ? b : cal80;
         }
@@ -160,7 +155,7 @@ int main(int argc, char **argv)
                1e6 * cal80, 100.0 * (cal80 / fit80 - 1.0));
     }
     printf("batch fit, 10^6 samples:   %8.3f s (workspace %zu bytes, any n)\n",
-           time_fit(raw_big, BIG, 1, 3), fluxcal_fit_workspace_size());
+           time_calls(bare_fit, raw_big, BIG, 1, 3), fluxcal_fit_workspace_size());
 
     fluxcal_ekf_options_init(&eo, FLUXCAL_EKF_OPTIONS_VERSION);
     eo.field_nT = 50000.0;
