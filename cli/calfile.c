@@ -102,6 +102,16 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
     }
     if (c->condition > 0.0)
         json_object_set_new(root, "condition", json_real(c->condition));
+    if (c->correlation_widening > 0.0)
+        json_object_set_new(root, "correlation_widening", json_real(c->correlation_widening));
+    if (c->outlier_limit_nT > 0.0) {
+        json_t *list = json_array();
+        json_object_set_new(root, "outlier_limit_nT", json_real(c->outlier_limit_nT));
+        json_object_set_new(root, "outliers_count", json_integer((json_int_t)c->outliers_count));
+        for (i = 0; i < c->outliers_count; i++)
+            json_array_append_new(list, json_integer((json_int_t)c->outliers[i]));
+        json_object_set_new(root, "outliers", list);
+    }
     if (input != NULL)
         json_object_set_new(root, "input", json_string(input));
     {

@@ -25,6 +25,11 @@ typedef struct fit_job {
     sample_set set;
     calibration cal;
     double *modulus_before, *modulus_after, *reference; /* per sample */
+    size_t *outliers;          /* indices of the readings set aside */
+    unsigned char *is_outlier; /* per sample, for the report */
+    double outlier_run_limit_nT;
+    size_t refused;
+    int keep_outliers;
     const char *warnings[MAX_WARNINGS];
     char warning_text[MAX_WARNINGS][256];
     size_t n_warnings;
@@ -115,6 +120,14 @@ static void word_warnings(fit_job *job, const fluxcal_calibrate_result *r, doubl
     if (r->warnings & FLUXCAL_WARN_REPEATED)
         warn(job, "%.0f readings repeat the one before them exactly (a stale value logged "
                   "again?); they are not counted as information", (double)r->repeated, 0);
+    if (r->warnings & FLUXCAL_WARN_OUTLIERS)
+        warn(job, r->method == FLUXCAL_METHOD_BATCH
+                      ? "%.0f readings (%.2g %%) lie beyond the outlier level and were set aside: "
+                        "spikes or disturbances? (listed in the calibration file; "
+                        "--keep-outliers fits them too)"
+                      : "%.0f readings (%.2g %%) lie beyond the filter's gate under its estimate "
+                        "(listed in the calibration file)",
+             (double)r->outliers, 100.0 * (double)r->outliers / (double)r->samples);
     if (r->warnings & FLUXCAL_WARN_NO_HANDOVER)
         warn(job, "the readings never surrounded a well-determined centre, so the paper's "
                   "filter did not take over: the estimate is the quadric stage's", 0, 0);
@@ -135,6 +148,9 @@ static void take_result(fit_job *job, const fluxcal_calibrate_result *r)
     job->cal.samples = r->samples;
     job->handover = r->handover;
     job->consistency = r->consistency;
+    job->refused = r->refused;
+    job->cal.outlier_limit_nT = r->outlier_limit_nT;
+    job->outlier_run_limit_nT = r->outlier_run_limit_nT;
     if (r->method == FLUXCAL_METHOD_BATCH) {
         job->cal.iterations = r->iterations;
         job->cal.stop = stops[r->stop >= 0 && r->stop <= 3 ? r->stop : 0];
@@ -234,6 +250,26 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
             100.0 * c->coverage, cells, FLUXCAL_COVERAGE_CELLS);
     if (c->condition > 0.0)
         fprintf(out, "  condition          %.3g\n", c->condition);
+    if (job->keep_outliers)
+        fprintf(out, "  outliers           kept (--keep-outliers)\n");
+    else if (!(c->outlier_limit_nT > 0.0))
+        fprintf(out, "  outliers           none judged (too few readings to tell one from the "
+                     "noise)\n");
+    else if (strcmp(c->method, "batch") == 0 && c->outliers_count == 0)
+        fprintf(out, "  outliers           none (no residual beyond %.4g nT)\n",
+                c->outlier_limit_nT);
+    else if (strcmp(c->method, "batch") == 0)
+        fprintf(out, "  outliers           %zu set aside: residuals beyond %.4g nT, with their "
+                     "neighbours beyond %.4g nT\n",
+                c->outliers_count, c->outlier_limit_nT, job->outlier_run_limit_nT);
+    else if (c->outliers_count == 0)
+        fprintf(out, "  outliers           none beyond the filter's gate (%.4g nT); %zu readings "
+                     "refused\n",
+                c->outlier_limit_nT, job->refused);
+    else
+        fprintf(out, "  outliers           %zu beyond the filter's gate (%.4g nT) under its "
+                     "estimate; %zu readings refused\n",
+                c->outliers_count, c->outlier_limit_nT, job->refused);
     if (job->n_warnings == 0)
         fprintf(out, "  warnings           none\n");
     for (i = 0; i < job->n_warnings; i++)
@@ -246,6 +282,8 @@ static void free_job(fit_job *job)
     free(job->modulus_before);
     free(job->modulus_after);
     free(job->reference);
+    free(job->outliers);
+    free(job->is_outlier);
 }
 
 static int run_fit(const cli_command *self, const cli_args *args)
@@ -255,6 +293,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
     const char *report = cli_get(self, args, "--report");
     int json = cli_get(self, args, "--json") != NULL;
     int force = cli_get(self, args, "--force") != NULL;
+    int keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
     double field = 0.0, sigma = 0.0;
     int have_field, have_sigma, is_ekf, calibrated, status = CLI_FAILURE;
     char message[768], reference_text[160];
@@ -314,6 +353,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
     options.method = is_ekf ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH;
     options.field_nT = job->set.has_ref || !have_field ? 0.0 : field;
     options.noise_nT = have_sigma ? sigma : 0.0;
+    options.keep_outliers = keep_outliers;
+    job->keep_outliers = keep_outliers;
     fluxcal_calibrate_result_init(&result, FLUXCAL_CALIBRATE_RESULT_VERSION);
     workspace = malloc(fluxcal_calibrate_workspace_size());
     if (workspace == NULL) {
@@ -344,10 +385,37 @@ static int run_fit(const cli_command *self, const cli_args *args)
                   100.0 * result.coverage);
         goto done;
     }
+    if (calibrated == FLUXCAL_ERR_OUTLIERS) {
+        cli_error("%s: %s: %zu of %zu (%.0f %%) lie beyond that of the best fit, so no "
+                  "calibration describes the recording as a whole (a disturbed site, a second "
+                  "sensor's readings, a field that changed?); look at the recording, or fit "
+                  "them all with --keep-outliers; no calibration written",
+                  sample_display_name(job->input), fluxcal_strerror(calibrated), result.outliers,
+                  result.samples,
+                  100.0 * (double)result.outliers / (double)result.samples);
+        goto done;
+    }
     if (calibrated != FLUXCAL_OK) {
         cli_error("%s: %s; no calibration written", sample_display_name(job->input),
                   fluxcal_strerror(calibrated));
         goto done;
+    }
+    if (result.outliers > 0) {
+        size_t count, i;
+        job->outliers = malloc(result.outliers * sizeof *job->outliers);
+        job->is_outlier = calloc(job->set.count, 1);
+        if (job->outliers == NULL || job->is_outlier == NULL ||
+            fluxcal_calibrate_outliers(&result, job->set.count, job->set.raw,
+                                       job->set.has_ref ? job->set.ref : NULL, job->outliers,
+                                       result.outliers, &count) != FLUXCAL_OK ||
+            count != result.outliers) {
+            cli_error("out of memory");
+            goto done;
+        }
+        for (i = 0; i < count; i++)
+            job->is_outlier[job->outliers[i]] = 1;
+        job->cal.outliers = job->outliers;
+        job->cal.outliers_count = count;
     }
     job->cal.reference = result.reference;
     snprintf(job->cal.method, sizeof job->cal.method, "%s", method);
@@ -408,6 +476,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
         in.raw_rms_nT = job->cal.raw_rms_nT;
         in.residual_rms_nT = job->cal.residual_rms_nT;
         in.coverage = job->cal.coverage;
+        in.outlier = job->is_outlier;
+        in.n_outliers = job->cal.outliers_count;
         if (report_write(report_out.fp, &in) < 0) {
             cli_error("%s: out of memory writing the report", report);
             outfile_abort(&report_out);
@@ -447,6 +517,8 @@ static const cli_option fit_options[] = {
                       "(default: estimated)"},
     {"--output", "FILE", "write the calibration file (JSON, docs/formats.md)"},
     {"--report", "FILE", "write an SVG report: modulus before and after, residuals, attitudes"},
+    {"--keep-outliers", NULL, "set no reading aside (by default the batch fit sets aside readings "
+                              "beyond a robust level, and says which)"},
     {"--json", NULL, "print the calibration as JSON instead of the summary"},
     {"--force", NULL, "replace output files that exist"},
     {NULL, NULL, NULL}};
@@ -455,7 +527,7 @@ const cli_command cli_cmd_fit = {
     "fit",
     "estimate the nine calibration parameters from a sample file",
     "[INPUT|-] [--field NT] [--method batch|ekf] [--sigma NT] [--output FILE]\n"
-    "                   [--report FILE.svg] [--json]",
+    "                   [--report FILE.svg] [--keep-outliers] [--json]",
     "Fits bias, scale factors and non-orthogonality to a sample file (standard\n"
     "input when INPUT is - or absent). The field's magnitude comes from the\n"
     "file's ref column when it has one, else from --field, else the fit is\n"
@@ -464,8 +536,11 @@ const cli_command cli_cmd_fit = {
     "Prints the parameters with their 1-sigma in the layout of the paper's\n"
     "Table 1 (with the simulator's presets and the errors when the file comes\n"
     "from 'acquire --device sim'), the modulus error before and after, the\n"
-    "sphere coverage and any warnings. Attitudes that cannot determine the\n"
-    "parameters fail with exit status 1, naming them, and write nothing.",
+    "sphere coverage, the outliers set aside and any warnings. Spikes and\n"
+    "passing disturbances are set aside by default (their indices go into the\n"
+    "calibration file; more than a quarter of them is a refusal). Attitudes\n"
+    "that cannot determine the parameters fail with exit status 1, naming\n"
+    "them, and write nothing.",
     fit_options,
     1,
     run_fit};

@@ -20,6 +20,7 @@ static const char *const colour_histogram = "#ff7f0e";
 static const char *const colour_normal = "#d62728";
 static const char *const colour_covered = "#c7e9c0";
 static const char *const colour_empty = "#fee0d2";
+static const char *const colour_outlier = "#d62728";
 
 typedef struct axes {
     double left, top, width, height;
@@ -108,7 +109,7 @@ static void draw_axes(FILE *out, const axes *a, const char *title, const char *x
 typedef struct legend_entry {
     const char *colour;
     const char *label;
-    int kind; /* 0 line, 1 dashed line, 2 box, 3 dot */
+    int kind; /* 0 line, 1 dashed line, 2 box, 3 dot, 4 ring */
 } legend_entry;
 
 /* One row under the x-axis label, so it never covers data. */
@@ -127,9 +128,13 @@ static void draw_legend(FILE *out, const axes *a, const legend_entry *e, int n)
             fprintf(out, "<rect x=\"%.1f\" y=\"%.1f\" width=\"28\" height=\"10\" fill=\"%s\" "
                          "stroke=\"#888888\"/>",
                     x, y - 5, e[i].colour);
-        else
+        else if (e[i].kind == 3)
             fprintf(out, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3\" fill=\"%s\"/>", x + 14, y,
                     e[i].colour);
+        else
+            fprintf(out, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\" fill=\"none\" stroke=\"%s\" "
+                         "stroke-width=\"1.5\"/>",
+                    x + 14, y, e[i].colour);
         fprintf(out, "<text x=\"%.1f\" y=\"%.1f\" class=\"tick\">", x + 34, y + 4);
         text_escaped(out, e[i].label);
         fputs("</text>", out);
@@ -174,17 +179,28 @@ static void draw_series(FILE *out, const axes *a, const double *y, size_t n, con
     fputc('\n', out);
 }
 
-static void range_of(const double *a, const double *b, size_t n, double *lo, double *hi)
+static int is_outlier(const report_input *in, size_t i)
+{
+    return in->outlier != NULL && in->outlier[i];
+}
+
+/* The range of a and b over the readings kept (all, when skip is NULL). */
+static void range_of(const double *a, const double *b, size_t n, const unsigned char *skip,
+                     double *lo, double *hi)
 {
     size_t i;
     *lo = HUGE_VAL;
     *hi = -HUGE_VAL;
     for (i = 0; i < n; i++) {
+        if (skip != NULL && skip[i])
+            continue;
         *lo = a[i] < *lo ? a[i] : *lo;
         *hi = a[i] > *hi ? a[i] : *hi;
         *lo = b[i] < *lo ? b[i] : *lo;
         *hi = b[i] > *hi ? b[i] : *hi;
     }
+    if (*lo > *hi)
+        *lo = *hi = 0.0;
     if (!(*hi - *lo > 1e-9 * (fabs(*hi) + 1.0))) {
         double pad = 1e-6 * (fabs(*hi) + 1.0);
         *lo -= pad;
@@ -197,46 +213,87 @@ static void range_of(const double *a, const double *b, size_t n, double *lo, dou
     }
 }
 
-static void modulus_panel(FILE *out, double top, const report_input *in, const double *modulus,
-                          const char *colour, const char *title, const char *label)
+/* With outliers, the panel is scaled to the readings kept; the outliers
+ * are drawn at its edge when beyond it, and ringed. */
+static int modulus_panel(FILE *out, double top, const report_input *in, const double *modulus,
+                         const char *colour, const char *title, const char *label,
+                         int mark_outliers)
 {
     axes a;
-    legend_entry legend[2];
+    legend_entry legend[3];
+    double *shown = NULL;
+    size_t i;
+    int entries = 2;
     a.left = PLOT_LEFT;
     a.top = top;
     a.width = PLOT_WIDTH;
     a.height = 220;
     a.x_min = 0;
     a.x_max = in->n > 1 ? (double)(in->n - 1) : 1.0;
-    range_of(modulus, in->reference_nT, in->n, &a.y_min, &a.y_max);
+    range_of(modulus, in->reference_nT, in->n, mark_outliers ? in->outlier : NULL, &a.y_min,
+             &a.y_max);
+    if (mark_outliers && in->n_outliers > 0) {
+        shown = calloc(in->n, sizeof *shown);
+        if (shown == NULL)
+            return -1;
+        for (i = 0; i < in->n; i++)
+            shown[i] = fmin(fmax(modulus[i], a.y_min), a.y_max);
+        modulus = shown;
+    }
     draw_axes(out, &a, title, "sample index", "|B| (nT)", 0);
     draw_series(out, &a, in->reference_nT, in->n, colour_reference, 1);
     draw_series(out, &a, modulus, in->n, colour, 0);
+    if (shown != NULL) {
+        /* one ring per pixel column at most, so the file stays small */
+        double last_x = -1.0;
+        for (i = 0; i < in->n; i++) {
+            double x = to_x(&a, (double)i);
+            if (!is_outlier(in, i) || (in->n_outliers > MAX_POINTS && x - last_x < 1.0))
+                continue;
+            fprintf(out, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"4\" fill=\"none\" "
+                         "stroke=\"%s\" stroke-width=\"1.5\"/>",
+                    x, to_y(&a, modulus[i]), colour_outlier);
+            last_x = x;
+        }
+        fputc('\n', out);
+        legend[2].colour = colour_outlier;
+        legend[2].label = in->n_outliers == 1 ? "the outlier set aside"
+                                              : "outliers set aside";
+        legend[2].kind = 4;
+        entries = 3;
+    }
     legend[0].colour = colour;
     legend[0].label = label;
     legend[0].kind = 0;
     legend[1].colour = colour_reference;
     legend[1].label = "reference |B|";
     legend[1].kind = 1;
-    draw_legend(out, &a, legend, 2);
+    draw_legend(out, &a, legend, entries);
+    free(shown);
+    return 0;
 }
 
 static int histogram_panel(FILE *out, double top, const report_input *in)
 {
-    size_t n = in->n, i, bins, *count;
+    size_t n = 0, i, bins, *count;
     double lo = HUGE_VAL, hi = -HUGE_VAL, mean = 0.0, sd = 0.0, width, peak = 0.0;
     axes a;
     legend_entry legend[2];
     char label_bars[96], label_normal[96];
-    for (i = 0; i < n; i++) {
+    for (i = 0; i < in->n; i++) {
         double r = in->modulus_after[i] - in->reference_nT[i];
+        if (is_outlier(in, i))
+            continue;
         lo = r < lo ? r : lo;
         hi = r > hi ? r : hi;
-        mean += r / (double)n;
+        mean += r;
+        n++;
     }
-    for (i = 0; i < n; i++) {
+    mean = n > 0 ? mean / (double)n : 0.0;
+    for (i = 0; i < in->n; i++) {
         double r = in->modulus_after[i] - in->reference_nT[i] - mean;
-        sd += r * r / (double)n;
+        if (!is_outlier(in, i))
+            sd += r * r / (double)n;
     }
     sd = sqrt(sd);
     if (!(hi > lo)) {
@@ -249,10 +306,11 @@ static int histogram_panel(FILE *out, double top, const report_input *in)
     count = calloc(bins, sizeof *count);
     if (count == NULL)
         return -1;
-    for (i = 0; i < n; i++) {
+    for (i = 0; i < in->n; i++) {
         double r = in->modulus_after[i] - in->reference_nT[i];
         size_t b = (size_t)((r - lo) / width);
-        count[b < bins ? b : bins - 1]++;
+        if (!is_outlier(in, i))
+            count[b < bins ? b : bins - 1]++;
     }
     for (i = 0; i < bins; i++)
         peak = (double)count[i] > peak ? (double)count[i] : peak;
@@ -286,7 +344,11 @@ static int histogram_panel(FILE *out, double top, const report_input *in)
         }
         fputs("\"/>\n", out);
     }
-    snprintf(label_bars, sizeof label_bars, "residuals (%zu samples)", n);
+    if (in->n_outliers > 0)
+        snprintf(label_bars, sizeof label_bars, "residuals (%zu samples; %zu outliers left out)",
+                 n, in->n_outliers);
+    else
+        snprintf(label_bars, sizeof label_bars, "residuals (%zu samples)", n);
     snprintf(label_normal, sizeof label_normal, "normal, mean %.3g, sd %.3g nT", mean, sd);
     legend[0].colour = colour_histogram;
     legend[0].label = label_bars;
@@ -393,12 +455,14 @@ int report_write(FILE *out, const report_input *in)
                  "before, %.4g nT after correction; coverage %.0f %% of the sphere</text>\n",
             in->raw_rms_nT, in->residual_rms_nT, 100.0 * in->coverage);
     snprintf(label, sizeof label, "|B| before correction (RMS error %.4g nT)", in->raw_rms_nT);
-    modulus_panel(out, 116, in, in->modulus_before, colour_before,
-                  "Modulus before correction", label);
+    if (modulus_panel(out, 116, in, in->modulus_before, colour_before,
+                      "Modulus before correction", label, 0) < 0)
+        return -1;
     snprintf(label, sizeof label, "|B| after correction (RMS error %.4g nT)",
              in->residual_rms_nT);
-    modulus_panel(out, 436, in, in->modulus_after, colour_after, "Modulus after correction",
-                  label);
+    if (modulus_panel(out, 436, in, in->modulus_after, colour_after, "Modulus after correction",
+                      label, 1) < 0)
+        return -1;
     if (histogram_panel(out, 756, in) < 0)
         return -1;
     map_panel(out, 1076, in);

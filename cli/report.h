@@ -22,6 +22,11 @@ typedef struct report_input {
     const double *reference_nT;   /* n */
     const fluxcal_params *params;
     double raw_rms_nT, residual_rms_nT, coverage;
+    const unsigned char *outlier; /* n flags, or NULL: the readings the fit
+                                     set aside, marked in the plot after
+                                     correction and left out of its scale
+                                     and of the histogram */
+    size_t n_outliers;
 } report_input;
 
 /* 0, or -1 when out of memory; write errors show in ferror(out). Plots of

@@ -1,15 +1,19 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "sensor_map.h"
 
+/* The parts a version 1 caller's structs hold. */
+#define OPTIONS_V1_SIZE offsetof(fluxcal_calibrate_options, keep_outliers)
+#define RESULT_V1_SIZE offsetof(fluxcal_calibrate_result, outliers)
+
 int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options, unsigned int version)
 {
     fluxcal_fit_options fit;
     if (options == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (version != FLUXCAL_CALIBRATE_OPTIONS_VERSION)
+    if (version != 1 && version != FLUXCAL_CALIBRATE_OPTIONS_VERSION)
         return FLUXCAL_ERR_VERSION;
     fluxcal_fit_options_init(&fit, FLUXCAL_FIT_OPTIONS_VERSION);
-    memset(options, 0, sizeof *options);
+    memset(options, 0, version == 1 ? OPTIONS_V1_SIZE : sizeof *options);
     options->version = version;
     options->method = FLUXCAL_METHOD_BATCH;
     options->max_iterations = fit.max_iterations;
@@ -24,17 +28,22 @@ int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result, unsigned int
 {
     if (result == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (version != FLUXCAL_CALIBRATE_RESULT_VERSION)
+    if (version != 1 && version != FLUXCAL_CALIBRATE_RESULT_VERSION)
         return FLUXCAL_ERR_VERSION;
-    memset(result, 0, sizeof *result);
+    memset(result, 0, version == 1 ? RESULT_V1_SIZE : sizeof *result);
     result->version = version;
     fluxcal_params_identity(&result->params);
+    if (version >= 2)
+        result->correlation_widening = 1.0;
     return FLUXCAL_OK;
 }
 
+/* The filter is followed by the histogram its robust re-run needs. */
 size_t fluxcal_calibrate_workspace_size(void)
 {
-    size_t fit = fluxcal_fit_workspace_size(), ekf = fluxcal_ekf_workspace_size();
+    size_t fit = fluxcal_fit_workspace_size();
+    size_t ekf = FLUXCAL_ALIGN_UP(fluxcal_ekf_workspace_size()) +
+                 FLUXCAL_ALIGN_UP(FLUXCAL_HISTOGRAM_BINS * sizeof(size_t));
     return fit > ekf ? fit : ekf;
 }
 
@@ -155,10 +164,21 @@ int fluxcal_evaluate(const fluxcal_params *params, size_t n, const double *raw_n
     return figures_over(params, n, raw_nT, reference_nT, field_nT, 0, figures);
 }
 
-static int check_options(const fluxcal_calibrate_options *o)
+/* The caller's options as a current struct: a version 1 struct is read only
+ * up to its size, with the version 2 defaults after it. */
+static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_options *o)
 {
-    if (o->version != FLUXCAL_CALIBRATE_OPTIONS_VERSION)
+    if (in->version == 1) {
+        fluxcal_calibrate_options_init(o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+        memcpy(o, in, OPTIONS_V1_SIZE);
+        o->version = FLUXCAL_CALIBRATE_OPTIONS_VERSION;
+    } else if (in->version == FLUXCAL_CALIBRATE_OPTIONS_VERSION) {
+        *o = *in;
+    } else {
         return FLUXCAL_ERR_VERSION;
+    }
+    if (!isfinite(o->outlier_sigmas))
+        return FLUXCAL_ERR_NONFINITE;
     if (!isfinite(o->field_nT) || !isfinite(o->noise_nT) || !isfinite(o->reference_noise_nT) ||
         !isfinite(o->tolerance) || !isfinite(o->unobservable_limit) ||
         !isfinite(o->coverage_warning) || !isfinite(o->consistency_limit))
@@ -168,7 +188,8 @@ static int check_options(const fluxcal_calibrate_options *o)
     if (o->field_nT < 0.0 || o->noise_nT < 0.0 || o->reference_noise_nT < 0.0 ||
         o->coverage_warning < 0.0 || !(o->consistency_limit > 1.0))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    /* max_iterations, tolerance and unobservable_limit: fluxcal_fit's checks */
+    /* max_iterations, tolerance, unobservable_limit, keep_outliers and
+     * outlier_sigmas: fluxcal_fit's checks */
     return FLUXCAL_OK;
 }
 
@@ -195,12 +216,25 @@ static int widen(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r
     return FLUXCAL_ERR_UNOBSERVABLE;
 }
 
+/* Whether reading k is an outlier under m: one the calibration could use
+ * whose modulus residual exceeds limit (fit.h's rule, sensor_map.h). */
+static int outlier_at(const sensor_map *m, const double *raw, const double *reference, size_t k,
+                      double field, double limit)
+{
+    double w[3], u[3];
+    if (!usable_sample(raw, reference, k))
+        return 0;
+    sensor_map_correct(m, raw + 3 * k, w, u);
+    return beyond_limit(sensor_map_modulus(u) - (reference != NULL ? reference[k] : field),
+                        limit);
+}
+
 /* The filter's covariance assumes its noise estimate. Its final estimate's
  * modulus residuals must not be larger than that noise allows (the batch
  * fit's sigma is its residuals' by construction). Readings beyond the
- * filter's gate (8 sigma) are left out, as the filter left them out; if
- * more than a quarter lie there, the estimate does not describe the
- * readings and all of them count. Beyond 1.25 times the noise, the
+ * filter's gate (8 sigma) are left out, as the filter left them out, and
+ * are its outliers; if more than a quarter lie there, the estimate does not
+ * describe the readings, all of them count and none is an outlier. Beyond 1.25 times the noise, the
  * covariance is widened to the residuals, the filter is said to be
  * inconsistent, and the observability rule is applied again. */
 static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, const double *raw,
@@ -212,8 +246,10 @@ static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, cons
     if (!(r->sigma_nT > 0.0))
         return FLUXCAL_OK;
     sensor_map_from_params(&m, &r->params);
+    r->outlier_limit_nT = r->outlier_run_limit_nT = limit;
     for (k = 0; k < n; k++) {
         double w[3], u[3], e;
+        r->outliers += (size_t)outlier_at(&m, raw, reference, k, r->field_nT, limit);
         if (!usable_sample(raw, reference, k))
             continue;
         sensor_map_correct(&m, raw + 3 * k, w, u);
@@ -226,9 +262,13 @@ static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, cons
             inside++;
         }
     }
-    ratio = 4 * inside >= 3 * usable && inside > 0
-                ? sqrt(sum / (double)inside) / r->sigma_nT
-                : r->residual_rms_nT / r->sigma_nT;
+    if (fluxcal_too_many_outliers(usable - inside, usable) || inside == 0) {
+        r->outliers = 0;
+        r->outlier_limit_nT = r->outlier_run_limit_nT = 0.0;
+        ratio = r->residual_rms_nT / r->sigma_nT;
+    } else {
+        ratio = sqrt(sum / (double)inside) / r->sigma_nT;
+    }
     if (ratio <= 1.25)
         return FLUXCAL_OK;
     r->sigma_nT *= ratio;
@@ -283,6 +323,8 @@ static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double 
     fo.max_iterations = o->max_iterations;
     fo.tolerance = o->tolerance;
     fo.unobservable_limit = o->unobservable_limit;
+    fo.keep_outliers = o->keep_outliers;
+    fo.outlier_sigmas = o->outlier_sigmas;
     fluxcal_fit_result_init(&fr, FLUXCAL_FIT_RESULT_VERSION);
     rc = fluxcal_fit(&fo, n, raw, reference, ws, ws_size, &fr);
     res->params = fr.params;
@@ -299,7 +341,65 @@ static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double 
     res->iterations = fr.iterations;
     res->stop = fr.stop;
     res->unobservable = fr.unobservable;
+    res->outliers = fr.outliers;
+    res->outlier_limit_nT = fr.outlier_limit_nT;
+    res->outlier_run_limit_nT = fr.outlier_run_limit_nT;
     return rc;
+}
+
+/* What the filter's re-run leaves out: what the batch fit would set aside
+ * under params (fit.h). */
+typedef struct skip_rule {
+    fluxcal_params params;
+    double field, limit, run_limit;
+} skip_rule;
+
+/* The filter over the readings in order, leaving out (and counting in
+ * *skipped) those skip sets aside when it is not NULL. */
+static int filter_pass(const fluxcal_ekf_options *eo, size_t n, const double *raw,
+                       const double *reference, void *ws, size_t ws_size,
+                       const skip_rule *skip, size_t *skipped, fluxcal_ekf **ekf)
+{
+    size_t k = 0, next = n, end = n, scanned = 0, run;
+    int rc = fluxcal_ekf_init(ws, ws_size, eo, ekf);
+    *skipped = 0;
+    while (rc == FLUXCAL_OK && k < n) {
+        if (skip != NULL)
+            next = fluxcal_next_outlier(&skip->params, n, raw, reference, skip->field,
+                                        skip->limit, skip->run_limit, k, &scanned, &end, &run);
+        rc = fluxcal_ekf_update_n(*ekf, next - k, raw + 3 * k,
+                                  reference != NULL ? reference + k : NULL, NULL);
+        *skipped += end - next;
+        k = end;
+    }
+    return rc;
+}
+
+/* The readings `now` sets aside that `before` (NULL: none) did not; in
+ * *in_runs, how many of all it sets aside are in their runs themselves. */
+static size_t newly_set_aside(const skip_rule *now, const skip_rule *before, size_t n,
+                              const double *raw, const double *reference, size_t *in_runs)
+{
+    size_t from = 0, next, end, k, count = 0, was = n, was_end = n, scanned = 0, was_scanned = 0;
+    size_t run, was_run;
+    *in_runs = 0;
+    if (before != NULL)
+        was = fluxcal_next_outlier(&before->params, n, raw, reference, before->field,
+                                   before->limit, before->run_limit, 0, &was_scanned, &was_end,
+                                   &was_run);
+    while ((next = fluxcal_next_outlier(&now->params, n, raw, reference, now->field, now->limit,
+                                        now->run_limit, from, &scanned, &end, &run)) < n) {
+        for (k = next; k < end; k++) {
+            while (k >= was_end && was < n)
+                was = fluxcal_next_outlier(&before->params, n, raw, reference, before->field,
+                                           before->limit, before->run_limit, was_end,
+                                           &was_scanned, &was_end, &was_run);
+            count += !(k >= was && k < was_end);
+        }
+        *in_runs += run;
+        from = end;
+    }
+    return count;
 }
 
 static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *raw,
@@ -310,8 +410,20 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
     fluxcal_ekf_stats stats;
     fluxcal_figures fig;
     fluxcal_ekf *ekf;
-    double x[9];
-    int i, rc, measured;
+    double x[9], unit = o->field_nT;
+    double level = fluxcal_outlier_level(o->keep_outliers, o->outlier_sigmas, n);
+    size_t *histogram = (size_t *)(void *)((char *)ws + FLUXCAL_ALIGN_UP(fluxcal_ekf_workspace_size()));
+    size_t skipped, k, usable = 0, crowd = 0;
+    skip_rule skip[2];
+    int i, rc, measured, pass;
+    if (reference != NULL) {
+        for (unit = 0.0, k = 0; k < n; k++)
+            if (usable_sample(raw, reference, k)) {
+                unit += reference[k];
+                usable++;
+            }
+        unit = usable > 0 ? unit / (double)usable : 0.0;
+    }
     fluxcal_ekf_options_init(&eo, FLUXCAL_EKF_OPTIONS_VERSION);
     eo.field_nT = reference != NULL ? 0.0 : o->field_nT;
     eo.reference_noise_nT = o->reference_noise_nT;
@@ -320,15 +432,54 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
             eo.noise_nT[i] = o->noise_nT;
         eo.estimate_noise = 0;
     }
-    rc = fluxcal_ekf_init(ws, ws_size, &eo, &ekf);
-    if (rc == FLUXCAL_OK)
-        rc = fluxcal_ekf_update_n(ekf, n, raw, reference, NULL);
+    rc = filter_pass(&eo, n, raw, reference, ws, ws_size, NULL, &skipped, &ekf);
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    for (pass = 0; rc == FLUXCAL_OK && pass < 4 && level != HUGE_VAL; pass++) {
+        /* Readings the batch fit would set aside under the filter's
+         * estimate, taken in anyway before it had a solve to gate them by,
+         * are in its statistics for good (and may have pulled it so far
+         * that they pass its gate): the readings are here, so run it again
+         * without them, until it took in none. */
+        size_t fresh, total;
+        fluxcal_ekf_get_stats(ekf, &stats);
+        if (!stats.has_estimate)
+            break;
+        fluxcal_ekf_estimate(ekf, &skip[pass % 2].params);
+        skip[pass % 2].field = unit;
+        skip[pass % 2].limit = fluxcal_robust_limit(&skip[pass % 2].params, n, raw, reference,
+                                                    unit, level, histogram);
+        /* the first estimate may be pulled far enough that whole stretches
+         * of good readings lie beyond the run limit: runs only from then on */
+        skip[pass % 2].run_limit =
+            pass > 0 ? fluxcal_run_limit(skip[pass % 2].limit, level) : skip[pass % 2].limit;
+        fresh = newly_set_aside(&skip[pass % 2], pass > 0 ? &skip[(pass + 1) % 2] : NULL, n, raw,
+                                reference, &total);
+        if (fluxcal_too_many_outliers(total, n)) {
+            crowd = total; /* the batch fit's refusal, on the filter's estimate */
+            break;
+        }
+        if (fresh == 0)
+            break;
+        rc = filter_pass(&eo, n, raw, reference, ws, ws_size, &skip[pass % 2], &skipped, &ekf);
+    }
     if (rc != FLUXCAL_OK)
         return rc;
     fluxcal_ekf_estimate(ekf, &res->params);
     fluxcal_ekf_covariance(ekf, res->covariance);
-    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
     fluxcal_ekf_get_stats(ekf, &stats);
+    if (crowd == 0 && fluxcal_too_many_outliers(stats.gated + skipped, n))
+        crowd = stats.gated + skipped; /* its gate and the re-run left out as many */
+    if (crowd == 0 && stats.has_estimate) {
+        /* a compromise between two populations looks like noise to the
+         * filter; the batch fit's concentration, from its estimate, tells */
+        fluxcal_params estimate = res->params;
+        size_t beyond;
+        /* (the filter is done with: its workspace becomes the fit's) */
+        beyond = fluxcal_majority_outliers(&estimate, n, raw, reference, unit, level, ws);
+        if (fluxcal_too_many_outliers(beyond, n))
+            crowd = beyond;
+    }
+    stats.refused += skipped;
     for (i = 0; i < 9; i++)
         res->stddev[i] = sqrt(fmax(res->covariance[10 * i], 0.0));
     res->sigma_nT = stats.sigma_nT;
@@ -366,36 +517,21 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
         res->warnings |= FLUXCAL_WARN_INCONSISTENT;
     if (res->unobservable != 0)
         return FLUXCAL_ERR_UNOBSERVABLE;
+    if (crowd > 0) {
+        res->outliers = crowd;
+        return FLUXCAL_ERR_OUTLIERS;
+    }
     return widen_to_residuals(o, n, raw, reference, res);
 }
 
-int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const double *raw_nT,
-                      const double *reference_nT, void *workspace, size_t workspace_size,
-                      fluxcal_calibrate_result *result)
+static int calibrate_run(const fluxcal_calibrate_options *o, size_t n, const double *raw_nT,
+                         const double *reference_nT, void *workspace, size_t workspace_size,
+                         fluxcal_calibrate_result *result)
 {
-    fluxcal_calibrate_options defaults;
-    const fluxcal_calibrate_options *o = options;
     fluxcal_figures fig;
     fluxcal_params identity;
     int rc;
 
-    if (result == NULL)
-        return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (result->version != FLUXCAL_CALIBRATE_RESULT_VERSION)
-        return FLUXCAL_ERR_VERSION;
-    fluxcal_calibrate_result_init(result, FLUXCAL_CALIBRATE_RESULT_VERSION);
-    if (o == NULL) {
-        fluxcal_calibrate_options_init(&defaults, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
-        o = &defaults;
-    }
-    rc = check_options(o);
-    if (rc != FLUXCAL_OK)
-        return rc;
-    if (raw_nT == NULL && n > 0)
-        return FLUXCAL_ERR_INVALID_ARGUMENT;
-    rc = fluxcal_workspace_claim(workspace, workspace_size, fluxcal_calibrate_workspace_size());
-    if (rc != FLUXCAL_OK)
-        return rc;
     result->method = o->method;
     result->samples = n;
     result->reference = reference_nT != NULL ? FLUXCAL_REFERENCE_PER_SAMPLE
@@ -414,7 +550,7 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
              ? run_ekf(o, n, raw_nT, reference_nT, workspace, workspace_size, result)
              : run_batch(o, n, raw_nT, reference_nT, workspace, workspace_size, result);
     fluxcal_params_identity(&identity);
-    if (rc == FLUXCAL_ERR_UNOBSERVABLE) {
+    if (rc == FLUXCAL_ERR_UNOBSERVABLE || rc == FLUXCAL_ERR_OUTLIERS) {
         fluxcal_params_identity(&result->params);
         fluxcal_coverage(&identity, n, raw_nT, &result->coverage_raw);
         return rc;
@@ -441,14 +577,97 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
         }
     }
     result->repeated = repeats(n, raw_nT, reference_nT);
+    if (result->outliers > 0)
+        result->warnings |= FLUXCAL_WARN_OUTLIERS;
     if (widen_for_information(o, n - result->refused,
-                              o->method == FLUXCAL_METHOD_EKF ? result->noise_dof
-                                                              : (double)n - 9.0,
+                              o->method == FLUXCAL_METHOD_EKF
+                                  ? result->noise_dof
+                                  : (double)(n - result->outliers) - 9.0,
                               result) != FLUXCAL_OK)
         return FLUXCAL_ERR_UNOBSERVABLE;
     if (result->coverage < o->coverage_warning)
         result->warnings |= FLUXCAL_WARN_LOW_COVERAGE;
     if (o->noise_nT > 0.0 && result->residual_rms_nT > 2.0 * o->noise_nT)
         result->warnings |= FLUXCAL_WARN_NOISE_ABOVE_SIGMA;
+    return FLUXCAL_OK;
+}
+
+int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const double *raw_nT,
+                      const double *reference_nT, void *workspace, size_t workspace_size,
+                      fluxcal_calibrate_result *result)
+{
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_result full;
+    unsigned int version;
+    int rc;
+
+    if (result == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    version = result->version;
+    if (version != 1 && version != FLUXCAL_CALIBRATE_RESULT_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    fluxcal_calibrate_result_init(&full, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    if (options == NULL)
+        fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    rc = options != NULL ? read_options(options, &o) : FLUXCAL_OK;
+    if (rc == FLUXCAL_OK && raw_nT == NULL && n > 0)
+        rc = FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (rc == FLUXCAL_OK)
+        rc = fluxcal_workspace_claim(workspace, workspace_size,
+                                     fluxcal_calibrate_workspace_size());
+    if (rc == FLUXCAL_OK)
+        rc = calibrate_run(&o, n, raw_nT, reference_nT, workspace, workspace_size, &full);
+    if (rc == FLUXCAL_ERR_UNOBSERVABLE || rc == FLUXCAL_ERR_OUTLIERS) {
+        /* the parameters the limit applies under are withheld: the count of
+         * outliers stays for a refusal on their account, the rule goes */
+        if (rc == FLUXCAL_ERR_UNOBSERVABLE)
+            full.outliers = 0;
+        full.outlier_limit_nT = full.outlier_run_limit_nT = 0.0;
+    }
+    memcpy(result, &full, version == 1 ? RESULT_V1_SIZE : sizeof full);
+    result->version = version;
+    return rc;
+}
+
+int fluxcal_calibrate_outliers(const fluxcal_calibrate_result *result, size_t n,
+                               const double *raw_nT, const double *reference_nT,
+                               size_t *indices, size_t capacity, size_t *count)
+{
+    sensor_map m;
+    size_t k, found = 0;
+    if (result == NULL || count == NULL || (capacity > 0 && indices == NULL) ||
+        (n > 0 && raw_nT == NULL))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (result->version != FLUXCAL_CALIBRATE_RESULT_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    if (n != result->samples)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    *count = 0;
+    if (!(result->outlier_limit_nT > 0.0))
+        return FLUXCAL_OK;
+    if (result->method == FLUXCAL_METHOD_BATCH) {
+        size_t from = 0, next, end, scanned = 0, run;
+        while ((next = fluxcal_next_outlier(&result->params, n, raw_nT, reference_nT,
+                                            result->field_nT, result->outlier_limit_nT,
+                                            result->outlier_run_limit_nT, from, &scanned, &end,
+                                            &run)) < n) {
+            for (k = next; k < end; k++, found++)
+                if (found < capacity)
+                    indices[found] = k;
+            from = end;
+        }
+        *count = found;
+        return FLUXCAL_OK;
+    }
+    sensor_map_from_params(&m, &result->params);
+    for (k = 0; k < n; k++) {
+        if (outlier_at(&m, raw_nT, reference_nT, k, result->field_nT,
+                       result->outlier_limit_nT)) {
+            if (found < capacity)
+                indices[found] = k;
+            found++;
+        }
+    }
+    *count = found;
     return FLUXCAL_OK;
 }

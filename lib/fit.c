@@ -1,4 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
+#include <gsl/gsl_cdf.h>
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_matrix.h>
 #include <gsl/gsl_permutation.h>
@@ -8,6 +9,19 @@
 #include "sensor_map.h"
 
 enum { NP = FLUXCAL_NPARAMS, NQ = 9, NS = 4 };
+
+/* Residual histogram: |r| / unit in 32 linear steps per octave from 2^-40
+ * to 2^8, plus a bin below and one above; a median read off it is within
+ * 1.6 % of the true one, in memory that does not grow with n. */
+enum { HIST_LOW_OCTAVE = -40, HIST_OCTAVES = 48, HIST_STEPS = 32,
+       HIST_BINS = FLUXCAL_HISTOGRAM_BINS };
+
+/* Readings the start and the robust scale are found on, at most: every
+ * stride-th reading of a longer recording. */
+#define FIT_WORKING_SET 4096
+/* Readings a half of which is still five times the unknowns of the
+ * closed-form fit: the least for the concentration of the robust start. */
+#define CONCENTRATION_MIN 100
 
 /* Everything the fit needs besides the samples: nothing here depends on n. */
 struct fit_workspace {
@@ -25,26 +39,223 @@ struct fit_workspace {
     size_t system_perm[NP];
     double rhs[NP], step[NP];
     double info_evec[NP * NP], info_eval[NP], info_scale[NP];
+    size_t histogram[HIST_BINS];
 };
 
-/* |B_k| for sample k: a reference array or one constant. */
-typedef struct field_source {
+/* The readings a pass runs over: every stride-th of n, from the first, with
+ * |B_k| from the reference array or the constant. */
+typedef struct sample_set {
+    size_t n, stride;
+    const double *raw;
     const double *reference;
     double constant;
-} field_source;
+} sample_set;
 
-static double field_at(const field_source *f, size_t k)
+static double field_at(const sample_set *s, size_t k)
 {
-    return f->reference ? f->reference[k] : f->constant;
+    return s->reference ? s->reference[k] : s->constant;
 }
+
+static size_t set_size(const sample_set *s)
+{
+    return (s->n + s->stride - 1) / s->stride;
+}
+
+/* Which readings a fit sets aside: those whose modulus residual exceeds
+ * limit, and with each the unbroken run of its neighbours (in the set's
+ * order) whose residuals exceed run_limit, widened on either side by a
+ * quarter of the run's length, so that a disturbance goes with its rise and
+ * fall and the shoulders lost in the noise, not only its peak (a lone spike
+ * takes nothing more with it). HUGE_VAL: none. */
+typedef struct outlier_rule {
+    double limit, run_limit;
+} outlier_rule;
+
+/* Neighbours beyond this many sigmas go with an outlier. */
+#define RUN_SIGMAS 2.0
+
+static outlier_rule no_outliers(void)
+{
+    outlier_rule r;
+    r.limit = r.run_limit = HUGE_VAL;
+    return r;
+}
+
+double fluxcal_run_limit(double limit, double level)
+{
+    return limit == HUGE_VAL ? HUGE_VAL : limit * fmin(1.0, RUN_SIGMAS / level);
+}
+
+static outlier_rule outliers_beyond(double limit, double level)
+{
+    outlier_rule r;
+    r.limit = limit;
+    r.run_limit = fluxcal_run_limit(limit, level);
+    return r;
+}
+
+static double residual_at(const sensor_map *m, const sample_set *s, size_t k)
+{
+    double w[3], u[3];
+    sensor_map_correct(m, s->raw + 3 * k, w, u);
+    return sensor_map_modulus(u) - field_at(s, k);
+}
+
+/* The end (the first reading after it) of the run of readings beyond
+ * run_limit that starts at k, and whether any of them is beyond limit. */
+static size_t run_end(const sensor_map *m, const sample_set *s, size_t k,
+                      const outlier_rule *rule, int *seeded)
+{
+    *seeded = 0;
+    for (; k < s->n; k += s->stride) {
+        double r = residual_at(m, s, k);
+        if (!beyond_limit(r, rule->run_limit))
+            break;
+        if (beyond_limit(r, rule->limit))
+            *seeded = 1;
+    }
+    return k;
+}
+
+/* Which readings count, asked in increasing order: all, those the outlier
+ * rule under map keeps, or, before there is a map, those within radius of
+ * centre. The rule looks ahead for the next stretch it sets aside. */
+typedef struct keep_rule {
+    int by_residual;
+    sensor_map map;
+    outlier_rule outliers;
+    double centre[3], radius;
+    size_t scanned;              /* the look-ahead has judged every run before */
+    size_t aside_begin, aside_end; /* the next stretch set aside */
+    size_t core_begin, core_end; /* its run, without the widening */
+} keep_rule;
+
+/* The next stretch set aside after rule->scanned: [begin, end) in the
+ * set's indices, begin = end = n when there is none. */
+static void next_stretch(keep_rule *rule, const sample_set *s)
+{
+    size_t k = rule->scanned;
+    while (k < s->n) {
+        int seeded;
+        size_t end, guard;
+        if (!beyond_limit(residual_at(&rule->map, s, k), rule->outliers.run_limit)) {
+            k += s->stride;
+            continue;
+        }
+        end = run_end(&rule->map, s, k, &rule->outliers, &seeded);
+        if (!seeded) {
+            k = end;
+            continue;
+        }
+        guard = (end - k) / s->stride / 4 * s->stride;
+        rule->aside_begin = k >= guard ? k - guard : 0;
+        rule->aside_end = end + guard < s->n ? end + guard : s->n;
+        rule->core_begin = k;
+        rule->core_end = end;
+        rule->scanned = end;
+        return;
+    }
+    rule->scanned = rule->aside_begin = rule->aside_end = s->n;
+    rule->core_begin = rule->core_end = s->n;
+}
+
+static int keeps(keep_rule *rule, const sample_set *s, size_t k)
+{
+    const double *r = s->raw + 3 * k;
+    double dx, dy, dz;
+    if (rule->by_residual) {
+        while (k >= rule->aside_end && rule->scanned < s->n)
+            next_stretch(rule, s);
+        return !(k >= rule->aside_begin && k < rule->aside_end);
+    }
+    if (rule->radius == HUGE_VAL)
+        return 1;
+    dx = r[0] - rule->centre[0];
+    dy = r[1] - rule->centre[1];
+    dz = r[2] - rule->centre[2];
+    return sqrt(dx * dx + dy * dy + dz * dz) <= rule->radius;
+}
+
+/* Whether a reading keeps() set aside lies in the run itself: what looks
+ * like an outlier, as the refusal counts them, not the widening. */
+static int in_run(const keep_rule *rule, size_t k)
+{
+    return k >= rule->core_begin && k < rule->core_end;
+}
+
+/* Before each pass: the runs are judged afresh. */
+static void rewind_rule(keep_rule *rule)
+{
+    rule->scanned = rule->aside_begin = rule->aside_end = 0;
+    rule->core_begin = rule->core_end = 0;
+}
+
+static void keep_all(keep_rule *rule)
+{
+    memset(rule, 0, sizeof *rule);
+    rule->radius = HUGE_VAL;
+}
+
+static void keep_inliers(keep_rule *rule, const double x[NP], const outlier_rule *outliers)
+{
+    fluxcal_params p;
+    fluxcal_params_from_vector(&p, x);
+    memset(rule, 0, sizeof *rule);
+    rule->by_residual = 1;
+    sensor_map_from_params(&rule->map, &p);
+    rule->outliers = *outliers;
+}
+
+static size_t histogram_bin(double t)
+{
+    uint64_t bits;
+    int octave;
+    if (!(t >= 0x1p-40))
+        return 0;
+    if (!(t < 0x1p8))
+        return HIST_BINS - 1;
+    memcpy(&bits, &t, sizeof bits);
+    octave = (int)((bits >> 52) & 0x7ff) - 1023;
+    return 1 + (size_t)(octave - HIST_LOW_OCTAVE) * HIST_STEPS +
+           (size_t)((bits >> (52 - 5)) & (HIST_STEPS - 1));
+}
+
+/* The median of the values binned (in units of `unit`), interpolated
+ * within its bin; 0 for an empty histogram. */
+static double histogram_median(const size_t *h, size_t count, double unit)
+{
+    double half = 0.5 * (double)count, below = 0.0;
+    size_t b;
+    if (count == 0)
+        return 0.0;
+    for (b = 0; b < HIST_BINS; b++) {
+        if (below + (double)h[b] >= half && h[b] > 0)
+            break;
+        below += (double)h[b];
+    }
+    if (b == 0)
+        return 0x1p-40 * unit;
+    if (b >= HIST_BINS - 1)
+        return 0x1p8 * unit;
+    {
+        int octave = (int)((b - 1) / HIST_STEPS) + HIST_LOW_OCTAVE;
+        double step = (double)((b - 1) % HIST_STEPS), base = ldexp(1.0, octave);
+        double lo = base * (1.0 + step / HIST_STEPS), hi = base * (1.0 + (step + 1.0) / HIST_STEPS);
+        return unit * (lo + (hi - lo) * (half - below) / (double)h[b]);
+    }
+}
+
+/* The parts a version 1 caller's structs hold. */
+#define FIT_OPTIONS_V1_SIZE offsetof(fluxcal_fit_options, keep_outliers)
+#define FIT_RESULT_V1_SIZE offsetof(fluxcal_fit_result, outliers)
 
 int fluxcal_fit_options_init(fluxcal_fit_options *options, unsigned int version)
 {
     if (options == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (version != FLUXCAL_FIT_OPTIONS_VERSION)
+    if (version != 1 && version != FLUXCAL_FIT_OPTIONS_VERSION)
         return FLUXCAL_ERR_VERSION;
-    memset(options, 0, sizeof *options);
+    memset(options, 0, version == 1 ? FIT_OPTIONS_V1_SIZE : sizeof *options);
     options->version = version;
     options->field_nT = 0.0;
     options->noise_nT = 0.0;
@@ -58,9 +269,9 @@ int fluxcal_fit_result_init(fluxcal_fit_result *result, unsigned int version)
 {
     if (result == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (version != FLUXCAL_FIT_RESULT_VERSION)
+    if (version != 1 && version != FLUXCAL_FIT_RESULT_VERSION)
         return FLUXCAL_ERR_VERSION;
-    memset(result, 0, sizeof *result);
+    memset(result, 0, version == 1 ? FIT_RESULT_V1_SIZE : sizeof *result);
     result->version = version;
     fluxcal_params_identity(&result->params);
     return FLUXCAL_OK;
@@ -71,17 +282,56 @@ size_t fluxcal_fit_workspace_size(void)
     return FLUXCAL_ALIGN_UP(sizeof(struct fit_workspace));
 }
 
-static int check_options(const fluxcal_fit_options *o)
+/* The caller's options as a current struct: a version 1 struct is read only
+ * up to its size and keeps every reading, as version 1 did. */
+static int read_options(const fluxcal_fit_options *in, fluxcal_fit_options *o)
 {
-    if (o->version != FLUXCAL_FIT_OPTIONS_VERSION)
+    if (in->version == 1) {
+        memcpy(o, in, FIT_OPTIONS_V1_SIZE);
+        o->keep_outliers = 1;
+        o->outlier_sigmas = 0.0;
+    } else if (in->version == FLUXCAL_FIT_OPTIONS_VERSION) {
+        *o = *in;
+    } else {
         return FLUXCAL_ERR_VERSION;
+    }
     if (!isfinite(o->field_nT) || !isfinite(o->noise_nT) || !isfinite(o->tolerance) ||
-        !isfinite(o->unobservable_limit))
+        !isfinite(o->unobservable_limit) || !isfinite(o->outlier_sigmas))
         return FLUXCAL_ERR_NONFINITE;
     if (o->field_nT < 0.0 || o->noise_nT < 0.0 || o->max_iterations == 0 ||
-        !(o->tolerance > 0.0 && o->tolerance < 1.0) || !(o->unobservable_limit > 0.0))
+        !(o->tolerance > 0.0 && o->tolerance < 1.0) || !(o->unobservable_limit > 0.0) ||
+        (o->keep_outliers != 0 && o->keep_outliers != 1) ||
+        !(o->outlier_sigmas == 0.0 || o->outlier_sigmas > 2.0))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     return FLUXCAL_OK;
+}
+
+double fluxcal_outlier_level(int keep_outliers, double sigmas, size_t n)
+{
+    if (keep_outliers)
+        return HUGE_VAL;
+    if (sigmas > 0.0)
+        return sigmas;
+    if (n < NP + 5)
+        return HUGE_VAL;
+    return fluxcal_student_quantile(gsl_cdf_ugaussian_Qinv(0.001 / (double)n), (double)(n - NP));
+}
+
+static double outlier_level(const fluxcal_fit_options *o, size_t n)
+{
+    return fluxcal_outlier_level(o->keep_outliers, o->outlier_sigmas, n);
+}
+
+/* The standard deviation of a unit normal truncated to [-k, k]: the RMS of
+ * the readings kept underestimates sigma by this factor. */
+static double truncated_sd(double k)
+{
+    double phi, inside;
+    if (k == HUGE_VAL)
+        return 1.0;
+    phi = exp(-0.5 * k * k) / sqrt(2.0 * 3.14159265358979323846);
+    inside = 1.0 - 2.0 * gsl_cdf_ugaussian_Q(k);
+    return sqrt(fmax(1.0 - 2.0 * k * phi / inside, 1e-6));
 }
 
 static void mirror_upper(double *a, size_t n)
@@ -125,27 +375,49 @@ static int scan_samples(size_t n, const double *raw, const double *reference, do
     return FLUXCAL_OK;
 }
 
-/* Sum of squared modulus residuals at x, optionally with the Gauss-Newton
- * normal equations J^T J (full) and J^T r. */
-static double accumulate(const double x[NP], size_t n, const double *raw, const field_source *f,
-                         double *jtj, double *jtr)
+/* What one pass gathers at x: the robust cost sum min(r_k^2, limit^2), the
+ * kept readings' (|r_k| <= limit) sum of squares and count, and, when asked,
+ * their Gauss-Newton normal equations J^T J (full) and J^T r and the
+ * histogram of every |r_k| in units of the set's constant. */
+typedef struct pass_sums {
+    double cost, kept_squares;
+    size_t kept, count;
+    size_t in_runs; /* of those set aside, in the runs themselves */
+} pass_sums;
+
+static void accumulate(const double x[NP], const sample_set *s, const outlier_rule *rule,
+                       double *jtj, double *jtr, size_t *histogram, pass_sums *out)
 {
-    fluxcal_params p;
-    sensor_map m;
-    double cost = 0.0;
+    keep_rule keep;
+    sensor_map *m = &keep.map;
+    double limit_sq = rule->limit == HUGE_VAL ? HUGE_VAL : rule->limit * rule->limit;
+    double unit = 1.0 / s->constant;
     size_t k, i, j;
-    fluxcal_params_from_vector(&p, x);
-    sensor_map_from_params(&m, &p);
+    keep_inliers(&keep, x, rule);
+    memset(out, 0, sizeof *out);
     if (jtj) {
         memset(jtj, 0, NP * NP * sizeof *jtj);
         memset(jtr, 0, NP * sizeof *jtr);
     }
-    for (k = 0; k < n; k++) {
-        double u[3], g[NP], norm, r;
-        sensor_map_gradient(&m, raw + 3 * k, u, g);
-        norm = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-        r = norm - field_at(f, k);
-        cost += r * r;
+    if (histogram)
+        memset(histogram, 0, HIST_BINS * sizeof *histogram);
+    for (k = 0; k < s->n; k += s->stride) {
+        double u[3], g[NP], norm, r, r_sq;
+        out->count++;
+        if (rule->limit != HUGE_VAL && !keeps(&keep, s, k)) {
+            out->cost += limit_sq;
+            out->in_runs += (size_t)in_run(&keep, k);
+            continue;
+        }
+        sensor_map_gradient(m, s->raw + 3 * k, u, g);
+        norm = sensor_map_modulus(u);
+        r = norm - field_at(s, k);
+        r_sq = r * r;
+        if (histogram)
+            histogram[histogram_bin(fabs(r) * unit)]++;
+        out->cost += r_sq;
+        out->kept_squares += r_sq;
+        out->kept++;
         if (jtj && norm > 0.0) {
             double inv = 1.0 / norm;
             for (i = 0; i < NP; i++)
@@ -160,7 +432,6 @@ static double accumulate(const double x[NP], size_t n, const double *raw, const 
     }
     if (jtj)
         mirror_upper(jtj, NP);
-    return cost;
 }
 
 static int valid_state(const double x[NP])
@@ -213,38 +484,44 @@ static int solve_normal_equations(struct fit_workspace *ws, size_t n, double *a,
 
 /* Closed-form start: the algebraic ellipsoid y^T Q y + g^T y = 1 in
  * coordinates y = (B2 - mean) / spread, least squares through its normal
- * equations, then scaled to the field. (With a free constant term instead
- * of the 1, a constant field makes Q = 0, g = 0 an exact solution.) Partial
- * coverage often fits a hyperboloid as well as an ellipsoid; then the
- * sphere q |y|^2 + g^T y = 1, whose normal equations are a fixed combination
- * of the same sums, gives the start. A per-sample reference enters only
- * through its mean here; the iterations use every value. Returns -1 when
- * neither surface is an ellipsoid. */
-static int algebraic_start(struct fit_workspace *ws, size_t n, const double *raw,
-                           const field_source *f, const double mean[3], double spread,
-                           double x[NP])
+ * equations over the readings the rule keeps, then scaled to the field.
+ * (With a free constant term instead of the 1, a constant field makes
+ * Q = 0, g = 0 an exact solution.) Partial coverage often fits a
+ * hyperboloid as well as an ellipsoid; then the sphere q |y|^2 + g^T y = 1,
+ * whose normal equations are a fixed combination of the same sums, gives
+ * the start. A per-sample reference enters only through its mean here; the
+ * iterations use every value. Returns -1 when neither surface is an
+ * ellipsoid. */
+static int algebraic_start(struct fit_workspace *ws, const sample_set *s, keep_rule *rule,
+                           const double mean[3], double spread, double x[NP])
 {
     /* sphere unknown i collects ellipsoid unknowns sphere_of[i] */
     static const int sphere_of[NQ] = {0, 0, 0, -1, -1, -1, 1, 2, 3};
     double *ata = ws->quad_ata, *atb = ws->quad_atb;
     double theta[NQ], q[9], mean_target = 0.0;
-    size_t k, i, j;
+    size_t k, i, j, kept = 0;
 
     memset(ata, 0, sizeof ws->quad_ata);
     memset(atb, 0, sizeof ws->quad_atb);
-    for (k = 0; k < n; k++) {
-        double y[3], fk = field_at(f, k) / spread, row[NQ];
+    rewind_rule(rule);
+    for (k = 0; k < s->n; k += s->stride) {
+        double y[3], fk = field_at(s, k) / spread, row[NQ];
+        if (!keeps(rule, s, k))
+            continue;
         for (i = 0; i < 3; i++)
-            y[i] = (raw[3 * k + i] - mean[i]) / spread;
+            y[i] = (s->raw[3 * k + i] - mean[i]) / spread;
         quadric_row9(y, row);
         mean_target += fk * fk;
+        kept++;
         for (i = 0; i < NQ; i++) {
             atb[i] += row[i];
             for (j = i; j < NQ; j++)
                 ata[i * NQ + j] += row[i] * row[j];
         }
     }
-    mean_target /= (double)n;
+    if (kept < NQ)
+        return -1;
+    mean_target /= (double)kept;
     mirror_upper(ata, NQ);
 
     memset(ws->sphere_ata, 0, sizeof ws->sphere_ata);
@@ -273,27 +550,31 @@ static int algebraic_start(struct fit_workspace *ws, size_t n, const double *raw
 }
 
 /* The mean of |u_k| at x, and the mean distance of the readings from the
- * centre x puts them about (A K b, the reading of a zero field): the field
- * of a relative calibration. */
-static void mean_moduli(const double x[NP], size_t n, const double *raw, double *corrected,
-                        double *about_centre)
+ * centre x puts them about (A K b, the reading of a zero field), over the
+ * readings the rule keeps: the field of a relative calibration. */
+static void mean_moduli(const double x[NP], const sample_set *s, keep_rule *rule,
+                        double *corrected, double *about_centre)
 {
     fluxcal_params p;
     sensor_map m;
     double centre[3], zero[3] = {0.0, 0.0, 0.0}, sum_u = 0.0, sum_c = 0.0;
-    size_t k;
+    size_t k, kept = 0;
     fluxcal_params_from_vector(&p, x);
     sensor_map_from_params(&m, &p);
     fluxcal_forward(&p, zero, centre);
-    for (k = 0; k < n; k++) {
-        const double *r = raw + 3 * k;
+    rewind_rule(rule);
+    for (k = 0; k < s->n; k += s->stride) {
+        const double *r = s->raw + 3 * k;
         double w[3], u[3], dx = r[0] - centre[0], dy = r[1] - centre[1], dz = r[2] - centre[2];
+        if (!keeps(rule, s, k))
+            continue;
         sensor_map_correct(&m, r, w, u);
         sum_u += sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
         sum_c += sqrt(dx * dx + dy * dy + dz * dz);
+        kept++;
     }
-    *corrected = sum_u / (double)n;
-    *about_centre = sum_c / (double)n;
+    *corrected = kept ? sum_u / (double)kept : 0.0;
+    *about_centre = kept ? sum_c / (double)kept : 0.0;
 }
 
 /* Scale the correction so the mean corrected modulus is `field`: u -> c u
@@ -341,8 +622,8 @@ static int damped_step(struct fit_workspace *ws, double lambda, const double *d)
  * and eigen-decomposed; directions with a negligible eigenvalue get
  * infinite variance, and any parameter they touch is unobservable, as is
  * any whose 1-sigma exceeds the limit as a field error. */
-static void analyse(struct fit_workspace *ws, const double x[NP], double sigma, double field,
-                    double limit, fluxcal_fit_result *res)
+static void analyse(struct fit_workspace *ws, const double *jtj, const double x[NP], double sigma,
+                    double field, double limit, fluxcal_fit_result *res)
 {
     double *h = ws->system, *d = ws->info_scale, *v = ws->info_evec, *e = ws->info_eval;
     double e_max, e_min, null_weight[NP];
@@ -350,12 +631,12 @@ static void analyse(struct fit_workspace *ws, const double x[NP], double sigma, 
     size_t i, j, k;
 
     for (i = 0; i < NP; i++)
-        if (!(ws->jtj[i * NP + i] > 0.0))
+        if (!(jtj[i * NP + i] > 0.0))
             mask |= FLUXCAL_PARAM_BIT(i);
-    column_scales(ws->jtj, NP, d);
+    column_scales(jtj, NP, d);
     for (i = 0; i < NP; i++)
         for (j = 0; j < NP; j++)
-            h[i * NP + j] = ws->jtj[i * NP + j] / (d[i] * d[j]);
+            h[i * NP + j] = jtj[i * NP + j] / (d[i] * d[j]);
     if (fluxcal_symmetric_eigen(NP, h, e, v, ws->eigen_scratch) != 0 || !(e[0] > 0.0)) {
         res->unobservable = FLUXCAL_PARAM_ALL;
         res->condition = HUGE_VAL;
@@ -387,62 +668,294 @@ static void analyse(struct fit_workspace *ws, const double x[NP], double sigma, 
     res->unobservable = mask;
 }
 
-/* Residuals, sigma and the observability analysis of a result at x. */
-static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o, const double x[NP],
-                   double cost, size_t n, double field, fluxcal_fit_result *result)
+/* The fit's state between its stages. */
+typedef struct fit_state {
+    double x[NP];
+    outlier_rule rule;     /* c and its run limit; HUGE_VAL: none */
+    double level;          /* c in sigmas */
+    pass_sums at_x;        /* over the set last iterated on, at x and c */
+    unsigned int iterations;
+    int stop;
+} fit_state;
+
+/* Sigma of the readings kept: the caller's, or their RMS over the
+ * residual degrees of freedom, corrected for the truncation at c. */
+static double kept_sigma(const fluxcal_fit_options *o, const fit_state *st)
 {
-    double sigma = o->noise_nT > 0.0 ? o->noise_nT : sqrt(cost / (double)(n - NP));
-    result->residual_rms_nT = sqrt(cost / (double)n);
-    result->sigma_nT = sigma;
-    analyse(ws, x, sigma, field, o->unobservable_limit, result);
+    if (o->noise_nT > 0.0)
+        return o->noise_nT;
+    if (st->at_x.kept <= NP)
+        return HUGE_VAL;
+    return sqrt(st->at_x.kept_squares / (double)(st->at_x.kept - NP)) / truncated_sd(st->level);
 }
 
-/* Coverage as seen through x; on a refusal, the parameters are withheld. */
-static int conclude(const double x[NP], size_t n, const double *raw, fluxcal_fit_result *result)
+/* Residuals, sigma and the observability analysis of the state, with J^T J
+ * (in ws->jtj) scaled by `weight` when it was gathered on a subset. */
+static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o, const fit_state *st,
+                   double weight, double field, fluxcal_fit_result *result)
 {
-    fluxcal_params_from_vector(&result->params, x);
-    if (fluxcal_coverage(&result->params, n, raw, &result->coverage) != FLUXCAL_OK)
-        result->coverage = 0.0;
+    double sigma = kept_sigma(o, st);
+    size_t i;
+    result->residual_rms_nT =
+        st->at_x.kept ? sqrt(st->at_x.kept_squares / (double)st->at_x.kept) : HUGE_VAL;
+    result->sigma_nT = sigma;
+    result->outliers = (size_t)((double)(st->at_x.count - st->at_x.kept) * weight + 0.5);
+    result->outlier_limit_nT = st->rule.limit == HUGE_VAL ? 0.0 : st->rule.limit;
+    result->outlier_run_limit_nT = st->rule.run_limit == HUGE_VAL ? 0.0 : st->rule.run_limit;
+    if (weight != 1.0) {
+        for (i = 0; i < NP * NP; i++)
+            ws->trial_jtj[i] = ws->jtj[i] * weight;
+        analyse(ws, ws->trial_jtj, st->x, sigma, field, o->unobservable_limit, result);
+    } else {
+        analyse(ws, ws->jtj, st->x, sigma, field, o->unobservable_limit, result);
+    }
+}
+
+/* Coverage of the readings kept, as seen through x; on a refusal, the
+ * parameters are withheld. */
+static int conclude(const fit_state *st, const sample_set *s, fluxcal_fit_result *result)
+{
+    unsigned char hit[FLUXCAL_COVERAGE_CELLS];
+    keep_rule rule;
+    sensor_map m;
+    size_t k;
+    int cells = 0;
+    fluxcal_params_from_vector(&result->params, st->x);
+    sensor_map_from_params(&m, &result->params);
+    keep_inliers(&rule, st->x, &st->rule);
+    memset(hit, 0, sizeof hit);
+    for (k = 0; k < s->n; k += s->stride) {
+        double w[3], u[3];
+        int cell;
+        if (!keeps(&rule, s, k))
+            continue;
+        sensor_map_correct(&m, s->raw + 3 * k, w, u);
+        cell = fluxcal_coverage_cell(u);
+        if (cell >= 0 && !hit[cell]) {
+            hit[cell] = 1;
+            cells++;
+        }
+    }
+    result->coverage = (double)cells / FLUXCAL_COVERAGE_CELLS;
+    /* A refusal withholds the parameters the limit applies under: the
+     * count of outliers stays, the rule that would list them goes. */
     if (result->unobservable != 0) {
         fluxcal_params_identity(&result->params);
+        result->outliers = 0;
+        result->outlier_limit_nT = result->outlier_run_limit_nT = 0.0;
         return FLUXCAL_ERR_UNOBSERVABLE;
+    }
+    if (fluxcal_too_many_outliers(st->at_x.in_runs, result->samples)) {
+        fluxcal_params_identity(&result->params);
+        result->outliers = st->at_x.in_runs;
+        result->outlier_limit_nT = result->outlier_run_limit_nT = 0.0;
+        return FLUXCAL_ERR_OUTLIERS;
     }
     return result->stop == FLUXCAL_STOP_MAX_ITERATIONS ? FLUXCAL_ERR_NO_CONVERGENCE : FLUXCAL_OK;
 }
 
-int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_nT,
-                const double *reference_nT, void *workspace, size_t workspace_size,
-                fluxcal_fit_result *result)
+/* Levenberg-Marquardt on sum min(r^2, c^2) over the set from st->x, whose
+ * pass (ws->jtj, jtr, st->at_x) the caller has gathered, with Marquardt's
+ * diagonal scaling and Nielsen's damping update, which steers along narrow
+ * valleys (partial coverage) far better than fixed factors of ten. The
+ * readings beyond c at an iterate do not move it: c is fixed here, so the
+ * cost compares between iterates. */
+static void levenberg_marquardt(struct fit_workspace *ws, const fluxcal_fit_options *o,
+                                const sample_set *s, fit_state *st)
 {
-    fluxcal_fit_options defaults;
-    const fluxcal_fit_options *o = options;
-    struct fit_workspace *ws;
-    field_source field;
-    double mean[3], spread, mean_reference, x[NP], trial[NP], d[NP];
-    double cost, lambda = 1e-3, lambda_growth = 2.0;
-    fluxcal_params start;
-    unsigned int iterations = 0;
-    int stop = FLUXCAL_STOP_MAX_ITERATIONS, rc;
+    double trial[NP], d[NP], lambda = 1e-3, lambda_growth = 2.0;
+    pass_sums trial_sums;
     size_t i;
-
-    if (result == NULL)
-        return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (result->version != FLUXCAL_FIT_RESULT_VERSION)
-        return FLUXCAL_ERR_VERSION;
-    fluxcal_fit_result_init(result, FLUXCAL_FIT_RESULT_VERSION);
-    if (o == NULL) {
-        fluxcal_fit_options_init(&defaults, FLUXCAL_FIT_OPTIONS_VERSION);
-        o = &defaults;
+    st->stop = FLUXCAL_STOP_MAX_ITERATIONS;
+    while (st->iterations < o->max_iterations) {
+        double cost = st->at_x.cost, predicted = 0.0, trial_cost = HUGE_VAL;
+        column_scales(ws->jtj, NP, d);
+        if (damped_step(ws, lambda, d) == 0) {
+            for (i = 0; i < NP; i++) {
+                size_t j;
+                double jtj_step = 0.0;
+                for (j = 0; j < NP; j++)
+                    jtj_step += ws->jtj[i * NP + j] * ws->step[j];
+                predicted -= ws->step[i] * (2.0 * ws->jtr[i] + jtj_step);
+                trial[i] = st->x[i] + ws->step[i];
+            }
+            if (lambda <= 1e-3 && predicted <= 2.0 * o->tolerance * cost) {
+                st->stop = FLUXCAL_STOP_SMALL_STEP;
+                return;
+            }
+            if (valid_state(trial)) {
+                accumulate(trial, s, &st->rule, ws->trial_jtj, ws->trial_jtr, NULL, &trial_sums);
+                trial_cost = trial_sums.cost;
+            }
+        }
+        if (trial_cost < cost && predicted > 0.0) {
+            double reduction = cost - trial_cost, rho = reduction / predicted;
+            double shrink = 1.0 - pow(2.0 * rho - 1.0, 3);
+            memcpy(st->x, trial, sizeof trial);
+            memcpy(ws->jtj, ws->trial_jtj, sizeof ws->jtj);
+            memcpy(ws->jtr, ws->trial_jtr, sizeof ws->jtr);
+            st->at_x = trial_sums;
+            st->iterations++;
+            lambda = fmax(lambda * fmax(shrink, 1.0 / 3.0), 1e-12);
+            lambda_growth = 2.0;
+            if (reduction <= 2.0 * o->tolerance * cost) {
+                st->stop = FLUXCAL_STOP_SMALL_STEP;
+                return;
+            }
+        } else {
+            /* no usable step (unsolvable, outside the model, or uphill) */
+            lambda *= lambda_growth;
+            lambda_growth *= 2.0;
+            if (lambda > 1e12) {
+                st->stop = FLUXCAL_STOP_NO_IMPROVEMENT;
+                return;
+            }
+        }
     }
-    rc = check_options(o);
-    if (rc != FLUXCAL_OK)
-        return rc;
-    if (raw_nT == NULL && n > 0)
-        return FLUXCAL_ERR_INVALID_ARGUMENT;
-    rc = fluxcal_workspace_claim(workspace, workspace_size, fluxcal_fit_workspace_size());
-    if (rc != FLUXCAL_OK)
-        return rc;
-    ws = (struct fit_workspace *)workspace;
+}
+
+/* The median |r| at st->x. */
+static double median_residual(struct fit_workspace *ws, const sample_set *s, const fit_state *st)
+{
+    outlier_rule none = no_outliers();
+    pass_sums sums;
+    accumulate(st->x, s, &none, NULL, NULL, ws->histogram, &sums);
+    return histogram_median(ws->histogram, sums.count, s->constant);
+}
+
+/* c for the residuals at st->x: level times their robust scale, 1.4826
+ * times the median |r|, never below a part in 10^9 of the field (exact
+ * synthetic readings would otherwise make rounding an outlier). */
+static double robust_limit(struct fit_workspace *ws, const sample_set *s, const fit_state *st)
+{
+    return fmax(st->level * 1.4826 * median_residual(ws, s, st), 1e-9 * s->constant);
+}
+
+/* Refit the closed form on the readings the outlier rule keeps at st->x,
+ * while that changes how many it keeps (`kept`: how many the last rule
+ * kept, if known, else 0). Leaves st->rule at the last start's. */
+static void refit_on_inliers(struct fit_workspace *ws, const sample_set *s, const double mean[3],
+                             double spread, size_t kept, fit_state *st)
+{
+    keep_rule rule;
+    pass_sums sums;
+    double refit[NP];
+    int round;
+    for (round = 0; round < 3; round++) {
+        st->rule = outliers_beyond(robust_limit(ws, s, st), st->level);
+        accumulate(st->x, s, &st->rule, NULL, NULL, NULL, &sums);
+        keep_inliers(&rule, st->x, &st->rule);
+        if (sums.kept == kept || algebraic_start(ws, s, &rule, mean, spread, refit) != 0)
+            break;
+        memcpy(st->x, refit, sizeof refit);
+        kept = sums.kept;
+    }
+}
+
+/* The robust start on the working set (fit.h): the closed-form fit of the
+ * readings near the centroid, refitted on those the outlier rule keeps.
+ * Returns -1 when no ellipsoid fits. */
+static int robust_start(struct fit_workspace *ws, const sample_set *s, const double mean[3],
+                        double spread, fit_state *st)
+{
+    keep_rule rule;
+    size_t k, count = 0, near = 0;
+    double unit = 1.0 / spread;
+    memset(ws->histogram, 0, sizeof ws->histogram);
+    for (k = 0; k < s->n; k += s->stride) {
+        const double *r = s->raw + 3 * k;
+        double dx = r[0] - mean[0], dy = r[1] - mean[1], dz = r[2] - mean[2];
+        ws->histogram[histogram_bin(sqrt(dx * dx + dy * dy + dz * dz) * unit)]++;
+        count++;
+    }
+    /* wide first, for a small cap of attitudes whose centroid lies near its
+     * surface; narrower while wild readings still leave no ellipsoid */
+    static const double radii[] = {4.0, 2.5, 1.6};
+    double median;
+    size_t i;
+    keep_all(&rule);
+    memcpy(rule.centre, mean, sizeof rule.centre);
+    median = histogram_median(ws->histogram, count, spread);
+    for (i = 0; i < sizeof radii / sizeof radii[0]; i++) {
+        rule.radius = radii[i] * median;
+        if (algebraic_start(ws, s, &rule, mean, spread, st->x) == 0)
+            break;
+    }
+    if (i == sizeof radii / sizeof radii[0])
+        return -1;
+    for (k = 0; k < s->n; k += s->stride)
+        near += (size_t)keeps(&rule, s, k);
+    refit_on_inliers(ws, s, mean, spread, near, st);
+    return 0;
+}
+
+/* Concentration, as in least trimmed squares: refit on the half of the
+ * readings nearest the fit. A third of the readings from elsewhere (a
+ * disturbed stretch, a second sensor, a field that changed) pull the fit on
+ * all of them to a compromise from which both groups' residuals look alike;
+ * the nearer half is mostly the majority's, and each refit moves further
+ * its way. The result is taken only when it halves the median residual
+ * over all the readings: it then found a majority the compromise hid, and
+ * clean readings keep the plain start. Only with enough readings that half
+ * of them are still many. */
+static void concentrate(struct fit_workspace *ws, const sample_set *s, const double mean[3],
+                        double spread, fit_state *st)
+{
+    keep_rule rule;
+    double plain, x[NP], refit[NP];
+    int round;
+    if (set_size(s) < CONCENTRATION_MIN)
+        return;
+    plain = median_residual(ws, s, st);
+    memcpy(x, st->x, sizeof x);
+    for (round = 0; round < 4; round++) {
+        outlier_rule half;
+        half.limit = half.run_limit = median_residual(ws, s, st);
+        keep_inliers(&rule, st->x, &half);
+        if (algebraic_start(ws, s, &rule, mean, spread, refit) != 0)
+            break;
+        memcpy(st->x, refit, sizeof refit);
+    }
+    if (median_residual(ws, s, st) < 0.5 * plain)
+        refit_on_inliers(ws, s, mean, spread, 0, st);
+    else
+        memcpy(st->x, x, sizeof x);
+}
+
+/* Iterate on the set to convergence, re-deriving c from the sigma of the
+ * readings kept until it settles to within `settle` (relative). */
+static void iterate_robustly(struct fit_workspace *ws, const fluxcal_fit_options *o,
+                             const sample_set *s, double settle, int rounds, fit_state *st)
+{
+    int round;
+    for (round = 0; round < rounds; round++) {
+        double limit;
+        levenberg_marquardt(ws, o, s, st);
+        if (st->rule.limit == HUGE_VAL || st->stop == FLUXCAL_STOP_MAX_ITERATIONS ||
+            st->at_x.kept <= NP)
+            return;
+        limit = fmax(st->level * sqrt(st->at_x.kept_squares / (double)(st->at_x.kept - NP)) /
+                         truncated_sd(st->level),
+                     1e-9 * s->constant);
+        if (fabs(limit - st->rule.limit) <= settle * st->rule.limit)
+            return;
+        st->rule = outliers_beyond(limit, st->level);
+        accumulate(st->x, s, &st->rule, ws->jtj, ws->jtr, NULL, &st->at_x);
+    }
+}
+
+static int fit_run(const fluxcal_fit_options *o, size_t n, const double *raw_nT,
+                   const double *reference_nT, struct fit_workspace *ws,
+                   fluxcal_fit_result *result)
+{
+    sample_set all, work;
+    keep_rule rule;
+    fit_state st;
+    double mean[3], spread, mean_reference;
+    fluxcal_params start;
+    size_t i;
+    int rc, started;
+
     result->samples = n;
     if (n < FLUXCAL_FIT_MIN_SAMPLES) {
         result->unobservable = FLUXCAL_PARAM_ALL;
@@ -452,115 +965,225 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
     if (rc != FLUXCAL_OK)
         return rc;
 
-    field.reference = reference_nT;
+    all.n = n;
+    all.stride = 1;
+    all.raw = raw_nT;
+    all.reference = reference_nT;
     if (reference_nT) {
         result->reference = FLUXCAL_REFERENCE_PER_SAMPLE;
-        field.constant = mean_reference;
+        all.constant = mean_reference;
     } else if (o->field_nT > 0.0) {
         result->reference = FLUXCAL_REFERENCE_CONSTANT;
-        field.constant = o->field_nT;
+        all.constant = o->field_nT;
     } else {
         /* Fit the shape against the data's own spread, then fix the scale. */
         result->reference = FLUXCAL_REFERENCE_RELATIVE;
-        field.constant = spread > 0.0 ? spread : 1.0;
+        all.constant = spread > 0.0 ? spread : 1.0;
     }
-    if (!(spread > 1e-12 * (fabs(mean[0]) + fabs(mean[1]) + fabs(mean[2]) + field.constant))) {
+    if (!(spread > 1e-12 * (fabs(mean[0]) + fabs(mean[1]) + fabs(mean[2]) + all.constant))) {
         result->unobservable = FLUXCAL_PARAM_ALL;
         return FLUXCAL_ERR_UNOBSERVABLE;
     }
 
-    if (algebraic_start(ws, n, raw_nT, &field, mean, spread, x) != 0) {
+    memset(&st, 0, sizeof st);
+    st.level = outlier_level(o, n);
+    st.rule = no_outliers();
+    work = all;
+    if (st.level != HUGE_VAL && n > FIT_WORKING_SET)
+        work.stride = (n + FIT_WORKING_SET - 1) / FIT_WORKING_SET;
+    keep_all(&rule);
+    started = st.level != HUGE_VAL ? robust_start(ws, &work, mean, spread, &st)
+                                   : algebraic_start(ws, &all, &rule, mean, spread, st.x);
+    if (started != 0) {
         /* No ellipsoid through the data: linearise at their centroid, so
          * the analysis can name what the attitudes leave undetermined. */
         fluxcal_params_identity(&start);
         for (i = 0; i < 3; i++)
             start.bias_nT[i] = mean[i];
-        fluxcal_params_to_vector(&start, x);
+        fluxcal_params_to_vector(&start, st.x);
+        if (st.level != HUGE_VAL)
+            st.rule = outliers_beyond(robust_limit(ws, &work, &st), st.level);
     }
     if (result->reference == FLUXCAL_REFERENCE_RELATIVE) {
-        double corrected;
-        mean_moduli(x, n, raw_nT, &corrected, &field.constant);
-        if (!(field.constant > 0.0) || !isfinite(field.constant) || !(corrected > 0.0)) {
+        double corrected, about_centre;
+        keep_inliers(&rule, st.x, &st.rule);
+        mean_moduli(st.x, &work, &rule, &corrected, &about_centre);
+        if (!(about_centre > 0.0) || !isfinite(about_centre) || !(corrected > 0.0)) {
             result->unobservable = FLUXCAL_PARAM_ALL;
             return FLUXCAL_ERR_UNOBSERVABLE;
         }
-        rescale_to_field(x, corrected, field.constant);
+        rescale_to_field(st.x, corrected, about_centre);
+        if (st.rule.limit != HUGE_VAL)
+            st.rule = outliers_beyond(st.rule.limit * about_centre / corrected, st.level);
+        all.constant = work.constant = about_centre;
     }
-    result->field_nT = field.constant;
+    result->field_nT = all.constant;
     {
         double identity[NP];
+        outlier_rule none = no_outliers();
+        pass_sums raw_sums;
         fluxcal_params_identity(&start);
         fluxcal_params_to_vector(&start, identity);
-        result->raw_rms_nT = sqrt(accumulate(identity, n, raw_nT, &field, NULL, NULL) / (double)n);
+        accumulate(identity, &all, &none, NULL, NULL, NULL, &raw_sums);
+        result->raw_rms_nT = sqrt(raw_sums.cost / (double)n);
     }
 
     /* Degenerate attitudes show at the start already; iterating would only
      * wander along the undetermined directions, so judge them here, where
      * the linearisation is still the closed-form one (or the centroid). */
-    cost = accumulate(x, n, raw_nT, &field, ws->jtj, ws->jtr);
-    assess(ws, o, x, cost, n, field.constant, result);
+    accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+    assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
+    if (st.level != HUGE_VAL) {
+        /* A few wild readings can leave a start so poor that its residuals
+         * make every parameter look undetermined: the concentrated start is
+         * judged then too, and the plain one's verdict stands only when
+         * both are refused. */
+        fit_state plain = st;
+        unsigned int verdict = result->unobservable;
+        concentrate(ws, &work, mean, spread, &st);
+        accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+        if (verdict != 0) {
+            assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
+            if (result->unobservable != 0) {
+                st = plain;
+                accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+                assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
+            }
+        }
+    }
     if (result->unobservable != 0)
-        return conclude(x, n, raw_nT, result);
+        return conclude(&st, &all, result);
 
-    /* Levenberg-Marquardt with Marquardt's diagonal scaling and Nielsen's
-     * damping update, which steers along narrow valleys (partial coverage)
-     * far better than fixed factors of ten. */
-    while (iterations < o->max_iterations) {
-        double predicted = 0.0, trial_cost = HUGE_VAL;
-        column_scales(ws->jtj, NP, d);
-        if (damped_step(ws, lambda, d) == 0) {
-            for (i = 0; i < NP; i++) {
-                size_t j;
-                double jtj_step = 0.0;
-                for (j = 0; j < NP; j++)
-                    jtj_step += ws->jtj[i * NP + j] * ws->step[j];
-                predicted -= ws->step[i] * (2.0 * ws->jtr[i] + jtj_step);
-                trial[i] = x[i] + ws->step[i];
-            }
-            if (lambda <= 1e-3 && predicted <= 2.0 * o->tolerance * cost) {
-                stop = FLUXCAL_STOP_SMALL_STEP;
-                break;
-            }
-            if (valid_state(trial))
-                trial_cost = accumulate(trial, n, raw_nT, &field, ws->trial_jtj, ws->trial_jtr);
-        }
-        if (trial_cost < cost && predicted > 0.0) {
-            double reduction = cost - trial_cost, rho = reduction / predicted;
-            double shrink = 1.0 - pow(2.0 * rho - 1.0, 3);
-            memcpy(x, trial, sizeof x);
-            memcpy(ws->jtj, ws->trial_jtj, sizeof ws->jtj);
-            memcpy(ws->jtr, ws->trial_jtr, sizeof ws->jtr);
-            cost = trial_cost;
-            iterations++;
-            lambda = fmax(lambda * fmax(shrink, 1.0 / 3.0), 1e-12);
-            lambda_growth = 2.0;
-            if (reduction <= 2.0 * o->tolerance * (cost + reduction)) {
-                stop = FLUXCAL_STOP_SMALL_STEP;
-                break;
-            }
-        } else {
-            /* no usable step (unsolvable, outside the model, or uphill) */
-            lambda *= lambda_growth;
-            lambda_growth *= 2.0;
-            if (lambda > 1e12) {
-                stop = FLUXCAL_STOP_NO_IMPROVEMENT;
-                break;
-            }
-        }
+    iterate_robustly(ws, o, &work, 0.02, 5, &st);
+    if (work.stride > 1 && st.stop != FLUXCAL_STOP_MAX_ITERATIONS) {
+        /* finish on every reading */
+        accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+        iterate_robustly(ws, o, &all, 0.05, 2, &st);
     }
 
     if (result->reference == FLUXCAL_REFERENCE_RELATIVE) {
         /* Pin the arbitrary overall scale: mean corrected modulus = field. */
         double current, unused;
-        mean_moduli(x, n, raw_nT, &current, &unused);
+        keep_inliers(&rule, st.x, &st.rule);
+        mean_moduli(st.x, &all, &rule, &current, &unused);
         if (current > 0.0 && isfinite(current)) {
-            rescale_to_field(x, current, field.constant);
-            cost = accumulate(x, n, raw_nT, &field, ws->jtj, ws->jtr);
+            rescale_to_field(st.x, current, all.constant);
+            accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
         }
     }
 
-    result->iterations = iterations;
-    result->stop = stop;
-    assess(ws, o, x, cost, n, field.constant, result);
-    return conclude(x, n, raw_nT, result);
+    result->iterations = st.iterations;
+    result->stop = st.stop;
+    assess(ws, o, &st, 1.0, all.constant, result);
+    return conclude(&st, &all, result);
+}
+
+int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_nT,
+                const double *reference_nT, void *workspace, size_t workspace_size,
+                fluxcal_fit_result *result)
+{
+    fluxcal_fit_options o;
+    fluxcal_fit_result full;
+    unsigned int version;
+    int rc;
+
+    if (result == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    version = result->version;
+    if (version != 1 && version != FLUXCAL_FIT_RESULT_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    fluxcal_fit_result_init(&full, FLUXCAL_FIT_RESULT_VERSION);
+    if (options == NULL)
+        fluxcal_fit_options_init(&o, FLUXCAL_FIT_OPTIONS_VERSION);
+    rc = options != NULL ? read_options(options, &o) : FLUXCAL_OK;
+    if (rc == FLUXCAL_OK && raw_nT == NULL && n > 0)
+        rc = FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (rc == FLUXCAL_OK)
+        rc = fluxcal_workspace_claim(workspace, workspace_size, fluxcal_fit_workspace_size());
+    if (rc == FLUXCAL_OK)
+        rc = fit_run(&o, n, raw_nT, reference_nT, (struct fit_workspace *)workspace, &full);
+    memcpy(result, &full, version == 1 ? FIT_RESULT_V1_SIZE : sizeof full);
+    result->version = version;
+    return rc;
+}
+
+size_t fluxcal_next_outlier(const fluxcal_params *params, size_t n, const double *raw,
+                            const double *reference, double field, double limit,
+                            double run_limit, size_t from, size_t *scanned, size_t *stretch_end,
+                            size_t *in_runs)
+{
+    sample_set s;
+    keep_rule rule;
+    outlier_rule outliers;
+    double x[NP];
+    size_t k;
+    s.n = n;
+    s.stride = 1;
+    s.raw = raw;
+    s.reference = reference;
+    s.constant = field;
+    outliers.limit = limit;
+    outliers.run_limit = run_limit;
+    fluxcal_params_to_vector(params, x);
+    keep_inliers(&rule, x, &outliers);
+    rule.scanned = *scanned;
+    for (k = from; k < n; k++)
+        if (!keeps(&rule, &s, k))
+            break;
+    *scanned = rule.scanned;
+    *stretch_end = k < n ? rule.aside_end : n;
+    *in_runs = k < n ? rule.core_end - rule.core_begin : 0;
+    return k;
+}
+
+double fluxcal_robust_limit(const fluxcal_params *params, size_t n, const double *raw,
+                            const double *reference, double field, double level,
+                            size_t *histogram)
+{
+    sensor_map m;
+    size_t k, count = 0;
+    if (level == HUGE_VAL || !(field > 0.0))
+        return HUGE_VAL;
+    sensor_map_from_params(&m, params);
+    memset(histogram, 0, HIST_BINS * sizeof *histogram);
+    for (k = 0; k < n; k++) {
+        double w[3], u[3], r;
+        if (!fluxcal_all_finite(raw + 3 * k, 3) ||
+            (reference != NULL && !(isfinite(reference[k]) && reference[k] > 0.0)))
+            continue;
+        sensor_map_correct(&m, raw + 3 * k, w, u);
+        r = sensor_map_modulus(u) - (reference != NULL ? reference[k] : field);
+        histogram[histogram_bin(fabs(r) / field)]++;
+        count++;
+    }
+    return fmax(level * 1.4826 * histogram_median(histogram, count, field), 1e-9 * field);
+}
+
+size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const double *raw,
+                                 const double *reference, double field, double level,
+                                 void *workspace)
+{
+    struct fit_workspace *ws = (struct fit_workspace *)workspace;
+    sample_set s;
+    fit_state st;
+    pass_sums sums;
+    double mean[3], spread, mean_reference, x[NP];
+    if (level == HUGE_VAL || n < FLUXCAL_FIT_MIN_SAMPLES ||
+        scan_samples(n, raw, reference, mean, &spread, &mean_reference) != FLUXCAL_OK ||
+        !(spread > 0.0))
+        return 0;
+    s.n = n;
+    s.stride = n > FIT_WORKING_SET ? (n + FIT_WORKING_SET - 1) / FIT_WORKING_SET : 1;
+    s.raw = raw;
+    s.reference = reference;
+    s.constant = reference != NULL ? mean_reference : field;
+    memset(&st, 0, sizeof st);
+    st.level = level;
+    fluxcal_params_to_vector(start, st.x);
+    memcpy(x, st.x, sizeof x);
+    concentrate(ws, &s, mean, spread, &st);
+    if (memcmp(x, st.x, sizeof x) == 0)
+        return 0;
+    accumulate(st.x, &s, &st.rule, NULL, NULL, NULL, &sums);
+    return (size_t)((double)sums.in_runs * (double)n / (double)set_size(&s) + 0.5);
 }

@@ -27,12 +27,6 @@ int fluxcal_cholesky_lower(size_t n, const double *a, double *l);
  * Returns 0, or -1 for non-finite input. */
 int fluxcal_symmetric_eigen(size_t n, double *a, double *eval, double *evec, double *scratch);
 
-/* The parameters of the quadric y^T Q y + g^T y + h = 0 in coordinates
- * y = (B2 - origin) / scale, scaled so that the corrected field's squared
- * modulus is `target` (in scale^2 units) on it: Q = M^T M with M upper
- * triangular is exactly the model's K^-1 A^-1 (fit.c's start and the
- * filter's quadric stage both read their parameters off it). Returns 0, or
- * -1 unless the quadric is an ellipsoid giving a usable model. */
 /* A parameter's 1-sigma as a field error (nT): scale and angle times |B|;
  * the bias against max(|B|, |b|), because a hard-iron offset ties the bias
  * to the scales (db ~ |b| dk) without making the corrected field uncertain. */
@@ -47,6 +41,57 @@ unsigned int fluxcal_unobservable_mask(const double stddev[9], const double x[9]
  * factor, t_dof(Phi(3)) / 3, widens the 1-sigma so that 3-sigma keeps the
  * normal coverage (99.73 %). 1.036 at 71, 78.6 at 1; HUGE_VAL below 1. */
 double fluxcal_dof_widening(double dof);
+
+/* Student's t quantile at the normal quantile z (t_nu(Phi(z))), by the
+ * Cornish-Fisher expansion: within 1.5 % from nu = 5 at z = 5. */
+double fluxcal_student_quantile(double z, double nu);
+
+/* The outlier level in sigmas (fit.h): HUGE_VAL for none. */
+double fluxcal_outlier_level(int keep_outliers, double sigmas, size_t n);
+
+/* level times the robust scale (1.4826 times the median absolute modulus
+ * residual, fit.h) of the usable readings under params, field the constant
+ * |B| or the reference's mean; histogram holds FLUXCAL_HISTOGRAM_BINS counts.
+ * HUGE_VAL when level is. */
+#define FLUXCAL_HISTOGRAM_BINS (48 * 32 + 2)
+double fluxcal_robust_limit(const fluxcal_params *params, size_t n, const double *raw,
+                            const double *reference, double field, double level,
+                            size_t *histogram);
+
+/* The limit an outlier's neighbours are set aside with it beyond, for
+ * an outlier limit at level sigmas (fit.h). */
+double fluxcal_run_limit(double limit, double level);
+
+/* The first reading at or after `from` that a batch fit with these
+ * parameters and outlier limits sets aside (fit.h), and in *stretch_end
+ * the end of the stretch set aside with it, in *in_runs how many of the
+ * stretch are its run itself (the refusal counts those, not the widening);
+ * n when there is none. Walk the readings in order: `from` 0 and *scanned 0
+ * at first, then `from` the last stretch's end and *scanned as the last
+ * call left it. */
+size_t fluxcal_next_outlier(const fluxcal_params *params, size_t n, const double *raw,
+                            const double *reference, double field, double limit,
+                            double run_limit, size_t from, size_t *scanned, size_t *stretch_end,
+                            size_t *in_runs);
+
+/* The readings beyond the outlier level (at level sigmas), in their runs,
+ * of the fit the batch fit's concentration (fit.c) finds from start, when it finds a
+ * majority that start's compromise hid; 0 when it does not, or the
+ * readings are not all finite. workspace is a fit workspace. */
+size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const double *raw,
+                                 const double *reference, double field, double level,
+                                 void *workspace);
+
+/* The refusal both estimators share: more than a quarter of the readings
+ * beyond the outlier level. */
+int fluxcal_too_many_outliers(size_t outliers, size_t n);
+
+/* The parameters of the quadric y^T Q y + g^T y + h = 0 in coordinates
+ * y = (B2 - origin) / scale, scaled so that the corrected field's squared
+ * modulus is `target` (in scale^2 units) on it: Q = M^T M with M upper
+ * triangular is exactly the model's K^-1 A^-1 (fit.c's start and the
+ * filter's quadric stage both read their parameters off it). Returns 0, or
+ * -1 unless the quadric is an ellipsoid giving a usable model. */
 
 int fluxcal_params_from_quadric(const double q[9], const double g[3], double h, double target,
                                 const double origin[3], double scale, double x[9]);

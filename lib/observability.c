@@ -36,17 +36,26 @@ static const double t_widening[100] = {
     1.028830, 1.028502, 1.028180, 1.027866, 1.027559, 1.027259, 1.026965, 1.026677,
     1.026395, 1.026120, 1.025850, 1.025585};
 
+double fluxcal_student_quantile(double z, double nu)
+{
+    double z2 = z * z;
+    double g1 = (z2 + 1.0) * z / 4.0;
+    double g2 = ((5.0 * z2 + 16.0) * z2 + 3.0) * z / 96.0;
+    double g3 = (((3.0 * z2 + 19.0) * z2 + 17.0) * z2 - 15.0) * z / 384.0;
+    double g4 = ((((79.0 * z2 + 776.0) * z2 + 1482.0) * z2 - 1920.0) * z2 - 945.0) * z / 92160.0;
+    return z + (g1 + (g2 + (g3 + g4 / nu) / nu) / nu) / nu;
+}
+
 double fluxcal_dof_widening(double dof)
 {
-    double z = 3.0, v = dof;
     if (!(dof >= 1.0))
         return HUGE_VAL;
     if (dof <= 100.0)
         return t_widening[(int)dof - 1];
-    /* the Cornish-Fisher series, to 1e-7 beyond 100 */
-    return (z + (z * z * z + z) / (4.0 * v) +
-            (5.0 * pow(z, 5) + 16.0 * z * z * z + 3.0 * z) / (96.0 * v * v) +
-            (3.0 * pow(z, 7) + 19.0 * pow(z, 5) + 17.0 * z * z * z - 15.0 * z) /
-                (384.0 * v * v * v)) /
-           z;
+    return fluxcal_student_quantile(3.0, dof) / 3.0; /* to 2e-8 beyond 100 */
+}
+
+int fluxcal_too_many_outliers(size_t outliers, size_t n)
+{
+    return outliers > n / 4; /* 4 outliers > n, without the overflow */
 }

@@ -60,4 +60,17 @@ static inline void sensor_map_gradient(const sensor_map *m, const double raw[3],
     g[8] = ux * m->alpha * raw[2] - uy * raw[2];
 }
 
+/* |u|, and the outlier rule on the modulus residual |u| - |B|: one
+ * expression for the batch fit's rejection and for the list of what it set
+ * aside, so the two agree to the bit. */
+static inline double sensor_map_modulus(const double u[3])
+{
+    return sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+}
+
+static inline int beyond_limit(double residual, double limit)
+{
+    return fabs(residual) > limit; /* NaN (a reading no estimator takes) is not one */
+}
+
 #endif

@@ -31,6 +31,8 @@ static const struct status_text status_texts[] = {
      "the sample lies beyond the filter's innovation gate"},
     {FLUXCAL_ERR_NO_FIELD, "FLUXCAL_ERR_NO_FIELD",
      "the method needs the field's magnitude: a constant or a per-sample reference"},
+    {FLUXCAL_ERR_OUTLIERS, "FLUXCAL_ERR_OUTLIERS",
+     "more than a quarter of the readings lie beyond the outlier level"},
 };
 
 static const struct status_text *find_status(int code)

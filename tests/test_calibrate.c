@@ -12,7 +12,8 @@ static void test_contract(void **state)
     fluxcal_calibrate_result r;
     char ws[64];
     (void)state;
-    assert_status(fluxcal_calibrate_options_init(&o, 2), FLUXCAL_ERR_VERSION);
+    assert_status(fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION + 1),
+                  FLUXCAL_ERR_VERSION);
     assert_status(fluxcal_calibrate_result_init(&r, 0), FLUXCAL_ERR_VERSION);
     assert_true(fluxcal_calibrate_workspace_size() >= fluxcal_fit_workspace_size());
     assert_true(fluxcal_calibrate_workspace_size() >= fluxcal_ekf_workspace_size());

@@ -47,7 +47,10 @@ static void test_recovers_within_reported_covariance(void **state)
         assert_within_sigma(&so.truth, &r.params, r.covariance, 4.5);
         /* The residual is the sensor noise: sigma 1 nT along the field. */
         assert_near(r.residual_rms_nT, 1.0, 0.15);
-        assert_near(r.sigma_nT, r.residual_rms_nT * sqrt(300.0 / 291.0), 1e-9);
+        /* ... over 291 degrees of freedom, and corrected for the truncation
+         * at the outlier level (4.6 sigma here: 6e-5) */
+        assert_int_equal(r.outliers, 0);
+        assert_near(r.sigma_nT, r.residual_rms_nT * sqrt(300.0 / 291.0), 1e-4);
         assert_true(r.raw_rms_nT > 50.0);
         assert_true(r.condition >= 1.0 && r.condition < 100.0);
         assert_true(r.coverage > 0.95);

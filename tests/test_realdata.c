@@ -165,7 +165,17 @@ static void test_filter_against_batch_on_every_recording(void **state)
         rc_batch = calibrate(FLUXCAL_METHOD_BATCH, field, half, even, NULL, 0.0, &batch);
         rc_ekf = calibrate(FLUXCAL_METHOD_EKF, field, half, even, NULL, 0.0, &ekf);
         files++;
-        if (rc_batch == FLUXCAL_OK) {
+        if (rc_batch == FLUXCAL_OK && rc_ekf == FLUXCAL_ERR_OUTLIERS) {
+            /* A recording of several regimes (a phone that recalibrated
+             * itself on the way): the batch fit's compromise describes them
+             * all equally badly, while the filter locks onto one and then
+             * gates more than a quarter of the readings; it refuses rather
+             * than describe a part as the whole. */
+            print_message("%s: the filter gated %zu of %zu readings and refuses; the batch fit "
+                          "compromises, sigma %.0f nT\n",
+                          name, ekf.outliers, half, batch.sigma_nT);
+            assert_true(4 * ekf.outliers > half);
+        } else if (rc_batch == FLUXCAL_OK) {
             if (rc_ekf != FLUXCAL_OK) {
                 print_error("%s: the batch fit accepts, the filter says %s\n", name,
                             fluxcal_strerror(rc_ekf));
@@ -181,8 +191,8 @@ static void test_filter_against_batch_on_every_recording(void **state)
             compared++;
         } else {
             print_message("%s: refused by both (%s)\n", name, fluxcal_strerror(rc_batch));
-            assert_int_equal(rc_batch, FLUXCAL_ERR_UNOBSERVABLE);
-            assert_int_equal(rc_ekf, FLUXCAL_ERR_UNOBSERVABLE);
+            assert_true(rc_batch == FLUXCAL_ERR_UNOBSERVABLE || rc_batch == FLUXCAL_ERR_OUTLIERS);
+            assert_int_equal(rc_ekf, rc_batch);
         }
         free(even);
         free(odd);
@@ -206,12 +216,103 @@ static void test_iphone4s(void **state)
     check_recording("tyrex_calib_mag_iPhone4S_d2.csv");
 }
 
+/* Real recordings with spikes injected into 2 % of their readings (one
+ * axis, 20 to 200 times the recording's noise): the robust fit names every
+ * one that shows, and its held-out error is within 1.25x the fit of the
+ * recording as it was; keeping them, it is far worse. */
+static void test_injected_spikes_are_set_aside(void **state)
+{
+    static const char *const names[] = {"bazhin_mag_out.csv", "freeimucal_mag_data.csv",
+                                        "tyrex_calib_mag_Nexus5_d2.csv"};
+    size_t f, found = 0;
+    (void)state;
+    for (f = 0; f < sizeof names / sizeof names[0]; f++) {
+        double *raw = NULL, *even, *odd, field, clean_error, robust_error, keep_error;
+        fluxcal_calibrate_result clean, spiky, keep;
+        fluxcal_calibrate_options o;
+        void *ws = malloc(fluxcal_calibrate_workspace_size());
+        size_t n = load(names[f], &raw), half, k, *list, count = 0, spikes = 0;
+        unsigned long state_rng = 12345;
+        int rc;
+        if (n == 0) {
+            free(ws);
+            continue;
+        }
+        found++;
+        half = n / 2;
+        even = malloc(3 * half * sizeof(double));
+        odd = malloc(3 * half * sizeof(double));
+        assert_true(even != NULL && odd != NULL && ws != NULL);
+        for (k = 0; k < half; k++) {
+            memcpy(even + 3 * k, raw + 6 * k, 3 * sizeof(double));
+            memcpy(odd + 3 * k, raw + 6 * k + 3, 3 * sizeof(double));
+        }
+        field = strncmp(names[f], "tyrex", 5) == 0 ? TYREX_FIELD_NT : 0.0;
+        assert_status(calibrate(FLUXCAL_METHOD_BATCH, field, half, even, NULL, 0.0, &clean),
+                      FLUXCAL_OK);
+        field = clean.field_nT;
+        clean_error = held_out(&clean.params, odd, half, field);
+        for (k = 25; k < half; k += 50) {
+            /* a small linear congruential generator: the same spikes anywhere */
+            double size;
+            state_rng = state_rng * 1103515245ul + 12345ul;
+            size = clean.sigma_nT * (20.0 + 180.0 * (double)(state_rng >> 16 & 0x7fff) / 32767.0);
+            even[3 * k + (state_rng >> 8) % 3] += state_rng & 1 ? size : -size;
+            spikes++;
+        }
+        assert_status(calibrate(FLUXCAL_METHOD_BATCH, field, half, even, NULL, 0.0, &spiky),
+                      FLUXCAL_OK);
+        fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+        o.field_nT = field;
+        o.keep_outliers = 1;
+        fluxcal_calibrate_result_init(&keep, FLUXCAL_CALIBRATE_RESULT_VERSION);
+        rc = fluxcal_calibrate(&o, half, even, NULL, ws, fluxcal_calibrate_workspace_size(), &keep);
+        /* keeping them, the fit is far worse, or sees nothing it can trust */
+        assert_true(rc == FLUXCAL_OK || rc == FLUXCAL_ERR_UNOBSERVABLE);
+        robust_error = held_out(&spiky.params, odd, half, field);
+        keep_error = rc == FLUXCAL_OK ? held_out(&keep.params, odd, half, field) : HUGE_VAL;
+        list = malloc((spiky.outliers + 1) * sizeof *list);
+        assert_non_null(list);
+        assert_status(fluxcal_calibrate_outliers(&spiky, half, even, NULL, list, spiky.outliers,
+                                                 &count),
+                      FLUXCAL_OK);
+        for (k = 25; k < half; k += 50) {
+            /* named when it moved the corrected modulus by 10 sigma (one
+             * across the field moves it by only size^2 / 2|B|) */
+            double before[3], after[3];
+            size_t i = 0;
+            assert_status(fluxcal_correct(&clean.params, raw + 6 * k, before), FLUXCAL_OK);
+            assert_status(fluxcal_correct(&clean.params, even + 3 * k, after), FLUXCAL_OK);
+            if (fabs(sqrt(after[0] * after[0] + after[1] * after[1] + after[2] * after[2]) -
+                     sqrt(before[0] * before[0] + before[1] * before[1] + before[2] * before[2])) <
+                10.0 * clean.sigma_nT)
+                continue;
+            while (i < count && list[i] < k)
+                i++;
+            assert_true(i < count && list[i] == k);
+        }
+        print_message("%s: %zu spikes in %zu readings, %zu set aside; held-out modulus RMS "
+                      "%.4g nT clean, %.4g nT robust, %.4g nT keeping them\n",
+                      names[f], spikes, half, count, clean_error, robust_error, keep_error);
+        assert_true(robust_error <= 1.25 * clean_error);
+        assert_true(keep_error > 1.5 * clean_error);
+        free(list);
+        free(even);
+        free(odd);
+        free(raw);
+        free(ws);
+    }
+    if (found == 0)
+        skip();
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_nexus5),
         cmocka_unit_test(test_iphone4s),
         cmocka_unit_test(test_filter_against_batch_on_every_recording),
+        cmocka_unit_test(test_injected_spikes_are_set_aside),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

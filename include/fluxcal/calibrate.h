@@ -28,10 +28,23 @@ extern "C" {
  * t_nu(Phi(3)) / 3 (Student's t; 1.036 at 80 readings, 78.6 at 10), so that
  * 3-sigma keeps its normal coverage however few the readings. The
  * observability rule then applies to the widened values. fluxcal_fit()'s
- * own covariance is the textbook one, sigma^2 (J^T J)^-1. */
+ * own covariance is the textbook one, sigma^2 (J^T J)^-1.
+ *
+ * Outliers: the batch fit sets aside readings whose modulus residual
+ * exceeds a robust level, with the stretch of their neighbours a
+ * disturbance spans (fit.h), unless keep_outliers is set. The filter gates
+ * its innovations; what it took in before it could judge them (its first
+ * readings) the pipeline finds with the batch fit's rule under the
+ * filter's estimate, and runs it again without them (counted as refused).
+ * result->outliers counts the readings set aside (batch) or beyond the
+ * filter's gate, 8 sigma, under its estimate (ekf); outlier_limit_nT and
+ * outlier_run_limit_nT are the rule, and fluxcal_calibrate_outliers()
+ * lists them. More than a quarter of the readings beyond the level is a
+ * refusal, FLUXCAL_ERR_OUTLIERS, for both. docs/outliers.md has the
+ * argument. */
 
-#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 1
-#define FLUXCAL_CALIBRATE_RESULT_VERSION 1
+#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 2
+#define FLUXCAL_CALIBRATE_RESULT_VERSION 2
 #define FLUXCAL_FIGURES_VERSION 1
 
 typedef enum fluxcal_method {
@@ -55,6 +68,8 @@ typedef enum fluxcal_method {
                                              one before them exactly (a logger
                                              that repeats a stale value); they
                                              are not counted as information */
+#define FLUXCAL_WARN_OUTLIERS 0x80u       /* readings were set aside (batch) or
+                                             lie beyond the gate (ekf) */
 
 typedef struct fluxcal_calibrate_options {
     unsigned int version;        /* FLUXCAL_CALIBRATE_OPTIONS_VERSION */
@@ -72,6 +87,10 @@ typedef struct fluxcal_calibrate_options {
                                     outside [1/limit, limit] and more than
                                     four standard errors, 4 sqrt(2/m) for m
                                     innovations, from 1; default 1.5 */
+    /* version 2 */
+    int keep_outliers;           /* batch: 1 sets no reading aside; default 0 */
+    double outlier_sigmas;       /* batch: the rejection level (fit.h); 0 =
+                                    automatic (default) */
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {
@@ -106,6 +125,14 @@ typedef struct fluxcal_calibrate_result {
     double noise_dof;            /* residual degrees of freedom of the noise
                                     estimate (readings less repeats less 9);
                                     0 when the noise was given */
+    /* version 2 */
+    size_t outliers;             /* readings whose modulus residual under
+                                    params exceeds outlier_limit_nT */
+    double outlier_limit_nT;     /* 0 when the batch fit kept every reading */
+    double outlier_run_limit_nT; /* batch: its neighbours in an unbroken run
+                                    beyond this went with an outlier (fit.h);
+                                    ekf: outlier_limit_nT */
+    double correlation_widening; /* reserved: 1 */
 } fluxcal_calibrate_result;
 
 FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options,
@@ -116,10 +143,15 @@ FLUXCAL_API int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result,
 /* Independent of the number of samples. */
 FLUXCAL_API size_t fluxcal_calibrate_workspace_size(void);
 
+/* A version 1 options struct is read only up to its own size (its readings
+ * get the robust fit); a version 1 result is filled only as far as version 1
+ * reaches. */
+
 /* Calibrate from n readings raw_nT ((n,3)) with reference_nT NULL or n
  * magnitudes; options may be NULL for the defaults.
  *
  * Returns FLUXCAL_OK (result complete), or: FLUXCAL_ERR_TOO_FEW_SAMPLES;
+ * FLUXCAL_ERR_OUTLIERS with result->outliers and outlier_limit_nT filled;
  * FLUXCAL_ERR_UNOBSERVABLE with result->unobservable naming the parameters
  * and result->coverage_raw/coverage filled; FLUXCAL_ERR_NO_FIELD for the
  * filter without a field or reference; FLUXCAL_ERR_NO_CONVERGENCE with the
@@ -130,6 +162,15 @@ FLUXCAL_API int fluxcal_calibrate(const fluxcal_calibrate_options *options, size
                                   const double *raw_nT, const double *reference_nT,
                                   void *workspace, size_t workspace_size,
                                   fluxcal_calibrate_result *result);
+
+/* The 0-based indices, in input order, of the readings result counted as
+ * outliers: the same n readings and reference given to fluxcal_calibrate().
+ * Up to capacity indices are written (indices may be NULL when capacity is
+ * 0); *count gets how many there are. FLUXCAL_ERR_INVALID_ARGUMENT when the
+ * readings are not the ones result describes (n differs). */
+FLUXCAL_API int fluxcal_calibrate_outliers(const fluxcal_calibrate_result *result, size_t n,
+                                           const double *raw_nT, const double *reference_nT,
+                                           size_t *indices, size_t capacity, size_t *count);
 
 /* How well parameters describe readings: the figures fluxcal_calibrate()
  * reports, for any parameters on any readings (held-out data, say). */

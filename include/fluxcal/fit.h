@@ -24,10 +24,33 @@ extern "C" {
  * reference array, options->field_nT, or, when neither is given, the mean
  * radius of the data about the fitted centre (a relative calibration: shape
  * and offsets are right, the overall scale is arbitrary; result->reference
- * says FLUXCAL_REFERENCE_RELATIVE). */
+ * says FLUXCAL_REFERENCE_RELATIVE).
+ *
+ * Outliers (options version 2; a version 1 struct keeps every reading, as
+ * 1.0 did). A spike or a passing disturbance would otherwise decide the
+ * result, so by default the fit minimises sum min(r_k^2, c^2): readings
+ * whose modulus residual exceeds c at the solution are set aside, with the
+ * unbroken run of their neighbours (in sample order) whose residuals exceed
+ * 2 sigma, and a quarter of that run's length more on either side, so that
+ * a passing disturbance goes with its rise and fall and the shoulders lost
+ * in the noise, not only its peak; the result is the maximum-likelihood fit
+ * of the others. More than a quarter of the readings in such runs (the
+ * widening not counted) is a refusal. c is outlier_sigmas
+ * times the residuals' scale, found robustly (1.4826 times their median
+ * absolute value, from a fixed-size histogram, then the RMS of the readings
+ * kept, corrected for the truncation). The start is robust too: readings
+ * further than four times the median distance from the centroid are left
+ * out of the closed-form fit, and it is refitted on the readings within c of
+ * it until the set stops changing, so no single reading decides the start,
+ * the coverage or the observability verdict. With outlier_sigmas 0 the
+ * level is the Student-t quantile (nu = n - 9) a clean Gaussian reading
+ * exceeds with probability 0.002 / n, so that about one clean fit in 500
+ * loses a reading, whatever n (4.5 sigma at 80 readings, 5.2 at 10^4, 6.0
+ * at 10^6). Over 10^4 readings, the start and the robust scale are found
+ * on every (n / 4096)-th reading and the iterations finish on all of them. */
 
-#define FLUXCAL_FIT_OPTIONS_VERSION 1
-#define FLUXCAL_FIT_RESULT_VERSION 1
+#define FLUXCAL_FIT_OPTIONS_VERSION 2
+#define FLUXCAL_FIT_RESULT_VERSION 2
 #define FLUXCAL_FIT_MIN_SAMPLES 10
 
 typedef enum fluxcal_reference {
@@ -59,6 +82,12 @@ typedef struct fluxcal_fit_options {
                                     offset ties b to the scales), exceeds
                                     this fraction is called unobservable;
                                     default 0.01 */
+    /* version 2 */
+    int keep_outliers;           /* 1: set no reading aside (version 1's
+                                    behaviour); default 0 */
+    double outlier_sigmas;       /* the rejection level in robust sigmas
+                                    (> 2), or 0 for the automatic level
+                                    above (default) */
 } fluxcal_fit_options;
 
 typedef struct fluxcal_fit_result {
@@ -80,6 +109,14 @@ typedef struct fluxcal_fit_result {
     int reference;               /* fluxcal_reference */
     unsigned int unobservable;   /* FLUXCAL_PARAM_BIT mask; non-zero with
                                     FLUXCAL_ERR_UNOBSERVABLE */
+    /* version 2 */
+    size_t outliers;             /* readings set aside: those whose modulus
+                                    residual under params exceeds
+                                    outlier_limit_nT */
+    double outlier_limit_nT;     /* c; 0 when no reading was to be set aside */
+    double outlier_run_limit_nT; /* the neighbours of an outlier, in an
+                                    unbroken run of residuals beyond this,
+                                    went with it (fit.h); 0 as above */
 } fluxcal_fit_result;
 
 FLUXCAL_API int fluxcal_fit_options_init(fluxcal_fit_options *options, unsigned int version);
@@ -89,9 +126,14 @@ FLUXCAL_API int fluxcal_fit_result_init(fluxcal_fit_result *result, unsigned int
 FLUXCAL_API size_t fluxcal_fit_workspace_size(void);
 
 /* Fit n readings raw_nT (an (n,3) array); reference_nT is NULL or holds n
- * magnitudes. options may be NULL for the defaults.
+ * magnitudes. options may be NULL for the defaults. A version 1 result is
+ * filled only as far as version 1 reaches.
  *
- * Returns FLUXCAL_OK, or: FLUXCAL_ERR_TOO_FEW_SAMPLES; FLUXCAL_ERR_UNOBSERVABLE
+ * The residuals, sigma, coverage and covariance are those of the readings
+ * kept. Returns FLUXCAL_OK, or: FLUXCAL_ERR_TOO_FEW_SAMPLES;
+ * FLUXCAL_ERR_OUTLIERS when more than a quarter of the readings would be set
+ * aside (result->outliers and outlier_limit_nT say how many and where, and
+ * params holds no estimate); FLUXCAL_ERR_UNOBSERVABLE
  * with result->unobservable naming the parameters the attitudes cannot
  * determine (result->params then holds no estimate); FLUXCAL_ERR_NO_CONVERGENCE
  * with the last iterate in result; or an argument error. */

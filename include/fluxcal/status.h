@@ -44,7 +44,10 @@ typedef enum fluxcal_status {
     FLUXCAL_ERR_GATED = -13,
     /* The method needs the field's magnitude (a constant or a per-sample
      * reference) and was given neither. */
-    FLUXCAL_ERR_NO_FIELD = -14
+    FLUXCAL_ERR_NO_FIELD = -14,
+    /* More than a quarter of the readings lie beyond the outlier level of
+     * the robust fit: no calibration describes the recording as a whole. */
+    FLUXCAL_ERR_OUTLIERS = -15
 } fluxcal_status;
 
 /* A sentence for a person, e.g. "workspace is too small". Never NULL; an

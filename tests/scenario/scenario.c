@@ -158,3 +158,50 @@ double scenario_field_error(const fluxcal_params *truth, const fluxcal_params *p
     }
     return sqrt(sum / DIRECTIONS);
 }
+
+/* Add the reading of field disturbance d to raw (the sensor sees B + d). */
+static void disturb(const fluxcal_params *truth, const double d[3], double raw[3])
+{
+    double zero[3] = {0.0, 0.0, 0.0}, at_zero[3], at_d[3];
+    int i;
+    fluxcal_forward(truth, zero, at_zero);
+    fluxcal_forward(truth, d, at_d);
+    for (i = 0; i < 3; i++)
+        raw[i] += at_d[i] - at_zero[i];
+}
+
+void scenario_contaminate(int kind, const fluxcal_params *truth, double noise, scenario_rng *rng,
+                        size_t n, double *raw, unsigned char *touched)
+{
+    double d[3];
+    size_t k, start;
+    if (kind == SCENARIO_SPIKES) {
+        for (k = 0; k < n / 50; k++) {
+            size_t at = (size_t)(scenario_uniform(rng) * (double)n);
+            int axis = (int)(scenario_uniform(rng) * 3.0);
+            double size = 2000.0 + 18000.0 * scenario_uniform(rng);
+            raw[3 * at + axis] += scenario_uniform(rng) < 0.5 ? -size : size;
+            touched[at] = 1;
+        }
+    } else if (kind == SCENARIO_BURST) {
+        scenario_direction(rng, d);
+        start = (size_t)(scenario_uniform(rng) * (double)(n - 20));
+        for (k = 0; k < 3; k++)
+            d[k] *= 300.0;
+        for (k = start; k < start + 20; k++) {
+            disturb(truth, d, raw + 3 * k);
+            touched[k] = 1;
+        }
+    } else if (kind == SCENARIO_PASSING) {
+        double direction[3], centre = 50.0 + scenario_uniform(rng) * (double)(n - 100);
+        int i;
+        scenario_direction(rng, direction);
+        for (k = 0; k < n; k++) {
+            double t = ((double)k - centre) / 15.0, size = 300.0 * exp(-t * t);
+            for (i = 0; i < 3; i++)
+                d[i] = size * direction[i];
+            disturb(truth, d, raw + 3 * k);
+            touched[k] = size > 0.1 * noise;
+        }
+    }
+}

@@ -56,6 +56,24 @@ void scenario_random_truth(scenario_rng *rng, double max_offset_nT, double max_s
 int scenario_make(const scenario *s, scenario_rng *rng, scenario_run *run);
 void scenario_run_free(scenario_run *run);
 
+/* Contamination of an acquisition, in the issue's words: spikes (a bit
+ * error, a cable knocked), a burst (a door, a person with keys) and a
+ * passing disturbance (a vehicle). */
+typedef enum scenario_contamination {
+    SCENARIO_CLEAN = 0,
+    SCENARIO_SPIKES = 1, /* 2 % of the readings: one axis off by 2-20 uT */
+    SCENARIO_BURST = 2,  /* 20 consecutive readings in a 300 nT field disturbance */
+    SCENARIO_PASSING = 3 /* a 300 nT field disturbance rising and falling, 1/e
+                            half-width 15 readings */
+} scenario_contamination;
+
+/* Contaminate the n readings raw of a sensor with truth (the disturbances
+ * pass through its model: the sensor sees B + d), marking in touched (n
+ * flags, zeroed by the caller) the readings changed by more than a tenth
+ * of the noise. */
+void scenario_contaminate(int kind, const fluxcal_params *truth, double noise, scenario_rng *rng,
+                          size_t n, double *raw, unsigned char *touched);
+
 /* The calibration error of params for a sensor with truth: the RMS over
  * `directions` uniformly spread field directions of |B| = field_nT of the
  * corrected field's vector error (nT). */

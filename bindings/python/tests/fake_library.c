@@ -8,6 +8,7 @@ const char *fluxcal_version_string(void);
 const char *fluxcal_version_string(void) { return "2.0.0"; }
 STUB(fluxcal_calibrate)
 STUB(fluxcal_calibrate_options_init)
+STUB(fluxcal_calibrate_outliers)
 STUB(fluxcal_calibrate_result_init)
 STUB(fluxcal_calibrate_workspace_size)
 STUB(fluxcal_correct)

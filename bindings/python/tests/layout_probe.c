@@ -24,6 +24,8 @@ int main(void)
     FIELD(fluxcal_fit_options, "FitOptions", max_iterations);
     FIELD(fluxcal_fit_options, "FitOptions", tolerance);
     FIELD(fluxcal_fit_options, "FitOptions", unobservable_limit);
+    FIELD(fluxcal_fit_options, "FitOptions", keep_outliers);
+    FIELD(fluxcal_fit_options, "FitOptions", outlier_sigmas);
 
     SIZE(fluxcal_fit_result, "FitResult");
     FIELD(fluxcal_fit_result, "FitResult", version);
@@ -41,6 +43,9 @@ int main(void)
     FIELD(fluxcal_fit_result, "FitResult", stop);
     FIELD(fluxcal_fit_result, "FitResult", reference);
     FIELD(fluxcal_fit_result, "FitResult", unobservable);
+    FIELD(fluxcal_fit_result, "FitResult", outliers);
+    FIELD(fluxcal_fit_result, "FitResult", outlier_limit_nT);
+    FIELD(fluxcal_fit_result, "FitResult", outlier_run_limit_nT);
 
     SIZE(fluxcal_ekf_options, "EkfOptions");
     FIELD(fluxcal_ekf_options, "EkfOptions", version);
@@ -81,6 +86,8 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", unobservable_limit);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", coverage_warning);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", consistency_limit);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", keep_outliers);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", outlier_sigmas);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
@@ -106,6 +113,10 @@ int main(void)
     FIELD(fluxcal_calibrate_result, "CalibrateResult", consistency);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", repeated);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", noise_dof);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", outliers);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", outlier_limit_nT);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", outlier_run_limit_nT);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", correlation_widening);
 
     SIZE(fluxcal_figures, "Figures");
     FIELD(fluxcal_figures, "Figures", version);

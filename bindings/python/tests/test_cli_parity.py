@@ -13,9 +13,10 @@ import pytest
 import fluxcal
 from conftest import dof_widening, acquire, read_samples, run_cli
 
-# Two warnings name each front end's own way of giving an option.
+# Three warnings name each front end's own way of giving an option.
 WORDING = (("no field and no reference", "no --field and no ref column"),
-           ("well above sigma", "well above --sigma"))
+           ("well above sigma", "well above --sigma"),
+           ("keep_outliers=True fits them too", "--keep-outliers fits them too"))
 
 
 def python_text(cal: fluxcal.Calibration, input_name: str) -> str:

@@ -46,6 +46,10 @@ def same_but_rounding(evaluated, fitted, noise_given=False):
         assert np.allclose(b["stddev"][key], factor * np.array(a["stddev"][key]), rtol=1e-9)
     a.pop("stddev")
     b.pop("stddev")
+    # the fit says what it found beyond the filter's gate: nothing, here
+    assert b.pop("outliers_count") == 0 and b.pop("outliers") == []
+    assert b.pop("outlier_limit_nT") > 0
+    b.pop("correlation_widening", None)
     assert a == b
 
 

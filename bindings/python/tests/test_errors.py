@@ -42,6 +42,13 @@ def gated_filter():
     return ekf
 
 
+def half_disturbed():
+    """A third of the readings with a 5 uT offset on x: too many to set aside."""
+    samples = fluxcal.simulate(seed=5, count=300).samples.copy()
+    samples[::3, 0] += 5000.0
+    return samples
+
+
 def drifting():
     run = fluxcal.simulate(seed=21, count=300, ref=0, drift=5000)
     needed = fluxcal.fit(run.samples, reference=run.reference).iterations
@@ -70,6 +77,7 @@ REACH = {
     fluxcal.NumericalError: lambda: wild_filter().update([1e6, 1e3, 0.0]),
     fluxcal.GatedError: lambda: gated_filter().update([60000.0, 0.0, 0.0]),
     fluxcal.NoFieldError: lambda: fluxcal.fit(fluxcal.simulate(count=80).samples, method="ekf"),
+    fluxcal.OutliersError: lambda: fluxcal.fit(half_disturbed(), field=50000),
 }
 
 
@@ -79,7 +87,7 @@ def test_every_status_has_its_class():
     while _native.status_name(code) is not None:
         statuses.append(code)
         code -= 1
-    assert statuses == list(range(-1, -15, -1))
+    assert statuses == list(range(-1, -16, -1))
     assert sorted(errors.BY_STATUS) == sorted(statuses)
     assert set(errors.BY_STATUS.values()) == set(REACH)
     for code, cls in errors.BY_STATUS.items():

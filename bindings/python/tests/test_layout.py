@@ -37,7 +37,7 @@ def test_structs_match_the_compiler():
         for field in fields:
             assert getattr(struct, field).offset == layout[f"{name}.{field}"], f"{name}.{field}"
             checked += 1
-    assert checked == 41 + 4 + 12 + 10 + 23 + 6
+    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11  # 1.2: outliers, correlation
 
 
 def test_constants_match_the_headers():

@@ -19,14 +19,14 @@ from .ekf import Ekf
 from .errors import (BadParamsError, BadReferenceError, CalibrationFileError, Error,
                      GatedError, InvalidArgumentError, NoConvergenceError, NoFieldError,
                      NonFiniteError,
-                     NotPositiveDefiniteError, NumericalError, TooFewSamplesError,
+                     NotPositiveDefiniteError, NumericalError, OutliersError, TooFewSamplesError,
                      UnobservableError, VersionError, WorkspaceMisalignedError,
                      WorkspaceTooSmallError)
 from .fitting import CalibrationWarning, fit
 from .model import Parameters
 from .simulation import Simulation, simulate
 
-__version__ = "1.1.0"
+__version__ = "1.2.0"
 #: The libfluxcal in use: its version and the file the loader mapped.
 library_version: str = _native.library_version
 library_path: str = _native.library_path
@@ -37,6 +37,7 @@ __all__ = [
     "BadParamsError", "BadReferenceError", "Calibration", "CalibrationFileError",
     "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES", "GatedError",
     "InvalidArgumentError", "NoConvergenceError", "NoFieldError", "NonFiniteError", "NotPositiveDefiniteError", "NumericalError",
+    "OutliersError",
     "Parameters", "Simulation", "TooFewSamplesError", "UnobservableError", "VersionError",
     "WorkspaceMisalignedError", "WorkspaceTooSmallError", "fit", "library_path",
     "library_version", "simulate",

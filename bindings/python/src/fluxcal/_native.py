@@ -20,14 +20,14 @@ from typing import List, Optional, Tuple
 #: change anything and is refused.
 SONAME = "libfluxcal.so.1"
 #: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
-MIN_VERSION_NUMBER = 10100
+MIN_VERSION_NUMBER = 10200
 
-FIT_OPTIONS_VERSION = 1
-FIT_RESULT_VERSION = 1
+FIT_OPTIONS_VERSION = 2
+FIT_RESULT_VERSION = 2
 EKF_OPTIONS_VERSION = 2
 EKF_STATS_VERSION = 1
-CALIBRATE_OPTIONS_VERSION = 1
-CALIBRATE_RESULT_VERSION = 1
+CALIBRATE_OPTIONS_VERSION = 2
+CALIBRATE_RESULT_VERSION = 2
 FIGURES_VERSION = 1
 SIM_OPTIONS_VERSION = 1
 FIT_MIN_SAMPLES = 10
@@ -53,6 +53,7 @@ WARN_INCONSISTENT = 0x8
 WARN_REFUSED = 0x10
 WARN_NO_HANDOVER = 0x20
 WARN_REPEATED = 0x40
+WARN_OUTLIERS = 0x80
 
 #: fluxcal_stop values, as the calibration file spells them.
 STOP_NAMES = ("none", "small step", "no improvement", "iteration limit")
@@ -66,7 +67,8 @@ class Params(Structure):
 class FitOptions(Structure):
     _fields_ = [("version", c_uint), ("field_nT", c_double), ("noise_nT", c_double),
                 ("max_iterations", c_uint), ("tolerance", c_double),
-                ("unobservable_limit", c_double)]
+                ("unobservable_limit", c_double), ("keep_outliers", c_int),
+                ("outlier_sigmas", c_double)]
 
 
 class FitResult(Structure):
@@ -75,7 +77,8 @@ class FitResult(Structure):
                 ("residual_rms_nT", c_double), ("sigma_nT", c_double), ("field_nT", c_double),
                 ("condition", c_double), ("coverage", c_double), ("samples", c_size_t),
                 ("iterations", c_uint), ("stop", c_int), ("reference", c_int),
-                ("unobservable", c_uint)]
+                ("unobservable", c_uint), ("outliers", c_size_t), ("outlier_limit_nT", c_double),
+                ("outlier_run_limit_nT", c_double)]
 
 
 class EkfOptions(Structure):
@@ -99,7 +102,8 @@ class CalibrateOptions(Structure):
                 ("noise_nT", c_double), ("reference_noise_nT", c_double),
                 ("max_iterations", c_uint), ("tolerance", c_double),
                 ("unobservable_limit", c_double), ("coverage_warning", c_double),
-                ("consistency_limit", c_double)]
+                ("consistency_limit", c_double), ("keep_outliers", c_int),
+                ("outlier_sigmas", c_double)]
 
 
 class CalibrateResult(Structure):
@@ -110,7 +114,9 @@ class CalibrateResult(Structure):
                 ("coverage", c_double), ("condition", c_double), ("iterations", c_uint),
                 ("stop", c_int), ("unobservable", c_uint), ("warnings", c_uint),
                 ("samples", c_size_t), ("refused", c_size_t), ("handover", c_size_t),
-                ("consistency", c_double), ("repeated", c_size_t), ("noise_dof", c_double)]
+                ("consistency", c_double), ("repeated", c_size_t), ("noise_dof", c_double),
+                ("outliers", c_size_t), ("outlier_limit_nT", c_double),
+                ("outlier_run_limit_nT", c_double), ("correlation_widening", c_double)]
 
 
 class Figures(Structure):
@@ -126,8 +132,8 @@ class SimOptions(Structure):
 
 _size_p = POINTER(c_size_t)
 
-#: name: (restype, argtypes) for every symbol of libfluxcal.map's FLUXCAL_1.0
-#: and FLUXCAL_1.1.
+#: name: (restype, argtypes) for every symbol of libfluxcal.map's FLUXCAL_1.0,
+#: FLUXCAL_1.1 and FLUXCAL_1.2.
 PROTOTYPES = {
     "fluxcal_version_number": (c_uint, []),
     "fluxcal_version_string": (c_char_p, []),
@@ -166,6 +172,8 @@ PROTOTYPES = {
     "fluxcal_calibrate_workspace_size": (c_size_t, []),
     "fluxcal_calibrate": (c_int, [POINTER(CalibrateOptions), c_size_t, c_void_p, c_void_p,
                                   c_void_p, c_size_t, POINTER(CalibrateResult)]),
+    "fluxcal_calibrate_outliers": (c_int, [POINTER(CalibrateResult), c_size_t, c_void_p,
+                                           c_void_p, c_void_p, c_size_t, _size_p]),
     "fluxcal_figures_init": (c_int, [POINTER(Figures), c_uint]),
     "fluxcal_evaluate": (c_int, [POINTER(Params), c_size_t, c_void_p, c_void_p, c_double,
                                  POINTER(Figures)]),

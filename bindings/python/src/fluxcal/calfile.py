@@ -287,6 +287,13 @@ def parse(data: bytes, check_params) -> Dict[str, Any]:
     fields["stop"] = root["stop"] if isinstance(root.get("stop"), str) else None
     fields["condition"] = float(root["condition"]) if _is_number(root.get("condition")) \
         else None
+    fields["correlation_widening"] = float(root["correlation_widening"]) \
+        if _is_number(root.get("correlation_widening")) else None
+    fields["outlier_limit_nT"] = float(root["outlier_limit_nT"]) \
+        if _is_number(root.get("outlier_limit_nT")) else None
+    outliers = root.get("outliers")
+    fields["outliers"] = tuple(k for k in outliers if _is_integer(k) and k >= 0) \
+        if isinstance(outliers, list) else ()
     fields["input"] = root["input"] if isinstance(root.get("input"), str) else None
     warnings = root.get("warnings")
     fields["warnings"] = tuple(w for w in warnings if isinstance(w, str)) \

@@ -45,7 +45,9 @@ class Calibration:
                  sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
                  stop: Optional[str] = None, condition: Optional[float] = None,
                  input: Optional[str] = None, warnings: Tuple[str, ...] = (),
-                 fluxcal_version: Optional[str] = None):
+                 fluxcal_version: Optional[str] = None, outliers: ArrayLike = (),
+                 outlier_limit_nT: Optional[float] = None,
+                 correlation_widening: Optional[float] = None):
         self._parameters = Parameters(bias_nT, scale, nonorthogonality_deg)
         if reference not in REFERENCE_KINDS:
             raise ValueError(f"reference must be one of {', '.join(REFERENCE_KINDS)}, not "
@@ -66,7 +68,9 @@ class Calibration:
                          raw_rms_nT=raw_rms_nT, residual_rms_nT=residual_rms_nT,
                          coverage=coverage, sigma_nT=sigma_nT, iterations=iterations, stop=stop,
                          condition=condition, input=input, warnings=warnings,
-                         fluxcal_version=fluxcal_version)
+                         fluxcal_version=fluxcal_version, outliers=outliers,
+                         outlier_limit_nT=outlier_limit_nT,
+                         correlation_widening=correlation_widening)
 
     def _set_fields(self, method: str, reference: str, field_nT: Optional[float] = None,
                     samples: int = 0, raw_rms_nT: Optional[float] = None,
@@ -74,7 +78,9 @@ class Calibration:
                     sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
                     stop: Optional[str] = None, condition: Optional[float] = None,
                     input: Optional[str] = None, warnings: Tuple[str, ...] = (),
-                    fluxcal_version: Optional[str] = None) -> None:
+                    fluxcal_version: Optional[str] = None, outliers: ArrayLike = (),
+                    outlier_limit_nT: Optional[float] = None,
+                    correlation_widening: Optional[float] = None) -> None:
         self.method = method
         self.reference = reference
         self.field_nT = None if field_nT is None else float(field_nT)
@@ -89,6 +95,16 @@ class Calibration:
         self.input = input
         self.warnings = tuple(warnings)
         self.fluxcal_version = fluxcal_version or _native.library_version
+        #: the indices (into the fitted samples, in order) of the readings
+        #: the fit set aside, with the level they lay beyond (None: no
+        #: reading was judged); see fluxcal.fit
+        self.outliers = np.array(outliers, dtype=np.int64).reshape(-1)
+        self.outliers.flags.writeable = False
+        self.outlier_limit_nT = None if outlier_limit_nT is None else float(outlier_limit_nT)
+        #: how much the 1-sigma values were widened for the residuals'
+        #: correlation in time (1: none); None when not known
+        self.correlation_widening = None if correlation_widening is None \
+            else float(correlation_widening)
 
     @classmethod
     def _from_library(cls, params: _native.Params, covariance_rad: np.ndarray,
@@ -178,7 +194,9 @@ class Calibration:
                     residual_rms_nT=self.residual_rms_nT, coverage=self.coverage,
                     sigma_nT=self.sigma_nT, iterations=self.iterations, stop=self.stop,
                     condition=self.condition, input=self.input, warnings=self.warnings,
-                    fluxcal_version=self.fluxcal_version)
+                    fluxcal_version=self.fluxcal_version, outliers=self.outliers,
+                    outlier_limit_nT=self.outlier_limit_nT,
+                    correlation_widening=self.correlation_widening)
 
     # The file ----------------------------------------------------------------
 
@@ -216,6 +234,12 @@ class Calibration:
             doc["stop"] = self.stop
         if self.condition is not None and self.condition > 0.0:
             doc["condition"] = float(self.condition)
+        if self.correlation_widening is not None and self.correlation_widening > 0.0:
+            doc["correlation_widening"] = float(self.correlation_widening)
+        if self.outlier_limit_nT is not None and self.outlier_limit_nT > 0.0:
+            doc["outlier_limit_nT"] = float(self.outlier_limit_nT)
+            doc["outliers_count"] = int(self.outliers.size)
+            doc["outliers"] = [int(k) for k in self.outliers]
         if self.input is not None:
             doc["input"] = self.input
         doc["warnings"] = list(self.warnings)

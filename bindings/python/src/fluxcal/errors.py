@@ -109,6 +109,19 @@ class NoFieldError(Error, ValueError):
     status = -14
 
 
+class OutliersError(Error):
+    """FLUXCAL_ERR_OUTLIERS: more than a quarter of the readings lie beyond
+    the robust fit's outlier level; no calibration describes the recording
+    as a whole. ``outliers`` and ``samples`` say how many of how many."""
+    status = -15
+
+    def __init__(self, message: str, status: Optional[int] = None, outliers: int = 0,
+                 samples: int = 0):
+        super().__init__(message, status)
+        self.outliers = outliers
+        self.samples = samples
+
+
 class CalibrationFileError(Error, ValueError):
     """A calibration file that cannot be read: ``path`` names it and the
     message says what is wrong, in the words fluxcal-cli uses."""
@@ -123,7 +136,7 @@ BY_STATUS: Dict[int, Type[Error]] = {
         InvalidArgumentError, NonFiniteError, BadParamsError, WorkspaceTooSmallError,
         WorkspaceMisalignedError, VersionError, TooFewSamplesError, UnobservableError,
         NoConvergenceError, NotPositiveDefiniteError, BadReferenceError, NumericalError,
-        GatedError, NoFieldError)
+        GatedError, NoFieldError, OutliersError)
 }
 
 

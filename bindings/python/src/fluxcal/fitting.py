@@ -11,7 +11,7 @@ import numpy as np
 
 from . import _arrays, _native, calfile
 from .calibration import Calibration
-from .errors import NoFieldError, UnobservableError, error
+from .errors import NoFieldError, OutliersError, UnobservableError, error
 from .model import ArrayLike
 
 
@@ -22,7 +22,8 @@ class CalibrationWarning(UserWarning):
 
 def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[ArrayLike] = None,
         method: str = "batch", sigma: Optional[float] = None, *,
-        max_iterations: Optional[int] = None, tolerance: Optional[float] = None) -> Calibration:
+        max_iterations: Optional[int] = None, tolerance: Optional[float] = None,
+        keep_outliers: bool = False) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
 
     samples:   (N, 3) raw readings in nT, N >= 10.
@@ -42,9 +43,13 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
                ekf: from the innovations).
     max_iterations, tolerance: the batch fit's stopping rule (defaults
                200 and 1e-9, fit.h).
+    keep_outliers: the batch fit sets aside readings beyond a robust level
+               (spikes, passing disturbances; fit.h) unless this is True;
+               ``Calibration.outliers`` lists them (indices into samples).
 
     Raises TooFewSamplesError, UnobservableError (``parameters`` names the
-    undetermined ones), NonFiniteError, BadReferenceError (batch),
+    undetermined ones), OutliersError (more than a quarter of the readings
+    are outliers), NonFiniteError, BadReferenceError (batch),
     NoConvergenceError, NoFieldError (ekf without a field) and
     ValueError/TypeError for arrays of the wrong shape or kind.
     """
@@ -75,6 +80,9 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
         options.max_iterations = max_iterations
     if tolerance is not None:
         options.tolerance = _arrays.number(tolerance, "tolerance")
+    if not isinstance(keep_outliers, bool):
+        raise TypeError(f"keep_outliers must be True or False, not {keep_outliers!r}")
+    options.keep_outliers = int(keep_outliers)
     result = _native.calibrate_result()
     workspace = np.empty(-(-_native.CALIBRATE_WORKSPACE_SIZE // 8), dtype=np.float64)
     status = _native.lib.fluxcal_calibrate(ctypes.byref(options), raw.shape[0],
@@ -87,7 +95,23 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
                            "reference=", status)
     if status == UnobservableError.status:
         raise _unobservable(result, method)
+    if status == OutliersError.status:
+        share = 100.0 * result.outliers / result.samples
+        raise OutliersError(f"{_native.message(status)}: {result.outliers} of {result.samples} "
+                            f"({share:.0f} %) lie beyond that of the best fit, so no "
+                            "calibration describes the recording as a whole (a disturbed site, "
+                            "a second sensor's readings, a field that changed?); look at the "
+                            "recording, or fit them all with keep_outliers=True", status,
+                            outliers=result.outliers,
+                            samples=result.samples)
     if status != 0:
+        raise error(status)
+    outliers = np.empty(result.outliers, dtype=np.uintp)
+    count = ctypes.c_size_t()
+    status = _native.lib.fluxcal_calibrate_outliers(
+        ctypes.byref(result), raw.shape[0], _arrays.address(raw), _arrays.address(ref),
+        outliers.ctypes.data if outliers.size else None, outliers.size, ctypes.byref(count))
+    if status != 0 or count.value != outliers.size:
         raise error(status)
     notes = _words(result, sigma)
     for note in notes:
@@ -101,7 +125,9 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
         residual_rms_nT=result.residual_rms_nT, coverage=result.coverage,
         sigma_nT=result.sigma_nT, iterations=result.iterations if batch else None,
         stop=_native.STOP_NAMES[stop] if batch else None,
-        condition=result.condition if batch else None, warnings=tuple(notes))
+        condition=result.condition if batch else None, warnings=tuple(notes),
+        outliers=outliers.astype(np.int64),
+        outlier_limit_nT=result.outlier_limit_nT if result.outlier_limit_nT > 0 else None)
 
 
 _REFERENCE_KINDS = {_native.REFERENCE_CONSTANT: "constant",
@@ -132,6 +158,15 @@ def _words(r: _native.CalibrateResult, sigma: Optional[float]) -> List[str]:
     if r.warnings & _native.WARN_REPEATED:
         notes.append(f"{r.repeated} readings repeat the one before them exactly (a stale "
                      "value logged again?); they are not counted as information")
+    if r.warnings & _native.WARN_OUTLIERS:
+        share = 100.0 * r.outliers / r.samples
+        if r.method == _native.METHOD_BATCH:
+            notes.append(f"{r.outliers} readings ({share:.2g} %) lie beyond the outlier level "
+                         "and were set aside: spikes or disturbances? (listed in the "
+                         "calibration file; keep_outliers=True fits them too)")
+        else:
+            notes.append(f"{r.outliers} readings ({share:.2g} %) lie beyond the filter's gate "
+                         "under its estimate (listed in the calibration file)")
     if r.warnings & _native.WARN_NO_HANDOVER:
         notes.append("the readings never surrounded a well-determined centre, so the paper's "
                      "filter did not take over: the estimate is the quadric stage's")

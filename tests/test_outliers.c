@@ -1,0 +1,306 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* Outliers and disturbances (fit.h, calibrate.h): clean readings keep
+ * everything and today's accuracy; spikes, bursts and passing disturbances
+ * neither pull the batch fit nor the filter; what was set aside is said, to
+ * the reading; too much of it is a refusal. */
+#include "support.h"
+
+#include "scenario.h"
+
+#define FIELD 50000.0
+
+typedef struct acquisition {
+    scenario s;
+    scenario_run run;
+} acquisition;
+
+static acquisition acquire(uint64_t seed, size_t n, int order, double noise)
+{
+    acquisition a;
+    scenario_rng rng;
+    scenario_rng_seed(&rng, seed);
+    a.s.n = n;
+    a.s.order = order;
+    a.s.field_nT = FIELD;
+    a.s.drift_nT = 0.0;
+    a.s.noise_nT = noise;
+    a.s.reference_noise_nT = 0.0;
+    scenario_random_truth(&rng, 3000.0, 0.05, 1.0 * DEG, &a.s.truth);
+    assert_int_equal(scenario_make(&a.s, &rng, &a.run), 0);
+    return a;
+}
+
+static int run(int method, int keep, size_t n, const double *raw, fluxcal_calibrate_result *r)
+{
+    fluxcal_calibrate_options o;
+    size_t size = fluxcal_calibrate_workspace_size();
+    void *ws = malloc(size);
+    int rc;
+    assert_non_null(ws);
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.method = method;
+    o.field_nT = FIELD;
+    o.keep_outliers = keep;
+    fluxcal_calibrate_result_init(r, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    rc = fluxcal_calibrate(&o, n, raw, NULL, ws, size, r);
+    free(ws);
+    return rc;
+}
+
+static double modulus(const double v[3])
+{
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+static double true_modulus(const acquisition *a, const double *raw, size_t k)
+{
+    double u[3];
+    assert_status(fluxcal_correct(&a->s.truth, raw + 3 * k, u), FLUXCAL_OK);
+    return modulus(u);
+}
+
+static size_t *outlier_list(const fluxcal_calibrate_result *r, size_t n, const double *raw)
+{
+    size_t *list = malloc((r->outliers + 1) * sizeof *list), count = 0;
+    assert_non_null(list);
+    assert_status(fluxcal_calibrate_outliers(r, n, raw, NULL, list, r->outliers, &count),
+                  FLUXCAL_OK);
+    assert_int_equal(count, r->outliers);
+    return list;
+}
+
+/* At 80 clean readings nothing is set aside in at least 99 % of runs, and
+ * the calibration error is within 2 % of the fit that keeps everything. */
+static void test_clean_readings_keep_everything(void **state)
+{
+    double robust_sq = 0.0, keep_sq = 0.0;
+    size_t flagged = 0, seed, runs = 300;
+    (void)state;
+    for (seed = 1; seed <= runs; seed++) {
+        acquisition a = acquire(seed, 80, SCENARIO_RANDOM, 1.0);
+        fluxcal_calibrate_result robust, keep;
+        assert_status(run(FLUXCAL_METHOD_BATCH, 0, a.run.n, a.run.raw, &robust), FLUXCAL_OK);
+        assert_status(run(FLUXCAL_METHOD_BATCH, 1, a.run.n, a.run.raw, &keep), FLUXCAL_OK);
+        assert_int_equal(keep.outliers, 0);
+        assert_true(keep.outlier_limit_nT == 0.0);
+        assert_true(robust.outlier_limit_nT > 4.0 * robust.sigma_nT / 1.04);
+        flagged += robust.outliers > 0;
+        if (robust.outliers == 0)
+            assert_int_equal(robust.warnings & FLUXCAL_WARN_OUTLIERS, 0);
+        robust_sq += pow(scenario_field_error(&a.s.truth, &robust.params, FIELD), 2);
+        keep_sq += pow(scenario_field_error(&a.s.truth, &keep.params, FIELD), 2);
+        scenario_run_free(&a.run);
+    }
+    print_message("clean, 80 readings: %zu of %zu runs set something aside; error ratio %.4f\n",
+                  flagged, runs, sqrt(robust_sq / keep_sq));
+    assert_true(100 * flagged <= runs);
+    assert_true(fabs(sqrt(robust_sq / keep_sq) - 1.0) <= 0.02);
+}
+
+/* The issue's cases, each against the same estimator on the readings the
+ * contamination did not touch: the batch fit within 1.25x, the filter
+ * within 2x, over 200 seeds (as bench_robust). */
+static void test_contamination_does_not_pull(void **state)
+{
+    static const struct {
+        const char *name;
+        int order, kind;
+    } cases[] = {{"spikes, random", SCENARIO_RANDOM, SCENARIO_SPIKES},
+                 {"spikes, hand-turned", SCENARIO_WALK, SCENARIO_SPIKES},
+                 {"burst", SCENARIO_WALK, SCENARIO_BURST},
+                 {"passing disturbance", SCENARIO_WALK, SCENARIO_PASSING}};
+    size_t c, seed, k;
+    (void)state;
+    for (c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        double clean_sq[2] = {0, 0}, dirty_sq[2] = {0, 0}, keep_sq = 0.0, ratio[2];
+        int m;
+        for (seed = 1; seed <= 200; seed++) {
+            acquisition a = acquire(9000 + 1000 * c + seed, 400, cases[c].order, 1.0);
+            scenario_rng rng;
+            double *dirty = malloc(3 * a.run.n * sizeof *dirty);
+            double *untouched = malloc(3 * a.run.n * sizeof *untouched);
+            unsigned char *touched = calloc(a.run.n, 1);
+            size_t kept = 0, *list;
+            fluxcal_calibrate_result r;
+            assert_true(dirty != NULL && untouched != NULL && touched != NULL);
+            memcpy(dirty, a.run.raw, 3 * a.run.n * sizeof *dirty);
+            scenario_rng_seed(&rng, seed);
+            scenario_contaminate(cases[c].kind, &a.s.truth, 1.0, &rng, a.run.n, dirty, touched);
+            for (k = 0; k < a.run.n; k++)
+                if (!touched[k])
+                    memcpy(untouched + 3 * kept++, a.run.raw + 3 * k, 3 * sizeof(double));
+            for (m = 0; m < 2; m++) {
+                assert_status(run(m, 0, kept, untouched, &r), FLUXCAL_OK);
+                clean_sq[m] += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
+                assert_status(run(m, 0, a.run.n, dirty, &r), FLUXCAL_OK);
+                dirty_sq[m] += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
+                assert_true(r.warnings & FLUXCAL_WARN_OUTLIERS);
+                if (m == FLUXCAL_METHOD_BATCH) {
+                    /* every reading whose field modulus (the truth's
+                     * correction) the contamination moved by 10 sigma is
+                     * named (a disturbance across the field moves it by
+                     * |d|^2 / 2|B|: a burst's readings need not all be) */
+                    size_t i, j;
+                    list = outlier_list(&r, a.run.n, dirty);
+                    for (i = 0, j = 0; i < a.run.n; i++)
+                        if (fabs(true_modulus(&a, dirty, i) - true_modulus(&a, a.run.raw, i)) >
+                            10.0) {
+                            while (j < r.outliers && list[j] < i)
+                                j++;
+                            assert_true(j < r.outliers && list[j] == i);
+                        }
+                    free(list);
+                }
+            }
+            assert_status(run(FLUXCAL_METHOD_BATCH, 1, a.run.n, dirty, &r), FLUXCAL_OK);
+            keep_sq += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
+            free(dirty);
+            free(untouched);
+            free(touched);
+            scenario_run_free(&a.run);
+        }
+        for (m = 0; m < 2; m++)
+            ratio[m] = sqrt(dirty_sq[m] / clean_sq[m]);
+        print_message("%s: batch %.3f, filter %.3f, batch keeping everything %.3g\n",
+                      cases[c].name, ratio[0], ratio[1], sqrt(keep_sq / clean_sq[0]));
+        assert_true(ratio[0] <= 1.25);
+        assert_true(ratio[1] <= 2.0);
+        assert_true(sqrt(keep_sq / clean_sq[0]) > 10.0); /* the harm there was to prevent */
+    }
+}
+
+/* One reading at 15 fields among 400 decides neither the start, nor the
+ * coverage, nor the verdict: the result is the fit without it. */
+static void test_one_wild_reading_decides_nothing(void **state)
+{
+    acquisition a = acquire(77, 400, SCENARIO_WALK, 1.0);
+    fluxcal_calibrate_result with, without;
+    double x_with[9], x_without[9];
+    int i;
+    (void)state;
+    assert_status(run(FLUXCAL_METHOD_BATCH, 0, a.run.n - 1, a.run.raw + 3, &without), FLUXCAL_OK);
+    a.run.raw[0] = 15.0 * FIELD;
+    a.run.raw[1] = -3.0 * FIELD;
+    assert_status(run(FLUXCAL_METHOD_BATCH, 0, a.run.n, a.run.raw, &with), FLUXCAL_OK);
+    assert_int_equal(with.outliers, 1 + without.outliers);
+    assert_true(with.coverage == without.coverage);
+    fluxcal_params_to_vector(&with.params, x_with);
+    fluxcal_params_to_vector(&without.params, x_without);
+    for (i = 0; i < 9; i++)
+        assert_true(fabs(x_with[i] - x_without[i]) <= 1e-3 * without.stddev[i]);
+    scenario_run_free(&a.run);
+}
+
+/* A third of the readings 5 uT off: more than a quarter beyond the level is
+ * a refusal, with the count, by both methods; keeping them fits them. */
+static void test_too_many_outliers_is_a_refusal(void **state)
+{
+    acquisition a = acquire(5, 300, SCENARIO_RANDOM, 1.0);
+    fluxcal_calibrate_result r;
+    fluxcal_params identity;
+    size_t k, count = 7;
+    int m;
+    (void)state;
+    fluxcal_params_identity(&identity);
+    for (k = 0; k < a.run.n; k += 3)
+        a.run.raw[3 * k] += 5000.0;
+    for (m = 0; m < 2; m++) {
+        assert_status(run(m, 0, a.run.n, a.run.raw, &r), FLUXCAL_ERR_OUTLIERS);
+        assert_true(4 * r.outliers > a.run.n);
+        assert_memory_equal(&r.params, &identity, sizeof identity);
+        assert_true(r.outlier_limit_nT == 0.0);
+        assert_status(fluxcal_calibrate_outliers(&r, a.run.n, a.run.raw, NULL, NULL, 0, &count),
+                      FLUXCAL_OK);
+        assert_int_equal(count, 0);
+    }
+    assert_status(run(FLUXCAL_METHOD_BATCH, 1, a.run.n, a.run.raw, &r), FLUXCAL_OK);
+    assert_true(r.sigma_nT > 500.0); /* and says how badly they fit */
+    scenario_run_free(&a.run);
+}
+
+static void test_outlier_list_contract(void **state)
+{
+    acquisition a = acquire(11, 300, SCENARIO_RANDOM, 1.0);
+    fluxcal_calibrate_result r, v1;
+    size_t list[4], count = 0, k;
+    (void)state;
+    for (k = 10; k < 300; k += 30)
+        a.run.raw[3 * k + 1] += 8000.0;
+    assert_status(run(FLUXCAL_METHOD_BATCH, 0, a.run.n, a.run.raw, &r), FLUXCAL_OK);
+    assert_true(r.outliers >= 10);
+    /* a short buffer gets the first, the count is all of them */
+    assert_status(fluxcal_calibrate_outliers(&r, a.run.n, a.run.raw, NULL, list, 4, &count),
+                  FLUXCAL_OK);
+    assert_int_equal(count, r.outliers);
+    for (k = 1; k < 4; k++)
+        assert_true(list[k] > list[k - 1]);
+    assert_status(fluxcal_calibrate_outliers(&r, a.run.n - 1, a.run.raw, NULL, list, 4, &count),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_calibrate_outliers(&r, a.run.n, a.run.raw, NULL, NULL, 4, &count),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_calibrate_outliers(&r, a.run.n, a.run.raw, NULL, list, 4, NULL),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
+    /* a version 1 result holds no outlier fields, so it cannot be asked */
+    fluxcal_calibrate_result_init(&v1, 1);
+    assert_status(fluxcal_calibrate_outliers(&v1, a.run.n, a.run.raw, NULL, list, 4, &count),
+                  FLUXCAL_ERR_VERSION);
+    scenario_run_free(&a.run);
+}
+
+/* Version 1 structs: fit options keep every reading, bit for bit as 1.0
+ * did (the same as keep_outliers); calibrate options get the robust fit;
+ * results are written no further than version 1 reaches. */
+static void test_version1_structs(void **state)
+{
+    acquisition a = acquire(12, 200, SCENARIO_RANDOM, 1.0);
+    fluxcal_fit_options o1, o2;
+    fluxcal_fit_result r1, r2;
+    fluxcal_calibrate_options c1;
+    struct {
+        fluxcal_calibrate_result r;
+        unsigned char guard[64];
+    } v1;
+    void *ws = malloc(fluxcal_calibrate_workspace_size());
+    size_t k;
+    (void)state;
+    assert_non_null(ws);
+    a.run.raw[3 * 50] += 9000.0;
+    fluxcal_fit_options_init(&o1, 1);
+    fluxcal_fit_options_init(&o2, FLUXCAL_FIT_OPTIONS_VERSION);
+    o1.field_nT = o2.field_nT = FIELD;
+    o2.keep_outliers = 1;
+    fluxcal_fit_result_init(&r1, FLUXCAL_FIT_RESULT_VERSION);
+    fluxcal_fit_result_init(&r2, FLUXCAL_FIT_RESULT_VERSION);
+    assert_status(fluxcal_fit(&o1, a.run.n, a.run.raw, NULL, ws, fluxcal_fit_workspace_size(), &r1),
+                  FLUXCAL_OK);
+    assert_status(fluxcal_fit(&o2, a.run.n, a.run.raw, NULL, ws, fluxcal_fit_workspace_size(), &r2),
+                  FLUXCAL_OK);
+    assert_memory_equal(&r1.params, &r2.params, sizeof r1.params);
+    assert_memory_equal(r1.covariance, r2.covariance, sizeof r1.covariance);
+    assert_int_equal(r1.outliers, 0);
+    fluxcal_calibrate_options_init(&c1, 1);
+    c1.field_nT = FIELD;
+    memset(&v1, 0xa5, sizeof v1);
+    fluxcal_calibrate_result_init(&v1.r, 1);
+    assert_status(fluxcal_calibrate(&c1, a.run.n, a.run.raw, NULL, ws,
+                                    fluxcal_calibrate_workspace_size(), &v1.r),
+                  FLUXCAL_OK);
+    assert_true(v1.r.warnings & FLUXCAL_WARN_OUTLIERS);
+    for (k = offsetof(fluxcal_calibrate_result, outliers); k < sizeof v1; k++)
+        assert_int_equal(((unsigned char *)&v1)[k], 0xa5);
+    free(ws);
+    scenario_run_free(&a.run);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_clean_readings_keep_everything),
+        cmocka_unit_test(test_contamination_does_not_pull),
+        cmocka_unit_test(test_one_wild_reading_decides_nothing),
+        cmocka_unit_test(test_too_many_outliers_is_a_refusal),
+        cmocka_unit_test(test_outlier_list_contract),
+        cmocka_unit_test(test_version1_structs),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
