@@ -128,6 +128,11 @@ static void word_warnings(fit_job *job, const fluxcal_calibrate_result *r, doubl
                       : "%.0f readings (%.2g %%) lie beyond the filter's gate under its estimate "
                         "(listed in the calibration file)",
              (double)r->outliers, 100.0 * (double)r->outliers / (double)r->samples);
+    if (r->warnings & FLUXCAL_WARN_CORRELATED)
+        warn(job, "the estimate moves with the stretch of the recording it is fitted on more "
+                  "than white noise allows (residuals correlated in time, a drifting field or "
+                  "sensor, or attitudes the model fits unevenly): the 1-sigma values were "
+                  "widened up to %.3gx for it", r->correlation_widening, 0);
     if (r->warnings & FLUXCAL_WARN_NO_HANDOVER)
         warn(job, "the readings never surrounded a well-determined centre, so the paper's "
                   "filter did not take over: the estimate is the quadric stage's", 0, 0);
@@ -151,6 +156,7 @@ static void take_result(fit_job *job, const fluxcal_calibrate_result *r)
     job->refused = r->refused;
     job->cal.outlier_limit_nT = r->outlier_limit_nT;
     job->outlier_run_limit_nT = r->outlier_run_limit_nT;
+    job->cal.correlation_widening = r->correlation_widening;
     if (r->method == FLUXCAL_METHOD_BATCH) {
         job->cal.iterations = r->iterations;
         job->cal.stop = stops[r->stop >= 0 && r->stop <= 3 ? r->stop : 0];
@@ -250,6 +256,9 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
             100.0 * c->coverage, cells, FLUXCAL_COVERAGE_CELLS);
     if (c->condition > 0.0)
         fprintf(out, "  condition          %.3g\n", c->condition);
+    if (c->correlation_widening > 1.0)
+        fprintf(out, "  1 sigma widened    up to %.3gx: the estimate moves with the stretch of the "
+                     "recording it comes from\n", c->correlation_widening);
     if (job->keep_outliers)
         fprintf(out, "  outliers           kept (--keep-outliers)\n");
     else if (!(c->outlier_limit_nT > 0.0))

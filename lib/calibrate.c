@@ -290,15 +290,68 @@ static size_t repeats(size_t n, const double *raw, const double *reference)
 
 /* The widening calibrate.h describes, and the observability rule on the
  * result. */
+/* Readings cut into this many stretches for the correlation's sandwich:
+ * enough that its noise stays near 1 / sqrt(CORRELATION_BLOCKS) for white
+ * residuals, few enough that a stretch outlasts a hand-turned sensor's
+ * drift through its attitudes. */
+#define CORRELATION_BLOCKS 4
+#define CORRELATION_EVIDENCE 2.08
+#define CORRELATION_WARNING 7.03
+
+/* The jackknife (fit.c) at the result: each parameter's jackknife variance
+ * over the result's (factor), and over what the jackknife comes to for
+ * white residuals (evidence). */
+static void correlation_factors(size_t n, const double *raw, const double *reference,
+                                const fluxcal_calibrate_result *r, double factor[9],
+                                double evidence[9])
+{
+    int batch = r->method == FLUXCAL_METHOD_BATCH, i;
+    double variance[9];
+    fluxcal_block_jackknife(&r->params, n, raw, reference, r->field_nT,
+                            batch ? r->outlier_limit_nT : 0.0,
+                            batch ? r->outlier_run_limit_nT : 0.0, CORRELATION_BLOCKS, variance,
+                            evidence);
+    for (i = 0; i < 9; i++) {
+        double white = r->covariance[10 * i];
+        factor[i] = white > 0.0 && !isnan(variance[i]) ? variance[i] / white : HUGE_VAL;
+        if (isnan(evidence[i]))
+            evidence[i] = HUGE_VAL;
+    }
+}
+
+/* The widening calibrate.h describes, the observability rule on the
+ * result, and then the jackknife's: readings that repeat are correlated
+ * readings, so the repeats' factor comes out of the jackknife's before it is
+ * judged and applied, and what is left comes after the rule (it says how
+ * well the noise averages out, not what the attitudes determine). With
+ * CORRELATION_BLOCKS stretches each evidence ratio has 3 degrees of freedom
+ * (chi^2_3 / 3 for white residuals): one below its 90 % point is no
+ * evidence, and widening by it would only make white-noise fits look worse
+ * than they are; beyond its 99.99 % point it is a warning. */
 static int widen_for_information(const fluxcal_calibrate_options *o, size_t taken,
-                                 double dof, fluxcal_calibrate_result *r)
+                                 double dof, const double correlation[9],
+                                 const double evidence[9], fluxcal_calibrate_result *r)
 {
     /* the filter's refusals may hold repeats too: the repeats among the
      * readings taken in are estimated pro rata */
     double repeated = (double)r->repeated * (double)taken / (double)r->samples;
-    double variance = 1.0;
-    if (repeated > 0.0 && (double)taken > repeated)
-        variance = (double)taken / ((double)taken - repeated);
+    double variance = 1.0, beyond[9];
+    int i, j, rc, strong = 0;
+    /* the noise estimate counted the repeats' residuals as degrees of
+     * freedom too: (taken - 9) / (taken - repeats - 9) undoes both */
+    if (repeated > 0.0 && (double)taken - repeated > 9.0)
+        variance = ((double)taken - 9.0) / ((double)taken - repeated - 9.0);
+    else if (repeated > 0.0)
+        variance = HUGE_VAL;
+    r->correlation_widening = 1.0;
+    for (i = 0; i < 9; i++) {
+        beyond[i] = evidence[i] / variance > CORRELATION_EVIDENCE
+                        ? sqrt(fmax(correlation[i] / variance, 1.0))
+                        : 1.0;
+        r->correlation_widening = fmax(r->correlation_widening, beyond[i]);
+        if (evidence[i] / variance > CORRELATION_WARNING)
+            strong = 1;
+    }
     if (o->noise_nT == 0.0) {
         double t;
         r->noise_dof = fmax(dof - repeated, 0.0);
@@ -307,7 +360,24 @@ static int widen_for_information(const fluxcal_calibrate_options *o, size_t take
     }
     if (r->repeated >= 2 && 20 * r->repeated > r->samples)
         r->warnings |= FLUXCAL_WARN_REPEATED;
-    return widen(o, r, variance);
+    rc = widen(o, r, variance);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    for (i = 0; i < 9; i++) {
+        for (j = 0; j < 9; j++)
+            r->covariance[i * 9 + j] *= beyond[i] * beyond[j];
+        r->stddev[i] *= beyond[i];
+        if (!isfinite(r->stddev[i]))
+            r->unobservable |= FLUXCAL_PARAM_BIT(i);
+    }
+    if (r->unobservable != 0) {
+        /* one stretch of the readings holds all there is on these */
+        fluxcal_params_identity(&r->params);
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    }
+    if (strong)
+        r->warnings |= FLUXCAL_WARN_CORRELATED;
+    return FLUXCAL_OK;
 }
 
 static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double *raw,
@@ -530,6 +600,7 @@ static int calibrate_run(const fluxcal_calibrate_options *o, size_t n, const dou
 {
     fluxcal_figures fig;
     fluxcal_params identity;
+    double correlation[9], evidence[9];
     int rc;
 
     result->method = o->method;
@@ -579,11 +650,12 @@ static int calibrate_run(const fluxcal_calibrate_options *o, size_t n, const dou
     result->repeated = repeats(n, raw_nT, reference_nT);
     if (result->outliers > 0)
         result->warnings |= FLUXCAL_WARN_OUTLIERS;
+    correlation_factors(n, raw_nT, reference_nT, result, correlation, evidence);
     if (widen_for_information(o, n - result->refused,
                               o->method == FLUXCAL_METHOD_EKF
                                   ? result->noise_dof
                                   : (double)(n - result->outliers) - 9.0,
-                              result) != FLUXCAL_OK)
+                              correlation, evidence, result) != FLUXCAL_OK)
         return FLUXCAL_ERR_UNOBSERVABLE;
     if (result->coverage < o->coverage_warning)
         result->warnings |= FLUXCAL_WARN_LOW_COVERAGE;

@@ -944,7 +944,7 @@ static void iterate_robustly(struct fit_workspace *ws, const fluxcal_fit_options
     }
 }
 
-static int fit_run(const fluxcal_fit_options *o, size_t n, const double *raw_nT,
+static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const double *raw_nT,
                    const double *reference_nT, struct fit_workspace *ws,
                    fluxcal_fit_result *result)
 {
@@ -1061,6 +1061,20 @@ static int fit_run(const fluxcal_fit_options *o, size_t n, const double *raw_nT,
         iterate_robustly(ws, o, &all, 0.05, 2, &st);
     }
 
+    if (debias && result->reference != FLUXCAL_REFERENCE_RELATIVE && st.at_x.kept > NP) {
+        /* |B + eps| exceeds |B| by |eps_perp|^2 / 2|B| = sigma^2 / |B| on
+         * average, so least squares on the modulus shrinks the corrected
+         * field by that: 0.25 % at a noise of 5 % of the field, negligible
+         * at the usual noise. Scaling the correction up by 1 + sigma^2 /
+         * |B|^2 undoes it (a relative calibration's scale is pinned to the
+         * data instead). */
+        double sigma_sq = st.at_x.kept_squares / (double)(st.at_x.kept - NP);
+        double grow = 1.0 + sigma_sq / (all.constant * all.constant);
+        if (grow > 1.0 + 1e-12) {
+            rescale_to_field(st.x, 1.0, grow);
+            accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+        }
+    }
     if (result->reference == FLUXCAL_REFERENCE_RELATIVE) {
         /* Pin the arbitrary overall scale: mean corrected modulus = field. */
         double current, unused;
@@ -1101,7 +1115,8 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
     if (rc == FLUXCAL_OK)
         rc = fluxcal_workspace_claim(workspace, workspace_size, fluxcal_fit_workspace_size());
     if (rc == FLUXCAL_OK)
-        rc = fit_run(&o, n, raw_nT, reference_nT, (struct fit_workspace *)workspace, &full);
+        rc = fit_run(&o, options == NULL || options->version >= 2, n, raw_nT, reference_nT,
+                     (struct fit_workspace *)workspace, &full);
     memcpy(result, &full, version == 1 ? FIT_RESULT_V1_SIZE : sizeof full);
     result->version = version;
     return rc;
@@ -1186,4 +1201,187 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
         return 0;
     accumulate(st.x, &s, &st.rule, NULL, NULL, NULL, &sums);
     return (size_t)((double)sums.in_runs * (double)n / (double)set_size(&s) + 0.5);
+}
+
+/* The kept readings' normalised gradient dr/dx at k under the rule, and r;
+ * 0 when the reading is set aside or has no gradient. */
+static int kept_gradient(keep_rule *rule, const sample_set *s, size_t k, double g[NP], double *r)
+{
+    double u[3], norm;
+    size_t i;
+    if (rule->outliers.limit != HUGE_VAL && !keeps(rule, s, k))
+        return 0;
+    sensor_map_gradient(&rule->map, s->raw + 3 * k, u, g);
+    norm = sensor_map_modulus(u);
+    if (!(norm > 0.0) || !isfinite(norm))
+        return 0;
+    for (i = 0; i < NP; i++)
+        g[i] /= norm;
+    *r = norm - field_at(s, k);
+    return 1;
+}
+
+/* Inverse of the symmetric positive definite n x n matrix a scaled to unit
+ * diagonal (d: the scales), into inv; -1 when it is not. */
+static int scaled_inverse(const double *a, const double *d, double *inv)
+{
+    double m[NP * NP], l[NP * NP], y[NP];
+    size_t i, j, c;
+    for (i = 0; i < NP; i++)
+        for (j = 0; j < NP; j++)
+            m[i * NP + j] = a[i * NP + j] / (d[i] * d[j]);
+    if (fluxcal_cholesky_lower(NP, m, l) != 0)
+        return -1;
+    for (c = 0; c < NP; c++) {
+        for (i = 0; i < NP; i++) {
+            double acc = i == c ? 1.0 : 0.0;
+            for (j = 0; j < i; j++)
+                acc -= l[i * NP + j] * y[j];
+            y[i] = acc / l[i * NP + i];
+        }
+        for (i = NP; i-- > 0;) {
+            double acc = y[i];
+            for (j = i + 1; j < NP; j++)
+                acc -= l[j * NP + i] * y[j];
+            y[i] = acc / l[i * NP + i];
+        }
+        for (i = 0; i < NP; i++)
+            inv[i * NP + c] = y[i] / (d[i] * d[c]);
+    }
+    return 0;
+}
+
+/* c = a b, NP x NP */
+static void product(const double *a, const double *b, double *c)
+{
+    size_t i, j, k;
+    for (i = 0; i < NP; i++)
+        for (j = 0; j < NP; j++) {
+            double acc = 0.0;
+            for (k = 0; k < NP; k++)
+                acc += a[i * NP + k] * b[k * NP + j];
+            c[i * NP + j] = acc;
+        }
+}
+
+enum { MAX_BLOCKS = 8 };
+
+void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const double *raw,
+                             const double *reference, double field, double limit,
+                             double run_limit, size_t blocks, double variance[9],
+                             double ratio[9])
+{
+    sample_set s;
+    keep_rule rule;
+    outlier_rule outliers;
+    double x[NP], h[NP * NP], h_inv[NP * NP], d[NP], g[NP], r;
+    double hb[MAX_BLOCKS][NP * NP], sb[MAX_BLOCKS][NP], ab[MAX_BLOCKS][NP * NP];
+    double delta[MAX_BLOCKS][NP], t1[NP * NP], t2[NP * NP], u[NP * NP];
+    double expect[NP], sum[NP], sum_sq[NP], squares = 0.0;
+    size_t k, b, i, j, kept = 0;
+    for (i = 0; i < NP; i++) {
+        ratio[i] = 1.0;
+        variance[i] = 0.0;
+    }
+    if (blocks < 2 || blocks > MAX_BLOCKS || n < 2 * blocks)
+        return;
+    s.n = n;
+    s.stride = 1;
+    s.raw = raw;
+    s.reference = reference;
+    s.constant = field;
+    outliers.limit = limit > 0.0 ? limit : HUGE_VAL;
+    outliers.run_limit = run_limit > 0.0 ? run_limit : HUGE_VAL;
+    fluxcal_params_to_vector(params, x);
+    keep_inliers(&rule, x, &outliers);
+    memset(hb, 0, sizeof hb);
+    memset(sb, 0, sizeof sb);
+    for (k = 0; k < n; k++) {
+        if (!kept_gradient(&rule, &s, k, g, &r))
+            continue;
+        b = k * blocks / n;
+        squares += r * r;
+        kept++;
+        for (i = 0; i < NP; i++) {
+            sb[b][i] += g[i] * r;
+            for (j = 0; j < NP; j++)
+                hb[b][i * NP + j] += g[i] * g[j];
+        }
+    }
+    memset(h, 0, sizeof h);
+    for (b = 0; b < blocks; b++)
+        for (i = 0; i < NP * NP; i++)
+            h[i] += hb[b][i];
+    if (kept <= NP)
+        return;
+    for (i = 0; i < NP; i++) {
+        if (!(h[i * NP + i] > 0.0))
+            return;
+        d[i] = sqrt(h[i * NP + i]);
+    }
+    if (scaled_inverse(h, d, h_inv) != 0)
+        return;
+    /* The estimate without stretch b, one Newton step away: x - A_b s_b,
+     * A_b = (H - H_b)^-1. */
+    for (b = 0; b < blocks; b++) {
+        for (i = 0; i < NP * NP; i++)
+            t1[i] = h[i] - hb[b][i];
+        if (scaled_inverse(t1, d, ab[b]) != 0) {
+            /* one stretch holds all there is on some direction: the
+             * estimate rests on it alone */
+            for (i = 0; i < NP; i++)
+                ratio[i] = variance[i] = HUGE_VAL;
+            return;
+        }
+        for (i = 0; i < NP; i++) {
+            delta[b][i] = 0.0;
+            for (j = 0; j < NP; j++)
+                delta[b][i] += ab[b][i * NP + j] * sb[b][j];
+        }
+    }
+    /* What the jackknife comes to for white residuals (fitted ones: the
+     * stretches' scores are correlated through the fit, cov(s_b, s_c) =
+     * sigma^2 (H_b [b = c] - H_b H^-1 H_c)), per sigma^2: with
+     * E_b = A_b H_b, (B - 1) / B [sum_b (E_b A_b - E_b H^-1 E_b^T)
+     * - (sum_b E_b A_b - U H^-1 U^T) / B], U = sum_b E_b. Its ratio to
+     * the jackknife itself is the evidence, whatever the stretches'
+     * leverage (a turntable's rows, a hand-turned sensor's sweep). */
+    memset(expect, 0, sizeof expect);
+    memset(u, 0, sizeof u);
+    for (b = 0; b < blocks; b++) {
+        double e[NP * NP];
+        product(ab[b], hb[b], e);
+        for (i = 0; i < NP * NP; i++)
+            u[i] += e[i];
+        product(e, ab[b], t1);              /* E_b A_b */
+        product(e, h_inv, t2);              /* E_b H^-1 */
+        for (i = 0; i < NP; i++) {
+            double quad = 0.0;
+            for (j = 0; j < NP; j++)
+                quad += t2[i * NP + j] * e[i * NP + j]; /* (E_b H^-1 E_b^T)_ii */
+            expect[i] += (1.0 - 1.0 / (double)blocks) * t1[i * NP + i] - quad;
+        }
+    }
+    product(u, h_inv, t2);
+    for (i = 0; i < NP; i++) {
+        double quad = 0.0;
+        for (j = 0; j < NP; j++)
+            quad += t2[i * NP + j] * u[i * NP + j]; /* (U H^-1 U^T)_ii */
+        expect[i] = (double)(blocks - 1) / (double)blocks *
+                    (expect[i] + quad / (double)blocks);
+    }
+    memset(sum, 0, sizeof sum);
+    memset(sum_sq, 0, sizeof sum_sq);
+    for (b = 0; b < blocks; b++)
+        for (i = 0; i < NP; i++) {
+            sum[i] += delta[b][i];
+            sum_sq[i] += delta[b][i] * delta[b][i];
+        }
+    for (i = 0; i < NP; i++) {
+        double jack = (double)(blocks - 1) / (double)blocks *
+                      (sum_sq[i] - sum[i] * sum[i] / (double)blocks);
+        double white = expect[i] * squares / (double)(kept - NP);
+        variance[i] = jack;
+        ratio[i] = white > 0.0 ? jack / white : 1.0;
+    }
 }

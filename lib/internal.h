@@ -82,6 +82,24 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
                                  const double *reference, double field, double level,
                                  void *workspace);
 
+/* How much the estimate rests on which stretch of the readings: the
+ * readings are cut into `blocks` (at most 8) stretches of consecutive ones,
+ * and the delete-a-stretch jackknife (each estimate without a stretch one
+ * Newton step from params, x - (H - H_b)^-1 s_b, with s_b the stretch's
+ * score sum (dr/dx) r) gives each parameter's variance[i]; ratio[i] is that
+ * over what the same jackknife comes to for white residuals of the same
+ * sigma with the same stretches (fit.c): about 1 (chi^2 over blocks - 1
+ * degrees of freedom, whatever the stretches' leverage) for white
+ * residuals, more for residuals correlated in time or a model that fits
+ * some attitudes worse than others. HUGE_VAL for both when one stretch
+ * holds all there is on some direction; ratio 1 and variance 0 when the
+ * stretches would be too short to say. Readings the outlier limits set
+ * aside (0: none) are left out. */
+void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const double *raw,
+                             const double *reference, double field, double limit,
+                             double run_limit, size_t blocks, double variance[9],
+                             double ratio[9]);
+
 /* The refusal both estimators share: more than a quarter of the readings
  * beyond the outlier level. */
 int fluxcal_too_many_outliers(size_t outliers, size_t n);

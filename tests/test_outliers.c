@@ -247,9 +247,9 @@ static void test_outlier_list_contract(void **state)
     scenario_run_free(&a.run);
 }
 
-/* Version 1 structs: fit options keep every reading, bit for bit as 1.0
- * did (the same as keep_outliers); calibrate options get the robust fit;
- * results are written no further than version 1 reaches. */
+/* Version 1 structs: fit options keep every reading as 1.0 did (version 2
+ * with keep_outliers, but for the bias correction); calibrate options get
+ * the robust fit; results are written no further than version 1 reaches. */
 static void test_version1_structs(void **state)
 {
     acquisition a = acquire(12, 200, SCENARIO_RANDOM, 1.0);
@@ -275,9 +275,18 @@ static void test_version1_structs(void **state)
                   FLUXCAL_OK);
     assert_status(fluxcal_fit(&o2, a.run.n, a.run.raw, NULL, ws, fluxcal_fit_workspace_size(), &r2),
                   FLUXCAL_OK);
-    assert_memory_equal(&r1.params, &r2.params, sizeof r1.params);
-    assert_memory_equal(r1.covariance, r2.covariance, sizeof r1.covariance);
+    /* version 2 keeping everything is version 1 but for the noise's
+     * modulus bias (fit.h), undone by scaling the correction by
+     * 1 + sigma^2 / |B|^2 */
+    assert_memory_equal(r1.params.nonorth_rad, r2.params.nonorth_rad,
+                        sizeof r1.params.nonorth_rad);
+    for (k = 0; k < 3; k++) {
+        double grow = 1.0 + r1.sigma_nT * r1.sigma_nT / (FIELD * FIELD);
+        assert_near(r2.params.scale[k], r1.params.scale[k] / grow, 1e-15);
+        assert_near(r2.params.bias_nT[k], r1.params.bias_nT[k] * grow, 1e-9);
+    }
     assert_int_equal(r1.outliers, 0);
+    assert_int_equal(r2.outliers, 0);
     fluxcal_calibrate_options_init(&c1, 1);
     c1.field_nT = FIELD;
     memset(&v1, 0xa5, sizeof v1);

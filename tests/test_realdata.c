@@ -306,6 +306,66 @@ static void test_injected_spikes_are_set_aside(void **state)
         skip();
 }
 
+/* The stated uncertainty holds on real recordings: on each one the batch
+ * fit accepts, the first and the second half of the readings (in time)
+ * are fitted apart, with the whole recording's field; the difference of
+ * their biases over the combined stated 1-sigma has an RMS over the
+ * recordings and axes between 0.5 and 2. (White-noise 1-sigma values put
+ * it at 2 to 28 on these recordings: their residuals are correlated in
+ * time.) */
+static void test_halves_agree_within_their_uncertainty(void **state)
+{
+    DIR *dir = opendir(FLUXCAL_REALDATA_DIR);
+    struct dirent *entry;
+    double sum_sq = 0.0;
+    size_t terms = 0;
+    (void)state;
+    if (dir == NULL)
+        skip();
+    while ((entry = readdir(dir)) != NULL) {
+        const char *name = entry->d_name;
+        size_t len = strlen(name), n, half, k;
+        double *raw = NULL, field, file_sq = 0.0;
+        fluxcal_calibrate_result whole, first, second;
+        int i;
+        if (len < 5 || strcmp(name + len - 4, ".csv") != 0)
+            continue;
+        n = load(name, &raw);
+        if (strstr(name, "ck_explorer") != NULL || strstr(name, "sunsided") != NULL)
+            for (k = 0; k < 3 * n; k++)
+                raw[k] *= 1e5;
+        field = strncmp(name, "tyrex", 5) == 0 ? TYREX_FIELD_NT : 0.0;
+        half = n / 2;
+        if (calibrate(FLUXCAL_METHOD_BATCH, field, n, raw, NULL, 0.0, &whole) != FLUXCAL_OK ||
+            calibrate(FLUXCAL_METHOD_BATCH, whole.field_nT, half, raw, NULL, 0.0, &first) !=
+                FLUXCAL_OK ||
+            calibrate(FLUXCAL_METHOD_BATCH, whole.field_nT, n - half, raw + 3 * half, NULL, 0.0,
+                      &second) != FLUXCAL_OK) {
+            free(raw);
+            continue;
+        }
+        for (i = 0; i < 3; i++) {
+            double z = (first.params.bias_nT[i] - second.params.bias_nT[i]) /
+                       sqrt(first.stddev[i] * first.stddev[i] +
+                            second.stddev[i] * second.stddev[i]);
+            file_sq += z * z;
+            sum_sq += z * z;
+            terms++;
+        }
+        print_message("%s: halves differ by %.2f combined sigma (RMS over axes); widening %.2f "
+                      "and %.2f\n",
+                      name, sqrt(file_sq / 3.0), first.correlation_widening,
+                      second.correlation_widening);
+        free(raw);
+    }
+    closedir(dir);
+    if (terms == 0)
+        skip();
+    print_message("RMS over %zu recordings and axes: %.3f\n", terms / 3,
+                  sqrt(sum_sq / (double)terms));
+    assert_true(sqrt(sum_sq / (double)terms) >= 0.5 && sqrt(sum_sq / (double)terms) <= 2.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -313,6 +373,7 @@ int main(void)
         cmocka_unit_test(test_iphone4s),
         cmocka_unit_test(test_filter_against_batch_on_every_recording),
         cmocka_unit_test(test_injected_spikes_are_set_aside),
+        cmocka_unit_test(test_halves_agree_within_their_uncertainty),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -23,7 +23,8 @@ extern "C" {
  *
  * The stated uncertainty is for the readings as they are: readings that
  * repeat the one before them exactly carry no new information, so the
- * covariance is widened by n / (n - repeats); and with the noise estimated
+ * covariance is widened by (n - 9) / (n - repeats - 9) (their residuals
+ * were counted as degrees of freedom too); and with the noise estimated
  * from nu residual degrees of freedom, the 1-sigma values are widened by
  * t_nu(Phi(3)) / 3 (Student's t; 1.036 at 80 readings, 78.6 at 10), so that
  * 3-sigma keeps its normal coverage however few the readings. The
@@ -41,7 +42,20 @@ extern "C" {
  * outlier_run_limit_nT are the rule, and fluxcal_calibrate_outliers()
  * lists them. More than a quarter of the readings beyond the level is a
  * refusal, FLUXCAL_ERR_OUTLIERS, for both. docs/outliers.md has the
- * argument. */
+ * argument.
+ *
+ * Residuals correlated in time (a slow disturbance, drift, a sensor that
+ * filters its output) carry less information than as many independent
+ * ones, and a model that fits some attitudes worse than others makes the
+ * estimate depend on which were visited. Both show when the readings are
+ * cut into 4 stretches in sample order and the estimate is taken without
+ * each in turn (a delete-a-stretch jackknife, one Newton step each): a
+ * parameter whose jackknife variance exceeds what the jackknife comes to
+ * for white residuals beyond chance (2.08 times, chi^2_3 / 3's 90 % point)
+ * is widened to it, after the observability rule (it says how well the
+ * noise averages out, not what the attitudes determine);
+ * correlation_widening is the largest widening of a 1-sigma, and evidence
+ * beyond 7.03 times (its 99.99 % point) is a warning. docs/uncertainty.md. */
 
 #define FLUXCAL_CALIBRATE_OPTIONS_VERSION 2
 #define FLUXCAL_CALIBRATE_RESULT_VERSION 2
@@ -70,6 +84,12 @@ typedef enum fluxcal_method {
                                              are not counted as information */
 #define FLUXCAL_WARN_OUTLIERS 0x80u       /* readings were set aside (batch) or
                                              lie beyond the gate (ekf) */
+#define FLUXCAL_WARN_CORRELATED 0x100u    /* the estimate moves with the
+                                             stretch of the readings it comes
+                                             from far beyond chance: residuals
+                                             correlated in time or a model
+                                             that does not fit every attitude
+                                             (correlation_widening) */
 
 typedef struct fluxcal_calibrate_options {
     unsigned int version;        /* FLUXCAL_CALIBRATE_OPTIONS_VERSION */
@@ -132,7 +152,9 @@ typedef struct fluxcal_calibrate_result {
     double outlier_run_limit_nT; /* batch: its neighbours in an unbroken run
                                     beyond this went with an outlier (fit.h);
                                     ekf: outlier_limit_nT */
-    double correlation_widening; /* reserved: 1 */
+    double correlation_widening; /* the 1-sigma values' widening for the
+                                    residuals' correlation in time (>= 1;
+                                    docs/uncertainty.md) */
 } fluxcal_calibrate_result;
 
 FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options,

@@ -36,20 +36,25 @@ def same_but_rounding(evaluated, fitted, noise_given=False):
     """The same file, but for the residual: evaluate corrects with the angles
     as the file holds them (degrees, read back), the fit with its own; and
     for the uncertainty, which the calibration widens for its degrees of
-    freedom (calibrate.h) while the filter's estimate is the bare one."""
+    freedom and, where the estimate moves with the stretch of the readings
+    it comes from, for that (calibrate.h), while the filter's estimate is the
+    bare one."""
     a, b = json.loads(evaluated.to_json()), json.loads(fitted.to_json())
     assert a.pop("residual_rms_nT") == pytest.approx(b.pop("residual_rms_nT"), rel=1e-12)
     factor = 1.0 if noise_given else dof_widening(a["samples"] - 9)
-    assert np.allclose(np.array(b.pop("covariance")), factor ** 2 * np.array(a.pop("covariance")),
-                       rtol=1e-9, atol=0)
+    widening = b.pop("correlation_widening")
     for key in ("bias_nT", "scale", "nonorthogonality_deg"):
-        assert np.allclose(b["stddev"][key], factor * np.array(a["stddev"][key]), rtol=1e-9)
-    a.pop("stddev")
-    b.pop("stddev")
+        ratio = np.array(b["stddev"][key]) / (factor * np.array(a["stddev"][key]))
+        assert np.all(ratio > 1 - 1e-9) and np.all(ratio < widening * (1 + 1e-9))
+    if widening == 1.0:
+        assert np.allclose(np.array(b["covariance"]), factor ** 2 * np.array(a["covariance"]),
+                           rtol=1e-9, atol=0)
+    for doc in (a, b):
+        doc.pop("stddev")
+        doc.pop("covariance")
     # the fit says what it found beyond the filter's gate: nothing, here
     assert b.pop("outliers_count") == 0 and b.pop("outliers") == []
     assert b.pop("outlier_limit_nT") > 0
-    b.pop("correlation_widening", None)
     assert a == b
 
 

@@ -54,6 +54,7 @@ WARN_REFUSED = 0x10
 WARN_NO_HANDOVER = 0x20
 WARN_REPEATED = 0x40
 WARN_OUTLIERS = 0x80
+WARN_CORRELATED = 0x100
 
 #: fluxcal_stop values, as the calibration file spells them.
 STOP_NAMES = ("none", "small step", "no improvement", "iteration limit")

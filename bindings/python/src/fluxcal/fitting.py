@@ -127,7 +127,8 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
         stop=_native.STOP_NAMES[stop] if batch else None,
         condition=result.condition if batch else None, warnings=tuple(notes),
         outliers=outliers.astype(np.int64),
-        outlier_limit_nT=result.outlier_limit_nT if result.outlier_limit_nT > 0 else None)
+        outlier_limit_nT=result.outlier_limit_nT if result.outlier_limit_nT > 0 else None,
+        correlation_widening=result.correlation_widening)
 
 
 _REFERENCE_KINDS = {_native.REFERENCE_CONSTANT: "constant",
@@ -167,6 +168,11 @@ def _words(r: _native.CalibrateResult, sigma: Optional[float]) -> List[str]:
         else:
             notes.append(f"{r.outliers} readings ({share:.2g} %) lie beyond the filter's gate "
                          "under its estimate (listed in the calibration file)")
+    if r.warnings & _native.WARN_CORRELATED:
+        notes.append("the estimate moves with the stretch of the recording it is fitted on more "
+                     "than white noise allows (residuals correlated in time, a drifting field "
+                     "or sensor, or attitudes the model fits unevenly): the 1-sigma values "
+                     f"were widened up to {r.correlation_widening:.3g}x for it")
     if r.warnings & _native.WARN_NO_HANDOVER:
         notes.append("the readings never surrounded a well-determined centre, so the paper's "
                      "filter did not take over: the estimate is the quadric stage's")
