@@ -306,6 +306,36 @@ static void test_injected_spikes_are_set_aside(void **state)
         skip();
 }
 
+/* The issue's case: a real 16 000-reading recording with one reading at 15
+ * times the field. 1.1 refused it (the attitudes "do not determine" the
+ * parameters); the robust fit sets that reading aside and gives the fit
+ * without it. */
+static void test_one_wild_reading_in_a_real_recording(void **state)
+{
+    double *raw = NULL, x_clean[9], x_wild[9];
+    size_t n = load("freeimucal_Officemag.csv", &raw), k;
+    fluxcal_calibrate_result clean, wild;
+    (void)state;
+    if (n == 0)
+        skip();
+    assert_status(calibrate(FLUXCAL_METHOD_BATCH, 0.0, n, raw, NULL, 0.0, &clean), FLUXCAL_OK);
+    for (k = 0; k < 3; k++)
+        raw[3 * 7000 + k] *= 15.0 * clean.field_nT / sqrt(raw[3 * 7000] * raw[3 * 7000] +
+                                                           raw[3 * 7001] * raw[3 * 7001] +
+                                                           raw[3 * 7002] * raw[3 * 7002]);
+    assert_status(calibrate(FLUXCAL_METHOD_BATCH, clean.field_nT, n, raw, NULL, 0.0, &wild),
+                  FLUXCAL_OK);
+    print_message("one reading at 15 fields: coverage %.2f (clean %.2f), %zu set aside (clean "
+                  "%zu)\n", wild.coverage, clean.coverage, wild.outliers, clean.outliers);
+    assert_true(wild.coverage == clean.coverage);
+    assert_true(wild.outliers >= clean.outliers + 1);
+    fluxcal_params_to_vector(&clean.params, x_clean);
+    fluxcal_params_to_vector(&wild.params, x_wild);
+    for (k = 0; k < 9; k++)
+        assert_true(fabs(x_wild[k] - x_clean[k]) <= 0.5 * clean.stddev[k]);
+    free(raw);
+}
+
 /* The stated uncertainty holds on real recordings: on each one the batch
  * fit accepts, the first and the second half of the readings (in time)
  * are fitted apart, with the whole recording's field; the difference of
@@ -373,6 +403,7 @@ int main(void)
         cmocka_unit_test(test_iphone4s),
         cmocka_unit_test(test_filter_against_batch_on_every_recording),
         cmocka_unit_test(test_injected_spikes_are_set_aside),
+        cmocka_unit_test(test_one_wild_reading_in_a_real_recording),
         cmocka_unit_test(test_halves_agree_within_their_uncertainty),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
