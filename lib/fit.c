@@ -342,16 +342,38 @@ static void mirror_upper(double *a, size_t n)
             a[i * n + j] = a[j * n + i];
 }
 
-/* One pass: validates the samples and gathers their mean and spread, and
- * the mean of the reference. */
-static int scan_samples(size_t n, const double *raw, const double *reference, double mean[3],
-                        double *spread, double *mean_reference)
+/* The raw moduli's departure from a field, as sums about `shift` (the
+ * constant field, else the first reading's modulus, so the sums stay well
+ * conditioned), or, with a reference, about it directly. */
+typedef struct raw_moduli {
+    double shift, sum, sum_sq;
+} raw_moduli;
+
+/* RMS of |B2_k| - field over the n readings the sums cover. */
+static double raw_rms(const raw_moduli *m, size_t n, int by_reference, double field)
+{
+    double d = field - m->shift;
+    if (by_reference)
+        return sqrt(m->sum_sq / (double)n);
+    return sqrt(fmax(m->sum_sq - 2.0 * d * m->sum + (double)n * d * d, 0.0) / (double)n);
+}
+
+/* One pass: validates the samples and gathers their mean and spread, the
+ * mean of the reference and the raw moduli's sums. */
+static int scan_samples(size_t n, const double *raw, const double *reference, double field,
+                        double mean[3], double *spread, double *mean_reference,
+                        raw_moduli *moduli)
 {
     double sum[3] = {0.0, 0.0, 0.0}, sum_sq = 0.0, sum_ref = 0.0, mean_sq;
     size_t k;
     int i;
+    moduli->shift = field > 0.0 ? field : n > 0 ? sqrt(raw[0] * raw[0] + raw[1] * raw[1] +
+                                                        raw[2] * raw[2])
+                                                : 0.0;
+    moduli->sum = moduli->sum_sq = 0.0;
     for (k = 0; k < n; k++) {
         const double *r = raw + 3 * k;
+        double modulus_sq, e;
         if (!isfinite(r[0]) || !isfinite(r[1]) || !isfinite(r[2]))
             return FLUXCAL_ERR_NONFINITE;
         if (reference) {
@@ -363,7 +385,11 @@ static int scan_samples(size_t n, const double *raw, const double *reference, do
         }
         for (i = 0; i < 3; i++)
             sum[i] += r[i];
-        sum_sq += r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        modulus_sq = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        sum_sq += modulus_sq;
+        e = sqrt(modulus_sq) - (reference ? reference[k] : moduli->shift);
+        moduli->sum += e;
+        moduli->sum_sq += e * e;
     }
     mean_sq = 0.0;
     for (i = 0; i < 3; i++) {
@@ -383,10 +409,12 @@ typedef struct pass_sums {
     double cost, kept_squares;
     size_t kept, count;
     size_t in_runs; /* of those set aside, in the runs themselves */
+    size_t cells;   /* coverage cells the kept readings hit, when asked */
 } pass_sums;
 
 static void accumulate(const double x[NP], const sample_set *s, const outlier_rule *rule,
-                       double *jtj, double *jtr, size_t *histogram, pass_sums *out)
+                       double *jtj, double *jtr, size_t *histogram, unsigned char *hit,
+                       pass_sums *out)
 {
     keep_rule keep;
     sensor_map *m = &keep.map;
@@ -395,6 +423,8 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
     size_t k, i, j;
     keep_inliers(&keep, x, rule);
     memset(out, 0, sizeof *out);
+    if (hit)
+        memset(hit, 0, FLUXCAL_COVERAGE_CELLS);
     if (jtj) {
         memset(jtj, 0, NP * NP * sizeof *jtj);
         memset(jtr, 0, NP * sizeof *jtr);
@@ -418,6 +448,13 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
         out->cost += r_sq;
         out->kept_squares += r_sq;
         out->kept++;
+        if (hit) {
+            int cell = fluxcal_coverage_cell(u);
+            if (cell >= 0 && !hit[cell]) {
+                hit[cell] = 1;
+                out->cells++;
+            }
+        }
         if (jtj && norm > 0.0) {
             double inv = 1.0 / norm;
             for (i = 0; i < NP; i++)
@@ -711,32 +748,12 @@ static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o, const
     }
 }
 
-/* Coverage of the readings kept, as seen through x; on a refusal, the
- * parameters are withheld. */
-static int conclude(const fit_state *st, const sample_set *s, fluxcal_fit_result *result)
+/* The result at the state of the last pass over every reading (whose
+ * coverage it counted); on a refusal, the parameters are withheld. */
+static int conclude(const fit_state *st, fluxcal_fit_result *result)
 {
-    unsigned char hit[FLUXCAL_COVERAGE_CELLS];
-    keep_rule rule;
-    sensor_map m;
-    size_t k;
-    int cells = 0;
     fluxcal_params_from_vector(&result->params, st->x);
-    sensor_map_from_params(&m, &result->params);
-    keep_inliers(&rule, st->x, &st->rule);
-    memset(hit, 0, sizeof hit);
-    for (k = 0; k < s->n; k += s->stride) {
-        double w[3], u[3];
-        int cell;
-        if (!keeps(&rule, s, k))
-            continue;
-        sensor_map_correct(&m, s->raw + 3 * k, w, u);
-        cell = fluxcal_coverage_cell(u);
-        if (cell >= 0 && !hit[cell]) {
-            hit[cell] = 1;
-            cells++;
-        }
-    }
-    result->coverage = (double)cells / FLUXCAL_COVERAGE_CELLS;
+    result->coverage = (double)st->at_x.cells / FLUXCAL_COVERAGE_CELLS;
     /* A refusal withholds the parameters the limit applies under: the
      * count of outliers stays, the rule that would list them goes. */
     if (result->unobservable != 0) {
@@ -784,7 +801,7 @@ static void levenberg_marquardt(struct fit_workspace *ws, const fluxcal_fit_opti
                 return;
             }
             if (valid_state(trial)) {
-                accumulate(trial, s, &st->rule, ws->trial_jtj, ws->trial_jtr, NULL, &trial_sums);
+                accumulate(trial, s, &st->rule, ws->trial_jtj, ws->trial_jtr, NULL, NULL, &trial_sums);
                 trial_cost = trial_sums.cost;
             }
         }
@@ -819,7 +836,7 @@ static double median_residual(struct fit_workspace *ws, const sample_set *s, con
 {
     outlier_rule none = no_outliers();
     pass_sums sums;
-    accumulate(st->x, s, &none, NULL, NULL, ws->histogram, &sums);
+    accumulate(st->x, s, &none, NULL, NULL, ws->histogram, NULL, &sums);
     return histogram_median(ws->histogram, sums.count, s->constant);
 }
 
@@ -843,7 +860,7 @@ static void refit_on_inliers(struct fit_workspace *ws, const sample_set *s, cons
     int round;
     for (round = 0; round < 3; round++) {
         st->rule = outliers_beyond(robust_limit(ws, s, st), st->level);
-        accumulate(st->x, s, &st->rule, NULL, NULL, NULL, &sums);
+        accumulate(st->x, s, &st->rule, NULL, NULL, NULL, NULL, &sums);
         keep_inliers(&rule, st->x, &st->rule);
         if (sums.kept == kept || algebraic_start(ws, s, &rule, mean, spread, refit) != 0)
             break;
@@ -940,7 +957,7 @@ static void iterate_robustly(struct fit_workspace *ws, const fluxcal_fit_options
         if (fabs(limit - st->rule.limit) <= settle * st->rule.limit)
             return;
         st->rule = outliers_beyond(limit, st->level);
-        accumulate(st->x, s, &st->rule, ws->jtj, ws->jtr, NULL, &st->at_x);
+        accumulate(st->x, s, &st->rule, ws->jtj, ws->jtr, NULL, NULL, &st->at_x);
     }
 }
 
@@ -951,6 +968,8 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
     sample_set all, work;
     keep_rule rule;
     fit_state st;
+    raw_moduli moduli;
+    unsigned char hit[FLUXCAL_COVERAGE_CELLS];
     double mean[3], spread, mean_reference;
     fluxcal_params start;
     size_t i;
@@ -961,7 +980,8 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
         result->unobservable = FLUXCAL_PARAM_ALL;
         return FLUXCAL_ERR_TOO_FEW_SAMPLES;
     }
-    rc = scan_samples(n, raw_nT, reference_nT, mean, &spread, &mean_reference);
+    rc = scan_samples(n, raw_nT, reference_nT, reference_nT ? 0.0 : o->field_nT, mean, &spread,
+                      &mean_reference, &moduli);
     if (rc != FLUXCAL_OK)
         return rc;
 
@@ -1018,20 +1038,12 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
         all.constant = work.constant = about_centre;
     }
     result->field_nT = all.constant;
-    {
-        double identity[NP];
-        outlier_rule none = no_outliers();
-        pass_sums raw_sums;
-        fluxcal_params_identity(&start);
-        fluxcal_params_to_vector(&start, identity);
-        accumulate(identity, &all, &none, NULL, NULL, NULL, &raw_sums);
-        result->raw_rms_nT = sqrt(raw_sums.cost / (double)n);
-    }
+    result->raw_rms_nT = raw_rms(&moduli, n, reference_nT != NULL, all.constant);
 
     /* Degenerate attitudes show at the start already; iterating would only
      * wander along the undetermined directions, so judge them here, where
      * the linearisation is still the closed-form one (or the centroid). */
-    accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+    accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
     assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
     if (st.level != HUGE_VAL) {
         /* A few wild readings can leave a start so poor that its residuals
@@ -1041,23 +1053,27 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
         fit_state plain = st;
         unsigned int verdict = result->unobservable;
         concentrate(ws, &work, mean, spread, &st);
-        accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+        accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
         if (verdict != 0) {
             assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
             if (result->unobservable != 0) {
                 st = plain;
-                accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+                accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
                 assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
             }
         }
     }
-    if (result->unobservable != 0)
-        return conclude(&st, &all, result);
+    if (result->unobservable != 0) {
+        pass_sums coverage;
+        accumulate(st.x, &all, &st.rule, NULL, NULL, NULL, hit, &coverage);
+        st.at_x.cells = coverage.cells;
+        return conclude(&st, result);
+    }
 
     iterate_robustly(ws, o, &work, 0.02, 5, &st);
     if (work.stride > 1 && st.stop != FLUXCAL_STOP_MAX_ITERATIONS) {
         /* finish on every reading */
-        accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
+        accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
         iterate_robustly(ws, o, &all, 0.05, 2, &st);
     }
 
@@ -1070,26 +1086,26 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
          * data instead). */
         double sigma_sq = st.at_x.kept_squares / (double)(st.at_x.kept - NP);
         double grow = 1.0 + sigma_sq / (all.constant * all.constant);
-        if (grow > 1.0 + 1e-12) {
+        if (grow > 1.0 + 1e-12)
             rescale_to_field(st.x, 1.0, grow);
-            accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
-        }
     }
     if (result->reference == FLUXCAL_REFERENCE_RELATIVE) {
         /* Pin the arbitrary overall scale: mean corrected modulus = field. */
         double current, unused;
         keep_inliers(&rule, st.x, &st.rule);
         mean_moduli(st.x, &all, &rule, &current, &unused);
-        if (current > 0.0 && isfinite(current)) {
+        if (current > 0.0 && isfinite(current))
             rescale_to_field(st.x, current, all.constant);
-            accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, &st.at_x);
-        }
     }
 
+    /* The figures, the outliers and the coverage at the parameters handed
+     * out, in one pass; the covariance keeps the last pass's J^T J (the
+     * rescalings above move it by parts in 10^4 at most). */
+    accumulate(st.x, &all, &st.rule, NULL, NULL, NULL, hit, &st.at_x);
     result->iterations = st.iterations;
     result->stop = st.stop;
     assess(ws, o, &st, 1.0, all.constant, result);
-    return conclude(&st, &all, result);
+    return conclude(&st, result);
 }
 
 int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_nT,
@@ -1183,8 +1199,10 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
     fit_state st;
     pass_sums sums;
     double mean[3], spread, mean_reference, x[NP];
+    raw_moduli moduli;
     if (level == HUGE_VAL || n < FLUXCAL_FIT_MIN_SAMPLES ||
-        scan_samples(n, raw, reference, mean, &spread, &mean_reference) != FLUXCAL_OK ||
+        scan_samples(n, raw, reference, field, mean, &spread, &mean_reference, &moduli) !=
+            FLUXCAL_OK ||
         !(spread > 0.0))
         return 0;
     s.n = n;
@@ -1199,7 +1217,7 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
     concentrate(ws, &s, mean, spread, &st);
     if (memcmp(x, st.x, sizeof x) == 0)
         return 0;
-    accumulate(st.x, &s, &st.rule, NULL, NULL, NULL, &sums);
+    accumulate(st.x, &s, &st.rule, NULL, NULL, NULL, NULL, &sums);
     return (size_t)((double)sums.in_runs * (double)n / (double)set_size(&s) + 0.5);
 }
 
@@ -1304,10 +1322,12 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
         kept++;
         for (i = 0; i < NP; i++) {
             sb[b][i] += g[i] * r;
-            for (j = 0; j < NP; j++)
+            for (j = i; j < NP; j++)
                 hb[b][i * NP + j] += g[i] * g[j];
         }
     }
+    for (b = 0; b < blocks; b++)
+        mirror_upper(hb[b], NP);
     memset(h, 0, sizeof h);
     for (b = 0; b < blocks; b++)
         for (i = 0; i < NP * NP; i++)
