@@ -101,24 +101,31 @@ static inline void assert_within_sigma(const fluxcal_params *truth, const fluxca
     }
 }
 
-/* fluxcal_calibrate() with its defaults but the method, the field and the
- * noise (0: estimated), in a workspace of its own. */
-static inline int calibrate(int method, double field, size_t n, const double *raw,
-                     const double *reference, double noise, fluxcal_calibrate_result *r)
+/* fluxcal_calibrate() with these options in a workspace of its own. */
+static inline int calibrate_with(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                                 const double *reference, fluxcal_calibrate_result *r)
 {
-    fluxcal_calibrate_options o;
     size_t size = fluxcal_calibrate_workspace_size();
     void *ws = malloc(size);
     int rc;
     assert_non_null(ws);
+    fluxcal_calibrate_result_init(r, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    rc = fluxcal_calibrate(o, n, raw, reference, ws, size, r);
+    free(ws);
+    return rc;
+}
+
+/* ... with its defaults but the method, the field and the noise (0:
+ * estimated). */
+static inline int calibrate(int method, double field, size_t n, const double *raw,
+                     const double *reference, double noise, fluxcal_calibrate_result *r)
+{
+    fluxcal_calibrate_options o;
     fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
     o.method = method;
     o.field_nT = field;
     o.noise_nT = noise;
-    fluxcal_calibrate_result_init(r, FLUXCAL_CALIBRATE_RESULT_VERSION);
-    rc = fluxcal_calibrate(&o, n, raw, reference, ws, size, r);
-    free(ws);
-    return rc;
+    return calibrate_with(&o, n, raw, reference, r);
 }
 
 #endif

@@ -33,18 +33,11 @@ static acquisition acquire(uint64_t seed, size_t n, int order, double noise)
 static int run(int method, int keep, size_t n, const double *raw, fluxcal_calibrate_result *r)
 {
     fluxcal_calibrate_options o;
-    size_t size = fluxcal_calibrate_workspace_size();
-    void *ws = malloc(size);
-    int rc;
-    assert_non_null(ws);
     fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
     o.method = method;
     o.field_nT = FIELD;
     o.keep_outliers = keep;
-    fluxcal_calibrate_result_init(r, FLUXCAL_CALIBRATE_RESULT_VERSION);
-    rc = fluxcal_calibrate(&o, n, raw, NULL, ws, size, r);
-    free(ws);
-    return rc;
+    return calibrate_with(&o, n, raw, NULL, r);
 }
 
 static double modulus(const double v[3])

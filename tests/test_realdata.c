@@ -44,6 +44,25 @@ static size_t load(const char *name, double **out)
     return n;
 }
 
+/* The next recording in dir (its name), loaded in nT, or NULL at the end. */
+static const char *next_recording(DIR *dir, double **raw, size_t *n)
+{
+    struct dirent *entry;
+    while ((entry = readdir(dir)) != NULL) {
+        const char *name = entry->d_name;
+        size_t len = strlen(name), k;
+        if (len < 5 || strcmp(name + len - 4, ".csv") != 0)
+            continue;
+        *n = load(name, raw);
+        /* the two recordings kept in their sources' units, gauss */
+        if (strstr(name, "ck_explorer") != NULL || strstr(name, "sunsided") != NULL)
+            for (k = 0; k < 3 * *n; k++)
+                (*raw)[k] *= 1e5;
+        return name;
+    }
+    return NULL;
+}
+
 static double modulus_rms(const fluxcal_params *p, const double *raw, size_t n, size_t first,
                           size_t step)
 {
@@ -130,25 +149,19 @@ static double held_out(const fluxcal_params *p, const double *odd, size_t n, dou
 static void test_filter_against_batch_on_every_recording(void **state)
 {
     DIR *dir = opendir(FLUXCAL_REALDATA_DIR);
-    struct dirent *entry;
+    const char *name;
+    double *raw = NULL;
+    size_t n;
     int files = 0, compared = 0;
     (void)state;
     if (dir == NULL)
         skip();
-    while ((entry = readdir(dir)) != NULL) {
-        const char *name = entry->d_name;
-        size_t len = strlen(name), n, half, k;
-        double *raw = NULL, *even, *odd, field, batch_error, ekf_error;
+    while ((name = next_recording(dir, &raw, &n)) != NULL) {
+        size_t half, k;
+        double *even, *odd, field, batch_error, ekf_error;
         fluxcal_calibrate_result batch, ekf;
         int rc_batch, rc_ekf;
-        if (len < 5 || strcmp(name + len - 4, ".csv") != 0)
-            continue;
-        n = load(name, &raw);
         assert_true(n >= 20);
-        /* the two recordings kept in their sources' units, gauss */
-        if (strstr(name, "ck_explorer") != NULL || strstr(name, "sunsided") != NULL)
-            for (k = 0; k < 3 * n; k++)
-                raw[k] *= 1e5;
         half = n / 2;
         even = malloc(3 * half * sizeof(double));
         odd = malloc(3 * half * sizeof(double));
@@ -230,19 +243,16 @@ static void test_injected_spikes_are_set_aside(void **state)
         double *raw = NULL, *even, *odd, field, clean_error, robust_error, keep_error;
         fluxcal_calibrate_result clean, spiky, keep;
         fluxcal_calibrate_options o;
-        void *ws = malloc(fluxcal_calibrate_workspace_size());
         size_t n = load(names[f], &raw), half, k, *list, count = 0, spikes = 0;
         unsigned long state_rng = 12345;
         int rc;
-        if (n == 0) {
-            free(ws);
+        if (n == 0)
             continue;
-        }
         found++;
         half = n / 2;
         even = malloc(3 * half * sizeof(double));
         odd = malloc(3 * half * sizeof(double));
-        assert_true(even != NULL && odd != NULL && ws != NULL);
+        assert_true(even != NULL && odd != NULL);
         for (k = 0; k < half; k++) {
             memcpy(even + 3 * k, raw + 6 * k, 3 * sizeof(double));
             memcpy(odd + 3 * k, raw + 6 * k + 3, 3 * sizeof(double));
@@ -265,8 +275,7 @@ static void test_injected_spikes_are_set_aside(void **state)
         fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
         o.field_nT = field;
         o.keep_outliers = 1;
-        fluxcal_calibrate_result_init(&keep, FLUXCAL_CALIBRATE_RESULT_VERSION);
-        rc = fluxcal_calibrate(&o, half, even, NULL, ws, fluxcal_calibrate_workspace_size(), &keep);
+        rc = calibrate_with(&o, half, even, NULL, &keep);
         /* keeping them, the fit is far worse, or sees nothing it can trust */
         assert_true(rc == FLUXCAL_OK || rc == FLUXCAL_ERR_UNOBSERVABLE);
         robust_error = held_out(&spiky.params, odd, half, field);
@@ -300,7 +309,6 @@ static void test_injected_spikes_are_set_aside(void **state)
         free(even);
         free(odd);
         free(raw);
-        free(ws);
     }
     if (found == 0)
         skip();
@@ -346,24 +354,17 @@ static void test_one_wild_reading_in_a_real_recording(void **state)
 static void test_halves_agree_within_their_uncertainty(void **state)
 {
     DIR *dir = opendir(FLUXCAL_REALDATA_DIR);
-    struct dirent *entry;
-    double sum_sq = 0.0;
-    size_t terms = 0;
+    const char *name;
+    double sum_sq = 0.0, *raw = NULL;
+    size_t terms = 0, n;
     (void)state;
     if (dir == NULL)
         skip();
-    while ((entry = readdir(dir)) != NULL) {
-        const char *name = entry->d_name;
-        size_t len = strlen(name), n, half, k;
-        double *raw = NULL, field, file_sq = 0.0;
+    while ((name = next_recording(dir, &raw, &n)) != NULL) {
+        size_t half;
+        double field, file_sq = 0.0;
         fluxcal_calibrate_result whole, first, second;
         int i;
-        if (len < 5 || strcmp(name + len - 4, ".csv") != 0)
-            continue;
-        n = load(name, &raw);
-        if (strstr(name, "ck_explorer") != NULL || strstr(name, "sunsided") != NULL)
-            for (k = 0; k < 3 * n; k++)
-                raw[k] *= 1e5;
         field = strncmp(name, "tyrex", 5) == 0 ? TYREX_FIELD_NT : 0.0;
         half = n / 2;
         if (calibrate(FLUXCAL_METHOD_BATCH, field, n, raw, NULL, 0.0, &whole) != FLUXCAL_OK ||
