@@ -63,6 +63,20 @@ static const char *next_recording(DIR *dir, double **raw, size_t *n)
     return NULL;
 }
 
+/* The even and the odd rows of n readings, each n / 2 of them (malloc'd). */
+static size_t split_rows(const double *raw, size_t n, double **even, double **odd)
+{
+    size_t half = n / 2, k;
+    *even = malloc(3 * half * sizeof(double));
+    *odd = malloc(3 * half * sizeof(double));
+    assert_true(*even != NULL && *odd != NULL);
+    for (k = 0; k < half; k++) {
+        memcpy(*even + 3 * k, raw + 6 * k, 3 * sizeof(double));
+        memcpy(*odd + 3 * k, raw + 6 * k + 3, 3 * sizeof(double));
+    }
+    return half;
+}
+
 static double modulus_rms(const fluxcal_params *p, const double *raw, size_t n, size_t first,
                           size_t step)
 {
@@ -157,19 +171,12 @@ static void test_filter_against_batch_on_every_recording(void **state)
     if (dir == NULL)
         skip();
     while ((name = next_recording(dir, &raw, &n)) != NULL) {
-        size_t half, k;
+        size_t half;
         double *even, *odd, field, batch_error, ekf_error;
         fluxcal_calibrate_result batch, ekf;
         int rc_batch, rc_ekf;
         assert_true(n >= 20);
-        half = n / 2;
-        even = malloc(3 * half * sizeof(double));
-        odd = malloc(3 * half * sizeof(double));
-        assert_true(even != NULL && odd != NULL);
-        for (k = 0; k < half; k++) {
-            memcpy(even + 3 * k, raw + 6 * k, 3 * sizeof(double));
-            memcpy(odd + 3 * k, raw + 6 * k + 3, 3 * sizeof(double));
-        }
+        half = split_rows(raw, n, &even, &odd);
         field = TYREX_FIELD_NT;
         if (strncmp(name, "tyrex", 5) != 0)
             field = calibrate(FLUXCAL_METHOD_BATCH, 0.0, half, even, NULL, 0.0, &batch) == FLUXCAL_OK
@@ -249,14 +256,7 @@ static void test_injected_spikes_are_set_aside(void **state)
         if (n == 0)
             continue;
         found++;
-        half = n / 2;
-        even = malloc(3 * half * sizeof(double));
-        odd = malloc(3 * half * sizeof(double));
-        assert_true(even != NULL && odd != NULL);
-        for (k = 0; k < half; k++) {
-            memcpy(even + 3 * k, raw + 6 * k, 3 * sizeof(double));
-            memcpy(odd + 3 * k, raw + 6 * k + 3, 3 * sizeof(double));
-        }
+        half = split_rows(raw, n, &even, &odd);
         field = strncmp(names[f], "tyrex", 5) == 0 ? TYREX_FIELD_NT : 0.0;
         assert_status(calibrate(FLUXCAL_METHOD_BATCH, field, half, even, NULL, 0.0, &clean),
                       FLUXCAL_OK);
