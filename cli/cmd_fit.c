@@ -257,8 +257,8 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
     if (c->condition > 0.0)
         fprintf(out, "  condition          %.3g\n", c->condition);
     if (c->correlation_widening > 1.0)
-        fprintf(out, "  1 sigma widened    up to %.3gx: the estimate moves with the stretch of the "
-                     "recording it comes from\n", c->correlation_widening);
+        fprintf(out, "  1 sigma widened    up to %.3gx, to the jackknife over four stretches of the "
+                     "recording (docs/uncertainty.md)\n", c->correlation_widening);
     if (job->keep_outliers)
         fprintf(out, "  outliers           kept (--keep-outliers)\n");
     else if (!(c->outlier_limit_nT > 0.0))
