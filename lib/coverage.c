@@ -93,7 +93,7 @@ int fluxcal_coverage(const fluxcal_params *params, size_t n, const double *raw_n
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     memset(hit, 0, sizeof hit);
     sensor_map_from_params(&m, params);
-    for (k = 0; k < n; k++) {
+    for (k = 0; k < n && cells < FLUXCAL_COVERAGE_CELLS; k++) {
         double w[3], u[3];
         int cell;
         sensor_map_correct(&m, raw_nT + 3 * k, w, u);

@@ -403,8 +403,9 @@ static int scan_samples(size_t n, const double *raw, const double *reference, do
 
 /* What one pass gathers at x: the robust cost sum min(r_k^2, limit^2), the
  * kept readings' (|r_k| <= limit) sum of squares and count, and, when asked,
- * their Gauss-Newton normal equations J^T J (full) and J^T r and the
- * histogram of every |r_k| in units of the set's constant. */
+ * their Gauss-Newton normal equations J^T J (full) and J^T r (or J^T r
+ * alone, jtj NULL), the histogram of every |r_k| in units of the set's
+ * constant and the coverage cells they hit. */
 typedef struct pass_sums {
     double cost, kept_squares;
     size_t kept, count;
@@ -425,10 +426,10 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
     memset(out, 0, sizeof *out);
     if (hit)
         memset(hit, 0, FLUXCAL_COVERAGE_CELLS);
-    if (jtj) {
-        memset(jtj, 0, NP * NP * sizeof *jtj);
+    if (jtr)
         memset(jtr, 0, NP * sizeof *jtr);
-    }
+    if (jtj)
+        memset(jtj, 0, NP * NP * sizeof *jtj);
     if (histogram)
         memset(histogram, 0, HIST_BINS * sizeof *histogram);
     for (k = 0; k < s->n; k += s->stride) {
@@ -448,7 +449,7 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
         out->cost += r_sq;
         out->kept_squares += r_sq;
         out->kept++;
-        if (hit) {
+        if (hit && out->cells < FLUXCAL_COVERAGE_CELLS) { /* all hit: nothing to add */
             int cell = fluxcal_coverage_cell(u);
             if (cell >= 0 && !hit[cell]) {
                 hit[cell] = 1;
@@ -465,6 +466,10 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
                 for (j = i; j < NP; j++)
                     jtj[i * NP + j] += gi * g[j];
             }
+        } else if (jtr && norm > 0.0) {
+            double scaled = r / norm;
+            for (i = 0; i < NP; i++)
+                jtr[i] += g[i] * scaled;
         }
     }
     if (jtj)
@@ -1072,9 +1077,18 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
 
     iterate_robustly(ws, o, &work, 0.02, 5, &st);
     if (work.stride > 1 && st.stop != FLUXCAL_STOP_MAX_ITERATIONS) {
-        /* finish on every reading */
-        accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
+        /* Finish on every reading: the first step with J^T r of all of them
+         * and the working set's J^T J scaled up (it is within a percent or
+         * so, which moves a step already that small by as little), the
+         * iterations after it, and the covariance, on J^T J of all. */
+        double weight = (double)n / (double)set_size(&work);
+        unsigned int before = st.iterations;
+        for (i = 0; i < NP * NP; i++)
+            ws->jtj[i] *= weight;
+        accumulate(st.x, &all, &st.rule, NULL, ws->jtr, NULL, NULL, &st.at_x);
         iterate_robustly(ws, o, &all, 0.05, 2, &st);
+        if (st.iterations == before)
+            accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
     }
 
     if (debias && result->reference != FLUXCAL_REFERENCE_RELATIVE && st.at_x.kept > NP) {
