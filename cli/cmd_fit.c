@@ -347,9 +347,17 @@ static int run_fit(const cli_command *self, const cli_args *args)
         free(job);
         return CLI_FAILURE;
     }
+    /* Every signal that ends a command ends this one as Ctrl-C does: no
+     * calibration, no report, no partial file. */
+    cli_catch_signals();
     if (sample_set_read(&job->set, fp, job->input, message, sizeof message) < 0) {
         cli_close_input(fp);
-        cli_error("%s", message);
+        if (cli_stop_signal)
+            cli_error("interrupted (%s) while reading %s; nothing written",
+                      cli_signal_name(cli_stop_signal), sample_display_name(job->input));
+        else
+            cli_error("%s", message);
+        cli_release_signals();
         free(job);
         return CLI_FAILURE;
     }
@@ -448,6 +456,10 @@ static int run_fit(const cli_command *self, const cli_args *args)
         snprintf(reference_text, sizeof reference_text,
                  "relative: the mean radius, %.6g nT", job->cal.field_nT);
 
+    if (cli_stop_signal) {
+        cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
+        goto done;
+    }
     text = calfile_format(&job->cal, sample_display_name(job->input), job->warnings,
                           job->n_warnings);
     if (text == NULL) {
@@ -495,6 +507,14 @@ static int run_fit(const cli_command *self, const cli_args *args)
             goto done;
         }
     }
+    if (cli_stop_signal) {
+        cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
+        if (report != NULL)
+            outfile_abort(&report_out);
+        if (output != NULL)
+            outfile_abort(&cal_out);
+        goto done;
+    }
     if ((output != NULL && outfile_commit(&cal_out, message, sizeof message) < 0) ||
         (report != NULL && outfile_commit(&report_out, message, sizeof message) < 0)) {
         cli_error("%s", message);
@@ -512,6 +532,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
         print_summary(stdout, job, reference_text);
     status = CLI_OK; /* main checks that standard output took it */
 done:
+    cli_release_signals();
     free(text);
     free_job(job);
     free(job);

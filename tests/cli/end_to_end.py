@@ -133,8 +133,25 @@ def signals(tmp):
         assert p.returncode == 1 and "interrupted" in err and "nothing written" in err, err
         assert not os.path.exists(target)
         assert not [f for f in os.listdir(tmp) if ".partial-" in f]
+    # fit, stopped by any of them while it reads a pipe that stays open,
+    # writes neither the calibration nor the report
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT):
+        cal_out = os.path.join(tmp, f"fit{int(sig)}.json")
+        report = os.path.join(tmp, f"fit{int(sig)}.svg")
+        p = subprocess.Popen([CLI, "fit", "-", "--field", "50000", "--output", cal_out,
+                              "--report", report], stdin=subprocess.PIPE,
+                             stderr=subprocess.PIPE, stdout=subprocess.PIPE)
+        p.stdin.write(header.encode())
+        p.stdin.flush()
+        time.sleep(0.5)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=10)
+        err = err.decode()
+        assert p.returncode == 1 and "interrupted" in err and "nothing written" in err, err
+        assert not os.path.exists(cal_out) and not os.path.exists(report)
+        assert not [f for f in os.listdir(tmp) if ".partial-" in f]
     print("signals: SIGINT, SIGTERM, SIGHUP and SIGQUIT leave complete files from acquire "
-          "and none from apply")
+          "and none from apply or fit")
 
 
 def progress(tmp):
