@@ -515,12 +515,18 @@ static int run_fit(const cli_command *self, const cli_args *args)
             outfile_abort(&cal_out);
         goto done;
     }
-    if ((output != NULL && outfile_commit(&cal_out, message, sizeof message) < 0) ||
-        (report != NULL && outfile_commit(&report_out, message, sizeof message) < 0)) {
-        cli_error("%s", message);
+    {
+        /* the calibration and its report appear together or not at all */
+        outfile *outputs[2];
+        size_t count = 0;
+        if (output != NULL)
+            outputs[count++] = &cal_out;
         if (report != NULL)
-            outfile_abort(&report_out);
-        goto done;
+            outputs[count++] = &report_out;
+        if (outfile_commit_all(outputs, count, message, sizeof message) < 0) {
+            cli_error("%s; nothing written", message);
+            goto done;
+        }
     }
     if (json) {
         size_t i;

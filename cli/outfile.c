@@ -111,7 +111,8 @@ const char *outfile_partial_path(const outfile *out)
     return out->to_stdout ? "" : out->temp;
 }
 
-int outfile_commit(outfile *out, char *message, size_t size)
+/* Flush, sync and close; on failure the temporary file is removed. */
+static int finish(outfile *out, char *message, size_t size)
 {
     if (out->to_stdout) {
         if (fflush(stdout) != 0 || ferror(stdout)) {
@@ -132,10 +133,20 @@ int outfile_commit(outfile *out, char *message, size_t size)
         return -1;
     }
     out->fp = NULL;
+    return 0;
+}
+
+/* Move a finished file into place; on failure the temporary file is
+ * removed. */
+static int install(outfile *out, char *message, size_t size)
+{
+    if (out->to_stdout)
+        return 0;
     if (!out->replace) {
         /* link() fails rather than replace a file that appeared meanwhile. */
         if (link(out->temp, out->path) == 0) {
             unlink(out->temp);
+            out->temp[0] = '\0';
             return 0;
         }
         if (errno == EEXIST) {
@@ -149,7 +160,62 @@ int outfile_commit(outfile *out, char *message, size_t size)
         outfile_abort(out);
         return -1;
     }
+    out->temp[0] = '\0';
     return 0;
+}
+
+int outfile_commit(outfile *out, char *message, size_t size)
+{
+    return finish(out, message, size) < 0 ? -1 : install(out, message, size);
+}
+
+int outfile_commit_all(outfile *const *outs, size_t count, char *message, size_t size)
+{
+    char backup[OUTFILE_MAX_TOGETHER][4096 + 16];
+    int existed[OUTFILE_MAX_TOGETHER];
+    size_t i, j, installed = 0;
+    struct stat st;
+    if (count > OUTFILE_MAX_TOGETHER) {
+        snprintf(message, size, "too many outputs at once");
+        for (i = 0; i < count; i++)
+            outfile_abort(outs[i]);
+        return -1;
+    }
+    for (i = 0; i < count; i++)
+        if (finish(outs[i], message, size) < 0) {
+            for (j = 0; j < count; j++)
+                outfile_abort(outs[j]);
+            return -1;
+        }
+    /* What each replaces is kept under a second name until all are in
+     * place, so that a later one failing can put it back. */
+    for (i = 0; i < count; i++) {
+        backup[i][0] = '\0';
+        existed[i] = !outs[i]->to_stdout && lstat(outs[i]->path, &st) == 0;
+        if (existed[i] && outs[i]->replace) {
+            snprintf(backup[i], sizeof backup[i], "%s.previous", outs[i]->temp);
+            if (link(outs[i]->path, backup[i]) != 0)
+                backup[i][0] = '\0';
+        }
+    }
+    for (; installed < count; installed++)
+        if (install(outs[installed], message, size) < 0)
+            break;
+    if (installed < count) {
+        for (j = 0; j < installed; j++) {
+            if (backup[j][0] != '\0')
+                rename(backup[j], outs[j]->path);
+            else if (!existed[j] && !outs[j]->to_stdout)
+                unlink(outs[j]->path);
+            backup[j][0] = '\0';
+        }
+        for (j = installed + 1; j < count; j++)
+            outfile_abort(outs[j]);
+    }
+    for (i = 0; i < count; i++)
+        if (backup[i][0] != '\0')
+            unlink(backup[i]);
+    return installed < count ? -1 : 0;
 }
 
 void outfile_abort(outfile *out)

@@ -28,6 +28,12 @@ const char *outfile_partial_path(const outfile *out);
 /* Flush, sync and move into place. 0 on success; -1 with message set (the
  * temporary file is removed). */
 int outfile_commit(outfile *out, char *message, size_t size);
+/* Commit several outputs that must appear together or not at all: each is
+ * finished, then each moved into place; when one fails, those already in
+ * place are taken back (a file they replaced restored) and the rest thrown
+ * away. 0 on success; -1 with message set. At most OUTFILE_MAX_TOGETHER. */
+#define OUTFILE_MAX_TOGETHER 4
+int outfile_commit_all(outfile *const *outs, size_t count, char *message, size_t size);
 /* Throw the output away. */
 void outfile_abort(outfile *out);
 /* After a write error: keep what reached the disk. A last line cut off by

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* The CLI's text layer: numbers (strict syntax, correctly rounded, shortest
- * round-trip output), the streaming sample reader and the calibration file. */
+ * round-trip output), the streaming sample reader, the calibration file, and
+ * outputs that appear together or not at all. */
 #include <errno.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -10,8 +11,11 @@
 
 #include "support.h"
 
+#include <sys/stat.h>
+
 #include "calfile.h"
 #include "numtext.h"
+#include "outfile.h"
 #include "samples.h"
 
 static num_status parse(const char *s, double *v) { return num_parse(s, strlen(s), v); }
@@ -277,6 +281,88 @@ static void test_long_zeros_and_exponents(void **state)
     free(text);
 }
 
+/* The names in dir, sorted, one a line. */
+static const char *listing(const char *dir)
+{
+    static char text[512];
+    char command[256];
+    FILE *ls;
+    size_t got;
+    snprintf(command, sizeof command, "LC_ALL=C ls -A %s", dir);
+    ls = popen(command, "r");
+    assert_non_null(ls);
+    got = fread(text, 1, sizeof text - 1, ls);
+    text[got] = '\0';
+    pclose(ls);
+    return text;
+}
+
+static char *slurp(const char *path)
+{
+    static char text[256];
+    FILE *fp = fopen(path, "r");
+    size_t got;
+    if (fp == NULL)
+        return NULL;
+    got = fread(text, 1, sizeof text - 1, fp);
+    fclose(fp);
+    text[got] = '\0';
+    return text;
+}
+
+/* The second of two outputs cannot go into place (a directory took its
+ * name after it was opened): the first, already in place, is taken back,
+ * and what it replaced is there again, byte for byte; no temporary file is
+ * left. Then both succeed. */
+static void test_outputs_appear_together(void **state)
+{
+    char dir[] = "/tmp/fluxcal-outfile-XXXXXX", a[128], b[128], inner[160], message[512];
+    outfile first, second, *both[2] = {&first, &second};
+    int replace;
+    (void)state;
+    assert_non_null(mkdtemp(dir));
+    snprintf(a, sizeof a, "%s/cal.json", dir);
+    snprintf(b, sizeof b, "%s/report.svg", dir);
+    snprintf(inner, sizeof inner, "%s/report.svg/x", dir);
+    for (replace = 0; replace < 2; replace++) {
+        FILE *old;
+        if (replace) {
+            old = fopen(a, "w");
+            assert_non_null(old);
+            fputs("the old calibration\n", old);
+            fclose(old);
+        }
+        assert_int_equal(outfile_open(&first, a, replace, NULL, message, sizeof message), 0);
+        assert_int_equal(outfile_open(&second, b, replace, NULL, message, sizeof message), 0);
+        fputs("new calibration\n", first.fp);
+        fputs("new report\n", second.fp);
+        assert_int_equal(mkdir(b, 0700), 0);
+        old = fopen(inner, "w");
+        assert_non_null(old);
+        fclose(old);
+        assert_int_equal(outfile_commit_all(both, 2, message, sizeof message), -1);
+        assert_non_null(strstr(message, b));
+        if (replace)
+            assert_string_equal(slurp(a), "the old calibration\n");
+        else
+            assert_null(slurp(a));
+        assert_int_equal(unlink(inner), 0);
+        assert_int_equal(rmdir(b), 0);
+        assert_string_equal(listing(dir), replace ? "cal.json\n" : "");
+    }
+    assert_int_equal(outfile_open(&first, a, 1, NULL, message, sizeof message), 0);
+    assert_int_equal(outfile_open(&second, b, 1, NULL, message, sizeof message), 0);
+    fputs("new calibration\n", first.fp);
+    fputs("new report\n", second.fp);
+    assert_int_equal(outfile_commit_all(both, 2, message, sizeof message), 0);
+    assert_string_equal(slurp(a), "new calibration\n");
+    assert_string_equal(slurp(b), "new report\n");
+    assert_string_equal(listing(dir), "cal.json\nreport.svg\n");
+    unlink(a);
+    unlink(b);
+    rmdir(dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -289,6 +375,7 @@ int main(void)
         cmocka_unit_test(test_reader_errors_name_the_line),
         cmocka_unit_test(test_reader_long_line),
         cmocka_unit_test(test_calibration_round_trip),
+        cmocka_unit_test(test_outputs_appear_together),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
