@@ -115,41 +115,35 @@ def signals(tmp):
         assert not [f for f in os.listdir(tmp) if ".partial-" in f]
         fit = run("fit", out, "--field", "50000", "--json")
         assert json.loads(fit.stdout)["samples"] == len(rows)
-    # apply, stopped by any of them while it streams from a pipe that stays
-    # open, leaves no file behind
+    # apply and fit, stopped by any of them while they read a pipe that stays
+    # open, leave no file behind
     cal = os.path.join(tmp, "cal.json")
     run("fit", out, "--field", "50000", "--output", cal)
     header = open(out, encoding="utf-8").read()
+
+    def interrupted(args, sig, outputs):
+        """Run args on a pipe that stays open, stop it by sig: it says so and
+        writes none of outputs, and no partial file."""
+        p = subprocess.Popen([CLI, *args], stdin=subprocess.PIPE, stderr=subprocess.PIPE,
+                             stdout=subprocess.PIPE)
+        p.stdin.write(header.encode())
+        p.stdin.flush()
+        time.sleep(0.5)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=10)
+        err = err.decode()
+        assert p.returncode == 1 and "interrupted" in err and "nothing written" in err, err
+        assert not [path for path in outputs if os.path.exists(path)]
+        assert not [f for f in os.listdir(tmp) if ".partial-" in f]
+
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT):
         target = os.path.join(tmp, f"applied{int(sig)}.csv")
-        p = subprocess.Popen([CLI, "apply", "--cal", cal, "-", "--output", target],
-                             stdin=subprocess.PIPE, stderr=subprocess.PIPE)
-        p.stdin.write(header.encode())
-        p.stdin.flush()
-        time.sleep(0.5)
-        p.send_signal(sig)
-        _, err = p.communicate(timeout=10)
-        err = err.decode()
-        assert p.returncode == 1 and "interrupted" in err and "nothing written" in err, err
-        assert not os.path.exists(target)
-        assert not [f for f in os.listdir(tmp) if ".partial-" in f]
-    # fit, stopped by any of them while it reads a pipe that stays open,
-    # writes neither the calibration nor the report
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT):
+        interrupted(["apply", "--cal", cal, "-", "--output", target], sig, [target])
+        # fit writes neither the calibration nor the report
         cal_out = os.path.join(tmp, f"fit{int(sig)}.json")
         report = os.path.join(tmp, f"fit{int(sig)}.svg")
-        p = subprocess.Popen([CLI, "fit", "-", "--field", "50000", "--output", cal_out,
-                              "--report", report], stdin=subprocess.PIPE,
-                             stderr=subprocess.PIPE, stdout=subprocess.PIPE)
-        p.stdin.write(header.encode())
-        p.stdin.flush()
-        time.sleep(0.5)
-        p.send_signal(sig)
-        _, err = p.communicate(timeout=10)
-        err = err.decode()
-        assert p.returncode == 1 and "interrupted" in err and "nothing written" in err, err
-        assert not os.path.exists(cal_out) and not os.path.exists(report)
-        assert not [f for f in os.listdir(tmp) if ".partial-" in f]
+        interrupted(["fit", "-", "--field", "50000", "--output", cal_out, "--report", report],
+                    sig, [cal_out, report])
     print("signals: SIGINT, SIGTERM, SIGHUP and SIGQUIT leave complete files from acquire "
           "and none from apply or fit")
 
