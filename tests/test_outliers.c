@@ -52,11 +52,12 @@ static double true_modulus(const acquisition *a, const double *raw, size_t k)
     return modulus(u);
 }
 
-static size_t *outlier_list(const fluxcal_calibrate_result *r, size_t n, const double *raw)
+static size_t *outlier_list(const fluxcal_calibrate_result *r, size_t n, const double *raw,
+                            const double *reference)
 {
     size_t *list = malloc((r->outliers + 1) * sizeof *list), count = 0;
     assert_non_null(list);
-    assert_status(fluxcal_calibrate_outliers(r, n, raw, NULL, list, r->outliers, &count),
+    assert_status(fluxcal_calibrate_outliers(r, n, raw, reference, list, r->outliers, &count),
                   FLUXCAL_OK);
     assert_int_equal(count, r->outliers);
     return list;
@@ -134,7 +135,7 @@ static void test_contamination_does_not_pull(void **state)
                      * named (a disturbance across the field moves it by
                      * |d|^2 / 2|B|: a burst's readings need not all be) */
                     size_t i, j;
-                    list = outlier_list(&r, a.run.n, dirty);
+                    list = outlier_list(&r, a.run.n, dirty, NULL);
                     for (i = 0, j = 0; i < a.run.n; i++)
                         if (fabs(true_modulus(&a, dirty, i) - true_modulus(&a, a.run.raw, i)) >
                             10.0) {
@@ -160,6 +161,50 @@ static void test_contamination_does_not_pull(void **state)
         assert_true(ratio[1] <= 2.0);
         assert_true(sqrt(keep_sq / clean_sq[0]) > 10.0); /* the harm there was to prevent */
     }
+}
+
+/* A scalar reference has spikes of its own: a reference reading 2 uT off
+ * is an outlier of the modulus residual |u| - |B_ref| like any other, named
+ * and set aside, and the fit is the one without them. */
+static void test_reference_spikes_are_set_aside(void **state)
+{
+    scenario s;
+    scenario_rng rng;
+    scenario_run run;
+    fluxcal_calibrate_result clean, spiky;
+    fluxcal_calibrate_options o;
+    double x_clean[9], x_spiky[9];
+    size_t k, *list;
+    int i;
+    (void)state;
+    scenario_rng_seed(&rng, 4242);
+    s.n = 400;
+    s.order = SCENARIO_RASTER;
+    s.field_nT = FIELD;
+    s.drift_nT = 300.0;
+    s.noise_nT = 1.0;
+    s.reference_noise_nT = 0.1;
+    scenario_random_truth(&rng, 500.0, 0.01, 0.5 * DEG, &s.truth);
+    assert_int_equal(scenario_make(&s, &rng, &run), 0);
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.reference_noise_nT = 0.1;
+    assert_status(calibrate_with(&o, run.n, run.raw, run.reference, &clean), FLUXCAL_OK);
+    for (k = 13; k < run.n; k += 50)
+        run.reference[k] += 2000.0;
+    assert_status(calibrate_with(&o, run.n, run.raw, run.reference, &spiky), FLUXCAL_OK);
+    assert_true(spiky.outliers >= 8);
+    list = outlier_list(&spiky, run.n, run.raw, run.reference);
+    for (k = 13, i = 0; k < run.n; k += 50) {
+        while ((size_t)i < spiky.outliers && list[i] < k)
+            i++;
+        assert_true((size_t)i < spiky.outliers && list[i] == k);
+    }
+    free(list);
+    fluxcal_params_to_vector(&clean.params, x_clean);
+    fluxcal_params_to_vector(&spiky.params, x_spiky);
+    for (i = 0; i < 9; i++)
+        assert_true(fabs(x_spiky[i] - x_clean[i]) <= clean.stddev[i]);
+    scenario_run_free(&run);
 }
 
 /* One reading at 15 fields among 400 decides neither the start, nor the
@@ -300,6 +345,7 @@ int main(void)
         cmocka_unit_test(test_clean_readings_keep_everything),
         cmocka_unit_test(test_contamination_does_not_pull),
         cmocka_unit_test(test_one_wild_reading_decides_nothing),
+        cmocka_unit_test(test_reference_spikes_are_set_aside),
         cmocka_unit_test(test_too_many_outliers_is_a_refusal),
         cmocka_unit_test(test_outlier_list_contract),
         cmocka_unit_test(test_version1_structs),
