@@ -513,18 +513,10 @@ static int solve_normal_equations(struct fit_workspace *ws, size_t n, double *a,
         for (i = 0; i < n; i++)
             min_pivot = fmin(min_pivot, l[i * n + i]);
         if (min_pivot * min_pivot > 1e-7) {
-            for (i = 0; i < n; i++) {
-                double acc = b[i] / d[i];
-                for (j = 0; j < i; j++)
-                    acc -= l[i * n + j] * theta[j];
-                theta[i] = acc / l[i * n + i];
-            }
-            for (i = n; i-- > 0;) {
-                double acc = theta[i];
-                for (j = i + 1; j < n; j++)
-                    acc -= l[j * n + i] * theta[j];
-                theta[i] = acc / l[i * n + i];
-            }
+            double scaled[NQ];
+            for (i = 0; i < n; i++)
+                scaled[i] = b[i] / d[i];
+            fluxcal_cholesky_solve(n, l, scaled, theta);
             for (j = 0; j < n; j++)
                 theta[j] /= d[j];
             return fluxcal_all_finite(theta, n) ? 0 : -1;
@@ -1291,18 +1283,10 @@ static int scaled_inverse(const double *a, const double *d, double *inv)
     if (fluxcal_cholesky_lower(NP, m, l) != 0)
         return -1;
     for (c = 0; c < NP; c++) {
-        for (i = 0; i < NP; i++) {
-            double acc = i == c ? 1.0 : 0.0;
-            for (j = 0; j < i; j++)
-                acc -= l[i * NP + j] * y[j];
-            y[i] = acc / l[i * NP + i];
-        }
-        for (i = NP; i-- > 0;) {
-            double acc = y[i];
-            for (j = i + 1; j < NP; j++)
-                acc -= l[j * NP + i] * y[j];
-            y[i] = acc / l[i * NP + i];
-        }
+        double unit[NP];
+        for (i = 0; i < NP; i++)
+            unit[i] = i == c ? 1.0 : 0.0;
+        fluxcal_cholesky_solve(NP, l, unit, y);
         for (i = 0; i < NP; i++)
             inv[i * NP + c] = y[i] / (d[i] * d[c]);
     }

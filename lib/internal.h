@@ -21,6 +21,8 @@ int fluxcal_all_finite(const double *v, size_t n);
 /* Lower Cholesky factor L (row-major n x n) of the symmetric matrix a.
  * Returns 0, or -1 when a is not (numerically) positive definite. */
 int fluxcal_cholesky_lower(size_t n, const double *a, double *l);
+/* x = (L L^T)^-1 b for that factor (x may not be b). */
+void fluxcal_cholesky_solve(size_t n, const double *l, const double *b, double *x);
 
 /* Eigenvalues (descending) and eigenvectors (columns of evec, row-major) of
  * the symmetric matrix a, which is destroyed. scratch holds 4 n doubles.

@@ -30,6 +30,23 @@ int fluxcal_cholesky_lower(size_t n, const double *a, double *l)
     return 0;
 }
 
+void fluxcal_cholesky_solve(size_t n, const double *l, const double *b, double *x)
+{
+    size_t i, j;
+    for (i = 0; i < n; i++) {
+        double acc = b[i];
+        for (j = 0; j < i; j++)
+            acc -= l[i * n + j] * x[j];
+        x[i] = acc / l[i * n + i];
+    }
+    for (i = n; i-- > 0;) {
+        double acc = x[i];
+        for (j = i + 1; j < n; j++)
+            acc -= l[j * n + i] * x[j];
+        x[i] = acc / l[i * n + i];
+    }
+}
+
 /* GSL's symmetric QR eigensolver has no error path but dimension checks
  * (its SVD routines report non-convergence through the aborting handler),
  * and its workspace is a plain struct, pointed here at caller memory. It
