@@ -216,17 +216,11 @@ static int widen(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r
     return FLUXCAL_ERR_UNOBSERVABLE;
 }
 
-/* Whether reading k is an outlier under m: one the calibration could use
- * whose modulus residual exceeds limit (fit.h's rule, sensor_map.h). */
-static int outlier_at(const sensor_map *m, const double *raw, const double *reference, size_t k,
-                      double field, double limit)
+/* Whether a usable reading, corrected to u, is an outlier: its modulus
+ * residual exceeds limit (fit.h's rule, sensor_map.h). */
+static int outlier_under(const double u[3], double field, double limit)
 {
-    double w[3], u[3];
-    if (!usable_sample(raw, reference, k))
-        return 0;
-    sensor_map_correct(m, raw + 3 * k, w, u);
-    return beyond_limit(sensor_map_modulus(u) - (reference != NULL ? reference[k] : field),
-                        limit);
+    return beyond_limit(sensor_map_modulus(u) - field, limit);
 }
 
 /* The filter's covariance assumes its noise estimate. Its final estimate's
@@ -248,12 +242,12 @@ static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, cons
     sensor_map_from_params(&m, &r->params);
     r->outlier_limit_nT = r->outlier_run_limit_nT = limit;
     for (k = 0; k < n; k++) {
-        double w[3], u[3], e;
-        r->outliers += (size_t)outlier_at(&m, raw, reference, k, r->field_nT, limit);
+        double w[3], u[3], e, field = reference != NULL ? reference[k] : r->field_nT;
         if (!usable_sample(raw, reference, k))
             continue;
         sensor_map_correct(&m, raw + 3 * k, w, u);
-        e = modulus(u) - (reference != NULL ? reference[k] : r->field_nT);
+        r->outliers += (size_t)outlier_under(u, field, limit);
+        e = modulus(u) - field;
         if (!isfinite(e))
             continue;
         usable++;
@@ -510,27 +504,26 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
          * are in its statistics for good (and may have pulled it so far
          * that they pass its gate): the readings are here, so run it again
          * without them, until it took in none. */
+        skip_rule *now = &skip[pass % 2];
         size_t fresh, total;
         fluxcal_ekf_get_stats(ekf, &stats);
         if (!stats.has_estimate)
             break;
-        fluxcal_ekf_estimate(ekf, &skip[pass % 2].params);
-        skip[pass % 2].field = unit;
-        skip[pass % 2].limit = fluxcal_robust_limit(&skip[pass % 2].params, n, raw, reference,
-                                                    unit, level, histogram);
+        fluxcal_ekf_estimate(ekf, &now->params);
+        now->field = unit;
+        now->limit = fluxcal_robust_limit(&now->params, n, raw, reference, unit, level, histogram);
         /* the first estimate may be pulled far enough that whole stretches
          * of good readings lie beyond the run limit: runs only from then on */
-        skip[pass % 2].run_limit =
-            pass > 0 ? fluxcal_run_limit(skip[pass % 2].limit, level) : skip[pass % 2].limit;
-        fresh = newly_set_aside(&skip[pass % 2], pass > 0 ? &skip[(pass + 1) % 2] : NULL, n, raw,
-                                reference, &total);
+        now->run_limit = pass > 0 ? fluxcal_run_limit(now->limit, level) : now->limit;
+        fresh = newly_set_aside(now, pass > 0 ? &skip[(pass + 1) % 2] : NULL, n, raw, reference,
+                                &total);
         if (fluxcal_too_many_outliers(total, n)) {
             crowd = total; /* the batch fit's refusal, on the filter's estimate */
             break;
         }
         if (fresh == 0)
             break;
-        rc = filter_pass(&eo, n, raw, reference, ws, ws_size, &skip[pass % 2], &skipped, &ekf);
+        rc = filter_pass(&eo, n, raw, reference, ws, ws_size, now, &skipped, &ekf);
     }
     if (rc != FLUXCAL_OK)
         return rc;
@@ -733,8 +726,12 @@ int fluxcal_calibrate_outliers(const fluxcal_calibrate_result *result, size_t n,
     }
     sensor_map_from_params(&m, &result->params);
     for (k = 0; k < n; k++) {
-        if (outlier_at(&m, raw_nT, reference_nT, k, result->field_nT,
-                       result->outlier_limit_nT)) {
+        double w[3], u[3];
+        if (!usable_sample(raw_nT, reference_nT, k))
+            continue;
+        sensor_map_correct(&m, raw_nT + 3 * k, w, u);
+        if (outlier_under(u, reference_nT != NULL ? reference_nT[k] : result->field_nT,
+                          result->outlier_limit_nT)) {
             if (found < capacity)
                 indices[found] = k;
             found++;
