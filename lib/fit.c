@@ -317,11 +317,6 @@ double fluxcal_outlier_level(int keep_outliers, double sigmas, size_t n)
     return fluxcal_student_quantile(gsl_cdf_ugaussian_Qinv(0.001 / (double)n), (double)(n - NP));
 }
 
-static double outlier_level(const fluxcal_fit_options *o, size_t n)
-{
-    return fluxcal_outlier_level(o->keep_outliers, o->outlier_sigmas, n);
-}
-
 /* The standard deviation of a unit normal truncated to [-k, k]: the RMS of
  * the readings kept underestimates sigma by this factor. */
 static double truncated_sd(double k)
@@ -749,6 +744,16 @@ static double kept_sigma(const fluxcal_fit_options *o, const fit_state *st)
     return sqrt(st->at_x.kept_squares / (double)(st->at_x.kept - NP)) / truncated_sd(st->level);
 }
 
+/* c, from level times the residuals' scale (ROBUST_SCALE times their median
+ * |r| until the fit has settled, then the sigma of the readings kept):
+ * never below a part in 10^9 of the field, since exact synthetic readings
+ * would otherwise make rounding an outlier. */
+#define ROBUST_SCALE 1.4826
+static double outlier_limit(double level_times_scale, double field)
+{
+    return fmax(level_times_scale, 1e-9 * field);
+}
+
 /* Residuals, sigma and the observability analysis of the state, with J^T J
  * (in ws->jtj) scaled by `weight` when it was gathered on a subset. */
 static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o, const fit_state *st,
@@ -863,12 +868,10 @@ static double median_residual(struct fit_workspace *ws, const sample_set *s, con
     return histogram_median(ws->histogram, sums.count, s->constant);
 }
 
-/* c for the residuals at st->x: level times their robust scale, 1.4826
- * times the median |r|, never below a part in 10^9 of the field (exact
- * synthetic readings would otherwise make rounding an outlier). */
+/* c for the residuals at st->x, from their median. */
 static double robust_limit(struct fit_workspace *ws, const sample_set *s, const fit_state *st)
 {
-    return fmax(st->level * 1.4826 * median_residual(ws, s, st), 1e-9 * s->constant);
+    return outlier_limit(st->level * ROBUST_SCALE * median_residual(ws, s, st), s->constant);
 }
 
 /* Refit the closed form on the readings the outlier rule keeps at st->x,
@@ -974,9 +977,9 @@ static void iterate_robustly(struct fit_workspace *ws, const fluxcal_fit_options
         if (st->rule.limit == HUGE_VAL || st->stop == FLUXCAL_STOP_MAX_ITERATIONS ||
             st->at_x.kept <= NP)
             return;
-        limit = fmax(st->level * sqrt(st->at_x.kept_squares / (double)(st->at_x.kept - NP)) /
-                         truncated_sd(st->level),
-                     1e-9 * s->constant);
+        limit = outlier_limit(st->level * sqrt(st->at_x.kept_squares / (double)(st->at_x.kept - NP)) /
+                                  truncated_sd(st->level),
+                              s->constant);
         if (fabs(limit - st->rule.limit) <= settle * st->rule.limit)
             return;
         st->rule = outliers_beyond(limit, st->level);
@@ -1029,7 +1032,7 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
     }
 
     memset(&st, 0, sizeof st);
-    st.level = outlier_level(o, n);
+    st.level = fluxcal_outlier_level(o->keep_outliers, o->outlier_sigmas, n);
     st.rule = no_outliers();
     work = all;
     if (st.level != HUGE_VAL && n > FIT_WORKING_SET)
@@ -1219,7 +1222,7 @@ double fluxcal_robust_limit(const fluxcal_params *params, size_t n, const double
         histogram[histogram_bin(fabs(r) / field)]++;
         count++;
     }
-    return fmax(level * 1.4826 * histogram_median(histogram, count, field), 1e-9 * field);
+    return outlier_limit(level * ROBUST_SCALE * histogram_median(histogram, count, field), field);
 }
 
 size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const double *raw,
