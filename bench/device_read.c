@@ -31,8 +31,8 @@ static double cpu_s(void)
 
 static void report(const char *what, size_t n, double wall, double cpu)
 {
-    printf("%s: %zu readings in %.3f s: %.0f readings/s, %.3f us CPU per reading\n", what, n,
-           wall, (double)n / wall, 1e6 * cpu / (double)n);
+    printf("%s: %zu readings in %.3f s: %.0f readings/s, %.3f us CPU per reading\n", what, n, wall,
+           (double)n / wall, 1e6 * cpu / (double)n);
 }
 
 static int decode_only(size_t count)

@@ -20,7 +20,8 @@ extern "C" {
 #include <fluxcal/fluxcal.h>
 }
 
-namespace {
+namespace
+{
 
 using Clock = std::chrono::steady_clock;
 
@@ -47,8 +48,8 @@ enum class Solver { HouseholderQr, ColPivQr, NormalLlt };
 // The centre of the fitted ellipsoid, so the compiler cannot drop the work.
 Eigen::Vector3d ellipsoid_fit(const double *raw, size_t n, Solver solver)
 {
-    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> b(raw,
-                                                                                   (Eigen::Index)n, 3);
+    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> b(
+        raw, (Eigen::Index)n, 3);
     Eigen::RowVector3d mean = b.colwise().mean();
     double spread = std::sqrt((b.rowwise() - mean).squaredNorm() / (double)n);
     Eigen::MatrixXd d((Eigen::Index)n, 9);

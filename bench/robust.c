@@ -34,7 +34,8 @@ static const robust_row rows[] = {
     {"2 % spikes of 2-20 uT (400 random, 1 nT)", 400, SCENARIO_RANDOM, 1.0, SCENARIO_SPIKES},
     {"2 % spikes of 2-20 uT (400 hand-turned, 1 nT)", 400, SCENARIO_WALK, 1.0, SCENARIO_SPIKES},
     {"20-reading burst of 300 nT (400 hand-turned, 1 nT)", 400, SCENARIO_WALK, 1.0, SCENARIO_BURST},
-    {"passing 300 nT disturbance (400 hand-turned, 1 nT)", 400, SCENARIO_WALK, 1.0, SCENARIO_PASSING},
+    {"passing 300 nT disturbance (400 hand-turned, 1 nT)", 400, SCENARIO_WALK, 1.0,
+     SCENARIO_PASSING},
 };
 
 enum { ROBUST = 0, KEEP = 1, FILTER = 2, ESTIMATORS = 3 };
@@ -142,7 +143,9 @@ int main(int argc, char **argv)
         for (e = 0; e < ESTIMATORS; e++)
             if (t[e].refused > 0)
                 printf("|   (%s refused %zu runs) | | | | | |\n",
-                       e == ROBUST ? "robust batch" : e == KEEP ? "keeping batch" : "filter",
+                       e == ROBUST ? "robust batch"
+                       : e == KEEP ? "keeping batch"
+                                   : "filter",
                        t[e].refused);
         fflush(stdout);
     }

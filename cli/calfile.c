@@ -11,16 +11,17 @@
 
 #include "angles.h"
 
-
-const char *const calfile_parameter_names[9] = {"bx", "by", "bz", "kx", "ky", "kz",
-                                               "alpha", "beta", "gamma"};
-static const char *const parameter_units[9] = {"nT", "nT", "nT", "1", "1", "1",
-                                               "deg", "deg", "deg"};
-
+const char *const calfile_parameter_names[9] = {"bx", "by",    "bz",   "kx",   "ky",
+                                                "kz", "alpha", "beta", "gamma"};
+static const char *const parameter_units[9] = {"nT", "nT",  "nT",  "1",  "1",
+                                               "1",  "deg", "deg", "deg"};
 
 /* Angles are radians in memory and degrees in the file; the other parameters
  * keep their units. */
-static int is_angle(int i) { return i >= FLUXCAL_P_ALPHA; }
+static int is_angle(int i)
+{
+    return i >= FLUXCAL_P_ALPHA;
+}
 
 const char *calfile_reference_name(int reference)
 {
@@ -154,8 +155,7 @@ static int get_triple(json_t *parent, const char *key, double out[3], const char
     for (i = 0; i < 3; i++) {
         json_t *v = json_array_get(a, i);
         if (!json_is_number(v)) {
-            snprintf(message, size, "%s: \"%s\"%s must be an array of 3 numbers", path, key,
-                     where);
+            snprintf(message, size, "%s: \"%s\"%s must be an array of 3 numbers", path, key, where);
             return -1;
         }
         out[i] = json_number_value(v);
@@ -163,8 +163,8 @@ static int get_triple(json_t *parent, const char *key, double out[3], const char
     return 0;
 }
 
-static int get_number(json_t *root, const char *key, double *out, const char *path,
-                      char *message, size_t size)
+static int get_number(json_t *root, const char *key, double *out, const char *path, char *message,
+                      size_t size)
 {
     json_t *v = json_object_get(root, key);
     if (v == NULL) {
@@ -218,39 +218,41 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
         return -1;
     }
     if (json_integer_value(version) != CALFILE_VERSION) {
-        snprintf(message, size, "%s: calibration format version %lld is not supported (this "
-                 "fluxcal reads version %d)", path, (long long)json_integer_value(version),
-                 CALFILE_VERSION);
+        snprintf(message, size,
+                 "%s: calibration format version %lld is not supported (this "
+                 "fluxcal reads version %d)",
+                 path, (long long)json_integer_value(version), CALFILE_VERSION);
         return -1;
     }
     if (get_triple(root, "bias_nT", c->params.bias_nT, "", path, message, size) < 0 ||
         get_triple(root, "scale", c->params.scale, "", path, message, size) < 0 ||
-        get_triple(root, "nonorthogonality_deg", c->params.nonorth_rad, "", path, message,
-                   size) < 0)
+        get_triple(root, "nonorthogonality_deg", c->params.nonorth_rad, "", path, message, size) <
+            0)
         return -1;
     for (k = 0; k < 3; k++)
         c->params.nonorth_rad[k] = angle_rad(c->params.nonorth_rad[k]);
     for (k = 0; k < 3; k++)
         if (!(c->params.scale[k] > 0.0)) {
             snprintf(message, size, "%s: singular calibration: scale %c = %g cannot be inverted",
-                     path, "xyz"[k], c->params.scale[k]);
+                     path, "xyz"[k], c -> params.scale[k]);
             return -1;
         }
     if (fluxcal_params_check(&c->params) != FLUXCAL_OK) {
-        snprintf(message, size, "%s: unusable calibration: non-orthogonality beyond %g deg",
-                 path, angle_deg(FLUXCAL_MAX_ANGLE_RAD));
+        snprintf(message, size, "%s: unusable calibration: non-orthogonality beyond %g deg", path,
+                 angle_deg(FLUXCAL_MAX_ANGLE_RAD));
         return -1;
     }
     sd = json_object_get(root, "stddev");
     if (!json_is_object(sd)) {
-        snprintf(message, size, sd == NULL ? "%s: incomplete calibration: no \"stddev\""
-                                           : "%s: \"stddev\" must be an object", path);
+        snprintf(message, size,
+                 sd == NULL ? "%s: incomplete calibration: no \"stddev\""
+                            : "%s: \"stddev\" must be an object",
+                 path);
         return -1;
     }
     if (get_triple(sd, "bias_nT", c->stddev, " in \"stddev\"", path, message, size) < 0 ||
         get_triple(sd, "scale", scale_sd, " in \"stddev\"", path, message, size) < 0 ||
-        get_triple(sd, "nonorthogonality_deg", angle_sd, " in \"stddev\"", path, message,
-                   size) < 0)
+        get_triple(sd, "nonorthogonality_deg", angle_sd, " in \"stddev\"", path, message, size) < 0)
         return -1;
     for (k = 0; k < 3; k++) {
         c->stddev[3 + k] = scale_sd[k];
@@ -294,8 +296,10 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
     else if (strcmp(s, "relative") == 0)
         c->reference = FLUXCAL_REFERENCE_RELATIVE;
     else {
-        snprintf(message, size, "%s: \"reference\" must be \"constant\", \"column\" or "
-                 "\"relative\", not \"%.40s\"", path, s);
+        snprintf(message, size,
+                 "%s: \"reference\" must be \"constant\", \"column\" or "
+                 "\"relative\", not \"%.40s\"",
+                 path, s);
         return -1;
     }
     c->field_nT = 0.0;

@@ -25,13 +25,13 @@ typedef struct calibration {
     /* Written by fit for people; not needed to apply. */
     double sigma_nT;
     unsigned int iterations;
-    const char *stop;      /* NULL: not written */
+    const char *stop; /* NULL: not written */
     double condition;
     /* What the fit set aside (fluxcal_calibrate_outliers), for fit to
      * write; the reader leaves them empty. */
     const size_t *outliers;
     size_t outliers_count;
-    double outlier_limit_nT;    /* 0: none was to be set aside */
+    double outlier_limit_nT;     /* 0: none was to be set aside */
     double correlation_widening; /* 0: not written */
 } calibration;
 

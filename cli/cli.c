@@ -170,7 +170,10 @@ volatile sig_atomic_t cli_stop_signal;
 static const int caught_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT};
 static struct sigaction saved_actions[sizeof caught_signals / sizeof caught_signals[0]];
 
-static void on_stop_signal(int signo) { cli_stop_signal = signo; }
+static void on_stop_signal(int signo)
+{
+    cli_stop_signal = signo;
+}
 
 void cli_catch_signals(void)
 {

@@ -30,9 +30,9 @@ typedef struct cli_args {
 
 typedef struct cli_command {
     const char *name;
-    const char *summary;     /* one line, for the command list */
-    const char *usage;       /* after "fluxcal-cli NAME " */
-    const char *description; /* paragraphs for NAME --help */
+    const char *summary;       /* one line, for the command list */
+    const char *usage;         /* after "fluxcal-cli NAME " */
+    const char *description;   /* paragraphs for NAME --help */
     const cli_option *options; /* ends with {NULL} */
     int max_positional;
     int (*run)(const struct cli_command *self, const cli_args *args);

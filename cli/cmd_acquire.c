@@ -20,8 +20,6 @@
 #include "outfile.h"
 #include "samples.h"
 
-
-
 static double now_s(void)
 {
     struct timespec t;
@@ -140,8 +138,9 @@ static void write_preamble(FILE *fp, const fluxcal_device *dev, int with_ref, ti
     size_t i;
     gmtime_r(&when, &utc);
     strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", &utc);
-    fprintf(fp, "# fluxcal sample file (docs/formats.md)\n# fluxcal_version: %s\n"
-                "# acquired: %s\n",
+    fprintf(fp,
+            "# fluxcal sample file (docs/formats.md)\n# fluxcal_version: %s\n"
+            "# acquired: %s\n",
             fluxcal_version_string(), stamp);
     for (i = 0; fluxcal_device_metadata(dev, i, &key, &value); i++) {
         fputs("# ", fp);
@@ -172,8 +171,8 @@ static void describe_losses(const fluxcal_device *dev, char *text, size_t size)
         int written;
         if (n == 0)
             continue;
-        written = snprintf(text + used, size - used, "%s", used > 0 ? (items[i].counter ==
-                           FLUXCAL_DEVICE_GAPS ? " " : ", ") : "");
+        written = snprintf(text + used, size - used, "%s",
+                           used > 0 ? (items[i].counter == FLUXCAL_DEVICE_GAPS ? " " : ", ") : "");
         if (written > 0 && (size_t)written < size - used)
             used += (size_t)written;
         written = snprintf(text + used, size - used, items[i].format, n);
@@ -211,16 +210,18 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     if ((have_count = cli_get_number(self, args, "--count", &count_value)) < 0 ||
         (have_duration = cli_get_number(self, args, "--duration", &duration)) < 0)
         return CLI_USAGE;
-    if (have_count && !(count_value >= 1 && count_value == floor(count_value) &&
-                        count_value <= 1e15))
+    if (have_count &&
+        !(count_value >= 1 && count_value == floor(count_value) && count_value <= 1e15))
         return cli_usage_error(self, "--count must be a whole number of samples >= 1");
     if (have_duration && !(duration > 0.0 && duration < 1e9))
         return cli_usage_error(self, "--duration must be a positive number of seconds");
     count = have_count ? (size_t)count_value : 0;
 
     if (acquisition_time(&acquired) < 0)
-        return cli_usage_error(self, "SOURCE_DATE_EPOCH must be whole seconds from 1970 to "
-                                     "9999, not '%s'", getenv("SOURCE_DATE_EPOCH"));
+        return cli_usage_error(self,
+                               "SOURCE_DATE_EPOCH must be whole seconds from 1970 to "
+                               "9999, not '%s'",
+                               getenv("SOURCE_DATE_EPOCH"));
     fluxcal_device_options_init(&device_options, FLUXCAL_DEVICE_OPTIONS_VERSION);
     device_options.count_hint = count;
     status = fluxcal_device_open(uri, &device_options, &dev, message, sizeof message);
@@ -277,7 +278,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
                 timeout_ms = (int)(left * 1000.0) + 1;
         }
         ds = fluxcal_device_read(dev, batch, want, timeout_ms, &got, device_message,
-                         sizeof device_message);
+                                 sizeof device_message);
         for (i = 0; i < got; i++) {
             const fluxcal_reading *b = &batch[i];
             if (!sample_value_ok(COL_T, b->t_s) || !sample_value_ok(COL_BX, b->b_nT[0]) ||
@@ -335,10 +336,10 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         long rows = outfile_salvage(&out, where, sizeof where);
         if (rows > 0)
             cli_error("%s after %zu samples; the %ld complete rows that reached the disk are "
-                      "in %s", device_message, total, rows - 1, where);
+                      "in %s",
+                      device_message, total, rows - 1, where);
         else
-            cli_error("%s after %zu samples; none of them could be kept", device_message,
-                      total);
+            cli_error("%s after %zu samples; none of them could be kept", device_message, total);
         result = CLI_FAILURE;
     } else if (total == 0) {
         outfile_abort(&out);
@@ -346,7 +347,8 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             cli_error("%s", device_message);
         else if (out_of_range > 0)
             cli_error("%s: all %zu readings were beyond what a sample file holds (|b| <= 1e9 "
-                      "nT, 0 < ref <= 1e9 nT, t finite); nothing written", uri, out_of_range);
+                      "nT, 0 < ref <= 1e9 nT, t finite); nothing written",
+                      uri, out_of_range);
         else if (cli_stop_signal)
             cli_error("interrupted (%s) before any sample arrived; nothing written",
                       cli_signal_name(cli_stop_signal));
@@ -373,8 +375,8 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             if (losses[0] != '\0')
                 cli_warning("%s: %s", uri, losses);
             if (!quiet)
-                fprintf(stderr, "fluxcal-cli: acquired %zu samples from %s into %s\n", total,
-                        uri, where);
+                fprintf(stderr, "fluxcal-cli: acquired %zu samples from %s into %s\n", total, uri,
+                        where);
         }
     }
     free(prog);

@@ -90,8 +90,7 @@ static int run_apply(const cli_command *self, const cli_args *args)
         if (cli_stop_signal) {
             /* as Ctrl-C ends every command: the output does not appear */
             cli_error("interrupted (%s); %s", cli_signal_name(cli_stop_signal),
-                      out.to_stdout ? "standard output has the rows before it"
-                                    : "nothing written");
+                      out.to_stdout ? "standard output has the rows before it" : "nothing written");
             goto fail;
         }
         sample_kind kind = sample_reader_next(&reader, &item);
@@ -178,8 +177,9 @@ cleanup:
 
 static const cli_option apply_options[] = {
     {"--cal", "FILE", "the calibration file (from 'fluxcal-cli fit --output')"},
-    {"--output", "FILE", "where to write the corrected samples, - for standard output "
-                         "(default -)"},
+    {"--output", "FILE",
+     "where to write the corrected samples, - for standard output "
+     "(default -)"},
     {"--force", NULL, "replace FILE if it exists (never the input)"},
     {NULL, NULL, NULL}};
 

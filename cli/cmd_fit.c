@@ -19,14 +19,13 @@
 
 #define MAX_WARNINGS 8
 
-
 typedef struct fit_job {
     const char *input;
     sample_set set;
     calibration cal;
     double *modulus_before, *modulus_after, *reference; /* per sample */
-    size_t *outliers;          /* indices of the readings set aside */
-    unsigned char *is_outlier; /* per sample, for the report */
+    size_t *outliers;                                   /* indices of the readings set aside */
+    unsigned char *is_outlier;                          /* per sample, for the report */
     double outlier_run_limit_nT;
     size_t refused;
     int keep_outliers;
@@ -34,7 +33,7 @@ typedef struct fit_job {
     char warning_text[MAX_WARNINGS][256];
     size_t n_warnings;
     int has_truth;
-    double truth[9]; /* x order, angles in rad */
+    double truth[9];    /* x order, angles in rad */
     size_t handover;    /* ekf */
     double consistency; /* ekf */
     int sigma_given;
@@ -102,46 +101,62 @@ static void mask_names(unsigned int mask, char *out, size_t size)
 static void word_warnings(fit_job *job, const fluxcal_calibrate_result *r, double sigma)
 {
     if (r->warnings & FLUXCAL_WARN_RELATIVE)
-        warn(job, "no --field and no ref column: relative calibration (|B| taken as the data's "
-                  "mean radius; the overall scale is not calibrated)", 0, 0);
+        warn(job,
+             "no --field and no ref column: relative calibration (|B| taken as the data's "
+             "mean radius; the overall scale is not calibrated)",
+             0, 0);
     if (r->warnings & FLUXCAL_WARN_LOW_COVERAGE)
-        warn(job, "the readings cover only %.0f %% of the sphere; more attitudes would "
-                  "tighten the estimate", 100.0 * r->coverage, 0);
+        warn(job,
+             "the readings cover only %.0f %% of the sphere; more attitudes would "
+             "tighten the estimate",
+             100.0 * r->coverage, 0);
     if (r->warnings & FLUXCAL_WARN_NOISE_ABOVE_SIGMA)
-        warn(job, "the residual RMS (%.3g nT) is well above --sigma %.3g nT: the noise, the "
-                  "field or the model is not what was assumed", r->residual_rms_nT, sigma);
+        warn(job,
+             "the residual RMS (%.3g nT) is well above --sigma %.3g nT: the noise, the "
+             "field or the model is not what was assumed",
+             r->residual_rms_nT, sigma);
     if (r->warnings & FLUXCAL_WARN_REFUSED)
-        warn(job, "the filter refused %.0f of %.0f samples (not finite, out of the model or "
-                  "beyond its innovation gate)", (double)r->refused, (double)r->samples);
+        warn(job,
+             "the filter refused %.0f of %.0f samples (not finite, out of the model or "
+             "beyond its innovation gate)",
+             (double)r->refused, (double)r->samples);
     if (r->warnings & FLUXCAL_WARN_INCONSISTENT)
-        warn(job, "the filter's innovations are %.3g times the variance its covariance "
-                  "predicts (1 is consistent): the noise is not white or not as assumed; the "
-                  "1-sigma values may not hold", r->consistency, 0);
+        warn(job,
+             "the filter's innovations are %.3g times the variance its covariance "
+             "predicts (1 is consistent): the noise is not white or not as assumed; the "
+             "1-sigma values may not hold",
+             r->consistency, 0);
     if (r->warnings & FLUXCAL_WARN_REPEATED)
-        warn(job, "%.0f readings repeat the one before them exactly (a stale value logged "
-                  "again?); they are not counted as information", (double)r->repeated, 0);
+        warn(job,
+             "%.0f readings repeat the one before them exactly (a stale value logged "
+             "again?); they are not counted as information",
+             (double)r->repeated, 0);
     if (r->warnings & FLUXCAL_WARN_OUTLIERS)
-        warn(job, r->method == FLUXCAL_METHOD_BATCH
-                      ? "%.0f readings (%.2g %%) lie beyond the outlier level and were set aside: "
-                        "spikes or disturbances? (listed in the calibration file; "
-                        "--keep-outliers fits them too)"
-                      : "%.0f readings (%.2g %%) lie beyond the filter's gate under its estimate "
-                        "(listed in the calibration file)",
+        warn(job,
+             r->method == FLUXCAL_METHOD_BATCH
+                 ? "%.0f readings (%.2g %%) lie beyond the outlier level and were set aside: "
+                   "spikes or disturbances? (listed in the calibration file; "
+                   "--keep-outliers fits them too)"
+                 : "%.0f readings (%.2g %%) lie beyond the filter's gate under its estimate "
+                   "(listed in the calibration file)",
              (double)r->outliers, 100.0 * (double)r->outliers / (double)r->samples);
     if (r->warnings & FLUXCAL_WARN_CORRELATED)
-        warn(job, "the estimate moves with the stretch of the recording it is fitted on more "
-                  "than white noise allows (residuals correlated in time, a drifting field or "
-                  "sensor, or attitudes the model fits unevenly): the 1-sigma values were "
-                  "widened up to %.3gx for it", r->correlation_widening, 0);
+        warn(job,
+             "the estimate moves with the stretch of the recording it is fitted on more "
+             "than white noise allows (residuals correlated in time, a drifting field or "
+             "sensor, or attitudes the model fits unevenly): the 1-sigma values were "
+             "widened up to %.3gx for it",
+             r->correlation_widening, 0);
     if (r->warnings & FLUXCAL_WARN_NO_HANDOVER)
-        warn(job, "the readings never surrounded a well-determined centre, so the paper's "
-                  "filter did not take over: the estimate is the quadric stage's", 0, 0);
+        warn(job,
+             "the readings never surrounded a well-determined centre, so the paper's "
+             "filter did not take over: the estimate is the quadric stage's",
+             0, 0);
 }
 
 static void take_result(fit_job *job, const fluxcal_calibrate_result *r)
 {
-    static const char *const stops[] = {"none", "small step", "no improvement",
-                                        "iteration limit"};
+    static const char *const stops[] = {"none", "small step", "no improvement", "iteration limit"};
     job->cal.params = r->params;
     memcpy(job->cal.covariance, r->covariance, sizeof r->covariance);
     memcpy(job->cal.stddev, r->stddev, sizeof r->stddev);
@@ -216,21 +231,23 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
     size_t i;
     fprintf(out, "fluxcal fit: %s, %zu samples\n", sample_display_name(job->input), c->samples);
     if (strcmp(c->method, "batch") == 0)
-        fprintf(out, "  method      batch maximum likelihood (closed-form start + %u "
-                     "Levenberg-Marquardt step%s; stop: %s)\n",
+        fprintf(out,
+                "  method      batch maximum likelihood (closed-form start + %u "
+                "Levenberg-Marquardt step%s; stop: %s)\n",
                 c->iterations, c->iterations == 1 ? "" : "s", c->stop);
     else if (job->handover > 0)
-        fprintf(out, "  method      online filter, one pass: least squares on the quadric, then "
-                     "the paper's\n              extended Kalman filter from sample %zu\n",
+        fprintf(out,
+                "  method      online filter, one pass: least squares on the quadric, then "
+                "the paper's\n              extended Kalman filter from sample %zu\n",
                 job->handover + 1);
     else
         fprintf(out, "  method      online filter, one pass: least squares on the quadric (the "
                      "paper's\n              extended Kalman filter did not take over)\n");
     fprintf(out, "  reference   %s\n\n", reference_text);
-    fprintf(out, "  %-14s %-32s  %-32s  %s\n", "", "  non-orthogonality (deg)",
-            "  scale factor", "  zero bias (nT)");
-    fprintf(out, "  %-14s %10s %10s %10s   %10s %10s %10s   %10s %10s %10s\n", "", "alpha",
-            "beta", "gamma", "x", "y", "z", "x", "y", "z");
+    fprintf(out, "  %-14s %-32s  %-32s  %s\n", "", "  non-orthogonality (deg)", "  scale factor",
+            "  zero bias (nT)");
+    fprintf(out, "  %-14s %10s %10s %10s   %10s %10s %10s   %10s %10s %10s\n", "", "alpha", "beta",
+            "gamma", "x", "y", "z", "x", "y", "z");
     if (job->has_truth)
         row(out, "preset (sim)", job->truth);
     fluxcal_params_to_vector(&c->params, x);
@@ -243,22 +260,27 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
             e[k] = x[k] - job->truth[k];
         row(out, "error", e);
     }
-    fprintf(out, "\n  modulus error RMS  %.4g nT before, %.4g nT after correction\n",
-            c->raw_rms_nT, c->residual_rms_nT);
+    fprintf(out, "\n  modulus error RMS  %.4g nT before, %.4g nT after correction\n", c->raw_rms_nT,
+            c->residual_rms_nT);
     fprintf(out, "  noise sigma        %.4g nT (%s)\n", c->sigma_nT,
-            job->sigma_given          ? "--sigma; the covariance assumes it"
-            : strcmp(c->method, "batch") == 0 ? "of the modulus residual; the covariance assumes it"
-                                      : "per axis, from the innovations; the covariance assumes it");
+            job->sigma_given ? "--sigma; the covariance assumes it"
+            : strcmp(c->method, "batch") == 0
+                ? "of the modulus residual; the covariance assumes it"
+                : "per axis, from the innovations; the covariance assumes it");
     if (strcmp(c->method, "ekf") == 0 && job->consistency > 0.0)
-        fprintf(out, "  consistency        %.3g (innovation variance over the predicted; 1 is "
-                     "consistent)\n", job->consistency);
+        fprintf(out,
+                "  consistency        %.3g (innovation variance over the predicted; 1 is "
+                "consistent)\n",
+                job->consistency);
     fprintf(out, "  coverage           %.0f %% of the sphere (%d of %d equal-area cells)\n",
             100.0 * c->coverage, cells, FLUXCAL_COVERAGE_CELLS);
     if (c->condition > 0.0)
         fprintf(out, "  condition          %.3g\n", c->condition);
     if (c->correlation_widening > 1.0)
-        fprintf(out, "  1 sigma widened    up to %.3gx, to the jackknife over four stretches of the "
-                     "recording (docs/uncertainty.md)\n", c->correlation_widening);
+        fprintf(out,
+                "  1 sigma widened    up to %.3gx, to the jackknife over four stretches of the "
+                "recording (docs/uncertainty.md)\n",
+                c->correlation_widening);
     if (job->keep_outliers)
         fprintf(out, "  outliers           kept (--keep-outliers)\n");
     else if (!(c->outlier_limit_nT > 0.0))
@@ -268,16 +290,19 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
         fprintf(out, "  outliers           none (no residual beyond %.4g nT)\n",
                 c->outlier_limit_nT);
     else if (strcmp(c->method, "batch") == 0)
-        fprintf(out, "  outliers           %zu set aside: residuals beyond %.4g nT, with their "
-                     "neighbours beyond %.4g nT\n",
+        fprintf(out,
+                "  outliers           %zu set aside: residuals beyond %.4g nT, with their "
+                "neighbours beyond %.4g nT\n",
                 c->outliers_count, c->outlier_limit_nT, job->outlier_run_limit_nT);
     else if (c->outliers_count == 0)
-        fprintf(out, "  outliers           none beyond the filter's gate (%.4g nT); %zu readings "
-                     "refused\n",
+        fprintf(out,
+                "  outliers           none beyond the filter's gate (%.4g nT); %zu readings "
+                "refused\n",
                 c->outlier_limit_nT, job->refused);
     else
-        fprintf(out, "  outliers           %zu beyond the filter's gate (%.4g nT) under its "
-                     "estimate; %zu readings refused\n",
+        fprintf(out,
+                "  outliers           %zu beyond the filter's gate (%.4g nT) under its "
+                "estimate; %zu readings refused\n",
                 c->outliers_count, c->outlier_limit_nT, job->refused);
     if (job->n_warnings == 0)
         fprintf(out, "  warnings           none\n");
@@ -408,8 +433,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
                   "sensor's readings, a field that changed?); look at the recording, or fit "
                   "them all with --keep-outliers; no calibration written",
                   sample_display_name(job->input), fluxcal_strerror(calibrated), result.outliers,
-                  result.samples,
-                  100.0 * (double)result.outliers / (double)result.samples);
+                  result.samples, 100.0 * (double)result.outliers / (double)result.samples);
         goto done;
     }
     if (calibrated != FLUXCAL_OK) {
@@ -450,18 +474,18 @@ static int run_fit(const cli_command *self, const cli_args *args)
         snprintf(reference_text, sizeof reference_text, "constant |B| = %g nT (--field)",
                  job->cal.field_nT);
     else if (job->cal.reference == FLUXCAL_REFERENCE_PER_SAMPLE)
-        snprintf(reference_text, sizeof reference_text,
-                 "the file's ref column (mean %.6g nT)", job->cal.field_nT);
+        snprintf(reference_text, sizeof reference_text, "the file's ref column (mean %.6g nT)",
+                 job->cal.field_nT);
     else
-        snprintf(reference_text, sizeof reference_text,
-                 "relative: the mean radius, %.6g nT", job->cal.field_nT);
+        snprintf(reference_text, sizeof reference_text, "relative: the mean radius, %.6g nT",
+                 job->cal.field_nT);
 
     if (cli_stop_signal) {
         cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
         goto done;
     }
-    text = calfile_format(&job->cal, sample_display_name(job->input), job->warnings,
-                          job->n_warnings);
+    text =
+        calfile_format(&job->cal, sample_display_name(job->input), job->warnings, job->n_warnings);
     if (text == NULL) {
         cli_error("out of memory");
         goto done;
@@ -547,14 +571,17 @@ done:
 
 static const cli_option fit_options[] = {
     {"--field", "NT", "the constant |B| (used when the file has no ref column)"},
-    {"--method", "M", "batch (maximum likelihood, default) or ekf (the online filter, one "
-                      "pass)"},
-    {"--sigma", "NT", "the sensor's noise 1-sigma, which the covariance then assumes "
-                      "(default: estimated)"},
+    {"--method", "M",
+     "batch (maximum likelihood, default) or ekf (the online filter, one "
+     "pass)"},
+    {"--sigma", "NT",
+     "the sensor's noise 1-sigma, which the covariance then assumes "
+     "(default: estimated)"},
     {"--output", "FILE", "write the calibration file (JSON, docs/formats.md)"},
     {"--report", "FILE", "write an SVG report: modulus before and after, residuals, attitudes"},
-    {"--keep-outliers", NULL, "set no reading aside (by default the batch fit sets aside readings "
-                              "beyond a robust level, and says which)"},
+    {"--keep-outliers", NULL,
+     "set no reading aside (by default the batch fit sets aside readings "
+     "beyond a robust level, and says which)"},
     {"--json", NULL, "print the calibration as JSON instead of the summary"},
     {"--force", NULL, "replace output files that exist"},
     {NULL, NULL, NULL}};

@@ -11,8 +11,8 @@ extern "C" size_t num_format(double v, char out[NUM_TEXT_MAX])
 {
     // Plain notation from 1e-6 up to 1e21, exponents beyond; "-0" kept.
     static const double_conversion::DoubleToStringConverter converter(
-        double_conversion::DoubleToStringConverter::EMIT_POSITIVE_EXPONENT_SIGN, "inf", "nan",
-        'e', -6, 21, 0, 0);
+        double_conversion::DoubleToStringConverter::EMIT_POSITIVE_EXPONENT_SIGN, "inf", "nan", 'e',
+        -6, 21, 0, 0);
     double_conversion::StringBuilder builder(out, NUM_TEXT_MAX);
     converter.ToShortest(v, &builder);
     int length = builder.position();

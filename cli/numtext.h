@@ -9,11 +9,11 @@
 
 typedef enum num_status {
     NUM_OK = 0,
-    NUM_EMPTY,        /* nothing but blanks */
-    NUM_SYNTAX,       /* not a decimal number */
-    NUM_DECIMAL_COMMA,/* "1,5": a decimal comma where a point belongs */
-    NUM_NONFINITE,    /* "nan", "inf", "infinity" in any case and sign */
-    NUM_RANGE         /* overflows a double */
+    NUM_EMPTY,         /* nothing but blanks */
+    NUM_SYNTAX,        /* not a decimal number */
+    NUM_DECIMAL_COMMA, /* "1,5": a decimal comma where a point belongs */
+    NUM_NONFINITE,     /* "nan", "inf", "infinity" in any case and sign */
+    NUM_RANGE          /* overflows a double */
 } num_status;
 
 /* Parse text[0..len) (blanks around it allowed) into *value. */

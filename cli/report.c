@@ -70,8 +70,9 @@ static void draw_axes(FILE *out, const axes *a, const char *title, const char *x
                       const char *y_label, int x_ticks)
 {
     double step, v;
-    fprintf(out, "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"#ffffff\" "
-                 "stroke=\"#444444\"/>\n",
+    fprintf(out,
+            "<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"#ffffff\" "
+            "stroke=\"#444444\"/>\n",
             a->left, a->top, a->width, a->height);
     fprintf(out, "<text x=\"%.1f\" y=\"%.1f\" class=\"title\">", a->left, a->top - 12);
     text_escaped(out, title);
@@ -81,8 +82,8 @@ static void draw_axes(FILE *out, const axes *a, const char *title, const char *x
         double y = to_y(a, v);
         fprintf(out, "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" class=\"grid\"/>",
                 a->left, y, a->left + a->width, y);
-        fprintf(out, "<text x=\"%.1f\" y=\"%.1f\" class=\"tick\" text-anchor=\"end\">",
-                a->left - 6, y + 4);
+        fprintf(out, "<text x=\"%.1f\" y=\"%.1f\" class=\"tick\" text-anchor=\"end\">", a->left - 6,
+                y + 4);
         tick_label(out, v, step);
         fputs("</text>\n", out);
     }
@@ -99,8 +100,9 @@ static void draw_axes(FILE *out, const axes *a, const char *title, const char *x
     fprintf(out, "<text x=\"%.1f\" y=\"%.1f\" class=\"label\" text-anchor=\"middle\">",
             a->left + a->width / 2, a->top + a->height + 36);
     text_escaped(out, x_label);
-    fprintf(out, "</text>\n<text class=\"label\" text-anchor=\"middle\" "
-                 "transform=\"translate(%.1f,%.1f) rotate(-90)\">",
+    fprintf(out,
+            "</text>\n<text class=\"label\" text-anchor=\"middle\" "
+            "transform=\"translate(%.1f,%.1f) rotate(-90)\">",
             a->left - 62, a->top + a->height / 2);
     text_escaped(out, y_label);
     fputs("</text>\n", out);
@@ -120,20 +122,23 @@ static void draw_legend(FILE *out, const axes *a, const legend_entry *e, int n)
     fputs("<g class=\"legend\">", out);
     for (i = 0; i < n; i++) {
         if (e[i].kind <= 1)
-            fprintf(out, "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"%s\" "
-                         "stroke-width=\"2\"%s/>",
+            fprintf(out,
+                    "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"%s\" "
+                    "stroke-width=\"2\"%s/>",
                     x, y, x + 28, y, e[i].colour,
                     e[i].kind == 1 ? " stroke-dasharray=\"6 4\"" : "");
         else if (e[i].kind == 2)
-            fprintf(out, "<rect x=\"%.1f\" y=\"%.1f\" width=\"28\" height=\"10\" fill=\"%s\" "
-                         "stroke=\"#888888\"/>",
+            fprintf(out,
+                    "<rect x=\"%.1f\" y=\"%.1f\" width=\"28\" height=\"10\" fill=\"%s\" "
+                    "stroke=\"#888888\"/>",
                     x, y - 5, e[i].colour);
         else if (e[i].kind == 3)
             fprintf(out, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3\" fill=\"%s\"/>", x + 14, y,
                     e[i].colour);
         else
-            fprintf(out, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\" fill=\"none\" stroke=\"%s\" "
-                         "stroke-width=\"1.5\"/>",
+            fprintf(out,
+                    "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\" fill=\"none\" stroke=\"%s\" "
+                    "stroke-width=\"1.5\"/>",
                     x + 14, y, e[i].colour);
         fprintf(out, "<text x=\"%.1f\" y=\"%.1f\" class=\"tick\">", x + 34, y + 4);
         text_escaped(out, e[i].label);
@@ -250,15 +255,15 @@ static int modulus_panel(FILE *out, double top, const report_input *in, const do
             double x = to_x(&a, (double)i);
             if (!is_outlier(in, i) || (in->n_outliers > MAX_POINTS && x - last_x < 1.0))
                 continue;
-            fprintf(out, "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"4\" fill=\"none\" "
-                         "stroke=\"%s\" stroke-width=\"1.5\"/>",
+            fprintf(out,
+                    "<circle cx=\"%.2f\" cy=\"%.2f\" r=\"4\" fill=\"none\" "
+                    "stroke=\"%s\" stroke-width=\"1.5\"/>",
                     x, to_y(&a, modulus[i]), colour_outlier);
             last_x = x;
         }
         fputc('\n', out);
         legend[2].colour = colour_outlier;
-        legend[2].label = in->n_outliers == 1 ? "the outlier set aside"
-                                              : "outliers set aside";
+        legend[2].label = in->n_outliers == 1 ? "the outlier set aside" : "outliers set aside";
         legend[2].kind = 4;
         entries = 3;
     }
@@ -324,13 +329,14 @@ static int histogram_panel(FILE *out, double top, const report_input *in)
     a.x_max = hi + width;
     a.y_min = 0.0;
     a.y_max = peak * 1.1 + 1.0;
-    draw_axes(out, &a, "Residuals after correction: |B| corrected minus reference",
-              "residual (nT)", "samples per bin", 0);
+    draw_axes(out, &a, "Residuals after correction: |B| corrected minus reference", "residual (nT)",
+              "samples per bin", 0);
     for (i = 0; i < bins; i++) {
         double x0 = to_x(&a, lo + width * (double)i), x1 = to_x(&a, lo + width * (double)(i + 1));
         double y = to_y(&a, (double)count[i]);
-        fprintf(out, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"%s\" "
-                     "stroke=\"#ffffff\" stroke-width=\"0.5\"/>",
+        fprintf(out,
+                "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"%s\" "
+                "stroke=\"#ffffff\" stroke-width=\"0.5\"/>",
                 x0, y, x1 - x0, to_y(&a, 0.0) - y, colour_histogram);
     }
     fputc('\n', out);
@@ -345,8 +351,8 @@ static int histogram_panel(FILE *out, double top, const report_input *in)
         fputs("\"/>\n", out);
     }
     if (in->n_outliers > 0)
-        snprintf(label_bars, sizeof label_bars, "residuals (%zu samples; %zu outliers left out)",
-                 n, in->n_outliers);
+        snprintf(label_bars, sizeof label_bars, "residuals (%zu samples; %zu outliers left out)", n,
+                 in->n_outliers);
     else
         snprintf(label_bars, sizeof label_bars, "residuals (%zu samples)", n);
     snprintf(label_normal, sizeof label_normal, "normal, mean %.3g, sd %.3g nT", mean, sd);
@@ -392,11 +398,12 @@ static void map_panel(FILE *out, double top, const report_input *in)
     for (c = 0; c < FLUXCAL_COVERAGE_CELLS; c++) {
         double z0, z1, p0, p1;
         fluxcal_coverage_cell_bounds(c, &z0, &z1, &p0, &p1);
-        fprintf(out, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"%s\" "
-                     "stroke=\"#888888\" stroke-width=\"0.5\"/>",
+        fprintf(out,
+                "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"%s\" "
+                "stroke=\"#888888\" stroke-width=\"0.5\"/>",
                 to_x(&a, angle_deg(p0)), to_y(&a, z1),
-                to_x(&a, angle_deg(p1)) - to_x(&a, angle_deg(p0)),
-                to_y(&a, z0) - to_y(&a, z1), hit[c] ? colour_covered : colour_empty);
+                to_x(&a, angle_deg(p1)) - to_x(&a, angle_deg(p0)), to_y(&a, z0) - to_y(&a, z1),
+                hit[c] ? colour_covered : colour_empty);
     }
     fputc('\n', out);
     for (i = 0; i < in->n; i += stride) {
@@ -431,10 +438,11 @@ int report_write(FILE *out, const report_input *in)
 {
     const int height = 1440;
     char label[128];
-    fprintf(out, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-                 "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" "
-                 "viewBox=\"0 0 %d %d\" font-family=\"DejaVu Sans, Helvetica, Arial, "
-                 "sans-serif\">\n",
+    fprintf(out,
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" "
+            "viewBox=\"0 0 %d %d\" font-family=\"DejaVu Sans, Helvetica, Arial, "
+            "sans-serif\">\n",
             WIDTH, height, WIDTH, height);
     fputs("<title>fluxcal calibration report</title>\n<style>\n"
           ".title { font-size: 15px; font-weight: bold; fill: #222222; }\n"
@@ -451,15 +459,15 @@ int report_write(FILE *out, const report_input *in)
     text_escaped(out, in->method);
     fputs("; reference: ", out);
     text_escaped(out, in->reference);
-    fprintf(out, "</text>\n<text x=\"20\" y=\"76\" class=\"label\">modulus error RMS %.4g nT "
-                 "before, %.4g nT after correction; coverage %.0f %% of the sphere</text>\n",
+    fprintf(out,
+            "</text>\n<text x=\"20\" y=\"76\" class=\"label\">modulus error RMS %.4g nT "
+            "before, %.4g nT after correction; coverage %.0f %% of the sphere</text>\n",
             in->raw_rms_nT, in->residual_rms_nT, 100.0 * in->coverage);
     snprintf(label, sizeof label, "|B| before correction (RMS error %.4g nT)", in->raw_rms_nT);
-    if (modulus_panel(out, 116, in, in->modulus_before, colour_before,
-                      "Modulus before correction", label, 0) < 0)
+    if (modulus_panel(out, 116, in, in->modulus_before, colour_before, "Modulus before correction",
+                      label, 0) < 0)
         return -1;
-    snprintf(label, sizeof label, "|B| after correction (RMS error %.4g nT)",
-             in->residual_rms_nT);
+    snprintf(label, sizeof label, "|B| after correction (RMS error %.4g nT)", in->residual_rms_nT);
     if (modulus_panel(out, 436, in, in->modulus_after, colour_after, "Modulus after correction",
                       label, 1) < 0)
         return -1;

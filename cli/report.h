@@ -12,9 +12,9 @@
 #include <fluxcal/fluxcal.h>
 
 typedef struct report_input {
-    const char *input;      /* the sample file's name */
-    const char *method;     /* for the subtitle */
-    const char *reference;  /* how |B| was known, for the subtitle */
+    const char *input;     /* the sample file's name */
+    const char *method;    /* for the subtitle */
+    const char *reference; /* how |B| was known, for the subtitle */
     size_t n;
     const double *raw;            /* 3n */
     const double *modulus_before; /* n */

@@ -107,7 +107,10 @@ static int next_line(sample_reader *r, char **line, size_t *length)
 }
 
 /* A control character other than tab: no text file of ours holds one. */
-static int bad_byte(unsigned char c) { return (c < 0x20 && c != '\t') || c == 0x7f; }
+static int bad_byte(unsigned char c)
+{
+    return (c < 0x20 && c != '\t') || c == 0x7f;
+}
 
 /* Split a line at commas outside double quotes. Returns the number of
  * fields (at most max; one more means "too many"), or 0 on a bad byte or
@@ -224,8 +227,7 @@ static int compare_names(const void *a, const void *b)
  * columns must not take minutes), reported as the earliest column that
  * repeats an earlier one, as a scan in order would. -1 with the message set,
  * or 0. */
-static int find_duplicate(sample_reader *r, const char *line, const sample_field *fields,
-                          size_t n)
+static int find_duplicate(sample_reader *r, const char *line, const sample_field *fields, size_t n)
 {
     column_name *names = malloc(n * sizeof *names), *best = NULL;
     size_t i, run, best_first = 0;
@@ -363,8 +365,8 @@ static int parse_row(sample_reader *r, const char *line, size_t length, double v
                 fail(r, "column 'ref': %.*s nT is not a field magnitude (0 < ref <= 1e9 nT)",
                      (int)len, s);
             else
-                fail(r, "column '%s': %.*s nT is out of range (|value| > 1e9 nT)",
-                     known_names[k], (int)len, s);
+                fail(r, "column '%s': %.*s nT is out of range (|value| > 1e9 nT)", known_names[k],
+                     (int)len, s);
             return -1;
         }
         value[k] = v;

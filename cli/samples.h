@@ -24,10 +24,10 @@ int sample_value_ok(int column, double v);
 typedef enum sample_kind {
     SAMPLE_COMMENT, /* a '#' line; text without the line ending */
     SAMPLE_BLANK,
-    SAMPLE_HEADER,  /* once, before any row */
+    SAMPLE_HEADER, /* once, before any row */
     SAMPLE_ROW,
     SAMPLE_END,
-    SAMPLE_ERROR    /* reader.message says where and why */
+    SAMPLE_ERROR /* reader.message says where and why */
 } sample_kind;
 
 typedef struct sample_field {
@@ -36,24 +36,24 @@ typedef struct sample_field {
 
 typedef struct sample_item {
     sample_kind kind;
-    const char *text;  /* the whole line (no BOM, no line ending), valid
-                          until the next call */
+    const char *text; /* the whole line (no BOM, no line ending), valid
+                         until the next call */
     size_t length;
     double value[COL_KNOWN]; /* SAMPLE_ROW: known columns; NaN when absent */
 } sample_item;
 
 typedef struct sample_reader {
     FILE *fp;
-    char name[256];           /* as messages show it */
+    char name[256]; /* as messages show it */
     unsigned long line;
     char *buffer;
     size_t capacity, start, end;
     int eof, header_seen;
-    int unterminated;         /* the line just read had no line end */
+    int unterminated; /* the line just read had no line end */
     unsigned long rows;
     size_t columns;
-    int column[COL_KNOWN];    /* index of each known column, or -1 */
-    sample_field *fields;     /* 'columns' + 1 of them */
+    int column[COL_KNOWN]; /* index of each known column, or -1 */
+    sample_field *fields;  /* 'columns' + 1 of them */
     char message[800];
 } sample_reader;
 
@@ -70,8 +70,8 @@ const char *sample_field_text(const sample_reader *reader, const sample_item *it
 /* A sample file held in memory, for fit. */
 typedef struct sample_set {
     size_t count, capacity;
-    double *raw;   /* 3 per sample */
-    double *ref;   /* per sample when has_ref */
+    double *raw; /* 3 per sample */
+    double *ref; /* per sample when has_ref */
     int has_ref;
     /* "# key: value" comment lines, for the simulator's truth */
     char **meta_key, **meta_value;

@@ -7,7 +7,13 @@
 
 #define ANGLE_PI 3.14159265358979323846
 
-static inline double angle_deg(double rad) { return rad * (180.0 / ANGLE_PI); }
-static inline double angle_rad(double deg) { return deg * (ANGLE_PI / 180.0); }
+static inline double angle_deg(double rad)
+{
+    return rad * (180.0 / ANGLE_PI);
+}
+static inline double angle_rad(double deg)
+{
+    return deg * (ANGLE_PI / 180.0);
+}
 
 #endif

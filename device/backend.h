@@ -19,8 +19,8 @@ typedef struct device_backend {
     size_t priv_size; /* device.c allocates this much, zeroed, for the back-end */
     int (*open)(fluxcal_device *dev, void *priv, const char *options, size_t count_hint,
                 char *message, size_t size);
-    int (*read)(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
-                int timeout_ms, size_t *got, char *message, size_t size);
+    int (*read)(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max, int timeout_ms,
+                size_t *got, char *message, size_t size);
     void (*close)(void *priv);
     void (*enumerate)(void (*found)(void *context, const char *uri, const char *description),
                       void *context);
@@ -48,8 +48,8 @@ int device_fail(char *message, size_t size, int status, const char *format, ...)
 
 /* One "key=value" option at a time from "a=1,b=2": 1 with key/value set,
  * 0 at the end, -1 for an item without '='. *cursor advances. */
-int device_next_option(const char **cursor, const char **key, size_t *key_len,
-                       const char **value, size_t *value_len);
+int device_next_option(const char **cursor, const char **key, size_t *key_len, const char **value,
+                       size_t *value_len);
 int device_key_is(const char *key, size_t key_len, const char *name);
 
 /* "VVVV:PPPP[:SERIAL]" (hex ids) up to the first comma; *rest is after it. */

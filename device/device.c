@@ -8,9 +8,9 @@
 
 #include <fluxcal/version.h>
 
-static const device_backend *const backends[] = {
-    &device_backend_hid, &device_backend_usb, &device_backend_serial, &device_backend_file,
-    &device_backend_sim};
+static const device_backend *const backends[] = {&device_backend_hid, &device_backend_usb,
+                                                 &device_backend_serial, &device_backend_file,
+                                                 &device_backend_sim};
 #define N_BACKENDS (sizeof backends / sizeof backends[0])
 
 struct fluxcal_device {
@@ -70,8 +70,7 @@ int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
     *out = NULL;
     if (options != NULL) {
         if (options->version != FLUXCAL_DEVICE_OPTIONS_VERSION) {
-            say(message, size, "%s: device options version %u is not known", uri,
-                options->version);
+            say(message, size, "%s: device options version %u is not known", uri, options->version);
             return FLUXCAL_DEVICE_ERR_USAGE;
         }
         count_hint = options->count_hint;
@@ -92,8 +91,7 @@ int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
         }
         dev->backend = b;
         device_add_metadata(dev, "device", uri);
-        status = b->open(dev, dev->priv, colon != NULL ? colon + 1 : "", count_hint, message,
-                         size);
+        status = b->open(dev, dev->priv, colon != NULL ? colon + 1 : "", count_hint, message, size);
         if (status != FLUXCAL_DEVICE_OK) {
             free(dev->priv);
             free(dev);
@@ -108,8 +106,8 @@ int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
             strncat(known, i > 0 ? ", " : "", sizeof known - strlen(known) - 1);
             strncat(known, backends[i]->scheme, sizeof known - strlen(known) - 1);
         }
-        say(message, size, "%s: unknown device type '%.*s' (known: %s)", uri, (int)scheme_len,
-            uri, known);
+        say(message, size, "%s: unknown device type '%.*s' (known: %s)", uri, (int)scheme_len, uri,
+            known);
     }
     return FLUXCAL_DEVICE_ERR_USAGE;
 }
@@ -187,21 +185,35 @@ void fluxcal_device_enumerate(void (*found)(void *context, const char *uri,
 const char *fluxcal_device_strerror(int status)
 {
     switch (status) {
-    case FLUXCAL_DEVICE_OK: return "success";
-    case FLUXCAL_DEVICE_END: return "the device has no more readings";
-    case FLUXCAL_DEVICE_TIMEOUT: return "no reading arrived in time";
-    case FLUXCAL_DEVICE_ERR_USAGE: return "the device URI or an option is wrong";
-    case FLUXCAL_DEVICE_ERR_NOT_FOUND: return "no such device";
-    case FLUXCAL_DEVICE_ERR_IO: return "the device failed";
-    case FLUXCAL_DEVICE_ERR_GONE: return "the device went away";
-    case FLUXCAL_DEVICE_ERR_MEMORY: return "out of memory";
-    case FLUXCAL_DEVICE_ERR_PROTOCOL: return "the device is not one fluxcal can read";
-    case FLUXCAL_DEVICE_ERR_UNSUPPORTED: return "this build or system lacks the back-end";
-    default: return "unknown device status";
+    case FLUXCAL_DEVICE_OK:
+        return "success";
+    case FLUXCAL_DEVICE_END:
+        return "the device has no more readings";
+    case FLUXCAL_DEVICE_TIMEOUT:
+        return "no reading arrived in time";
+    case FLUXCAL_DEVICE_ERR_USAGE:
+        return "the device URI or an option is wrong";
+    case FLUXCAL_DEVICE_ERR_NOT_FOUND:
+        return "no such device";
+    case FLUXCAL_DEVICE_ERR_IO:
+        return "the device failed";
+    case FLUXCAL_DEVICE_ERR_GONE:
+        return "the device went away";
+    case FLUXCAL_DEVICE_ERR_MEMORY:
+        return "out of memory";
+    case FLUXCAL_DEVICE_ERR_PROTOCOL:
+        return "the device is not one fluxcal can read";
+    case FLUXCAL_DEVICE_ERR_UNSUPPORTED:
+        return "this build or system lacks the back-end";
+    default:
+        return "unknown device status";
     }
 }
 
-unsigned int fluxcal_device_version_number(void) { return FLUXCAL_VERSION_NUMBER; }
+unsigned int fluxcal_device_version_number(void)
+{
+    return FLUXCAL_VERSION_NUMBER;
+}
 
 void device_set_reference(fluxcal_device *dev, int has_reference)
 {
@@ -261,8 +273,8 @@ void device_count(fluxcal_device *dev, int counter, unsigned long long n)
         dev->counters[counter] += n;
 }
 
-int device_next_option(const char **cursor, const char **key, size_t *key_len,
-                       const char **value, size_t *value_len)
+int device_next_option(const char **cursor, const char **key, size_t *key_len, const char **value,
+                       size_t *value_len)
 {
     const char *p = *cursor, *comma, *eq;
     size_t len;

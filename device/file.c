@@ -113,8 +113,8 @@ static int read_header(file_device *f, char *message, size_t size)
     for (k = COL_BX; k <= COL_BZ; k++)
         if (f->column[k] < 0)
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_PROTOCOL,
-                               "file:%s:%zu: no '%s' column (the header needs bx, by, bz)",
-                               f->path, f->line_number, names[k]);
+                               "file:%s:%zu: no '%s' column (the header needs bx, by, bz)", f->path,
+                               f->line_number, names[k]);
     return FLUXCAL_DEVICE_OK;
 }
 
@@ -159,12 +159,13 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
         else
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                "file: option '%.*s' is not known or out of range (options: "
-                               "realtime, rate)", (int)key_len, key);
+                               "realtime, rate)",
+                               (int)key_len, key);
     }
     f->fd = open(f->path, O_RDONLY);
     if (f->fd < 0)
-        return device_fail(message, size, errno == ENOENT ? FLUXCAL_DEVICE_ERR_NOT_FOUND
-                                                          : FLUXCAL_DEVICE_ERR_IO,
+        return device_fail(message, size,
+                           errno == ENOENT ? FLUXCAL_DEVICE_ERR_NOT_FOUND : FLUXCAL_DEVICE_ERR_IO,
                            "file:%s: %s", f->path, strerror(errno));
     line_reader_init(&f->lines, f->fd);
     status = read_header(f, message, size);
@@ -201,11 +202,12 @@ static int parse_row(file_device *f, char *line, fluxcal_reading *r, char *messa
             (k == COL_REF && !(v[k] > 0.0 && v[k] <= 1e9)))
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_PROTOCOL,
                                "file:%s:%zu: column '%s': '%.*s' is not a %s", f->path,
-                               f->line_number, names[k], (int)length[f->column[k]] > 40
-                                   ? 40 : (int)length[f->column[k]],
+                               f->line_number, names[k],
+                               (int)length[f->column[k]] > 40 ? 40 : (int)length[f->column[k]],
                                field[f->column[k]],
                                k == COL_REF ? "magnitude in (0, 1e9] nT"
-                               : k == COL_T ? "number" : "reading within 1e9 nT");
+                               : k == COL_T ? "number"
+                                            : "reading within 1e9 nT");
     }
     r->t_s = f->column[COL_T] >= 0 ? v[COL_T] : (double)f->rows / f->rate_hz;
     r->b_nT[0] = v[COL_BX];
@@ -241,8 +243,8 @@ static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size
                                    "file:%s:%zu: line longer than %d bytes", f->path,
                                    f->line_number + 1, LINE_MAX_BYTES);
             if (status != LINE_OK)
-                return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "file:%s: %s",
-                                   f->path, strerror(errno));
+                return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "file:%s: %s", f->path,
+                                   strerror(errno));
             f->line_number++;
             if (line[0] == '#' || is_blank(line))
                 continue;
@@ -266,5 +268,5 @@ static void file_close(void *priv)
     close(f->fd);
 }
 
-const device_backend device_backend_file = {"file", sizeof(file_device), file_open, file_read,
-                                            file_close, NULL};
+const device_backend device_backend_file = {"file",    sizeof(file_device), file_open,
+                                            file_read, file_close,          NULL};

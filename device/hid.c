@@ -44,27 +44,23 @@ typedef struct hid_sensor {
     struct timespec start;
 } hid_sensor;
 
-#define SYMBOL(api, field, name)                                              \
-    (*(void **)(&(api)->field) = dlsym((api)->library, name)) == NULL
+#define SYMBOL(api, field, name) (*(void **)(&(api)->field) = dlsym((api)->library, name)) == NULL
 
 static int load_hidapi(hidapi *api, const char *which)
 {
     memset(api, 0, sizeof *api);
     api->name = which;
-    api->library = dlopen(strcmp(which, "libusb") == 0 ? "libhidapi-libusb.so.0"
-                                                       : "libhidapi-hidraw.so.0",
-                          RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
+    api->library =
+        dlopen(strcmp(which, "libusb") == 0 ? "libhidapi-libusb.so.0" : "libhidapi-hidraw.so.0",
+               RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
     if (api->library == NULL)
         return -1;
-    if (SYMBOL(api, init, "hid_init") ||
-        SYMBOL(api, enumerate, "hid_enumerate") ||
+    if (SYMBOL(api, init, "hid_init") || SYMBOL(api, enumerate, "hid_enumerate") ||
         SYMBOL(api, free_enumeration, "hid_free_enumeration") ||
-        SYMBOL(api, open_path, "hid_open_path") ||
-        SYMBOL(api, read_timeout, "hid_read_timeout") ||
+        SYMBOL(api, open_path, "hid_open_path") || SYMBOL(api, read_timeout, "hid_read_timeout") ||
         SYMBOL(api, get_feature_report, "hid_get_feature_report") ||
         SYMBOL(api, send_feature_report, "hid_send_feature_report") ||
-        SYMBOL(api, close, "hid_close") || SYMBOL(api, error, "hid_error") ||
-        api->init() != 0) {
+        SYMBOL(api, close, "hid_close") || SYMBOL(api, error, "hid_error") || api->init() != 0) {
         dlclose(api->library);
         api->library = NULL;
         return -1;
@@ -139,8 +135,7 @@ static long read_descriptor(const char *path, unsigned char *out, size_t size)
 /* Switch reporting on at full power, with the interval asked for. */
 static int configure(hid_sensor *s, long interval_ms, char *message, size_t size)
 {
-    const hid_field *fields[3] = {&s->m.reporting_state, &s->m.power_state,
-                                  &s->m.report_interval};
+    const hid_field *fields[3] = {&s->m.reporting_state, &s->m.power_state, &s->m.report_interval};
     unsigned done[3] = {0, 0, 0};
     int i, j;
     for (i = 0; i < 3; i++) {
@@ -170,15 +165,15 @@ static int configure(hid_sensor *s, long interval_ms, char *message, size_t size
             char why[200];
             narrow(s->api.error(s->handle), why, sizeof why);
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO,
-                               "hid:%s: the sensor refused its feature report %u: %s", s->path,
-                               id, why);
+                               "hid:%s: the sensor refused its feature report %u: %s", s->path, id,
+                               why);
         }
     }
     return FLUXCAL_DEVICE_OK;
 }
 
-static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
-                           size_t count_hint, char *message, size_t size)
+static int hid_open_device(fluxcal_device *dev, void *priv, const char *options, size_t count_hint,
+                           char *message, size_t size)
 {
     hid_sensor *s = priv;
     device_ids ids;
@@ -208,12 +203,13 @@ static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
         else
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                "hid: option '%.*s' is not known or out of range (backend="
-                               "hidraw|libusb, interval_ms=N, unit_nT=F)", (int)key_len, key);
+                               "hidraw|libusb, interval_ms=N, unit_nT=F)",
+                               (int)key_len, key);
     }
     if (load_hidapi(&s->api, backend) < 0)
         return device_fail(message, size, FLUXCAL_DEVICE_ERR_UNSUPPORTED,
-                           "hid: cannot load hidapi's %s back-end (Debian: libhidapi-%s0)",
-                           backend, backend);
+                           "hid: cannot load hidapi's %s back-end (Debian: libhidapi-%s0)", backend,
+                           backend);
     list = s->api.enumerate((unsigned short)ids.vid, (unsigned short)ids.pid);
     for (d = list; d != NULL; d = d->next) {
         narrow(d->serial_number, serial, sizeof serial);
@@ -239,8 +235,7 @@ static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
     }
     if (hid_parse_magnetometer(descriptor, (size_t)descriptor_len, &s->m, &why) < 0) {
         unload_hidapi(&s->api);
-        return device_fail(message, size, FLUXCAL_DEVICE_ERR_PROTOCOL, "hid:%s: %s", s->path,
-                           why);
+        return device_fail(message, size, FLUXCAL_DEVICE_ERR_PROTOCOL, "hid:%s: %s", s->path, why);
     }
     for (k = 0; k < 3; k++) {
         s->scale[k] = unit_nT > 0.0 ? unit_nT : s->m.axis[k].nT_per_count;
@@ -249,14 +244,14 @@ static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_PROTOCOL,
                                "hid:%s: the magnetic flux fields have a unit this reader does "
                                "not know (Gauss is 0x00F0E101); give unit_nT=F, the nT of one "
-                               "count", s->path);
+                               "count",
+                               s->path);
         }
     }
     s->handle = s->api.open_path(s->path);
     if (s->handle == NULL) {
         unload_hidapi(&s->api);
-        return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "hid:%s: cannot open it",
-                           s->path);
+        return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "hid:%s: cannot open it", s->path);
     }
     status = configure(s, interval_ms, message, size);
     if (status != FLUXCAL_DEVICE_OK) {
@@ -307,8 +302,7 @@ static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_GONE,
                                    "hid:%s: the device went away (unplugged?)", s->path);
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO,
-                               "hid:%s: reading failed (hidapi %s: %s)", s->path, s->api.name,
-                               why);
+                               "hid:%s: reading failed (hidapi %s: %s)", s->path, s->api.name, why);
         }
         len = (size_t)n;
         if (s->m.uses_report_ids) {
@@ -382,6 +376,6 @@ static void hid_enumerate_devices(void (*found)(void *context, const char *uri,
     unload_hidapi(&api);
 }
 
-const device_backend device_backend_hid = {"hid", sizeof(hid_sensor), hid_open_device,
-                                           hid_read_device, hid_close_device,
-                                           hid_enumerate_devices};
+const device_backend device_backend_hid = {
+    "hid",           sizeof(hid_sensor), hid_open_device,
+    hid_read_device, hid_close_device,   hid_enumerate_devices};

@@ -22,11 +22,15 @@ typedef struct globals {
 static long signed_value(const unsigned char *p, unsigned size)
 {
     switch (size) {
-    case 1: return (long)(int8_t)p[0];
-    case 2: return (long)(int16_t)(uint16_t)(p[0] | p[1] << 8);
-    case 4: return (long)(int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 |
-                                   (uint32_t)p[3] << 24);
-    default: return 0;
+    case 1:
+        return (long)(int8_t)p[0];
+    case 2:
+        return (long)(int16_t)(uint16_t)(p[0] | p[1] << 8);
+    case 4:
+        return (long)(int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 |
+                               (uint32_t)p[3] << 24);
+    default:
+        return 0;
     }
 }
 
@@ -109,12 +113,24 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
         i += 1 + size;
         if (type == 1) { /* global */
             switch (tag) {
-            case 0x0: g.page = (unsigned)uvalue; break;
-            case 0x1: g.logical_min = signed_value(data, size); break;
-            case 0x2: g.logical_max = signed_value(data, size); break;
-            case 0x5: g.unit_exponent = exponent_of(data, size); break;
-            case 0x6: g.unit = uvalue; break;
-            case 0x7: g.report_size = (unsigned)uvalue; break;
+            case 0x0:
+                g.page = (unsigned)uvalue;
+                break;
+            case 0x1:
+                g.logical_min = signed_value(data, size);
+                break;
+            case 0x2:
+                g.logical_max = signed_value(data, size);
+                break;
+            case 0x5:
+                g.unit_exponent = exponent_of(data, size);
+                break;
+            case 0x6:
+                g.unit = uvalue;
+                break;
+            case 0x7:
+                g.report_size = (unsigned)uvalue;
+                break;
             case 0x8:
                 if (uvalue == 0 || uvalue > 255) {
                     *why = "malformed report descriptor (report ID 0 or above 255)";
@@ -123,7 +139,9 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
                 g.report_id = (unsigned)uvalue;
                 m->uses_report_ids = 1;
                 break;
-            case 0x9: g.report_count = (unsigned)uvalue; break;
+            case 0x9:
+                g.report_count = (unsigned)uvalue;
+                break;
             case 0xA:
                 if (sp == STACK_DEPTH) {
                     *why = "malformed report descriptor (push nested too deep)";
@@ -138,7 +156,8 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
                 }
                 g = stack[--sp];
                 break;
-            default: break;
+            default:
+                break;
             }
             continue;
         }
@@ -182,8 +201,9 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
                 found_compass = 1;
             }
         } else if (tag == 0x8 || tag == 0xB || tag == 0x9) { /* input, feature, output */
-            unsigned *bits = tag == 0x8 ? &input_bits[g.report_id]
-                             : tag == 0xB ? &feature_bits[g.report_id] : NULL;
+            unsigned *bits = tag == 0x8   ? &input_bits[g.report_id]
+                             : tag == 0xB ? &feature_bits[g.report_id]
+                                          : NULL;
             unsigned k, total;
             int variable = (uvalue & 0x02u) != 0, constant = (uvalue & 0x01u) != 0;
             if (g.report_size == 0 || g.report_size > 32 || g.report_count > 1024) {
@@ -200,8 +220,8 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
                  k++) {
                 hid_field f;
                 unsigned long usage = n_usages == 0 ? 0
-                                      : variable ? usages[k < n_usages ? k : n_usages - 1]
-                                                 : collection_usage[depth - 1];
+                                      : variable    ? usages[k < n_usages ? k : n_usages - 1]
+                                                    : collection_usage[depth - 1];
                 hid_field *slot = NULL;
                 memset(&f, 0, sizeof f);
                 f.present = 1;
@@ -216,14 +236,14 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
                     usage <= HID_USAGE_FLUX_Z) {
                     slot = &m->axis[usage - HID_USAGE_FLUX_X];
                     f.nT_per_count = scale_of(&g);
-                } else if (tag == 0xB && !variable && (usage == HID_USAGE_REPORTING_STATE ||
-                                                       usage == HID_USAGE_POWER_STATE)) {
+                } else if (tag == 0xB && !variable &&
+                           (usage == HID_USAGE_REPORTING_STATE || usage == HID_USAGE_POWER_STATE)) {
                     unsigned long want = usage == HID_USAGE_REPORTING_STATE
                                              ? HID_SELECTOR_REPORT_ALL_EVENTS
                                              : HID_SELECTOR_POWER_D0;
                     size_t s;
-                    slot = usage == HID_USAGE_REPORTING_STATE ? &m->reporting_state
-                                                              : &m->power_state;
+                    slot =
+                        usage == HID_USAGE_REPORTING_STATE ? &m->reporting_state : &m->power_state;
                     f.value = -1;
                     for (s = 0; s < n_usages; s++)
                         if ((usages[s] & 0xFFFFu) == want)

@@ -33,8 +33,8 @@ typedef struct hid_field {
 
 typedef struct hid_magnetometer {
     int uses_report_ids;
-    hid_field axis[3];     /* input fields: Magnetic Flux X, Y, Z */
-    unsigned input_bytes;  /* of the magnetometer's input report, without the ID byte */
+    hid_field axis[3];    /* input fields: Magnetic Flux X, Y, Z */
+    unsigned input_bytes; /* of the magnetometer's input report, without the ID byte */
     hid_field reporting_state, power_state, report_interval; /* features, when present */
     unsigned feature_bytes[256]; /* feature report sizes by ID (without the ID byte) */
 } hid_magnetometer;

@@ -36,8 +36,8 @@ typedef struct serial_device {
 static const struct {
     long baud;
     speed_t code;
-} speeds[] = {{1200, B1200},     {2400, B2400},     {4800, B4800},   {9600, B9600},
-              {19200, B19200},   {38400, B38400},   {57600, B57600}, {115200, B115200},
+} speeds[] = {{1200, B1200},     {2400, B2400},     {4800, B4800},    {9600, B9600},
+              {19200, B19200},   {38400, B38400},   {57600, B57600},  {115200, B115200},
               {230400, B230400}, {460800, B460800}, {921600, B921600}};
 
 static int serial_open(fluxcal_device *dev, void *priv, const char *options, size_t count_hint,
@@ -92,10 +92,10 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
             else
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                    "serial: sep=%.*s: one character, or space, comma, tab, "
-                                   "semicolon", (int)value_len, value);
+                                   "semicolon",
+                                   (int)value_len, value);
         } else if (device_key_is(key, key_len, "columns")) {
-            if (value_len == 0 || value_len > SERIAL_FIELDS ||
-                strspn(value, "xyzrt_") < value_len)
+            if (value_len == 0 || value_len > SERIAL_FIELDS || strspn(value, "xyzrt_") < value_len)
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                    "serial: columns=%.*s: up to %d of x y z r t _", (int)value_len,
                                    value, SERIAL_FIELDS);
@@ -110,7 +110,8 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
         } else {
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                "serial: unknown option '%.*s' (options: baud, sep, columns, "
-                               "scale)", (int)key_len, key);
+                               "scale)",
+                               (int)key_len, key);
         }
     }
     for (i = 0; s->columns[i] != '\0'; i++) {
@@ -126,8 +127,8 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
                            "serial: columns=%s must name x, y and z", s->columns);
     s->fd = open(s->path, O_RDWR | O_NOCTTY | O_NONBLOCK);
     if (s->fd < 0)
-        return device_fail(message, size, errno == ENOENT ? FLUXCAL_DEVICE_ERR_NOT_FOUND
-                                                          : FLUXCAL_DEVICE_ERR_IO,
+        return device_fail(message, size,
+                           errno == ENOENT ? FLUXCAL_DEVICE_ERR_NOT_FOUND : FLUXCAL_DEVICE_ERR_IO,
                            "serial:%s: %s", s->path, strerror(errno));
     if (tcgetattr(s->fd, &tio) != 0) {
         int e = errno;
@@ -136,8 +137,8 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
                            e == ENOTTY ? "not a serial line (a terminal device)" : strerror(e));
     }
     /* Raw 8N1: no echo, no line editing, no translation of CR or flow control. */
-    tio.c_iflag &= ~(tcflag_t)(IGNBRK | BRKINT | PARMRK | ISTRIP | INLCR | IGNCR | ICRNL | IXON |
-                               IXOFF);
+    tio.c_iflag &=
+        ~(tcflag_t)(IGNBRK | BRKINT | PARMRK | ISTRIP | INLCR | IGNCR | ICRNL | IXON | IXOFF);
     tio.c_oflag &= ~(tcflag_t)OPOST;
     tio.c_lflag &= ~(tcflag_t)(ECHO | ECHONL | ICANON | ISIG | IEXTEN);
     tio.c_cflag &= ~(tcflag_t)(CSIZE | PARENB | CSTOPB);
@@ -199,11 +200,21 @@ static int parse_line(const serial_device *s, const char *line, fluxcal_reading 
             if (number_parse(p, (size_t)(end - p), &v) != 0)
                 return 0;
             switch (s->columns[k]) {
-            case 'x': r->b_nT[0] = v * s->scale; break;
-            case 'y': r->b_nT[1] = v * s->scale; break;
-            case 'z': r->b_nT[2] = v * s->scale; break;
-            case 'r': r->ref_nT = v * s->scale; break;
-            default: r->t_s = v; break;
+            case 'x':
+                r->b_nT[0] = v * s->scale;
+                break;
+            case 'y':
+                r->b_nT[1] = v * s->scale;
+                break;
+            case 'z':
+                r->b_nT[2] = v * s->scale;
+                break;
+            case 'r':
+                r->ref_nT = v * s->scale;
+                break;
+            default:
+                r->t_s = v;
+                break;
             }
         }
         p = end;
@@ -233,8 +244,8 @@ static int serial_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, si
             device_count(dev, FLUXCAL_DEVICE_SKIPPED, 1);
             continue;
         }
-        if (status == LINE_EOF || (status == LINE_ERROR && (errno == EIO || errno == ENXIO ||
-                                                            errno == ENODEV)))
+        if (status == LINE_EOF ||
+            (status == LINE_ERROR && (errno == EIO || errno == ENXIO || errno == ENODEV)))
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_GONE,
                                "serial:%s: the line went away (hung up or unplugged)", s->path);
         if (status != LINE_OK)
@@ -254,5 +265,5 @@ static void serial_close(void *priv)
     close(s->fd);
 }
 
-const device_backend device_backend_serial = {"serial", sizeof(serial_device), serial_open,
-                                              serial_read, serial_close, NULL};
+const device_backend device_backend_serial = {"serial",    sizeof(serial_device), serial_open,
+                                              serial_read, serial_close,          NULL};

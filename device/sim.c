@@ -65,8 +65,8 @@ static void meta_triple(fluxcal_device *dev, const char *key, const double v[3],
 /* item: "key=value" as given, for the message. */
 static int bad(char *message, size_t size, const char *item, size_t len, const char *why)
 {
-    return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE, "sim: option '%.*s': %s",
-                       (int)len, item, why);
+    return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE, "sim: option '%.*s': %s", (int)len,
+                       item, why);
 }
 
 static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t count_hint,
@@ -124,8 +124,8 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
                 o.drift_nT = v[0];
             } else {
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
-                                   "sim: unknown option '%.*s' (options: %s)", (int)key_len,
-                                   key, sim_keys);
+                                   "sim: unknown option '%.*s' (options: %s)", (int)key_len, key,
+                                   sim_keys);
             }
         }
 #undef KEY
@@ -224,10 +224,5 @@ static void sim_enumerate(void (*found)(void *context, const char *uri, const ch
     found(context, "sim", "built-in simulator (the paper's set-up; options: sim:seed=N,...)");
 }
 
-const device_backend device_backend_sim = {
-    "sim",
-    sizeof(sim_device),
-    sim_open,
-    sim_read,
-    sim_close,
-    sim_enumerate};
+const device_backend device_backend_sim = {"sim",    sizeof(sim_device), sim_open,
+                                           sim_read, sim_close,          sim_enumerate};

@@ -75,8 +75,8 @@ static int find_interface(libusb_device *device, int *interface, int *endpoint)
 static void string_of(libusb_device_handle *h, uint8_t index, char *out, size_t size)
 {
     out[0] = '\0';
-    if (index == 0 || libusb_get_string_descriptor_ascii(h, index, (unsigned char *)out,
-                                                         (int)size) < 0)
+    if (index == 0 ||
+        libusb_get_string_descriptor_ascii(h, index, (unsigned char *)out, (int)size) < 0)
         out[0] = '\0';
 }
 
@@ -176,7 +176,8 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
         else
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                "usb: option '%.*s' is not known or out of range (rate=HZ, "
-                               "transfers=1..%d)", (int)key_len, key, MAX_TRANSFERS);
+                               "transfers=1..%d)",
+                               (int)key_len, key, MAX_TRANSFERS);
     }
     u->dev = dev;
     if ((rc = libusb_init(&u->ctx)) != 0)
@@ -207,8 +208,8 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
         libusb_exit(u->ctx);
         return device_fail(message, size, FLUXCAL_DEVICE_ERR_NOT_FOUND,
                            "usb:%04x:%04x%s%s: no such device with the fluxcal streaming "
-                           "interface (docs/usb-protocol.md)", m.vid, m.pid,
-                           m.serial[0] ? ":" : "", m.serial);
+                           "interface (docs/usb-protocol.md)",
+                           m.vid, m.pid, m.serial[0] ? ":" : "", m.serial);
     }
     libusb_set_auto_detach_kernel_driver(u->handle, 1);
     if ((rc = libusb_claim_interface(u->handle, u->interface)) != 0) {
@@ -225,15 +226,15 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
         shut_down(u);
         return device_fail(message, size, FLUXCAL_DEVICE_ERR_PROTOCOL,
                            "usb:%04x:%04x: GET_INFO %s (protocol version 1, 40-byte frames "
-                           "expected)", m.vid, m.pid,
-                           rc < 0 ? libusb_strerror(rc) : "answered something else");
+                           "expected)",
+                           m.vid, m.pid, rc < 0 ? libusb_strerror(rc) : "answered something else");
     }
     if (rate > 0.0) {
         unsigned long mhz = (unsigned long)floor(rate * 1000.0 + 0.5);
         unsigned char data[4] = {(unsigned char)mhz, (unsigned char)(mhz >> 8),
                                  (unsigned char)(mhz >> 16), (unsigned char)(mhz >> 24)};
-        rc = libusb_control_transfer(u->handle, 0x41, REQ_SET_RATE, 0, (uint16_t)u->interface,
-                                     data, sizeof data, CONTROL_TIMEOUT_MS);
+        rc = libusb_control_transfer(u->handle, 0x41, REQ_SET_RATE, 0, (uint16_t)u->interface, data,
+                                     sizeof data, CONTROL_TIMEOUT_MS);
         if (rc != (int)sizeof data) {
             shut_down(u);
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO,
@@ -257,9 +258,8 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
                                  CONTROL_TIMEOUT_MS);
     if (rc != 0) {
         shut_down(u);
-        return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO,
-                           "usb:%04x:%04x: START failed: %s", m.vid, m.pid,
-                           libusb_strerror(rc));
+        return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "usb:%04x:%04x: START failed: %s",
+                           m.vid, m.pid, libusb_strerror(rc));
     }
     u->streaming = 1;
     for (i = 0; i < transfers; i++)
@@ -272,7 +272,8 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
     device_add_identity(dev, "usb", m.vid, m.pid, serial, product);
     if (rate == 0.0)
         rate = (double)((unsigned long)info[4] | (unsigned long)info[5] << 8 |
-                        (unsigned long)info[6] << 16 | (unsigned long)info[7] << 24) / 1000.0;
+                        (unsigned long)info[6] << 16 | (unsigned long)info[7] << 24) /
+               1000.0;
     snprintf(text, sizeof text, "%.6g", rate);
     device_add_metadata(dev, "usb.rate_hz", text);
     return FLUXCAL_DEVICE_OK;
@@ -288,8 +289,8 @@ static void drain(usb_device *u, fluxcal_reading *out, size_t max, size_t *got)
         unsigned long long corrupt = u->decoder.corrupt, lost = u->decoder.lost,
                            gaps = u->decoder.gaps;
         *got += usb_frame_decode(&u->decoder, t->buffer + u->ready_offset,
-                                 (size_t)t->actual_length - u->ready_offset, out + *got,
-                                 max - *got, &used);
+                                 (size_t)t->actual_length - u->ready_offset, out + *got, max - *got,
+                                 &used);
         device_count(u->dev, FLUXCAL_DEVICE_CORRUPT, u->decoder.corrupt - corrupt);
         device_count(u->dev, FLUXCAL_DEVICE_LOST, u->decoder.lost - lost);
         device_count(u->dev, FLUXCAL_DEVICE_GAPS, u->decoder.gaps - gaps);
@@ -320,8 +321,7 @@ static int usb_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_GONE,
                                "usb: the device went away (unplugged?)");
         if (u->failed)
-            return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO,
-                               "usb: a bulk transfer failed");
+            return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "usb: a bulk transfer failed");
         for (i = 0; i < u->n_transfers; i++)
             if (u->stalled[i]) {
                 u->stalled[i] = 0;
@@ -351,7 +351,10 @@ static int usb_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
     }
 }
 
-static void usb_close(void *priv) { shut_down(priv); }
+static void usb_close(void *priv)
+{
+    shut_down(priv);
+}
 
 static void usb_enumerate(void (*found)(void *context, const char *uri, const char *description),
                           void *context)
@@ -386,5 +389,5 @@ static void usb_enumerate(void (*found)(void *context, const char *uri, const ch
     libusb_exit(ctx);
 }
 
-const device_backend device_backend_usb = {"usb", sizeof(usb_device), usb_open, usb_read,
-                                           usb_close, usb_enumerate};
+const device_backend device_backend_usb = {"usb",    sizeof(usb_device), usb_open,
+                                           usb_read, usb_close,          usb_enumerate};

@@ -6,7 +6,10 @@
 
 #include <zlib.h>
 
-void usb_frame_decoder_init(usb_frame_decoder *d) { memset(d, 0, sizeof *d); }
+void usb_frame_decoder_init(usb_frame_decoder *d)
+{
+    memset(d, 0, sizeof *d);
+}
 
 static uint32_t u32_at(const unsigned char *p)
 {

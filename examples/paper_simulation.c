@@ -69,7 +69,8 @@ int main(int argc, char **argv)
     printf("fluxcal %s - the paper's Table 1 simulation (seed %lu, %zu attitudes, %.0f nT, "
            "sigma %.1f nT)\n\n",
            fluxcal_version_string(), so.seed, got, so.field_nT, so.noise_nT);
-    printf("%-22s %-28s %-29s %s\n", "", "non-orthogonality (deg)", "scale factor", "zero bias (nT)");
+    printf("%-22s %-28s %-29s %s\n", "", "non-orthogonality (deg)", "scale factor",
+           "zero bias (nT)");
     printf("%-22s %8s %8s %8s  %8s %8s %8s  %8s %8s %8s\n", "", "alpha", "beta", "gamma", "x", "y",
            "z", "x", "y", "z");
     print_row("presets", &so.truth);
@@ -78,10 +79,10 @@ int main(int argc, char **argv)
            fr.stddev[6] * RAD2DEG, fr.stddev[7] * RAD2DEG, fr.stddev[8] * RAD2DEG, fr.stddev[3],
            fr.stddev[4], fr.stddev[5], fr.stddev[0], fr.stddev[1], fr.stddev[2]);
     print_row("EKF (one pass)", &ekf_params);
-    print_row("paper's EKF estimate", &(fluxcal_params){{48.9444, 25.9507, 81.3939},
-                                                        {1.002, 1.001, 0.998},
-                                                        {0.1501 / RAD2DEG, 0.08 / RAD2DEG,
-                                                         -0.03 / RAD2DEG}});
+    print_row("paper's EKF estimate",
+              &(fluxcal_params){{48.9444, 25.9507, 81.3939},
+                                {1.002, 1.001, 0.998},
+                                {0.1501 / RAD2DEG, 0.08 / RAD2DEG, -0.03 / RAD2DEG}});
     printf("\nmodulus error RMS: %.3f nT before, %.3f nT after (batch; %u iterations, "
            "condition %.1f, coverage %.0f%%)\n",
            fr.raw_rms_nT, fr.residual_rms_nT, fr.iterations, fr.condition, 100.0 * fr.coverage);

@@ -116,8 +116,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     n = (count - 1) / 4; /* 3 per reading, and a reference each */
     if (n == 0)
         return 0;
-    fuzz_calibrate(mode & 2 ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH, mode & 4 ? 0.0 : field,
-                   n, values + 1, mode & 8 ? values + 1 + 3 * n : NULL);
+    fuzz_calibrate(mode & 2 ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH, mode & 4 ? 0.0 : field, n,
+                   values + 1, mode & 8 ? values + 1 + 3 * n : NULL);
     fuzz_filter(field, n, values + 1, mode & 8 ? values + 1 + 3 * n : NULL);
     if (count >= 9 + 3)
         fuzz_model(values, (count - 9) / 3, values + 9);

@@ -103,8 +103,7 @@ static int figures_over(const fluxcal_params *params, size_t n, const double *ra
             double w[3], u[3], ref, eb, ea;
             if (!usable_sample(raw, reference, k)) {
                 if (!skip_unusable)
-                    return reference != NULL && isfinite(reference[k]) &&
-                                   fluxcal_all_finite(b, 3)
+                    return reference != NULL && isfinite(reference[k]) && fluxcal_all_finite(b, 3)
                                ? FLUXCAL_ERR_BAD_REFERENCE
                                : FLUXCAL_ERR_NONFINITE;
                 continue;
@@ -132,8 +131,7 @@ static int figures_over(const fluxcal_params *params, size_t n, const double *ra
         fig->field_nT = reference == NULL ? field
                         : pass            ? ref_sum * ((double)n / (double)used)
                                           : ref_sum / (double)used;
-        if (isfinite(fig->raw_rms_nT) && isfinite(fig->residual_rms_nT) &&
-            isfinite(fig->field_nT))
+        if (isfinite(fig->raw_rms_nT) && isfinite(fig->residual_rms_nT) && isfinite(fig->field_nT))
             break;
     }
     fluxcal_params_identity(&identity);
@@ -195,8 +193,7 @@ static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_o
 
 /* The covariance times variance (the 1-sigma values times its root), held
  * to the observability rule again: a refusal when it then says nothing. */
-static int widen(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r,
-                 double variance)
+static int widen(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r, double variance)
 {
     double x[9];
     int i;
@@ -301,10 +298,9 @@ static void correlation_factors(size_t n, const double *raw, const double *refer
 {
     int batch = r->method == FLUXCAL_METHOD_BATCH, i;
     double variance[9];
-    fluxcal_block_jackknife(&r->params, n, raw, reference, r->field_nT,
-                            batch ? r->outlier_limit_nT : 0.0,
-                            batch ? r->outlier_run_limit_nT : 0.0, CORRELATION_BLOCKS, variance,
-                            evidence);
+    fluxcal_block_jackknife(
+        &r->params, n, raw, reference, r->field_nT, batch ? r->outlier_limit_nT : 0.0,
+        batch ? r->outlier_run_limit_nT : 0.0, CORRELATION_BLOCKS, variance, evidence);
     for (i = 0; i < 9; i++) {
         double white = r->covariance[10 * i];
         factor[i] = white > 0.0 && !isnan(variance[i]) ? variance[i] / white : HUGE_VAL;
@@ -322,9 +318,9 @@ static void correlation_factors(size_t n, const double *raw, const double *refer
  * (chi^2_3 / 3 for white residuals): one below its 90 % point is no
  * evidence, and widening by it would only make white-noise fits look worse
  * than they are; beyond its 99.99 % point it is a warning. */
-static int widen_for_information(const fluxcal_calibrate_options *o, size_t taken,
-                                 double dof, const double correlation[9],
-                                 const double evidence[9], fluxcal_calibrate_result *r)
+static int widen_for_information(const fluxcal_calibrate_options *o, size_t taken, double dof,
+                                 const double correlation[9], const double evidence[9],
+                                 fluxcal_calibrate_result *r)
 {
     /* the filter's refusals may hold repeats too: the repeats among the
      * readings taken in are estimated pro rata */
@@ -421,16 +417,16 @@ typedef struct skip_rule {
 /* The filter over the readings in order, leaving out (and counting in
  * *skipped) those skip sets aside when it is not NULL. */
 static int filter_pass(const fluxcal_ekf_options *eo, size_t n, const double *raw,
-                       const double *reference, void *ws, size_t ws_size,
-                       const skip_rule *skip, size_t *skipped, fluxcal_ekf **ekf)
+                       const double *reference, void *ws, size_t ws_size, const skip_rule *skip,
+                       size_t *skipped, fluxcal_ekf **ekf)
 {
     size_t k = 0, next = n, end = n, scanned = 0, run;
     int rc = fluxcal_ekf_init(ws, ws_size, eo, ekf);
     *skipped = 0;
     while (rc == FLUXCAL_OK && k < n) {
         if (skip != NULL)
-            next = fluxcal_next_outlier(&skip->params, n, raw, reference, skip->field,
-                                        skip->limit, skip->run_limit, k, &scanned, &end, &run);
+            next = fluxcal_next_outlier(&skip->params, n, raw, reference, skip->field, skip->limit,
+                                        skip->run_limit, k, &scanned, &end, &run);
         rc = fluxcal_ekf_update_n(*ekf, next - k, raw + 3 * k,
                                   reference != NULL ? reference + k : NULL, NULL);
         *skipped += end - next;
@@ -448,16 +444,15 @@ static size_t newly_set_aside(const skip_rule *now, const skip_rule *before, siz
     size_t run, was_run;
     *in_runs = 0;
     if (before != NULL)
-        was = fluxcal_next_outlier(&before->params, n, raw, reference, before->field,
-                                   before->limit, before->run_limit, 0, &was_scanned, &was_end,
-                                   &was_run);
+        was = fluxcal_next_outlier(&before->params, n, raw, reference, before->field, before->limit,
+                                   before->run_limit, 0, &was_scanned, &was_end, &was_run);
     while ((next = fluxcal_next_outlier(&now->params, n, raw, reference, now->field, now->limit,
                                         now->run_limit, from, &scanned, &end, &run)) < n) {
         for (k = next; k < end; k++) {
             while (k >= was_end && was < n)
                 was = fluxcal_next_outlier(&before->params, n, raw, reference, before->field,
-                                           before->limit, before->run_limit, was_end,
-                                           &was_scanned, &was_end, &was_run);
+                                           before->limit, before->run_limit, was_end, &was_scanned,
+                                           &was_end, &was_run);
             count += !(k >= was && k < was_end);
         }
         *in_runs += run;
@@ -467,8 +462,7 @@ static size_t newly_set_aside(const skip_rule *now, const skip_rule *before, siz
 }
 
 static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *raw,
-                   const double *reference, void *ws, size_t ws_size,
-                   fluxcal_calibrate_result *res)
+                   const double *reference, void *ws, size_t ws_size, fluxcal_calibrate_result *res)
 {
     fluxcal_ekf_options eo;
     fluxcal_ekf_stats stats;
@@ -476,7 +470,8 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
     fluxcal_ekf *ekf;
     double x[9], unit = o->field_nT;
     double level = fluxcal_outlier_level(o->keep_outliers, o->outlier_sigmas, n);
-    size_t *histogram = (size_t *)(void *)((char *)ws + FLUXCAL_ALIGN_UP(fluxcal_ekf_workspace_size()));
+    size_t *histogram =
+        (size_t *)(void *)((char *)ws + FLUXCAL_ALIGN_UP(fluxcal_ekf_workspace_size()));
     size_t skipped, k, usable = 0, crowd = 0;
     skip_rule skip[2];
     int i, rc, measured, pass;
@@ -561,11 +556,10 @@ static int run_ekf(const fluxcal_calibrate_options *o, size_t n, const double *r
         res->coverage = fig.coverage;
     }
     fluxcal_params_to_vector(&res->params, x);
-    res->unobservable = measured && stats.has_estimate &&
-                                stats.accepted >= FLUXCAL_FIT_MIN_SAMPLES
-                            ? fluxcal_unobservable_mask(res->stddev, x, res->field_nT,
-                                                        o->unobservable_limit)
-                            : FLUXCAL_PARAM_ALL;
+    res->unobservable =
+        measured && stats.has_estimate && stats.accepted >= FLUXCAL_FIT_MIN_SAMPLES
+            ? fluxcal_unobservable_mask(res->stddev, x, res->field_nT, o->unobservable_limit)
+            : FLUXCAL_PARAM_ALL;
     if (stats.refused > 0)
         res->warnings |= FLUXCAL_WARN_REFUSED;
     if (stats.stage != FLUXCAL_EKF_STAGE_PAPER)
@@ -678,8 +672,7 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     if (rc == FLUXCAL_OK && raw_nT == NULL && n > 0)
         rc = FLUXCAL_ERR_INVALID_ARGUMENT;
     if (rc == FLUXCAL_OK)
-        rc = fluxcal_workspace_claim(workspace, workspace_size,
-                                     fluxcal_calibrate_workspace_size());
+        rc = fluxcal_workspace_claim(workspace, workspace_size, fluxcal_calibrate_workspace_size());
     if (rc == FLUXCAL_OK)
         rc = calibrate_run(&o, n, raw_nT, reference_nT, workspace, workspace_size, &full);
     if (rc == FLUXCAL_ERR_UNOBSERVABLE || rc == FLUXCAL_ERR_OUTLIERS) {
@@ -695,8 +688,8 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
 }
 
 int fluxcal_calibrate_outliers(const fluxcal_calibrate_result *result, size_t n,
-                               const double *raw_nT, const double *reference_nT,
-                               size_t *indices, size_t capacity, size_t *count)
+                               const double *raw_nT, const double *reference_nT, size_t *indices,
+                               size_t capacity, size_t *count)
 {
     sensor_map m;
     size_t k, found = 0;
@@ -712,10 +705,10 @@ int fluxcal_calibrate_outliers(const fluxcal_calibrate_result *result, size_t n,
         return FLUXCAL_OK;
     if (result->method == FLUXCAL_METHOD_BATCH) {
         size_t from = 0, next, end, scanned = 0, run;
-        while ((next = fluxcal_next_outlier(&result->params, n, raw_nT, reference_nT,
-                                            result->field_nT, result->outlier_limit_nT,
-                                            result->outlier_run_limit_nT, from, &scanned, &end,
-                                            &run)) < n) {
+        while (
+            (next = fluxcal_next_outlier(&result->params, n, raw_nT, reference_nT, result->field_nT,
+                                         result->outlier_limit_nT, result->outlier_run_limit_nT,
+                                         from, &scanned, &end, &run)) < n) {
             for (k = next; k < end; k++, found++)
                 if (found < capacity)
                     indices[found] = k;

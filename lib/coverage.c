@@ -17,8 +17,8 @@ static double approx_angle(double y, double x)
     a = ax < ay ? ax / ay : ay / ax;
     s = a * a;
     r = a * (0.99997726 +
-             s * (-0.33262347 + s * (0.19354346 + s * (-0.11643287 +
-                                                      s * (0.05265332 + s * -0.01172120)))));
+             s * (-0.33262347 +
+                  s * (0.19354346 + s * (-0.11643287 + s * (0.05265332 + s * -0.01172120)))));
     if (ay > ax)
         r = 0.5 * FLUXCAL_PI - r;
     if (x < 0.0)
@@ -79,8 +79,7 @@ int fluxcal_coverage_cell_bounds(int cell, double *z_min, double *z_max, double 
     return FLUXCAL_OK;
 }
 
-int fluxcal_coverage(const fluxcal_params *params, size_t n, const double *raw_nT,
-                     double *fraction)
+int fluxcal_coverage(const fluxcal_params *params, size_t n, const double *raw_nT, double *fraction)
 {
     unsigned char hit[FLUXCAL_COVERAGE_CELLS];
     sensor_map m;

@@ -44,8 +44,8 @@ struct quadric_stage {
     double rss;             /* residual sum of squares of the solution */
     double origin[3], scale, inv_scale;
     double equation_var; /* r |B|^-2 scale^4: the variance's part that is fixed */
-    size_t solved_at;       /* samples in the last solution; 0: none */
-    int surrounded;         /* the readings surround the last solution's centre */
+    size_t solved_at;    /* samples in the last solution; 0: none */
+    int surrounded;      /* the readings surround the last solution's centre */
 };
 
 struct paper_stage {
@@ -76,8 +76,8 @@ struct fluxcal_ekf {
     double reference_var;
     double forgetting;
     double forgetting_gain; /* 1/sqrt(forgetting), applied to S */
-    double dof_offset; /* parameters the data have to determine */
-    double rss;        /* paper stage: the quadric's rss, then + innovation^2 / variance */
+    double dof_offset;      /* parameters the data have to determine */
+    double rss;             /* paper stage: the quadric's rss, then + innovation^2 / variance */
     double nis_sum;
     double recent_nis; /* paper stage: a running mean over some 32 samples */
     size_t count, refused, gated, gated_run, refused_run, handover, handover_floor, nis_count;
@@ -285,8 +285,7 @@ static double factor_from(const struct fluxcal_ekf *f, double rss, double dof)
 
 static double noise_factor(const struct fluxcal_ekf *f)
 {
-    return factor_from(f, f->stage == FLUXCAL_EKF_STAGE_QUADRIC ? f->q.rss : f->rss,
-                       noise_dof(f));
+    return factor_from(f, f->stage == FLUXCAL_EKF_STAGE_QUADRIC ? f->q.rss : f->rss, noise_dof(f));
 }
 
 static double quadric_target(const struct quadric_stage *q, size_t count)
@@ -306,8 +305,8 @@ static void quadric_row(const struct quadric_stage *q, const double raw[3], doub
 
 /* The parameters of theta, whose surface phi.theta = level is where
  * |u|^2 / scale^2 = target. */
-static int quadric_params_for(const struct quadric_stage *q, const double theta[NQ],
-                              double target, double x[NP])
+static int quadric_params_for(const struct quadric_stage *q, const double theta[NQ], double target,
+                              double x[NP])
 {
     double m[9];
     quadric_matrix(theta, m);
@@ -315,8 +314,7 @@ static int quadric_params_for(const struct quadric_stage *q, const double theta[
                                        q->scale, x);
 }
 
-static int quadric_params_at(const struct quadric_stage *q, const double theta[NQ],
-                             double x[NP])
+static int quadric_params_at(const struct quadric_stage *q, const double theta[NQ], double x[NP])
 {
     return quadric_params_for(q, theta, q->target_mean, x);
 }
@@ -409,8 +407,8 @@ static int gauge_ratio(const double theta[NQ], double level, double *ratio)
     if (quadric_centre(theta, centre) != 0)
         return -1;
     /* level - (the quadric's value at its centre) = level - c + g^T Q^-1 g / 4 */
-    depth = level - theta[9] - 0.5 * (theta[6] * centre[0] + theta[7] * centre[1] +
-                                      theta[8] * centre[2]);
+    depth = level - theta[9] -
+            0.5 * (theta[6] * centre[0] + theta[7] * centre[1] + theta[8] * centre[2]);
     *ratio = level / depth;
     return *ratio > 0.0 && isfinite(*ratio) ? 0 : -1;
 }
@@ -786,8 +784,8 @@ static int quadric_update(struct fluxcal_ekf *f, const double raw[3], double fie
         memcpy(q->origin, raw, sizeof q->origin);
         q->scale = field;
         q->inv_scale = 1.0 / field;
-        q->equation_var = 4.0 * (f->noise_trace / 3.0 + f->reference_var) /
-                          (field * field * field * field);
+        q->equation_var =
+            4.0 * (f->noise_trace / 3.0 + f->reference_var) / (field * field * field * field);
     }
     if (quadric_equation(f, raw, field, phi, &t, &w) != 0)
         return refuse(f, FLUXCAL_ERR_NUMERICAL);

@@ -13,8 +13,12 @@ enum { NP = FLUXCAL_NPARAMS, NQ = 9, NS = 4 };
 /* Residual histogram: |r| / unit in 32 linear steps per octave from 2^-40
  * to 2^8, plus a bin below and one above; a median read off it is within
  * 1.6 % of the true one, in memory that does not grow with n. */
-enum { HIST_LOW_OCTAVE = -40, HIST_OCTAVES = 48, HIST_STEPS = 32,
-       HIST_BINS = FLUXCAL_HISTOGRAM_BINS };
+enum {
+    HIST_LOW_OCTAVE = -40,
+    HIST_OCTAVES = 48,
+    HIST_STEPS = 32,
+    HIST_BINS = FLUXCAL_HISTOGRAM_BINS
+};
 
 /* Readings the start and the robust scale are found on, at most: every
  * stride-th reading of a longer recording. */
@@ -103,8 +107,8 @@ static double residual_at(const sensor_map *m, const sample_set *s, size_t k)
 
 /* The end (the first reading after it) of the run of readings beyond
  * run_limit that starts at k, and whether any of them is beyond limit. */
-static size_t run_end(const sensor_map *m, const sample_set *s, size_t k,
-                      const outlier_rule *rule, int *seeded)
+static size_t run_end(const sensor_map *m, const sample_set *s, size_t k, const outlier_rule *rule,
+                      int *seeded)
 {
     *seeded = 0;
     for (; k < s->n; k += s->stride) {
@@ -125,9 +129,9 @@ typedef struct keep_rule {
     sensor_map map;
     outlier_rule outliers;
     double centre[3], radius;
-    size_t scanned;              /* the look-ahead has judged every run before */
+    size_t scanned;                /* the look-ahead has judged every run before */
     size_t aside_begin, aside_end; /* the next stretch set aside */
-    size_t core_begin, core_end; /* its run, without the widening */
+    size_t core_begin, core_end;   /* its run, without the widening */
 } keep_rule;
 
 /* The next stretch set aside after rule->scanned: [begin, end) in the
@@ -356,15 +360,14 @@ static double raw_rms(const raw_moduli *m, size_t n, int by_reference, double fi
 /* One pass: validates the samples and gathers their mean and spread, the
  * mean of the reference and the raw moduli's sums. */
 static int scan_samples(size_t n, const double *raw, const double *reference, double field,
-                        double mean[3], double *spread, double *mean_reference,
-                        raw_moduli *moduli)
+                        double mean[3], double *spread, double *mean_reference, raw_moduli *moduli)
 {
     double sum[3] = {0.0, 0.0, 0.0}, sum_sq = 0.0, sum_ref = 0.0, mean_sq;
     size_t k;
     int i;
-    moduli->shift = field > 0.0 ? field : n > 0 ? sqrt(raw[0] * raw[0] + raw[1] * raw[1] +
-                                                        raw[2] * raw[2])
-                                                : 0.0;
+    moduli->shift = field > 0.0 ? field
+                    : n > 0     ? sqrt(raw[0] * raw[0] + raw[1] * raw[1] + raw[2] * raw[2])
+                                : 0.0;
     moduli->sum = moduli->sum_sq = 0.0;
     for (k = 0; k < n; k++) {
         const double *r = raw + 3 * k;
@@ -607,8 +610,8 @@ static int algebraic_start(struct fit_workspace *ws, const sample_set *s, keep_r
 /* The mean of |u_k| at x, and the mean distance of the readings from the
  * centre x puts them about (A K b, the reading of a zero field), over the
  * readings the rule keeps: the field of a relative calibration. */
-static void mean_moduli(const double x[NP], const sample_set *s, keep_rule *rule,
-                        double *corrected, double *about_centre)
+static void mean_moduli(const double x[NP], const sample_set *s, keep_rule *rule, double *corrected,
+                        double *about_centre)
 {
     fluxcal_params p;
     sensor_map m;
@@ -717,8 +720,8 @@ static void analyse(struct fit_workspace *ws, const double *jtj, const double x[
             res->covariance[j * NP + i] = acc;
         }
     for (i = 0; i < NP; i++)
-        res->stddev[i] = null_weight[i] > 1e-6 ? HUGE_VAL
-                                               : sqrt(fmax(res->covariance[i * NP + i], 0.0));
+        res->stddev[i] =
+            null_weight[i] > 1e-6 ? HUGE_VAL : sqrt(fmax(res->covariance[i * NP + i], 0.0));
     mask |= fluxcal_unobservable_mask(res->stddev, x, field, limit);
     res->unobservable = mask;
 }
@@ -726,9 +729,9 @@ static void analyse(struct fit_workspace *ws, const double *jtj, const double x[
 /* The fit's state between its stages. */
 typedef struct fit_state {
     double x[NP];
-    outlier_rule rule;     /* c and its run limit; HUGE_VAL: none */
-    double level;          /* c in sigmas */
-    pass_sums at_x;        /* over the set last iterated on, at x and c */
+    outlier_rule rule; /* c and its run limit; HUGE_VAL: none */
+    double level;      /* c in sigmas */
+    pass_sums at_x;    /* over the set last iterated on, at x and c */
     unsigned int iterations;
     int stop;
 } fit_state;
@@ -829,7 +832,8 @@ static void levenberg_marquardt(struct fit_workspace *ws, const fluxcal_fit_opti
                 return;
             }
             if (valid_state(trial)) {
-                accumulate(trial, s, &st->rule, ws->trial_jtj, ws->trial_jtr, NULL, NULL, &trial_sums);
+                accumulate(trial, s, &st->rule, ws->trial_jtj, ws->trial_jtr, NULL, NULL,
+                           &trial_sums);
                 trial_cost = trial_sums.cost;
             }
         }
@@ -977,9 +981,10 @@ static void iterate_robustly(struct fit_workspace *ws, const fluxcal_fit_options
         if (st->rule.limit == HUGE_VAL || st->stop == FLUXCAL_STOP_MAX_ITERATIONS ||
             st->at_x.kept <= NP)
             return;
-        limit = outlier_limit(st->level * sqrt(st->at_x.kept_squares / (double)(st->at_x.kept - NP)) /
-                                  truncated_sd(st->level),
-                              s->constant);
+        limit =
+            outlier_limit(st->level * sqrt(st->at_x.kept_squares / (double)(st->at_x.kept - NP)) /
+                              truncated_sd(st->level),
+                          s->constant);
         if (fabs(limit - st->rule.limit) <= settle * st->rule.limit)
             return;
         st->rule = outliers_beyond(limit, st->level);
@@ -988,8 +993,7 @@ static void iterate_robustly(struct fit_workspace *ws, const fluxcal_fit_options
 }
 
 static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const double *raw_nT,
-                   const double *reference_nT, struct fit_workspace *ws,
-                   fluxcal_fit_result *result)
+                   const double *reference_nT, struct fit_workspace *ws, fluxcal_fit_result *result)
 {
     sample_set all, work;
     keep_rule rule;
@@ -1174,9 +1178,8 @@ int fluxcal_fit(const fluxcal_fit_options *options, size_t n, const double *raw_
 }
 
 size_t fluxcal_next_outlier(const fluxcal_params *params, size_t n, const double *raw,
-                            const double *reference, double field, double limit,
-                            double run_limit, size_t from, size_t *scanned, size_t *stretch_end,
-                            size_t *in_runs)
+                            const double *reference, double field, double limit, double run_limit,
+                            size_t from, size_t *scanned, size_t *stretch_end, size_t *in_runs)
 {
     sample_set s;
     keep_rule rule;
@@ -1203,8 +1206,7 @@ size_t fluxcal_next_outlier(const fluxcal_params *params, size_t n, const double
 }
 
 double fluxcal_robust_limit(const fluxcal_params *params, size_t n, const double *raw,
-                            const double *reference, double field, double level,
-                            size_t *histogram)
+                            const double *reference, double field, double level, size_t *histogram)
 {
     sensor_map m;
     size_t k, count = 0;
@@ -1312,9 +1314,8 @@ static void product(const double *a, const double *b, double *c)
 enum { MAX_BLOCKS = 8 };
 
 void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const double *raw,
-                             const double *reference, double field, double limit,
-                             double run_limit, size_t blocks, double variance[9],
-                             double ratio[9])
+                             const double *reference, double field, double limit, double run_limit,
+                             size_t blocks, double variance[9], double ratio[9])
 {
     sample_set s;
     keep_rule rule;
@@ -1400,8 +1401,8 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
         product(ab[b], hb[b], e);
         for (i = 0; i < NP * NP; i++)
             u[i] += e[i];
-        product(e, ab[b], t1);              /* E_b A_b */
-        product(e, h_inv, t2);              /* E_b H^-1 */
+        product(e, ab[b], t1); /* E_b A_b */
+        product(e, h_inv, t2); /* E_b H^-1 */
         for (i = 0; i < NP; i++) {
             double quad = 0.0;
             for (j = 0; j < NP; j++)
@@ -1414,8 +1415,7 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
         double quad = 0.0;
         for (j = 0; j < NP; j++)
             quad += t2[i * NP + j] * u[i * NP + j]; /* (U H^-1 U^T)_ii */
-        expect[i] = (double)(blocks - 1) / (double)blocks *
-                    (expect[i] + quad / (double)blocks);
+        expect[i] = (double)(blocks - 1) / (double)blocks * (expect[i] + quad / (double)blocks);
     }
     memset(sum, 0, sizeof sum);
     memset(sum_sq, 0, sizeof sum_sq);
@@ -1425,8 +1425,8 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
             sum_sq[i] += delta[b][i] * delta[b][i];
         }
     for (i = 0; i < NP; i++) {
-        double jack = (double)(blocks - 1) / (double)blocks *
-                      (sum_sq[i] - sum[i] * sum[i] / (double)blocks);
+        double jack =
+            (double)(blocks - 1) / (double)blocks * (sum_sq[i] - sum[i] * sum[i] / (double)blocks);
         double white = expect[i] * squares / (double)(kept - NP);
         variance[i] = jack;
         ratio[i] = white > 0.0 ? jack / white : 1.0;

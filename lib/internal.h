@@ -15,8 +15,9 @@ int fluxcal_workspace_claim(void *workspace, size_t have, size_t need);
 int fluxcal_all_finite(const double *v, size_t n);
 
 /* Round a struct size up so whatever follows it in a workspace stays aligned. */
-#define FLUXCAL_ALIGN_UP(n) \
-    (((n) + FLUXCAL_WORKSPACE_ALIGNMENT - 1) / FLUXCAL_WORKSPACE_ALIGNMENT * FLUXCAL_WORKSPACE_ALIGNMENT)
+#define FLUXCAL_ALIGN_UP(n)                                                                        \
+    (((n) + FLUXCAL_WORKSPACE_ALIGNMENT - 1) / FLUXCAL_WORKSPACE_ALIGNMENT *                       \
+     FLUXCAL_WORKSPACE_ALIGNMENT)
 
 /* Lower Cholesky factor L (row-major n x n) of the symmetric matrix a.
  * Returns 0, or -1 when a is not (numerically) positive definite. */
@@ -57,8 +58,7 @@ double fluxcal_outlier_level(int keep_outliers, double sigmas, size_t n);
  * HUGE_VAL when level is. */
 #define FLUXCAL_HISTOGRAM_BINS (48 * 32 + 2)
 double fluxcal_robust_limit(const fluxcal_params *params, size_t n, const double *raw,
-                            const double *reference, double field, double level,
-                            size_t *histogram);
+                            const double *reference, double field, double level, size_t *histogram);
 
 /* The limit an outlier's neighbours are set aside with it beyond, for
  * an outlier limit at level sigmas (fit.h). */
@@ -72,9 +72,8 @@ double fluxcal_run_limit(double limit, double level);
  * at first, then `from` the last stretch's end and *scanned as the last
  * call left it. */
 size_t fluxcal_next_outlier(const fluxcal_params *params, size_t n, const double *raw,
-                            const double *reference, double field, double limit,
-                            double run_limit, size_t from, size_t *scanned, size_t *stretch_end,
-                            size_t *in_runs);
+                            const double *reference, double field, double limit, double run_limit,
+                            size_t from, size_t *scanned, size_t *stretch_end, size_t *in_runs);
 
 /* The readings beyond the outlier level (at level sigmas), in their runs,
  * of the fit the batch fit's concentration (fit.c) finds from start, when it finds a
@@ -98,9 +97,8 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
  * stretches would be too short to say. Readings the outlier limits set
  * aside (0: none) are left out. */
 void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const double *raw,
-                             const double *reference, double field, double limit,
-                             double run_limit, size_t blocks, double variance[9],
-                             double ratio[9]);
+                             const double *reference, double field, double limit, double run_limit,
+                             size_t blocks, double variance[9], double ratio[9]);
 
 /* The refusal both estimators share: more than a quarter of the readings
  * beyond the outlier level. */

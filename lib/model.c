@@ -118,9 +118,8 @@ int fluxcal_correct(const fluxcal_params *params, const double raw_nT[3], double
 }
 
 /* (y - c)^T Q (y - c) = c^T Q c - h with c = -Q^-1 g / 2; internal.h. */
-int fluxcal_params_from_quadric(const double q[9], const double g[3], double h,
-                               double mean_target, const double mean[3], double spread,
-                               double x[9])
+int fluxcal_params_from_quadric(const double q[9], const double g[3], double h, double mean_target,
+                                const double mean[3], double spread, double x[9])
 {
     double l[9], centre[3], qc[3], minv[9], m[9], b[3], z[3], c_raw[3];
     double ctqc, radius_sq, factor;

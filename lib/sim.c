@@ -103,8 +103,8 @@ int fluxcal_sim_init(void *workspace, size_t workspace_size, const fluxcal_sim_o
     return FLUXCAL_OK;
 }
 
-int fluxcal_sim_read(fluxcal_sim *sim, size_t n, double *raw_nT, double *reference_nT,
-                     double *t_s, double *true_nT, size_t *produced)
+int fluxcal_sim_read(fluxcal_sim *sim, size_t n, double *raw_nT, double *reference_nT, double *t_s,
+                     double *true_nT, size_t *produced)
 {
     const fluxcal_sim_options *o;
     gsl_rng *rng;

@@ -18,24 +18,24 @@
 #define DEG (3.14159265358979323846 / 180.0)
 
 /* cmocka 1.1.5 (Debian bookworm) has no assert_double_equal. */
-#define assert_near(actual, expected, tolerance)                                              \
-    do {                                                                                       \
-        double a_ = (actual), e_ = (expected), t_ = (tolerance);                               \
-        if (!(fabs(a_ - e_) <= t_)) {                                                          \
-            print_error("%s = %.17g, expected %.17g +- %.3g\n", #actual, a_, e_, t_);          \
-            fail();                                                                            \
-        }                                                                                      \
+#define assert_near(actual, expected, tolerance)                                                   \
+    do {                                                                                           \
+        double a_ = (actual), e_ = (expected), t_ = (tolerance);                                   \
+        if (!(fabs(a_ - e_) <= t_)) {                                                              \
+            print_error("%s = %.17g, expected %.17g +- %.3g\n", #actual, a_, e_, t_);              \
+            fail();                                                                                \
+        }                                                                                          \
     } while (0)
 
-#define assert_status(call, expected)                                                         \
-    do {                                                                                       \
-        int rc_ = (call);                                                                      \
-        if (rc_ != (expected)) {                                                               \
-            print_error("%s returned %s (%d), expected %s\n", #call,                           \
-                        fluxcal_status_name(rc_) ? fluxcal_status_name(rc_) : "?", rc_,        \
-                        #expected);                                                            \
-            fail();                                                                            \
-        }                                                                                      \
+#define assert_status(call, expected)                                                              \
+    do {                                                                                           \
+        int rc_ = (call);                                                                          \
+        if (rc_ != (expected)) {                                                                   \
+            print_error("%s returned %s (%d), expected %s\n", #call,                               \
+                        fluxcal_status_name(rc_) ? fluxcal_status_name(rc_) : "?", rc_,            \
+                        #expected);                                                                \
+            fail();                                                                                \
+        }                                                                                          \
     } while (0)
 
 /* A simulated run in malloc'd arrays (free with sim_run_free). */
@@ -59,8 +59,7 @@ static inline sim_run sim_run_make(const fluxcal_sim_options *o)
     assert_non_null(r.reference);
     assert_non_null(r.truth);
     assert_status(fluxcal_sim_init(ws, fluxcal_sim_workspace_size(), o, &sim), FLUXCAL_OK);
-    assert_status(fluxcal_sim_read(sim, r.n, r.raw, r.reference, NULL, r.truth, &got),
-                  FLUXCAL_OK);
+    assert_status(fluxcal_sim_read(sim, r.n, r.raw, r.reference, NULL, r.truth, &got), FLUXCAL_OK);
     assert_int_equal(got, r.n);
     free(ws);
     return r;
@@ -118,7 +117,7 @@ static inline int calibrate_with(const fluxcal_calibrate_options *o, size_t n, c
 /* ... with its defaults but the method, the field and the noise (0:
  * estimated). */
 static inline int calibrate(int method, double field, size_t n, const double *raw,
-                     const double *reference, double noise, fluxcal_calibrate_result *r)
+                            const double *reference, double noise, fluxcal_calibrate_result *r)
 {
     fluxcal_calibrate_options o;
     fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);

@@ -58,8 +58,10 @@ static void test_options_versions(void **state)
     fluxcal_sim_options so;
     (void)state;
     assert_status(fluxcal_fit_options_init(&fo, 0), FLUXCAL_ERR_VERSION);
-    assert_status(fluxcal_fit_options_init(&fo, FLUXCAL_FIT_OPTIONS_VERSION + 1), FLUXCAL_ERR_VERSION);
-    assert_status(fluxcal_fit_result_init(&fr, FLUXCAL_FIT_RESULT_VERSION + 1), FLUXCAL_ERR_VERSION);
+    assert_status(fluxcal_fit_options_init(&fo, FLUXCAL_FIT_OPTIONS_VERSION + 1),
+                  FLUXCAL_ERR_VERSION);
+    assert_status(fluxcal_fit_result_init(&fr, FLUXCAL_FIT_RESULT_VERSION + 1),
+                  FLUXCAL_ERR_VERSION);
     assert_status(fluxcal_ekf_options_init(&eo, 99), FLUXCAL_ERR_VERSION);
     assert_status(fluxcal_sim_options_init(&so, 0), FLUXCAL_ERR_VERSION);
     assert_status(fluxcal_fit_options_init(NULL, 1), FLUXCAL_ERR_INVALID_ARGUMENT);

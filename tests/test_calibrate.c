@@ -31,8 +31,7 @@ static void test_contract(void **state)
     assert_status(calibrate(FLUXCAL_METHOD_BATCH, -1.0, run.n, run.raw, NULL, 0.0, &r),
                   FLUXCAL_ERR_INVALID_ARGUMENT);
     /* relative: the batch fit says so */
-    assert_status(calibrate(FLUXCAL_METHOD_BATCH, 0.0, run.n, run.raw, NULL, 0.0, &r),
-                  FLUXCAL_OK);
+    assert_status(calibrate(FLUXCAL_METHOD_BATCH, 0.0, run.n, run.raw, NULL, 0.0, &r), FLUXCAL_OK);
     assert_int_equal(r.reference, FLUXCAL_REFERENCE_RELATIVE);
     assert_true(r.warnings & FLUXCAL_WARN_RELATIVE);
     /* a noise given and exceeded by the residuals is said */
@@ -99,8 +98,7 @@ static void test_repeated_rows_do_not_shrink_sigma(void **state)
         memcpy(tenfold + 3 * k, run.raw + 3 * (k / 10), 3 * sizeof(double));
     for (method = 0; method < 2; method++) {
         assert_status(calibrate(method, 50000.0, 80, run.raw, NULL, 0.0, &once), FLUXCAL_OK);
-        assert_status(calibrate(method, 50000.0, 800, tenfold, NULL, 0.0, &repeated),
-                      FLUXCAL_OK);
+        assert_status(calibrate(method, 50000.0, 800, tenfold, NULL, 0.0, &repeated), FLUXCAL_OK);
         assert_int_equal(repeated.repeated, 720);
         assert_true(repeated.warnings & FLUXCAL_WARN_REPEATED);
         assert_false(once.warnings & FLUXCAL_WARN_REPEATED);
@@ -108,7 +106,8 @@ static void test_repeated_rows_do_not_shrink_sigma(void **state)
             double ratio = repeated.stddev[i] / once.stddev[i];
             if (!(ratio > 0.8 && ratio < 1.25)) {
                 print_error("method %d, parameter %d: 1-sigma %.3g with the repeats, %.3g "
-                            "without\n", method, i, repeated.stddev[i], once.stddev[i]);
+                            "without\n",
+                            method, i, repeated.stddev[i], once.stddev[i]);
                 fail();
             }
         }
@@ -152,8 +151,8 @@ static void test_few_readings_keep_three_sigma(void **state)
             sim_run_free(&run);
         }
         print_message("%zu readings: %d of %d parameters beyond 3 sigma (%.2f %%), %d of 400 "
-                      "refused\n", counts[c], beyond, given,
-                      given ? 100.0 * beyond / given : 0.0, refused);
+                      "refused\n",
+                      counts[c], beyond, given, given ? 100.0 * beyond / given : 0.0, refused);
         assert_true(100 * beyond < given || given == 0);
     }
 }

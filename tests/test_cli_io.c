@@ -18,14 +18,29 @@
 #include "outfile.h"
 #include "samples.h"
 
-static num_status parse(const char *s, double *v) { return num_parse(s, strlen(s), v); }
+static num_status parse(const char *s, double *v)
+{
+    return num_parse(s, strlen(s), v);
+}
 
 static void test_numbers_accepted(void **state)
 {
-    static const char *const good[] = {"0", "-0", "1.5", ".5", "5.", "+3", "1e3", "1E-3",
-                                       " 2.5\t", "123456789012345678901234", "4.9e-324",
-                                       "1.7976931348623157e308", "0.1", "-47055.9",
-                                       "2.2250738585072014e-308", "9007199254740993",
+    static const char *const good[] = {"0",
+                                       "-0",
+                                       "1.5",
+                                       ".5",
+                                       "5.",
+                                       "+3",
+                                       "1e3",
+                                       "1E-3",
+                                       " 2.5\t",
+                                       "123456789012345678901234",
+                                       "4.9e-324",
+                                       "1.7976931348623157e308",
+                                       "0.1",
+                                       "-47055.9",
+                                       "2.2250738585072014e-308",
+                                       "9007199254740993",
                                        "0.000000000000000000000000000001234"};
     size_t i;
     (void)state;
@@ -41,13 +56,26 @@ static void test_numbers_rejected(void **state)
     static const struct {
         const char *text;
         num_status status;
-    } bad[] = {{"", NUM_EMPTY},         {"  ", NUM_EMPTY},         {"abc", NUM_SYNTAX},
-               {"1.2.3", NUM_SYNTAX},   {"1e", NUM_SYNTAX},        {"e5", NUM_SYNTAX},
-               {"0x10", NUM_SYNTAX},    {"nan", NUM_NONFINITE},    {"-Inf", NUM_NONFINITE},
-               {"INFINITY", NUM_NONFINITE}, {"1,5", NUM_DECIMAL_COMMA}, {"-12,25", NUM_DECIMAL_COMMA},
-               {"1e400", NUM_RANGE},    {"-1e999", NUM_RANGE},     {"--1", NUM_SYNTAX},
-               {"1 2", NUM_SYNTAX},     {".", NUM_SYNTAX},         {"+", NUM_SYNTAX},
-               {"1,5,2", NUM_SYNTAX},   {"1e+", NUM_SYNTAX}};
+    } bad[] = {{"", NUM_EMPTY},
+               {"  ", NUM_EMPTY},
+               {"abc", NUM_SYNTAX},
+               {"1.2.3", NUM_SYNTAX},
+               {"1e", NUM_SYNTAX},
+               {"e5", NUM_SYNTAX},
+               {"0x10", NUM_SYNTAX},
+               {"nan", NUM_NONFINITE},
+               {"-Inf", NUM_NONFINITE},
+               {"INFINITY", NUM_NONFINITE},
+               {"1,5", NUM_DECIMAL_COMMA},
+               {"-12,25", NUM_DECIMAL_COMMA},
+               {"1e400", NUM_RANGE},
+               {"-1e999", NUM_RANGE},
+               {"--1", NUM_SYNTAX},
+               {"1 2", NUM_SYNTAX},
+               {".", NUM_SYNTAX},
+               {"+", NUM_SYNTAX},
+               {"1,5,2", NUM_SYNTAX},
+               {"1e+", NUM_SYNTAX}};
     size_t i;
     (void)state;
     for (i = 0; i < sizeof bad / sizeof bad[0]; i++) {

@@ -299,7 +299,8 @@ static void test_bad_options(void **state)
     o.version = 3;
     assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, &f.ekf), FLUXCAL_ERR_VERSION);
     assert_status(fluxcal_ekf_options_init(&o, 0), FLUXCAL_ERR_VERSION);
-    assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, NULL, &f.ekf), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, NULL, &f.ekf),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
     assert_status(fluxcal_ekf_init(f.mem, sizeof f.mem, &o, NULL), FLUXCAL_ERR_INVALID_ARGUMENT);
 }
 
@@ -351,7 +352,6 @@ static void test_long_run_stays_healthy(void **state)
     assert_covariance_healthy(f.ekf);
     sim_run_free(&run);
 }
-
 
 /* A version 1 caller's struct is read only up to its own size and gives the
  * paper's filter exactly as before. */
@@ -456,8 +456,8 @@ static void test_converges_over_the_range_in_every_order(void **state)
             double cov[81];
             scenario_rng_seed(&rng, 100u * (unsigned)o + (unsigned)seed);
             /* noise log-uniform from 1 nT to 5 % of the field */
-            s = scenario_of(2000, orders[o], 50000.0, 0.0, exp(scenario_uniform(&rng) * log(2500.0)),
-                            0.0);
+            s = scenario_of(2000, orders[o], 50000.0, 0.0,
+                            exp(scenario_uniform(&rng) * log(2500.0)), 0.0);
             scenario_random_truth(&rng, 500000.0, 0.2, 10.0 * DEG, &s.truth);
             assert_int_equal(scenario_make(&s, &rng, &run), 0);
             run_default_filter(&run, NULL, s.field_nT, &f, &est, cov, &stats);
@@ -477,7 +477,8 @@ static void test_converges_over_the_range_in_every_order(void **state)
         if (!(sqrt(z_sq / z_n) > 0.6 && sqrt(z_sq / z_n) < 1.5) ||
             !(ekf_err_sq <= 1.5 * 1.5 * batch_err_sq)) {
             print_error("order %d: RMS(error/sigma) %.3f, error %.4g nT against the batch fit's "
-                        "%.4g nT\n", orders[o], sqrt(z_sq / z_n), sqrt(ekf_err_sq / 8.0),
+                        "%.4g nT\n",
+                        orders[o], sqrt(z_sq / z_n), sqrt(ekf_err_sq / 8.0),
                         sqrt(batch_err_sq / 8.0));
             fail();
         }

@@ -142,7 +142,8 @@ static void test_relative_calibration(void **state)
     assert_near(c, 1.0, 0.1);
     for (i = 0; i < 3; i++) {
         assert_near(so.truth.scale[i] / r.params.scale[i], c, 1e-4);
-        assert_near(r.params.bias_nT[i], c * so.truth.bias_nT[i], 5.0 + 1e-4 * fabs(so.truth.bias_nT[i]));
+        assert_near(r.params.bias_nT[i], c * so.truth.bias_nT[i],
+                    5.0 + 1e-4 * fabs(so.truth.bias_nT[i]));
         assert_near(r.params.nonorth_rad[i], so.truth.nonorth_rad[i], 5.0 * r.stddev[6 + i]);
     }
     /* the mean corrected modulus is the reported relative field */
@@ -152,7 +153,8 @@ static void test_relative_calibration(void **state)
         assert_status(fluxcal_correct_n(&r.params, run.n, run.raw, u), FLUXCAL_OK);
         for (k = 0; k < run.n; k++)
             mean += sqrt(u[3 * k] * u[3 * k] + u[3 * k + 1] * u[3 * k + 1] +
-                         u[3 * k + 2] * u[3 * k + 2]) / (double)run.n;
+                         u[3 * k + 2] * u[3 * k + 2]) /
+                    (double)run.n;
         assert_near(mean, r.field_nT, 1e-6 * r.field_nT);
         free(u);
     }
@@ -214,8 +216,10 @@ static void test_bad_input(void **state)
     (void)state;
     fluxcal_fit_result_init(&r, FLUXCAL_FIT_RESULT_VERSION);
     assert_status(fluxcal_fit(&o, run.n, NULL, NULL, ws, size, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
-    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, NULL), FLUXCAL_ERR_INVALID_ARGUMENT);
-    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, NULL, size, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, NULL),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, NULL, size, &r),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
 
     saved = run.raw[40];
     run.raw[40] = NAN;
@@ -235,15 +239,18 @@ static void test_bad_input(void **state)
                   FLUXCAL_ERR_NONFINITE);
 
     o.field_nT = -1.0;
-    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, &r),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
     o.field_nT = NAN;
     assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, &r), FLUXCAL_ERR_NONFINITE);
     o = constant_field(so.field_nT);
     o.tolerance = 0.0;
-    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, &r),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
     o = constant_field(so.field_nT);
     o.max_iterations = 0;
-    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, &r),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
     o = constant_field(so.field_nT);
     o.version = 7;
     assert_status(fluxcal_fit(&o, run.n, run.raw, NULL, ws, size, &r), FLUXCAL_ERR_VERSION);

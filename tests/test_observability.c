@@ -213,10 +213,12 @@ static void test_coverage_cells(void **state)
         assert_int_equal(fluxcal_coverage_cell(dir), c);
     }
     assert_near(area, 4.0 * PI, 1e-12);
-    assert_status(fluxcal_coverage_cell_bounds(-1, &z0, &z1, &p0, &p1), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_coverage_cell_bounds(-1, &z0, &z1, &p0, &p1),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
     assert_status(fluxcal_coverage_cell_bounds(FLUXCAL_COVERAGE_CELLS, &z0, &z1, &p0, &p1),
                   FLUXCAL_ERR_INVALID_ARGUMENT);
-    assert_status(fluxcal_coverage_cell_bounds(3, NULL, &z1, &p0, &p1), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_coverage_cell_bounds(3, NULL, &z1, &p0, &p1),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
 }
 
 /* Equal area: uniformly random directions fill every cell alike. */

@@ -155,8 +155,8 @@ static void test_contamination_does_not_pull(void **state)
         }
         for (m = 0; m < 2; m++)
             ratio[m] = sqrt(dirty_sq[m] / clean_sq[m]);
-        print_message("%s: batch %.3f, filter %.3f, batch keeping everything %.3g\n",
-                      cases[c].name, ratio[0], ratio[1], sqrt(keep_sq / clean_sq[0]));
+        print_message("%s: batch %.3f, filter %.3f, batch keeping everything %.3g\n", cases[c].name,
+                      ratio[0], ratio[1], sqrt(keep_sq / clean_sq[0]));
         assert_true(ratio[0] <= 1.25);
         assert_true(ratio[1] <= 2.0);
         assert_true(sqrt(keep_sq / clean_sq[0]) > 10.0); /* the harm there was to prevent */
@@ -316,8 +316,7 @@ static void test_version1_structs(void **state)
     /* version 2 keeping everything is version 1 but for the noise's
      * modulus bias (fit.h), undone by scaling the correction by
      * 1 + sigma^2 / |B|^2 */
-    assert_memory_equal(r1.params.nonorth_rad, r2.params.nonorth_rad,
-                        sizeof r1.params.nonorth_rad);
+    assert_memory_equal(r1.params.nonorth_rad, r2.params.nonorth_rad, sizeof r1.params.nonorth_rad);
     for (k = 0; k < 3; k++) {
         double grow = 1.0 + r1.sigma_nT * r1.sigma_nT / (FIELD * FIELD);
         assert_near(r2.params.scale[k], r1.params.scale[k] / grow, 1e-15);

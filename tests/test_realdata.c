@@ -146,7 +146,6 @@ static double spread_of(const double *raw, size_t n)
     return sqrt(sum / (double)n);
 }
 
-
 static double held_out(const fluxcal_params *p, const double *odd, size_t n, double field)
 {
     fluxcal_figures fig;
@@ -179,9 +178,10 @@ static void test_filter_against_batch_on_every_recording(void **state)
         half = split_rows(raw, n, &even, &odd);
         field = TYREX_FIELD_NT;
         if (strncmp(name, "tyrex", 5) != 0)
-            field = calibrate(FLUXCAL_METHOD_BATCH, 0.0, half, even, NULL, 0.0, &batch) == FLUXCAL_OK
-                        ? batch.field_nT
-                        : spread_of(even, half);
+            field =
+                calibrate(FLUXCAL_METHOD_BATCH, 0.0, half, even, NULL, 0.0, &batch) == FLUXCAL_OK
+                    ? batch.field_nT
+                    : spread_of(even, half);
         rc_batch = calibrate(FLUXCAL_METHOD_BATCH, field, half, even, NULL, 0.0, &batch);
         rc_ekf = calibrate(FLUXCAL_METHOD_EKF, field, half, even, NULL, 0.0, &ekf);
         files++;
@@ -282,9 +282,9 @@ static void test_injected_spikes_are_set_aside(void **state)
         keep_error = rc == FLUXCAL_OK ? held_out(&keep.params, odd, half, field) : HUGE_VAL;
         list = malloc((spiky.outliers + 1) * sizeof *list);
         assert_non_null(list);
-        assert_status(fluxcal_calibrate_outliers(&spiky, half, even, NULL, list, spiky.outliers,
-                                                 &count),
-                      FLUXCAL_OK);
+        assert_status(
+            fluxcal_calibrate_outliers(&spiky, half, even, NULL, list, spiky.outliers, &count),
+            FLUXCAL_OK);
         for (k = 25; k < half; k += 50) {
             /* named when it moved the corrected modulus by 10 sigma (one
              * across the field moves it by only size^2 / 2|B|) */
@@ -328,13 +328,14 @@ static void test_one_wild_reading_in_a_real_recording(void **state)
         skip();
     assert_status(calibrate(FLUXCAL_METHOD_BATCH, 0.0, n, raw, NULL, 0.0, &clean), FLUXCAL_OK);
     for (k = 0; k < 3; k++)
-        raw[3 * 7000 + k] *= 15.0 * clean.field_nT / sqrt(raw[3 * 7000] * raw[3 * 7000] +
-                                                           raw[3 * 7001] * raw[3 * 7001] +
-                                                           raw[3 * 7002] * raw[3 * 7002]);
+        raw[3 * 7000 + k] *= 15.0 * clean.field_nT /
+                             sqrt(raw[3 * 7000] * raw[3 * 7000] + raw[3 * 7001] * raw[3 * 7001] +
+                                  raw[3 * 7002] * raw[3 * 7002]);
     assert_status(calibrate(FLUXCAL_METHOD_BATCH, clean.field_nT, n, raw, NULL, 0.0, &wild),
                   FLUXCAL_OK);
     print_message("one reading at 15 fields: coverage %.2f (clean %.2f), %zu set aside (clean "
-                  "%zu)\n", wild.coverage, clean.coverage, wild.outliers, clean.outliers);
+                  "%zu)\n",
+                  wild.coverage, clean.coverage, wild.outliers, clean.outliers);
     assert_true(wild.coverage == clean.coverage);
     assert_true(wild.outliers >= clean.outliers + 1);
     fluxcal_params_to_vector(&clean.params, x_clean);
@@ -376,9 +377,9 @@ static void test_halves_agree_within_their_uncertainty(void **state)
             continue;
         }
         for (i = 0; i < 3; i++) {
-            double z = (first.params.bias_nT[i] - second.params.bias_nT[i]) /
-                       sqrt(first.stddev[i] * first.stddev[i] +
-                            second.stddev[i] * second.stddev[i]);
+            double z =
+                (first.params.bias_nT[i] - second.params.bias_nT[i]) /
+                sqrt(first.stddev[i] * first.stddev[i] + second.stddev[i] * second.stddev[i]);
             file_sq += z * z;
             sum_sq += z * z;
             terms++;

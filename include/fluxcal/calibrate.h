@@ -68,28 +68,26 @@ typedef enum fluxcal_method {
 
 /* Warnings: each a bit of fluxcal_calibrate_result.warnings, for the front
  * end to word. None of them withholds the calibration. */
-#define FLUXCAL_WARN_RELATIVE 0x1u        /* no field and no reference: the
-                                             overall scale is not calibrated */
-#define FLUXCAL_WARN_LOW_COVERAGE 0x2u    /* coverage below coverage_warning */
-#define FLUXCAL_WARN_NOISE_ABOVE_SIGMA 0x4u /* the residual RMS exceeds twice
-                                             the noise the caller fixed */
-#define FLUXCAL_WARN_INCONSISTENT 0x8u    /* ekf: the innovations do not match
-                                             the covariance (consistency) */
-#define FLUXCAL_WARN_REFUSED 0x10u        /* ekf: samples were refused */
-#define FLUXCAL_WARN_NO_HANDOVER 0x20u    /* ekf: the paper's filter never took
-                                             over; the estimate is the quadric's */
-#define FLUXCAL_WARN_REPEATED 0x40u       /* over 5 % of the readings repeat the
-                                             one before them exactly (a logger
-                                             that repeats a stale value); they
-                                             are not counted as information */
-#define FLUXCAL_WARN_OUTLIERS 0x80u       /* readings were set aside (batch) or
-                                             lie beyond the gate (ekf) */
-#define FLUXCAL_WARN_CORRELATED 0x100u    /* the estimate moves with the
-                                             stretch of the readings it comes
-                                             from far beyond chance: residuals
-                                             correlated in time or a model
-                                             that does not fit every attitude
-                                             (correlation_widening) */
+/* no field and no reference: the overall scale is not calibrated */
+#define FLUXCAL_WARN_RELATIVE 0x1u
+/* coverage below coverage_warning */
+#define FLUXCAL_WARN_LOW_COVERAGE 0x2u
+/* the residual RMS exceeds twice the noise the caller fixed */
+#define FLUXCAL_WARN_NOISE_ABOVE_SIGMA 0x4u
+/* ekf: the innovations do not match the covariance (consistency) */
+#define FLUXCAL_WARN_INCONSISTENT 0x8u
+/* ekf: samples were refused */
+#define FLUXCAL_WARN_REFUSED 0x10u
+/* ekf: the paper's filter never took over; the estimate is the quadric's */
+#define FLUXCAL_WARN_NO_HANDOVER 0x20u
+/* over 5 % of the readings repeat the one before them exactly (a logger that repeats a stale
+ * value); they are not counted as information */
+#define FLUXCAL_WARN_REPEATED 0x40u
+/* readings were set aside (batch) or lie beyond the gate (ekf) */
+#define FLUXCAL_WARN_OUTLIERS 0x80u
+/* the estimate moves with the stretch of the readings it comes from far beyond chance: residuals
+ * correlated in time or a model that does not fit every attitude (correlation_widening) */
+#define FLUXCAL_WARN_CORRELATED 0x100u
 
 typedef struct fluxcal_calibrate_options {
     unsigned int version;        /* FLUXCAL_CALIBRATE_OPTIONS_VERSION */
@@ -108,43 +106,43 @@ typedef struct fluxcal_calibrate_options {
                                     four standard errors, 4 sqrt(2/m) for m
                                     innovations, from 1; default 1.5 */
     /* version 2 */
-    int keep_outliers;           /* batch: 1 sets no reading aside; default 0 */
-    double outlier_sigmas;       /* batch: the rejection level (fit.h); 0 =
-                                    automatic (default) */
+    int keep_outliers;     /* batch: 1 sets no reading aside; default 0 */
+    double outlier_sigmas; /* batch: the rejection level (fit.h); 0 =
+                              automatic (default) */
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {
-    unsigned int version;        /* set by fluxcal_calibrate_result_init */
-    int method;                  /* fluxcal_method */
-    int reference;               /* fluxcal_reference */
-    fluxcal_params params;       /* identity on a refusal */
-    double covariance[81];       /* row-major, x order (nT^2, 1, rad^2) */
+    unsigned int version;  /* set by fluxcal_calibrate_result_init */
+    int method;            /* fluxcal_method */
+    int reference;         /* fluxcal_reference */
+    fluxcal_params params; /* identity on a refusal */
+    double covariance[81]; /* row-major, x order (nT^2, 1, rad^2) */
     double stddev[9];
-    double raw_rms_nT;           /* RMS of |B2_k| - |B_k| */
-    double residual_rms_nT;      /* RMS of |u_k| - |B_k| */
-    double sigma_nT;             /* noise 1-sigma the covariance assumes */
-    double field_nT;             /* the constant, the relative radius, or the
-                                    reference array's mean */
-    double coverage_raw;         /* sphere coverage of the readings as they are */
-    double coverage;             /* as seen through the estimate (on a
-                                    refusal, through the best one there was) */
-    double condition;            /* batch: of the scaled information matrix;
-                                    0 for ekf */
-    unsigned int iterations;     /* batch */
-    int stop;                    /* batch: fluxcal_stop */
-    unsigned int unobservable;   /* FLUXCAL_PARAM_BIT mask with
-                                    FLUXCAL_ERR_UNOBSERVABLE */
-    unsigned int warnings;       /* FLUXCAL_WARN_* */
-    size_t samples;              /* given */
-    size_t refused;              /* ekf: samples the filter refused */
-    size_t handover;             /* ekf: samples taken in when the paper's
-                                    filter took over (0: it did not) */
-    double consistency;          /* ekf: mean normalised innovation squared
-                                    (fluxcal_ekf_stats); 0 for batch */
-    size_t repeated;             /* readings identical to the one before */
-    double noise_dof;            /* residual degrees of freedom of the noise
-                                    estimate (readings less repeats less 9);
-                                    0 when the noise was given */
+    double raw_rms_nT;         /* RMS of |B2_k| - |B_k| */
+    double residual_rms_nT;    /* RMS of |u_k| - |B_k| */
+    double sigma_nT;           /* noise 1-sigma the covariance assumes */
+    double field_nT;           /* the constant, the relative radius, or the
+                                  reference array's mean */
+    double coverage_raw;       /* sphere coverage of the readings as they are */
+    double coverage;           /* as seen through the estimate (on a
+                                  refusal, through the best one there was) */
+    double condition;          /* batch: of the scaled information matrix;
+                                  0 for ekf */
+    unsigned int iterations;   /* batch */
+    int stop;                  /* batch: fluxcal_stop */
+    unsigned int unobservable; /* FLUXCAL_PARAM_BIT mask with
+                                  FLUXCAL_ERR_UNOBSERVABLE */
+    unsigned int warnings;     /* FLUXCAL_WARN_* */
+    size_t samples;            /* given */
+    size_t refused;            /* ekf: samples the filter refused */
+    size_t handover;           /* ekf: samples taken in when the paper's
+                                  filter took over (0: it did not) */
+    double consistency;        /* ekf: mean normalised innovation squared
+                                  (fluxcal_ekf_stats); 0 for batch */
+    size_t repeated;           /* readings identical to the one before */
+    double noise_dof;          /* residual degrees of freedom of the noise
+                                  estimate (readings less repeats less 9);
+                                  0 when the noise was given */
     /* version 2 */
     size_t outliers;             /* readings whose modulus residual under
                                     params exceeds outlier_limit_nT */
@@ -181,9 +179,8 @@ FLUXCAL_API size_t fluxcal_calibrate_workspace_size(void);
  * fit's inputs (the filter refuses such samples one by one instead); or an
  * argument error. */
 FLUXCAL_API int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n,
-                                  const double *raw_nT, const double *reference_nT,
-                                  void *workspace, size_t workspace_size,
-                                  fluxcal_calibrate_result *result);
+                                  const double *raw_nT, const double *reference_nT, void *workspace,
+                                  size_t workspace_size, fluxcal_calibrate_result *result);
 
 /* The 0-based indices, in input order, of the readings result counted as
  * outliers: the same n readings and reference given to fluxcal_calibrate().
@@ -197,12 +194,12 @@ FLUXCAL_API int fluxcal_calibrate_outliers(const fluxcal_calibrate_result *resul
 /* How well parameters describe readings: the figures fluxcal_calibrate()
  * reports, for any parameters on any readings (held-out data, say). */
 typedef struct fluxcal_figures {
-    unsigned int version;    /* FLUXCAL_FIGURES_VERSION */
-    double raw_rms_nT;       /* RMS of |B2_k| - |B_k| */
-    double residual_rms_nT;  /* RMS of |u_k| - |B_k| */
-    double field_nT;         /* the constant, or the reference array's mean */
-    double coverage_raw;     /* of the readings as they are */
-    double coverage;         /* of the corrected readings */
+    unsigned int version;   /* FLUXCAL_FIGURES_VERSION */
+    double raw_rms_nT;      /* RMS of |B2_k| - |B_k| */
+    double residual_rms_nT; /* RMS of |u_k| - |B_k| */
+    double field_nT;        /* the constant, or the reference array's mean */
+    double coverage_raw;    /* of the readings as they are */
+    double coverage;        /* of the corrected readings */
 } fluxcal_figures;
 
 FLUXCAL_API int fluxcal_figures_init(fluxcal_figures *figures, unsigned int version);

@@ -34,33 +34,33 @@ typedef struct fluxcal_reading {
 /* The values are part of the ABI and never change. */
 typedef enum fluxcal_device_status {
     FLUXCAL_DEVICE_OK = 0,
-    FLUXCAL_DEVICE_END = 1,              /* the device has no more readings */
-    FLUXCAL_DEVICE_TIMEOUT = 2,          /* nothing arrived in time; try again */
-    FLUXCAL_DEVICE_ERR_USAGE = -1,       /* the URI or an option is wrong */
-    FLUXCAL_DEVICE_ERR_NOT_FOUND = -2,   /* no such device */
-    FLUXCAL_DEVICE_ERR_IO = -3,          /* the device or the system failed */
-    FLUXCAL_DEVICE_ERR_GONE = -4,        /* the device went away (unplugged) */
+    FLUXCAL_DEVICE_END = 1,            /* the device has no more readings */
+    FLUXCAL_DEVICE_TIMEOUT = 2,        /* nothing arrived in time; try again */
+    FLUXCAL_DEVICE_ERR_USAGE = -1,     /* the URI or an option is wrong */
+    FLUXCAL_DEVICE_ERR_NOT_FOUND = -2, /* no such device */
+    FLUXCAL_DEVICE_ERR_IO = -3,        /* the device or the system failed */
+    FLUXCAL_DEVICE_ERR_GONE = -4,      /* the device went away (unplugged) */
     FLUXCAL_DEVICE_ERR_MEMORY = -5,
-    FLUXCAL_DEVICE_ERR_PROTOCOL = -6,    /* the device is not one we can read */
-    FLUXCAL_DEVICE_ERR_UNSUPPORTED = -7  /* this build or system lacks the back-end */
+    FLUXCAL_DEVICE_ERR_PROTOCOL = -6,   /* the device is not one we can read */
+    FLUXCAL_DEVICE_ERR_UNSUPPORTED = -7 /* this build or system lacks the back-end */
 } fluxcal_device_status;
 
 /* Counters a device keeps over its run (fluxcal_device_counter). */
 typedef enum fluxcal_device_counter_id {
-    FLUXCAL_DEVICE_READINGS = 0,  /* readings delivered */
-    FLUXCAL_DEVICE_LOST = 1,      /* readings the device sent that never arrived (sequence gaps) */
-    FLUXCAL_DEVICE_GAPS = 2,      /* how many gaps */
-    FLUXCAL_DEVICE_CORRUPT = 3,   /* frames or reports dropped: bad CRC, bad length */
-    FLUXCAL_DEVICE_STALLS = 4,    /* endpoint stalls cleared */
-    FLUXCAL_DEVICE_SKIPPED = 5    /* lines or reports that were not readings (serial, hid) */
+    FLUXCAL_DEVICE_READINGS = 0, /* readings delivered */
+    FLUXCAL_DEVICE_LOST = 1,     /* readings the device sent that never arrived (sequence gaps) */
+    FLUXCAL_DEVICE_GAPS = 2,     /* how many gaps */
+    FLUXCAL_DEVICE_CORRUPT = 3,  /* frames or reports dropped: bad CRC, bad length */
+    FLUXCAL_DEVICE_STALLS = 4,   /* endpoint stalls cleared */
+    FLUXCAL_DEVICE_SKIPPED = 5   /* lines or reports that were not readings (serial, hid) */
 } fluxcal_device_counter_id;
 
 #define FLUXCAL_DEVICE_OPTIONS_VERSION 1
 
 typedef struct fluxcal_device_options {
-    unsigned int version;  /* FLUXCAL_DEVICE_OPTIONS_VERSION */
-    size_t count_hint;     /* readings wanted (0: no limit); a device with no
-                              length of its own (sim) sizes its run by it */
+    unsigned int version; /* FLUXCAL_DEVICE_OPTIONS_VERSION */
+    size_t count_hint;    /* readings wanted (0: no limit); a device with no
+                             length of its own (sim) sizes its run by it */
 } fluxcal_device_options;
 
 FLUXCAL_DEVICE_API int fluxcal_device_options_init(fluxcal_device_options *options,
@@ -76,8 +76,8 @@ FLUXCAL_DEVICE_API int fluxcal_device_open(const char *uri, const fluxcal_device
  * with *got == 0 after timeout_ms; FLUXCAL_DEVICE_END; or an error with
  * message set (readings already in the buffer, *got of them, are valid). */
 FLUXCAL_DEVICE_API int fluxcal_device_read(fluxcal_device *device, fluxcal_reading *readings,
-                                           size_t max, int timeout_ms, size_t *got,
-                                           char *message, size_t message_size);
+                                           size_t max, int timeout_ms, size_t *got, char *message,
+                                           size_t message_size);
 
 /* 1 when readings carry ref_nT. */
 FLUXCAL_DEVICE_API int fluxcal_device_has_reference(const fluxcal_device *device);
@@ -93,8 +93,9 @@ FLUXCAL_DEVICE_API unsigned long long fluxcal_device_counter(const fluxcal_devic
 FLUXCAL_DEVICE_API void fluxcal_device_close(fluxcal_device *device);
 
 /* Calls found once per device the back-ends can see. */
-FLUXCAL_DEVICE_API void fluxcal_device_enumerate(
-    void (*found)(void *context, const char *uri, const char *description), void *context);
+FLUXCAL_DEVICE_API void fluxcal_device_enumerate(void (*found)(void *context, const char *uri,
+                                                               const char *description),
+                                                 void *context);
 
 /* A sentence for a status; never NULL. */
 FLUXCAL_DEVICE_API const char *fluxcal_device_strerror(int status);

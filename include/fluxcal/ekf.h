@@ -71,8 +71,8 @@ typedef struct fluxcal_ekf fluxcal_ekf;
 #define FLUXCAL_EKF_WORKSPACE_MAX 2048
 
 typedef enum fluxcal_ekf_start {
-    FLUXCAL_EKF_START_GLOBAL = 0,  /* the quadric stage, then the paper's filter */
-    FLUXCAL_EKF_START_INITIAL = 1  /* the paper's filter from `initial` */
+    FLUXCAL_EKF_START_GLOBAL = 0, /* the quadric stage, then the paper's filter */
+    FLUXCAL_EKF_START_INITIAL = 1 /* the paper's filter from `initial` */
 } fluxcal_ekf_start;
 
 typedef enum fluxcal_ekf_stage {
@@ -81,35 +81,35 @@ typedef enum fluxcal_ekf_stage {
 } fluxcal_ekf_stage;
 
 typedef struct fluxcal_ekf_options {
-    unsigned int version;       /* FLUXCAL_EKF_OPTIONS_VERSION */
-    fluxcal_params initial;     /* initial state (START_INITIAL); default identity */
-    double initial_stddev[9];   /* prior 1-sigma per parameter (x order);
-                                   default 1000 nT, 0.05, 0.05 rad */
+    unsigned int version;             /* FLUXCAL_EKF_OPTIONS_VERSION */
+    fluxcal_params initial;           /* initial state (START_INITIAL); default identity */
+    double initial_stddev[9];         /* prior 1-sigma per parameter (x order);
+                                         default 1000 nT, 0.05, 0.05 rad */
     const double *initial_covariance; /* 9x9 row-major; when not NULL it is
                                    used instead of initial_stddev and must be
                                    symmetric positive definite */
-    double noise_nT[3];         /* sensor noise sigma per axis; default 1 nT.
-                                   With estimate_noise only their ratios and
-                                   the starting value matter */
-    double field_nT;            /* constant |B|; 0 = every update gives a reference */
-    double reference_noise_nT;  /* sigma of the per-sample reference; default 0 */
-    double forgetting;          /* in (0, 1]; the covariance is divided by it
-                                   before each update, so < 1 tracks slowly
-                                   drifting parameters; default 1 (none) */
+    double noise_nT[3];               /* sensor noise sigma per axis; default 1 nT.
+                                         With estimate_noise only their ratios and
+                                         the starting value matter */
+    double field_nT;                  /* constant |B|; 0 = every update gives a reference */
+    double reference_noise_nT;        /* sigma of the per-sample reference; default 0 */
+    double forgetting;                /* in (0, 1]; the covariance is divided by it
+                                         before each update, so < 1 tracks slowly
+                                         drifting parameters; default 1 (none) */
     /* version 2 */
-    int start;                  /* fluxcal_ekf_start; default GLOBAL */
-    int estimate_noise;         /* non-zero: estimate the noise variance
-                                   factor from the innovations; default 1 */
-    int skip_refused;           /* non-zero: update_n passes over refused
-                                   samples (counted) instead of stopping at
-                                   the first; default 1 */
-    double gate;                /* refuse a sample whose innovation exceeds
-                                   this many of its standard deviations,
-                                   once the noise estimate has 20 degrees of
-                                   freedom; 0 = never; default 8 (a Gaussian
-                                   innovation passes but for 1 in 10^15).
-                                   After 25 refusals in a row the next sample
-                                   is taken, so a changed sensor is followed */
+    int start;          /* fluxcal_ekf_start; default GLOBAL */
+    int estimate_noise; /* non-zero: estimate the noise variance
+                           factor from the innovations; default 1 */
+    int skip_refused;   /* non-zero: update_n passes over refused
+                           samples (counted) instead of stopping at
+                           the first; default 1 */
+    double gate;        /* refuse a sample whose innovation exceeds
+                           this many of its standard deviations,
+                           once the noise estimate has 20 degrees of
+                           freedom; 0 = never; default 8 (a Gaussian
+                           innovation passes but for 1 in 10^15).
+                           After 25 refusals in a row the next sample
+                           is taken, so a changed sensor is followed */
 } fluxcal_ekf_options;
 
 /* Fill defaults for that version (1 or 2). FLUXCAL_ERR_VERSION for a
@@ -153,24 +153,24 @@ FLUXCAL_API size_t fluxcal_ekf_count(const fluxcal_ekf *ekf);
 #define FLUXCAL_EKF_STATS_VERSION 1
 
 typedef struct fluxcal_ekf_stats {
-    unsigned int version;     /* FLUXCAL_EKF_STATS_VERSION */
-    size_t accepted;          /* samples taken in */
-    size_t refused;           /* samples refused, for any reason, or thrown
-                                 away when the quadric started over (so
-                                 accepted + refused counts every sample
-                                 update was given) */
-    size_t gated;             /* of those, refused by the gate */
-    int stage;                /* fluxcal_ekf_stage */
-    size_t handover;          /* accepted samples when the paper's filter took
-                                 over; 0 while in the quadric stage or with
-                                 START_INITIAL */
-    int has_estimate;         /* 0 until the quadric is an ellipsoid */
-    double noise_factor;      /* variance factor: 1, or its estimate */
-    double sigma_nT;          /* sqrt(factor) times the RMS of noise_nT */
-    double dof;               /* degrees of freedom of that estimate */
-    double consistency;       /* mean normalised innovation squared of the
-                                 samples after the noise estimate settled
-                                 (1: consistent); 0 when there are none */
+    unsigned int version; /* FLUXCAL_EKF_STATS_VERSION */
+    size_t accepted;      /* samples taken in */
+    size_t refused;       /* samples refused, for any reason, or thrown
+                             away when the quadric started over (so
+                             accepted + refused counts every sample
+                             update was given) */
+    size_t gated;         /* of those, refused by the gate */
+    int stage;            /* fluxcal_ekf_stage */
+    size_t handover;      /* accepted samples when the paper's filter took
+                             over; 0 while in the quadric stage or with
+                             START_INITIAL */
+    int has_estimate;     /* 0 until the quadric is an ellipsoid */
+    double noise_factor;  /* variance factor: 1, or its estimate */
+    double sigma_nT;      /* sqrt(factor) times the RMS of noise_nT */
+    double dof;           /* degrees of freedom of that estimate */
+    double consistency;   /* mean normalised innovation squared of the
+                             samples after the noise estimate settled
+                             (1: consistent); 0 when there are none */
     size_t consistency_samples;
 } fluxcal_ekf_stats;
 

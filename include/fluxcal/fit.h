@@ -83,32 +83,32 @@ typedef struct fluxcal_fit_options {
                                     this fraction is called unobservable;
                                     default 0.01 */
     /* version 2 */
-    int keep_outliers;           /* 1: set no reading aside (version 1's
-                                    behaviour); default 0 */
-    double outlier_sigmas;       /* the rejection level in robust sigmas
-                                    (> 2), or 0 for the automatic level
-                                    above (default) */
+    int keep_outliers;     /* 1: set no reading aside (version 1's
+                              behaviour); default 0 */
+    double outlier_sigmas; /* the rejection level in robust sigmas
+                              (> 2), or 0 for the automatic level
+                              above (default) */
 } fluxcal_fit_options;
 
 typedef struct fluxcal_fit_result {
-    unsigned int version;        /* set by fluxcal_fit_result_init */
+    unsigned int version; /* set by fluxcal_fit_result_init */
     fluxcal_params params;
-    double covariance[81];       /* row-major, x order (nT^2, 1, rad^2) */
-    double stddev[9];            /* square roots of the diagonal */
-    double raw_rms_nT;           /* RMS of |B2_k| - |B_k| before correction */
-    double residual_rms_nT;      /* RMS of |u_k| - |B_k| after */
-    double sigma_nT;             /* residual 1-sigma the covariance assumes */
-    double field_nT;             /* the constant or relative |B|, or the
-                                    mean of the reference array */
-    double condition;            /* condition number of the information
-                                    matrix scaled to unit diagonal */
-    double coverage;             /* fraction of sphere cells hit (coverage.h) */
+    double covariance[81];  /* row-major, x order (nT^2, 1, rad^2) */
+    double stddev[9];       /* square roots of the diagonal */
+    double raw_rms_nT;      /* RMS of |B2_k| - |B_k| before correction */
+    double residual_rms_nT; /* RMS of |u_k| - |B_k| after */
+    double sigma_nT;        /* residual 1-sigma the covariance assumes */
+    double field_nT;        /* the constant or relative |B|, or the
+                               mean of the reference array */
+    double condition;       /* condition number of the information
+                               matrix scaled to unit diagonal */
+    double coverage;        /* fraction of sphere cells hit (coverage.h) */
     size_t samples;
     unsigned int iterations;
-    int stop;                    /* fluxcal_stop */
-    int reference;               /* fluxcal_reference */
-    unsigned int unobservable;   /* FLUXCAL_PARAM_BIT mask; non-zero with
-                                    FLUXCAL_ERR_UNOBSERVABLE */
+    int stop;                  /* fluxcal_stop */
+    int reference;             /* fluxcal_reference */
+    unsigned int unobservable; /* FLUXCAL_PARAM_BIT mask; non-zero with
+                                  FLUXCAL_ERR_UNOBSERVABLE */
     /* version 2 */
     size_t outliers;             /* readings set aside: those whose modulus
                                     residual under params exceeds

@@ -22,16 +22,16 @@ typedef struct fluxcal_sim fluxcal_sim;
 #define FLUXCAL_SIM_OPTIONS_VERSION 1
 
 typedef struct fluxcal_sim_options {
-    unsigned int version;       /* FLUXCAL_SIM_OPTIONS_VERSION */
-    unsigned long seed;         /* default 1 */
-    size_t count;               /* samples in the run; default 80 */
-    double rate_hz;             /* sample rate for timestamps; default 10 */
-    double field_nT;            /* |B| at the start; default 50000 */
-    double drift_nT;            /* |B| changes linearly by this much over the
-                                   run; default 0 */
-    double noise_nT;            /* sensor noise sigma per axis; default 1 */
-    fluxcal_params truth;       /* the sensor's errors; default Table 1 */
-    double reference_noise_nT;  /* sigma of the scalar reference; default 0 */
+    unsigned int version;      /* FLUXCAL_SIM_OPTIONS_VERSION */
+    unsigned long seed;        /* default 1 */
+    size_t count;              /* samples in the run; default 80 */
+    double rate_hz;            /* sample rate for timestamps; default 10 */
+    double field_nT;           /* |B| at the start; default 50000 */
+    double drift_nT;           /* |B| changes linearly by this much over the
+                                  run; default 0 */
+    double noise_nT;           /* sensor noise sigma per axis; default 1 */
+    fluxcal_params truth;      /* the sensor's errors; default Table 1 */
+    double reference_noise_nT; /* sigma of the scalar reference; default 0 */
 } fluxcal_sim_options;
 
 FLUXCAL_API int fluxcal_sim_options_init(fluxcal_sim_options *options, unsigned int version);
@@ -46,9 +46,8 @@ FLUXCAL_API int fluxcal_sim_init(void *workspace, size_t workspace_size,
  * NULL, reference_nT (n: the true |B| plus reference noise), t_s (n:
  * timestamps) and true_nT ((n,3): the noise-free true field). *produced is
  * set to the number written; 0 once the run's count is reached. */
-FLUXCAL_API int fluxcal_sim_read(fluxcal_sim *sim, size_t n, double *raw_nT,
-                                 double *reference_nT, double *t_s, double *true_nT,
-                                 size_t *produced);
+FLUXCAL_API int fluxcal_sim_read(fluxcal_sim *sim, size_t n, double *raw_nT, double *reference_nT,
+                                 double *t_s, double *true_nT, size_t *produced);
 
 #ifdef __cplusplus
 }

@@ -11,14 +11,14 @@
 #define FLUXCAL_VERSION_MINOR 2
 #define FLUXCAL_VERSION_PATCH 0
 
-#define FLUXCAL_VERSION_NUMBER \
+#define FLUXCAL_VERSION_NUMBER                                                                     \
     (FLUXCAL_VERSION_MAJOR * 10000 + FLUXCAL_VERSION_MINOR * 100 + FLUXCAL_VERSION_PATCH)
 
 #define FLUXCAL_STRINGIFY_(x) #x
 #define FLUXCAL_STRINGIFY(x) FLUXCAL_STRINGIFY_(x)
-#define FLUXCAL_VERSION_STRING                                                     \
-    FLUXCAL_STRINGIFY(FLUXCAL_VERSION_MAJOR) "." FLUXCAL_STRINGIFY(FLUXCAL_VERSION_MINOR) \
-    "." FLUXCAL_STRINGIFY(FLUXCAL_VERSION_PATCH)
+#define FLUXCAL_VERSION_STRING                                                                     \
+    FLUXCAL_STRINGIFY(FLUXCAL_VERSION_MAJOR)                                                       \
+    "." FLUXCAL_STRINGIFY(FLUXCAL_VERSION_MINOR) "." FLUXCAL_STRINGIFY(FLUXCAL_VERSION_PATCH)
 
 #ifdef __cplusplus
 extern "C" {

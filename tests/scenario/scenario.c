@@ -116,8 +116,8 @@ int scenario_make(const scenario *s, scenario_rng *rng, scenario_run *run)
         return -1;
     }
     for (k = 0; k < s->n; k++) {
-        double magnitude = s->field_nT + (s->n > 1 ? s->drift_nT * (double)k / (double)(s->n - 1)
-                                                   : 0.0);
+        double magnitude =
+            s->field_nT + (s->n > 1 ? s->drift_nT * (double)k / (double)(s->n - 1) : 0.0);
         double noisy[3];
         direction_at(s, rng, k, d, velocity);
         for (i = 0; i < 3; i++) {
@@ -171,7 +171,7 @@ static void disturb(const fluxcal_params *truth, const double d[3], double raw[3
 }
 
 void scenario_contaminate(int kind, const fluxcal_params *truth, double noise, scenario_rng *rng,
-                        size_t n, double *raw, unsigned char *touched)
+                          size_t n, double *raw, unsigned char *touched)
 {
     double d[3];
     size_t k, start;

@@ -1,11 +1,22 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* Not libfluxcal: every name libfluxcal 1 exports, as a stub, under a
  * version number of 2.0.0. The binding must refuse it. */
-#define STUB(name) int name(void); int name(void) { return 0; }
+#define STUB(name)                                                                                 \
+    int name(void);                                                                                \
+    int name(void)                                                                                 \
+    {                                                                                              \
+        return 0;                                                                                  \
+    }
 unsigned int fluxcal_version_number(void);
-unsigned int fluxcal_version_number(void) { return 20000; }
+unsigned int fluxcal_version_number(void)
+{
+    return 20000;
+}
 const char *fluxcal_version_string(void);
-const char *fluxcal_version_string(void) { return "2.0.0"; }
+const char *fluxcal_version_string(void)
+{
+    return "2.0.0";
+}
 STUB(fluxcal_calibrate)
 STUB(fluxcal_calibrate_options_init)
 STUB(fluxcal_calibrate_outliers)
