@@ -8,7 +8,8 @@ apply: fluxcal-cli against a numpy loadtxt -> correction -> savetxt pipeline
 doing the same job (same columns, full precision), on the same file; the
 ratio is what counts (target: >= 3x faster), and the peak RSS of apply on
 files of N and 2N rows (target: <= 16 MB whatever the size). fit: 10^6 rows
-end to end, time and peak RSS. Needs numpy (pip install numpy) and GNU time (apt-get install time)."""
+end to end, time and peak RSS. Needs numpy (pip install numpy) and GNU time
+(apt-get install time)."""
 import argparse
 import json
 import os
@@ -59,8 +60,8 @@ def numpy_apply(cal, src, dst):
 
 def first_rows(name, n=1000):
     with open(name) as f:
-        lines = [l for l in f if not l.startswith("#")][1:n + 1]
-    return np.array([[float(x) for x in l.split(",")] for l in lines])
+        lines = [line for line in f if not line.startswith("#")][1:n + 1]
+    return np.array([[float(x) for x in line.split(",")] for line in lines])
 
 
 def main():
@@ -70,7 +71,10 @@ def main():
     args = ap.parse_args()
     cli = os.path.abspath(args.cli)
     with tempfile.TemporaryDirectory() as tmp:
-        path = lambda name: os.path.join(tmp, name)
+
+        def path(name):
+            return os.path.join(tmp, name)
+
         subprocess.run([cli, "acquire", "--quiet", "--device", "sim:seed=5",
                         "--output", path("cal.csv")], check=True)
         subprocess.run([cli, "fit", path("cal.csv"), "--field", "50000",

@@ -102,10 +102,11 @@ def main():
         with tempfile.NamedTemporaryFile(suffix=".f64") as f:
             raw.tofile(f.name)
             c_time = float(subprocess.check_output([binary, "--fit-file", f.name, str(n)]))
-        py_time, x = best_time(lambda: numpy_fit(raw), reps, 5 if n <= 1000 else 2)
+        py_time, x = best_time(lambda raw=raw: numpy_fit(raw), reps, 5 if n <= 1000 else 2)
         bias_err = np.abs(x[:3] - TRUTH[:3]).max()
-        print(f"n = {n:>7}: libfluxcal {c_time * 1e6:12.1f} us, numpy/scipy {py_time * 1e6:12.1f} us,"
-              f" ratio {py_time / c_time:7.1f}x  (reference bias error {bias_err:.3f} nT)")
+        print(f"n = {n:>7}: libfluxcal {c_time * 1e6:12.1f} us, "
+              f"numpy/scipy {py_time * 1e6:12.1f} us, ratio {py_time / c_time:7.1f}x  "
+              f"(reference bias error {bias_err:.3f} nT)")
 
 
 if __name__ == "__main__":

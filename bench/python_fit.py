@@ -18,9 +18,8 @@ import importlib.util
 import os
 import sys
 
-import numpy as np
-
 import fluxcal
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from compare_numpy import FIELD, algebraic_fit, best_time, numpy_fit  # noqa: E402
@@ -38,15 +37,15 @@ def main():
     full = same_estimator()
     for n, reps, rounds in ((80, 2000, 7), (1000000, 1, 5)):
         run = fluxcal.simulate(seed=1, count=n)
-        ours, cal = best_time(lambda: fluxcal.fit(run.samples, field=FIELD), reps, rounds)
-        theirs, x = best_time(lambda: algebraic_fit(run.samples), reps, rounds)
+        ours, cal = best_time(lambda run=run: fluxcal.fit(run.samples, field=FIELD), reps, rounds)
+        theirs, x = best_time(lambda run=run: algebraic_fit(run.samples), reps, rounds)
         bias = x[:3]
         print(f"n = {n:>7}: fluxcal.fit {ours * 1e6:10.1f} us, numpy lstsq ellipsoid "
               f"{theirs * 1e6:10.1f} us, ratio {theirs / ours:5.2f}x  (bias error: fluxcal "
               f"{np.abs(cal.bias_nT - run.truth.bias_nT).max():.3f} nT, numpy "
               f"{np.abs(bias - run.truth.bias_nT).max():.3f} nT)")
         if full is not None:
-            scipy_time, _ = best_time(lambda: full(run.samples), max(1, reps // 10), rounds)
+            scipy_time, _ = best_time(lambda run=run: full(run.samples), max(1, reps // 10), rounds)
             print(f"           the same ML estimator in numpy + scipy.optimize.least_squares "
                   f"{scipy_time * 1e6:10.1f} us, ratio {scipy_time / ours:5.2f}x")
     run = fluxcal.simulate(seed=1)

@@ -173,7 +173,7 @@ def progress(tmp):
         if quiet:
             assert text == "", text
         else:
-            lines = [l for l in text.replace("\r\n", "\n").split("\r") if "samples," in l]
+            lines = [line for line in text.replace("\r\n", "\n").split("\r") if "samples," in line]
             assert len(lines) >= 2, text
             last = lines[-1].split("\n")[0]
             assert last.startswith("acquire: 300 samples,") and "/s, coverage" in last, last
@@ -214,8 +214,8 @@ def realdata(tmp, folder):
         sys.exit(77)
     for name, factor in files.items():
         lines = open(os.path.join(folder, name), encoding="utf-8").read().splitlines()
-        head = [l for l in lines if l.startswith("#")]
-        header_at = next(i for i, l in enumerate(lines) if not l.startswith("#"))
+        head = [line for line in lines if line.startswith("#")]
+        header_at = next(i for i, line in enumerate(lines) if not line.startswith("#"))
         rows = lines[header_at + 1:]
         halves = []
         for part in (0, 1):

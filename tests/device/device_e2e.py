@@ -282,11 +282,11 @@ def test_enumerate(tmp):
     r = run("devices", wrap=fakedev("enumerate"))
     ok(r, "devices")
     lines = r.stdout.splitlines()
-    check(any(l.startswith("hid:1209:0002:FAKE0002 ") for l in lines), r.stdout)
-    check(any(l.startswith("usb:1209:0001") for l in lines), r.stdout)
-    check(sum(l.startswith("hid:") for l in lines) == 1, r.stdout)
+    check(any(line.startswith("hid:1209:0002:FAKE0002 ") for line in lines), r.stdout)
+    check(any(line.startswith("usb:1209:0001") for line in lines), r.stdout)
+    check(sum(line.startswith("hid:") for line in lines) == 1, r.stdout)
     check(lines[-1].startswith("sim "), r.stdout)
-    print("devices:", "; ".join(l.split()[0] for l in lines))
+    print("devices:", "; ".join(line.split()[0] for line in lines))
 
 
 # --- serial lines ----------------------------------------------------------

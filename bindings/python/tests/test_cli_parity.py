@@ -7,11 +7,10 @@ import json
 import re
 import warnings
 
+import fluxcal
 import numpy as np
 import pytest
-
-import fluxcal
-from conftest import dof_widening, acquire, read_samples, run_cli
+from conftest import acquire, dof_widening, read_samples, run_cli
 
 # Three warnings name each front end's own way of giving an option.
 WORDING = (("no field and no reference", "no --field and no ref column"),

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
-
 import threading
 
+import fluxcal
 import numpy as np
 import pytest
-
-import fluxcal
 from conftest import dof_widening
 
 

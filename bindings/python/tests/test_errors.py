@@ -6,10 +6,9 @@ from __future__ import annotations
 
 import ctypes
 
+import fluxcal
 import numpy as np
 import pytest
-
-import fluxcal
 from fluxcal import _native, errors
 
 lib = _native.lib

@@ -6,10 +6,9 @@ from __future__ import annotations
 
 import warnings
 
+import fluxcal
 import numpy as np
 import pytest
-
-import fluxcal
 
 SEEDS = range(1, 41)
 

@@ -3,10 +3,9 @@
 other array-likes converted once, and a clear error for anything else."""
 from __future__ import annotations
 
+import fluxcal
 import numpy as np
 import pytest
-
-import fluxcal
 from fluxcal import _arrays
 
 RUN = fluxcal.simulate(seed=31, count=100)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import subprocess
 
 from conftest import SOURCE_DIR, tool
-
 from fluxcal import _native
 
 

@@ -8,10 +8,9 @@ from __future__ import annotations
 import re
 import warnings
 
+import fluxcal
 import numpy as np
 import pytest
-
-import fluxcal
 
 
 def sigmas(cal):

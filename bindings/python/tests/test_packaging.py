@@ -12,7 +12,6 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
 from conftest import tool
 
 PROJECT = Path(__file__).resolve().parents[1]

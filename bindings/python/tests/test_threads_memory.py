@@ -9,10 +9,9 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
+import fluxcal
 import numpy as np
 import pytest
-
-import fluxcal
 from fluxcal import _native
 
 RUNS = [fluxcal.simulate(seed=s, count=2000, ref=0.5 if s % 2 else None) for s in range(1, 17)]

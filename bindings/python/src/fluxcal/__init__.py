@@ -16,12 +16,25 @@ Angles are in degrees throughout this package, as in the calibration file.
 from . import _native
 from .calibration import Calibration
 from .ekf import Ekf
-from .errors import (BadParamsError, BadReferenceError, CalibrationFileError, Error,
-                     GatedError, InvalidArgumentError, NoConvergenceError, NoFieldError,
-                     NonFiniteError,
-                     NotPositiveDefiniteError, NumericalError, OutliersError, TooFewSamplesError,
-                     UnobservableError, VersionError, WorkspaceMisalignedError,
-                     WorkspaceTooSmallError)
+from .errors import (
+    BadParamsError,
+    BadReferenceError,
+    CalibrationFileError,
+    Error,
+    GatedError,
+    InvalidArgumentError,
+    NoConvergenceError,
+    NoFieldError,
+    NonFiniteError,
+    NotPositiveDefiniteError,
+    NumericalError,
+    OutliersError,
+    TooFewSamplesError,
+    UnobservableError,
+    VersionError,
+    WorkspaceMisalignedError,
+    WorkspaceTooSmallError,
+)
 from .fitting import CalibrationWarning, fit
 from .model import Parameters
 from .simulation import Simulation, simulate
@@ -36,7 +49,8 @@ FIT_MIN_SAMPLES = _native.FIT_MIN_SAMPLES
 __all__ = [
     "BadParamsError", "BadReferenceError", "Calibration", "CalibrationFileError",
     "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES", "GatedError",
-    "InvalidArgumentError", "NoConvergenceError", "NoFieldError", "NonFiniteError", "NotPositiveDefiniteError", "NumericalError",
+    "InvalidArgumentError", "NoConvergenceError", "NoFieldError", "NonFiniteError",
+    "NotPositiveDefiniteError", "NumericalError",
     "OutliersError",
     "Parameters", "Simulation", "TooFewSamplesError", "UnobservableError", "VersionError",
     "WorkspaceMisalignedError", "WorkspaceTooSmallError", "fit", "library_path",

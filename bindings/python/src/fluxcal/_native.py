@@ -11,8 +11,17 @@ from __future__ import annotations
 
 import ctypes
 import os
-from ctypes import (POINTER, Structure, c_char_p, c_double, c_int, c_size_t, c_uint, c_ulong,
-                    c_void_p)
+from ctypes import (
+    POINTER,
+    Structure,
+    c_char_p,
+    c_double,
+    c_int,
+    c_size_t,
+    c_uint,
+    c_ulong,
+    c_void_p,
+)
 from pathlib import Path
 from typing import List, Optional, Tuple
 

@@ -298,7 +298,8 @@ class Calibration:
         p = self._parameters
         def show(v, digits):
             return "(" + ", ".join(f"{x:.{digits}g}" for x in v) + ")"
-        rms = "" if self.residual_rms_nT is None else f", residual_rms_nT={self.residual_rms_nT:.4g}"
+        rms = ("" if self.residual_rms_nT is None
+               else f", residual_rms_nT={self.residual_rms_nT:.4g}")
         return (f"Calibration(method={self.method!r}, reference={self.reference!r}, "
                 f"bias_nT={show(p.bias_nT, 6)}, scale={show(p.scale, 7)}, "
                 f"nonorthogonality_deg={show(p.nonorthogonality_deg, 5)}{rms})")

@@ -13,6 +13,7 @@ from .calibration import Calibration
 from .errors import error
 from .model import _TO_RAD, ArrayLike, Parameters, covariance_to_deg, covariance_to_rad
 
+
 class Ekf:
     """The online filter on z = |B2|^2 - |B|^2 (libfluxcal's fluxcal_ekf).
 
