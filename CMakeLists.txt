@@ -36,7 +36,13 @@ set(FLUXCAL_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
-add_compile_options(-Wall -Wextra -pedantic -Werror)
+add_compile_options(-Wall -Wextra -pedantic)
+# Warnings stop the build in CI (scripts/test.sh turns this on), not in a
+# user's or a packager's build, whose compiler may know warnings ours does not.
+option(FLUXCAL_WERROR "Treat compiler warnings as errors" OFF)
+if(FLUXCAL_WERROR)
+  add_compile_options(-Werror)
+endif()
 if(FLUXCAL_SANITIZE)
   add_compile_options(-fsanitize=${FLUXCAL_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${FLUXCAL_SANITIZE})
