@@ -18,6 +18,7 @@ add_library(fluxcal_cli_internal STATIC
   cmd_acquire.c
   cmd_fit.c
   cmd_apply.c
+  cmd_export.c
   cmd_devices.c)
 target_include_directories(fluxcal_cli_internal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/common)

@@ -41,6 +41,7 @@ typedef struct cli_command {
 extern const cli_command cli_cmd_acquire;
 extern const cli_command cli_cmd_fit;
 extern const cli_command cli_cmd_apply;
+extern const cli_command cli_cmd_export;
 extern const cli_command cli_cmd_devices;
 
 /* Parse argv (after the command name). Returns -1 to go on, else the exit

@@ -12,7 +12,7 @@
 #include "cli.h"
 
 static const cli_command *const commands[] = {&cli_cmd_acquire, &cli_cmd_fit, &cli_cmd_apply,
-                                              &cli_cmd_devices};
+                                              &cli_cmd_export, &cli_cmd_devices};
 #define N_COMMANDS (sizeof commands / sizeof commands[0])
 
 static void help(FILE *out)

@@ -168,3 +168,81 @@ int fluxcal_params_from_quadric(const double q[9], const double g[3], double h, 
     fluxcal_params_from_vector(&p, x);
     return fluxcal_params_check(&p) == FLUXCAL_OK ? 0 : -1;
 }
+
+/* c = a b for row-major 3 x 3 matrices (c may not be a or b). */
+static void product3(const double a[9], const double b[9], double c[9])
+{
+    int i, j, k;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            double acc = 0.0;
+            for (k = 0; k < 3; k++)
+                acc += a[3 * i + k] * b[3 * k + j];
+            c[3 * i + j] = acc;
+        }
+}
+
+int fluxcal_params_to_affine(const fluxcal_params *params, fluxcal_affine *affine)
+{
+    static const double zero[3] = {0.0, 0.0, 0.0};
+    fluxcal_affine out;
+    double mtm[9], evec[9], eval[3], scratch[12], root[9], inverse_root[9];
+    double axis_sq, cosine;
+    int rc, i, j, k;
+    if (params == NULL || affine == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (affine->version != FLUXCAL_AFFINE_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    rc = fluxcal_params_check(params);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    out.version = FLUXCAL_AFFINE_VERSION;
+    forward_one(params, zero, out.offset_nT);
+    /* M = K^-1 A^-1, A^-1 = [[1, -alpha, alpha gamma - beta], [0, 1, -gamma], [0, 0, 1]] */
+    {
+        double alpha = params->nonorth_rad[0], beta = params->nonorth_rad[1];
+        double gamma = params->nonorth_rad[2];
+        double a_inv[9] = {1.0, -alpha, alpha * gamma - beta, 0.0, 1.0, -gamma, 0.0, 0.0, 1.0};
+        for (i = 0; i < 3; i++)
+            for (j = 0; j < 3; j++)
+                out.matrix[3 * i + j] = a_inv[3 * i + j] / params->scale[i];
+    }
+    /* S = V diag(sqrt(l)) V^T from M^T M = V diag(l) V^T; R = M S^-1. The
+     * scales are checked positive, so M is invertible and every l > 0. */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            double acc = 0.0;
+            for (k = 0; k < 3; k++)
+                acc += out.matrix[3 * k + i] * out.matrix[3 * k + j];
+            mtm[3 * i + j] = acc;
+        }
+    if (fluxcal_symmetric_eigen(3, mtm, eval, evec, scratch) != 0 || !(eval[2] > 0.0))
+        return FLUXCAL_ERR_BAD_PARAMS;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            double s = 0.0, s_inv = 0.0;
+            for (k = 0; k < 3; k++) {
+                double vv = evec[3 * i + k] * evec[3 * j + k];
+                s += vv * sqrt(eval[k]);
+                s_inv += vv / sqrt(eval[k]);
+            }
+            root[3 * i + j] = s;
+            inverse_root[3 * i + j] = s_inv;
+        }
+    /* exactly symmetric, whatever the rounding of the sums */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < i; j++)
+            root[3 * i + j] = root[3 * j + i] = 0.5 * (root[3 * i + j] + root[3 * j + i]);
+    memcpy(out.symmetric, root, sizeof root);
+    product3(out.matrix, inverse_root, out.rotation);
+    axis_sq = 0.0;
+    for (i = 0; i < 3; i++) {
+        int a = (i + 1) % 3, b = (i + 2) % 3;
+        double d = out.rotation[3 * b + a] - out.rotation[3 * a + b];
+        axis_sq += d * d;
+    }
+    cosine = 0.5 * (out.rotation[0] + out.rotation[4] + out.rotation[8] - 1.0);
+    out.rotation_rad = atan2(0.5 * sqrt(axis_sq), cosine);
+    *affine = out;
+    return FLUXCAL_OK;
+}

@@ -82,7 +82,7 @@ if(TARGET fluxcal-cli)
 
   # Golden tests of the command line: exit status, stdout, stderr, files.
   find_package(Python3 COMPONENTS Interpreter REQUIRED)
-  foreach(mode paper signals progress locale)
+  foreach(mode paper signals progress locale export)
     add_test(NAME cli-e2e-${mode} COMMAND Python3::Interpreter
       ${CMAKE_CURRENT_SOURCE_DIR}/cli/end_to_end.py $<TARGET_FILE:fluxcal-cli> ${mode})
   endforeach()

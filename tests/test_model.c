@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* The error model: forward model, correction, validation. */
+/* The error model: forward model, correction, validation, the affine form. */
 #include "support.h"
 
 static fluxcal_params example_params(void)
@@ -171,6 +171,107 @@ static void test_nonfinite_sample_stays_local(void **state)
     assert_true(isfinite(out[6]) && isfinite(out[7]) && isfinite(out[8]));
 }
 
+static void matrix_product(const double *a, const double *b, double *c)
+{
+    int i, j, k;
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            c[3 * i + j] = 0.0;
+            for (k = 0; k < 3; k++)
+                c[3 * i + j] += a[3 * i + k] * b[3 * k + j];
+        }
+}
+
+/* The affine form is the correction (against fluxcal_correct on readings),
+ * its factors are a rotation and a symmetric positive definite matrix, and
+ * the rotation's angle is the one its matrix turns by. */
+static void test_affine_form_is_the_correction(void **state)
+{
+    fluxcal_params p = example_params();
+    fluxcal_affine f;
+    double rs[9], rtr[9], rt[9], det, zero[3] = {0.0, 0.0, 0.0}, o[3];
+    int i, j, k;
+    (void)state;
+    f.version = FLUXCAL_AFFINE_VERSION;
+    assert_status(fluxcal_params_to_affine(&p, &f), FLUXCAL_OK);
+    assert_status(fluxcal_forward(&p, zero, o), FLUXCAL_OK);
+    for (i = 0; i < 3; i++)
+        assert_near(f.offset_nT[i], o[i], 1e-12 * fabs(o[i]));
+    for (k = 0; k < 20; k++) {
+        double raw[3], want[3], got[3];
+        for (i = 0; i < 3; i++)
+            raw[i] = 40000.0 * sin(1.7 * k + 2.1 * i) + 300.0 * i;
+        assert_status(fluxcal_correct(&p, raw, want), FLUXCAL_OK);
+        for (i = 0; i < 3; i++) {
+            got[i] = 0.0;
+            for (j = 0; j < 3; j++)
+                got[i] += f.matrix[3 * i + j] * (raw[j] - f.offset_nT[j]);
+            assert_near(got[i], want[i], 1e-9);
+        }
+    }
+    matrix_product(f.rotation, f.symmetric, rs);
+    for (i = 0; i < 9; i++)
+        assert_near(rs[i], f.matrix[i], 1e-14);
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            rt[3 * i + j] = f.rotation[3 * j + i];
+            assert_true(f.symmetric[3 * i + j] == f.symmetric[3 * j + i]);
+        }
+    matrix_product(rt, f.rotation, rtr);
+    for (i = 0; i < 9; i++)
+        assert_near(rtr[i], i % 4 == 0 ? 1.0 : 0.0, 1e-14);
+    det = f.rotation[0] * (f.rotation[4] * f.rotation[8] - f.rotation[5] * f.rotation[7]) -
+          f.rotation[1] * (f.rotation[3] * f.rotation[8] - f.rotation[5] * f.rotation[6]) +
+          f.rotation[2] * (f.rotation[3] * f.rotation[7] - f.rotation[4] * f.rotation[6]);
+    assert_near(det, 1.0, 1e-14);
+    /* positive definite: every leading minor positive */
+    assert_true(f.symmetric[0] > 0.0);
+    assert_true(f.symmetric[0] * f.symmetric[4] - f.symmetric[1] * f.symmetric[3] > 0.0);
+    assert_near(cos(f.rotation_rad), 0.5 * (f.rotation[0] + f.rotation[4] + f.rotation[8] - 1.0),
+                1e-14);
+    /* a few degrees of non-orthogonality turn the frame by about as much */
+    assert_true(f.rotation_rad > 0.5 * DEG && f.rotation_rad < 5.0 * DEG);
+}
+
+/* Orthogonal axes: nothing to turn, and the symmetric factor is K^-1. */
+static void test_affine_form_of_orthogonal_axes(void **state)
+{
+    fluxcal_params p = example_params();
+    fluxcal_affine f;
+    int i;
+    (void)state;
+    for (i = 0; i < 3; i++)
+        p.nonorth_rad[i] = 0.0;
+    f.version = FLUXCAL_AFFINE_VERSION;
+    assert_status(fluxcal_params_to_affine(&p, &f), FLUXCAL_OK);
+    assert_near(f.rotation_rad, 0.0, 1e-15);
+    for (i = 0; i < 9; i++) {
+        double diagonal = i % 4 == 0 ? 1.0 / p.scale[i / 4] : 0.0;
+        assert_near(f.symmetric[i], diagonal, 1e-15);
+        assert_near(f.rotation[i], i % 4 == 0 ? 1.0 : 0.0, 1e-15);
+    }
+}
+
+static void test_affine_form_refuses_bad_input(void **state)
+{
+    fluxcal_params p = example_params();
+    fluxcal_affine f, before;
+    (void)state;
+    memset(&f, 0x5a, sizeof f);
+    f.version = FLUXCAL_AFFINE_VERSION;
+    before = f;
+    assert_status(fluxcal_params_to_affine(NULL, &f), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_params_to_affine(&p, NULL), FLUXCAL_ERR_INVALID_ARGUMENT);
+    f.version = 2;
+    assert_status(fluxcal_params_to_affine(&p, &f), FLUXCAL_ERR_VERSION);
+    f.version = FLUXCAL_AFFINE_VERSION;
+    p.scale[1] = 0.0;
+    assert_status(fluxcal_params_to_affine(&p, &f), FLUXCAL_ERR_BAD_PARAMS);
+    p.scale[1] = NAN;
+    assert_status(fluxcal_params_to_affine(&p, &f), FLUXCAL_ERR_NONFINITE);
+    assert_memory_equal(&f, &before, sizeof f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -182,6 +283,9 @@ int main(void)
         cmocka_unit_test(test_validation),
         cmocka_unit_test(test_null_arguments),
         cmocka_unit_test(test_nonfinite_sample_stays_local),
+        cmocka_unit_test(test_affine_form_is_the_correction),
+        cmocka_unit_test(test_affine_form_of_orthogonal_axes),
+        cmocka_unit_test(test_affine_form_refuses_bad_input),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -79,6 +79,36 @@ FLUXCAL_API int fluxcal_forward_n(const fluxcal_params *params, size_t n, const 
 FLUXCAL_API int fluxcal_correct_n(const fluxcal_params *params, size_t n, const double *in,
                                   double *out);
 
+/* The correction as one affine map in the reading's own frame, and that
+ * map's polar decomposition, for the tools that take a calibration in this
+ * form (autopilots, MATLAB's magcal, firmware; docs/formats.md):
+ *
+ *     B = M (B2 - o),   M = (A K)^-1 = R S
+ *
+ * o = A K b is the reading of a zero field (the hard-iron offset), M the
+ * upper-triangular inverse of A K, S = (M^T M)^(1/2) symmetric positive
+ * definite and R a proper rotation (det +1). S (B2 - o) = R^T B: the same
+ * corrected field seen from a frame turned by R, every modulus and every
+ * angle between two fields unchanged. A calibration on the field's
+ * magnitude cannot tell those two frames apart; fluxcal's convention (x along
+ * the sensor's x axis, y in its x-y plane) and the symmetric one (no turn
+ * from the sensor's axes, in the least-squares sense) are two choices of it.
+ * R turns by rotation_rad, of the order of the non-orthogonality angles. */
+#define FLUXCAL_AFFINE_VERSION 1
+typedef struct fluxcal_affine {
+    unsigned int version; /* FLUXCAL_AFFINE_VERSION: set by the caller */
+    double offset_nT[3];  /* o */
+    double matrix[9];     /* M, row-major */
+    double symmetric[9];  /* S, row-major */
+    double rotation[9];   /* R, row-major */
+    double rotation_rad;  /* the angle R turns by, in [0, pi] */
+} fluxcal_affine;
+
+/* Fill *affine (whose version the caller set) from the parameters: 0, or
+ * FLUXCAL_ERR_VERSION, _INVALID_ARGUMENT, _NONFINITE or _BAD_PARAMS, leaving
+ * *affine as it was. */
+FLUXCAL_API int fluxcal_params_to_affine(const fluxcal_params *params, fluxcal_affine *affine);
+
 #ifdef __cplusplus
 }
 #endif

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """fluxcal-cli end to end, with the standard library only.
 
-    end_to_end.py CLI paper|signals|progress|locale
+    end_to_end.py CLI paper|signals|progress|locale|export
     end_to_end.py CLI realdata DIR     (exit 77, a skip, when DIR is absent)
 """
 import json
@@ -237,10 +237,137 @@ def realdata(tmp, folder):
         assert after["ekf"] <= 1.5 * after["batch"], after
 
 
+def matrix_vector(m, v):
+    return [sum(m[i][j] * v[j] for j in range(3)) for i in range(3)]
+
+
+def transpose(m):
+    return [[m[j][i] for j in range(3)] for i in range(3)]
+
+
+def symmetric_from(diagonal, off):
+    """The symmetric matrix ArduPilot and PX4 both build from a diagonal and
+    the (xy, xz, yz) off-diagonal entries."""
+    return [[diagonal[0], off[0], off[1]], [off[0], diagonal[1], off[2]],
+            [off[1], off[2], diagonal[2]]]
+
+
+def parameter_lines(path, split):
+    values = {}
+    for line in open(path, encoding="utf-8"):
+        if line.strip() and not line.startswith("#"):
+            fields = split(line.rstrip("\n"))
+            values[fields[0]] = float(fields[1])
+    return values
+
+
+def export(tmp):
+    """Each export, re-applied with its target's own published equation,
+    gives apply's corrected field (turned by the rotation the symmetric forms
+    drop) to 1e-6 relative:
+      ArduPilot AP_Compass_Backend::correct_field: m = DIA/ODI * (SCALE * (raw + OFS)), mG
+      PX4 sensor_calibration::Magnetometer::Correct: m = [SCALE ODIAG] (raw - OFF), gauss
+      MATLAB magcal: C = (D - b) * A, rows, and here microtesla
+      the C header: compiled, and its correct() called."""
+    s = os.path.join(tmp, "s.csv")
+    cal_path = os.path.join(tmp, "cal.json")
+    corrected_path = os.path.join(tmp, "c.csv")
+    run("acquire", "--quiet", "--device",
+        "sim:seed=3,count=300,bias=400/-250/900,scale=1.05/0.96/1.01,nonorth_deg=2/-1.5/3",
+        "--output", s)
+    run("fit", s, "--field", "50000", "--output", cal_path)
+    run("apply", "--cal", cal_path, s, "--output", corrected_path)
+    _, raw = read_samples(s)
+    _, applied = read_samples(corrected_path)
+    raw = [[r["bx"], r["by"], r["bz"]] for r in raw]
+    applied = [[r["bx"], r["by"], r["bz"]] for r in applied]
+
+    def exported(fmt, *extra):
+        path = os.path.join(tmp, f"export.{fmt}")
+        run("export", "--cal", cal_path, "--format", fmt, "--output", path, *extra)
+        return path
+
+    affine = json.load(open(exported("json")))
+    rotation = affine["rotation"]
+    assert 1.0 < affine["rotation_deg"] < 5.0, affine["rotation_deg"]
+    unturned = [matrix_vector(transpose(rotation), b) for b in applied]
+
+    ardupilot = parameter_lines(exported("ardupilot", "--instance", "2"),
+                                lambda line: line.split(","))
+    assert len(ardupilot) == 10 and all("COMPASS_" in k and "2" in k for k in ardupilot)
+    ofs = [ardupilot[f"COMPASS_OFS2_{a}"] for a in "XYZ"]
+    mat = symmetric_from([ardupilot[f"COMPASS_DIA2_{a}"] for a in "XYZ"],
+                         [ardupilot[f"COMPASS_ODI2_{a}"] for a in "XYZ"])
+    scale = ardupilot["COMPASS_SCALE2"]
+    ardupilot_field = [[100.0 * x for x in matrix_vector(mat, [scale * (b / 100.0 + o)
+                                                            for b, o in zip(r, ofs)])]
+                       for r in raw]
+
+    px4 = {}
+    for line in open(exported("px4", "--instance", "1", "--system-id", "7"), encoding="utf-8"):
+        if line.startswith("#"):
+            continue
+        vehicle, component, name, value, kind = line.rstrip("\n").split("\t")
+        assert (vehicle, component, kind) == ("7", "1", "9"), line
+        px4[name] = float(value)
+    assert len(px4) == 9 and all(k.startswith("CAL_MAG1_") for k in px4)
+    off = [px4[f"CAL_MAG1_{a}OFF"] for a in "XYZ"]
+    scale_matrix = symmetric_from([px4[f"CAL_MAG1_{a}SCALE"] for a in "XYZ"],
+                                  [px4[f"CAL_MAG1_{a}ODIAG"] for a in "XYZ"])
+    px4_field = [[1e5 * x for x in matrix_vector(scale_matrix, [b / 1e5 - o
+                                                               for b, o in zip(r, off)])]
+                 for r in raw]
+
+    matlab = {}
+    for line in open(exported("matlab"), encoding="utf-8"):
+        if line.startswith("%") or not line.strip():
+            continue
+        name, value = line.split("=")
+        rows = value.strip().rstrip(";").strip("[]").split(";")
+        matlab[name.strip()] = [[float(x) for x in row.split()] for row in rows]
+    a_matrix, b_row = matlab["A"], matlab["b"][0]
+    assert matlab["expmfs"] == [[50.0]]
+    matlab_field = []
+    for r in raw:
+        d = [x / 1000.0 - b for x, b in zip(r, b_row)]
+        matlab_field.append([1000.0 * sum(d[i] * a_matrix[i][j] for i in range(3))
+                             for j in range(3)])
+
+    header = exported("c-header", "--name", "sensor_a")
+    program = os.path.join(tmp, "correct.c")
+    with open(program, "w", encoding="utf-8") as f:
+        f.write(f'#include <stdio.h>\n#include "{header}"\nint main(void)\n{{\n'
+                "    double raw[3], out[3];\n"
+                '    while (scanf("%lf %lf %lf", &raw[0], &raw[1], &raw[2]) == 3) {\n'
+                "        sensor_a_correct(raw, out);\n"
+                '        printf("%.17g %.17g %.17g\\n", out[0], out[1], out[2]);\n'
+                "    }\n    return 0;\n}\n")
+    binary = os.path.join(tmp, "correct")
+    subprocess.run([os.environ.get("CC", "cc"), "-std=c99", "-Wall", "-Wextra", "-pedantic",
+                    "-Werror", "-o", binary, program], check=True)
+    text = "".join(f"{x!r} {y!r} {z!r}\n" for x, y, z in raw)
+    lines = subprocess.run([binary], input=text, capture_output=True, text=True,
+                           check=True).stdout.split("\n")
+    header_field = [[float(x) for x in line.split()] for line in lines if line]
+
+    worst = {}
+    for name, field, want in (("ardupilot", ardupilot_field, unturned),
+                              ("px4", px4_field, unturned), ("matlab", matlab_field, unturned),
+                              ("c-header", header_field, applied)):
+        assert len(field) == len(want) == 300, (name, len(field))
+        worst[name] = max(max(abs(g - w) for g, w in zip(got, ref)) / math.sqrt(
+            sum(w * w for w in ref)) for got, ref in zip(field, want))
+        assert worst[name] <= 1e-6, (name, worst[name])
+    print("export: worst relative difference from apply: " +
+          ", ".join(f"{k} {v:.1e}" for k, v in worst.items()) +
+          f"; rotation dropped {affine['rotation_deg']:.3f} deg")
+
+
 if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
         mode = sys.argv[2]
         if mode == "realdata":
             realdata(tmp, sys.argv[3])
         else:
-            {"paper": paper, "signals": signals, "progress": progress, "locale": locale}[mode](tmp)
+            {"paper": paper, "signals": signals, "progress": progress, "locale": locale,
+             "export": export}[mode](tmp)

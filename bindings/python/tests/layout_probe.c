@@ -118,6 +118,13 @@ int main(void)
     FIELD(fluxcal_calibrate_result, "CalibrateResult", outlier_run_limit_nT);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", correlation_widening);
 
+    SIZE(fluxcal_affine, "Affine");
+    FIELD(fluxcal_affine, "Affine", version);
+    FIELD(fluxcal_affine, "Affine", offset_nT);
+    FIELD(fluxcal_affine, "Affine", matrix);
+    FIELD(fluxcal_affine, "Affine", symmetric);
+    FIELD(fluxcal_affine, "Affine", rotation);
+    FIELD(fluxcal_affine, "Affine", rotation_rad);
     SIZE(fluxcal_figures, "Figures");
     FIELD(fluxcal_figures, "Figures", version);
     FIELD(fluxcal_figures, "Figures", raw_rms_nT);
@@ -139,9 +146,9 @@ int main(void)
 
     printf("constants FIT_OPTIONS_VERSION %d FIT_RESULT_VERSION %d EKF_OPTIONS_VERSION %d "
            "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d COVERAGE_CELLS %d "
-           "WORKSPACE_ALIGNMENT %d VERSION_NUMBER %d\n",
+           "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d VERSION_NUMBER %d\n",
            FLUXCAL_FIT_OPTIONS_VERSION, FLUXCAL_FIT_RESULT_VERSION, FLUXCAL_EKF_OPTIONS_VERSION,
            FLUXCAL_SIM_OPTIONS_VERSION, FLUXCAL_FIT_MIN_SAMPLES, FLUXCAL_COVERAGE_CELLS,
-           FLUXCAL_WORKSPACE_ALIGNMENT, FLUXCAL_VERSION_NUMBER);
+           FLUXCAL_WORKSPACE_ALIGNMENT, FLUXCAL_AFFINE_VERSION, FLUXCAL_VERSION_NUMBER);
     return 0;
 }

@@ -27,7 +27,7 @@ def test_structs_match_the_compiler():
     layout, _ = probe()
     checked = 0
     for name in ("Params", "FitOptions", "FitResult", "EkfOptions", "EkfStats", "SimOptions",
-                 "CalibrateOptions", "CalibrateResult", "Figures"):
+                 "CalibrateOptions", "CalibrateResult", "Figures", "Affine"):
         struct = getattr(_native, name)
         assert _native.ctypes.sizeof(struct) == layout[f"{name} size"], name
         fields = [f[0] for f in struct._fields_]
@@ -36,7 +36,7 @@ def test_structs_match_the_compiler():
         for field in fields:
             assert getattr(struct, field).offset == layout[f"{name}.{field}"], f"{name}.{field}"
             checked += 1
-    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11  # 1.2: outliers, correlation
+    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6  # 1.2: outliers, ...; 1.3: Affine
 
 
 def test_constants_match_the_headers():

@@ -57,7 +57,7 @@ def run_in(target: Path, code: str, **env_changes) -> str:
 
 def test_pure_python_wheel(tmp_path):
     wheel = build_wheel(tmp_path)
-    assert wheel.name == "fluxcal-1.2.0-py3-none-any.whl"
+    assert wheel.name == "fluxcal-1.3.0-py3-none-any.whl"
     names = zipfile.ZipFile(wheel).namelist()
     assert "fluxcal/py.typed" in names and "fluxcal/__init__.py" in names
     assert not [n for n in names if ".so" in n]

@@ -36,10 +36,10 @@ from .errors import (
     WorkspaceTooSmallError,
 )
 from .fitting import CalibrationWarning, fit
-from .model import Parameters
+from .model import Affine, Parameters
 from .simulation import Simulation, simulate
 
-__version__ = "1.2.0"
+__version__ = "1.3.0"
 #: The libfluxcal in use: its version and the file the loader mapped.
 library_version: str = _native.library_version
 library_path: str = _native.library_path
@@ -47,7 +47,7 @@ library_path: str = _native.library_path
 FIT_MIN_SAMPLES = _native.FIT_MIN_SAMPLES
 
 __all__ = [
-    "BadParamsError", "BadReferenceError", "Calibration", "CalibrationFileError",
+    "Affine", "BadParamsError", "BadReferenceError", "Calibration", "CalibrationFileError",
     "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES", "GatedError",
     "InvalidArgumentError", "NoConvergenceError", "NoFieldError", "NonFiniteError",
     "NotPositiveDefiniteError", "NumericalError",

@@ -29,7 +29,7 @@ from typing import List, Optional, Tuple
 #: change anything and is refused.
 SONAME = "libfluxcal.so.1"
 #: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
-MIN_VERSION_NUMBER = 10200
+MIN_VERSION_NUMBER = 10300
 
 FIT_OPTIONS_VERSION = 2
 FIT_RESULT_VERSION = 2
@@ -39,6 +39,7 @@ CALIBRATE_OPTIONS_VERSION = 2
 CALIBRATE_RESULT_VERSION = 2
 FIGURES_VERSION = 1
 SIM_OPTIONS_VERSION = 1
+AFFINE_VERSION = 1
 FIT_MIN_SAMPLES = 10
 COVERAGE_CELLS = 48
 WORKSPACE_ALIGNMENT = 8
@@ -134,6 +135,12 @@ class Figures(Structure):
                 ("field_nT", c_double), ("coverage_raw", c_double), ("coverage", c_double)]
 
 
+class Affine(Structure):
+    _fields_ = [("version", c_uint), ("offset_nT", c_double * 3), ("matrix", c_double * 9),
+                ("symmetric", c_double * 9), ("rotation", c_double * 9),
+                ("rotation_rad", c_double)]
+
+
 class SimOptions(Structure):
     _fields_ = [("version", c_uint), ("seed", c_ulong), ("count", c_size_t),
                 ("rate_hz", c_double), ("field_nT", c_double), ("drift_nT", c_double),
@@ -143,7 +150,7 @@ class SimOptions(Structure):
 _size_p = POINTER(c_size_t)
 
 #: name: (restype, argtypes) for every symbol of libfluxcal.map's FLUXCAL_1.0,
-#: FLUXCAL_1.1 and FLUXCAL_1.2.
+#: FLUXCAL_1.1, FLUXCAL_1.2 and FLUXCAL_1.3.
 PROTOTYPES = {
     "fluxcal_version_number": (c_uint, []),
     "fluxcal_version_string": (c_char_p, []),
@@ -158,6 +165,7 @@ PROTOTYPES = {
     "fluxcal_correct": (c_int, [POINTER(Params), c_void_p, c_void_p]),
     "fluxcal_forward_n": (c_int, [POINTER(Params), c_size_t, c_void_p, c_void_p]),
     "fluxcal_correct_n": (c_int, [POINTER(Params), c_size_t, c_void_p, c_void_p]),
+    "fluxcal_params_to_affine": (c_int, [POINTER(Params), POINTER(Affine)]),
     "fluxcal_coverage_cell": (c_int, [c_void_p]),
     "fluxcal_coverage_cell_bounds": (c_int, [c_int, POINTER(c_double), POINTER(c_double),
                                              POINTER(c_double), POINTER(c_double)]),

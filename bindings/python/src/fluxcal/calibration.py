@@ -13,9 +13,9 @@ from typing import Dict, Optional, Tuple, Union
 
 import numpy as np
 
-from . import _arrays, _native, calfile
+from . import _arrays, _native, calfile, exports
 from .errors import CalibrationFileError, check
-from .model import ArrayLike, Parameters, _frozen, covariance_to_deg
+from .model import Affine, ArrayLike, Parameters, _frozen, covariance_to_deg
 
 PathLike = Union[str, "os.PathLike[str]"]
 REFERENCE_KINDS = ("constant", "column", "relative")
@@ -159,6 +159,28 @@ class Calibration:
         calibration's file."""
         return self._parameters.correct(samples, out)
 
+    def affine(self) -> Affine:
+        """The correction as B = matrix @ (B2 - offset_nT), with the matrix's
+        rotation and symmetric factors (docs/formats.md)."""
+        return self._parameters.affine()
+
+    def export(self, format: str, path: Optional[PathLike] = None, *,
+               instance: Optional[int] = None, system_id: Optional[int] = None,
+               name: Optional[str] = None, source: str = "a fluxcal calibration",
+               overwrite: bool = False) -> str:
+        """This calibration in another tool's parameters: ``format`` is
+        "ardupilot", "px4", "matlab", "c-header" or "json", with the options
+        and text of ``fluxcal-cli export`` (``source`` names the calibration
+        in the file's comment, as the CLI names its --cal file). Returns the
+        text, and writes it to ``path`` too when given (as ``save`` does:
+        complete or not at all, an existing file kept unless ``overwrite``).
+        The symmetric forms drop a rotation of ``affine().rotation_deg``."""
+        text = exports.export_text(self, format, source=source, instance=instance,
+                                   system_id=system_id, name=name)
+        if path is not None:
+            _write_whole(Path(path), text.encode("utf-8"), overwrite)
+        return text
+
     def evaluate(self, samples: ArrayLike, reference: Optional[ArrayLike] = None,
                  field: Optional[float] = None) -> "Calibration":
         """This calibration with its figures (modulus error RMS before and
@@ -249,26 +271,7 @@ class Calibration:
         """Write the calibration file. An existing file is kept unless
         ``overwrite``; the file appears complete or not at all (written
         beside the target, flushed to disk, then renamed over it)."""
-        text = self.to_json().encode("utf-8")
-        target = Path(path)
-        if not overwrite and os.path.lexists(target):
-            raise FileExistsError(f"{target}: exists (pass overwrite=True to replace it)")
-        fd, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial",
-                                         dir=target.parent if str(target.parent) else ".")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.chmod(temporary, 0o666 & ~_umask())
-            if overwrite:
-                os.replace(temporary, target)
-            else:
-                _publish_new(temporary, target)
-        except BaseException:
-            if os.path.lexists(temporary):
-                os.unlink(temporary)
-            raise
+        _write_whole(Path(path), self.to_json().encode("utf-8"), overwrite)
 
     @classmethod
     def from_json(cls, data: Union[str, bytes], path: str = "<string>") -> "Calibration":
@@ -311,6 +314,30 @@ def _params_ok(bias, scale, angles_deg) -> bool:
     struct.scale[:] = scale
     struct.nonorth_rad[:] = [math.radians(a) for a in angles_deg]
     return _native.lib.fluxcal_params_check(ctypes.byref(struct)) == 0
+
+
+def _write_whole(target: Path, text: bytes, overwrite: bool) -> None:
+    """Write a file that appears complete or not at all: beside the target,
+    flushed to disk, then renamed over it (never over an existing file
+    unless ``overwrite``)."""
+    if not overwrite and os.path.lexists(target):
+        raise FileExistsError(f"{target}: exists (pass overwrite=True to replace it)")
+    fd, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial",
+                                     dir=target.parent if str(target.parent) else ".")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(temporary, 0o666 & ~_umask())
+        if overwrite:
+            os.replace(temporary, target)
+        else:
+            _publish_new(temporary, target)
+    except BaseException:
+        if os.path.lexists(temporary):
+            os.unlink(temporary)
+        raise
 
 
 def _publish_new(temporary: str, target: Path) -> None:

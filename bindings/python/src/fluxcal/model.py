@@ -39,6 +39,28 @@ def covariance_to_rad(covariance_deg: np.ndarray) -> np.ndarray:
     return covariance_deg * _TO_RAD[:, None] * _TO_RAD[None, :]
 
 
+class Affine:
+    """The correction as one affine map in the reading's frame and its polar
+    decomposition (fluxcal_params_to_affine; docs/formats.md):
+    B = matrix @ (B2 - offset_nT), matrix = (A K)^-1 = rotation @ symmetric.
+    ``symmetric @ (B2 - offset_nT)`` is the corrected field seen from a frame
+    turned by ``rotation``, by ``rotation_deg``: what tools that take a
+    symmetric matrix (ArduPilot, PX4, MATLAB's magcal) apply."""
+
+    __slots__ = ("offset_nT", "matrix", "symmetric", "rotation", "rotation_deg")
+
+    def __init__(self, struct: _native.Affine):
+        self.offset_nT = _frozen(np.frombuffer(struct.offset_nT))
+        self.matrix = _frozen(np.frombuffer(struct.matrix).reshape(3, 3))
+        self.symmetric = _frozen(np.frombuffer(struct.symmetric).reshape(3, 3))
+        self.rotation = _frozen(np.frombuffer(struct.rotation).reshape(3, 3))
+        self.rotation_deg = math.degrees(struct.rotation_rad)
+
+    def __repr__(self) -> str:
+        return (f"Affine(offset_nT={self.offset_nT.tolist()}, "
+                f"rotation_deg={self.rotation_deg:.4g})")
+
+
 class Parameters:
     """Zero bias (nT), scale factors and non-orthogonality angles (deg) of
     B2 = A K (B + b), A = [[1, alpha, beta], [0, 1, gamma], [0, 0, 1]],
@@ -100,6 +122,16 @@ class Parameters:
     def vector(self) -> np.ndarray:
         """x = [bx by bz kx ky kz alpha beta gamma] in (nT, 1, deg)."""
         return _frozen(np.concatenate([self._bias, self._scale, self._angles]))
+
+    def affine(self) -> Affine:
+        """This correction as B = matrix @ (B2 - offset_nT), with the
+        matrix's rotation and symmetric factors."""
+        struct = _native.Affine()
+        struct.version = _native.AFFINE_VERSION
+        check(_native.lib.fluxcal_params_to_affine(ctypes.byref(self._struct),
+                                                   ctypes.byref(struct)),
+              "calibration parameters")
+        return Affine(struct)
 
     def correct(self, samples: ArrayLike, out: Optional[np.ndarray] = None) -> np.ndarray:
         """Raw readings to the field: B = K^-1 A^-1 B2 - b, for an (N, 3)

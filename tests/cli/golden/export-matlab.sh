@@ -1,0 +1,3 @@
+# golden case (tests/cli/golden.sh)
+calibration cal.json
+fluxcal-cli export --cal cal.json --format matlab --output cal.m

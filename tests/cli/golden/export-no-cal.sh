@@ -1,0 +1,2 @@
+# golden case (tests/cli/golden.sh)
+fluxcal-cli export --format px4
