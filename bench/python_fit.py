@@ -48,18 +48,36 @@ def main():
             scipy_time, _ = best_time(lambda run=run: full(run.samples), max(1, reps // 10), rounds)
             print(f"           the same ML estimator in numpy + scipy.optimize.least_squares "
                   f"{scipy_time * 1e6:10.1f} us, ratio {scipy_time / ours:5.2f}x")
-    run = fluxcal.simulate(seed=1)
-    options = fluxcal._native.fit_options()
-    options.field_nT = FIELD
-    result = fluxcal._native.FitResult()
-    fluxcal._native.lib.fluxcal_fit_result_init(fluxcal._native.ctypes.byref(result), 1)
-    ws = np.empty(fluxcal._native.FIT_WORKSPACE_SIZE // 8 + 1)
-    byref = fluxcal._native.ctypes.byref
-    raw_call, _ = best_time(lambda: fluxcal._native.lib.fluxcal_fit(
-        byref(options), 80, run.samples.ctypes.data, None, ws.ctypes.data,
-        fluxcal._native.FIT_WORKSPACE_SIZE, byref(result)), 2000, 7)
-    print(f"n =      80: the bare ctypes call to fluxcal_fit alone {raw_call * 1e6:.1f} us")
+    overhead_at_80()
 
+
+def overhead_at_80(rounds=40, calls=300):
+    """fluxcal.fit against the bare ctypes call of the C function it makes
+    (fluxcal_calibrate, with the same options and a workspace made once),
+    in alternating rounds; the best of each, and their difference. Target:
+    within 10 us (issue 14)."""
+    native, byref = fluxcal._native, fluxcal._native.ctypes.byref
+    run = fluxcal.simulate(seed=1, count=80)
+    options = native.calibrate_options()
+    options.field_nT = FIELD
+    result = native.calibrate_result()
+    ws = np.empty(-(-native.CALIBRATE_WORKSPACE_SIZE // 8))
+
+    def bare():
+        return native.lib.fluxcal_calibrate(byref(options), 80, run.samples.ctypes.data, None,
+                                            ws.ctypes.data, native.CALIBRATE_WORKSPACE_SIZE,
+                                            byref(result))
+
+    def wrapped():
+        return fluxcal.fit(run.samples, field=FIELD)
+
+    best_bare = best_fit = float("inf")
+    for _ in range(rounds):
+        best_bare = min(best_bare, best_time(bare, calls, 1)[0])
+        best_fit = min(best_fit, best_time(wrapped, calls, 1)[0])
+    print(f"n =      80: fluxcal.fit {best_fit * 1e6:.1f} us, the bare ctypes call of "
+          f"fluxcal_calibrate {best_bare * 1e6:.1f} us: the binding adds "
+          f"{(best_fit - best_bare) * 1e6:.1f} us (target <= 10 us)")
 
 if __name__ == "__main__":
     main()

@@ -13,8 +13,10 @@ def _real(value, what: str) -> np.ndarray:
     if value is None:
         raise TypeError(f"{what} must be an array of numbers, not None")
     array = value if isinstance(value, np.ndarray) else np.asarray(value)
-    if array.dtype == np.float64 and array.flags.c_contiguous and array.flags.aligned:
-        return array
+    if array.dtype == np.float64:
+        flags = array.flags
+        if flags.c_contiguous and flags.aligned:
+            return array
     if array.dtype.kind not in "fiu":
         raise TypeError(f"{what} must be real numbers; got an array of {array.dtype}")
     return np.ascontiguousarray(array, dtype=np.float64)
@@ -57,6 +59,8 @@ def triple(value, what: str) -> np.ndarray:
 
 
 def number(value, what: str) -> float:
+    if type(value) is float or type(value) is int:
+        return float(value)
     if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu":
         return float(value)
     if value is None or isinstance(value, (bool, np.bool_)) or \

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import _arrays, _native, calfile, exports
 from .errors import CalibrationFileError, check
-from .model import Affine, ArrayLike, Parameters, _frozen, covariance_to_deg
+from .model import Affine, ArrayLike, Parameters, _frozen, block_to_deg
 
 PathLike = Union[str, "os.PathLike[str]"]
 REFERENCE_KINDS = ("constant", "column", "relative")
@@ -98,8 +98,11 @@ class Calibration:
         #: the indices (into the fitted samples, in order) of the readings
         #: the fit set aside, with the level they lay beyond (None: no
         #: reading was judged); see fluxcal.fit
-        self.outliers = np.array(outliers, dtype=np.int64).reshape(-1)
-        self.outliers.flags.writeable = False
+        if not (isinstance(outliers, np.ndarray) and outliers.dtype == np.int64 and
+                outliers.ndim == 1 and not outliers.flags.writeable):
+            outliers = np.array(outliers, dtype=np.int64).reshape(-1)
+            outliers.flags.writeable = False
+        self.outliers = outliers
         self.outlier_limit_nT = None if outlier_limit_nT is None else float(outlier_limit_nT)
         #: how much the 1-sigma values were widened for the residuals'
         #: correlation in time (1: none); None when not known
@@ -107,18 +110,20 @@ class Calibration:
             else float(correlation_widening)
 
     @classmethod
-    def _from_library(cls, params: _native.Params, covariance_rad: np.ndarray,
-                      stddev_rad: np.ndarray, **fields) -> "Calibration":
-        """From the library's units (rad) to the file's (deg), as the CLI
-        converts; the values are the library's, so they are not checked
-        again."""
+    def _from_library(cls, block: np.ndarray, **fields) -> "Calibration":
+        """From a library block (model.LIBRARY_BLOCK: x, covariance, 1-sigma,
+        in rad; taken over and converted in place) to the file's units, as
+        the CLI converts. The values are the library's and the fields its
+        front end's (Python floats and ints, a tuple of warnings, read-only
+        int64 outliers), so neither is checked or converted again."""
+        block = block_to_deg(block)
         self = cls.__new__(cls)
-        self._parameters = Parameters._from_struct(params)
-        self._stddev = {"bias_nT": _frozen(stddev_rad[0:3]), "scale": _frozen(stddev_rad[3:6]),
-                        "nonorthogonality_deg": _frozen([math.degrees(a)
-                                                         for a in stddev_rad[6:9]])}
-        self._covariance = _frozen(covariance_to_deg(covariance_rad.reshape(9, 9)))
-        self._set_fields(**fields)
+        self._parameters = Parameters._from_degrees(block[0:9])
+        self._covariance = block[9:90].reshape(9, 9)
+        self._stddev = {"bias_nT": block[90:93], "scale": block[93:96],
+                        "nonorthogonality_deg": block[96:99]}
+        self.__dict__.update(_LIBRARY_DEFAULTS)
+        self.__dict__.update(fields)
         return self
 
     # The model -------------------------------------------------------------
@@ -196,7 +201,7 @@ class Calibration:
             if field is None or not field > 0.0:
                 raise ValueError("give the field (nT) or a reference array to evaluate on")
         figures = _native.figures()
-        check(_native.lib.fluxcal_evaluate(ctypes.byref(self._parameters._struct), raw.shape[0],
+        check(_native.lib.fluxcal_evaluate(ctypes.byref(self._parameters._c()), raw.shape[0],
                                            _arrays.address(raw), _arrays.address(ref),
                                            field or 0.0, ctypes.byref(figures)), "samples")
         fields = self._fields()
@@ -306,6 +311,16 @@ class Calibration:
         return (f"Calibration(method={self.method!r}, reference={self.reference!r}, "
                 f"bias_nT={show(p.bias_nT, 6)}, scale={show(p.scale, 7)}, "
                 f"nonorthogonality_deg={show(p.nonorthogonality_deg, 5)}{rms})")
+
+
+# What _set_fields makes of the fields a library result leaves out.
+_LIBRARY_DEFAULTS = dict(field_nT=None, samples=0, raw_rms_nT=None, residual_rms_nT=None,
+                         coverage=None, sigma_nT=None, iterations=None, stop=None,
+                         condition=None, input=None, warnings=(),
+                         fluxcal_version=_native.library_version,
+                         outliers=np.empty(0, dtype=np.int64), outlier_limit_nT=None,
+                         correlation_widening=None)
+_LIBRARY_DEFAULTS["outliers"].flags.writeable = False
 
 
 def _params_ok(bias, scale, angles_deg) -> bool:

@@ -68,7 +68,7 @@ class Ekf:
                 initial = initial.parameters
             if not isinstance(initial, Parameters):
                 raise TypeError("initial must be Parameters or a Calibration")
-            ctypes.memmove(ctypes.byref(options.initial), ctypes.byref(initial._struct),
+            ctypes.memmove(ctypes.byref(options.initial), ctypes.byref(initial._c()),
                            ctypes.sizeof(_native.Params))
         if initial is not None or initial_stddev is not None or initial_covariance is not None:
             options.start = _native.EKF_START_INITIAL
@@ -200,8 +200,10 @@ class Ekf:
             sigma = self._stats().sigma_nT
             mean_reference = self._reference_sum / self._reference_count \
                 if self._reference_count else None
+        block = np.concatenate([np.frombuffer(params, dtype=np.float64, count=9), cov.ravel(),
+                                np.sqrt(np.diagonal(cov))])
         return Calibration._from_library(
-            params, cov, np.sqrt(np.diagonal(cov)), method="ekf",
+            block, method="ekf",
             reference="constant" if self._field is not None else "column",
             field_nT=self._field if self._field is not None else mean_reference,
             samples=count, sigma_nT=sigma)

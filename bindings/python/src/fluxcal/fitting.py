@@ -4,6 +4,7 @@ the pipeline ``fluxcal-cli fit`` runs too (same readings, same doubles)."""
 from __future__ import annotations
 
 import ctypes
+import threading
 import warnings as _warnings
 from typing import List, Optional
 
@@ -12,7 +13,22 @@ import numpy as np
 from . import _arrays, _native, calfile
 from .calibration import Calibration
 from .errors import NoFieldError, OutliersError, UnobservableError, error
-from .model import ArrayLike
+from .model import LIBRARY_BLOCK, ArrayLike
+
+_BLOCK_OFFSET = _native.CalibrateResult.params.offset
+_NO_OUTLIERS = np.empty(0, dtype=np.int64)
+_NO_OUTLIERS.flags.writeable = False
+# Each thread's workspace, kept between fits (the library zeroes what it uses).
+_workspaces = threading.local()
+
+
+def _workspace() -> int:
+    address = getattr(_workspaces, "address", None)
+    if address is None:
+        buffer = np.empty(-(-_native.CALIBRATE_WORKSPACE_SIZE // 8), dtype=np.float64)
+        _workspaces.buffer, _workspaces.address = buffer, buffer.ctypes.data
+        address = _workspaces.address
+    return address
 
 
 class CalibrationWarning(UserWarning):
@@ -84,10 +100,9 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
         raise TypeError(f"keep_outliers must be True or False, not {keep_outliers!r}")
     options.keep_outliers = int(keep_outliers)
     result = _native.calibrate_result()
-    workspace = np.empty(-(-_native.CALIBRATE_WORKSPACE_SIZE // 8), dtype=np.float64)
-    status = _native.lib.fluxcal_calibrate(ctypes.byref(options), raw.shape[0],
-                                           _arrays.address(raw), _arrays.address(ref),
-                                           _arrays.address(workspace),
+    raw_address, ref_address = _arrays.address(raw), _arrays.address(ref)
+    status = _native.lib.fluxcal_calibrate(ctypes.byref(options), raw.shape[0], raw_address,
+                                           ref_address, _workspace(),
                                            _native.CALIBRATE_WORKSPACE_SIZE,
                                            ctypes.byref(result))
     if status == NoFieldError.status:
@@ -106,27 +121,33 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
                             samples=result.samples)
     if status != 0:
         raise error(status)
-    outliers = np.empty(result.outliers, dtype=np.uintp)
-    count = ctypes.c_size_t()
-    status = _native.lib.fluxcal_calibrate_outliers(
-        ctypes.byref(result), raw.shape[0], _arrays.address(raw), _arrays.address(ref),
-        outliers.ctypes.data if outliers.size else None, outliers.size, ctypes.byref(count))
-    if status != 0 or count.value != outliers.size:
-        raise error(status)
+    outliers = _NO_OUTLIERS
+    if result.outliers:
+        listed = np.empty(result.outliers, dtype=np.uintp)
+        count = ctypes.c_size_t()
+        status = _native.lib.fluxcal_calibrate_outliers(
+            ctypes.byref(result), raw.shape[0], raw_address, ref_address, listed.ctypes.data,
+            listed.size, ctypes.byref(count))
+        if status != 0 or count.value != listed.size:
+            raise error(status)
+        outliers = listed.astype(np.int64)
+        outliers.flags.writeable = False
     notes = _words(result, sigma)
     for note in notes:
         _warnings.warn(note, CalibrationWarning, stacklevel=2)
     stop = result.stop if 0 <= result.stop < len(_native.STOP_NAMES) else 0
     batch = method == "batch"
+    block = np.frombuffer(result, dtype=np.float64, count=LIBRARY_BLOCK,
+                          offset=_BLOCK_OFFSET).copy()
     return Calibration._from_library(
-        result.params, np.frombuffer(result.covariance), np.frombuffer(result.stddev),
-        method=method, reference=_REFERENCE_KINDS[result.reference], field_nT=result.field_nT,
+        block, method=method, reference=_REFERENCE_KINDS[result.reference],
+        field_nT=result.field_nT,
         samples=raw.shape[0], raw_rms_nT=result.raw_rms_nT,
         residual_rms_nT=result.residual_rms_nT, coverage=result.coverage,
         sigma_nT=result.sigma_nT, iterations=result.iterations if batch else None,
         stop=_native.STOP_NAMES[stop] if batch else None,
         condition=result.condition if batch else None, warnings=tuple(notes),
-        outliers=outliers.astype(np.int64),
+        outliers=outliers,
         outlier_limit_nT=result.outlier_limit_nT if result.outlier_limit_nT > 0 else None,
         correlation_widening=result.correlation_widening)
 
@@ -138,7 +159,9 @@ _REFERENCE_KINDS = {_native.REFERENCE_CONSTANT: "constant",
 
 def _words(r: _native.CalibrateResult, sigma: Optional[float]) -> List[str]:
     """The library's warnings in this package's words (its arguments' names)."""
-    notes = []
+    notes: List[str] = []
+    if not r.warnings:
+        return notes
     if r.warnings & _native.WARN_RELATIVE:
         notes.append("no field and no reference: relative calibration (|B| taken as the "
                      "data's mean radius; the overall scale is not calibrated)")

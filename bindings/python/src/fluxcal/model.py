@@ -22,6 +22,22 @@ ArrayLike = Union[np.ndarray, Sequence[Sequence[float]], Sequence[float]]
 #: Multiplying a covariance row or column of an angle by this takes rad to deg.
 _TO_DEG = np.array([1.0] * 6 + [180.0 / math.pi] * 3)
 _TO_RAD = np.array([1.0] * 6 + [math.pi / 180.0] * 3)
+# A result's x, 9x9 covariance and nine 1-sigma values, as the library lays
+# them out one after the other, from its units (rad) to the file's (deg):
+# each element times its row's factor, then its column's, as
+# covariance_to_deg does (x and the 1-sigma values are one row each).
+LIBRARY_BLOCK = 9 + 81 + 9
+_BLOCK_ROW_TO_DEG = np.concatenate([_TO_DEG, np.repeat(_TO_DEG, 9), _TO_DEG])
+_BLOCK_COLUMN_TO_DEG = np.concatenate([np.ones(9), np.tile(_TO_DEG, 9), np.ones(9)])
+
+
+def block_to_deg(block: np.ndarray) -> np.ndarray:
+    """A library block (LIBRARY_BLOCK doubles, converted in place) in the
+    file's units, read-only."""
+    block *= _BLOCK_ROW_TO_DEG
+    block *= _BLOCK_COLUMN_TO_DEG
+    block.setflags(write=False)
+    return block
 
 
 def _frozen(values) -> np.ndarray:
@@ -85,16 +101,30 @@ class Parameters:
     @classmethod
     def _from_struct(cls, struct: _native.Params) -> "Parameters":
         """From the library's units, without a second check: the library
-        made these. The struct kept is rebuilt from the degrees, as reading
-        them back from a file would."""
+        made these."""
+        x = np.frombuffer(struct, dtype=np.float64, count=9) * _TO_DEG
+        x.flags.writeable = False
+        return cls._from_degrees(x)
+
+    @classmethod
+    def _from_degrees(cls, x: np.ndarray) -> "Parameters":
+        """From x in (nT, 1, deg), read-only, as the library made it (not
+        checked again). The struct kept is rebuilt from the degrees, as
+        reading them back from a file would."""
         self = cls.__new__(cls)
-        self._bias = _frozen(np.frombuffer(struct.bias_nT))
-        self._scale = _frozen(np.frombuffer(struct.scale))
-        angles = [math.degrees(a) for a in struct.nonorth_rad]
-        self._angles = _frozen(angles)
-        self._struct = _native.Params(struct.bias_nT, struct.scale,
-                                      (ctypes.c_double * 3)(*map(math.radians, angles)))
+        self._bias, self._scale, self._angles = x[0:3], x[3:6], x[6:9]
+        self._struct = None
         return self
+
+    def _c(self) -> _native.Params:
+        """The library's struct, made from the degrees when first needed (two
+        threads that both make it make the same one)."""
+        struct = self._struct
+        if struct is None:
+            struct = _native.Params.from_buffer_copy(
+                np.concatenate([self._bias, self._scale, self._angles]) * _TO_RAD)
+            self._struct = struct
+        return struct
 
     @classmethod
     def paper_table1(cls) -> "Parameters":
@@ -128,7 +158,7 @@ class Parameters:
         matrix's rotation and symmetric factors."""
         struct = _native.Affine()
         struct.version = _native.AFFINE_VERSION
-        check(_native.lib.fluxcal_params_to_affine(ctypes.byref(self._struct),
+        check(_native.lib.fluxcal_params_to_affine(ctypes.byref(self._c()),
                                                    ctypes.byref(struct)),
               "calibration parameters")
         return Affine(struct)
@@ -157,7 +187,7 @@ class Parameters:
                   out.flags.c_contiguous and out.flags.writeable and out.shape == array.shape):
             raise ValueError(f"out must be a writeable C-contiguous float64 array of shape "
                              f"{array.shape}")
-        status = function(ctypes.byref(self._struct), 1 if one else array.shape[0],
+        status = function(ctypes.byref(self._c()), 1 if one else array.shape[0],
                           _arrays.address(array), _arrays.address(out))
         if status != 0:
             raise error(status, what)
