@@ -32,6 +32,11 @@ option(FLUXCAL_BUILD_TESTS "Build the test suite" ON)
 option(FLUXCAL_BUILD_BENCH "Build the benchmarks" ON)
 option(FLUXCAL_BUILD_EXAMPLES "Build the examples" ON)
 set(FLUXCAL_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
+option(FLUXCAL_GSL_STATIC
+  "Link GSL into libfluxcal.so itself (a library that needs nothing but libc and libm)" OFF)
+option(FLUXCAL_PYTHON_PACKAGE
+  "Install only libfluxcal.so.1, into the Python package's fluxcal/_lib (bindings/python/pyproject.toml)"
+  OFF)
 
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)

@@ -47,7 +47,17 @@ target_link_options(fluxcal PRIVATE
 target_include_directories(fluxcal PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(fluxcal PRIVATE GSL::gsl m)
+if(FLUXCAL_GSL_STATIC)
+  # Debian's libgsl.a and libgslcblas.a are position-independent; the version
+  # script keeps every GSL symbol local to libfluxcal.
+  find_library(FLUXCAL_GSL_ARCHIVE NAMES libgsl.a REQUIRED)
+  find_library(FLUXCAL_GSLCBLAS_ARCHIVE NAMES libgslcblas.a REQUIRED)
+  target_sources(fluxcal PRIVATE cblas_xerbla.c)
+  set_source_files_properties(cblas_xerbla.c PROPERTIES COMPILE_OPTIONS "-fvisibility=hidden")
+  target_link_libraries(fluxcal PRIVATE ${FLUXCAL_GSL_ARCHIVE} ${FLUXCAL_GSLCBLAS_ARCHIVE} m)
+else()
+  target_link_libraries(fluxcal PRIVATE GSL::gsl m)
+endif()
 
 add_library(fluxcal_static STATIC $<TARGET_OBJECTS:fluxcal_objects>)
 set_target_properties(fluxcal_static PROPERTIES OUTPUT_NAME fluxcal EXPORT_NAME fluxcal_static)
@@ -59,6 +69,14 @@ target_link_libraries(fluxcal_static PUBLIC GSL::gsl m)
 
 add_library(fluxcal::fluxcal ALIAS fluxcal)
 add_library(fluxcal::fluxcal_static ALIAS fluxcal_static)
+
+if(FLUXCAL_PYTHON_PACKAGE)
+  # One file, named by the SONAME, where the package's loader looks (a wheel
+  # cannot hold the usual symbolic links).
+  install(FILES $<TARGET_FILE:fluxcal> DESTINATION fluxcal/_lib
+    RENAME libfluxcal.so.${FLUXCAL_SOVERSION})
+  return()
+endif()
 
 # Install: headers, both libraries, pkg-config file and a CMake package.
 include(CMakePackageConfigHelpers)

@@ -1,7 +1,9 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-# The Python package builds nothing: this only registers its pytest suite
-# with ctest, with two helpers in C it needs (the struct layouts as the
-# compiler sees them, and an incompatible library to be refused).
+# In this tree the package is tested from its sources against the library
+# just built (pip builds its own copy through pyproject.toml, with
+# FLUXCAL_PYTHON_PACKAGE): this registers the pytest suite with ctest, with
+# two helpers in C it needs (the struct layouts as the compiler sees them,
+# and an incompatible library to be refused).
 set(FLUXCAL_PYTHON "" CACHE FILEPATH
     "Python with numpy and pytest for the binding's tests (default: the first python3)")
 if(NOT FLUXCAL_PYTHON)

@@ -16,6 +16,12 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "fluxcal"
 
 
 def built_library() -> Path:
+    """The library ctest built, or, for the installed wheel, its own."""
+    if not os.environ.get("FLUXCAL_LIBRARY"):
+        import fluxcal
+        bundled = Path(fluxcal.library_path)
+        if bundled.parent.name == "_lib" and bundled.exists():
+            return bundled.resolve()
     return Path(tool("FLUXCAL_LIBRARY")).resolve()
 
 

@@ -287,7 +287,8 @@ def load() -> Tuple[ctypes.CDLL, str]:
         tried.append(f"{candidate}: {why}")
     raise ImportError("fluxcal: libfluxcal not found; tried, in order:\n  " +
                       "\n  ".join(["FLUXCAL_LIBRARY: not set"] + tried) +
-                      "\nInstall libfluxcal (cmake --install), or set FLUXCAL_LIBRARY to the "
+                      "\nInstall the package with pip (which builds libfluxcal into it), "
+                      "install libfluxcal (cmake --install), or set FLUXCAL_LIBRARY to the "
                       "path of libfluxcal.so.1.")
 
 
