@@ -77,31 +77,69 @@ static int decode_one(usb_frame_decoder *d, const unsigned char *f, fluxcal_read
     return 1;
 }
 
+/* Whether a sync word may start at p[0] (of avail bytes): "FX", or an F
+ * with nothing after it yet. */
+static int sync_at(const unsigned char *p, size_t avail)
+{
+    return p[0] == 0x46 && (avail < 2 || p[1] == 0x58);
+}
+
+/* A candidate frame at stream offset `at` failed its checks: one corrupt
+ * frame, unless it starts inside the last one counted. */
+static void count_corrupt(usb_frame_decoder *d, unsigned long long at)
+{
+    if (at >= d->dead_until) {
+        d->corrupt++;
+        d->corrupt_since_good++;
+        d->dead_until = at + USB_FRAME_SIZE;
+    }
+}
+
+/* The frame begun in earlier transfers, completed from data: candidates at
+ * each sync word within the carried bytes, in order. Returns the data bytes
+ * consumed, with *decoded set when one decoded into r; when none does, the
+ * carry is dropped and nothing of data is consumed, so that the search goes
+ * on from data's first byte (a good frame may start there). */
+static size_t finish_carry(usb_frame_decoder *d, const unsigned char *data, size_t len,
+                           fluxcal_reading *r, int *decoded)
+{
+    unsigned char window[2 * USB_FRAME_SIZE];
+    size_t carried = d->carry_len, extra = len < USB_FRAME_SIZE ? len : USB_FRAME_SIZE;
+    size_t avail = carried + extra, p;
+    unsigned long long base = d->position - carried; /* stream offset of window[0] */
+    *decoded = 0;
+    memcpy(window, d->carry, carried);
+    memcpy(window + carried, data, extra);
+    d->carry_len = 0;
+    for (p = 0; p < carried; p++) {
+        if (!sync_at(window + p, avail - p))
+            continue;
+        if (avail - p < USB_FRAME_SIZE) { /* still short: wait for more */
+            memcpy(d->carry, window + p, avail - p);
+            d->carry_len = avail - p;
+            return len;
+        }
+        if (decode_one(d, window + p, r)) {
+            *decoded = 1;
+            d->dead_until = base + p + USB_FRAME_SIZE;
+            return p + USB_FRAME_SIZE - carried;
+        }
+        count_corrupt(d, base + p);
+    }
+    return 0;
+}
+
 size_t usb_frame_decode(usb_frame_decoder *d, const unsigned char *data, size_t len,
                         fluxcal_reading *out, size_t max, size_t *used)
 {
     size_t n = 0, i = 0;
-    d->dead_until = 0;
-    /* A frame begun in the last transfer. */
-    while (d->carry_len > 0 && i < len && n < max) {
-        size_t take = USB_FRAME_SIZE - d->carry_len;
-        if (take > len - i)
-            take = len - i;
-        memcpy(d->carry + d->carry_len, data + i, take);
-        d->carry_len += take;
-        i += take;
-        if (d->carry_len < USB_FRAME_SIZE)
-            break;
-        if (decode_one(d, d->carry, &out[n]))
-            n++;
-        else {
-            d->corrupt++;
-            d->corrupt_since_good++;
-        }
-        d->carry_len = 0;
+    if (d->carry_len > 0 && len > 0 && max > 0) {
+        int decoded;
+        i = finish_carry(d, data, len, &out[n], &decoded);
+        n += (size_t)decoded;
     }
     while (i < len && n < max && d->carry_len == 0) {
-        if (data[i] != 0x46 || (i + 1 < len && data[i + 1] != 0x58)) {
+        if (!sync_at(data + i, len - i)) {
             i++;
             continue;
         }
@@ -114,17 +152,13 @@ size_t usb_frame_decode(usb_frame_decoder *d, const unsigned char *data, size_t 
         if (decode_one(d, data + i, &out[n])) {
             n++;
             i += USB_FRAME_SIZE;
-            d->dead_until = i;
+            d->dead_until = d->position + i;
             continue;
         }
-        /* Count a bad frame once, not again for each false sync inside it. */
-        if (i >= d->dead_until) {
-            d->corrupt++;
-            d->corrupt_since_good++;
-            d->dead_until = i + USB_FRAME_SIZE;
-        }
+        count_corrupt(d, d->position + i);
         i++;
     }
     *used = i;
+    d->position += i;
     return n;
 }

@@ -23,7 +23,10 @@ typedef struct usb_frame_decoder {
     uint64_t first_time_us;
     unsigned long long lost, gaps, corrupt;
     unsigned long long corrupt_since_good; /* dropped since the last good frame */
-    size_t dead_until; /* bytes already counted as one corrupt frame (within a feed) */
+    /* Offsets in the whole stream: of the next transfer's first byte, and
+     * the end of the last frame counted corrupt (a false sync word inside
+     * it, in this transfer or the next, is not another corrupt frame). */
+    unsigned long long position, dead_until;
 } usb_frame_decoder;
 
 void usb_frame_decoder_init(usb_frame_decoder *d);

@@ -275,6 +275,67 @@ static void test_usb_garbage_between_frames(void **state)
     assert_int_equal(d.lost, 0);
 }
 
+/* One frame per transfer, as the protocol sends them: a corrupt frame whose
+ * last bytes look like the start of a sync word must cost itself only. The
+ * search starts again at the byte after the failed candidate, also when the
+ * candidate was carried over from the transfer before. */
+static void test_usb_resync_after_a_corrupt_frame(void **state)
+{
+    static const unsigned char tails[][2] = {{0x00, 0x46}, {0x46, 0x58}, {0x46, 0x46}};
+    size_t t;
+    (void)state;
+    for (t = 0; t < sizeof tails / sizeof tails[0]; t++) {
+        unsigned char f[5][USB_FRAME_SIZE];
+        usb_frame_decoder d;
+        fluxcal_reading r[5];
+        size_t n = 0, used, k;
+        for (k = 0; k < 5; k++)
+            frame(f[k], (uint32_t)k, (int)k);
+        f[1][16] ^= 0x01; /* a payload bit: the CRC fails */
+        f[1][38] = tails[t][0];
+        f[1][39] = tails[t][1];
+        usb_frame_decoder_init(&d);
+        for (k = 0; k < 5; k++) {
+            n += usb_frame_decode(&d, f[k], USB_FRAME_SIZE, r + n, 5 - n, &used);
+            assert_int_equal(used, USB_FRAME_SIZE);
+        }
+        assert_int_equal(n, 4);
+        assert_true(r[1].b_nT[0] == 0.25 * (2 - 100)); /* the frame after the bad one */
+        assert_int_equal(d.corrupt, 1);
+        assert_int_equal(d.lost, 0);
+    }
+}
+
+/* Any one damaged byte of a frame, with the stream cut into transfers of
+ * any one size: every other frame arrives, and the damage is one corrupt
+ * frame (or, in the sync word itself, one frame never seen: lost). */
+static void test_usb_one_damaged_byte_costs_one_frame(void **state)
+{
+    enum { N = 5 };
+    unsigned char stream[N * USB_FRAME_SIZE];
+    size_t at, cut, k;
+    (void)state;
+    for (at = USB_FRAME_SIZE; at < 2 * USB_FRAME_SIZE; at++)
+        for (cut = 1; cut <= 2 * USB_FRAME_SIZE; cut += 7) {
+            usb_frame_decoder d;
+            fluxcal_reading r[N];
+            size_t n = 0, off = 0, used;
+            for (k = 0; k < N; k++)
+                frame(stream + k * USB_FRAME_SIZE, (uint32_t)k, (int)k);
+            stream[at] ^= 0x10;
+            usb_frame_decoder_init(&d);
+            while (off < sizeof stream) {
+                size_t piece = sizeof stream - off < cut ? sizeof stream - off : cut;
+                n += usb_frame_decode(&d, stream + off, piece, r + n, N - n, &used);
+                assert_int_equal(used, piece);
+                off += piece;
+            }
+            assert_int_equal(n, N - 1);
+            assert_int_equal(d.corrupt, at < USB_FRAME_SIZE + 2 ? 0 : 1);
+            assert_int_equal(d.lost, at < USB_FRAME_SIZE + 2 ? 1 : 0);
+        }
+}
+
 /* --- numbers and lines -------------------------------------------------------- */
 
 static void test_numbers(void **state)
@@ -339,6 +400,8 @@ int main(void)
         cmocka_unit_test(test_hid_fields_at_odd_bits),
         cmocka_unit_test(test_hid_malformed),
         cmocka_unit_test(test_usb_frames_split_anywhere),
+        cmocka_unit_test(test_usb_resync_after_a_corrupt_frame),
+        cmocka_unit_test(test_usb_one_damaged_byte_costs_one_frame),
         cmocka_unit_test(test_usb_gaps_wrap_and_corruption),
         cmocka_unit_test(test_usb_garbage_between_frames),
         cmocka_unit_test(test_numbers),

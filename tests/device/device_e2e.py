@@ -114,6 +114,25 @@ def test_usb_faults(tmp):
     print("usb faults:", r.stderr.strip().splitlines()[0])
 
 
+def test_usb_resync(tmp):
+    """One frame per transfer, as the protocol sends them: a damaged frame
+    whose last byte reads as the first sync byte costs itself only (the
+    search for the sync word goes on from the byte after it)."""
+    out = os.path.join(tmp, "s.csv")
+    r = run("acquire", "--device", "usb:1209:0001", "--count", "297", "--output", out,
+            wrap=fakedev("usb", "--frames", "300", "--per-transfer", "1",
+                         "--sync-tail", "10,11,200"))
+    ok(r, "acquire")
+    _, table, comments = rows(out)
+    check(len(table) == 297, len(table))
+    check("# device.losses: dropped 3 corrupt frames" in comments, comments)
+    good = [k for k in range(300) if k not in (10, 11, 200)]
+    import fixtures
+    for row, k in zip(table, good):
+        check(tuple(row) == fixtures.usb_row(k), f"frame {k}: {row}")
+    print("usb resync:", r.stderr.strip().splitlines()[0])
+
+
 def test_usb_stall(tmp):
     out = os.path.join(tmp, "s.csv")
     log = os.path.join(tmp, "log.json")

@@ -4,8 +4,9 @@
 command under umockdev (LD_PRELOAD) with one live device, served by code
 through UMockdev.IoctlBase, so the real libusb and hidapi run unmodified.
 
-  fakedev.py usb    [--frames N] [--gap K:L] [--corrupt K] [--stall K]
-                    [--unplug K] [--silent] [--log FILE] -- COMMAND...
+  fakedev.py usb    [--frames N] [--gap K:L] [--corrupt K,...] [--sync-tail K,...]
+                    [--per-transfer N] [--stall K] [--unplug K] [--silent]
+                    [--log FILE] -- COMMAND...
   fakedev.py hidraw|hidusb --layout A|B --counts FILE [--unplug K]
                     [--log FILE] -- COMMAND...
   fakedev.py enumerate -- COMMAND...    (both devices present, no traffic)
@@ -198,7 +199,7 @@ class Streamer(UsbFs):
             return (-errno.EPIPE, b"")
         if self.k >= a.frames:
             return None
-        room = min(u.length // 40, a.frames - self.k)
+        room = min(u.length // 40, a.frames - self.k, a.per_transfer or u.length // 40)
         if a.unplug is not None:
             room = min(room, a.unplug - self.k)
         out = []
@@ -206,7 +207,9 @@ class Streamer(UsbFs):
             if self.k == self.gap_at:
                 self.sequence += self.gap_len
             out.append(fixtures.usb_frame(self.sequence, self.k,
-                                          corrupt=a.corrupt is not None and self.k in a.corrupt))
+                                          corrupt=a.corrupt is not None and self.k in a.corrupt,
+                                          sync_tail=a.sync_tail is not None and
+                                          self.k in a.sync_tail))
             self.sequence += 1
             self.k += 1
         self.log["frames_sent"] = self.k
@@ -337,6 +340,9 @@ def main():
     p.add_argument("--frames", type=int, default=1000)
     p.add_argument("--gap", help="K:L: skip L sequence numbers before frame K")
     p.add_argument("--corrupt", type=lambda s: {int(v) for v in s.split(",")})
+    p.add_argument("--sync-tail", type=lambda s: {int(v) for v in s.split(",")},
+                   help="K,...: frames damaged so that their last byte is the first sync byte")
+    p.add_argument("--per-transfer", type=int, help="frames per bulk transfer, at most")
     p.add_argument("--stall", type=int)
     p.add_argument("--unplug", type=int)
     p.add_argument("--silent", action="store_true", help="never send a frame")

@@ -107,7 +107,7 @@ def usb_counts(k):
     return 1000 + k, -2000 - 3 * k, 300000 - 7 * k
 
 
-def usb_frame(sequence, k, with_reference=True, corrupt=False):
+def usb_frame(sequence, k, with_reference=True, corrupt=False, sync_tail=False):
     x, y, z = usb_counts(k)
     flags = 1 if with_reference else 0
     reference = 50_000_000 + k if with_reference else 0
@@ -116,6 +116,8 @@ def usb_frame(sequence, k, with_reference=True, corrupt=False):
     crc = crc32_reference(body) if k < 64 else zlib.crc32(body)
     if corrupt:
         crc ^= 0x00010000
+    if sync_tail:  # a damaged CRC whose last byte reads as the start of "FX"
+        crc = (crc & 0x00FFFFFF | 0x46000000) ^ (0x00010000 if crc >> 24 == 0x46 else 0)
     return body + struct.pack("<I", crc)
 
 
