@@ -39,7 +39,7 @@ typedef struct hid_sensor {
     hidapi api;
     hid_device *handle;
     hid_magnetometer m;
-    double scale[3];
+    double scale[3], offset[3]; /* nT = count * scale + offset */
     char path[256];
     struct timespec start;
 } hid_sensor;
@@ -239,6 +239,7 @@ static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
     }
     for (k = 0; k < 3; k++) {
         s->scale[k] = unit_nT > 0.0 ? unit_nT : s->m.axis[k].nT_per_count;
+        s->offset[k] = unit_nT > 0.0 ? 0.0 : s->m.axis[k].nT_offset;
         if (s->scale[k] == 0.0) {
             unload_hidapi(&s->api);
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_PROTOCOL,
@@ -261,11 +262,24 @@ static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
     }
     device_add_identity(dev, "hid", ids.vid, ids.pid, serial, product);
     device_add_metadata(dev, "hid.backend", backend);
-    snprintf(text, sizeof text, "report %u, %u/%u/%u-bit %s fields, %.6g/%.6g/%.6g nT per count",
-             s->m.axis[0].report_id, s->m.axis[0].bit_size, s->m.axis[1].bit_size,
-             s->m.axis[2].bit_size, s->m.axis[0].is_signed ? "signed" : "unsigned", s->scale[0],
-             s->scale[1], s->scale[2]);
-    device_add_metadata(dev, "hid.layout", text);
+    {
+        const hid_field *x = &s->m.axis[0];
+        int used = snprintf(
+            text, sizeof text, "report %u, %u/%u/%u-bit %s fields, %.6g/%.6g/%.6g nT per count",
+            x->report_id, x->bit_size, s->m.axis[1].bit_size, s->m.axis[2].bit_size,
+            x->is_signed ? "signed" : "unsigned", s->scale[0], s->scale[1], s->scale[2]);
+        if (s->offset[0] != 0.0 && used > 0 && (size_t)used < sizeof text)
+            snprintf(text + used, sizeof text - (size_t)used, ", offset %.6g nT", s->offset[0]);
+        device_add_metadata(dev, "hid.layout", text);
+        if (unit_nT > 0.0)
+            snprintf(text, sizeof text, "unit_nT=%.6g given: counts times that", unit_nT);
+        else
+            snprintf(text, sizeof text, "logical %ld..%ld onto physical %ld..%ld%s; %s",
+                     x->logical_min, x->logical_max, x->physical_min, x->physical_max,
+                     x->physical_given ? "" : " (the logical: none declared)",
+                     x->unit_assumed ? "no unit declared: Gauss (HUTRR39)" : "unit Gauss");
+        device_add_metadata(dev, "hid.units", text);
+    }
     clock_gettime(CLOCK_MONOTONIC, &s->start);
     return FLUXCAL_DEVICE_OK;
 }
@@ -324,7 +338,7 @@ static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out
         }
         out[*got].t_s = device_elapsed_s(&s->start);
         for (k = 0; k < 3; k++)
-            out[*got].b_nT[k] = (double)v[k] * s->scale[k];
+            out[*got].b_nT[k] = (double)v[k] * s->scale[k] + s->offset[k];
         out[*got].ref_nT = NAN;
         (*got)++;
     }

@@ -13,7 +13,7 @@
 
 typedef struct globals {
     unsigned page;
-    long logical_min, logical_max;
+    long logical_min, logical_max, physical_min, physical_max;
     long unit_exponent;
     unsigned long unit;
     unsigned report_size, report_id, report_count;
@@ -64,11 +64,34 @@ static double power_of_ten(long k)
     return k < 0 ? 1.0 / p : p;
 }
 
-static double scale_of(const globals *g)
+/* How a flux field's counts become nT. The physical range defaults to the
+ * logical one when both its ends are 0 (HID 1.11 6.2.2.7); a field without a
+ * unit has its usage's default unit, Gauss for Magnetic Flux (HUTRR39).
+ * Returns -1 for a physical range over an empty logical one. */
+static int flux_scale(const globals *g, hid_field *f)
 {
-    if (g->unit != HID_UNIT_GAUSS || g->unit_exponent < -20 || g->unit_exponent > 20)
-        return 0.0;
-    return power_of_ten(5 + g->unit_exponent); /* 1 G = 10^5 nT */
+    double gauss_nT, ratio;
+    f->logical_min = g->logical_min;
+    f->logical_max = g->logical_max;
+    f->physical_given = g->physical_min != 0 || g->physical_max != 0;
+    f->physical_min = f->physical_given ? g->physical_min : g->logical_min;
+    f->physical_max = f->physical_given ? g->physical_max : g->logical_max;
+    f->unit_assumed = g->unit == 0;
+    if ((g->unit != HID_UNIT_GAUSS && g->unit != 0) || g->unit_exponent < -20 ||
+        g->unit_exponent > 20)
+        return 0; /* a unit this reader does not know: nT_per_count stays 0 */
+    gauss_nT = power_of_ten(5 + g->unit_exponent); /* 1 G = 10^5 nT */
+    if (!f->physical_given) {
+        f->nT_per_count = gauss_nT;
+        return 0;
+    }
+    if (g->logical_max <= g->logical_min)
+        return -1;
+    ratio = ((double)f->physical_max - (double)f->physical_min) /
+            ((double)g->logical_max - (double)g->logical_min);
+    f->nT_per_count = ratio * gauss_nT;
+    f->nT_offset = ((double)f->physical_min - ratio * (double)g->logical_min) * gauss_nT;
+    return 0;
 }
 
 int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetometer *m,
@@ -121,6 +144,12 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
                 break;
             case 0x2:
                 g.logical_max = signed_value(data, size);
+                break;
+            case 0x3:
+                g.physical_min = signed_value(data, size);
+                break;
+            case 0x4:
+                g.physical_max = signed_value(data, size);
                 break;
             case 0x5:
                 g.unit_exponent = exponent_of(data, size);
@@ -235,7 +264,11 @@ int hid_parse_magnetometer(const unsigned char *d, size_t length, hid_magnetomet
                 if (tag == 0x8 && variable && usage >= HID_USAGE_FLUX_X &&
                     usage <= HID_USAGE_FLUX_Z) {
                     slot = &m->axis[usage - HID_USAGE_FLUX_X];
-                    f.nT_per_count = scale_of(&g);
+                    if (flux_scale(&g, &f) < 0) {
+                        *why = "malformed report descriptor (a physical range over an empty "
+                               "logical range)";
+                        return -1;
+                    }
                 } else if (tag == 0xB && !variable &&
                            (usage == HID_USAGE_REPORTING_STATE || usage == HID_USAGE_POWER_STATE)) {
                     unsigned long want = usage == HID_USAGE_REPORTING_STATE

@@ -27,8 +27,14 @@ typedef struct hid_field {
     unsigned bit_offset; /* from the start of the report's data (after the ID byte) */
     unsigned bit_size;   /* 1 to 32 */
     int is_signed;       /* the logical minimum is negative */
-    double nT_per_count; /* from the unit (Gauss) and the unit exponent; 0 for another unit */
-    long value;          /* features: the index of the wanted selector, or the value */
+    /* nT = count * nT_per_count + nT_offset (HID 1.11 6.2.2.7: the logical
+     * range mapped onto the physical one, in the unit times 10^exponent);
+     * nT_per_count is 0 for a unit other than Gauss */
+    double nT_per_count, nT_offset;
+    int unit_assumed;   /* no Unit item: HUTRR39's default for Magnetic Flux, Gauss */
+    int physical_given; /* Physical Minimum/Maximum declared (not both 0) */
+    long logical_min, logical_max, physical_min, physical_max;
+    long value; /* features: the index of the wanted selector, or the value */
 } hid_field;
 
 typedef struct hid_magnetometer {

@@ -101,7 +101,7 @@ if(TARGET fluxcal-cli)
     set(FLUXCAL_SYSTEM_PYTHON ${Python3_EXECUTABLE})
   endif()
   foreach(mode usb-stream usb-faults usb-resync usb-stall usb-unplug usb-timeout usb-absent
-          hid-hidraw-a hid-hidraw-b hid-libusb-a hid-libusb-b hid-bad-reports hid-unplug
+          hid-hidraw-a hid-hidraw-b hid-hidraw-c hid-libusb-a hid-libusb-b hid-bad-reports hid-unplug
           hid-fit-apply
           enumerate serial serial-hangup serial-bad-options file)
     add_test(NAME device-${mode} COMMAND ${FLUXCAL_SYSTEM_PYTHON}

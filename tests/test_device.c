@@ -100,6 +100,99 @@ static void test_hid_layout_b(void **state)
     assert_int_equal(hid_field_get(&m.axis[1], report, sizeof report - 1, &v), -1);
 }
 
+static void refused(const unsigned char *d, size_t n, const char *needle);
+
+static void le32(unsigned char *p, uint32_t v)
+{
+    p[0] = (unsigned char)v;
+    p[1] = (unsigned char)(v >> 8);
+    p[2] = (unsigned char)(v >> 16);
+    p[3] = (unsigned char)(v >> 24);
+}
+
+/* X Y Z 16-bit after Compass 3D, with the globals given: logical range,
+ * physical range (0, 0: none), unit (0: no Unit item), exponent nibble. */
+static size_t flux_descriptor(unsigned char *d, long lmin, long lmax, long pmin, long pmax,
+                              uint32_t unit, unsigned exponent)
+{
+    static const unsigned char head[] = {0x05, 0x20, 0x09, 0x83, 0xA1, 0x00, 0x0A, 0x85,
+                                         0x04, 0x0A, 0x86, 0x04, 0x0A, 0x87, 0x04};
+    const long values[4] = {lmin, lmax, pmin, pmax};
+    static const unsigned char tags[4] = {0x17, 0x27, 0x37, 0x47}; /* 4-byte globals */
+    size_t n = sizeof head, i;
+    memcpy(d, head, sizeof head);
+    for (i = 0; i < 4; i++) {
+        d[n++] = tags[i];
+        le32(d + n, (uint32_t)values[i]);
+        n += 4;
+    }
+    if (unit != 0) {
+        d[n++] = 0x67;
+        le32(d + n, unit);
+        n += 4;
+    }
+    d[n++] = 0x55;
+    d[n++] = (unsigned char)exponent;
+    d[n++] = 0x75;
+    d[n++] = 0x10;
+    d[n++] = 0x95;
+    d[n++] = 0x03;
+    d[n++] = 0x81;
+    d[n++] = 0x02;
+    d[n++] = 0xC0;
+    return n;
+}
+
+/* HID 1.11 6.2.2.7: counts map from the logical onto the physical range, in
+ * the unit times 10^exponent; without a physical range they are physical;
+ * without a Unit item the flux is in Gauss (HUTRR39). */
+static void test_hid_physical_range_and_default_unit(void **state)
+{
+    static const struct {
+        long lmin, lmax, pmin, pmax;
+        uint32_t unit;
+        double per_count, offset;
+        int assumed;
+    } cases[] = {
+        /* 1e-5 G counts as they are */
+        {-32768, 32767, 0, 0, 0x00F0E101u, 1.0, 0.0, 0},
+        /* a physical range 100 times the logical one: 100 nT a count */
+        {-32768, 32767, -3276800, 3276700, 0x00F0E101u, 100.0, 0.0, 0},
+        /* unsigned counts onto a signed range: 2 nT a count, offset */
+        {0, 65535, -65536, 65534, 0, 2.0, -65536.0, 1},
+        /* no Unit item, no physical range */
+        {-32768, 32767, 0, 0, 0, 1.0, 0.0, 1},
+    };
+    unsigned char d[64];
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        hid_magnetometer m;
+        const char *why = NULL;
+        size_t n = flux_descriptor(d, cases[i].lmin, cases[i].lmax, cases[i].pmin, cases[i].pmax,
+                                   cases[i].unit, 0x0B /* -5 */);
+        int k;
+        assert_int_equal(hid_parse_magnetometer(d, n, &m, &why), 0);
+        for (k = 0; k < 3; k++) {
+            assert_true(m.axis[k].nT_per_count == cases[i].per_count);
+            assert_true(m.axis[k].nT_offset == cases[i].offset);
+            assert_int_equal(m.axis[k].unit_assumed, cases[i].assumed);
+            assert_int_equal(m.axis[k].is_signed, cases[i].lmin < 0);
+        }
+    }
+    {
+        hid_magnetometer m;
+        const char *why = NULL;
+        /* a unit that is not Gauss (SI linear length): no conversion, so the
+         * back-end asks for unit_nT */
+        size_t n = flux_descriptor(d, -100, 100, 0, 0, 0x00000011u, 0);
+        assert_int_equal(hid_parse_magnetometer(d, n, &m, &why), 0);
+        assert_true(m.axis[0].nT_per_count == 0.0);
+        /* a physical range over a logical range of one value */
+        refused(d, flux_descriptor(d, 5, 5, 0, 100, 0, 0), "empty logical range");
+    }
+}
+
 static void test_hid_fields_at_odd_bits(void **state)
 {
     hid_field f;
@@ -397,6 +490,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_hid_layout_a),
         cmocka_unit_test(test_hid_layout_b),
+        cmocka_unit_test(test_hid_physical_range_and_default_unit),
         cmocka_unit_test(test_hid_fields_at_odd_bits),
         cmocka_unit_test(test_hid_malformed),
         cmocka_unit_test(test_usb_frames_split_anywhere),

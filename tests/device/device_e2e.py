@@ -187,8 +187,12 @@ def test_usb_absent(tmp):
 
 def hid_case(tmp, mode, layout):
     import fixtures
-    counts = [(100 + k, -200 - 3 * k, 300 + 7 * k) for k in range(40)]
-    counts += [(-32768 // (1 if layout == "B" else 1), 32767, -1), (0, 0, 0)]
+    sign = 1 if layout == "C" else -1  # C's counts are unsigned
+    counts = [(100 + k, sign * (200 + 3 * k), 300 + 7 * k) for k in range(40)]
+    if layout == "C":  # the whole range: its ends and its middle
+        counts += [(0, 65535, 32768), (65535, 0, 1)]
+    else:
+        counts += [(-32768, 32767, -1), (0, 0, 0)]
     if layout == "A":
         # 32 bits end to end; then the extremes, beyond what a sample file
         # holds (1e9 nT): acquire leaves that reading out and says so
@@ -204,11 +208,16 @@ def hid_case(tmp, mode, layout):
     ok(r, "acquire")
     header, table, comments = rows(out)
     check(header == ["t", "bx", "by", "bz"], header)
-    step = fixtures.LAYOUTS[layout]["nT_per_count"]
+    step, offset = fixtures.LAYOUTS[layout]["nT_per_count"], fixtures.LAYOUTS[layout]["offset_nT"]
     kept = counts[:-1] if layout == "A" else counts
     check(len(table) == len(kept), len(table))
     for row, c in zip(table, kept):
-        check(row[1:] == [v * step for v in c], f"{row} != {c} x {step}")
+        check(row[1:] == [v * step + offset for v in c], f"{row} != {c} x {step} + {offset}")
+    if layout == "C":
+        check("# hid.layout: report 4, 16/16/16-bit unsigned fields, 2/2/2 nT per count, "
+              "offset -65536 nT" in comments, comments)
+        check("# hid.units: logical 0..65535 onto physical -65536..65534; no unit declared: "
+              "Gauss (HUTRR39)" in comments, comments)
     if layout == "A":
         check("left out 1 readings beyond what a sample file holds" in r.stderr, r.stderr)
         check(any(c.startswith("# device.losses:") and "left out 1" in c for c in comments),
@@ -227,6 +236,12 @@ def test_hid_hidraw_a(tmp):
 
 def test_hid_hidraw_b(tmp):
     hid_case(tmp, "hidraw", "B")
+
+
+def test_hid_hidraw_c(tmp):
+    """Physical Minimum/Maximum other than the logical range (2 nT a count,
+    an offset) and no Unit item: HID 1.11's resolution and HUTRR39's Gauss."""
+    hid_case(tmp, "hidraw", "C")
 
 
 def test_hid_libusb_a(tmp):

@@ -7,7 +7,7 @@ through UMockdev.IoctlBase, so the real libusb and hidapi run unmodified.
   fakedev.py usb    [--frames N] [--gap K:L] [--corrupt K,...] [--sync-tail K,...]
                     [--per-transfer N] [--stall K] [--unplug K] [--silent]
                     [--log FILE] -- COMMAND...
-  fakedev.py hidraw|hidusb --layout A|B --counts FILE [--unplug K]
+  fakedev.py hidraw|hidusb --layout A|B|C --counts FILE [--unplug K]
                     [--log FILE] -- COMMAND...
   fakedev.py enumerate -- COMMAND...    (both devices present, no traffic)
 

@@ -156,12 +156,17 @@ NO_UNIT = bytes([0x65, 0x00])
 # Layout A: report ID 1, X Y Z as signed 32-bit in 1e-5 G (1 nT) units,
 # after a sensor-state and an event byte. Layout B: report ID 3, a 16-bit
 # counter first, then Z, X, Y as signed 16-bit in milligauss (100 nT), with
-# a vendor byte between Z and X; features in report ID 2.
+# a vendor byte between Z and X; features in report ID 2. Layout C: report ID
+# 4, X Y Z as unsigned 16-bit counts whose logical range 0..65535 maps onto
+# the physical range -65536..65534 in 1e-5 G (2 nT per count, offset -65536
+# nT), without a Unit item (Gauss, HUTRR39's default); features in report 5.
 LAYOUTS = {
     "A": {"input_id": 1, "feature_id": 1, "bits": 32, "exponent": -5, "order": "xyz",
-          "nT_per_count": 1.0},
+          "nT_per_count": 1.0, "offset_nT": 0.0},
     "B": {"input_id": 3, "feature_id": 2, "bits": 16, "exponent": -3, "order": "zxy",
-          "nT_per_count": 100.0},
+          "nT_per_count": 100.0, "offset_nT": 0.0},
+    "C": {"input_id": 4, "feature_id": 5, "bits": 16, "exponent": -5, "order": "xyz",
+          "nT_per_count": 2.0, "offset_nT": -65536.0},
 }
 FLUX = {"x": 0x0485, "y": 0x0486, "z": 0x0487}
 
@@ -177,7 +182,11 @@ def hid_descriptor(layout):
     d += item(0x84, L["input_id"])
     half = 1 << (L["bits"] - 1)
     exponent = item(0x54, L["exponent"] & 0xF)
-    if layout == "A":
+    if layout == "C":
+        d += usage(FLUX["x"]) + usage(FLUX["y"]) + usage(FLUX["z"])
+        d += item(0x14, 0) + item(0x24, 0xFFFF, 4) + item(0x34, -65536, 4)
+        d += item(0x44, 65534, 4) + item(0x74, 16) + item(0x94, 3) + exponent + item(0x80, 0x02)
+    elif layout == "A":
         d += selectors(0x0201, range(0x0800, 0x0807), 0x80)
         d += selectors(0x0202, range(0x0810, 0x0821), 0x80)
         d += usage(FLUX["x"]) + usage(FLUX["y"]) + usage(FLUX["z"])
@@ -207,6 +216,8 @@ def hid_report(layout, counts, k):
     x, y, z = counts
     if layout == "A":
         return struct.pack("<BBBiii", L["input_id"], 1, 3, x, y, z)
+    if layout == "C":
+        return struct.pack("<BHHH", L["input_id"], x, y, z)
     return struct.pack("<BHhBhh", L["input_id"], k & 0xFFFF, z, 0x5A, x, y)
 
 
@@ -267,7 +278,7 @@ def sensor_counts(n, layout, seed=7, noise=1.0):
     rng = random.Random(seed)
     (bx, by, bz), (kx, ky, kz) = TRUTH["bias_nT"], TRUTH["scale"]
     a, b, g = (math.radians(v) for v in TRUTH["nonorth_deg"])
-    step = LAYOUTS[layout]["nT_per_count"]
+    step, offset = LAYOUTS[layout]["nT_per_count"], LAYOUTS[layout]["offset_nT"]
     out = []
     for _ in range(n):
         v = [rng.gauss(0, 1) for _ in range(3)]
@@ -275,5 +286,5 @@ def sensor_counts(n, layout, seed=7, noise=1.0):
         t = [FIELD * c / norm + bias + rng.gauss(0, noise)
              for c, bias in zip(v, (bx, by, bz))]
         raw = (kx * t[0] + a * ky * t[1] + b * kz * t[2], ky * t[1] + g * kz * t[2], kz * t[2])
-        out.append(tuple(int(round(c / step)) for c in raw))
+        out.append(tuple(int(round((c - offset) / step)) for c in raw))
     return out
