@@ -58,6 +58,12 @@ find_package(GSL 2.5 REQUIRED)
 
 add_subdirectory(lib)
 option(FLUXCAL_BUILD_DEVICE "Build libfluxcal-device (needs libusb and hidapi)" ON)
+if(FLUXCAL_BUILD_DEVICE OR FLUXCAL_BUILD_CLI)
+  # common/'s correctly rounded conversions are C++ (double-conversion), so
+  # its users link as C++; enabled here, where device/ and cli/ see it.
+  enable_language(CXX)
+  add_subdirectory(common)
+endif()
 if(FLUXCAL_BUILD_DEVICE)
   add_subdirectory(device)
 endif()

@@ -4,14 +4,9 @@
 # the tests can reach the parsers and writers directly.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.10)
-find_package(double-conversion 3 REQUIRED)
-enable_language(CXX)
 
 add_library(fluxcal_cli_internal STATIC
   cli.c
-  numtext.c
-  decimal.cc
-  samples.c
   calfile.c
   outfile.c
   report.c
@@ -24,8 +19,8 @@ target_include_directories(fluxcal_cli_internal PUBLIC ${CMAKE_CURRENT_SOURCE_DI
   ${PROJECT_SOURCE_DIR}/common)
 # POSIX for mkstemp, fsync, sigaction, clock_gettime, isatty.
 target_compile_definitions(fluxcal_cli_internal PUBLIC _POSIX_C_SOURCE=200809L)
-target_link_libraries(fluxcal_cli_internal PUBLIC fluxcal fluxcal-device PkgConfig::JANSSON
-  double-conversion::double-conversion m)
+target_link_libraries(fluxcal_cli_internal PUBLIC fluxcal fluxcal-device fluxcal_text
+  PkgConfig::JANSSON m)
 set_target_properties(fluxcal_cli_internal PROPERTIES CXX_STANDARD 11 CXX_EXTENSIONS OFF)
 
 add_executable(fluxcal-cli main.c)

@@ -16,10 +16,10 @@ set(FLUXCAL_DEVICE_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/device_export.h)
 set(FLUXCAL_DEVICE_PUBLIC_HEADERS ${FLUXCAL_DEVICE_PUBLIC_HEADERS} PARENT_SCOPE)
 
-# The decoders of what devices send (frames, report descriptors, numbers,
-# lines): built alone too, for the unit tests, the fuzzers and the corpus
-# replay (fuzz/).
-add_library(fluxcal_device_decoders STATIC usb_frame.c hid_descriptor.c number.c lines.c)
+# The decoders of what devices send (frames, report descriptors, lines):
+# built alone too, for the unit tests, the fuzzers and the corpus replay
+# (fuzz/). Numbers are common/'s.
+add_library(fluxcal_device_decoders STATIC usb_frame.c hid_descriptor.c lines.c)
 set_target_properties(fluxcal_device_decoders PROPERTIES POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden)
 target_compile_definitions(fluxcal_device_decoders PRIVATE _DEFAULT_SOURCE)
@@ -44,7 +44,8 @@ target_include_directories(fluxcal-device PRIVATE ${PROJECT_SOURCE_DIR}/common
 target_include_directories(fluxcal-device PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(fluxcal-device PRIVATE fluxcal fluxcal_device_decoders PkgConfig::LIBUSB
+target_link_libraries(fluxcal-device PRIVATE fluxcal fluxcal_device_decoders fluxcal_text
+  PkgConfig::LIBUSB
   ${CMAKE_DL_LIBS} m)
 set_target_properties(fluxcal-device PROPERTIES EXPORT_NAME device)
 add_library(fluxcal::device ALIAS fluxcal-device)

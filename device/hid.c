@@ -19,7 +19,7 @@
 
 #include "backend.h"
 #include "hid_descriptor.h"
-#include "number.h"
+#include "numtext.h"
 
 typedef struct hidapi {
     void *library;
@@ -195,10 +195,10 @@ static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
              device_key_is(value, value_len, "libusb")))
             backend = device_key_is(value, value_len, "libusb") ? "libusb" : "hidraw";
         else if (item > 0 && device_key_is(key, key_len, "interval_ms") &&
-                 number_parse(value, value_len, &v) == 0 && v >= 0 && v <= 1e9 && v == floor(v))
+                 num_parse(value, value_len, &v) == NUM_OK && v >= 0 && v <= 1e9 && v == floor(v))
             interval_ms = (long)v;
         else if (item > 0 && device_key_is(key, key_len, "unit_nT") &&
-                 number_parse(value, value_len, &v) == 0 && v > 0)
+                 num_parse(value, value_len, &v) == NUM_OK && v > 0)
             unit_nT = v;
         else
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,

@@ -19,7 +19,7 @@
 
 #include "backend.h"
 #include "lines.h"
-#include "number.h"
+#include "numtext.h"
 
 #define SERIAL_FIELDS 16
 
@@ -67,7 +67,7 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
                                "serial: option '%.*s': expected key=value", (int)key_len, key);
         if (device_key_is(key, key_len, "baud")) {
             speed = 0;
-            if (number_parse(value, value_len, &v) == 0)
+            if (num_parse(value, value_len, &v) == NUM_OK)
                 for (i = 0; i < sizeof speeds / sizeof speeds[0]; i++)
                     if (speeds[i].baud == v) {
                         speed = speeds[i].code;
@@ -102,7 +102,7 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
             memcpy(s->columns, value, value_len);
             s->columns[value_len] = '\0';
         } else if (device_key_is(key, key_len, "scale")) {
-            if (number_parse(value, value_len, &v) != 0 || !(v > 0.0))
+            if (num_parse(value, value_len, &v) != NUM_OK || !(v > 0.0))
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                    "serial: scale=%.*s: a positive factor to nT", (int)value_len,
                                    value);
@@ -197,7 +197,7 @@ static int parse_line(const serial_device *s, const char *line, fluxcal_reading 
         if (end == p && s->sep == 0)
             return 0;
         if (s->columns[k] != '_') {
-            if (number_parse(p, (size_t)(end - p), &v) != 0)
+            if (num_parse(p, (size_t)(end - p), &v) != NUM_OK)
                 return 0;
             switch (s->columns[k]) {
             case 'x':

@@ -14,7 +14,7 @@
 
 #include "angles.h"
 #include "backend.h"
-#include "number.h"
+#include "numtext.h"
 
 typedef struct sim_device {
     void *workspace;
@@ -36,7 +36,7 @@ static int parse_numbers(const char *text, size_t len, double *out, size_t n)
     for (;;) {
         const char *slash = memchr(p, '/', (size_t)(end - p));
         const char *stop = slash != NULL ? slash : end;
-        if (i == n || number_parse(p, (size_t)(stop - p), &out[i]) != 0)
+        if (i == n || num_parse(p, (size_t)(stop - p), &out[i]) != NUM_OK)
             return -1;
         i++;
         if (slash == NULL)
@@ -97,7 +97,7 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
                     o.truth.nonorth_rad[k] = angle_rad(v[k]);
             }
         } else {
-            if (number_parse(value, value_len, &v[0]) != 0)
+            if (num_parse(value, value_len, &v[0]) != NUM_OK)
                 return bad(message, size, key, len, "expected a number");
             if (KEY("seed") || KEY("count") || KEY("realtime")) {
                 if (!(v[0] >= 0.0 && v[0] == floor(v[0]) && v[0] <= 4294967295.0))

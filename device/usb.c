@@ -12,7 +12,7 @@
 #include <libusb.h>
 
 #include "backend.h"
-#include "number.h"
+#include "numtext.h"
 #include "usb_frame.h"
 
 #define USB_SUBCLASS 0x46
@@ -165,7 +165,7 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
         return FLUXCAL_DEVICE_ERR_USAGE;
     while ((item = device_next_option(&cursor, &key, &key_len, &value, &value_len)) != 0) {
         double v;
-        if (item < 0 || number_parse(value, value_len, &v) != 0)
+        if (item < 0 || num_parse(value, value_len, &v) != NUM_OK)
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                "usb: option '%.*s': expected key=number", (int)key_len, key);
         if (device_key_is(key, key_len, "rate") && v > 0.0 && v <= 4e6)

@@ -75,6 +75,14 @@ if(NOT FLUXCAL_SANITIZE)
     ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install-check)
 endif()
 
+# common/, the text layer of the CLI and the device back-ends.
+if(TARGET fluxcal_text)
+  add_executable(test_text common/test_text.c)
+  target_link_libraries(test_text PRIVATE fluxcal_text fluxcal PkgConfig::CMOCKA m)
+  target_compile_definitions(test_text PRIVATE _POSIX_C_SOURCE=200809L)
+  add_test(NAME text COMMAND test_text)
+endif()
+
 if(TARGET fluxcal-cli)
   add_executable(test_cli_io test_cli_io.c)
   target_link_libraries(test_cli_io PRIVATE fluxcal_cli_internal PkgConfig::CMOCKA m)

@@ -18,7 +18,6 @@
 
 #include "hid_descriptor.h"
 #include "lines.h"
-#include "number.h"
 #include "usb_frame.h"
 
 /* --- HID ---------------------------------------------------------------- */
@@ -429,30 +428,7 @@ static void test_usb_one_damaged_byte_costs_one_frame(void **state)
         }
 }
 
-/* --- numbers and lines -------------------------------------------------------- */
-
-static void test_numbers(void **state)
-{
-    static const char *const good[] = {"0",  "-47055.9", "+1.5e3", ".25",
-                                       "7.", " 12 ",     "1E-300", "-0"};
-    static const double value[] = {0, -47055.9, 1500, 0.25, 7, 12, 1e-300, -0.0};
-    static const char *const bad[] = {"",    " ",   "1,5",   "0x10", "nan", "inf",   "1e",
-                                      "1e+", "--1", "1.2.3", ".",    "e5",  "1e400", "12a"};
-    double v;
-    size_t i;
-    (void)state;
-    /* A locale with a decimal comma, when the machine has one, must not matter. */
-    setlocale(LC_NUMERIC, "de_DE.UTF-8");
-    for (i = 0; i < sizeof good / sizeof good[0]; i++) {
-        assert_int_equal(number_parse(good[i], strlen(good[i]), &v), 0);
-        assert_true(v == value[i]);
-    }
-    for (i = 0; i < sizeof bad / sizeof bad[0]; i++)
-        assert_int_equal(number_parse(bad[i], strlen(bad[i]), &v), -1);
-    assert_int_equal(number_parse("12345", 3, &v), 0);
-    assert_true(v == 123.0);
-    setlocale(LC_NUMERIC, "C");
-}
+/* --- lines -------------------------------------------------------- */
 
 static void test_lines(void **state)
 {
@@ -498,7 +474,6 @@ int main(void)
         cmocka_unit_test(test_usb_one_damaged_byte_costs_one_frame),
         cmocka_unit_test(test_usb_gaps_wrap_and_corruption),
         cmocka_unit_test(test_usb_garbage_between_frames),
-        cmocka_unit_test(test_numbers),
         cmocka_unit_test(test_lines),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

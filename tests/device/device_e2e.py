@@ -425,6 +425,45 @@ def test_file(tmp):
     check(r.returncode == 1 and f"file:{bad}:3: column 'by': 'north'" in r.stderr and
           "stopped after 1 samples" in r.stderr, r.stderr)
     print(f"file: replay exact, realtime took {took:.2f} s for 0.49 s of data")
+    file_and_fit_agree(tmp)
+
+
+def file_and_fit_agree(tmp):
+    """The file: back-end reads sample files with fit's reader (common/):
+    what one takes the other takes, and what one refuses the other refuses
+    with the same words. Each case once diverged."""
+    spiral = [(50000 * math.cos(0.7 * k) * math.sin(0.3 * k + 0.2),
+               50000 * math.sin(0.7 * k) * math.sin(0.3 * k + 0.2),
+               50000 * math.cos(0.3 * k + 0.2)) for k in range(40)]
+    body = "".join(f"{x:.3f},{y:.3f},{z:.3f}\n" for x, y, z in spiral)
+    long_number = "0." + "0" * 66 + "5e67"  # 72 characters: 5 nT
+    cases = {
+        "quoted": "bx,by,bz\n" + "".join(f'"{x:.3f}","{y:.3f}",{z:.3f}\n'  # a spreadsheet's
+                                          for x, y, z in spiral),
+        "long-number": "bx,by,bz\n" + f"{long_number},1,2\n" + body,
+        "long-comment": "# " + "x" * 5000 + "\nbx,by,bz\n" + body,
+        "duplicate-note": "bx,by,bz,note,note\n" + body.replace("\n", ",a,b\n"),
+    }
+    for name, text in cases.items():
+        path = os.path.join(tmp, f"{name}.csv")
+        open(path, "w").write(text)
+        acquired = run("acquire", "--device", f"file:{path}", "--output",
+                       os.path.join(tmp, f"{name}.out.csv"), "--quiet")
+        fitted = run("fit", path, "--field", "50000", "--json")
+        if name == "duplicate-note":
+            why = "duplicate column 'note' (columns 4 and 5)"
+            check(acquired.returncode == 1 and f"file:{path}:1: {why}" in acquired.stderr,
+                  acquired.stderr)
+            check(fitted.returncode == 1 and f"{path}:1: {why}" in fitted.stderr, fitted.stderr)
+            continue
+        ok(acquired, f"acquire file:{name}")
+        check(fitted.returncode == 0, f"fit {name}: {fitted.stderr}")
+        _, table, _ = rows(os.path.join(tmp, f"{name}.out.csv"))
+        check(len(table) == json.loads(fitted.stdout)["samples"], f"{name}: {len(table)} rows")
+        if name == "long-number":
+            check(table[0][1:4] == [5.0, 1.0, 2.0], table[0])
+    print("file: and fit agree on quoted values, a 72-digit number, a 5000-byte comment and "
+          "a duplicate column")
 
 
 def main():

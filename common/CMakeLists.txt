@@ -1,0 +1,17 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# The text layer cli/ and device/ share, as a static library of their own
+# (lib/ never links it: the core reads no text): one number grammar, both
+# ways, and one sample-file reader. Position-independent and hidden, for
+# libfluxcal-device.
+find_package(double-conversion 3 REQUIRED)
+
+add_library(fluxcal_text STATIC numtext.c decimal.cc samples.c)
+set_target_properties(fluxcal_text PROPERTIES
+  POSITION_INDEPENDENT_CODE ON
+  C_VISIBILITY_PRESET hidden
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON
+  CXX_STANDARD 11
+  CXX_EXTENSIONS OFF)
+target_include_directories(fluxcal_text PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fluxcal_text PUBLIC double-conversion::double-conversion m)

@@ -1,0 +1,303 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* common/, the text layer the CLI and the device back-ends share: numbers
+ * (strict syntax, correctly rounded, shortest round-trip output, the same in
+ * every locale) and the streaming sample-file reader. */
+#include <locale.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../support.h"
+
+#include "numtext.h"
+#include "samples.h"
+
+static num_status parse(const char *s, double *v)
+{
+    return num_parse(s, strlen(s), v);
+}
+
+static void test_numbers_accepted(void **state)
+{
+    static const char *const good[] = {"0",
+                                       "-0",
+                                       "1.5",
+                                       ".5",
+                                       "5.",
+                                       "+3",
+                                       "1e3",
+                                       "1E-3",
+                                       " 2.5\t",
+                                       "123456789012345678901234",
+                                       "4.9e-324",
+                                       "1.7976931348623157e308",
+                                       "0.1",
+                                       "-47055.9",
+                                       "2.2250738585072014e-308",
+                                       "9007199254740993",
+                                       "0.000000000000000000000000000001234"};
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof good / sizeof good[0]; i++) {
+        double v = -1.0, expect = strtod(good[i], NULL);
+        assert_int_equal(parse(good[i], &v), NUM_OK);
+        assert_memory_equal(&v, &expect, sizeof v);
+    }
+}
+
+static void test_numbers_rejected(void **state)
+{
+    static const struct {
+        const char *text;
+        num_status status;
+    } bad[] = {{"", NUM_EMPTY},
+               {"  ", NUM_EMPTY},
+               {"abc", NUM_SYNTAX},
+               {"1.2.3", NUM_SYNTAX},
+               {"1e", NUM_SYNTAX},
+               {"e5", NUM_SYNTAX},
+               {"0x10", NUM_SYNTAX},
+               {"nan", NUM_NONFINITE},
+               {"-Inf", NUM_NONFINITE},
+               {"INFINITY", NUM_NONFINITE},
+               {"1,5", NUM_DECIMAL_COMMA},
+               {"-12,25", NUM_DECIMAL_COMMA},
+               {"1e400", NUM_RANGE},
+               {"-1e999", NUM_RANGE},
+               {"--1", NUM_SYNTAX},
+               {"1 2", NUM_SYNTAX},
+               {".", NUM_SYNTAX},
+               {"+", NUM_SYNTAX},
+               {"1,5,2", NUM_SYNTAX},
+               {"1e+", NUM_SYNTAX}};
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        double v;
+        assert_int_equal(parse(bad[i].text, &v), bad[i].status);
+    }
+}
+
+static uint64_t next_random(uint64_t *s)
+{
+    *s ^= *s << 13;
+    *s ^= *s >> 7;
+    *s ^= *s << 17;
+    return *s;
+}
+
+/* Every decimal form the fast path takes must round exactly as strtod. */
+static void test_numbers_match_strtod(void **state)
+{
+    uint64_t seed = 0x9E3779B97F4A7C15ull;
+    int i;
+    (void)state;
+    for (i = 0; i < 200000; i++) {
+        char text[64];
+        double v, expect;
+        uint64_t r = next_random(&seed);
+        int digits = 1 + (int)(r % 19), point = (int)((r >> 8) % (unsigned)(digits + 1));
+        int exponent = (int)((r >> 16) % 61) - 30, k, n = 0;
+        if (r & (1ull << 40))
+            text[n++] = '-';
+        for (k = 0; k < digits; k++) {
+            if (k == point)
+                text[n++] = '.';
+            text[n++] = (char)('0' + next_random(&seed) % 10);
+        }
+        if (r & (1ull << 41))
+            n += snprintf(text + n, sizeof text - (size_t)n, "e%d", exponent);
+        text[n] = '\0';
+        expect = strtod(text, NULL);
+        assert_int_equal(parse(text, &v), NUM_OK);
+        if (memcmp(&v, &expect, sizeof v) != 0)
+            fail_msg("%s: %.17g, strtod %.17g", text, v, expect);
+    }
+}
+
+static void test_format_round_trips(void **state)
+{
+    uint64_t seed = 12345;
+    char text[NUM_TEXT_MAX];
+    int i;
+    (void)state;
+    num_format(0.1, text);
+    assert_string_equal(text, "0.1");
+    num_format(-0.0, text);
+    assert_string_equal(text, "-0");
+    num_format(50000.0, text);
+    assert_string_equal(text, "50000");
+    num_format(1.0 / 3.0, text);
+    assert_string_equal(text, "0.3333333333333333");
+    for (i = 0; i < 200000; i++) {
+        uint64_t bits = next_random(&seed);
+        double v, back;
+        memcpy(&v, &bits, sizeof v);
+        if (v != v || v - v != 0.0)
+            continue; /* NaN or infinite: never formatted */
+        assert_true(num_format(v, text) < NUM_TEXT_MAX);
+        assert_int_equal(parse(text, &back), NUM_OK);
+        assert_memory_equal(&v, &back, sizeof v);
+    }
+}
+
+/* Reads text through the streaming reader; returns rows, or -line on error. */
+static long read_text(const char *text, size_t length, double first[COL_KNOWN], char *message)
+{
+    FILE *fp = fmemopen((void *)text, length, "rb");
+    sample_reader r;
+    sample_item item;
+    long rows = 0;
+    assert_non_null(fp);
+    assert_int_equal(sample_reader_init(&r, fp, "mem.csv"), 0);
+    for (;;) {
+        sample_kind k = sample_reader_next(&r, &item);
+        if (k == SAMPLE_ERROR) {
+            strcpy(message, r.message);
+            rows = -(long)r.line;
+            break;
+        }
+        if (k == SAMPLE_END)
+            break;
+        if (k == SAMPLE_ROW && rows++ == 0 && first != NULL)
+            memcpy(first, item.value, sizeof item.value);
+    }
+    sample_reader_free(&r);
+    fclose(fp);
+    return rows;
+}
+
+static void test_reader_forms(void **state)
+{
+    static const char dos[] = "\xEF\xBB\xBF# note\r\nref,\"bz\", by ,bx,t\r\n"
+                              "50000,3.5,-2,1e3,0.25\r\n\r\n# later\r\n1,2,3,4,5\r\n";
+    static const char cut[] = "bx,by,bz\n1,2,3\n4,5,6";
+    double v[COL_KNOWN];
+    char message[800];
+    (void)state;
+    assert_int_equal(read_text(dos, sizeof dos - 1, v, message), 2);
+    assert_true(v[COL_BX] == 1000.0 && v[COL_BY] == -2.0 && v[COL_BZ] == 3.5);
+    assert_true(v[COL_T] == 0.25 && v[COL_REF] == 50000.0);
+    /* a last row without its line end is taken for a torn one */
+    assert_int_equal(read_text(cut, sizeof cut - 1, v, message), -3);
+    assert_non_null(strstr(message, "no line end"));
+}
+
+static void test_reader_errors_name_the_line(void **state)
+{
+    static const struct {
+        const char *text;
+        long line;
+        const char *words;
+    } bad[] = {
+        {"", 0, "empty file"},
+        {"bx,by,bz\n", -1, "no samples"},
+        {"1,2,3\n", -1, "no header"},
+        {"bx,by\n1,2\n", -1, "missing column 'bz'"},
+        {"bx,by,bz,bx\n", -1, "duplicate column 'bx'"},
+        {"bx,by,bz\n1,2,3\n4,5\n", -3, "2 fields"},
+        {"bx,by,bz\n1,2,3\n4,5,6,7\n", -3, "more fields"},
+        {"bx,by,bz\n1,2,3\n# c\n4,nan,6\n", -4, "not finite"},
+        {"bx,by,bz\n1,2,3\n\"4,5\",5,6\n", -3, "decimal comma"},
+        {"bx,by,bz\n1,2\0013\n", -2, "binary data"},
+        {"bx,by,bz,n\n1,2,3,\"x\n", -2, "unterminated quote"},
+        /* quotes hide no control characters (ESC, DEL) */
+        {"bx,by,bz,n\n1,2,3,\"a\033[2Jb\"\n", -2, "binary data (byte 0x1b"},
+        {"bx,by,bz,n\n1,2,3,\"a\177\"\n", -2, "binary data (byte 0x7f"},
+    };
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        char message[800] = "";
+        long got = read_text(bad[i].text, strlen(bad[i].text), NULL, message);
+        if (bad[i].line != 0)
+            assert_int_equal(got, bad[i].line);
+        if (strstr(message, bad[i].words) == NULL || strncmp(message, "mem.csv", 7) != 0)
+            fail_msg("case %zu: '%s' lacks '%s'", i, message, bad[i].words);
+    }
+}
+
+static void test_reader_long_line(void **state)
+{
+    size_t n = SAMPLE_MAX_LINE + 100, i;
+    char *text = malloc(n + 20), message[800];
+    (void)state;
+    memcpy(text, "bx,by,bz\n", 9);
+    for (i = 9; i < n; i++)
+        text[i] = '1';
+    assert_true(read_text(text, n, NULL, message) < 0);
+    assert_non_null(strstr(message, "longer than"));
+    free(text);
+}
+
+/* Leading zeros and an exponent that cancel over any length: the order of
+ * magnitude is decided before a converter's own limits can cut it short
+ * (0. + 99996 zeros + 1e1000000 once read as 1000). */
+static void test_long_zeros_and_exponents(void **state)
+{
+    char *text = malloc(200000);
+    double v;
+    size_t n;
+    (void)state;
+    assert_non_null(text);
+    strcpy(text, "0.");
+    n = 2;
+    memset(text + n, '0', 99996);
+    n += 99996;
+    strcpy(text + n, "1e1000000");
+    assert_int_equal(parse(text, &v), NUM_RANGE);
+    strcpy(text + n, "1e99999");
+    assert_int_equal(parse(text, &v), NUM_OK);
+    assert_near(v, 100.0, 1e-12);
+    strcpy(text + n, "1e-5");
+    assert_int_equal(parse(text, &v), NUM_OK);
+    assert_true(v == 0.0);
+    assert_int_equal(parse("1e99999999999", &v), NUM_RANGE);
+    assert_int_equal(parse("-1e-99999999999", &v), NUM_OK);
+    assert_true(v == 0.0 && signbit(v));
+    assert_int_equal(parse("123456789012345678901234567890e-29", &v), NUM_OK);
+    assert_near(v, 1.2345678901234568, 1e-15);
+    free(text);
+}
+
+/* The device back-ends read numbers with the same grammar (URI options,
+ * serial lines): a locale with a decimal comma, when the machine has one,
+ * must not matter, and a length shorter than the text is honoured. */
+static void test_numbers_ignore_the_locale(void **state)
+{
+    static const char *const good[] = {"0",  "-47055.9", "+1.5e3", ".25",
+                                       "7.", " 12 ",     "1E-300", "-0"};
+    static const double value[] = {0, -47055.9, 1500, 0.25, 7, 12, 1e-300, -0.0};
+    static const char *const bad[] = {"",    " ",   "1,5",   "0x10", "nan", "inf",   "1e",
+                                      "1e+", "--1", "1.2.3", ".",    "e5",  "1e400", "12a"};
+    double v;
+    size_t i;
+    (void)state;
+    setlocale(LC_NUMERIC, "de_DE.UTF-8");
+    for (i = 0; i < sizeof good / sizeof good[0]; i++) {
+        assert_int_equal(num_parse(good[i], strlen(good[i]), &v), NUM_OK);
+        assert_true(v == value[i]);
+    }
+    for (i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        assert_int_not_equal(num_parse(bad[i], strlen(bad[i]), &v), NUM_OK);
+    assert_int_equal(num_parse("12345", 3, &v), NUM_OK);
+    assert_true(v == 123.0);
+    setlocale(LC_NUMERIC, "C");
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_numbers_accepted),
+        cmocka_unit_test(test_numbers_rejected),
+        cmocka_unit_test(test_numbers_match_strtod),
+        cmocka_unit_test(test_long_zeros_and_exponents),
+        cmocka_unit_test(test_format_round_trips),
+        cmocka_unit_test(test_numbers_ignore_the_locale),
+        cmocka_unit_test(test_reader_forms),
+        cmocka_unit_test(test_reader_errors_name_the_line),
+        cmocka_unit_test(test_reader_long_line),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
