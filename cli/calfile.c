@@ -335,6 +335,21 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
     return 0;
 }
 
+/* The document jansson read (NULL: its error), checked as a calibration. */
+static int from_json(json_t *root, const json_error_t *error, const char *path, calibration *c,
+                     char *message, size_t size)
+{
+    if (root == NULL) {
+        if (error->line <= 0)
+            snprintf(message, size, "%s: %s", path, error->text);
+        else
+            snprintf(message, size, "%s:%d:%d: not a calibration file (invalid JSON: %s)", path,
+                     error->line, error->column, error->text);
+        return -1;
+    }
+    return parse(root, path, c, message, size);
+}
+
 int calfile_load(const char *path, calibration *c, char *message, size_t size)
 {
     json_error_t error;
@@ -366,15 +381,24 @@ int calfile_load(const char *path, calibration *c, char *message, size_t size)
     }
     root = json_loadf(fp, JSON_REJECT_DUPLICATES, &error);
     fclose(fp);
-    if (root == NULL) {
-        if (error.line <= 0)
-            snprintf(message, size, "%s: %s", path, error.text);
-        else
-            snprintf(message, size, "%s:%d:%d: not a calibration file (invalid JSON: %s)", path,
-                     error.line, error.column, error.text);
+    status = from_json(root, &error, path, c, message, size);
+    json_decref(root);
+    return status;
+}
+
+int calfile_parse_text(const char *text, size_t length, const char *name, calibration *c,
+                       char *message, size_t size)
+{
+    json_error_t error;
+    json_t *root;
+    int status;
+    memset(c, 0, sizeof *c);
+    if (length == 0) {
+        snprintf(message, size, "%s: empty file (not a calibration)", name);
         return -1;
     }
-    status = parse(root, path, c, message, size);
+    root = json_loadb(text, length, JSON_REJECT_DUPLICATES, &error);
+    status = from_json(root, &error, name, c, message, size);
     json_decref(root);
     return status;
 }

@@ -45,6 +45,9 @@ char *calfile_format(const calibration *cal, const char *input, const char *cons
                      size_t n_warnings);
 /* Read and check a calibration file; 0, or -1 with message set. */
 int calfile_load(const char *path, calibration *cal, char *message, size_t size);
+/* The same for a file's text in memory; name is what messages call it. */
+int calfile_parse_text(const char *text, size_t length, const char *name, calibration *cal,
+                       char *message, size_t size);
 /* The reference kind's name in the file. */
 const char *calfile_reference_name(int reference);
 

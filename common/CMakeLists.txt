@@ -5,7 +5,9 @@
 # libfluxcal-device.
 find_package(double-conversion 3 REQUIRED)
 
-add_library(fluxcal_text STATIC numtext.c decimal.cc samples.c)
+add_library(fluxcal_text STATIC numtext.c decimal.cc lines.c samples.c)
+# poll() and read() for the descriptor source
+target_compile_definitions(fluxcal_text PRIVATE _POSIX_C_SOURCE=200809L)
 set_target_properties(fluxcal_text PROPERTIES
   POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden

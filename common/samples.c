@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "samples.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
@@ -33,9 +34,7 @@ int sample_reader_init(sample_reader *r, FILE *fp, const char *name)
     memset(r, 0, sizeof *r);
     r->fp = fp;
     snprintf(r->name, sizeof r->name, "%s", sample_display_name(name));
-    r->capacity = 1u << 16;
-    r->buffer = malloc(r->capacity);
-    if (r->buffer == NULL) {
+    if (line_reader_init(&r->lines, line_source_stdio, fp, SAMPLE_MAX_LINE) < 0) {
         fail(r, "out of memory");
         return -1;
     }
@@ -44,65 +43,31 @@ int sample_reader_init(sample_reader *r, FILE *fp, const char *name)
 
 void sample_reader_free(sample_reader *r)
 {
-    free(r->buffer);
+    line_reader_free(&r->lines);
     free(r->fields);
-    r->buffer = NULL;
     r->fields = NULL;
 }
 
 /* 1 with a line, 0 at the end, -1 on error. */
 static int next_line(sample_reader *r, char **line, size_t *length)
 {
-    for (;;) {
-        char *start = r->buffer + r->start;
-        char *newline = memchr(start, '\n', r->end - r->start);
-        size_t got;
-        if (newline != NULL || (r->eof && r->start < r->end)) {
-            size_t n = newline != NULL ? (size_t)(newline - start) : r->end - r->start;
-            r->start += n + (newline != NULL);
-            r->unterminated = newline == NULL;
-            if (n > 0 && start[n - 1] == '\r')
-                n--;
-            r->line++;
-            if (r->line == 1 && n >= 3 && memcmp(start, "\xEF\xBB\xBF", 3) == 0) {
-                start += 3;
-                n -= 3;
-            }
-            *line = start;
-            *length = n;
-            return 1;
+    switch (line_reader_next(&r->lines, -1, line, length)) {
+    case LINE_OK:
+        r->line++;
+        if (r->line == 1 && *length >= 3 && memcmp(*line, "\xEF\xBB\xBF", 3) == 0) {
+            *line += 3;
+            *length -= 3;
         }
-        if (r->eof)
-            return 0;
-        if (r->start > 0) {
-            memmove(r->buffer, r->buffer + r->start, r->end - r->start);
-            r->end -= r->start;
-            r->start = 0;
-        }
-        if (r->end == r->capacity) {
-            char *bigger;
-            if (r->capacity >= SAMPLE_MAX_LINE) {
-                r->line++;
-                fail(r, "line longer than %u bytes (binary data?)", SAMPLE_MAX_LINE);
-                return -1;
-            }
-            bigger = realloc(r->buffer, r->capacity * 2);
-            if (bigger == NULL) {
-                fail(r, "out of memory");
-                return -1;
-            }
-            r->buffer = bigger;
-            r->capacity *= 2;
-        }
-        got = fread(r->buffer + r->end, 1, r->capacity - r->end, r->fp);
-        if (got == 0) {
-            if (ferror(r->fp)) {
-                fail(r, "read error");
-                return -1;
-            }
-            r->eof = 1;
-        }
-        r->end += got;
+        return 1;
+    case LINE_EOF:
+        return 0;
+    case LINE_TOO_LONG:
+        r->line++;
+        fail(r, "line longer than %u bytes (binary data?)", SAMPLE_MAX_LINE);
+        return -1;
+    default:
+        fail(r, errno == ENOMEM ? "out of memory" : "read error");
+        return -1;
     }
 }
 
@@ -419,7 +384,7 @@ sample_kind sample_reader_next(sample_reader *r, sample_item *item)
         r->header_seen = 1;
         return item->kind = SAMPLE_HEADER;
     }
-    if (r->unterminated) {
+    if (r->lines.unterminated) {
         /* a writer stopped in the middle of it, as likely as not */
         fail(r, "the last line has no line end (was the file cut off?); end it with a "
                 "newline to use it");

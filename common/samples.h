@@ -9,6 +9,8 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "lines.h"
+
 /* The columns fluxcal knows, in this order in sample_item.value. */
 enum sample_column { COL_BX, COL_BY, COL_BZ, COL_T, COL_REF, COL_KNOWN };
 
@@ -46,10 +48,8 @@ typedef struct sample_reader {
     FILE *fp;
     char name[256]; /* as messages show it */
     unsigned long line;
-    char *buffer;
-    size_t capacity, start, end;
-    int eof, header_seen;
-    int unterminated; /* the line just read had no line end */
+    line_reader lines;
+    int header_seen;
     unsigned long rows;
     size_t columns;
     int column[COL_KNOWN]; /* index of each known column, or -1 */

@@ -16,10 +16,10 @@ set(FLUXCAL_DEVICE_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/device_export.h)
 set(FLUXCAL_DEVICE_PUBLIC_HEADERS ${FLUXCAL_DEVICE_PUBLIC_HEADERS} PARENT_SCOPE)
 
-# The decoders of what devices send (frames, report descriptors, lines):
-# built alone too, for the unit tests, the fuzzers and the corpus replay
-# (fuzz/). Numbers are common/'s.
-add_library(fluxcal_device_decoders STATIC usb_frame.c hid_descriptor.c lines.c)
+# The decoders of what devices send (frames, report descriptors): built
+# alone too, for the unit tests, the fuzzers and the corpus replay (fuzz/).
+# Numbers and lines are common/'s.
+add_library(fluxcal_device_decoders STATIC usb_frame.c hid_descriptor.c)
 set_target_properties(fluxcal_device_decoders PROPERTIES POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden)
 target_compile_definitions(fluxcal_device_decoders PRIVATE _DEFAULT_SOURCE)

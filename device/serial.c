@@ -19,6 +19,9 @@
 
 #include "backend.h"
 #include "lines.h"
+
+/* A reading is a few numbers: a longer line is noise, skipped and counted. */
+#define SERIAL_LINE_MAX 4096
 #include "numtext.h"
 
 #define SERIAL_FIELDS 16
@@ -153,7 +156,11 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
         return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "serial:%s: %s", s->path,
                            strerror(e));
     }
-    line_reader_init(&s->lines, s->fd);
+    if (line_reader_init(&s->lines, line_source_fd, &s->fd, SERIAL_LINE_MAX) < 0) {
+        close(s->fd);
+        return device_fail(message, size, FLUXCAL_DEVICE_ERR_IO, "serial:%s: out of memory",
+                           s->path);
+    }
     device_set_reference(dev, has_ref);
     {
         char text[64];
@@ -262,6 +269,7 @@ static int serial_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, si
 static void serial_close(void *priv)
 {
     serial_device *s = priv;
+    line_reader_free(&s->lines);
     close(s->fd);
 }
 

@@ -56,6 +56,71 @@ if(FLUXCAL_CLANG AND NOT FLUXCAL_SANITIZE)
     ${_binary} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/core ${FLUXCAL_FUZZ_SECONDS})
   set_tests_properties(fuzz-core PROPERTIES TIMEOUT 300)
 endif()
+
+# The text layer (common/) and the calibration file reader (cli/): numbers,
+# sample files, calibration files. The replays link the libraries as built;
+# the libFuzzer binaries compile the readers' sources with clang (C) and
+# clang++ (common/'s double-conversion glue).
+set(_text_targets numbers samples)
+if(TARGET fluxcal_cli_internal)
+  list(APPEND _text_targets calfile)
+endif()
+foreach(target ${_text_targets})
+  add_executable(fuzz_replay_${target} replay.c fuzz_${target}.c)
+  target_compile_definitions(fuzz_replay_${target} PRIVATE _POSIX_C_SOURCE=200809L)
+  if(target STREQUAL "calfile")
+    target_link_libraries(fuzz_replay_${target} PRIVATE fluxcal_cli_internal)
+  else()
+    target_link_libraries(fuzz_replay_${target} PRIVATE fluxcal_text)
+  endif()
+  add_test(NAME fuzz-replay-${target} COMMAND fuzz_replay_${target}
+    ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${target})
+endforeach()
+find_program(FLUXCAL_CLANGXX NAMES clang++ clang++-14)
+if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
+  set(_flags -g -O1 -fno-sanitize-recover=undefined -D_POSIX_C_SOURCE=200809L
+    -I${PROJECT_SOURCE_DIR}/common -I${PROJECT_SOURCE_DIR}/cli -I${PROJECT_SOURCE_DIR}/include)
+  set(_objects_flags ${_flags} -fsanitize=fuzzer-no-link,address,undefined)
+  set(_common ${PROJECT_SOURCE_DIR}/common)
+  foreach(target ${_text_targets})
+    set(_binary ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target})
+    set(_dir ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target}.objects)
+    if(target STREQUAL "calfile")
+      set(_c_sources ${PROJECT_SOURCE_DIR}/cli/calfile.c)
+      set(_libraries $<TARGET_FILE:fluxcal> -Wl,-rpath,$<TARGET_FILE_DIR:fluxcal> -ljansson
+        -ldouble-conversion -lm)
+    else()
+      set(_c_sources ${_common}/numtext.c ${_common}/lines.c ${_common}/samples.c)
+      set(_libraries -ldouble-conversion -lm)
+    endif()
+    set(_objects ${_dir}/harness.o ${_dir}/decimal.o)
+    set(_commands COMMAND ${CMAKE_COMMAND} -E make_directory ${_dir}
+      COMMAND ${FLUXCAL_CLANG} -std=c99 ${_objects_flags} -c
+        ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${target}.c -o ${_dir}/harness.o
+      COMMAND ${FLUXCAL_CLANGXX} -std=c++11 ${_objects_flags} -c ${_common}/decimal.cc
+        -o ${_dir}/decimal.o)
+    foreach(source ${_c_sources})
+      get_filename_component(_name ${source} NAME_WE)
+      list(APPEND _commands COMMAND ${FLUXCAL_CLANG} -std=c99 ${_objects_flags} -c ${source}
+        -o ${_dir}/${_name}.o)
+      list(APPEND _objects ${_dir}/${_name}.o)
+    endforeach()
+    add_custom_command(OUTPUT ${_binary}
+      ${_commands}
+      COMMAND ${FLUXCAL_CLANGXX} ${_flags} -fsanitize=fuzzer,address,undefined ${_objects}
+        ${_libraries} -o ${_binary}
+      DEPENDS fuzz_${target}.c ${_c_sources} ${_common}/decimal.cc ${_common}/numtext.h
+        ${_common}/samples.h ${_common}/lines.h ${PROJECT_SOURCE_DIR}/cli/calfile.h
+      COMMENT "libFuzzer target fuzz_${target}")
+    add_custom_target(fuzz_${target}_build ALL DEPENDS ${_binary})
+    if(target STREQUAL "calfile")
+      add_dependencies(fuzz_${target}_build fluxcal)
+    endif()
+    add_test(NAME fuzz-${target} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer.sh
+      ${_binary} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${target} ${FLUXCAL_FUZZ_SECONDS})
+    set_tests_properties(fuzz-${target} PROPERTIES TIMEOUT 300)
+  endforeach()
+endif()
 if(NOT FLUXCAL_CLANG)
   message(STATUS "fluxcal: no clang; the libFuzzer runs are not built (the corpus replays are)")
 endif()

@@ -17,7 +17,6 @@
 #include <zlib.h>
 
 #include "hid_descriptor.h"
-#include "lines.h"
 #include "usb_frame.h"
 
 /* --- HID ---------------------------------------------------------------- */
@@ -428,39 +427,6 @@ static void test_usb_one_damaged_byte_costs_one_frame(void **state)
         }
 }
 
-/* --- lines -------------------------------------------------------- */
-
-static void test_lines(void **state)
-{
-    int fds[2];
-    line_reader r;
-    char *line, big[LINE_MAX_BYTES + 10];
-    size_t len;
-    (void)state;
-    assert_int_equal(pipe(fds), 0);
-    memset(big, 'x', sizeof big);
-    assert_true(write(fds[1], "one\r\ntwo\n", 9) == 9);
-    assert_true(write(fds[1], big, sizeof big) == (ssize_t)sizeof big);
-    assert_true(write(fds[1], "\nlast", 5) == 5);
-    close(fds[1]);
-    line_reader_init(&r, fds[0]);
-    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_OK);
-    assert_string_equal(line, "one");
-    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_OK);
-    assert_string_equal(line, "two");
-    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_TOO_LONG);
-    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_OK);
-    assert_string_equal(line, "last");
-    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_EOF);
-    close(fds[0]);
-    /* Nothing to read: a timeout, not a hang. */
-    assert_int_equal(pipe(fds), 0);
-    line_reader_init(&r, fds[0]);
-    assert_int_equal(line_reader_next(&r, 50, &line, &len), LINE_TIMEOUT);
-    close(fds[0]);
-    close(fds[1]);
-}
-
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -474,7 +440,6 @@ int main(void)
         cmocka_unit_test(test_usb_one_damaged_byte_costs_one_frame),
         cmocka_unit_test(test_usb_gaps_wrap_and_corruption),
         cmocka_unit_test(test_usb_garbage_between_frames),
-        cmocka_unit_test(test_lines),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

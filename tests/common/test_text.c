@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* common/, the text layer the CLI and the device back-ends share: numbers
  * (strict syntax, correctly rounded, shortest round-trip output, the same in
- * every locale) and the streaming sample-file reader. */
+ * every locale), the line reader and the streaming sample-file reader. */
 #include <locale.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -10,6 +10,9 @@
 
 #include "../support.h"
 
+#include <unistd.h>
+
+#include "lines.h"
 #include "numtext.h"
 #include "samples.h"
 
@@ -286,6 +289,77 @@ static void test_numbers_ignore_the_locale(void **state)
     setlocale(LC_NUMERIC, "C");
 }
 
+/* Lines from a descriptor (a serial line): ends with and without "\r", a
+ * line too long reported once and skipped, a last line without an end, and
+ * a timeout rather than a hang when nothing comes. */
+static void test_lines_from_a_descriptor(void **state)
+{
+    enum { MAX = 4096 };
+    int fds[2];
+    line_reader r;
+    char *line, big[MAX + 10];
+    size_t len;
+    (void)state;
+    assert_int_equal(pipe(fds), 0);
+    memset(big, 'x', sizeof big);
+    assert_true(write(fds[1], "one\r\ntwo\n", 9) == 9);
+    assert_true(write(fds[1], big, sizeof big) == (ssize_t)sizeof big);
+    assert_true(write(fds[1], "\nlast", 5) == 5);
+    close(fds[1]);
+    assert_int_equal(line_reader_init(&r, line_source_fd, &fds[0], MAX), 0);
+    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_OK);
+    assert_string_equal(line, "one");
+    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_OK);
+    assert_string_equal(line, "two");
+    assert_false(r.unterminated);
+    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_TOO_LONG);
+    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_OK);
+    assert_string_equal(line, "last");
+    assert_true(r.unterminated);
+    assert_int_equal(line_reader_next(&r, 1000, &line, &len), LINE_EOF);
+    line_reader_free(&r);
+    close(fds[0]);
+    assert_int_equal(pipe(fds), 0);
+    assert_int_equal(line_reader_init(&r, line_source_fd, &fds[0], MAX), 0);
+    assert_int_equal(line_reader_next(&r, 50, &line, &len), LINE_TIMEOUT);
+    line_reader_free(&r);
+    close(fds[0]);
+    close(fds[1]);
+}
+
+/* Lines from a stream (a sample file): exactly the longest line allowed,
+ * with and without "\r", then one byte more; the buffer grows to them. */
+static void test_lines_at_the_length_limit(void **state)
+{
+    enum { MAX = 100000 };
+    size_t sizes[3] = {MAX, MAX, MAX + 1}, total = 0, i;
+    char *text = malloc(3 * (MAX + 3)), *line;
+    size_t len;
+    FILE *fp;
+    line_reader r;
+    (void)state;
+    for (i = 0; i < 3; i++) {
+        memset(text + total, 'a' + (int)i, sizes[i]);
+        total += sizes[i];
+        if (i == 1)
+            text[total++] = '\r';
+        text[total++] = '\n';
+    }
+    fp = fmemopen(text, total, "rb");
+    assert_non_null(fp);
+    assert_int_equal(line_reader_init(&r, line_source_stdio, fp, MAX), 0);
+    for (i = 0; i < 2; i++) {
+        assert_int_equal(line_reader_next(&r, -1, &line, &len), LINE_OK);
+        assert_int_equal(len, MAX);
+        assert_true(line[0] == 'a' + (int)i && line[MAX - 1] == 'a' + (int)i && line[MAX] == 0);
+    }
+    assert_int_equal(line_reader_next(&r, -1, &line, &len), LINE_TOO_LONG);
+    assert_int_equal(line_reader_next(&r, -1, &line, &len), LINE_EOF);
+    line_reader_free(&r);
+    fclose(fp);
+    free(text);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -295,6 +369,8 @@ int main(void)
         cmocka_unit_test(test_long_zeros_and_exponents),
         cmocka_unit_test(test_format_round_trips),
         cmocka_unit_test(test_numbers_ignore_the_locale),
+        cmocka_unit_test(test_lines_from_a_descriptor),
+        cmocka_unit_test(test_lines_at_the_length_limit),
         cmocka_unit_test(test_reader_forms),
         cmocka_unit_test(test_reader_errors_name_the_line),
         cmocka_unit_test(test_reader_long_line),
