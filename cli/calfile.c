@@ -115,6 +115,10 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
     }
     if (input != NULL)
         json_object_set_new(root, "input", json_string(input));
+    if (c->unit_nT > 0.0 && c->unit_nT != 1.0) {
+        json_object_set_new(root, "unit", json_string(c->unit));
+        json_object_set_new(root, "unit_nT", json_real(c->unit_nT));
+    }
     {
         json_t *w = json_array();
         for (i = 0; i < n_warnings; i++)
@@ -332,6 +336,24 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
         get_string(root, "fluxcal_version", &s, path, message, size) < 0)
         return -1;
     snprintf(c->fluxcal_version, sizeof c->fluxcal_version, "%s", s);
+    c->unit_nT = 1.0;
+    snprintf(c->unit, sizeof c->unit, "nT");
+    if (json_object_get(root, "unit_nT") != NULL) {
+        json_t *unit = json_object_get(root, "unit");
+        if (get_number(root, "unit_nT", &c->unit_nT, path, message, size) < 0)
+            return -1;
+        if (!(c->unit_nT > 0.0) || !(c->unit_nT <= 1e12)) {
+            snprintf(message, size, "%s: \"unit_nT\" must be the nT in one unit of the samples",
+                     path);
+            return -1;
+        }
+        if (!json_is_string(unit) || strlen(json_string_value(unit)) >= sizeof c->unit) {
+            snprintf(message, size, "%s: \"unit\" must name the samples' unit (with unit_nT)",
+                     path);
+            return -1;
+        }
+        snprintf(c->unit, sizeof c->unit, "%s", json_string_value(unit));
+    }
     return 0;
 }
 

@@ -33,6 +33,10 @@ typedef struct calibration {
     size_t outliers_count;
     double outlier_limit_nT;     /* 0: none was to be set aside */
     double correlation_widening; /* 0: not written */
+    /* The unit of the sample files it was fitted on and applies to (fit
+     * --unit): nT per unit, 0 or 1 for nT, and its name ("uT", "counts"). */
+    double unit_nT;
+    char unit[16];
 } calibration;
 
 /* bx by bz kx ky kz alpha beta gamma: the x order's names. */

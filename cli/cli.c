@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "cli.h"
+#include "samples.h"
 
 #include <errno.h>
 #include <stdarg.h>
@@ -17,6 +18,14 @@ static void vmessage(const char *prefix, const char *format, va_list ap)
 }
 
 void cli_error(const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    vmessage("", format, ap);
+    va_end(ap);
+}
+
+void cli_note(const char *format, ...)
 {
     va_list ap;
     va_start(ap, format);
@@ -132,6 +141,51 @@ int cli_get_number(const cli_command *cmd, const cli_args *args, const char *nam
         return -1;
     }
     return 1;
+}
+
+int cli_sample_format(const cli_command *cmd, const cli_args *args, sample_format *format,
+                      const char **unit_name)
+{
+    const char *unit = cli_get(cmd, args, "--unit"), *columns = cli_get(cmd, args, "--columns");
+    double per_count;
+    int counts = cli_get_number(cmd, args, "--unit-nT", &per_count);
+    sample_format_init(format);
+    if (unit_name != NULL)
+        *unit_name = "nT";
+    if (counts < 0)
+        return -1;
+    if (unit != NULL && counts > 0) {
+        cli_usage_error(cmd, "--unit and --unit-nT: give one");
+        return -1;
+    }
+    if (unit != NULL) {
+        format->unit_nT = sample_unit_nT(unit);
+        if (format->unit_nT == 0.0) {
+            cli_usage_error(cmd, "--unit %s: not one of nT, uT, mG, G, T", unit);
+            return -1;
+        }
+        if (unit_name != NULL)
+            *unit_name = unit;
+    }
+    if (counts > 0) {
+        if (!(per_count > 0.0) || !(per_count <= 1e12)) {
+            cli_usage_error(cmd, "--unit-nT must be the nT in one count (> 0)");
+            return -1;
+        }
+        format->unit_nT = per_count;
+        if (unit_name != NULL)
+            *unit_name = "counts";
+    }
+    if (columns != NULL) {
+        const char *why = sample_columns_problem(columns, strlen(columns));
+        if (why != NULL) {
+            cli_usage_error(cmd, "--columns %s: %s", columns, why);
+            return -1;
+        }
+        format->columns = columns;
+    }
+    format->no_header = cli_get(cmd, args, "--no-header") != NULL;
+    return unit != NULL || counts > 0 || columns != NULL || format->no_header;
 }
 
 FILE *cli_open_input(const char *path)

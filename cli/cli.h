@@ -61,6 +61,13 @@ void cli_error(const char *format, ...)
     __attribute__((format(printf, 1, 2)))
 #endif
     ;
+/* "fluxcal-cli: ..." on stderr, for what a command read differently than
+ * fluxcal's own form (not a warning: nothing is wrong). */
+void cli_note(const char *format, ...)
+#ifdef __GNUC__
+    __attribute__((format(printf, 1, 2)))
+#endif
+    ;
 void cli_warning(const char *format, ...)
 #ifdef __GNUC__
     __attribute__((format(printf, 1, 2)))
@@ -71,6 +78,23 @@ int cli_usage_error(const cli_command *cmd, const char *format, ...)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
+
+/* --unit U, --unit-nT F, --columns LETTERS and --no-header, for a command
+ * that reads sample files (the rules are common/samples.h's): 1 when any was
+ * given, 0 when none, -1 after a usage error. *unit_name (may be NULL) gets
+ * the unit's name ("uT", "counts" for --unit-nT). */
+struct sample_format;
+int cli_sample_format(const cli_command *cmd, const cli_args *args, struct sample_format *format,
+                      const char **unit_name);
+#define CLI_SAMPLE_FORMAT_OPTIONS                                                                  \
+    {"--unit", "U", "the unit of bx, by, bz and ref in the file: nT (default), uT, mG, G or T"},   \
+        {"--unit-nT", "F", "raw counts: the nT in one count (instead of --unit)"},                 \
+        {"--columns", "LETTERS",                                                                   \
+         "the columns by position, x y z r(ef) t or _ (skip), e.g. t_xyz: instead of the "         \
+         "header's names"},                                                                        \
+    {                                                                                              \
+        "--no-header", NULL, "the first line is data (three fields x,y,z, or say --columns)"       \
+    }
 
 /* Open an input ("-" is stdin); NULL after reporting the error. */
 FILE *cli_open_input(const char *path);

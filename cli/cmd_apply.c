@@ -39,13 +39,40 @@ static int write_line(FILE *out, const char *text, size_t length)
     return 0;
 }
 
+/* The comment line naming the calibration, before the header (or the first
+ * row of a file without one), with the unit when it is not nT. */
+static void write_applied(FILE *out, const char *cal_path, const calibration *cal, double unit_nT,
+                          const char *unit)
+{
+    fputs("# fluxcal_applied: ", out);
+    cli_write_comment_text(out, cal_path);
+    fprintf(out, " (%s calibration, fluxcal %s", cal->method, fluxcal_version_string());
+    if (unit_nT != 1.0) {
+        fputs("; bx, by, bz in ", out);
+        cli_write_comment_text(out, unit != NULL ? unit : cal->unit);
+    }
+    fputs(")\n", out);
+}
+
+/* Say how the input was read when it was not fluxcal's own form. */
+static void note_layout(const sample_reader *reader, char *layout, size_t size)
+{
+    sample_reader_describe(reader, layout, size);
+    if (layout[0] != '\0')
+        cli_note("%s: read as %s", reader->name, layout);
+}
+
 static int run_apply(const cli_command *self, const cli_args *args)
 {
     const char *cal_path = cli_get(self, args, "--cal");
     const char *output = cli_get(self, args, "--output");
     const char *input = args->n_positional > 0 ? args->positional[0] : "-";
-    const char *inputs[3];
-    char message[768];
+    const char *inputs[3], *unit_name, *output_unit = cli_get(self, args, "--output-unit");
+    char message[768], layout[200];
+    sample_format format;
+    double out_unit_nT;
+    const char *out_unit_name;
+    int applied_noted = 0;
     calibration cal;
     sample_reader reader;
     sample_item item;
@@ -56,6 +83,10 @@ static int run_apply(const cli_command *self, const cli_args *args)
 
     if (cal_path == NULL)
         return cli_usage_error(self, "--cal FILE is required");
+    if (cli_sample_format(self, args, &format, &unit_name) < 0)
+        return CLI_USAGE;
+    if (output_unit != NULL && !(sample_unit_nT(output_unit) > 0.0))
+        return cli_usage_error(self, "--output-unit %s: not one of nT, uT, mG, G, T", output_unit);
     if (output == NULL)
         output = "-";
     if (strcmp(output, "-") != 0 && strcmp(input, "-") != 0 && strcmp(output, input) == 0) {
@@ -66,13 +97,21 @@ static int run_apply(const cli_command *self, const cli_args *args)
         cli_error("%s", message);
         return CLI_FAILURE;
     }
+    /* The samples are in the calibration's unit unless --unit says otherwise;
+     * the output in the input's unless --output-unit does. */
+    if (cli_get(self, args, "--unit") == NULL && cli_get(self, args, "--unit-nT") == NULL) {
+        format.unit_nT = cal.unit_nT > 0.0 ? cal.unit_nT : 1.0;
+        unit_name = cal.unit;
+    }
+    out_unit_nT = output_unit != NULL ? sample_unit_nT(output_unit) : format.unit_nT;
+    out_unit_name = output_unit != NULL ? output_unit : unit_name;
     fp = cli_open_input(input);
     if (fp == NULL)
         return CLI_FAILURE;
     inputs[0] = input;
     inputs[1] = cal_path;
     inputs[2] = NULL;
-    if (sample_reader_init(&reader, fp, input) < 0) {
+    if (sample_reader_init_format(&reader, fp, input, &format) < 0) {
         cli_error("%s", reader.message);
         cli_close_input(fp);
         return CLI_FAILURE;
@@ -101,10 +140,9 @@ static int run_apply(const cli_command *self, const cli_args *args)
                 goto write_error;
             break;
         case SAMPLE_HEADER:
-            fputs("# fluxcal_applied: ", out.fp);
-            cli_write_comment_text(out.fp, cal_path);
-            fprintf(out.fp, " (%s calibration, fluxcal %s)\n", cal.method,
-                    fluxcal_version_string());
+            note_layout(&reader, layout, sizeof layout);
+            write_applied(out.fp, cal_path, &cal, out_unit_nT, out_unit_name);
+            applied_noted = 1;
             if (write_line(out.fp, item.text, item.length) < 0)
                 goto write_error;
             break;
@@ -112,6 +150,11 @@ static int run_apply(const cli_command *self, const cli_args *args)
             double u[3];
             size_t i, n, length = 0;
             char *p = reserve(&line, item.length + 3 * NUM_TEXT_MAX + 3);
+            if (!applied_noted) { /* no header: before the first row */
+                note_layout(&reader, layout, sizeof layout);
+                write_applied(out.fp, cal_path, &cal, out_unit_nT, out_unit_name);
+                applied_noted = 1;
+            }
             if (p == NULL) {
                 cli_error("out of memory");
                 goto fail;
@@ -129,12 +172,13 @@ static int run_apply(const cli_command *self, const cli_args *args)
             for (i = 0; i < reader.columns; i++) {
                 int k;
                 if (i > 0)
-                    p[length++] = ',';
+                    p[length++] = reader.separator;
                 for (k = COL_BX; k <= COL_BZ; k++)
                     if (reader.column[k] == (int)i)
                         break;
                 if (k <= COL_BZ) {
-                    length += num_format(u[k], p + length);
+                    length +=
+                        num_format(out_unit_nT == 1.0 ? u[k] : u[k] / out_unit_nT, p + length);
                 } else {
                     const char *field = sample_field_text(&reader, &item, i, &n);
                     memcpy(p + length, field, n);
@@ -181,18 +225,22 @@ static const cli_option apply_options[] = {
      "where to write the corrected samples, - for standard output "
      "(default -)"},
     {"--force", NULL, "replace FILE if it exists (never the input)"},
+    CLI_SAMPLE_FORMAT_OPTIONS,
+    {"--output-unit", "U", "the unit of the corrected bx, by, bz (default: the input's)"},
     {NULL, NULL, NULL}};
 
 const cli_command cli_cmd_apply = {
     "apply",
     "correct a sample file with a calibration",
-    "--cal FILE [INPUT|-] [--output FILE|-]",
+    "--cal FILE [INPUT|-] [--output FILE|-] [--unit U] [--output-unit U]",
     "Replaces bx, by, bz in every row with the corrected field, written at full\n"
     "precision (the shortest text that reads back as the same double). Other\n"
     "columns, comment lines and blank lines pass through unchanged; one comment\n"
     "line naming the calibration is added before the header. Streams in constant\n"
     "memory. A bad row stops the run with exit status 1; a FILE output is then\n"
-    "not created (standard output has what came before the bad row).",
+    "not created (standard output has what came before the bad row). The input\n"
+    "is read in the calibration's unit (fit --unit) unless --unit says otherwise,\n"
+    "in the layouts fit reads, and written in its own separator and unit.",
     apply_options,
     1,
     run_apply};

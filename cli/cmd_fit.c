@@ -330,7 +330,9 @@ static int run_fit(const cli_command *self, const cli_args *args)
     int keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
     double field = 0.0, sigma = 0.0;
     int have_field, have_sigma, is_ekf, calibrated, status = CLI_FAILURE;
-    char message[768], reference_text[160];
+    char message[768], reference_text[160], layout[200];
+    sample_format format;
+    const char *unit_name;
     fluxcal_calibrate_options options;
     fluxcal_calibrate_result result;
     void *workspace;
@@ -341,7 +343,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
     char *text = NULL;
 
     if ((have_field = cli_get_number(self, args, "--field", &field)) < 0 ||
-        (have_sigma = cli_get_number(self, args, "--sigma", &sigma)) < 0)
+        (have_sigma = cli_get_number(self, args, "--sigma", &sigma)) < 0 ||
+        cli_sample_format(self, args, &format, &unit_name) < 0)
         return CLI_USAGE;
     if (have_field && !(field > 0.0 && field <= SAMPLE_LIMIT_NT))
         return cli_usage_error(self, "--field must be a field magnitude in nT (> 0)");
@@ -375,7 +378,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
     /* Every signal that ends a command ends this one as Ctrl-C does: no
      * calibration, no report, no partial file. */
     cli_catch_signals();
-    if (sample_set_read(&job->set, fp, job->input, message, sizeof message) < 0) {
+    if (sample_set_read(&job->set, fp, job->input, &format, layout, sizeof layout, message,
+                        sizeof message) < 0) {
         cli_close_input(fp);
         if (cli_stop_signal)
             cli_error("interrupted (%s) while reading %s; nothing written",
@@ -387,6 +391,10 @@ static int run_fit(const cli_command *self, const cli_args *args)
         return CLI_FAILURE;
     }
     cli_close_input(fp);
+    if (layout[0] != '\0')
+        cli_note("%s: read as %s", sample_display_name(job->input), layout);
+    job->cal.unit_nT = format.unit_nT;
+    snprintf(job->cal.unit, sizeof job->cal.unit, "%s", unit_name);
     read_truth(job);
 
     if (job->set.has_ref && have_field)
@@ -584,13 +592,15 @@ static const cli_option fit_options[] = {
      "beyond a robust level, and says which)"},
     {"--json", NULL, "print the calibration as JSON instead of the summary"},
     {"--force", NULL, "replace output files that exist"},
+    CLI_SAMPLE_FORMAT_OPTIONS,
     {NULL, NULL, NULL}};
 
 const cli_command cli_cmd_fit = {
     "fit",
     "estimate the nine calibration parameters from a sample file",
     "[INPUT|-] [--field NT] [--method batch|ekf] [--sigma NT] [--output FILE]\n"
-    "                   [--report FILE.svg] [--keep-outliers] [--json]",
+    "                   [--report FILE.svg] [--keep-outliers] [--json] [--unit U]\n"
+    "                   [--columns LETTERS] [--no-header]",
     "Fits bias, scale factors and non-orthogonality to a sample file (standard\n"
     "input when INPUT is - or absent). The field's magnitude comes from the\n"
     "file's ref column when it has one, else from --field, else the fit is\n"
@@ -603,7 +613,12 @@ const cli_command cli_cmd_fit = {
     "passing disturbances are set aside by default (their indices go into the\n"
     "calibration file; more than a quarter of them is a refusal). Attitudes\n"
     "that cannot determine the parameters fail with exit status 1, naming\n"
-    "them, and write nothing.",
+    "them, and write nothing.\n"
+    "\n"
+    "Other layouts are read too: comma, semicolon, tab or blank separators (found\n"
+    "from the first line, and said), x, mx, mag_x and the like for bx (any case),\n"
+    "--columns by position, --no-header, and --unit or --unit-nT for readings not\n"
+    "in nT (the calibration records the unit, and apply honours it).",
     fit_options,
     1,
     run_fit};

@@ -29,9 +29,61 @@ static void fail(sample_reader *r, const char *format, ...)
         snprintf(r->message, sizeof r->message, "%s: %s", r->name, reason);
 }
 
+void sample_format_init(sample_format *format)
+{
+    memset(format, 0, sizeof *format);
+    format->unit_nT = 1.0;
+}
+
+double sample_unit_nT(const char *name)
+{
+    static const struct {
+        const char *name;
+        double nT;
+    } units[] = {{"nT", 1.0}, {"uT", 1e3}, {"\xC2\xB5T", 1e3}, {"mG", 1e2}, {"G", 1e5}, {"T", 1e9}};
+    size_t i;
+    for (i = 0; i < sizeof units / sizeof units[0]; i++)
+        if (strcmp(name, units[i].name) == 0)
+            return units[i].nT;
+    return 0.0;
+}
+
+const char *sample_columns_problem(const char *letters, size_t len)
+{
+    size_t i, axes = 0;
+    if (len == 0 || len > SAMPLE_MAX_COLUMN_LETTERS)
+        return "give 1 to 64 of x y z r t _";
+    for (i = 0; i < len; i++) {
+        if (strchr("xyzrt_", letters[i]) == NULL || letters[i] == '\0')
+            return "the letters are x y z r t and _ (a column to skip)";
+        if (letters[i] != '_' && memchr(letters + i + 1, letters[i], len - i - 1) != NULL)
+            return "a letter other than _ given twice";
+        axes += letters[i] == 'x' || letters[i] == 'y' || letters[i] == 'z';
+    }
+    return axes == 3 ? NULL : "x, y and z must each be given";
+}
+
 int sample_reader_init(sample_reader *r, FILE *fp, const char *name)
 {
+    return sample_reader_init_format(r, fp, name, NULL);
+}
+
+int sample_reader_init_format(sample_reader *r, FILE *fp, const char *name,
+                              const sample_format *format)
+{
     memset(r, 0, sizeof *r);
+    if (format != NULL)
+        r->format = *format;
+    else
+        sample_format_init(&r->format);
+    if (r->format.columns != NULL) {
+        size_t n = strlen(r->format.columns);
+        if (n > SAMPLE_MAX_COLUMN_LETTERS)
+            n = SAMPLE_MAX_COLUMN_LETTERS;
+        memcpy(r->columns_letters, r->format.columns, n);
+        r->columns_letters[n] = '\0';
+        r->format.columns = r->columns_letters;
+    }
     r->fp = fp;
     snprintf(r->name, sizeof r->name, "%s", sample_display_name(name));
     if (line_reader_init(&r->lines, line_source_stdio, fp, SAMPLE_MAX_LINE) < 0) {
@@ -77,13 +129,25 @@ static int bad_byte(unsigned char c)
     return (c < 0x20 && c != '\t') || c == 0x7f;
 }
 
-/* Split a line at commas outside double quotes. Returns the number of
- * fields (at most max; one more means "too many"), or 0 on a bad byte or
- * quote, with the message set. */
+static int is_separator(const sample_reader *r, char c)
+{
+    return r->separator == ' ' ? c == ' ' || c == '\t' : c == r->separator;
+}
+
+/* Split a line at the separator outside double quotes (runs of blanks, and
+ * blanks around the line, for ' '). Returns the number of fields (at most
+ * max; one more means "too many"), or 0 on a bad byte or quote, with the
+ * message set. */
 static size_t split(sample_reader *r, const char *line, size_t length, sample_field *fields,
                     size_t max)
 {
     size_t count = 0, i = 0;
+    if (r->separator == ' ') {
+        while (i < length && is_separator(r, line[i]))
+            i++;
+        while (length > i && is_separator(r, line[length - 1]))
+            length--;
+    }
     for (;;) {
         size_t start = i;
         if (i < length && line[i] == '"') {
@@ -106,12 +170,12 @@ static size_t split(sample_reader *r, const char *line, size_t length, sample_fi
                     break;
                 }
             }
-            if (i < length && line[i] != ',') {
+            if (i < length && !is_separator(r, line[i])) {
                 fail(r, "text after a closing quote in field %zu", count + 1);
                 return 0;
             }
         } else {
-            for (; i < length && line[i] != ','; i++) {
+            for (; i < length && !is_separator(r, line[i]); i++) {
                 unsigned char c = (unsigned char)line[i];
                 if (bad_byte(c)) {
                     fail(r, "binary data (byte 0x%02x at column %zu)", c, i + 1);
@@ -126,8 +190,30 @@ static size_t split(sample_reader *r, const char *line, size_t length, sample_fi
         count++;
         if (i >= length || count > max)
             return count;
-        i++; /* the comma */
+        i++; /* the separator */
+        if (r->separator == ' ')
+            while (i < length && is_separator(r, line[i]))
+                i++;
     }
+}
+
+/* The separator of a file from its first line that is not a comment: a
+ * semicolon (its numbers may have decimal commas, which are then refused
+ * by name), else a tab, else a comma, else runs of blanks. */
+static char detect_separator(const char *line, size_t length)
+{
+    size_t i, semicolons = 0, tabs = 0, commas = 0;
+    int quoted = 0;
+    for (i = 0; i < length; i++) {
+        if (line[i] == '"')
+            quoted = !quoted;
+        else if (!quoted) {
+            semicolons += line[i] == ';';
+            tabs += line[i] == '\t';
+            commas += line[i] == ',';
+        }
+    }
+    return semicolons ? ';' : tabs ? '\t' : commas ? ',' : ' ';
 }
 
 static void trim(const char **s, size_t *n)
@@ -228,10 +314,89 @@ static int find_duplicate(sample_reader *r, const char *line, const sample_field
     return found ? -1 : 0;
 }
 
+/* Each known column's other names (case is ignored): what other tools and
+ * phones write. */
+static const char *const aliases[COL_KNOWN][6] = {{"bx", "x", "mx", "mag_x", "magx", NULL},
+                                                  {"by", "y", "my", "mag_y", "magy", NULL},
+                                                  {"bz", "z", "mz", "mag_z", "magz", NULL},
+                                                  {"t", "time", "timestamp", NULL},
+                                                  {"ref", NULL}};
+
+static int same_name(const char *a, size_t length, const char *name)
+{
+    size_t i;
+    if (strlen(name) != length)
+        return 0;
+    for (i = 0; i < length; i++) {
+        char c = a[i] >= 'A' && a[i] <= 'Z' ? (char)(a[i] - 'A' + 'a') : a[i];
+        if (c != name[i])
+            return 0;
+    }
+    return 1;
+}
+
+/* The known columns' places: from the format's letters when given, else
+ * from the header's names (fields, n of them; NULL for a file without a
+ * header, whose first row has n fields). -1 with the message set. */
+static int assign_columns(sample_reader *r, const char *line, const sample_field *fields, size_t n)
+{
+    static const char letters[COL_KNOWN] = {'x', 'y', 'z', 't', 'r'};
+    const char *given = r->format.columns;
+    size_t i, k;
+    for (k = 0; k < COL_KNOWN; k++)
+        r->column[k] = -1;
+    if (given == NULL && fields == NULL) {
+        if (n != 3) {
+            fail(r,
+                 "no header, and %zu fields: say which is which with --columns (letters x "
+                 "y z r t _, as x,y,z,t,ref or skip)",
+                 n);
+            return -1;
+        }
+        given = "xyz";
+    }
+    if (given != NULL) {
+        for (i = 0; given[i] != '\0'; i++)
+            for (k = 0; k < COL_KNOWN; k++)
+                if (given[i] == letters[k])
+                    r->column[k] = (int)i;
+        if (strlen(given) > n) {
+            fail(r, "%zu fields, but the columns given name %zu", n, strlen(given));
+            return -1;
+        }
+        return 0;
+    }
+    for (i = 0; i < n; i++) {
+        const char *name = line + fields[i].start;
+        size_t len = fields[i].length, a;
+        trim(&name, &len);
+        for (k = 0; k < COL_KNOWN; k++)
+            for (a = 0; aliases[k][a] != NULL; a++)
+                if (same_name(name, len, aliases[k][a])) {
+                    if (r->column[k] >= 0 && r->column[k] != (int)i) {
+                        fail(r, "columns %d and %zu both name %s (rename one, or give --columns)",
+                             r->column[k] + 1, i + 1, known_names[k]);
+                        return -1;
+                    }
+                    r->column[k] = (int)i;
+                    r->aliased |= a > 0 || memcmp(name, known_names[k], len) != 0;
+                }
+    }
+    for (k = COL_BX; k <= COL_BZ; k++)
+        if (r->column[k] < 0) {
+            fail(r,
+                 "missing column '%s' (a sample file needs bx, by and bz; %s, %s or %s is "
+                 "read as %s, or say which column is which with --columns)",
+                 known_names[k], aliases[k][1], aliases[k][2], aliases[k][3], known_names[k]);
+            return -1;
+        }
+    return 0;
+}
+
 static int parse_header(sample_reader *r, const char *line, size_t length)
 {
     sample_field probe[64];
-    size_t n = 0, i, k, cap = 64;
+    size_t n = 0, i, cap = 64;
     sample_field *fields = probe;
     for (;;) {
         n = split(r, line, length, fields, cap);
@@ -249,7 +414,8 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
         }
     }
     if (all_numbers(line, fields, n)) {
-        fail(r, "no header: the first line is data; name the columns first (bx,by,bz)");
+        fail(r, "no header: the first line is data; name the columns first (bx,by,bz), or give "
+                "--no-header");
         goto fail;
     }
     r->fields = malloc((n + 1) * sizeof *r->fields);
@@ -257,8 +423,6 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
         fail(r, "out of memory");
         goto fail;
     }
-    for (k = 0; k < COL_KNOWN; k++)
-        r->column[k] = -1;
     for (i = 0; i < n; i++) {
         const char *name = line + fields[i].start;
         size_t len = fields[i].length;
@@ -267,17 +431,11 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
             fail(r, "column %zu of the header has no name", i + 1);
             goto fail;
         }
-        for (k = 0; k < COL_KNOWN; k++)
-            if (strlen(known_names[k]) == len && memcmp(known_names[k], name, len) == 0)
-                r->column[k] = (int)i;
     }
     if (find_duplicate(r, line, fields, n) != 0)
         goto fail;
-    for (k = COL_BX; k <= COL_BZ; k++)
-        if (r->column[k] < 0) {
-            fail(r, "missing column '%s' (a sample file needs bx, by and bz)", known_names[k]);
-            goto fail;
-        }
+    if (assign_columns(r, line, fields, n) < 0)
+        goto fail;
     r->columns = n;
     if (fields != probe)
         free(fields);
@@ -325,13 +483,16 @@ static int parse_row(sample_reader *r, const char *line, size_t length, double v
                  num_status_reason(st));
             return -1;
         }
+        if (k != COL_T)
+            v *= r->format.unit_nT;
         if (!sample_value_ok(k, v)) {
+            const char *unit = r->format.unit_nT == 1.0 ? " nT" : "";
             if (k == COL_REF)
-                fail(r, "column 'ref': %.*s nT is not a field magnitude (0 < ref <= 1e9 nT)",
-                     (int)len, s);
+                fail(r, "column 'ref': %.*s%s is not a field magnitude (0 < ref <= 1e9 nT)",
+                     (int)len, s, unit);
             else
-                fail(r, "column '%s': %.*s nT is out of range (|value| > 1e9 nT)", known_names[k],
-                     (int)len, s);
+                fail(r, "column '%s': %.*s%s is out of range (|value| > 1e9 nT)", known_names[k],
+                     (int)len, s, unit);
             return -1;
         }
         value[k] = v;
@@ -378,7 +539,28 @@ sample_kind sample_reader_next(sample_reader *r, sample_item *item)
     }
     if (is_blank_line(line, length))
         return item->kind = SAMPLE_BLANK;
-    if (!r->header_seen) {
+    if (r->separator == 0)
+        r->separator = detect_separator(line, length);
+    if (!r->header_seen && r->format.no_header) {
+        /* the first row says how many fields a row has */
+        sample_field probe[SAMPLE_MAX_COLUMN_LETTERS];
+        size_t n = split(r, line, length, probe, SAMPLE_MAX_COLUMN_LETTERS);
+        if (n == 0)
+            return item->kind = SAMPLE_ERROR;
+        if (n > SAMPLE_MAX_COLUMN_LETTERS) {
+            fail(r, "more than %d fields in a file without a header", SAMPLE_MAX_COLUMN_LETTERS);
+            return item->kind = SAMPLE_ERROR;
+        }
+        r->fields = malloc((n + 1) * sizeof *r->fields);
+        if (r->fields == NULL) {
+            fail(r, "out of memory");
+            return item->kind = SAMPLE_ERROR;
+        }
+        if (assign_columns(r, line, NULL, n) < 0)
+            return item->kind = SAMPLE_ERROR;
+        r->columns = n;
+        r->header_seen = 1;
+    } else if (!r->header_seen) {
         if (parse_header(r, line, length) < 0)
             return item->kind = SAMPLE_ERROR;
         r->header_seen = 1;
@@ -394,6 +576,56 @@ sample_kind sample_reader_next(sample_reader *r, sample_item *item)
         return item->kind = SAMPLE_ERROR;
     r->rows++;
     return item->kind = SAMPLE_ROW;
+}
+
+/* text += piece, as far as size allows (always NUL-terminated). */
+static void append(char *text, size_t size, const char *piece)
+{
+    size_t used = strlen(text), n = strlen(piece);
+    if (used + 1 >= size)
+        return;
+    if (n > size - used - 1)
+        n = size - used - 1;
+    memcpy(text + used, piece, n);
+    text[used + n] = '\0';
+}
+
+void sample_reader_describe(const sample_reader *r, char *text, size_t size)
+{
+    char piece[64];
+    int k, first = 1;
+    if (size == 0)
+        return;
+    text[0] = '\0';
+    if (r->separator == ';')
+        append(text, size, "semicolon-separated; ");
+    else if (r->separator == '\t')
+        append(text, size, "tab-separated; ");
+    else if (r->separator == ' ')
+        append(text, size, "separated by blanks; ");
+    if (r->format.no_header)
+        append(text, size, "no header; ");
+    if (r->format.columns != NULL) {
+        append(text, size, "columns ");
+        append(text, size, r->format.columns);
+        append(text, size, "; ");
+    } else if (r->aliased) {
+        append(text, size, "columns");
+        for (k = 0; k < COL_KNOWN; k++)
+            if (r->column[k] >= 0) {
+                snprintf(piece, sizeof piece, "%s %d as %s", first ? "" : ",", r->column[k] + 1,
+                         known_names[k]);
+                append(text, size, piece);
+                first = 0;
+            }
+        append(text, size, "; ");
+    }
+    if (r->format.unit_nT != 1.0) {
+        snprintf(piece, sizeof piece, "%g nT per unit; ", r->format.unit_nT);
+        append(text, size, piece);
+    }
+    if (strlen(text) >= 2) /* the last "; " */
+        text[strlen(text) - 2] = '\0';
 }
 
 const char *sample_field_text(const sample_reader *r, const sample_item *item, size_t i,
@@ -461,13 +693,16 @@ static int grow(sample_set *set)
     return 0;
 }
 
-int sample_set_read(sample_set *set, FILE *fp, const char *name, char *message, size_t size)
+int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_format *format,
+                    char *layout, size_t layout_size, char *message, size_t size)
 {
     sample_reader r;
     sample_item item;
     int status = -1;
     memset(set, 0, sizeof *set);
-    if (sample_reader_init(&r, fp, name) < 0) {
+    if (layout_size > 0)
+        layout[0] = '\0';
+    if (sample_reader_init_format(&r, fp, name, format) < 0) {
         snprintf(message, size, "%s", r.message);
         return -1;
     }
@@ -478,12 +713,14 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, char *message, 
             break;
         }
         if (kind == SAMPLE_END) {
+            if (layout_size > 0)
+                sample_reader_describe(&r, layout, layout_size);
             status = 0;
             break;
         }
-        if (kind == SAMPLE_HEADER) {
+        if (kind == SAMPLE_HEADER || (kind == SAMPLE_ROW && set->count == 0))
             set->has_ref = r.column[COL_REF] >= 0;
-        } else if (kind == SAMPLE_COMMENT && !r.header_seen) {
+        if (kind == SAMPLE_COMMENT && !r.header_seen) {
             if (add_meta(set, item.text, item.length) < 0) {
                 snprintf(message, size, "%s: out of memory", r.name);
                 break;

@@ -23,6 +23,23 @@ enum sample_column { COL_BX, COL_BY, COL_BZ, COL_T, COL_REF, COL_KNOWN };
 int sample_value_ok(int column, double v);
 #define SAMPLE_MAX_LINE (1u << 20)
 
+/* How a sample file is written when it is not quite fluxcal's own form
+ * (docs/formats.md, "Other layouts"). */
+typedef struct sample_format {
+    double unit_nT;      /* nT per unit of bx, by, bz and ref: 1 unless --unit/--unit-nT */
+    const char *columns; /* by position, the serial back-end's letters x y z r t _; NULL: by
+                            the header's names */
+    int no_header;       /* the first line is data */
+} sample_format;
+void sample_format_init(sample_format *format);
+/* nT per unit for "nT", "uT" (or "µT"), "mG", "G" or "T"; 0 for another name. */
+double sample_unit_nT(const char *name);
+/* NULL when letters (len of them) are a valid column list, else why not (a
+ * static string): up to 64 of x y z r t _, each of x y z once, r and t at
+ * most once. The serial back-end's columns= follows the same rule. */
+const char *sample_columns_problem(const char *letters, size_t len);
+#define SAMPLE_MAX_COLUMN_LETTERS 64
+
 typedef enum sample_kind {
     SAMPLE_COMMENT, /* a '#' line; text without the line ending */
     SAMPLE_BLANK,
@@ -53,13 +70,24 @@ typedef struct sample_reader {
     unsigned long rows;
     size_t columns;
     int column[COL_KNOWN]; /* index of each known column, or -1 */
-    sample_field *fields;  /* 'columns' + 1 of them */
+    sample_format format;
+    char separator; /* ',', ';', '\t', or ' ' for runs of blanks */
+    char columns_letters[SAMPLE_MAX_COLUMN_LETTERS + 1];
+    int aliased;          /* a known column was found under another name (x, mx, mag_x...) */
+    sample_field *fields; /* 'columns' + 1 of them */
     char message[800];
 } sample_reader;
 
 /* name is what messages call the input ("-" shows as <stdin>). Returns 0, or
  * -1 when out of memory (message set). */
 int sample_reader_init(sample_reader *reader, FILE *fp, const char *name);
+/* The same for a file in another layout (format copied; NULL: fluxcal's). */
+int sample_reader_init_format(sample_reader *reader, FILE *fp, const char *name,
+                              const sample_format *format);
+/* After the header (or the first row without one): what was read other than
+ * fluxcal's own form, as a phrase ("semicolon-separated; columns mx, my, mz
+ * as bx, by, bz; in uT"), or "" when nothing was. */
+void sample_reader_describe(const sample_reader *reader, char *text, size_t size);
 void sample_reader_free(sample_reader *reader);
 sample_kind sample_reader_next(sample_reader *reader, sample_item *item);
 
@@ -80,7 +108,8 @@ typedef struct sample_set {
 
 /* Read a whole file; 0 on success, else -1 with reader-style message in
  * message[]. Too few rows for anything is the caller's judgement. */
-int sample_set_read(sample_set *set, FILE *fp, const char *name, char *message, size_t size);
+int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_format *format,
+                    char *layout, size_t layout_size, char *message, size_t size);
 void sample_set_free(sample_set *set);
 const char *sample_set_meta(const sample_set *set, const char *key);
 

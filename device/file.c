@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* file:PATH[,realtime=1][,rate=HZ]: a sample file (docs/formats.md) played
- * back as a device, at full speed or, with realtime=1, at its timestamps
- * (its t column; without one, at rate HZ, default 10). */
+/* file:PATH[,realtime=1][,rate=HZ][,unit=U|unit_nT=F][,columns=L][,no_header=1]:
+ * a sample file (docs/formats.md) played back as a device, at full speed or,
+ * with realtime=1, at its timestamps (its t column; without one, at rate HZ,
+ * default 10); in the layouts and units fit reads (fit's options, here). */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -15,6 +16,8 @@
 
 typedef struct file_device {
     FILE *fp;
+    sample_format format;
+    char columns[SAMPLE_MAX_COLUMN_LETTERS + 1];
     sample_reader reader; /* common/'s: the same rules as fit's and apply's */
     char path[256];
     size_t rows;
@@ -31,7 +34,21 @@ static int reader_fail(file_device *f, char *message, size_t size)
     return device_fail(message, size, FLUXCAL_DEVICE_ERR_PROTOCOL, "file:%s", f->reader.message);
 }
 
-/* Up to and including the header line. */
+/* A row as the device's reading, pending until it is due. */
+static void hold_row(file_device *f, const sample_item *item)
+{
+    f->pending.t_s =
+        f->reader.column[COL_T] >= 0 ? item->value[COL_T] : (double)f->rows / f->rate_hz;
+    f->pending.b_nT[0] = item->value[COL_BX];
+    f->pending.b_nT[1] = item->value[COL_BY];
+    f->pending.b_nT[2] = item->value[COL_BZ];
+    f->pending.ref_nT = item->value[COL_REF];
+    f->rows++;
+    f->has_pending = 1;
+}
+
+/* Up to and including the header line, or, in a file without one, the
+ * first row (held). */
 static int read_header(file_device *f, char *message, size_t size)
 {
     for (;;) {
@@ -41,6 +58,10 @@ static int read_header(file_device *f, char *message, size_t size)
             return reader_fail(f, message, size);
         if (kind == SAMPLE_HEADER)
             return FLUXCAL_DEVICE_OK;
+        if (kind == SAMPLE_ROW) {
+            hold_row(f, &item);
+            return FLUXCAL_DEVICE_OK;
+        }
     }
 }
 
@@ -57,7 +78,9 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
     {
         const char *p = options;
         while ((p = strchr(p, ',')) != NULL) {
-            if (strncmp(p, ",realtime=", 10) == 0 || strncmp(p, ",rate=", 6) == 0) {
+            if (strncmp(p, ",realtime=", 10) == 0 || strncmp(p, ",rate=", 6) == 0 ||
+                strncmp(p, ",unit=", 6) == 0 || strncmp(p, ",unit_nT=", 9) == 0 ||
+                strncmp(p, ",columns=", 9) == 0 || strncmp(p, ",no_header=", 11) == 0) {
                 path_len = (size_t)(p - options);
                 break;
             }
@@ -72,9 +95,33 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
     memcpy(f->path, options, path_len);
     f->path[path_len] = '\0';
     f->rate_hz = 10.0;
+    sample_format_init(&f->format);
     cursor = options[path_len] == ',' ? options + path_len + 1 : options + path_len;
     while ((item = device_next_option(&cursor, &key, &key_len, &value, &value_len)) != 0) {
         double v;
+        if (item > 0 && device_key_is(key, key_len, "unit")) {
+            char name[8] = "";
+            if (value_len < sizeof name) {
+                memcpy(name, value, value_len);
+                name[value_len] = '\0';
+            }
+            f->format.unit_nT = sample_unit_nT(name);
+            if (f->format.unit_nT == 0.0)
+                return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
+                                   "file: unit=%.*s: not one of nT, uT, mG, G, T", (int)value_len,
+                                   value);
+            continue;
+        }
+        if (item > 0 && device_key_is(key, key_len, "columns")) {
+            const char *why = sample_columns_problem(value, value_len);
+            if (why != NULL)
+                return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
+                                   "file: columns=%.*s: %s", (int)value_len, value, why);
+            memcpy(f->columns, value, value_len);
+            f->columns[value_len] = '\0';
+            f->format.columns = f->columns;
+            continue;
+        }
         if (item < 0 || num_parse(value, value_len, &v) != NUM_OK)
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                "file: option '%.*s': expected key=number", (int)key_len, key);
@@ -82,10 +129,14 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
             f->realtime = v != 0.0;
         else if (device_key_is(key, key_len, "rate") && v > 0.0 && v <= 1e9)
             f->rate_hz = v;
+        else if (device_key_is(key, key_len, "unit_nT") && v > 0.0 && v <= 1e12)
+            f->format.unit_nT = v;
+        else if (device_key_is(key, key_len, "no_header"))
+            f->format.no_header = v != 0.0;
         else
             return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                "file: option '%.*s' is not known or out of range (options: "
-                               "realtime, rate)",
+                               "realtime, rate, unit, unit_nT, columns, no_header)",
                                (int)key_len, key);
     }
     f->fp = fopen(f->path, "rb");
@@ -93,7 +144,7 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
         return device_fail(message, size,
                            errno == ENOENT ? FLUXCAL_DEVICE_ERR_NOT_FOUND : FLUXCAL_DEVICE_ERR_IO,
                            "file:%s: %s", f->path, strerror(errno));
-    if (sample_reader_init(&f->reader, f->fp, f->path) < 0) {
+    if (sample_reader_init_format(&f->reader, f->fp, f->path, &f->format) < 0) {
         status = reader_fail(f, message, size);
         fclose(f->fp);
         return status;
@@ -134,14 +185,7 @@ static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size
                 return reader_fail(f, message, size);
             if (kind != SAMPLE_ROW)
                 continue;
-            f->pending.t_s =
-                f->reader.column[COL_T] >= 0 ? item.value[COL_T] : (double)f->rows / f->rate_hz;
-            f->pending.b_nT[0] = item.value[COL_BX];
-            f->pending.b_nT[1] = item.value[COL_BY];
-            f->pending.b_nT[2] = item.value[COL_BZ];
-            f->pending.ref_nT = item.value[COL_REF];
-            f->rows++;
-            f->has_pending = 1;
+            hold_row(f, &item);
         }
         if (f->realtime && !wait_until_due(f, f->pending.t_s, *got > 0 ? 0 : timeout_ms))
             return *got > 0 ? FLUXCAL_DEVICE_OK : FLUXCAL_DEVICE_TIMEOUT;

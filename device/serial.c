@@ -23,6 +23,7 @@
 /* A reading is a few numbers: a longer line is noise, skipped and counted. */
 #define SERIAL_LINE_MAX 4096
 #include "numtext.h"
+#include "samples.h"
 
 #define SERIAL_FIELDS 16
 
@@ -53,7 +54,7 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
     speed_t speed = B115200;
     long baud = 115200;
     struct termios tio;
-    int item, has_ref = 0, axes = 0;
+    int item, has_ref = 0;
     (void)count_hint;
     if (path_len == 0 || path_len >= sizeof s->path)
         return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
@@ -98,10 +99,12 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
                                    "semicolon",
                                    (int)value_len, value);
         } else if (device_key_is(key, key_len, "columns")) {
-            if (value_len == 0 || value_len > SERIAL_FIELDS || strspn(value, "xyzrt_") < value_len)
+            const char *why = value_len > SERIAL_FIELDS ? "too many for a serial line"
+                                                        : sample_columns_problem(value, value_len);
+            if (why != NULL)
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
-                                   "serial: columns=%.*s: up to %d of x y z r t _", (int)value_len,
-                                   value, SERIAL_FIELDS);
+                                   "serial: columns=%.*s: %s (up to %d of x y z r t _)",
+                                   (int)value_len, value, why, SERIAL_FIELDS);
             memcpy(s->columns, value, value_len);
             s->columns[value_len] = '\0';
         } else if (device_key_is(key, key_len, "scale")) {
@@ -117,17 +120,7 @@ static int serial_open(fluxcal_device *dev, void *priv, const char *options, siz
                                (int)key_len, key);
         }
     }
-    for (i = 0; s->columns[i] != '\0'; i++) {
-        const char *other = strchr(s->columns + i + 1, s->columns[i]);
-        if (s->columns[i] != '_' && other != NULL)
-            return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
-                               "serial: columns=%s names '%c' twice", s->columns, s->columns[i]);
-        axes += s->columns[i] == 'x' || s->columns[i] == 'y' || s->columns[i] == 'z';
-        has_ref |= s->columns[i] == 'r';
-    }
-    if (axes != 3)
-        return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
-                           "serial: columns=%s must name x, y and z", s->columns);
+    has_ref = strchr(s->columns, 'r') != NULL;
     s->fd = open(s->path, O_RDWR | O_NOCTTY | O_NONBLOCK);
     if (s->fd < 0)
         return device_fail(message, size,

@@ -392,8 +392,8 @@ def test_serial_hangup(tmp):
 
 def test_serial_bad_options(tmp):
     for options, expect in ((",baud=1234", "not a standard rate"),
-                            (",columns=xy", "must name x, y and z"),
-                            (",columns=xxyz", "names 'x' twice"),
+                            (",columns=xy", "x, y and z must each be given"),
+                            (",columns=xxyz", "a letter other than _ given twice"),
                             (",parity=odd", "unknown option"), (",sep=..", "one character")):
         r = run("acquire", "--device", f"serial:/dev/null{options}", "--count", "1")
         check(r.returncode == 2 and expect in r.stderr, (options, r.stderr))

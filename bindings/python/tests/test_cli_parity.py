@@ -256,3 +256,25 @@ def test_hostile_json_is_refused_by_both(cli, tmp_path, case):
     assert result.returncode == 1 and reason in result.stderr, result.stderr
     with pytest.raises(fluxcal.CalibrationFileError, match=re.escape(reason)):
         fluxcal.Calibration.load(path)
+
+
+def test_the_unit_of_the_samples_is_kept(cli, tmp_path):
+    """fit --unit records the samples' unit; the binding reads it and writes
+    the same file again, so that apply still reads and writes in it."""
+    samples = acquire(cli, tmp_path / "s.csv", "sim:seed=3")
+    raw, _, _, _ = read_samples(samples)
+    in_uT = tmp_path / "uT.csv"
+    in_uT.write_text("bx,by,bz\n" + "".join(f"{float(x) / 1000!r},{float(y) / 1000!r},"
+                                            f"{float(z) / 1000!r}\n"
+                                            for x, y, z in raw))
+    path = tmp_path / "cal.json"
+    run_cli(cli, "fit", str(in_uT), "--unit", "uT", "--field", "50000", "--output", str(path))
+    cal = fluxcal.Calibration.load(path)
+    assert (cal.unit, cal.unit_nT) == ("uT", 1000.0)
+    assert cal.to_json() == path.read_text()
+    again = tmp_path / "again.json"
+    cal.save(again)
+    out = run_cli(cli, "apply", "--cal", str(again), str(in_uT)).stdout
+    corrected = np.array([[float(v) for v in line.split(",")] for line in out.splitlines()
+                          if line and line[0] not in "#b"])
+    assert np.allclose(corrected * 1000.0, cal.apply(np.array(raw)), rtol=1e-12, atol=1e-9)

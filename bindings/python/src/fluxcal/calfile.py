@@ -295,6 +295,15 @@ def parse(data: bytes, check_params) -> Dict[str, Any]:
     fields["outliers"] = tuple(k for k in outliers if _is_integer(k) and k >= 0) \
         if isinstance(outliers, list) else ()
     fields["input"] = root["input"] if isinstance(root.get("input"), str) else None
+    # The unit of the sample files (fit --unit): apply reads and writes in it.
+    if "unit_nT" in root:
+        unit_nT = _number(root, "unit_nT")
+        if not 0.0 < unit_nT <= 1e12:
+            raise FileProblem("\"unit_nT\" must be the nT in one unit of the samples")
+        unit = root.get("unit")
+        if not isinstance(unit, str) or len(unit.encode("utf-8")) >= 16:
+            raise FileProblem("\"unit\" must name the samples' unit (with unit_nT)")
+        fields["unit"], fields["unit_nT"] = unit, unit_nT
     warnings = root.get("warnings")
     fields["warnings"] = tuple(w for w in warnings if isinstance(w, str)) \
         if isinstance(warnings, list) else ()

@@ -47,7 +47,8 @@ class Calibration:
                  input: Optional[str] = None, warnings: Tuple[str, ...] = (),
                  fluxcal_version: Optional[str] = None, outliers: ArrayLike = (),
                  outlier_limit_nT: Optional[float] = None,
-                 correlation_widening: Optional[float] = None):
+                 correlation_widening: Optional[float] = None, unit: str = "nT",
+                 unit_nT: float = 1.0):
         self._parameters = Parameters(bias_nT, scale, nonorthogonality_deg)
         if reference not in REFERENCE_KINDS:
             raise ValueError(f"reference must be one of {', '.join(REFERENCE_KINDS)}, not "
@@ -70,7 +71,7 @@ class Calibration:
                          condition=condition, input=input, warnings=warnings,
                          fluxcal_version=fluxcal_version, outliers=outliers,
                          outlier_limit_nT=outlier_limit_nT,
-                         correlation_widening=correlation_widening)
+                         correlation_widening=correlation_widening, unit=unit, unit_nT=unit_nT)
 
     def _set_fields(self, method: str, reference: str, field_nT: Optional[float] = None,
                     samples: int = 0, raw_rms_nT: Optional[float] = None,
@@ -80,7 +81,8 @@ class Calibration:
                     input: Optional[str] = None, warnings: Tuple[str, ...] = (),
                     fluxcal_version: Optional[str] = None, outliers: ArrayLike = (),
                     outlier_limit_nT: Optional[float] = None,
-                    correlation_widening: Optional[float] = None) -> None:
+                    correlation_widening: Optional[float] = None, unit: str = "nT",
+                    unit_nT: float = 1.0) -> None:
         self.method = method
         self.reference = reference
         self.field_nT = None if field_nT is None else float(field_nT)
@@ -108,6 +110,11 @@ class Calibration:
         #: correlation in time (1: none); None when not known
         self.correlation_widening = None if correlation_widening is None \
             else float(correlation_widening)
+        #: the unit of the sample files the calibration was fitted on and
+        #: fluxcal-cli apply reads and writes (fit --unit): its name and nT
+        #: per unit; the parameters are in nT whatever it is
+        self.unit = str(unit)
+        self.unit_nT = float(unit_nT)
 
     @classmethod
     def _from_library(cls, block: np.ndarray, **fields) -> "Calibration":
@@ -223,7 +230,8 @@ class Calibration:
                     condition=self.condition, input=self.input, warnings=self.warnings,
                     fluxcal_version=self.fluxcal_version, outliers=self.outliers,
                     outlier_limit_nT=self.outlier_limit_nT,
-                    correlation_widening=self.correlation_widening)
+                    correlation_widening=self.correlation_widening, unit=self.unit,
+                    unit_nT=self.unit_nT)
 
     # The file ----------------------------------------------------------------
 
@@ -269,6 +277,9 @@ class Calibration:
             doc["outliers"] = [int(k) for k in self.outliers]
         if self.input is not None:
             doc["input"] = self.input
+        if self.unit_nT != 1.0:
+            doc["unit"] = self.unit
+            doc["unit_nT"] = float(self.unit_nT)
         doc["warnings"] = list(self.warnings)
         return calfile.dumps(doc)
 
@@ -319,7 +330,7 @@ _LIBRARY_DEFAULTS = dict(field_nT=None, samples=0, raw_rms_nT=None, residual_rms
                          condition=None, input=None, warnings=(),
                          fluxcal_version=_native.library_version,
                          outliers=np.empty(0, dtype=np.int64), outlier_limit_nT=None,
-                         correlation_widening=None)
+                         correlation_widening=None, unit="nT", unit_nT=1.0)
 _LIBRARY_DEFAULTS["outliers"].flags.writeable = False
 
 
