@@ -937,22 +937,20 @@ static int robust_start(struct fit_workspace *ws, const sample_set *s, const dou
 }
 
 /* Concentration, as in least trimmed squares: refit on the half of the
- * readings nearest the fit. A third of the readings from elsewhere (a
- * disturbed stretch, a second sensor, a field that changed) pull the fit on
- * all of them to a compromise from which both groups' residuals look alike;
- * the nearer half is mostly the majority's, and each refit moves further
- * its way. The result is taken only when it halves the median residual
- * over all the readings: it then found a majority the compromise hid, and
- * clean readings keep the plain start. Only with enough readings that half
- * of them are still many. */
-static void concentrate(struct fit_workspace *ws, const sample_set *s, const double mean[3],
-                        double spread, fit_state *st)
+ * readings nearest the fit (1 when that changed the start). A third of the readings from elsewhere
+ * (a disturbed stretch, a second sensor, a field that changed) pull the fit on all of them to a
+ * compromise from which both groups' residuals look alike; the nearer half is mostly the
+ * majority's, and each refit moves further its way. The result is taken only when it halves the
+ * median residual over all the readings: it then found a majority the compromise hid, and clean
+ * readings keep the plain start. Only with enough readings that half of them are still many. */
+static int concentrate(struct fit_workspace *ws, const sample_set *s, const double mean[3],
+                       double spread, fit_state *st)
 {
     keep_rule rule;
     double plain, x[NP], refit[NP];
     int round;
     if (set_size(s) < CONCENTRATION_MIN)
-        return;
+        return 0;
     plain = median_residual(ws, s, st);
     memcpy(x, st->x, sizeof x);
     for (round = 0; round < 4; round++) {
@@ -963,10 +961,12 @@ static void concentrate(struct fit_workspace *ws, const sample_set *s, const dou
             break;
         memcpy(st->x, refit, sizeof refit);
     }
-    if (median_residual(ws, s, st) < 0.5 * plain)
+    if (median_residual(ws, s, st) < 0.5 * plain) {
         refit_on_inliers(ws, s, mean, spread, 0, st);
-    else
-        memcpy(st->x, x, sizeof x);
+        return 1;
+    }
+    memcpy(st->x, x, sizeof x);
+    return 0;
 }
 
 /* Iterate on the set to convergence, re-deriving c from the sigma of the
@@ -1082,8 +1082,9 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
          * both are refused. */
         fit_state plain = st;
         unsigned int verdict = result->unobservable;
-        concentrate(ws, &work, mean, spread, &st);
-        accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
+        /* the start's pass (J^T J, J^T r, sums) still holds when it kept the plain one */
+        if (concentrate(ws, &work, mean, spread, &st))
+            accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
         if (verdict != 0) {
             assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
             if (result->unobservable != 0) {
