@@ -757,10 +757,45 @@ static double outlier_limit(double level_times_scale, double field)
     return fmax(level_times_scale, 1e-9 * field);
 }
 
+/* The verdict alone, when the information matrix is plainly of full rank:
+ * its unit-diagonal scaling H has a Cholesky factor, the trace of H^-1 is
+ * below 1e13 (so no eigenvalue is below 1e-14 of the largest, the
+ * analysis' null test: lambda_min >= 1 / trace(H^-1), lambda_max <=
+ * trace(H) = 9), and no 1-sigma, sigma sqrt((H^-1)_ii) / d_i as the
+ * analysis has it, lies beyond the limit. 1 when that shows every
+ * parameter observable; 0 when the eigen-decomposition must judge. */
+static int plainly_observable(struct fit_workspace *ws, const double *jtj, const double x[NP],
+                              double sigma, double field, double limit)
+{
+    double *h = ws->system, *l = ws->info_evec, *d = ws->info_scale;
+    double unit[NP], column[NP], stddev[NP], trace = 0.0;
+    size_t i, j;
+    for (i = 0; i < NP; i++)
+        if (!(jtj[i * NP + i] > 0.0))
+            return 0;
+    column_scales(jtj, NP, d);
+    for (i = 0; i < NP; i++)
+        for (j = 0; j < NP; j++)
+            h[i * NP + j] = jtj[i * NP + j] / (d[i] * d[j]);
+    if (fluxcal_cholesky_lower(NP, h, l) != 0)
+        return 0;
+    for (i = 0; i < NP; i++) {
+        for (j = 0; j < NP; j++)
+            unit[j] = i == j ? 1.0 : 0.0;
+        fluxcal_cholesky_solve(NP, l, unit, column);
+        trace += column[i];
+        stddev[i] = sigma * sqrt(fmax(column[i], 0.0)) / d[i];
+    }
+    return trace < 1e13 && fluxcal_unobservable_mask(stddev, x, field, limit) == 0;
+}
+
 /* Residuals, sigma and the observability analysis of the state, with J^T J
- * (in ws->jtj) scaled by `weight` when it was gathered on a subset. */
+ * (in ws->jtj) scaled by `weight` when it was gathered on a subset. For the
+ * verdict on a start (verdict_only), an information matrix plainly of full
+ * rank skips the eigen-decomposition: the fit goes on, and the analysis at
+ * its end gives every figure. */
 static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o, const fit_state *st,
-                   double weight, double field, fluxcal_fit_result *result)
+                   double weight, double field, int verdict_only, fluxcal_fit_result *result)
 {
     double sigma = kept_sigma(o, st);
     size_t i;
@@ -773,9 +808,15 @@ static void assess(struct fit_workspace *ws, const fluxcal_fit_options *o, const
     if (weight != 1.0) {
         for (i = 0; i < NP * NP; i++)
             ws->trial_jtj[i] = ws->jtj[i] * weight;
-        analyse(ws, ws->trial_jtj, st->x, sigma, field, o->unobservable_limit, result);
-    } else {
-        analyse(ws, ws->jtj, st->x, sigma, field, o->unobservable_limit, result);
+    }
+    {
+        const double *jtj = weight != 1.0 ? ws->trial_jtj : ws->jtj;
+        if (verdict_only &&
+            plainly_observable(ws, jtj, st->x, sigma, field, o->unobservable_limit)) {
+            result->unobservable = 0;
+            return;
+        }
+        analyse(ws, jtj, st->x, sigma, field, o->unobservable_limit, result);
     }
 }
 
@@ -1074,7 +1115,7 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
      * wander along the undetermined directions, so judge them here, where
      * the linearisation is still the closed-form one (or the centroid). */
     accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
-    assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
+    assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, 1, result);
     if (st.level != HUGE_VAL) {
         /* A few wild readings can leave a start so poor that its residuals
          * make every parameter look undetermined: the concentrated start is
@@ -1086,11 +1127,11 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
         if (concentrate(ws, &work, mean, spread, &st))
             accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
         if (verdict != 0) {
-            assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
+            assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, 1, result);
             if (result->unobservable != 0) {
                 st = plain;
                 accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
-                assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, result);
+                assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, 1, result);
             }
         }
     }
@@ -1144,7 +1185,7 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
     accumulate(st.x, &all, &st.rule, NULL, NULL, NULL, hit, &st.at_x);
     result->iterations = st.iterations;
     result->stop = st.stop;
-    assess(ws, o, &st, 1.0, all.constant, result);
+    assess(ws, o, &st, 1.0, all.constant, 0, result);
     return conclude(&st, result);
 }
 
