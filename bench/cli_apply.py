@@ -7,10 +7,14 @@
 apply: fluxcal-cli against a numpy loadtxt -> correction -> savetxt pipeline
 doing the same job (same columns, full precision), on the same file; the
 ratio is what counts (target: >= 3x faster), and the peak RSS of apply on
-files of N and 2N rows (target: <= 16 MB whatever the size). fit: 10^6 rows
+files of N and 2N rows (target: <= 16 MB whatever the size). With polars
+installed (pip install polars), also polars doing the same correction
+(read_csv, three column expressions, write_csv) with one and with two threads
+on the same file (issue 13's target: apply at least as fast). fit: 10^6 rows
 end to end, time and peak RSS. Needs numpy (pip install numpy) and GNU time
 (apt-get install time)."""
 import argparse
+import importlib.util
 import json
 import os
 import subprocess
@@ -58,6 +62,33 @@ def numpy_apply(cal, src, dst):
                comments="")
 
 
+POLARS_APPLY = """
+import json, math, sys, time
+import polars as pl
+cal, src, dst = json.load(open(sys.argv[1])), sys.argv[2], sys.argv[3]
+a, be, g = (math.radians(v) for v in cal["nonorthogonality_deg"])
+k, b = cal["scale"], cal["bias_nT"]
+start = time.perf_counter()
+df = pl.read_csv(src, comment_prefix="#")
+z = pl.col("bz")
+y = pl.col("by") - g * z
+x = pl.col("bx") - a * y - be * z
+df = df.with_columns((x / k[0] - b[0]).alias("bx"), (y / k[1] - b[1]).alias("by"),
+                     (z / k[2] - b[2]).alias("bz"))
+df.write_csv(dst)
+print(time.perf_counter() - start)
+"""
+
+
+def polars_apply(cal_path, src, dst, threads):
+    """Seconds polars takes for the same correction (its import left out),
+    with POLARS_MAX_THREADS threads."""
+    env = dict(os.environ, POLARS_MAX_THREADS=str(threads))
+    out = subprocess.run([sys.executable, "-c", POLARS_APPLY, cal_path, src, dst], env=env,
+                         capture_output=True, text=True, check=True).stdout
+    return float(out.strip())
+
+
 def first_rows(name, n=1000):
     with open(name) as f:
         lines = [line for line in f if not line.startswith("#")][1:n + 1]
@@ -98,6 +129,14 @@ def main():
                 print(f"apply {rows} rows ({mb:.0f} MB): fluxcal-cli {t_cli:.2f} s, "
                       f"numpy loadtxt/savetxt {t_np:.2f} s: {t_np / t_cli:.1f}x faster "
                       f"(target >= 3x) [{'PASS' if t_np / t_cli >= 3 else 'FAIL'}]")
+                if importlib.util.find_spec("polars") is not None:
+                    for threads in (1, 2):
+                        t_pl = polars_apply(path("cal.json"), src, path("polars.csv"), threads)
+                        a, b = (first_rows(path(n)) for n in (f"out{rows}.csv", "polars.csv"))
+                        assert np.allclose(a, b, rtol=1e-12, atol=0), "fluxcal and polars disagree"
+                        print(f"  polars read_csv/with_columns/write_csv, {threads} thread(s): "
+                              f"{t_pl:.2f} s: fluxcal-cli takes {t_cli / t_pl:.2f}x its time "
+                              f"(target <= 1) [{'PASS' if t_cli <= t_pl else 'FAIL'}]")
             os.remove(src)
             os.remove(path(f"out{rows}.csv"))
         worst = max(rss.values())
