@@ -490,6 +490,36 @@ static void column_scales(const double *a, size_t n, double *d)
         d[i] = a[i * n + i] > 0.0 ? sqrt(a[i * n + i]) : 1.0;
 }
 
+/* h = D^-1 a D^-1 for the n x n matrix a and its scales d (column_scales):
+ * unit diagonal. h may be a. */
+static void unit_diagonal(size_t n, const double *a, const double *d, double *h)
+{
+    size_t i, j;
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++)
+            h[i * n + j] = a[i * n + j] / (d[i] * d[j]);
+}
+
+/* Inverse of the symmetric positive definite n x n matrix a scaled to unit
+ * diagonal (d: the scales), into inv; -1 when it is not. */
+static int scaled_inverse(const double *a, const double *d, double *inv)
+{
+    double m[NP * NP], l[NP * NP], y[NP];
+    size_t i, c;
+    unit_diagonal(NP, a, d, m);
+    if (fluxcal_cholesky_lower(NP, m, l) != 0)
+        return -1;
+    for (c = 0; c < NP; c++) {
+        double unit[NP];
+        for (i = 0; i < NP; i++)
+            unit[i] = i == c ? 1.0 : 0.0;
+        fluxcal_cholesky_solve(NP, l, unit, y);
+        for (i = 0; i < NP; i++)
+            inv[i * NP + c] = y[i] / (d[i] * d[c]);
+    }
+    return 0;
+}
+
 /* Solve the symmetric normal equations a theta = b (n unknowns, a
  * destroyed) by eigen-decomposition after scaling to unit diagonal.
  * Returns -1 when some combination of unknowns is not determined. */
@@ -499,9 +529,7 @@ static int solve_normal_equations(struct fit_workspace *ws, size_t n, double *a,
     double *d = ws->quad_scale, *v = ws->quad_evec, *e = ws->quad_eval, *l = ws->quad_evec;
     size_t i, j;
     column_scales(a, n, d);
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++)
-            a[i * n + j] /= d[i] * d[j];
+    unit_diagonal(n, a, d, a);
     /* Cholesky first: with every pivot above 1e-7 (squared, against the unit
      * diagonal) the condition is below ~1e13 / n, inside the eigen test's
      * bound, and the solve is the same to rounding at a fraction of its
@@ -692,9 +720,7 @@ static void analyse(struct fit_workspace *ws, const double *jtj, const double x[
         if (!(jtj[i * NP + i] > 0.0))
             mask |= FLUXCAL_PARAM_BIT(i);
     column_scales(jtj, NP, d);
-    for (i = 0; i < NP; i++)
-        for (j = 0; j < NP; j++)
-            h[i * NP + j] = jtj[i * NP + j] / (d[i] * d[j]);
+    unit_diagonal(NP, jtj, d, h);
     if (fluxcal_symmetric_eigen(NP, h, e, v, ws->eigen_scratch) != 0 || !(e[0] > 0.0)) {
         res->unobservable = FLUXCAL_PARAM_ALL;
         res->condition = HUGE_VAL;
@@ -761,30 +787,24 @@ static double outlier_limit(double level_times_scale, double field)
  * its unit-diagonal scaling H has a Cholesky factor, the trace of H^-1 is
  * below 1e13 (so no eigenvalue is below 1e-14 of the largest, the
  * analysis' null test: lambda_min >= 1 / trace(H^-1), lambda_max <=
- * trace(H) = 9), and no 1-sigma, sigma sqrt((H^-1)_ii) / d_i as the
- * analysis has it, lies beyond the limit. 1 when that shows every
- * parameter observable; 0 when the eigen-decomposition must judge. */
+ * trace(H) = 9), and no 1-sigma, sigma sqrt((J^T J)^-1_ii), lies beyond
+ * the limit. 1 when that shows every parameter observable; 0 when the
+ * eigen-decomposition must judge. */
 static int plainly_observable(struct fit_workspace *ws, const double *jtj, const double x[NP],
                               double sigma, double field, double limit)
 {
-    double *h = ws->system, *l = ws->info_evec, *d = ws->info_scale;
-    double unit[NP], column[NP], stddev[NP], trace = 0.0;
-    size_t i, j;
+    double *inv = ws->info_evec, *d = ws->info_scale, stddev[NP], trace = 0.0;
+    size_t i;
     for (i = 0; i < NP; i++)
         if (!(jtj[i * NP + i] > 0.0))
             return 0;
     column_scales(jtj, NP, d);
-    for (i = 0; i < NP; i++)
-        for (j = 0; j < NP; j++)
-            h[i * NP + j] = jtj[i * NP + j] / (d[i] * d[j]);
-    if (fluxcal_cholesky_lower(NP, h, l) != 0)
+    if (scaled_inverse(jtj, d, inv) != 0)
         return 0;
     for (i = 0; i < NP; i++) {
-        for (j = 0; j < NP; j++)
-            unit[j] = i == j ? 1.0 : 0.0;
-        fluxcal_cholesky_solve(NP, l, unit, column);
-        trace += column[i];
-        stddev[i] = sigma * sqrt(fmax(column[i], 0.0)) / d[i];
+        double diagonal = fmax(inv[i * NP + i], 0.0);
+        trace += diagonal * d[i] * d[i];
+        stddev[i] = sigma * sqrt(diagonal);
     }
     return trace < 1e13 && fluxcal_unobservable_mask(stddev, x, field, limit) == 0;
 }
@@ -1316,28 +1336,6 @@ static int kept_gradient(keep_rule *rule, const sample_set *s, size_t k, double 
         g[i] /= norm;
     *r = norm - field_at(s, k);
     return 1;
-}
-
-/* Inverse of the symmetric positive definite n x n matrix a scaled to unit
- * diagonal (d: the scales), into inv; -1 when it is not. */
-static int scaled_inverse(const double *a, const double *d, double *inv)
-{
-    double m[NP * NP], l[NP * NP], y[NP];
-    size_t i, j, c;
-    for (i = 0; i < NP; i++)
-        for (j = 0; j < NP; j++)
-            m[i * NP + j] = a[i * NP + j] / (d[i] * d[j]);
-    if (fluxcal_cholesky_lower(NP, m, l) != 0)
-        return -1;
-    for (c = 0; c < NP; c++) {
-        double unit[NP];
-        for (i = 0; i < NP; i++)
-            unit[i] = i == c ? 1.0 : 0.0;
-        fluxcal_cholesky_solve(NP, l, unit, y);
-        for (i = 0; i < NP; i++)
-            inv[i * NP + c] = y[i] / (d[i] * d[c]);
-    }
-    return 0;
 }
 
 /* c = a b, NP x NP */
