@@ -43,11 +43,12 @@ static void put_number(FILE *out, double v)
     fputs(text, out);
 }
 
-/* "# " comment lines saying where the numbers come from, for formats with
- * '#' comments. */
-static void hash_provenance(FILE *out, const export_job *job)
+/* The comment line saying where the numbers come from, after the format's
+ * comment marker ("# ", "% "). */
+static void provenance(FILE *out, const char *marker, const export_job *job)
 {
-    fputs("# from ", out);
+    fputs(marker, out);
+    fputs("from ", out);
     cli_write_comment_text(out, job->cal_path);
     fprintf(out, " (%s calibration, fluxcal %s); turned by %.3g deg from fluxcal's frame\n",
             job->cal->method, fluxcal_version_string(), angle_deg(job->affine.rotation_rad));
@@ -67,7 +68,7 @@ static void write_ardupilot(FILE *out, const export_job *job)
             "# ArduPilot compass %ld: corrected = COMPASS_SCALE%s * [DIA ODI] (raw + "
             "COMPASS_OFS%s), milligauss\n",
             job->instance, suffix, suffix);
-    hash_provenance(out, job);
+    provenance(out, "# ", job);
     for (i = 0; i < 3; i++) {
         fprintf(out, "COMPASS_OFS%s_%c,", suffix, axis[i]);
         put_number(out, -job->affine.offset_nT[i] / NT_PER_MILLIGAUSS);
@@ -100,7 +101,7 @@ static void write_px4(FILE *out, const export_job *job)
             "# PX4 magnetometer %ld: corrected = [SCALE ODIAG] (raw - CAL_MAG%ld_?OFF), gauss; "
             "CAL_MAG%ld_ID stays as it is on the vehicle\n",
             job->instance, job->instance, job->instance);
-    hash_provenance(out, job);
+    provenance(out, "# ", job);
     fputs("# Vehicle-Id\tComponent-Id\tName\tValue\tType\n", out);
     for (kind = 0; kind < 3; kind++)
         for (i = 0; i < 3; i++) {
@@ -118,11 +119,8 @@ static void write_matlab(FILE *out, const export_job *job)
 {
     const double *s = job->affine.symmetric;
     int i, j;
-    fputs("% MATLAB magcal form: C = (D - b) * A, one reading per row of D, microtesla\n% from ",
-          out);
-    cli_write_comment_text(out, job->cal_path);
-    fprintf(out, " (%s calibration, fluxcal %s); turned by %.3g deg from fluxcal's frame\n",
-            job->cal->method, fluxcal_version_string(), angle_deg(job->affine.rotation_rad));
+    fputs("% MATLAB magcal form: C = (D - b) * A, one reading per row of D, microtesla\n", out);
+    provenance(out, "% ", job);
     fputs("A = [", out);
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++) {
