@@ -33,6 +33,12 @@ void cli_note(const char *format, ...)
     va_end(ap);
 }
 
+void cli_note_layout(const char *name, const char *layout)
+{
+    if (layout[0] != '\0')
+        cli_note("%s: read as %s", name, layout);
+}
+
 void cli_warning(const char *format, ...)
 {
     va_list ap;

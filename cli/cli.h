@@ -68,6 +68,9 @@ void cli_note(const char *format, ...)
     __attribute__((format(printf, 1, 2)))
 #endif
     ;
+/* The note saying how a sample file was read, when that was not fluxcal's
+ * own form (layout from sample_reader_describe; nothing when it is ""). */
+void cli_note_layout(const char *name, const char *layout);
 void cli_warning(const char *format, ...)
 #ifdef __GNUC__
     __attribute__((format(printf, 1, 2)))

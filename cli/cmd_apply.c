@@ -49,7 +49,7 @@ static void write_applied(FILE *out, const char *cal_path, const calibration *ca
     fprintf(out, " (%s calibration, fluxcal %s", cal->method, fluxcal_version_string());
     if (unit_nT != 1.0) {
         fputs("; bx, by, bz in ", out);
-        cli_write_comment_text(out, unit != NULL ? unit : cal->unit);
+        cli_write_comment_text(out, unit);
     }
     fputs(")\n", out);
 }
@@ -58,8 +58,7 @@ static void write_applied(FILE *out, const char *cal_path, const calibration *ca
 static void note_layout(const sample_reader *reader, char *layout, size_t size)
 {
     sample_reader_describe(reader, layout, size);
-    if (layout[0] != '\0')
-        cli_note("%s: read as %s", reader->name, layout);
+    cli_note_layout(reader->name, layout);
 }
 
 static int run_apply(const cli_command *self, const cli_args *args)

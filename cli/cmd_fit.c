@@ -391,8 +391,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
         return CLI_FAILURE;
     }
     cli_close_input(fp);
-    if (layout[0] != '\0')
-        cli_note("%s: read as %s", sample_display_name(job->input), layout);
+    cli_note_layout(sample_display_name(job->input), layout);
     job->cal.unit_nT = format.unit_nT;
     snprintf(job->cal.unit, sizeof job->cal.unit, "%s", unit_name);
     read_truth(job);
