@@ -100,7 +100,7 @@ static void test_hid_layout_b(void **state)
 
 static void refused(const unsigned char *d, size_t n, const char *needle);
 
-static void le32(unsigned char *p, uint32_t v)
+static void put32(unsigned char *p, uint32_t v)
 {
     p[0] = (unsigned char)v;
     p[1] = (unsigned char)(v >> 8);
@@ -121,12 +121,12 @@ static size_t flux_descriptor(unsigned char *d, long lmin, long lmax, long pmin,
     memcpy(d, head, sizeof head);
     for (i = 0; i < 4; i++) {
         d[n++] = tags[i];
-        le32(d + n, (uint32_t)values[i]);
+        put32(d + n, (uint32_t)values[i]);
         n += 4;
     }
     if (unit != 0) {
         d[n++] = 0x67;
-        le32(d + n, unit);
+        put32(d + n, unit);
         n += 4;
     }
     d[n++] = 0x55;
@@ -262,14 +262,6 @@ static void test_hid_malformed(void **state)
 }
 
 /* --- USB frames ------------------------------------------------------------ */
-
-static void put32(unsigned char *p, uint32_t v)
-{
-    p[0] = (unsigned char)v;
-    p[1] = (unsigned char)(v >> 8);
-    p[2] = (unsigned char)(v >> 16);
-    p[3] = (unsigned char)(v >> 24);
-}
 
 static void frame(unsigned char *f, uint32_t sequence, int k)
 {
