@@ -9,7 +9,15 @@
 
 #include "numtext.h"
 
-static const char *const known_names[COL_KNOWN] = {"bx", "by", "bz", "t", "ref"};
+/* Each known column's names, its own first (the one messages use), then the
+ * others other tools and phones write; case is ignored. */
+static const char *const column_names[COL_KNOWN][6] = {{"bx", "x", "mx", "mag_x", "magx", NULL},
+                                                       {"by", "y", "my", "mag_y", "magy", NULL},
+                                                       {"bz", "z", "mz", "mag_z", "magz", NULL},
+                                                       {"t", "time", "timestamp", NULL},
+                                                       {"ref", NULL}};
+
+#define known_name(k) (column_names[k][0])
 
 const char *sample_display_name(const char *path)
 {
@@ -314,14 +322,6 @@ static int find_duplicate(sample_reader *r, const char *line, const sample_field
     return found ? -1 : 0;
 }
 
-/* Each known column's other names (case is ignored): what other tools and
- * phones write. */
-static const char *const aliases[COL_KNOWN][6] = {{"bx", "x", "mx", "mag_x", "magx", NULL},
-                                                  {"by", "y", "my", "mag_y", "magy", NULL},
-                                                  {"bz", "z", "mz", "mag_z", "magz", NULL},
-                                                  {"t", "time", "timestamp", NULL},
-                                                  {"ref", NULL}};
-
 static int same_name(const char *a, size_t length, const char *name)
 {
     size_t i;
@@ -371,15 +371,15 @@ static int assign_columns(sample_reader *r, const char *line, const sample_field
         size_t len = fields[i].length, a;
         trim(&name, &len);
         for (k = 0; k < COL_KNOWN; k++)
-            for (a = 0; aliases[k][a] != NULL; a++)
-                if (same_name(name, len, aliases[k][a])) {
+            for (a = 0; column_names[k][a] != NULL; a++)
+                if (same_name(name, len, column_names[k][a])) {
                     if (r->column[k] >= 0 && r->column[k] != (int)i) {
                         fail(r, "columns %d and %zu both name %s (rename one, or give --columns)",
-                             r->column[k] + 1, i + 1, known_names[k]);
+                             r->column[k] + 1, i + 1, known_name(k));
                         return -1;
                     }
                     r->column[k] = (int)i;
-                    r->aliased |= a > 0 || memcmp(name, known_names[k], len) != 0;
+                    r->aliased |= a > 0 || memcmp(name, known_name(k), len) != 0;
                 }
     }
     for (k = COL_BX; k <= COL_BZ; k++)
@@ -387,7 +387,8 @@ static int assign_columns(sample_reader *r, const char *line, const sample_field
             fail(r,
                  "missing column '%s' (a sample file needs bx, by and bz; %s, %s or %s is "
                  "read as %s, or say which column is which with --columns)",
-                 known_names[k], aliases[k][1], aliases[k][2], aliases[k][3], known_names[k]);
+                 known_name(k), column_names[k][1], column_names[k][2], column_names[k][3],
+                 known_name(k));
             return -1;
         }
     return 0;
@@ -475,11 +476,11 @@ static int parse_row(sample_reader *r, const char *line, size_t length, double v
         trim(&s, &len);
         st = num_parse(s, len, &v);
         if (st == NUM_EMPTY) {
-            fail(r, "column '%s' is empty", known_names[k]);
+            fail(r, "column '%s' is empty", known_name(k));
             return -1;
         }
         if (st != NUM_OK) {
-            fail(r, "column '%s': '%.*s' is %s", known_names[k], (int)(len > 40 ? 40 : len), s,
+            fail(r, "column '%s': '%.*s' is %s", known_name(k), (int)(len > 40 ? 40 : len), s,
                  num_status_reason(st));
             return -1;
         }
@@ -491,7 +492,7 @@ static int parse_row(sample_reader *r, const char *line, size_t length, double v
                 fail(r, "column 'ref': %.*s%s is not a field magnitude (0 < ref <= 1e9 nT)",
                      (int)len, s, unit);
             else
-                fail(r, "column '%s': %.*s%s is out of range (|value| > 1e9 nT)", known_names[k],
+                fail(r, "column '%s': %.*s%s is out of range (|value| > 1e9 nT)", known_name(k),
                      (int)len, s, unit);
             return -1;
         }
@@ -614,7 +615,7 @@ void sample_reader_describe(const sample_reader *r, char *text, size_t size)
         for (k = 0; k < COL_KNOWN; k++)
             if (r->column[k] >= 0) {
                 snprintf(piece, sizeof piece, "%s %d as %s", first ? "" : ",", r->column[k] + 1,
-                         known_names[k]);
+                         known_name(k));
                 append(text, size, piece);
                 first = 0;
             }
