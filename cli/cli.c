@@ -167,7 +167,7 @@ int cli_sample_format(const cli_command *cmd, const cli_args *args, sample_forma
     if (unit != NULL) {
         format->unit_nT = sample_unit_nT(unit);
         if (format->unit_nT == 0.0) {
-            cli_usage_error(cmd, "--unit %s: not one of nT, uT, mG, G, T", unit);
+            cli_usage_error(cmd, "--unit %s: not one of " SAMPLE_UNIT_NAMES, unit);
             return -1;
         }
         if (unit_name != NULL)

@@ -85,7 +85,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
     if (cli_sample_format(self, args, &format, &unit_name) < 0)
         return CLI_USAGE;
     if (output_unit != NULL && !(sample_unit_nT(output_unit) > 0.0))
-        return cli_usage_error(self, "--output-unit %s: not one of nT, uT, mG, G, T", output_unit);
+        return cli_usage_error(self, "--output-unit %s: not one of " SAMPLE_UNIT_NAMES,
+                               output_unit);
     if (output == NULL)
         output = "-";
     if (strcmp(output, "-") != 0 && strcmp(input, "-") != 0 && strcmp(output, input) == 0) {

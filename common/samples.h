@@ -34,6 +34,7 @@ typedef struct sample_format {
 void sample_format_init(sample_format *format);
 /* nT per unit for "nT", "uT" (or "µT"), "mG", "G" or "T"; 0 for another name. */
 double sample_unit_nT(const char *name);
+#define SAMPLE_UNIT_NAMES "nT, uT, mG, G, T" /* for messages */
 /* NULL when letters (len of them) are a valid column list, else why not (a
  * static string): up to 64 of x y z r t _, each of x y z once, r and t at
  * most once. The serial back-end's columns= follows the same rule. */

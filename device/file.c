@@ -108,7 +108,7 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
             f->format.unit_nT = sample_unit_nT(name);
             if (f->format.unit_nT == 0.0)
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
-                                   "file: unit=%.*s: not one of nT, uT, mG, G, T", (int)value_len,
+                                   "file: unit=%.*s: not one of " SAMPLE_UNIT_NAMES, (int)value_len,
                                    value);
             continue;
         }
