@@ -411,17 +411,59 @@ typedef struct pass_sums {
     size_t cells;   /* coverage cells the kept readings hit, when asked */
 } pass_sums;
 
+/* Readings whose normalised gradients a pass gathers before it adds them
+ * to J^T J and J^T r: the sums then run along contiguous columns in
+ * independent pairs, which the compiler turns into vector arithmetic, where
+ * one rank-1 update per reading costs a load and a store per entry. */
+enum { GRADIENT_BLOCK = 32 };
+typedef struct gradient_block {
+    double column[NP + 1][GRADIENT_BLOCK]; /* dr_k/dx_i for each i, then r_k */
+    size_t used;
+} gradient_block;
+
+static double column_dot(const double *a, const double *b)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    size_t k;
+    for (k = 0; k < GRADIENT_BLOCK; k += 4) {
+        s0 += a[k] * b[k];
+        s1 += a[k + 1] * b[k + 1];
+        s2 += a[k + 2] * b[k + 2];
+        s3 += a[k + 3] * b[k + 3];
+    }
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* Add the block to the upper triangle of jtj and to jtr, and empty it; the
+ * unused tail is zeroed so every sum runs the block's full length. */
+static void add_gradients(gradient_block *b, double *jtj, double *jtr)
+{
+    size_t i, j;
+    if (b->used == 0)
+        return;
+    for (i = 0; i <= NP; i++)
+        memset(b->column[i] + b->used, 0, (GRADIENT_BLOCK - b->used) * sizeof(double));
+    for (i = 0; i < NP; i++) {
+        jtr[i] += column_dot(b->column[i], b->column[NP]);
+        for (j = i; j < NP; j++)
+            jtj[i * NP + j] += column_dot(b->column[i], b->column[j]);
+    }
+    b->used = 0;
+}
+
 static void accumulate(const double x[NP], const sample_set *s, const outlier_rule *rule,
                        double *jtj, double *jtr, size_t *histogram, unsigned char *hit,
                        pass_sums *out)
 {
     keep_rule keep;
     sensor_map *m = &keep.map;
+    gradient_block block;
     double limit_sq = rule->limit == HUGE_VAL ? HUGE_VAL : rule->limit * rule->limit;
     double unit = 1.0 / s->constant;
-    size_t k, i, j;
+    size_t k, i;
     keep_inliers(&keep, x, rule);
     memset(out, 0, sizeof *out);
+    block.used = 0;
     if (hit)
         memset(hit, 0, FLUXCAL_COVERAGE_CELLS);
     if (jtr)
@@ -457,21 +499,20 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
         if (jtj && norm > 0.0) {
             double inv = 1.0 / norm;
             for (i = 0; i < NP; i++)
-                g[i] *= inv;
-            for (i = 0; i < NP; i++) {
-                double gi = g[i];
-                jtr[i] += gi * r;
-                for (j = i; j < NP; j++)
-                    jtj[i * NP + j] += gi * g[j];
-            }
+                block.column[i][block.used] = g[i] * inv;
+            block.column[NP][block.used] = r;
+            if (++block.used == GRADIENT_BLOCK)
+                add_gradients(&block, jtj, jtr);
         } else if (jtr && norm > 0.0) {
             double scaled = r / norm;
             for (i = 0; i < NP; i++)
                 jtr[i] += g[i] * scaled;
         }
     }
-    if (jtj)
+    if (jtj) {
+        add_gradients(&block, jtj, jtr);
         mirror_upper(jtj, NP);
+    }
 }
 
 static int valid_state(const double x[NP])
@@ -1164,18 +1205,12 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
 
     iterate_robustly(ws, o, &work, 0.02, 5, &st);
     if (work.stride > 1 && st.stop != FLUXCAL_STOP_MAX_ITERATIONS) {
-        /* Finish on every reading: the first step with J^T r of all of them
-         * and the working set's J^T J scaled up (it is within a percent or
-         * so, which moves a step already that small by as little), the
-         * iterations after it, and the covariance, on J^T J of all. */
-        double weight = (double)n / (double)set_size(&work);
-        unsigned int before = st.iterations;
-        for (i = 0; i < NP * NP; i++)
-            ws->jtj[i] *= weight;
-        accumulate(st.x, &all, &st.rule, NULL, ws->jtr, NULL, NULL, &st.at_x);
+        /* Finish on every reading, from the normal equations of all of
+         * them: the working set's J^T J, scaled up, is within a percent or
+         * so, but a step taken with it leaves a percent of itself, and at
+         * 10^5 readings that is still above the tolerance: one more pass. */
+        accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
         iterate_robustly(ws, o, &all, 0.05, 2, &st);
-        if (st.iterations == before)
-            accumulate(st.x, &all, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
     }
 
     if (debias && result->reference != FLUXCAL_REFERENCE_RELATIVE && st.at_x.kept > NP) {
