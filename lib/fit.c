@@ -224,29 +224,61 @@ static size_t histogram_bin(double t)
            (size_t)((bits >> (52 - 5)) & (HIST_STEPS - 1));
 }
 
-/* The median of the values binned (in units of `unit`), interpolated
- * within its bin; 0 for an empty histogram. */
-static double histogram_median(const size_t *h, size_t count, double unit)
+/* A histogram being filled, with the span of bins it touched: reading its
+ * median and clearing it then cost that span, not all HIST_BINS (at 80
+ * readings, clearing and scanning empty bins took a tenth of the fit). The
+ * counts are zero between fills: every workspace is zeroed when claimed,
+ * and every fill ends in take_median(). */
+typedef struct histogram_fill {
+    size_t *bins;
+    size_t lo, hi, count;
+} histogram_fill;
+
+static void fill_begin(histogram_fill *f, size_t *bins)
 {
-    double half = 0.5 * (double)count, below = 0.0;
+    f->bins = bins;
+    f->lo = HIST_BINS;
+    f->hi = 0;
+    f->count = 0;
+}
+
+static void fill_add(histogram_fill *f, double t)
+{
+    size_t b = histogram_bin(t);
+    f->bins[b]++;
+    f->count++;
+    if (b < f->lo)
+        f->lo = b;
+    if (b > f->hi)
+        f->hi = b;
+}
+
+/* The median of the values filled in (in units of `unit`), interpolated
+ * within its bin; 0 for an empty histogram. Clears the histogram. */
+static double take_median(histogram_fill *f, double unit)
+{
+    const size_t *h = f->bins;
+    double half = 0.5 * (double)f->count, below = 0.0, median;
     size_t b;
-    if (count == 0)
+    if (f->count == 0)
         return 0.0;
-    for (b = 0; b < HIST_BINS; b++) {
+    for (b = f->lo; b < f->hi; b++) {
         if (below + (double)h[b] >= half && h[b] > 0)
             break;
         below += (double)h[b];
     }
-    if (b == 0)
-        return 0x1p-40 * unit;
-    if (b >= HIST_BINS - 1)
-        return 0x1p8 * unit;
-    {
+    if (b == 0) {
+        median = 0x1p-40 * unit;
+    } else if (b >= HIST_BINS - 1) {
+        median = 0x1p8 * unit;
+    } else {
         int octave = (int)((b - 1) / HIST_STEPS) + HIST_LOW_OCTAVE;
         double step = (double)((b - 1) % HIST_STEPS), base = ldexp(1.0, octave);
         double lo = base * (1.0 + step / HIST_STEPS), hi = base * (1.0 + (step + 1.0) / HIST_STEPS);
-        return unit * (lo + (hi - lo) * (half - below) / (double)h[b]);
+        median = unit * (lo + (hi - lo) * (half - below) / (double)h[b]);
     }
+    memset(f->bins + f->lo, 0, (f->hi - f->lo + 1) * sizeof *f->bins);
+    return median;
 }
 
 /* The parts a version 1 caller's structs hold. */
@@ -452,7 +484,7 @@ static void add_gradients(gradient_block *b, double *jtj, double *jtr)
 }
 
 static void accumulate(const double x[NP], const sample_set *s, const outlier_rule *rule,
-                       double *jtj, double *jtr, size_t *histogram, unsigned char *hit,
+                       double *jtj, double *jtr, histogram_fill *histogram, unsigned char *hit,
                        pass_sums *out)
 {
     keep_rule keep;
@@ -470,8 +502,6 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
         memset(jtr, 0, NP * sizeof *jtr);
     if (jtj)
         memset(jtj, 0, NP * NP * sizeof *jtj);
-    if (histogram)
-        memset(histogram, 0, HIST_BINS * sizeof *histogram);
     for (k = 0; k < s->n; k += s->stride) {
         double u[3], g[NP], norm, r, r_sq;
         out->count++;
@@ -485,7 +515,7 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
         r = norm - field_at(s, k);
         r_sq = r * r;
         if (histogram)
-            histogram[histogram_bin(fabs(r) * unit)]++;
+            fill_add(histogram, fabs(r) * unit);
         out->cost += r_sq;
         out->kept_squares += r_sq;
         out->kept++;
@@ -904,6 +934,20 @@ static int conclude(const fit_state *st, fluxcal_fit_result *result)
     return result->stop == FLUXCAL_STOP_MAX_ITERATIONS ? FLUXCAL_ERR_NO_CONVERGENCE : FLUXCAL_OK;
 }
 
+/* Whether a step moves J^T J by too little to gather it again: by at most
+ * a part in 10^4 (each bias by 10^-4 of the field, each scale factor and
+ * angle by 10^-4), where the sigma it is scaled by is uncertain by a part
+ * in sqrt(2 n), 2e-3 at 10^5 readings. A fit that already converged on the
+ * working set takes such a step first on all the readings. */
+static int negligible_step(const double step[NP], double field)
+{
+    size_t i;
+    for (i = 0; i < NP; i++)
+        if (!(fabs(step[i]) <= 1e-4 * (i < 3 ? field : 1.0)))
+            return 0;
+    return 1;
+}
+
 /* Levenberg-Marquardt on sum min(r^2, c^2) over the set from st->x, whose
  * pass (ws->jtj, jtr, st->at_x) the caller has gathered, with Marquardt's
  * diagonal scaling and Nielsen's damping update, which steers along narrow
@@ -919,6 +963,7 @@ static void levenberg_marquardt(struct fit_workspace *ws, const fluxcal_fit_opti
     st->stop = FLUXCAL_STOP_MAX_ITERATIONS;
     while (st->iterations < o->max_iterations) {
         double cost = st->at_x.cost, predicted = 0.0, trial_cost = HUGE_VAL;
+        int fresh_jtj = 0;
         column_scales(ws->jtj, NP, d);
         if (damped_step(ws, lambda, d) == 0) {
             for (i = 0; i < NP; i++) {
@@ -934,8 +979,9 @@ static void levenberg_marquardt(struct fit_workspace *ws, const fluxcal_fit_opti
                 return;
             }
             if (valid_state(trial)) {
-                accumulate(trial, s, &st->rule, ws->trial_jtj, ws->trial_jtr, NULL, NULL,
-                           &trial_sums);
+                fresh_jtj = !negligible_step(ws->step, s->constant);
+                accumulate(trial, s, &st->rule, fresh_jtj ? ws->trial_jtj : NULL, ws->trial_jtr,
+                           NULL, NULL, &trial_sums);
                 trial_cost = trial_sums.cost;
             }
         }
@@ -943,7 +989,8 @@ static void levenberg_marquardt(struct fit_workspace *ws, const fluxcal_fit_opti
             double reduction = cost - trial_cost, rho = reduction / predicted;
             double shrink = 1.0 - pow(2.0 * rho - 1.0, 3);
             memcpy(st->x, trial, sizeof trial);
-            memcpy(ws->jtj, ws->trial_jtj, sizeof ws->jtj);
+            if (fresh_jtj)
+                memcpy(ws->jtj, ws->trial_jtj, sizeof ws->jtj);
             memcpy(ws->jtr, ws->trial_jtr, sizeof ws->jtr);
             st->at_x = trial_sums;
             st->iterations++;
@@ -969,9 +1016,11 @@ static void levenberg_marquardt(struct fit_workspace *ws, const fluxcal_fit_opti
 static double median_residual(struct fit_workspace *ws, const sample_set *s, const fit_state *st)
 {
     outlier_rule none = no_outliers();
+    histogram_fill residuals;
     pass_sums sums;
-    accumulate(st->x, s, &none, NULL, NULL, ws->histogram, NULL, &sums);
-    return histogram_median(ws->histogram, sums.count, s->constant);
+    fill_begin(&residuals, ws->histogram);
+    accumulate(st->x, s, &none, NULL, NULL, &residuals, NULL, &sums);
+    return take_median(&residuals, s->constant);
 }
 
 /* c for the residuals at st->x, from their median. */
@@ -1008,14 +1057,14 @@ static int robust_start(struct fit_workspace *ws, const sample_set *s, const dou
                         double spread, fit_state *st)
 {
     keep_rule rule;
-    size_t k, count = 0, near = 0;
+    histogram_fill distances;
+    size_t k, near = 0;
     double unit = 1.0 / spread;
-    memset(ws->histogram, 0, sizeof ws->histogram);
+    fill_begin(&distances, ws->histogram);
     for (k = 0; k < s->n; k += s->stride) {
         const double *r = s->raw + 3 * k;
         double dx = r[0] - mean[0], dy = r[1] - mean[1], dz = r[2] - mean[2];
-        ws->histogram[histogram_bin(sqrt(dx * dx + dy * dy + dz * dz) * unit)]++;
-        count++;
+        fill_add(&distances, sqrt(dx * dx + dy * dy + dz * dz) * unit);
     }
     /* wide first, for a small cap of attitudes whose centroid lies near its
      * surface; narrower while wild readings still leave no ellipsoid */
@@ -1024,7 +1073,7 @@ static int robust_start(struct fit_workspace *ws, const sample_set *s, const dou
     size_t i;
     keep_all(&rule);
     memcpy(rule.centre, mean, sizeof rule.centre);
-    median = histogram_median(ws->histogram, count, spread);
+    median = take_median(&distances, spread);
     for (i = 0; i < sizeof radii / sizeof radii[0]; i++) {
         rule.radius = radii[i] * median;
         if (algebraic_start(ws, s, &rule, mean, spread, st->x) == 0)
@@ -1306,11 +1355,12 @@ double fluxcal_robust_limit(const fluxcal_params *params, size_t n, const double
                             const double *reference, double field, double level, size_t *histogram)
 {
     sensor_map m;
-    size_t k, count = 0;
+    histogram_fill residuals;
+    size_t k;
     if (level == HUGE_VAL || !(field > 0.0))
         return HUGE_VAL;
     sensor_map_from_params(&m, params);
-    memset(histogram, 0, HIST_BINS * sizeof *histogram);
+    fill_begin(&residuals, histogram);
     for (k = 0; k < n; k++) {
         double w[3], u[3], r;
         if (!fluxcal_all_finite(raw + 3 * k, 3) ||
@@ -1318,10 +1368,9 @@ double fluxcal_robust_limit(const fluxcal_params *params, size_t n, const double
             continue;
         sensor_map_correct(&m, raw + 3 * k, w, u);
         r = sensor_map_modulus(u) - (reference != NULL ? reference[k] : field);
-        histogram[histogram_bin(fabs(r) / field)]++;
-        count++;
+        fill_add(&residuals, fabs(r) / field);
     }
-    return outlier_limit(level * ROBUST_SCALE * histogram_median(histogram, count, field), field);
+    return outlier_limit(level * ROBUST_SCALE * take_median(&residuals, field), field);
 }
 
 size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const double *raw,

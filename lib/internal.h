@@ -54,7 +54,8 @@ double fluxcal_outlier_level(int keep_outliers, double sigmas, size_t n);
 
 /* level times the robust scale (1.4826 times the median absolute modulus
  * residual, fit.h) of the usable readings under params, field the constant
- * |B| or the reference's mean; histogram holds FLUXCAL_HISTOGRAM_BINS counts.
+ * |B| or the reference's mean; histogram holds FLUXCAL_HISTOGRAM_BINS counts,
+ * all zero (a claimed workspace), and is left so.
  * HUGE_VAL when level is. */
 #define FLUXCAL_HISTOGRAM_BINS (48 * 32 + 2)
 double fluxcal_robust_limit(const fluxcal_params *params, size_t n, const double *raw,
