@@ -14,7 +14,8 @@ add_library(fluxcal_cli_internal STATIC
   cmd_fit.c
   cmd_apply.c
   cmd_export.c
-  cmd_devices.c)
+  cmd_devices.c
+  field.c)
 target_include_directories(fluxcal_cli_internal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/common)
 # POSIX for mkstemp, fsync, sigaction, clock_gettime, isatty.

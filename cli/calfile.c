@@ -57,9 +57,22 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
     json_object_set_new(root, "fluxcal_version", json_string(c->fluxcal_version));
     json_object_set_new(root, "method", json_string(c->method));
     json_object_set_new(root, "reference", json_string(calfile_reference_name(c->reference)));
-    if (c->reference == FLUXCAL_REFERENCE_CONSTANT)
+    if (c->reference == FLUXCAL_REFERENCE_CONSTANT) {
         json_object_set_new(root, "field_nT", json_real(c->field_nT));
-    else
+        if (c->field_model.model != NULL) {
+            json_t *m = json_object();
+            json_object_set_new(m, "model", json_string(c->field_model.model));
+            json_object_set_new(m, "latitude_deg", json_real(c->field_model.latitude_deg));
+            json_object_set_new(m, "longitude_deg", json_real(c->field_model.longitude_deg));
+            json_object_set_new(m, "altitude_km", json_real(c->field_model.altitude_km));
+            json_object_set_new(m, "decimal_year", json_real(c->field_model.decimal_year));
+            if (c->field_model.date[0] != '\0') {
+                json_object_set_new(m, "date", json_string(c->field_model.date));
+                json_object_set_new(m, "date_source", json_string(c->field_model.date_source));
+            }
+            json_object_set_new(root, "field_model", m);
+        }
+    } else
         json_object_set_new(root, "mean_field_nT", json_real(c->field_nT));
     json_object_set_new(root, "bias_nT", triple(c->params.bias_nT, 0));
     json_object_set_new(root, "scale", triple(c->params.scale, 0));
@@ -312,6 +325,11 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
             return -1;
         if (!(c->field_nT > 0.0)) {
             snprintf(message, size, "%s: \"field_nT\" must be positive", path);
+            return -1;
+        }
+        if (json_object_get(root, "field_model") != NULL &&
+            !json_is_object(json_object_get(root, "field_model"))) {
+            snprintf(message, size, "%s: \"field_model\" must be an object", path);
             return -1;
         }
     } else if (json_is_number(json_object_get(root, "mean_field_nT"))) {

@@ -18,7 +18,16 @@ typedef struct calibration {
     int reference;         /* fluxcal_reference */
     double field_nT;       /* the constant field, the reference mean, or the
                               relative radius */
-    char method[16];       /* "batch" or "ekf" */
+    /* Where a constant field came from when a model gave it (fit --field
+     * igrf:...), for fit to write: model NULL when none; the reader leaves
+     * it so (apply does not need it). */
+    struct {
+        const char *model; /* FLUXCAL_IGRF_NAME */
+        double latitude_deg, longitude_deg, altitude_km, decimal_year;
+        const char *date;        /* YYYY-MM-DD, or "" for a decimal year */
+        const char *date_source; /* "given", "the file's acquisition date", "today" */
+    } field_model;
+    char method[16]; /* "batch" or "ekf" */
     size_t samples;
     double raw_rms_nT, residual_rms_nT, coverage;
     char fluxcal_version[32];

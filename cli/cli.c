@@ -4,6 +4,7 @@
 
 #include <errno.h>
 #include <stdarg.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -288,4 +289,23 @@ void cli_write_comment_text(FILE *fp, const char *text)
         else
             fputc(*p, fp);
     }
+}
+
+int cli_now(time_t *when)
+{
+    const char *epoch = getenv("SOURCE_DATE_EPOCH"), *p;
+    long long seconds = 0;
+    if (epoch == NULL) {
+        *when = time(NULL);
+        return 0;
+    }
+    for (p = epoch; *p != '\0'; p++) {
+        if (*p < '0' || *p > '9' || seconds > 253402300799LL / 10)
+            return -1;
+        seconds = seconds * 10 + (*p - '0');
+    }
+    if (p == epoch || seconds > 253402300799LL)
+        return -1;
+    *when = (time_t)seconds;
+    return 0;
 }

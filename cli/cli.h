@@ -10,6 +10,7 @@
 #include <stddef.h>
 #include <signal.h>
 #include <stdio.h>
+#include <time.h>
 
 enum cli_exit { CLI_OK = 0, CLI_FAILURE = 1, CLI_USAGE = 2 };
 
@@ -54,6 +55,12 @@ const char *cli_get(const cli_command *cmd, const cli_args *args, const char *na
 /* A number option; 1 when given (in *value), 0 when absent, -1 after
  * reporting a bad value as a usage error. */
 int cli_get_number(const cli_command *cmd, const cli_args *args, const char *name, double *value);
+
+/* Now, for what a command stamps or dates by the clock (acquire's
+ * "acquired", the field model's "today"): SOURCE_DATE_EPOCH when set, for
+ * reproducible output, which must be whole seconds from 1970 to the end of
+ * 9999. -1 when it is not. */
+int cli_now(time_t *when);
 
 /* "fluxcal-cli: ..." on stderr; warnings add "warning: ". */
 void cli_error(const char *format, ...)

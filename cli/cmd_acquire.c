@@ -108,28 +108,6 @@ static int write_row(FILE *fp, const fluxcal_reading *r, int with_ref)
     return fwrite(line, 1, (size_t)(p - line), fp) == (size_t)(p - line) ? 0 : -1;
 }
 
-/* The time the file says it was acquired: now, or SOURCE_DATE_EPOCH for a
- * reproducible file, which must be whole seconds from 1970 to the end of
- * 9999. -1 when it is not. */
-static int acquisition_time(time_t *when)
-{
-    const char *epoch = getenv("SOURCE_DATE_EPOCH"), *p;
-    long long seconds = 0;
-    if (epoch == NULL) {
-        *when = time(NULL);
-        return 0;
-    }
-    for (p = epoch; *p != '\0'; p++) {
-        if (*p < '0' || *p > '9' || seconds > 253402300799LL / 10)
-            return -1;
-        seconds = seconds * 10 + (*p - '0');
-    }
-    if (p == epoch || seconds > 253402300799LL)
-        return -1;
-    *when = (time_t)seconds;
-    return 0;
-}
-
 static void write_preamble(FILE *fp, const fluxcal_device *dev, int with_ref, time_t when)
 {
     const char *key, *value;
@@ -217,7 +195,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         return cli_usage_error(self, "--duration must be a positive number of seconds");
     count = have_count ? (size_t)count_value : 0;
 
-    if (acquisition_time(&acquired) < 0)
+    if (cli_now(&acquired) < 0)
         return cli_usage_error(self,
                                "SOURCE_DATE_EPOCH must be whole seconds from 1970 to "
                                "9999, not '%s'",

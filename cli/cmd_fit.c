@@ -12,6 +12,7 @@
 #include "angles.h"
 #include "calfile.h"
 #include "cli.h"
+#include "field.h"
 #include "numtext.h"
 #include "outfile.h"
 #include "report.h"
@@ -328,9 +329,12 @@ static int run_fit(const cli_command *self, const cli_args *args)
     int json = cli_get(self, args, "--json") != NULL;
     int force = cli_get(self, args, "--force") != NULL;
     int keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
-    double field = 0.0, sigma = 0.0;
-    int have_field, have_sigma, is_ekf, calibrated, status = CLI_FAILURE;
-    char message[768], reference_text[160], layout[200];
+    const char *field_text = cli_get(self, args, "--field");
+    field_choice field;
+    double sigma = 0.0, field_sigma = 0.0;
+    int have_field = field_text != NULL, have_sigma, have_field_sigma, is_ekf, calibrated,
+        status = CLI_FAILURE;
+    char message[768], reference_text[256], layout[200], field_source[160];
     sample_format format;
     const char *unit_name;
     fluxcal_calibrate_options options;
@@ -342,12 +346,19 @@ static int run_fit(const cli_command *self, const cli_args *args)
     outfile cal_out, report_out;
     char *text = NULL;
 
-    if ((have_field = cli_get_number(self, args, "--field", &field)) < 0 ||
-        (have_sigma = cli_get_number(self, args, "--sigma", &sigma)) < 0 ||
+    memset(&field, 0, sizeof field);
+    if ((have_sigma = cli_get_number(self, args, "--sigma", &sigma)) < 0 ||
+        (have_field_sigma = cli_get_number(self, args, "--field-sigma", &field_sigma)) < 0 ||
         cli_sample_format(self, args, &format, &unit_name) < 0)
         return CLI_USAGE;
-    if (have_field && !(field > 0.0 && field <= SAMPLE_LIMIT_NT))
-        return cli_usage_error(self, "--field must be a field magnitude in nT (> 0)");
+    if (have_field && field_parse(field_text, &field, message, sizeof message) < 0)
+        return cli_usage_error(self, "%s", message);
+    if (have_field_sigma && !have_field)
+        return cli_usage_error(self, "--field-sigma is the uncertainty of --field: give --field");
+    if (have_field_sigma && !(field_sigma >= 0.0 && field_sigma < 1e9))
+        return cli_usage_error(self, "--field-sigma must be a field 1-sigma in nT (>= 0)");
+    if (!have_field_sigma && have_field && field.from_model)
+        field_sigma = FLUXCAL_IGRF_TOTAL_SIGMA_NT;
     if (have_sigma && !(sigma > 0.0 && sigma < 1e9))
         return cli_usage_error(self, "--sigma must be a noise level in nT (> 0)");
     if (method == NULL)
@@ -396,11 +407,31 @@ static int run_fit(const cli_command *self, const cli_args *args)
     snprintf(job->cal.unit, sizeof job->cal.unit, "%s", unit_name);
     read_truth(job);
 
-    if (job->set.has_ref && have_field)
-        warn(job, "the file has a ref column; --field %g nT is not used", field, 0);
+    if (job->set.has_ref && have_field) {
+        if (field.from_model)
+            warn(job, "the file has a ref column; --field igrf:... is not used", 0, 0);
+        else
+            warn(job, "the file has a ref column; --field %g nT is not used", field.nT, 0);
+    } else if (have_field && field.from_model) {
+        time_t now;
+        if (cli_now(&now) < 0) {
+            cli_error("SOURCE_DATE_EPOCH must be whole seconds from 1970 to 9999, not '%.40s'",
+                      getenv("SOURCE_DATE_EPOCH"));
+            goto done;
+        }
+        if (field_resolve(&field, sample_set_meta(&job->set, "acquired"), now, message,
+                          sizeof message) < 0) {
+            cli_error("%s: %s", sample_display_name(job->input), message);
+            goto done;
+        }
+        field_describe(&field, field_source, sizeof field_source);
+        cli_note("%s: |B| = %.1f nT from %s", sample_display_name(job->input), field.nT,
+                 field_source);
+    }
     fluxcal_calibrate_options_init(&options, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
     options.method = is_ekf ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH;
-    options.field_nT = job->set.has_ref || !have_field ? 0.0 : field;
+    options.field_nT = job->set.has_ref || !have_field ? 0.0 : field.nT;
+    options.field_sigma_nT = job->set.has_ref ? 0.0 : field_sigma;
     options.noise_nT = have_sigma ? sigma : 0.0;
     options.keep_outliers = keep_outliers;
     job->keep_outliers = keep_outliers;
@@ -477,7 +508,20 @@ static int run_fit(const cli_command *self, const cli_args *args)
         goto done;
     }
 
-    if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT)
+    if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT && field.from_model) {
+        snprintf(reference_text, sizeof reference_text, "constant |B| = %.1f nT +- %g (%s)",
+                 job->cal.field_nT, field_sigma, field_source);
+        job->cal.field_model.model = FLUXCAL_IGRF_NAME;
+        job->cal.field_model.latitude_deg = field.latitude_deg;
+        job->cal.field_model.longitude_deg = field.longitude_deg;
+        job->cal.field_model.altitude_km = field.altitude_km;
+        job->cal.field_model.decimal_year = field.decimal_year;
+        job->cal.field_model.date = field.date;
+        job->cal.field_model.date_source = field.date_source;
+    } else if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT && field_sigma > 0.0)
+        snprintf(reference_text, sizeof reference_text, "constant |B| = %g nT +- %g (--field)",
+                 job->cal.field_nT, field_sigma);
+    else if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT)
         snprintf(reference_text, sizeof reference_text, "constant |B| = %g nT (--field)",
                  job->cal.field_nT);
     else if (job->cal.reference == FLUXCAL_REFERENCE_PER_SAMPLE)
@@ -577,7 +621,15 @@ done:
 }
 
 static const cli_option fit_options[] = {
-    {"--field", "NT", "the constant |B| (used when the file has no ref column)"},
+    {"--field", "NT|IGRF",
+     "the constant |B| (used when the file has no ref column): in nT, or "
+     "igrf:LAT,LON[,ALT_KM[,DATE]], IGRF-14's at a geodetic latitude and longitude (degrees, "
+     "north and east positive), altitude above WGS84 (km, default 0) and date (YYYY-MM-DD or "
+     "a decimal year; default the file's acquisition date, else today)"},
+    {"--field-sigma", "NT",
+     "how far --field may lie from |B| at the site, 1-sigma: it goes into the scale factors' "
+     "uncertainty (default 0 for a number, 150 nT for igrf:, the crust's field it cannot "
+     "hold)"},
     {"--method", "M",
      "batch (maximum likelihood, default) or ekf (the online filter, one "
      "pass)"},
@@ -597,7 +649,8 @@ static const cli_option fit_options[] = {
 const cli_command cli_cmd_fit = {
     "fit",
     "estimate the nine calibration parameters from a sample file",
-    "[INPUT|-] [--field NT] [--method batch|ekf] [--sigma NT] [--output FILE]\n"
+    "[INPUT|-] [--field NT|igrf:LAT,LON[,ALT_KM[,DATE]]] [--field-sigma NT]\n"
+    "                   [--method batch|ekf] [--sigma NT] [--output FILE]\n"
     "                   [--report FILE.svg] [--keep-outliers] [--json] [--unit U]\n"
     "                   [--columns LETTERS] [--no-header]",
     "Fits bias, scale factors and non-orthogonality to a sample file (standard\n"

@@ -47,11 +47,12 @@ if(FLUXCAL_CLANG AND NOT FLUXCAL_SANITIZE)
     COMMAND ${FLUXCAL_CLANG} -std=c99 -g -O1 -DFLUXCAL_STATIC_DEFINE
       -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
       -I${PROJECT_SOURCE_DIR}/include -I${PROJECT_SOURCE_DIR}/lib -I${GSL_INCLUDE_DIR}
-      ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_core.c ${_core_sources} -lgsl -lgslcblas -lm
-      -o ${_binary}
-    DEPENDS fuzz_core.c ${_core_sources} ${_core_headers}
+      ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_core.c ${_core_sources} ${FLUXCAL_IGRF_TABLE}
+      -lgsl -lgslcblas -lm -o ${_binary}
+    DEPENDS fuzz_core.c ${_core_sources} ${_core_headers} fluxcal_objects
     COMMENT "libFuzzer target fuzz_core")
   add_custom_target(fuzz_core_build ALL DEPENDS ${_binary})
+  add_dependencies(fuzz_core_build fluxcal_objects)
   add_test(NAME fuzz-core COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer.sh
     ${_binary} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/core ${FLUXCAL_FUZZ_SECONDS})
   set_tests_properties(fuzz-core PROPERTIES TIMEOUT 300)

@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* libFuzzer target: any bytes as readings, a field and parameters, through
  * the core's public API (the calibration pipeline by both methods, the
- * filter sample by sample, the model both ways, the figures). Every call
+ * filter sample by sample, the model both ways, the figures, IGRF-14 at any
+ * place and date). Every call
  * must return, and what it calls a success must be finite. The first byte
  * chooses the field's kind and the method; the rest is read as doubles, so
  * NaN, infinities, subnormals and every exponent come up. libFuzzer's
@@ -99,6 +100,23 @@ static void fuzz_model(const double *values, size_t n, const double *raw)
     fluxcal_evaluate(&p, m, raw, NULL, 50000.0, &fig);
 }
 
+/* The geomagnetic model at the first four values as place and date: a
+ * success is finite, and its total is the components' modulus. */
+static void fuzz_igrf(const double *values, size_t count)
+{
+    double field[3], total, year;
+    if (count < 4)
+        return;
+    if (fluxcal_igrf(values[0], values[1], values[2], values[3], field, &total) == FLUXCAL_OK) {
+        require(all_finite(field, 3) && isfinite(total) && total > 0.0);
+        require(fabs(total - sqrt(field[0] * field[0] + field[1] * field[1] +
+                                  field[2] * field[2])) <= 1e-9 * total);
+    }
+    if (fabs(values[0]) < 1e6 && fabs(values[1]) < 1e6 && fabs(values[2]) < 1e6 &&
+        fluxcal_decimal_year((int)values[0], (int)values[1], (int)values[2], &year) == FLUXCAL_OK)
+        require(isfinite(year) && year >= 1.0 && year < 10000.0);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     double values[4 * MAX_SAMPLES + 9], field;
@@ -121,5 +139,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_filter(field, n, values + 1, mode & 8 ? values + 1 + 3 * n : NULL);
     if (count >= 9 + 3)
         fuzz_model(values, (count - 9) / 3, values + 9);
+    fuzz_igrf(values, count);
     return 0;
 }

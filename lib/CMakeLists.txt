@@ -4,6 +4,7 @@ set(FLUXCAL_SOURCES
   coverage.c
   ekf.c
   fit.c
+  geomag.c
   linalg.c
   model.c
   observability.c
@@ -23,17 +24,30 @@ set(FLUXCAL_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/ekf.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/fit.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/calibrate.h
-  ${PROJECT_SOURCE_DIR}/include/fluxcal/sim.h)
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/sim.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/geomag.h)
 set(FLUXCAL_PUBLIC_HEADERS ${FLUXCAL_PUBLIC_HEADERS} PARENT_SCOPE)
 
+# IGRF-14's coefficients: IAGA's file, carried as data, becomes a C table.
+set(FLUXCAL_IGRF_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data/igrf14.shc)
+set(FLUXCAL_IGRF_TABLE ${CMAKE_CURRENT_BINARY_DIR}/igrf_table.c)
+set(FLUXCAL_IGRF_TABLE ${FLUXCAL_IGRF_TABLE} PARENT_SCOPE)
+add_custom_command(OUTPUT ${FLUXCAL_IGRF_TABLE}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${FLUXCAL_IGRF_DATA} -DOUTPUT=${FLUXCAL_IGRF_TABLE}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/igrf_table.cmake
+  DEPENDS ${FLUXCAL_IGRF_DATA} ${CMAKE_CURRENT_SOURCE_DIR}/igrf_table.cmake
+  COMMENT "IGRF-14 coefficients from data/igrf14.shc"
+  VERBATIM)
+
 # Compiled once, linked into both libraries.
-add_library(fluxcal_objects OBJECT ${FLUXCAL_SOURCES})
+add_library(fluxcal_objects OBJECT ${FLUXCAL_SOURCES} ${FLUXCAL_IGRF_TABLE})
 set_target_properties(fluxcal_objects PROPERTIES
   POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden)
 target_compile_definitions(fluxcal_objects PRIVATE FLUXCAL_BUILDING_LIBRARY)
 target_include_directories(fluxcal_objects PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
+target_include_directories(fluxcal_objects PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(fluxcal_objects PUBLIC GSL::gsl)
 
 set(FLUXCAL_VERSION_SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/libfluxcal.map)

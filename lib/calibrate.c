@@ -3,6 +3,7 @@
 
 /* The parts a version 1 caller's structs hold. */
 #define OPTIONS_V1_SIZE offsetof(fluxcal_calibrate_options, keep_outliers)
+#define OPTIONS_V2_SIZE offsetof(fluxcal_calibrate_options, field_sigma_nT)
 #define RESULT_V1_SIZE offsetof(fluxcal_calibrate_result, outliers)
 
 int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options, unsigned int version)
@@ -10,10 +11,13 @@ int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options, unsigned 
     fluxcal_fit_options fit;
     if (options == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (version != 1 && version != FLUXCAL_CALIBRATE_OPTIONS_VERSION)
+    if (version < 1 || version > FLUXCAL_CALIBRATE_OPTIONS_VERSION)
         return FLUXCAL_ERR_VERSION;
     fluxcal_fit_options_init(&fit, FLUXCAL_FIT_OPTIONS_VERSION);
-    memset(options, 0, version == 1 ? OPTIONS_V1_SIZE : sizeof *options);
+    memset(options, 0,
+           version == 1   ? OPTIONS_V1_SIZE
+           : version == 2 ? OPTIONS_V2_SIZE
+                          : sizeof *options);
     options->version = version;
     options->method = FLUXCAL_METHOD_BATCH;
     options->max_iterations = fit.max_iterations;
@@ -162,13 +166,13 @@ int fluxcal_evaluate(const fluxcal_params *params, size_t n, const double *raw_n
     return figures_over(params, n, raw_nT, reference_nT, field_nT, 0, figures);
 }
 
-/* The caller's options as a current struct: a version 1 struct is read only
- * up to its size, with the version 2 defaults after it. */
+/* The caller's options as a current struct: an older version's struct is
+ * read only up to its size, with the later versions' defaults after it. */
 static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_options *o)
 {
-    if (in->version == 1) {
+    if (in->version == 1 || in->version == 2) {
         fluxcal_calibrate_options_init(o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
-        memcpy(o, in, OPTIONS_V1_SIZE);
+        memcpy(o, in, in->version == 1 ? OPTIONS_V1_SIZE : OPTIONS_V2_SIZE);
         o->version = FLUXCAL_CALIBRATE_OPTIONS_VERSION;
     } else if (in->version == FLUXCAL_CALIBRATE_OPTIONS_VERSION) {
         *o = *in;
@@ -179,16 +183,37 @@ static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_o
         return FLUXCAL_ERR_NONFINITE;
     if (!isfinite(o->field_nT) || !isfinite(o->noise_nT) || !isfinite(o->reference_noise_nT) ||
         !isfinite(o->tolerance) || !isfinite(o->unobservable_limit) ||
-        !isfinite(o->coverage_warning) || !isfinite(o->consistency_limit))
+        !isfinite(o->coverage_warning) || !isfinite(o->consistency_limit) ||
+        !isfinite(o->field_sigma_nT))
         return FLUXCAL_ERR_NONFINITE;
     if (o->method != FLUXCAL_METHOD_BATCH && o->method != FLUXCAL_METHOD_EKF)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     if (o->field_nT < 0.0 || o->noise_nT < 0.0 || o->reference_noise_nT < 0.0 ||
-        o->coverage_warning < 0.0 || !(o->consistency_limit > 1.0))
+        o->field_sigma_nT < 0.0 || o->coverage_warning < 0.0 || !(o->consistency_limit > 1.0))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     /* max_iterations, tolerance, unobservable_limit, keep_outliers and
      * outlier_sigmas: fluxcal_fit's checks */
     return FLUXCAL_OK;
+}
+
+/* The uncertainty of the constant field as |B| at the site, in the
+ * covariance: the fit scales the corrected field to the field it is given,
+ * so a field off by e moves x along v = (b, -k, 0) by e / |B|. */
+static void add_field_uncertainty(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r)
+{
+    double x[9], v[9], share;
+    int i, j;
+    if (!(o->field_sigma_nT > 0.0) || r->reference != FLUXCAL_REFERENCE_CONSTANT)
+        return;
+    share = o->field_sigma_nT / r->field_nT;
+    fluxcal_params_to_vector(&r->params, x);
+    for (i = 0; i < 9; i++)
+        v[i] = i < 3 ? x[i] : i < 6 ? -x[i] : 0.0;
+    for (i = 0; i < 9; i++) {
+        for (j = 0; j < 9; j++)
+            r->covariance[9 * i + j] += share * share * v[i] * v[j];
+        r->stddev[i] = hypot(r->stddev[i], share * v[i]);
+    }
 }
 
 /* The covariance times variance (the 1-sigma values times its root), held
@@ -644,6 +669,7 @@ static int calibrate_run(const fluxcal_calibrate_options *o, size_t n, const dou
                                   : (double)(n - result->outliers) - 9.0,
                               correlation, evidence, result) != FLUXCAL_OK)
         return FLUXCAL_ERR_UNOBSERVABLE;
+    add_field_uncertainty(o, result);
     if (result->coverage < o->coverage_warning)
         result->warnings |= FLUXCAL_WARN_LOW_COVERAGE;
     if (o->noise_nT > 0.0 && result->residual_rms_nT > 2.0 * o->noise_nT)

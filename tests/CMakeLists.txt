@@ -4,7 +4,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 
 # One cmocka executable per area, each a ctest test.
-set(FLUXCAL_TEST_AREAS api model fit calibrate outliers ekf observability sim paper realdata)
+set(FLUXCAL_TEST_AREAS api model fit calibrate outliers ekf observability sim paper realdata
+  geomag)
 if(NOT FLUXCAL_SANITIZE)
   # It replaces malloc for the whole process, which the sanitizers own.
   list(APPEND FLUXCAL_TEST_AREAS noalloc)
@@ -21,6 +22,8 @@ set_tests_properties(observability PROPERTIES TIMEOUT 60)
 # A user's clone has no ../shared; the test skips then.
 target_compile_definitions(test_realdata PRIVATE
   FLUXCAL_REALDATA_DIR="${PROJECT_SOURCE_DIR}/../shared/realdata")
+target_compile_definitions(test_geomag PRIVATE
+  FLUXCAL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
 if(TARGET test_noalloc)
   target_link_libraries(test_noalloc PRIVATE GSL::gsl)
 endif()

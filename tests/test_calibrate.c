@@ -157,6 +157,75 @@ static void test_few_readings_keep_three_sigma(void **state)
     }
 }
 
+/* A constant field that may lie off |B| at the site by field_sigma_nT
+ * (a model's): fitted to fields off by that much, the scale factors' and
+ * biases' errors over their stated 1-sigma have unit RMS, for both methods;
+ * without it the stated 1-sigma misses the error by orders of magnitude. An
+ * older options struct (version 2) knows nothing of it. */
+static void test_field_uncertainty_holds(void **state)
+{
+    const double field_sigma = 150.0;
+    int method;
+    (void)state;
+    for (method = 0; method < 2; method++) {
+        double sum_sq = 0.0, sum_sq_plain = 0.0;
+        int count = 0;
+        unsigned long seed;
+        for (seed = 1; seed <= 80; seed++) {
+            fluxcal_sim_options so = sim_defaults(seed, 200);
+            sim_run run = sim_run_make(&so);
+            fluxcal_calibrate_options o;
+            fluxcal_calibrate_result r, plain;
+            /* off by +-1.5 sigma in turn: RMS 1.12 sigma, deterministic */
+            double off = field_sigma * (seed % 2 ? 1.5 : -0.5);
+            double x[9], xt[9];
+            int i;
+            fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+            o.method = method;
+            o.field_nT = so.field_nT + off;
+            assert_status(calibrate_with(&o, run.n, run.raw, NULL, &plain), FLUXCAL_OK);
+            o.field_sigma_nT = field_sigma;
+            assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_OK);
+            fluxcal_params_to_vector(&r.params, x);
+            fluxcal_params_to_vector(&so.truth, xt);
+            for (i = 3; i < 6; i++) {
+                double e = (x[i] - xt[i]) / r.stddev[i];
+                sum_sq += e * e;
+                e = (x[i] - xt[i]) / plain.stddev[i];
+                sum_sq_plain += e * e;
+                count++;
+            }
+            for (i = 6; i < 9; i++) /* the angles do not depend on the field */
+                assert_near(r.stddev[i], plain.stddev[i], 1e-12 * plain.stddev[i] + 1e-300);
+            sim_run_free(&run);
+        }
+        print_message("method %d: RMS scale error / sigma %.2f with the field's uncertainty, "
+                      "%.0f without\n",
+                      method, sqrt(sum_sq / count), sqrt(sum_sq_plain / count));
+        /* sqrt((1.5^2 + 0.5^2) / 2) = 1.12 from the field, on top of the fit's own */
+        assert_true(sqrt(sum_sq / count) > 0.8 && sqrt(sum_sq / count) < 1.4);
+        assert_true(sqrt(sum_sq_plain / count) > 10.0);
+    }
+    {
+        fluxcal_calibrate_options o;
+        fluxcal_calibrate_result r;
+        fluxcal_sim_options so = sim_defaults(3, 80);
+        sim_run run = sim_run_make(&so);
+        fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+        o.field_nT = 50000.0;
+        o.field_sigma_nT = -1.0;
+        assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+        o.field_sigma_nT = NAN;
+        assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_ERR_NONFINITE);
+        /* version 2: the struct ends before field_sigma_nT; what lies beyond is not read */
+        assert_status(fluxcal_calibrate_options_init(&o, 2), FLUXCAL_OK);
+        o.field_nT = 50000.0;
+        o.field_sigma_nT = NAN;
+        assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_OK);
+        sim_run_free(&run);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -164,6 +233,7 @@ int main(void)
         cmocka_unit_test(test_figures),
         cmocka_unit_test(test_repeated_rows_do_not_shrink_sigma),
         cmocka_unit_test(test_few_readings_keep_three_sigma),
+        cmocka_unit_test(test_field_uncertainty_holds),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -57,7 +57,7 @@ extern "C" {
  * correlation_widening is the largest widening of a 1-sigma, and evidence
  * beyond 7.03 times (its 99.99 % point) is a warning. docs/uncertainty.md. */
 
-#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 2
+#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 3
 #define FLUXCAL_CALIBRATE_RESULT_VERSION 2
 #define FLUXCAL_FIGURES_VERSION 1
 
@@ -109,6 +109,14 @@ typedef struct fluxcal_calibrate_options {
     int keep_outliers;     /* batch: 1 sets no reading aside; default 0 */
     double outlier_sigmas; /* batch: the rejection level (fit.h); 0 =
                               automatic (default) */
+    /* version 3 */
+    double field_sigma_nT; /* 1-sigma of the constant field_nT as the true |B| at
+                              the site (a model's, FLUXCAL_IGRF_TOTAL_SIGMA_NT);
+                              default 0, exact. A field off by e scales the
+                              corrected field by 1 + e / |B|: the three scale
+                              factors by 1 - e / |B| and the biases by
+                              1 + e / |B| together, which the covariance then
+                              holds (a rank-one addition). */
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {

@@ -14,5 +14,6 @@
 #include "fit.h"
 #include "calibrate.h"
 #include "sim.h"
+#include "geomag.h"
 
 #endif

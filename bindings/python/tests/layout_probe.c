@@ -88,6 +88,7 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", consistency_limit);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", keep_outliers);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", outlier_sigmas);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", field_sigma_nT);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
@@ -146,9 +147,13 @@ int main(void)
 
     printf("constants FIT_OPTIONS_VERSION %d FIT_RESULT_VERSION %d EKF_OPTIONS_VERSION %d "
            "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d COVERAGE_CELLS %d "
-           "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d VERSION_NUMBER %d\n",
+           "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d CALIBRATE_OPTIONS_VERSION %d "
+           "CALIBRATE_RESULT_VERSION %d IGRF_FIRST_YEAR %.17g IGRF_LAST_YEAR %.17g "
+           "IGRF_MIN_ALTITUDE_KM %.17g IGRF_TOTAL_SIGMA_NT %.17g VERSION_NUMBER %d\n",
            FLUXCAL_FIT_OPTIONS_VERSION, FLUXCAL_FIT_RESULT_VERSION, FLUXCAL_EKF_OPTIONS_VERSION,
            FLUXCAL_SIM_OPTIONS_VERSION, FLUXCAL_FIT_MIN_SAMPLES, FLUXCAL_COVERAGE_CELLS,
-           FLUXCAL_WORKSPACE_ALIGNMENT, FLUXCAL_AFFINE_VERSION, FLUXCAL_VERSION_NUMBER);
+           FLUXCAL_WORKSPACE_ALIGNMENT, FLUXCAL_AFFINE_VERSION, FLUXCAL_CALIBRATE_OPTIONS_VERSION,
+           FLUXCAL_CALIBRATE_RESULT_VERSION, FLUXCAL_IGRF_FIRST_YEAR, FLUXCAL_IGRF_LAST_YEAR,
+           FLUXCAL_IGRF_MIN_ALTITUDE_KM, FLUXCAL_IGRF_TOTAL_SIGMA_NT, FLUXCAL_VERSION_NUMBER);
     return 0;
 }

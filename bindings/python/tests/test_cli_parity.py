@@ -278,3 +278,26 @@ def test_the_unit_of_the_samples_is_kept(cli, tmp_path):
     corrected = np.array([[float(v) for v in line.split(",")] for line in out.splitlines()
                           if line and line[0] not in "#b"])
     assert np.allclose(corrected * 1000.0, cal.apply(np.array(raw)), rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("spec,place,extra,kwargs", [
+    ("igrf:52.52,13.405,0.034,2026-06-20", (52.52, 13.405, 0.034, "2026-06-20"), [], {}),
+    ("igrf:-33.9,18.4,0,1987.25", (-33.9, 18.4, 0.0, 1987.25), ["--field-sigma", "30"],
+     {"field_sigma": 30}),
+    ("igrf:78.2,15.6", (78.2, 15.6, 0.0, None), ["--method", "ekf"], {"method": "ekf"}),
+])
+def test_field_from_igrf_gives_the_cli_file(cli, tmp_path, spec, place, extra, kwargs):
+    samples = acquire(cli, tmp_path / "s.csv", "sim:seed=21,count=200")
+    cli_text = run_cli(cli, "fit", str(samples), "--json", "--field", spec, *extra).stdout
+    cli_doc = json.loads(cli_text)
+    raw = read_samples(samples)[0]
+    if place[3] is None:  # the CLI dates it by the file: give Python the same date
+        acquired = re.search(r"^# acquired: (\d{4}-\d{2}-\d{2})", samples.read_text(), re.M)
+        place = place[:3] + (acquired.group(1),)
+    cal = fit_quietly(raw, field=fluxcal.igrf(*place), **kwargs)
+    if cli_doc["field_model"].get("date_source") == "the file's acquisition date":
+        cal.field_model["date_source"] = "the file's acquisition date"
+    assert python_text(cal, str(samples)) == cli_text
+    again = fluxcal.Calibration.from_json(cli_text)
+    assert again.field_model == cli_doc["field_model"]
+    assert again.to_json() == cli_text

@@ -17,7 +17,7 @@ def probe():
     for line in lines:
         words = line.split()
         if words[0] == "constants":
-            constants = dict(zip(words[1::2], map(int, words[2::2])))
+            constants = dict(zip(words[1::2], map(float, words[2::2])))
         else:
             layout[" ".join(words[:-1])] = int(words[-1])
     return layout, constants
@@ -36,7 +36,8 @@ def test_structs_match_the_compiler():
         for field in fields:
             assert getattr(struct, field).offset == layout[f"{name}.{field}"], f"{name}.{field}"
             checked += 1
-    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6  # 1.2: outliers, ...; 1.3: Affine
+    # 1.2: outliers, ...; 1.3: Affine; 1.4: field_sigma_nT
+    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6 + 1
 
 
 def test_constants_match_the_headers():

@@ -29,17 +29,22 @@ from typing import List, Optional, Tuple
 #: change anything and is refused.
 SONAME = "libfluxcal.so.1"
 #: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
-MIN_VERSION_NUMBER = 10300
+MIN_VERSION_NUMBER = 10400
 
 FIT_OPTIONS_VERSION = 2
 FIT_RESULT_VERSION = 2
 EKF_OPTIONS_VERSION = 2
 EKF_STATS_VERSION = 1
-CALIBRATE_OPTIONS_VERSION = 2
+CALIBRATE_OPTIONS_VERSION = 3
 CALIBRATE_RESULT_VERSION = 2
 FIGURES_VERSION = 1
 SIM_OPTIONS_VERSION = 1
 AFFINE_VERSION = 1
+IGRF_NAME = "IGRF-14"
+IGRF_FIRST_YEAR = 1900.0
+IGRF_LAST_YEAR = 2030.0
+IGRF_MIN_ALTITUDE_KM = -1000.0
+IGRF_TOTAL_SIGMA_NT = 150.0
 FIT_MIN_SAMPLES = 10
 COVERAGE_CELLS = 48
 WORKSPACE_ALIGNMENT = 8
@@ -114,7 +119,7 @@ class CalibrateOptions(Structure):
                 ("max_iterations", c_uint), ("tolerance", c_double),
                 ("unobservable_limit", c_double), ("coverage_warning", c_double),
                 ("consistency_limit", c_double), ("keep_outliers", c_int),
-                ("outlier_sigmas", c_double)]
+                ("outlier_sigmas", c_double), ("field_sigma_nT", c_double)]
 
 
 class CalibrateResult(Structure):
@@ -150,7 +155,7 @@ class SimOptions(Structure):
 _size_p = POINTER(c_size_t)
 
 #: name: (restype, argtypes) for every symbol of libfluxcal.map's FLUXCAL_1.0,
-#: FLUXCAL_1.1, FLUXCAL_1.2 and FLUXCAL_1.3.
+#: FLUXCAL_1.1, FLUXCAL_1.2, FLUXCAL_1.3 and FLUXCAL_1.4.
 PROTOTYPES = {
     "fluxcal_version_number": (c_uint, []),
     "fluxcal_version_string": (c_char_p, []),
@@ -166,6 +171,9 @@ PROTOTYPES = {
     "fluxcal_forward_n": (c_int, [POINTER(Params), c_size_t, c_void_p, c_void_p]),
     "fluxcal_correct_n": (c_int, [POINTER(Params), c_size_t, c_void_p, c_void_p]),
     "fluxcal_params_to_affine": (c_int, [POINTER(Params), POINTER(Affine)]),
+    "fluxcal_igrf": (c_int, [c_double, c_double, c_double, c_double, POINTER(c_double),
+                             POINTER(c_double)]),
+    "fluxcal_decimal_year": (c_int, [c_int, c_int, c_int, POINTER(c_double)]),
     "fluxcal_coverage_cell": (c_int, [c_void_p]),
     "fluxcal_coverage_cell_bounds": (c_int, [c_int, POINTER(c_double), POINTER(c_double),
                                              POINTER(c_double), POINTER(c_double)]),

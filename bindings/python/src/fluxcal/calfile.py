@@ -270,6 +270,9 @@ def parse(data: bytes, check_params) -> Dict[str, Any]:
         fields["field_nT"] = _number(root, "field_nT")
         if not fields["field_nT"] > 0.0:
             raise FileProblem("\"field_nT\" must be positive")
+        if "field_model" in root and not isinstance(root["field_model"], dict):
+            raise FileProblem("\"field_model\" must be an object")
+        fields["field_model"] = root.get("field_model")
     elif _is_number(root.get("mean_field_nT")):
         fields["field_nT"] = float(root["mean_field_nT"])
     fields["method"] = _string(root, "method")

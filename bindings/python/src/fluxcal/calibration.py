@@ -40,7 +40,8 @@ class Calibration:
                  stddev: Optional[Dict[str, ArrayLike]] = None,
                  covariance: Optional[ArrayLike] = None, method: str = "manual",
                  reference: str = "relative", field_nT: Optional[float] = None,
-                 samples: int = 0, raw_rms_nT: Optional[float] = None,
+                 field_model: Optional[Dict[str, object]] = None, samples: int = 0,
+                 raw_rms_nT: Optional[float] = None,
                  residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                  sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
                  stop: Optional[str] = None, condition: Optional[float] = None,
@@ -65,7 +66,12 @@ class Calibration:
             if cov.shape != (9, 9):
                 raise ValueError(f"covariance must be 9x9; got shape {cov.shape}")
             self._covariance = _frozen(cov)
-        self._set_fields(method=method, reference=reference, field_nT=field_nT, samples=samples,
+        if field_model is not None and (reference != "constant" or not isinstance(field_model,
+                                                                                   dict)):
+            raise ValueError("field_model (where a model put the constant field) is a dict, "
+                             "with a constant reference")
+        self._set_fields(method=method, reference=reference, field_nT=field_nT,
+                         field_model=field_model, samples=samples,
                          raw_rms_nT=raw_rms_nT, residual_rms_nT=residual_rms_nT,
                          coverage=coverage, sigma_nT=sigma_nT, iterations=iterations, stop=stop,
                          condition=condition, input=input, warnings=warnings,
@@ -74,7 +80,8 @@ class Calibration:
                          correlation_widening=correlation_widening, unit=unit, unit_nT=unit_nT)
 
     def _set_fields(self, method: str, reference: str, field_nT: Optional[float] = None,
-                    samples: int = 0, raw_rms_nT: Optional[float] = None,
+                    field_model: Optional[Dict[str, object]] = None, samples: int = 0,
+                 raw_rms_nT: Optional[float] = None,
                     residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                     sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
                     stop: Optional[str] = None, condition: Optional[float] = None,
@@ -86,6 +93,9 @@ class Calibration:
         self.method = method
         self.reference = reference
         self.field_nT = None if field_nT is None else float(field_nT)
+        #: where a model put the constant field (fit(field=fluxcal.igrf(...))):
+        #: the calibration file's "field_model" object; None when no model did
+        self.field_model = None if field_model is None else dict(field_model)
         self.samples = int(samples)
         self.raw_rms_nT = raw_rms_nT
         self.residual_rms_nT = residual_rms_nT
@@ -224,7 +234,8 @@ class Calibration:
         return dict(bias_nT=self.bias_nT, scale=self.scale,
                     nonorthogonality_deg=self.nonorthogonality_deg, stddev=self._stddev,
                     covariance=self._covariance, method=self.method, reference=self.reference,
-                    field_nT=self.field_nT, samples=self.samples, raw_rms_nT=self.raw_rms_nT,
+                    field_nT=self.field_nT, field_model=self.field_model, samples=self.samples,
+                    raw_rms_nT=self.raw_rms_nT,
                     residual_rms_nT=self.residual_rms_nT, coverage=self.coverage,
                     sigma_nT=self.sigma_nT, iterations=self.iterations, stop=self.stop,
                     condition=self.condition, input=self.input, warnings=self.warnings,
@@ -250,6 +261,8 @@ class Calibration:
                      "reference": self.reference}
         doc["field_nT" if self.reference == "constant" else "mean_field_nT"] = \
             float(self.field_nT or 0.0)
+        if self.field_model is not None and self.reference == "constant":
+            doc["field_model"] = self.field_model
         doc["bias_nT"] = self.bias_nT.tolist()
         doc["scale"] = self.scale.tolist()
         doc["nonorthogonality_deg"] = self.nonorthogonality_deg.tolist()
@@ -325,7 +338,8 @@ class Calibration:
 
 
 # What _set_fields makes of the fields a library result leaves out.
-_LIBRARY_DEFAULTS = dict(field_nT=None, samples=0, raw_rms_nT=None, residual_rms_nT=None,
+_LIBRARY_DEFAULTS = dict(field_nT=None, field_model=None, samples=0, raw_rms_nT=None,
+                         residual_rms_nT=None,
                          coverage=None, sigma_nT=None, iterations=None, stop=None,
                          condition=None, input=None, warnings=(),
                          fluxcal_version=_native.library_version,

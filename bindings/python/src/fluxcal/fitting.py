@@ -6,13 +6,14 @@ from __future__ import annotations
 import ctypes
 import threading
 import warnings as _warnings
-from typing import List, Optional
+from typing import List, Optional, Union
 
 import numpy as np
 
 from . import _arrays, _native, calfile
 from .calibration import Calibration
 from .errors import NoFieldError, OutliersError, UnobservableError, error
+from .geomag import GeomagneticField
 from .model import LIBRARY_BLOCK, ArrayLike
 
 _BLOCK_OFFSET = _native.CalibrateResult.params.offset
@@ -36,14 +37,22 @@ class CalibrationWarning(UserWarning):
     is also in ``Calibration.warnings`` and in the file)."""
 
 
-def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[ArrayLike] = None,
-        method: str = "batch", sigma: Optional[float] = None, *,
+def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
+        reference: Optional[ArrayLike] = None, method: str = "batch",
+        sigma: Optional[float] = None, *, field_sigma: Optional[float] = None,
         max_iterations: Optional[int] = None, tolerance: Optional[float] = None,
         keep_outliers: bool = False) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
 
     samples:   (N, 3) raw readings in nT, N >= 10.
-    field:     the constant |B| in nT, when there is no per-sample reference.
+    field:     the constant |B| in nT, when there is no per-sample reference,
+               or a model's: ``fluxcal.igrf(lat, lon, alt_km, date)`` (the
+               calibration then records the model, place and date, and its
+               ``sigma_nT`` goes into the scale factors' uncertainty).
+    field_sigma: how far the constant field may lie from |B| at the site,
+               1-sigma in nT (default 0 for a number, the model's sigma_nT
+               for a model): a field off by e scales the three scale factors
+               by 1 - e/|B| together, which the covariance then holds.
     reference: (N,) scalar magnitudes (e.g. an optical-pump magnetometer)
                in nT, one per sample.
     With neither, the fit is relative: |B| is taken as the data's mean
@@ -75,6 +84,20 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
         raise ValueError(f"method is 'batch' or 'ekf', not {method!r}")
     options = _native.calibrate_options()
     options.method = _native.METHOD_EKF if method == "ekf" else _native.METHOD_BATCH
+    field_model = None
+    if isinstance(field, GeomagneticField):
+        field_model = field.record()
+        if field_sigma is None:
+            field_sigma = field.sigma_nT
+        field = field.total_nT
+    if field_sigma is not None:
+        field_sigma = _arrays.number(field_sigma, "field_sigma")
+        if not 0.0 <= field_sigma < 1e9:
+            raise ValueError(f"field_sigma must be a field 1-sigma in nT (>= 0), not "
+                             f"{field_sigma!r}")
+        if field is None:
+            raise ValueError("field_sigma is the uncertainty of a constant field: give field=")
+        options.field_sigma_nT = field_sigma
     if field is not None:
         field = _arrays.number(field, "field")
         if not 0.0 < field <= 1e9:
@@ -142,6 +165,7 @@ def fit(samples: ArrayLike, field: Optional[float] = None, reference: Optional[A
     return Calibration._from_library(
         block, method=method, reference=_REFERENCE_KINDS[result.reference],
         field_nT=result.field_nT,
+        field_model=field_model if result.reference == _native.REFERENCE_CONSTANT else None,
         samples=raw.shape[0], raw_rms_nT=result.raw_rms_nT,
         residual_rms_nT=result.residual_rms_nT, coverage=result.coverage,
         sigma_nT=result.sigma_nT, iterations=result.iterations if batch else None,

@@ -1,0 +1,32 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* fit's --field: a magnitude in nT, or igrf:LAT,LON[,ALT_KM[,DATE]], the
+ * total intensity of IGRF-14 (fluxcal/geomag.h) at a place and date. */
+#ifndef FLUXCAL_CLI_FIELD_H
+#define FLUXCAL_CLI_FIELD_H
+
+#include <stddef.h>
+#include <time.h>
+
+typedef struct field_choice {
+    double nT;      /* the magnitude; for the model, once resolved */
+    int from_model; /* igrf:... */
+    double latitude_deg, longitude_deg, altitude_km;
+    double decimal_year;     /* NaN until resolved, when DATE was not given */
+    char date[11];           /* the YYYY-MM-DD the year comes from, "" for a decimal year */
+    const char *date_source; /* "given", "the file's acquisition date" or "today" */
+} field_choice;
+
+/* Parse --field's text; 0, or -1 with message set (a usage error). */
+int field_parse(const char *text, field_choice *field, char *message, size_t size);
+
+/* The model's magnitude, dating it when DATE was not given by the sample
+ * file's "acquired" comment (its YYYY-MM-DD; NULL when it has none), else
+ * by now. 0, or -1 with message set: a date outside the model's span. */
+int field_resolve(field_choice *field, const char *acquired, time_t now, char *message,
+                  size_t size);
+
+/* "IGRF-14 at 52.52 N, 13.405 E, 0.034 km, 2026-12-16 (the file's
+ * acquisition date)", for the summary and the report. */
+void field_describe(const field_choice *field, char *text, size_t size);
+
+#endif
