@@ -72,8 +72,18 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
             }
             json_object_set_new(root, "field_model", m);
         }
-    } else
+    } else {
         json_object_set_new(root, "mean_field_nT", json_real(c->field_nT));
+        if (c->reference == FLUXCAL_REFERENCE_PER_SAMPLE && c->reference_log.file != NULL) {
+            json_t *log = json_object();
+            json_object_set_new(log, "file", json_string(c->reference_log.file));
+            json_object_set_new(log, "entries", json_integer((json_int_t)c->reference_log.entries));
+            json_object_set_new(log, "offset_s", json_real(c->reference_log.offset_s));
+            json_object_set_new(log, "max_gap_s", json_real(c->reference_log.max_gap_s));
+            json_object_set_new(log, "dropped", json_integer((json_int_t)c->reference_log.dropped));
+            json_object_set_new(root, "reference_log", log);
+        }
+    }
     json_object_set_new(root, "bias_nT", triple(c->params.bias_nT, 0));
     json_object_set_new(root, "scale", triple(c->params.scale, 0));
     json_object_set_new(root, "nonorthogonality_deg", triple(c->params.nonorth_rad, 1));
@@ -334,6 +344,11 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
         }
     } else if (json_is_number(json_object_get(root, "mean_field_nT"))) {
         c->field_nT = json_number_value(json_object_get(root, "mean_field_nT"));
+    }
+    if (c->reference == FLUXCAL_REFERENCE_PER_SAMPLE && json_object_get(root, "reference_log") &&
+        !json_is_object(json_object_get(root, "reference_log"))) {
+        snprintf(message, size, "%s: \"reference_log\" must be an object", path);
+        return -1;
     }
     if (get_string(root, "method", &s, path, message, size) < 0)
         return -1;

@@ -27,6 +27,13 @@ typedef struct calibration {
         const char *date;        /* YYYY-MM-DD, or "" for a decimal year */
         const char *date_source; /* "given", "the file's acquisition date", "today" */
     } field_model;
+    /* The per-sample reference when it came from a separate log (fit
+     * --reference), for fit to write: file NULL when it did not. */
+    struct {
+        const char *file;
+        size_t entries, dropped;
+        double offset_s, max_gap_s;
+    } reference_log;
     char method[16]; /* "batch" or "ekf" */
     size_t samples;
     double raw_rms_nT, residual_rms_nT, coverage;

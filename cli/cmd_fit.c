@@ -25,8 +25,12 @@ typedef struct fit_job {
     sample_set set;
     calibration cal;
     double *modulus_before, *modulus_after, *reference; /* per sample */
-    size_t *outliers;                                   /* indices of the readings set aside */
-    unsigned char *is_outlier;                          /* per sample, for the report */
+    /* fit --reference: the readings inside the log, their |B| from it, and
+     * each one's index among the file's (outliers are listed by those) */
+    size_t *kept_index;
+    size_t total, dropped;
+    size_t *outliers;          /* indices of the readings set aside */
+    unsigned char *is_outlier; /* per sample, for the report */
     double outlier_run_limit_nT;
     size_t refused;
     int keep_outliers;
@@ -311,8 +315,116 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
         fprintf(out, "  %-18s %s\n", i == 0 ? "warnings" : "", job->warnings[i]);
 }
 
+/* fit --reference: the log read and interpolated to every reading's time
+ * (fluxcal_reference_at), the set replaced by the readings it covers.
+ * CLI_OK, or an exit status after saying why. */
+static int use_reference_log(const cli_command *self, fit_job *job, const char *path,
+                             double offset_s, double max_gap_s, char *description, size_t size)
+{
+    sample_set log;
+    sample_format format;
+    char message[768];
+    double *raw, *ref;
+    size_t *index, kept;
+    FILE *fp;
+    int rc;
+    if (!job->set.has_t)
+        return cli_usage_error(self,
+                               "%s has no t column: --reference interpolates the log to each "
+                               "sample's time",
+                               sample_display_name(job->input));
+    if (job->set.has_ref)
+        return cli_usage_error(self,
+                               "%s has a ref column of its own; --reference would replace it: "
+                               "give one of the two",
+                               sample_display_name(job->input));
+    if (strcmp(path, "-") == 0 && strcmp(job->input, "-") == 0)
+        return cli_usage_error(self, "the samples and --reference cannot both be standard input");
+    fp = cli_open_input(path);
+    if (fp == NULL)
+        return CLI_FAILURE;
+    sample_format_init(&format);
+    format.reference_log = 1;
+    rc = sample_set_read(&log, fp, path, &format, NULL, 0, message, sizeof message);
+    cli_close_input(fp);
+    if (rc < 0) {
+        cli_error("%s", message);
+        return CLI_FAILURE;
+    }
+    if (log.count < 2) {
+        cli_error("%s: one entry: a reference log needs two at least to interpolate between",
+                  sample_display_name(path));
+        sample_set_free(&log);
+        return CLI_FAILURE;
+    }
+    raw = malloc(3 * job->set.count * sizeof *raw);
+    ref = malloc(job->set.count * sizeof *ref);
+    index = malloc(job->set.count * sizeof *index);
+    if (raw == NULL || ref == NULL || index == NULL) {
+        cli_error("out of memory");
+        free(raw);
+        free(ref);
+        free(index);
+        sample_set_free(&log);
+        return CLI_FAILURE;
+    }
+    rc = fluxcal_reference_at(log.count, log.t, log.ref, offset_s, max_gap_s, job->set.count,
+                              job->set.t, job->set.raw, raw, ref, index, &kept);
+    if (rc != FLUXCAL_OK) {
+        cli_error("%s with %s: %s", sample_display_name(path), sample_display_name(job->input),
+                  fluxcal_strerror(rc));
+    } else if (kept < FLUXCAL_FIT_MIN_SAMPLES) {
+        double first = job->set.t[0], last = job->set.t[0];
+        size_t k;
+        for (k = 1; k < job->set.count; k++) {
+            first = fmin(first, job->set.t[k]);
+            last = fmax(last, job->set.t[k]);
+        }
+        cli_error("%s: %zu of %zu samples lie within the reference log %s (samples from t = %g "
+                  "to %g s; the log from %g to %g s, %+g s --reference-offset, gaps above %g s "
+                  "left out): too few to fit; no calibration written",
+                  sample_display_name(job->input), kept, job->set.count, sample_display_name(path),
+                  first, last, log.t[0] + offset_s, log.t[log.count - 1] + offset_s, offset_s,
+                  max_gap_s);
+        rc = FLUXCAL_ERR_TOO_FEW_SAMPLES;
+    }
+    if (rc != FLUXCAL_OK) {
+        free(raw);
+        free(ref);
+        free(index);
+        sample_set_free(&log);
+        return CLI_FAILURE;
+    }
+    snprintf(description, size,
+             "the reference log %s, interpolated (%zu entries, %+g s offset, gaps above %g s "
+             "left out)",
+             sample_display_name(path), log.count, offset_s, max_gap_s);
+    job->cal.reference_log.file = sample_display_name(path);
+    job->cal.reference_log.entries = log.count;
+    job->cal.reference_log.offset_s = offset_s;
+    job->cal.reference_log.max_gap_s = max_gap_s;
+    job->total = job->set.count;
+    job->dropped = job->set.count - kept;
+    job->cal.reference_log.dropped = job->dropped;
+    if (job->dropped > 0)
+        warn(job,
+             "%.0f of the %.0f samples lie outside the reference log or inside its gaps longer "
+             "than --reference-max-gap; they were not fitted",
+             (double)job->dropped, (double)job->total);
+    free(job->set.raw);
+    free(job->set.ref);
+    job->set.raw = raw;
+    job->set.ref = ref;
+    job->set.count = kept;
+    job->set.has_ref = 1;
+    job->kept_index = index;
+    sample_set_free(&log);
+    return CLI_OK;
+}
+
 static void free_job(fit_job *job)
 {
+    free(job->kept_index);
     sample_set_free(&job->set);
     free(job->modulus_before);
     free(job->modulus_after);
@@ -330,11 +442,15 @@ static int run_fit(const cli_command *self, const cli_args *args)
     int force = cli_get(self, args, "--force") != NULL;
     int keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
     const char *field_text = cli_get(self, args, "--field");
+    const char *reference_path = cli_get(self, args, "--reference");
+    double reference_offset = 0.0, reference_max_gap = 5.0;
+    int have_offset, have_gap;
+    char log_text[256];
     field_choice field;
     double sigma = 0.0, field_sigma = 0.0;
     int have_field = field_text != NULL, have_sigma, have_field_sigma, is_ekf, calibrated,
         status = CLI_FAILURE;
-    char message[768], reference_text[256], layout[200], field_source[160];
+    char message[768], reference_text[320], layout[200], field_source[160];
     sample_format format;
     const char *unit_name;
     fluxcal_calibrate_options options;
@@ -349,10 +465,17 @@ static int run_fit(const cli_command *self, const cli_args *args)
     memset(&field, 0, sizeof field);
     if ((have_sigma = cli_get_number(self, args, "--sigma", &sigma)) < 0 ||
         (have_field_sigma = cli_get_number(self, args, "--field-sigma", &field_sigma)) < 0 ||
+        (have_offset = cli_get_number(self, args, "--reference-offset", &reference_offset)) < 0 ||
+        (have_gap = cli_get_number(self, args, "--reference-max-gap", &reference_max_gap)) < 0 ||
         cli_sample_format(self, args, &format, &unit_name) < 0)
         return CLI_USAGE;
     if (have_field && field_parse(field_text, &field, message, sizeof message) < 0)
         return cli_usage_error(self, "%s", message);
+    if ((have_offset || have_gap) && reference_path == NULL)
+        return cli_usage_error(self, "--reference-offset and --reference-max-gap apply to "
+                                     "--reference FILE: give it");
+    if (have_gap && !(reference_max_gap > 0.0))
+        return cli_usage_error(self, "--reference-max-gap must be a time in seconds (> 0)");
     if (have_field_sigma && !have_field)
         return cli_usage_error(self, "--field-sigma is the uncertainty of --field: give --field");
     if (have_field_sigma && !(field_sigma >= 0.0 && field_sigma < 1e9))
@@ -407,6 +530,13 @@ static int run_fit(const cli_command *self, const cli_args *args)
     snprintf(job->cal.unit, sizeof job->cal.unit, "%s", unit_name);
     read_truth(job);
 
+    if (reference_path != NULL) {
+        status = use_reference_log(self, job, reference_path, reference_offset, reference_max_gap,
+                                   log_text, sizeof log_text);
+        if (status != CLI_OK)
+            goto done;
+        status = CLI_FAILURE;
+    }
     if (job->set.has_ref && have_field) {
         if (field.from_model)
             warn(job, "the file has a ref column; --field igrf:... is not used", 0, 0);
@@ -491,8 +621,11 @@ static int run_fit(const cli_command *self, const cli_args *args)
             cli_error("out of memory");
             goto done;
         }
-        for (i = 0; i < count; i++)
+        for (i = 0; i < count; i++) {
             job->is_outlier[job->outliers[i]] = 1;
+            if (job->kept_index != NULL) /* the file's sample order, as documented */
+                job->outliers[i] = job->kept_index[job->outliers[i]];
+        }
         job->cal.outliers = job->outliers;
         job->cal.outliers_count = count;
     }
@@ -523,6 +656,9 @@ static int run_fit(const cli_command *self, const cli_args *args)
                  job->cal.field_nT, field_sigma);
     else if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT)
         snprintf(reference_text, sizeof reference_text, "constant |B| = %g nT (--field)",
+                 job->cal.field_nT);
+    else if (job->cal.reference == FLUXCAL_REFERENCE_PER_SAMPLE && reference_path != NULL)
+        snprintf(reference_text, sizeof reference_text, "%s, mean %.6g nT", log_text,
                  job->cal.field_nT);
     else if (job->cal.reference == FLUXCAL_REFERENCE_PER_SAMPLE)
         snprintf(reference_text, sizeof reference_text, "the file's ref column (mean %.6g nT)",
@@ -630,6 +766,13 @@ static const cli_option fit_options[] = {
      "how far --field may lie from |B| at the site, 1-sigma: it goes into the scale factors' "
      "uncertainty (default 0 for a number, 150 nT for igrf:, the crust's field it cannot "
      "hold)"},
+    {"--reference", "FILE",
+     "|B| at each sample from a scalar magnetometer's log (a t,ref file on its own clock and "
+     "rate), interpolated linearly to the samples' t; samples outside it or in its gaps are "
+     "left out and counted"},
+    {"--reference-offset", "SEC", "the log's clock plus SEC is the samples' (default 0)"},
+    {"--reference-max-gap", "SEC",
+     "samples between two log entries further apart than this are left out (default 5)"},
     {"--method", "M",
      "batch (maximum likelihood, default) or ekf (the online filter, one "
      "pass)"},
@@ -650,6 +793,7 @@ const cli_command cli_cmd_fit = {
     "fit",
     "estimate the nine calibration parameters from a sample file",
     "[INPUT|-] [--field NT|igrf:LAT,LON[,ALT_KM[,DATE]]] [--field-sigma NT]\n"
+    "                   [--reference FILE [--reference-offset SEC] [--reference-max-gap SEC]]\n"
     "                   [--method batch|ekf] [--sigma NT] [--output FILE]\n"
     "                   [--report FILE.svg] [--keep-outliers] [--json] [--unit U]\n"
     "                   [--columns LETTERS] [--no-header]",

@@ -345,6 +345,16 @@ static int assign_columns(sample_reader *r, const char *line, const sample_field
     size_t i, k;
     for (k = 0; k < COL_KNOWN; k++)
         r->column[k] = -1;
+    if (given == NULL && fields == NULL && r->format.reference_log) {
+        if (n != 2) {
+            fail(r,
+                 "no header, and %zu fields: a reference log without one is t,ref (or say "
+                 "which is which with --columns)",
+                 n);
+            return -1;
+        }
+        given = "tr";
+    }
     if (given == NULL && fields == NULL) {
         if (n != 3) {
             fail(r,
@@ -382,6 +392,14 @@ static int assign_columns(sample_reader *r, const char *line, const sample_field
                     r->aliased |= a > 0 || memcmp(name, known_name(k), len) != 0;
                 }
     }
+    if (r->format.reference_log) {
+        if (r->column[COL_T] < 0 || r->column[COL_REF] < 0) {
+            fail(r, "missing column '%s' (a reference log needs t, in seconds, and ref, |B| in nT)",
+                 r->column[COL_T] < 0 ? "t" : "ref");
+            return -1;
+        }
+        return 0;
+    }
     for (k = COL_BX; k <= COL_BZ; k++)
         if (r->column[k] < 0) {
             fail(r,
@@ -415,8 +433,10 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
         }
     }
     if (all_numbers(line, fields, n)) {
-        fail(r, "no header: the first line is data; name the columns first (bx,by,bz), or give "
-                "--no-header");
+        fail(r,
+             "no header: the first line is data; name the columns first (%s), or give "
+             "--no-header",
+             r->format.reference_log ? "t,ref" : "bx,by,bz");
         goto fail;
     }
     r->fields = malloc((n + 1) * sizeof *r->fields);
@@ -690,6 +710,10 @@ static int grow(sample_set *set)
     if (ref == NULL)
         return -1;
     set->ref = ref;
+    ref = realloc(set->t, capacity * sizeof(double));
+    if (ref == NULL)
+        return -1;
+    set->t = ref;
     set->capacity = capacity;
     return 0;
 }
@@ -719,8 +743,10 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
             status = 0;
             break;
         }
-        if (kind == SAMPLE_HEADER || (kind == SAMPLE_ROW && set->count == 0))
+        if (kind == SAMPLE_HEADER || (kind == SAMPLE_ROW && set->count == 0)) {
             set->has_ref = r.column[COL_REF] >= 0;
+            set->has_t = r.column[COL_T] >= 0;
+        }
         if (kind == SAMPLE_COMMENT && !r.header_seen) {
             if (add_meta(set, item.text, item.length) < 0) {
                 snprintf(message, size, "%s: out of memory", r.name);
@@ -731,8 +757,17 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
                 snprintf(message, size, "%s:%lu: out of memory", r.name, r.line);
                 break;
             }
+            if (format != NULL && format->reference_log && set->count > 0 &&
+                !(item.value[COL_T] > set->t[set->count - 1])) {
+                snprintf(message, size,
+                         "%s:%lu: t = %.15g is not after the row before's %.15g (a reference "
+                         "log is in time order, each time once)",
+                         r.name, r.line, item.value[COL_T], set->t[set->count - 1]);
+                break;
+            }
             memcpy(set->raw + 3 * set->count, item.value, 3 * sizeof(double));
             set->ref[set->count] = item.value[COL_REF];
+            set->t[set->count] = item.value[COL_T];
             set->count++;
         }
     }
@@ -753,6 +788,7 @@ void sample_set_free(sample_set *set)
     free(set->meta_value);
     free(set->raw);
     free(set->ref);
+    free(set->t);
     memset(set, 0, sizeof *set);
 }
 

@@ -30,6 +30,8 @@ typedef struct sample_format {
     const char *columns; /* by position, the serial back-end's letters x y z r t _; NULL: by
                             the header's names */
     int no_header;       /* the first line is data */
+    int reference_log;   /* a scalar magnetometer's log (fit --reference): t and ref
+                            required, bx, by, bz not; t strictly increasing */
 } sample_format;
 void sample_format_init(sample_format *format);
 /* nT per unit for "nT", "uT" (or "µT"), "mG", "G" or "T"; 0 for another name. */
@@ -102,6 +104,8 @@ typedef struct sample_set {
     double *raw; /* 3 per sample */
     double *ref; /* per sample when has_ref */
     int has_ref;
+    double *t; /* per sample when has_t */
+    int has_t;
     /* "# key: value" comment lines, for the simulator's truth */
     char **meta_key, **meta_value;
     size_t meta_count;

@@ -8,6 +8,7 @@ set(FLUXCAL_SOURCES
   linalg.c
   model.c
   observability.c
+  reference.c
   sim.c
   status.c
   version.c
@@ -25,7 +26,8 @@ set(FLUXCAL_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/fit.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/calibrate.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/sim.h
-  ${PROJECT_SOURCE_DIR}/include/fluxcal/geomag.h)
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/geomag.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/reference.h)
 set(FLUXCAL_PUBLIC_HEADERS ${FLUXCAL_PUBLIC_HEADERS} PARENT_SCOPE)
 
 # IGRF-14's coefficients: IAGA's file, carried as data, becomes a C table.

@@ -17,6 +17,7 @@ foreach(area ${FLUXCAL_TEST_AREAS})
 endforeach()
 target_link_libraries(test_ekf PRIVATE fluxcal_scenarios)
 target_link_libraries(test_outliers PRIVATE fluxcal_scenarios)
+target_link_libraries(test_calibrate PRIVATE fluxcal_scenarios)
 # A hang (the observability test's degenerate numbers) fails, not stalls.
 set_tests_properties(observability PROPERTIES TIMEOUT 60)
 # A user's clone has no ../shared; the test skips then.

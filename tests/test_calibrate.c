@@ -4,6 +4,8 @@
  * they are (repeated rows, few readings). */
 #include "support.h"
 
+#include "scenario.h"
+
 static void test_contract(void **state)
 {
     fluxcal_sim_options so = sim_defaults(3, 80);
@@ -226,6 +228,130 @@ static void test_field_uncertainty_holds(void **state)
     }
 }
 
+/* fluxcal_reference_at on a log small enough to check by hand. */
+static void test_reference_log_rules(void **state)
+{
+    const double log_t[] = {0.0, 1.0, 2.0, 10.0, 11.0}, log_nT[] = {100, 110, 120, 200, 210};
+    const double t[] = {0.4, 0.5, 1.0, 2.5, 3.0, 11.5, 12.0};
+    const size_t expect_index[] = {1, 2, 3, 5};
+    const double expect_nT[] = {100.0, 105.0, 120.0, 210.0};
+    double raw[3 * 7], raw_out[3 * 7], ref[7], bad[5];
+    size_t index[7], kept, i;
+    (void)state;
+    for (i = 0; i < 3 * 7; i++)
+        raw[i] = (double)i;
+    /* the log runs 0.5 s behind: reading 0 lies before it, 4 in its 8 s gap, 6 after it;
+     * 3 falls on an entry beside the gap and is kept */
+    assert_status(
+        fluxcal_reference_at(5, log_t, log_nT, 0.5, 5.0, 7, t, raw, raw_out, ref, index, &kept),
+        FLUXCAL_OK);
+    assert_int_equal(kept, 4);
+    for (i = 0; i < kept; i++) {
+        assert_int_equal(index[i], expect_index[i]);
+        assert_near(ref[i], expect_nT[i], 1e-12);
+        assert_near(raw_out[3 * i + 2], raw[3 * expect_index[i] + 2], 0.0);
+    }
+    /* a longer allowed gap keeps reading 4: 120 + 0.5/8 * 80 */
+    assert_status(
+        fluxcal_reference_at(5, log_t, log_nT, 0.5, 9.0, 7, t, raw, raw_out, ref, index, &kept),
+        FLUXCAL_OK);
+    assert_int_equal(kept, 5);
+    assert_near(ref[3], 125.0, 1e-12);
+    assert_status(
+        fluxcal_reference_at(1, log_t, log_nT, 0.0, 5.0, 7, t, raw, raw_out, ref, index, &kept),
+        FLUXCAL_ERR_INVALID_ARGUMENT);
+    memcpy(bad, log_t, sizeof bad);
+    bad[3] = 2.0; /* not after the entry before it */
+    assert_status(
+        fluxcal_reference_at(5, bad, log_nT, 0.0, 5.0, 7, t, raw, raw_out, ref, index, &kept),
+        FLUXCAL_ERR_INVALID_ARGUMENT);
+    memcpy(bad, log_nT, sizeof bad);
+    bad[2] = 0.0;
+    assert_status(
+        fluxcal_reference_at(5, log_t, bad, 0.0, 5.0, 7, t, raw, raw_out, ref, index, &kept),
+        FLUXCAL_ERR_BAD_REFERENCE);
+    bad[2] = NAN;
+    assert_status(
+        fluxcal_reference_at(5, log_t, bad, 0.0, 5.0, 7, t, raw, raw_out, ref, index, &kept),
+        FLUXCAL_ERR_NONFINITE);
+    assert_status(
+        fluxcal_reference_at(5, log_t, log_nT, 0.0, 0.0, 7, t, raw, raw_out, ref, index, &kept),
+        FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_reference_at(5, log_t, log_nT, INFINITY, 5.0, 7, t, raw, raw_out, ref,
+                                       index, &kept),
+                  FLUXCAL_ERR_NONFINITE);
+    assert_status(
+        fluxcal_reference_at(5, log_t, log_nT, 0.0, 5.0, 7, t, raw, NULL, ref, index, &kept),
+        FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_int_equal(kept, 0);
+}
+
+/* A 10 Hz fluxgate beside a 1 Hz scalar log running 2.5 s behind, through a
+ * field that swings by 20 nT over five minutes, the log with a 10 s gap:
+ * calibrated against the log interpolated to each reading, the calibration
+ * error is within 1.25 times that of the fit that knows the true field at
+ * every reading (the issue's target). */
+static void test_reference_log_as_good_as_the_truth(void **state)
+{
+    double sum_log = 0.0, sum_truth = 0.0, sum_unshifted = 0.0;
+    unsigned long seed;
+    const unsigned long seeds = 40;
+    (void)state;
+    for (seed = 1; seed <= seeds; seed++) {
+        log_scenario s;
+        log_run run;
+        scenario_rng rng;
+        fluxcal_calibrate_result with_log, with_truth, unshifted;
+        double *raw = malloc(3 * 3000 * sizeof(double)), *ref = malloc(3000 * sizeof(double));
+        size_t *index = malloc(3000 * sizeof(size_t)), kept;
+        memset(&s, 0, sizeof s);
+        s.n = 3000;
+        s.rate_hz = 10.0;
+        s.log_hz = 1.0;
+        s.offset_s = 2.5;
+        s.field_nT = 50000.0;
+        s.amplitude_nT = 20.0;
+        s.period_s = 300.0;
+        s.noise_nT = 1.0;
+        s.log_noise_nT = 0.05;
+        s.gap_from_s = 100.0;
+        s.gap_to_s = 110.0;
+        fluxcal_params_paper_table1(&s.truth);
+        scenario_rng_seed(&rng, seed);
+        assert_non_null(raw);
+        assert_non_null(ref);
+        assert_non_null(index);
+        assert_int_equal(log_scenario_make(&s, &rng, &run), 0);
+        assert_status(fluxcal_reference_at(run.m, run.log_t, run.log_nT, s.offset_s, 5.0, run.n,
+                                           run.t, run.raw, raw, ref, index, &kept),
+                      FLUXCAL_OK);
+        /* the gap drops what lies between the entries around it: 10 to 12 s */
+        assert_true(kept < run.n - 95 && kept > run.n - 125);
+        assert_status(calibrate(FLUXCAL_METHOD_BATCH, 0.0, kept, raw, ref, 0.0, &with_log),
+                      FLUXCAL_OK);
+        assert_status(
+            calibrate(FLUXCAL_METHOD_BATCH, 0.0, run.n, run.raw, run.field_nT, 0.0, &with_truth),
+            FLUXCAL_OK);
+        assert_status(fluxcal_reference_at(run.m, run.log_t, run.log_nT, 0.0, 5.0, run.n, run.t,
+                                           run.raw, raw, ref, index, &kept),
+                      FLUXCAL_OK);
+        assert_status(calibrate(FLUXCAL_METHOD_BATCH, 0.0, kept, raw, ref, 0.0, &unshifted),
+                      FLUXCAL_OK);
+        sum_log += pow(scenario_field_error(&s.truth, &with_log.params, s.field_nT), 2);
+        sum_truth += pow(scenario_field_error(&s.truth, &with_truth.params, s.field_nT), 2);
+        sum_unshifted += pow(scenario_field_error(&s.truth, &unshifted.params, s.field_nT), 2);
+        log_run_free(&run);
+        free(raw);
+        free(ref);
+        free(index);
+    }
+    print_message("calibration error RMS: %.4g nT with the log, %.4g nT with the true field "
+                  "(ratio %.3f); %.4g nT with the log's clock offset ignored\n",
+                  sqrt(sum_log / seeds), sqrt(sum_truth / seeds), sqrt(sum_log / sum_truth),
+                  sqrt(sum_unshifted / seeds));
+    assert_true(sqrt(sum_log / sum_truth) < 1.25);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -234,6 +360,8 @@ int main(void)
         cmocka_unit_test(test_repeated_rows_do_not_shrink_sigma),
         cmocka_unit_test(test_few_readings_keep_three_sigma),
         cmocka_unit_test(test_field_uncertainty_holds),
+        cmocka_unit_test(test_reference_log_rules),
+        cmocka_unit_test(test_reference_log_as_good_as_the_truth),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

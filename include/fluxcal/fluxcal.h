@@ -15,5 +15,6 @@
 #include "calibrate.h"
 #include "sim.h"
 #include "geomag.h"
+#include "reference.h"
 
 #endif

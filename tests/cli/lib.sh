@@ -22,3 +22,13 @@ rows() {
     }
   }'
 }
+
+# split_reference SAMPLES FLUXGATE LOG [EVERY] [SHIFT]: a simulated file with
+# a ref column as a fluxgate file (t,bx,by,bz) and a separate log (t,ref) of
+# every EVERY-th row (default 10) whose clock reads SHIFT s ahead (default 0).
+split_reference() {
+  awk -F, '/^#/ {next} $1 == "t" {print "t,bx,by,bz"; next} {print $1 "," $2 "," $3 "," $4}' \
+    "$1" > "$2"
+  awk -F, -v every="${4:-10}" -v shift="${5:-0}" '/^#/ {next} $1 == "t" {print "t,ref"; next}
+    {if (n++ % every == 0) printf "%.10g,%s\n", $1 + shift, $5}' "$1" > "$3"
+}

@@ -138,6 +138,60 @@ void scenario_run_free(scenario_run *run)
     run->raw = run->reference = run->field = NULL;
 }
 
+static double log_field(const log_scenario *s, double t)
+{
+    return s->field_nT + s->amplitude_nT * sin(2.0 * PI * t / s->period_s);
+}
+
+int log_scenario_make(const log_scenario *s, scenario_rng *rng, log_run *run)
+{
+    double duration = (double)s->n / s->rate_hz;
+    size_t k, entries = (size_t)ceil((duration + 2.0 * fabs(s->offset_s) + 2.0) * s->log_hz) + 2;
+    int i;
+    memset(run, 0, sizeof *run);
+    run->t = malloc(s->n * sizeof(double));
+    run->raw = malloc(3 * s->n * sizeof(double));
+    run->field_nT = malloc(s->n * sizeof(double));
+    run->log_t = malloc(entries * sizeof(double));
+    run->log_nT = malloc(entries * sizeof(double));
+    if (!run->t || !run->raw || !run->field_nT || !run->log_t || !run->log_nT) {
+        log_run_free(run);
+        return -1;
+    }
+    run->n = s->n;
+    for (k = 0; k < s->n; k++) {
+        double d[3], noisy[3];
+        run->t[k] = (double)k / s->rate_hz;
+        run->field_nT[k] = log_field(s, run->t[k]);
+        scenario_direction(rng, d);
+        for (i = 0; i < 3; i++)
+            noisy[i] = run->field_nT[k] * d[i] + s->noise_nT * scenario_gaussian(rng);
+        fluxcal_forward(&s->truth, noisy, run->raw + 3 * k);
+    }
+    /* from a second before the first reading to a second after the last,
+     * on the log's clock, at a phase of its own */
+    for (k = 0; k < entries; k++) {
+        double t_log = -1.0 - fabs(s->offset_s) + 0.37 / s->log_hz + (double)k / s->log_hz;
+        double t = t_log + s->offset_s;
+        if (t > s->gap_from_s && t < s->gap_to_s)
+            continue;
+        run->log_t[run->m] = t_log;
+        run->log_nT[run->m] = log_field(s, t) + s->log_noise_nT * scenario_gaussian(rng);
+        run->m++;
+    }
+    return 0;
+}
+
+void log_run_free(log_run *run)
+{
+    free(run->t);
+    free(run->raw);
+    free(run->field_nT);
+    free(run->log_t);
+    free(run->log_nT);
+    memset(run, 0, sizeof *run);
+}
+
 double scenario_field_error(const fluxcal_params *truth, const fluxcal_params *params,
                             double field_nT)
 {

@@ -74,6 +74,30 @@ typedef enum scenario_contamination {
 void scenario_contaminate(int kind, const fluxcal_params *truth, double noise, scenario_rng *rng,
                           size_t n, double *raw, unsigned char *touched);
 
+/* A fluxgate read at rate_hz beside a scalar magnetometer that logs |B| at
+ * log_hz on its own clock, offset_s behind (its time t_log is t - offset_s
+ * on the fluxgate's clock), through a field that varies: field_nT plus a
+ * sine of amplitude_nT and period_s. The log covers the whole run but for a
+ * gap (no entries) from gap_from_s to gap_to_s (fluxgate time; equal: none).
+ * Directions uniformly random. */
+typedef struct log_scenario {
+    size_t n;
+    double rate_hz, log_hz, offset_s;
+    double field_nT, amplitude_nT, period_s;
+    double noise_nT, log_noise_nT;
+    double gap_from_s, gap_to_s;
+    fluxcal_params truth;
+} log_scenario;
+
+typedef struct log_run {
+    size_t n, m;
+    double *t, *raw, *field_nT; /* per reading: its time, (n,3), the true |B| */
+    double *log_t, *log_nT;     /* the log's m entries, on its own clock */
+} log_run;
+
+int log_scenario_make(const log_scenario *s, scenario_rng *rng, log_run *run);
+void log_run_free(log_run *run);
+
 /* The calibration error of params for a sensor with truth: the RMS over
  * `directions` uniformly spread field directions of |B| = field_nT of the
  * corrected field's vector error (nT). */

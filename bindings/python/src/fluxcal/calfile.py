@@ -275,6 +275,10 @@ def parse(data: bytes, check_params) -> Dict[str, Any]:
         fields["field_model"] = root.get("field_model")
     elif _is_number(root.get("mean_field_nT")):
         fields["field_nT"] = float(root["mean_field_nT"])
+    if reference == "column":
+        if "reference_log" in root and not isinstance(root["reference_log"], dict):
+            raise FileProblem("\"reference_log\" must be an object")
+        fields["reference_log"] = root.get("reference_log")
     fields["method"] = _string(root, "method")
     if "samples" not in root:
         raise FileProblem("incomplete calibration: no \"samples\"")

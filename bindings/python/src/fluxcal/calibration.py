@@ -40,7 +40,8 @@ class Calibration:
                  stddev: Optional[Dict[str, ArrayLike]] = None,
                  covariance: Optional[ArrayLike] = None, method: str = "manual",
                  reference: str = "relative", field_nT: Optional[float] = None,
-                 field_model: Optional[Dict[str, object]] = None, samples: int = 0,
+                 field_model: Optional[Dict[str, object]] = None,
+                 reference_log: Optional[Dict[str, object]] = None, samples: int = 0,
                  raw_rms_nT: Optional[float] = None,
                  residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                  sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
@@ -70,8 +71,12 @@ class Calibration:
                                                                                    dict)):
             raise ValueError("field_model (where a model put the constant field) is a dict, "
                              "with a constant reference")
+        if reference_log is not None and (reference != "column" or not isinstance(reference_log,
+                                                                                  dict)):
+            raise ValueError("reference_log (the log the per-sample reference came from) is a "
+                             "dict, with a column reference")
         self._set_fields(method=method, reference=reference, field_nT=field_nT,
-                         field_model=field_model, samples=samples,
+                         field_model=field_model, reference_log=reference_log, samples=samples,
                          raw_rms_nT=raw_rms_nT, residual_rms_nT=residual_rms_nT,
                          coverage=coverage, sigma_nT=sigma_nT, iterations=iterations, stop=stop,
                          condition=condition, input=input, warnings=warnings,
@@ -80,8 +85,9 @@ class Calibration:
                          correlation_widening=correlation_widening, unit=unit, unit_nT=unit_nT)
 
     def _set_fields(self, method: str, reference: str, field_nT: Optional[float] = None,
-                    field_model: Optional[Dict[str, object]] = None, samples: int = 0,
-                 raw_rms_nT: Optional[float] = None,
+                    field_model: Optional[Dict[str, object]] = None,
+                    reference_log: Optional[Dict[str, object]] = None, samples: int = 0,
+                    raw_rms_nT: Optional[float] = None,
                     residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                     sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
                     stop: Optional[str] = None, condition: Optional[float] = None,
@@ -96,6 +102,9 @@ class Calibration:
         #: where a model put the constant field (fit(field=fluxcal.igrf(...))):
         #: the calibration file's "field_model" object; None when no model did
         self.field_model = None if field_model is None else dict(field_model)
+        #: the separate log the per-sample reference came from (fit(reference_log=...),
+        #: fluxcal-cli fit --reference): the file's "reference_log" object; None otherwise
+        self.reference_log = None if reference_log is None else dict(reference_log)
         self.samples = int(samples)
         self.raw_rms_nT = raw_rms_nT
         self.residual_rms_nT = residual_rms_nT
@@ -234,7 +243,8 @@ class Calibration:
         return dict(bias_nT=self.bias_nT, scale=self.scale,
                     nonorthogonality_deg=self.nonorthogonality_deg, stddev=self._stddev,
                     covariance=self._covariance, method=self.method, reference=self.reference,
-                    field_nT=self.field_nT, field_model=self.field_model, samples=self.samples,
+                    field_nT=self.field_nT, field_model=self.field_model,
+                    reference_log=self.reference_log, samples=self.samples,
                     raw_rms_nT=self.raw_rms_nT,
                     residual_rms_nT=self.residual_rms_nT, coverage=self.coverage,
                     sigma_nT=self.sigma_nT, iterations=self.iterations, stop=self.stop,
@@ -263,6 +273,8 @@ class Calibration:
             float(self.field_nT or 0.0)
         if self.field_model is not None and self.reference == "constant":
             doc["field_model"] = self.field_model
+        if self.reference_log is not None and self.reference == "column":
+            doc["reference_log"] = self.reference_log
         doc["bias_nT"] = self.bias_nT.tolist()
         doc["scale"] = self.scale.tolist()
         doc["nonorthogonality_deg"] = self.nonorthogonality_deg.tolist()
@@ -338,7 +350,8 @@ class Calibration:
 
 
 # What _set_fields makes of the fields a library result leaves out.
-_LIBRARY_DEFAULTS = dict(field_nT=None, field_model=None, samples=0, raw_rms_nT=None,
+_LIBRARY_DEFAULTS = dict(field_nT=None, field_model=None, reference_log=None, samples=0,
+                         raw_rms_nT=None,
                          residual_rms_nT=None,
                          coverage=None, sigma_nT=None, iterations=None, stop=None,
                          condition=None, input=None, warnings=(),

@@ -6,7 +6,7 @@ from __future__ import annotations
 import ctypes
 import threading
 import warnings as _warnings
-from typing import List, Optional, Union
+from typing import List, Optional, Tuple, Union
 
 import numpy as np
 
@@ -40,6 +40,9 @@ class CalibrationWarning(UserWarning):
 def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         reference: Optional[ArrayLike] = None, method: str = "batch",
         sigma: Optional[float] = None, *, field_sigma: Optional[float] = None,
+        times: Optional[ArrayLike] = None,
+        reference_log: Optional[Tuple[ArrayLike, ArrayLike]] = None,
+        reference_offset: float = 0.0, reference_max_gap: float = 5.0,
         max_iterations: Optional[int] = None, tolerance: Optional[float] = None,
         keep_outliers: bool = False) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
@@ -66,6 +69,14 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     sigma:     the sensor's noise 1-sigma in nT, fixed (the covariance
                assumes it); default: estimated (batch: from the residuals,
                ekf: from the innovations).
+    reference_log: a scalar magnetometer's log on its own clock and rate, a
+               pair (log_times_s, log_nT) with the times strictly
+               increasing: |B| at each sample is interpolated linearly from
+               it at the samples' ``times`` (N,) in seconds, the log's clock
+               plus ``reference_offset`` being theirs. Samples outside the
+               log or between two entries more than ``reference_max_gap`` s
+               apart are left out (``Calibration.reference_log["dropped"]``
+               counts them; ``outliers`` still index the samples given).
     max_iterations, tolerance: the batch fit's stopping rule (defaults
                200 and 1e-9, fit.h).
     keep_outliers: the batch fit sets aside readings beyond a robust level
@@ -80,6 +91,15 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     """
     raw = _arrays.samples(samples)
     ref = _arrays.reference(reference, raw.shape[0])
+    kept_index = log_record = None
+    if reference_log is not None:
+        if ref is not None or field is not None:
+            raise ValueError("reference_log gives |B| at every sample: not with reference= or "
+                             "field=")
+        raw, ref, kept_index, log_record = _from_log(raw, times, reference_log,
+                                                     reference_offset, reference_max_gap)
+    elif times is not None:
+        raise ValueError("times are the samples' for reference_log: give it")
     if method not in ("batch", "ekf"):
         raise ValueError(f"method is 'batch' or 'ekf', not {method!r}")
     options = _native.calibrate_options()
@@ -154,8 +174,14 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         if status != 0 or count.value != listed.size:
             raise error(status)
         outliers = listed.astype(np.int64)
+        if kept_index is not None:  # the samples' order as given
+            outliers = kept_index[outliers].astype(np.int64)
         outliers.flags.writeable = False
     notes = _words(result, sigma)
+    if log_record is not None and log_record["dropped"] > 0:
+        notes.insert(0, f"{log_record['dropped']} of the {log_record['dropped'] + result.samples} "
+                        "samples lie outside the reference log or inside its gaps longer than "
+                        "reference_max_gap; they were not fitted")
     for note in notes:
         _warnings.warn(note, CalibrationWarning, stacklevel=2)
     stop = result.stop if 0 <= result.stop < len(_native.STOP_NAMES) else 0
@@ -166,6 +192,7 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         block, method=method, reference=_REFERENCE_KINDS[result.reference],
         field_nT=result.field_nT,
         field_model=field_model if result.reference == _native.REFERENCE_CONSTANT else None,
+        reference_log=log_record,
         samples=raw.shape[0], raw_rms_nT=result.raw_rms_nT,
         residual_rms_nT=result.residual_rms_nT, coverage=result.coverage,
         sigma_nT=result.sigma_nT, iterations=result.iterations if batch else None,
@@ -174,6 +201,42 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         outliers=outliers,
         outlier_limit_nT=result.outlier_limit_nT if result.outlier_limit_nT > 0 else None,
         correlation_widening=result.correlation_widening)
+
+
+def _from_log(raw: np.ndarray, times, log, offset, max_gap):
+    """The samples inside the log, |B| from it (fluxcal_reference_at), their
+    indices among those given, and the calibration's record of the log."""
+    n = raw.shape[0]
+    t = _arrays.reference(times, n, "times") if times is not None else None
+    if t is None:
+        raise ValueError("reference_log interpolates to each sample's time: give times= "
+                         "(seconds, one per sample)")
+    try:
+        log_t, log_nT = log
+    except (TypeError, ValueError):
+        raise TypeError("reference_log must be a pair (log_times_s, log_nT)") from None
+    log_t = _arrays._real(log_t, "reference_log times")
+    log_nT = _arrays._real(log_nT, "reference_log values")
+    if log_t.ndim != 1 or log_t.shape != log_nT.shape:
+        raise ValueError(f"reference_log must be two arrays of one shape (M,); got "
+                         f"{log_t.shape} and {log_nT.shape}")
+    offset = _arrays.number(offset, "reference_offset")
+    max_gap = _arrays.number(max_gap, "reference_max_gap")
+    kept_raw = np.empty_like(raw)
+    kept_ref = np.empty(n)
+    index = np.empty(n, dtype=np.uintp)
+    kept = ctypes.c_size_t()
+    status = _native.lib.fluxcal_reference_at(
+        log_t.shape[0], log_t.ctypes.data, log_nT.ctypes.data, offset, max_gap, n, t.ctypes.data,
+        raw.ctypes.data, kept_raw.ctypes.data, kept_ref.ctypes.data, index.ctypes.data,
+        ctypes.byref(kept))
+    if status != 0:
+        raise error(status, "reference_log: M >= 2 entries, times strictly increasing, values > 0, "
+                            "reference_max_gap > 0")
+    k = kept.value
+    record = {"entries": int(log_t.shape[0]), "offset_s": offset, "max_gap_s": max_gap,
+              "dropped": n - k}
+    return kept_raw[:k], kept_ref[:k], index[:k].astype(np.int64), record
 
 
 _REFERENCE_KINDS = {_native.REFERENCE_CONSTANT: "constant",

@@ -1,0 +1,4 @@
+# golden case (tests/cli/golden.sh)
+samples r.csv seed=4,count=200,ref=0.1
+split_reference r.csv fg.csv log.csv
+fluxcal-cli fit r.csv --reference log.csv
