@@ -345,16 +345,6 @@ static int assign_columns(sample_reader *r, const char *line, const sample_field
     size_t i, k;
     for (k = 0; k < COL_KNOWN; k++)
         r->column[k] = -1;
-    if (given == NULL && fields == NULL && r->format.reference_log) {
-        if (n != 2) {
-            fail(r,
-                 "no header, and %zu fields: a reference log without one is t,ref (or say "
-                 "which is which with --columns)",
-                 n);
-            return -1;
-        }
-        given = "tr";
-    }
     if (given == NULL && fields == NULL) {
         if (n != 3) {
             fail(r,
@@ -433,10 +423,11 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
         }
     }
     if (all_numbers(line, fields, n)) {
-        fail(r,
-             "no header: the first line is data; name the columns first (%s), or give "
-             "--no-header",
-             r->format.reference_log ? "t,ref" : "bx,by,bz");
+        if (r->format.reference_log)
+            fail(r, "no header: the first line is data; name the columns first (t,ref)");
+        else
+            fail(r, "no header: the first line is data; name the columns first (bx,by,bz), or "
+                    "give --no-header");
         goto fail;
     }
     r->fields = malloc((n + 1) * sizeof *r->fields);
