@@ -56,6 +56,14 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
     json_object_set_new(root, "version", json_integer(CALFILE_VERSION));
     json_object_set_new(root, "fluxcal_version", json_string(c->fluxcal_version));
     json_object_set_new(root, "method", json_string(c->method));
+    if (c->model != NULL) {
+        json_t *held = json_array();
+        json_object_set_new(root, "model", json_string(c->model));
+        for (i = 0; i < 9; i++)
+            if (c->held & FLUXCAL_PARAM_BIT(i))
+                json_array_append_new(held, json_string(calfile_parameter_names[i]));
+        json_object_set_new(root, "held", held);
+    }
     json_object_set_new(root, "reference", json_string(calfile_reference_name(c->reference)));
     if (c->reference == FLUXCAL_REFERENCE_CONSTANT) {
         json_object_set_new(root, "field_nT", json_real(c->field_nT));
@@ -349,6 +357,25 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
         !json_is_object(json_object_get(root, "reference_log"))) {
         snprintf(message, size, "%s: \"reference_log\" must be an object", path);
         return -1;
+    }
+    if (json_object_get(root, "model") != NULL) {
+        json_t *held = json_object_get(root, "held"), *name;
+        size_t h;
+        int ok = json_is_string(json_object_get(root, "model")) && json_is_array(held);
+        json_array_foreach(held, h, name)
+        {
+            int known = 0, p;
+            for (p = 0; p < 9 && json_is_string(name); p++)
+                known |= strcmp(json_string_value(name), calfile_parameter_names[p]) == 0;
+            ok = ok && known;
+        }
+        if (!ok) {
+            snprintf(message, size,
+                     "%s: \"model\" must name the model, with \"held\" the parameters it "
+                     "held (bx ... gamma)",
+                     path);
+            return -1;
+        }
     }
     if (get_string(root, "method", &s, path, message, size) < 0)
         return -1;

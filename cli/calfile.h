@@ -35,6 +35,10 @@ typedef struct calibration {
         double offset_s, max_gap_s;
     } reference_log;
     char method[16]; /* "batch" or "ekf" */
+    /* A reduced model (fit --model), for fit to write: NULL for the full
+     * one; held, the parameters it held (FLUXCAL_PARAM_BIT). */
+    const char *model;
+    unsigned int held;
     size_t samples;
     double raw_rms_nT, residual_rms_nT, coverage;
     char fluxcal_version[32];

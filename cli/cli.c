@@ -72,6 +72,11 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, cli_args *args)
 {
     int i, only_positional = 0;
     memset(args, 0, sizeof *args);
+    for (i = 0; cmd->options[i].name != NULL; i++)
+        if (i == CLI_MAX_OPTIONS) {
+            cli_error("%s: more options than CLI_MAX_OPTIONS (a build error)", cmd->name);
+            return CLI_FAILURE;
+        }
     for (i = 0; i < argc; i++) {
         const char *arg = argv[i];
         if (!only_positional && strcmp(arg, "--") == 0) {

@@ -14,7 +14,7 @@
 
 enum cli_exit { CLI_OK = 0, CLI_FAILURE = 1, CLI_USAGE = 2 };
 
-#define CLI_MAX_OPTIONS 16
+#define CLI_MAX_OPTIONS 32 /* per command; tests/test_cli_io.c checks every table */
 #define CLI_MAX_POSITIONAL 4
 
 typedef struct cli_option {

@@ -35,7 +35,7 @@ typedef struct fit_job {
     size_t refused;
     int keep_outliers;
     const char *warnings[MAX_WARNINGS];
-    char warning_text[MAX_WARNINGS][256];
+    char warning_text[MAX_WARNINGS][480];
     size_t n_warnings;
     int has_truth;
     double truth[9];    /* x order, angles in rad */
@@ -49,6 +49,16 @@ static void warn(fit_job *job, const char *format, double a, double b)
     if (job->n_warnings == MAX_WARNINGS)
         return;
     snprintf(job->warning_text[job->n_warnings], sizeof job->warning_text[0], format, a, b);
+    job->warnings[job->n_warnings] = job->warning_text[job->n_warnings];
+    job->n_warnings++;
+}
+
+/* A warning already worded (names of parameters, models). */
+static void warn_text(fit_job *job, const char *text)
+{
+    if (job->n_warnings == MAX_WARNINGS)
+        return;
+    snprintf(job->warning_text[job->n_warnings], sizeof job->warning_text[0], "%s", text);
     job->warnings[job->n_warnings] = job->warning_text[job->n_warnings];
     job->n_warnings++;
 }
@@ -105,6 +115,21 @@ static void mask_names(unsigned int mask, char *out, size_t size)
 /* The core's warnings, in the command line's words. */
 static void word_warnings(fit_job *job, const fluxcal_calibrate_result *r, double sigma)
 {
+    if (r->warnings & FLUXCAL_WARN_REDUCED) {
+        char names[96], text[400];
+        mask_names(r->held, names, sizeof names);
+        snprintf(text, sizeof text,
+                 "the %s model was fitted: %s held at nominal values (bias 0, scale 1, angle 0), "
+                 "not calibrated",
+                 fluxcal_model_name(r->model), names);
+        if (r->model >= FLUXCAL_MODEL_PLANAR_X && r->model <= FLUXCAL_MODEL_PLANAR_Z)
+            snprintf(text + strlen(text), sizeof text - strlen(text),
+                     "; the in-plane terms take up what the held ones do in this plane, so it "
+                     "corrects readings of the sensor turned about its %c axis, not in other "
+                     "attitudes",
+                     "xyz"[r->model - FLUXCAL_MODEL_PLANAR_X]);
+        warn_text(job, text);
+    }
     if (r->warnings & FLUXCAL_WARN_RELATIVE)
         warn(job,
              "no --field and no ref column: relative calibration (|B| taken as the data's "
@@ -248,6 +273,11 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
     else
         fprintf(out, "  method      online filter, one pass: least squares on the quadric (the "
                      "paper's\n              extended Kalman filter did not take over)\n");
+    if (c->model != NULL) {
+        char names[96];
+        mask_names(c->held, names, sizeof names);
+        fprintf(out, "  model       %s: %s held, not calibrated\n", c->model, names);
+    }
     fprintf(out, "  reference   %s\n\n", reference_text);
     fprintf(out, "  %-14s %-32s  %-32s  %s\n", "", "  non-orthogonality (deg)", "  scale factor",
             "  zero bias (nT)");
@@ -443,6 +473,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
     int keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
     const char *field_text = cli_get(self, args, "--field");
     const char *reference_path = cli_get(self, args, "--reference");
+    const char *model_name = cli_get(self, args, "--model");
+    int model = FLUXCAL_MODEL_FULL;
     double reference_offset = 0.0, reference_max_gap = 5.0;
     int have_offset, have_gap;
     char log_text[256];
@@ -489,6 +521,19 @@ static int run_fit(const cli_command *self, const cli_args *args)
     if (strcmp(method, "batch") != 0 && strcmp(method, "ekf") != 0)
         return cli_usage_error(self, "--method is batch or ekf, not '%s'", method);
     is_ekf = strcmp(method, "ekf") == 0;
+    if (model_name != NULL) {
+        for (model = 0; fluxcal_model_name(model) != NULL; model++)
+            if (strcmp(model_name, fluxcal_model_name(model)) == 0)
+                break;
+        if (fluxcal_model_name(model) == NULL)
+            return cli_usage_error(self,
+                                   "--model is full, diagonal, offsets, planar-x, planar-y, "
+                                   "planar-z or auto, not '%s'",
+                                   model_name);
+        if (is_ekf && model != FLUXCAL_MODEL_FULL && model != FLUXCAL_MODEL_AUTO)
+            return cli_usage_error(self, "--method ekf fits the full model only, not --model %s",
+                                   model_name);
+    }
     if (output != NULL && report != NULL && outfile_same_target(output, report))
         return cli_usage_error(self, "--output and --report name the same file");
     if ((output != NULL && strcmp(output, "-") == 0) ||
@@ -564,6 +609,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
     options.field_sigma_nT = job->set.has_ref ? 0.0 : field_sigma;
     options.noise_nT = have_sigma ? sigma : 0.0;
     options.keep_outliers = keep_outliers;
+    options.model = model;
     job->keep_outliers = keep_outliers;
     fluxcal_calibrate_result_init(&result, FLUXCAL_CALIBRATE_RESULT_VERSION);
     workspace = malloc(fluxcal_calibrate_workspace_size());
@@ -587,12 +633,16 @@ static int run_fit(const cli_command *self, const cli_args *args)
     }
     if (calibrated == FLUXCAL_ERR_UNOBSERVABLE) {
         char names[96];
+        char reduced[160] = "";
         mask_names(result.unobservable, names, sizeof names);
+        if (!is_ekf && result.determinable_model >= 0)
+            snprintf(reduced, sizeof reduced, ", or fit what they determine: --model %s",
+                     fluxcal_model_name(result.determinable_model));
         cli_error("%s: %s (%s%s); the readings cover %.0f %% of the sphere: turn the sensor "
-                  "through more attitudes; no calibration written",
+                  "through more attitudes%s; no calibration written",
                   sample_display_name(job->input), fluxcal_strerror(calibrated), names,
                   is_ekf ? ": the filter's uncertainty stays above 1 % of the field" : "",
-                  100.0 * result.coverage);
+                  100.0 * result.coverage, reduced);
         goto done;
     }
     if (calibrated == FLUXCAL_ERR_OUTLIERS) {
@@ -630,6 +680,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
         job->cal.outliers_count = count;
     }
     job->cal.reference = result.reference;
+    job->cal.model = result.held != 0 ? fluxcal_model_name(result.model) : NULL;
+    job->cal.held = result.held;
     snprintf(job->cal.method, sizeof job->cal.method, "%s", method);
     snprintf(job->cal.fluxcal_version, sizeof job->cal.fluxcal_version, "%s",
              fluxcal_version_string());
@@ -773,6 +825,10 @@ static const cli_option fit_options[] = {
     {"--reference-offset", "SEC", "the log's clock plus SEC is the samples' (default 0)"},
     {"--reference-max-gap", "SEC",
      "samples between two log entries further apart than this are left out (default 5)"},
+    {"--model", "M",
+     "batch: what to fit: full (all nine, default), diagonal (angles held at 0), offsets "
+     "(biases only), planar-x|y|z (the sensor turned about one axis only), or auto (the "
+     "richest the attitudes determine, and it says which)"},
     {"--method", "M",
      "batch (maximum likelihood, default) or ekf (the online filter, one "
      "pass)"},
@@ -794,6 +850,7 @@ const cli_command cli_cmd_fit = {
     "estimate the nine calibration parameters from a sample file",
     "[INPUT|-] [--field NT|igrf:LAT,LON[,ALT_KM[,DATE]]] [--field-sigma NT]\n"
     "                   [--reference FILE [--reference-offset SEC] [--reference-max-gap SEC]]\n"
+    "                   [--model full|diagonal|offsets|planar-x|planar-y|planar-z|auto]\n"
     "                   [--method batch|ekf] [--sigma NT] [--output FILE]\n"
     "                   [--report FILE.svg] [--keep-outliers] [--json] [--unit U]\n"
     "                   [--columns LETTERS] [--no-header]",

@@ -5,6 +5,41 @@
 #define OPTIONS_V1_SIZE offsetof(fluxcal_calibrate_options, keep_outliers)
 #define OPTIONS_V2_SIZE offsetof(fluxcal_calibrate_options, field_sigma_nT)
 #define RESULT_V1_SIZE offsetof(fluxcal_calibrate_result, outliers)
+#define RESULT_V2_SIZE offsetof(fluxcal_calibrate_result, model)
+
+#define HELD_ANGLES (FLUXCAL_PARAM_BIT(6) | FLUXCAL_PARAM_BIT(7) | FLUXCAL_PARAM_BIT(8))
+#define HELD_SCALES (FLUXCAL_PARAM_BIT(3) | FLUXCAL_PARAM_BIT(4) | FLUXCAL_PARAM_BIT(5))
+
+const char *fluxcal_model_name(int model)
+{
+    static const char *const names[] = {"full",     "diagonal", "offsets", "planar-x",
+                                        "planar-y", "planar-z", "auto"};
+    return model >= 0 && model <= FLUXCAL_MODEL_AUTO ? names[model] : NULL;
+}
+
+unsigned int fluxcal_model_held(int model)
+{
+    switch (model) {
+    case FLUXCAL_MODEL_FULL:
+    case FLUXCAL_MODEL_AUTO:
+        return 0;
+    case FLUXCAL_MODEL_DIAGONAL:
+        return HELD_ANGLES;
+    case FLUXCAL_MODEL_OFFSETS:
+        return HELD_ANGLES | HELD_SCALES;
+    case FLUXCAL_MODEL_PLANAR_X: /* alpha (x-y) and beta (x-z) tie x in */
+        return FLUXCAL_PARAM_BIT(FLUXCAL_P_BX) | FLUXCAL_PARAM_BIT(FLUXCAL_P_KX) |
+               FLUXCAL_PARAM_BIT(FLUXCAL_P_ALPHA) | FLUXCAL_PARAM_BIT(FLUXCAL_P_BETA);
+    case FLUXCAL_MODEL_PLANAR_Y: /* alpha (x-y) and gamma (y-z) */
+        return FLUXCAL_PARAM_BIT(FLUXCAL_P_BY) | FLUXCAL_PARAM_BIT(FLUXCAL_P_KY) |
+               FLUXCAL_PARAM_BIT(FLUXCAL_P_ALPHA) | FLUXCAL_PARAM_BIT(FLUXCAL_P_GAMMA);
+    case FLUXCAL_MODEL_PLANAR_Z: /* beta (x-z) and gamma (y-z) */
+        return FLUXCAL_PARAM_BIT(FLUXCAL_P_BZ) | FLUXCAL_PARAM_BIT(FLUXCAL_P_KZ) |
+               FLUXCAL_PARAM_BIT(FLUXCAL_P_BETA) | FLUXCAL_PARAM_BIT(FLUXCAL_P_GAMMA);
+    default:
+        return FLUXCAL_PARAM_ALL;
+    }
+}
 
 int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options, unsigned int version)
 {
@@ -32,13 +67,18 @@ int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result, unsigned int
 {
     if (result == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (version != 1 && version != FLUXCAL_CALIBRATE_RESULT_VERSION)
+    if (version < 1 || version > FLUXCAL_CALIBRATE_RESULT_VERSION)
         return FLUXCAL_ERR_VERSION;
-    memset(result, 0, version == 1 ? RESULT_V1_SIZE : sizeof *result);
+    memset(result, 0,
+           version == 1   ? RESULT_V1_SIZE
+           : version == 2 ? RESULT_V2_SIZE
+                          : sizeof *result);
     result->version = version;
     fluxcal_params_identity(&result->params);
     if (version >= 2)
         result->correlation_widening = 1.0;
+    if (version >= 3)
+        result->determinable_model = -1;
     return FLUXCAL_OK;
 }
 
@@ -188,6 +228,10 @@ static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_o
         return FLUXCAL_ERR_NONFINITE;
     if (o->method != FLUXCAL_METHOD_BATCH && o->method != FLUXCAL_METHOD_EKF)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (fluxcal_model_held(o->model) == FLUXCAL_PARAM_ALL ||
+        (o->method == FLUXCAL_METHOD_EKF && o->model != FLUXCAL_MODEL_FULL &&
+         o->model != FLUXCAL_MODEL_AUTO))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
     if (o->field_nT < 0.0 || o->noise_nT < 0.0 || o->reference_noise_nT < 0.0 ||
         o->field_sigma_nT < 0.0 || o->coverage_warning < 0.0 || !(o->consistency_limit > 1.0))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
@@ -314,6 +358,15 @@ static size_t repeats(size_t n, const double *raw, const double *reference)
 #define CORRELATION_EVIDENCE 2.08
 #define CORRELATION_WARNING 7.03
 
+static double free_parameters(unsigned int held)
+{
+    double count = 9.0;
+    int i;
+    for (i = 0; i < 9; i++)
+        count -= (held & FLUXCAL_PARAM_BIT(i)) != 0;
+    return count;
+}
+
 /* The jackknife (fit.c) at the result: each parameter's jackknife variance
  * over the result's (factor), and over what the jackknife comes to for
  * white residuals (evidence). */
@@ -325,10 +378,12 @@ static void correlation_factors(size_t n, const double *raw, const double *refer
     double variance[9];
     fluxcal_block_jackknife(
         &r->params, n, raw, reference, r->field_nT, batch ? r->outlier_limit_nT : 0.0,
-        batch ? r->outlier_run_limit_nT : 0.0, CORRELATION_BLOCKS, variance, evidence);
+        batch ? r->outlier_run_limit_nT : 0.0, r->held, CORRELATION_BLOCKS, variance, evidence);
     for (i = 0; i < 9; i++) {
         double white = r->covariance[10 * i];
-        factor[i] = white > 0.0 && !isnan(variance[i]) ? variance[i] / white : HUGE_VAL;
+        factor[i] = r->held & FLUXCAL_PARAM_BIT(i)       ? 1.0
+                    : white > 0.0 && !isnan(variance[i]) ? variance[i] / white
+                                                         : HUGE_VAL;
         if (isnan(evidence[i]))
             evidence[i] = HUGE_VAL;
     }
@@ -410,6 +465,7 @@ static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double 
     fo.unobservable_limit = o->unobservable_limit;
     fo.keep_outliers = o->keep_outliers;
     fo.outlier_sigmas = o->outlier_sigmas;
+    fo.held = res->held;
     fluxcal_fit_result_init(&fr, FLUXCAL_FIT_RESULT_VERSION);
     rc = fluxcal_fit(&fo, n, raw, reference, ws, ws_size, &fr);
     res->params = fr.params;
@@ -429,6 +485,51 @@ static int run_batch(const fluxcal_calibrate_options *o, size_t n, const double 
     res->outliers = fr.outliers;
     res->outlier_limit_nT = fr.outlier_limit_nT;
     res->outlier_run_limit_nT = fr.outlier_run_limit_nT;
+    return rc;
+}
+
+/* Reduced models, richest first: the attitudes that leave the full model
+ * undetermined may still determine one of these. */
+static const int reduced_models[] = {FLUXCAL_MODEL_DIAGONAL, FLUXCAL_MODEL_PLANAR_Z,
+                                     FLUXCAL_MODEL_PLANAR_X, FLUXCAL_MODEL_PLANAR_Y,
+                                     FLUXCAL_MODEL_OFFSETS};
+
+/* The batch fit of the model asked for, or for auto the richest the
+ * attitudes determine. When the model asked for is refused as
+ * undetermined, the reduced models that hold more are tried for the
+ * message's sake (determinable_model), and none of their figures stay. */
+static int run_models(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                      const double *reference, void *ws, size_t ws_size,
+                      fluxcal_calibrate_result *res)
+{
+    fluxcal_calibrate_result trial;
+    int model = o->model == FLUXCAL_MODEL_AUTO ? FLUXCAL_MODEL_FULL : o->model, rc;
+    size_t i;
+    res->model = model;
+    res->held = fluxcal_model_held(model);
+    rc = run_batch(o, n, raw, reference, ws, ws_size, res);
+    res->determinable_model = rc == FLUXCAL_ERR_UNOBSERVABLE ? -1 : model;
+    if (rc != FLUXCAL_ERR_UNOBSERVABLE)
+        return rc;
+    for (i = 0; i < sizeof reduced_models / sizeof reduced_models[0]; i++) {
+        unsigned int held = fluxcal_model_held(reduced_models[i]);
+        int trial_rc;
+        if ((held & res->held) != res->held || held == res->held)
+            continue; /* not a reduction of the model asked for */
+        trial = *res;
+        trial.model = reduced_models[i];
+        trial.held = held;
+        trial_rc = run_batch(o, n, raw, reference, ws, ws_size, &trial);
+        if (trial_rc == FLUXCAL_ERR_UNOBSERVABLE)
+            continue;
+        if (o->model == FLUXCAL_MODEL_AUTO) {
+            *res = trial;
+            res->determinable_model = trial.model;
+            return trial_rc;
+        }
+        res->determinable_model = trial.model;
+        return rc;
+    }
     return rc;
 }
 
@@ -629,9 +730,10 @@ static int calibrate_run(const fluxcal_calibrate_options *o, size_t n, const dou
     if (result->reference == FLUXCAL_REFERENCE_RELATIVE)
         result->warnings |= FLUXCAL_WARN_RELATIVE;
 
+    result->model = FLUXCAL_MODEL_FULL;
     rc = o->method == FLUXCAL_METHOD_EKF
              ? run_ekf(o, n, raw_nT, reference_nT, workspace, workspace_size, result)
-             : run_batch(o, n, raw_nT, reference_nT, workspace, workspace_size, result);
+             : run_models(o, n, raw_nT, reference_nT, workspace, workspace_size, result);
     fluxcal_params_identity(&identity);
     if (rc == FLUXCAL_ERR_UNOBSERVABLE || rc == FLUXCAL_ERR_OUTLIERS) {
         fluxcal_params_identity(&result->params);
@@ -666,10 +768,12 @@ static int calibrate_run(const fluxcal_calibrate_options *o, size_t n, const dou
     if (widen_for_information(o, n - result->refused,
                               o->method == FLUXCAL_METHOD_EKF
                                   ? result->noise_dof
-                                  : (double)(n - result->outliers) - 9.0,
+                                  : (double)(n - result->outliers) - free_parameters(result->held),
                               correlation, evidence, result) != FLUXCAL_OK)
         return FLUXCAL_ERR_UNOBSERVABLE;
     add_field_uncertainty(o, result);
+    if (result->held != 0)
+        result->warnings |= FLUXCAL_WARN_REDUCED;
     if (result->coverage < o->coverage_warning)
         result->warnings |= FLUXCAL_WARN_LOW_COVERAGE;
     if (o->noise_nT > 0.0 && result->residual_rms_nT > 2.0 * o->noise_nT)
@@ -689,7 +793,7 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     if (result == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     version = result->version;
-    if (version != 1 && version != FLUXCAL_CALIBRATE_RESULT_VERSION)
+    if (version < 1 || version > FLUXCAL_CALIBRATE_RESULT_VERSION)
         return FLUXCAL_ERR_VERSION;
     fluxcal_calibrate_result_init(&full, FLUXCAL_CALIBRATE_RESULT_VERSION);
     if (options == NULL)
@@ -708,7 +812,10 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
             full.outliers = 0;
         full.outlier_limit_nT = full.outlier_run_limit_nT = 0.0;
     }
-    memcpy(result, &full, version == 1 ? RESULT_V1_SIZE : sizeof full);
+    memcpy(result, &full,
+           version == 1   ? RESULT_V1_SIZE
+           : version == 2 ? RESULT_V2_SIZE
+                          : sizeof full);
     result->version = version;
     return rc;
 }
@@ -722,7 +829,7 @@ int fluxcal_calibrate_outliers(const fluxcal_calibrate_result *result, size_t n,
     if (result == NULL || count == NULL || (capacity > 0 && indices == NULL) ||
         (n > 0 && raw_nT == NULL))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (result->version != FLUXCAL_CALIBRATE_RESULT_VERSION)
+    if (result->version < 2 || result->version > FLUXCAL_CALIBRATE_RESULT_VERSION)
         return FLUXCAL_ERR_VERSION;
     if (n != result->samples)
         return FLUXCAL_ERR_INVALID_ARGUMENT;

@@ -44,6 +44,7 @@ struct fit_workspace {
     double rhs[NP], step[NP];
     double info_evec[NP * NP], info_eval[NP], info_scale[NP];
     size_t histogram[HIST_BINS];
+    unsigned int held; /* the options' held parameters (fluxcal_fit_options.held) */
 };
 
 /* The readings a pass runs over: every stride-th of n, from the first, with
@@ -283,15 +284,19 @@ static double take_median(histogram_fill *f, double unit)
 
 /* The parts a version 1 caller's structs hold. */
 #define FIT_OPTIONS_V1_SIZE offsetof(fluxcal_fit_options, keep_outliers)
+#define FIT_OPTIONS_V2_SIZE offsetof(fluxcal_fit_options, held)
 #define FIT_RESULT_V1_SIZE offsetof(fluxcal_fit_result, outliers)
 
 int fluxcal_fit_options_init(fluxcal_fit_options *options, unsigned int version)
 {
     if (options == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (version != 1 && version != FLUXCAL_FIT_OPTIONS_VERSION)
+    if (version < 1 || version > FLUXCAL_FIT_OPTIONS_VERSION)
         return FLUXCAL_ERR_VERSION;
-    memset(options, 0, version == 1 ? FIT_OPTIONS_V1_SIZE : sizeof *options);
+    memset(options, 0,
+           version == 1   ? FIT_OPTIONS_V1_SIZE
+           : version == 2 ? FIT_OPTIONS_V2_SIZE
+                          : sizeof *options);
     options->version = version;
     options->field_nT = 0.0;
     options->noise_nT = 0.0;
@@ -326,6 +331,10 @@ static int read_options(const fluxcal_fit_options *in, fluxcal_fit_options *o)
         memcpy(o, in, FIT_OPTIONS_V1_SIZE);
         o->keep_outliers = 1;
         o->outlier_sigmas = 0.0;
+        o->held = 0;
+    } else if (in->version == 2) {
+        memcpy(o, in, FIT_OPTIONS_V2_SIZE);
+        o->held = 0;
     } else if (in->version == FLUXCAL_FIT_OPTIONS_VERSION) {
         *o = *in;
     } else {
@@ -336,8 +345,8 @@ static int read_options(const fluxcal_fit_options *in, fluxcal_fit_options *o)
         return FLUXCAL_ERR_NONFINITE;
     if (o->field_nT < 0.0 || o->noise_nT < 0.0 || o->max_iterations == 0 ||
         !(o->tolerance > 0.0 && o->tolerance < 1.0) || !(o->unobservable_limit > 0.0) ||
-        (o->keep_outliers != 0 && o->keep_outliers != 1) ||
-        !(o->outlier_sigmas == 0.0 || o->outlier_sigmas > 2.0))
+        (o->keep_outliers != 0 && o->keep_outliers != 1) || (o->held & ~FLUXCAL_PARAM_ALL) != 0 ||
+        o->held == FLUXCAL_PARAM_ALL || !(o->outlier_sigmas == 0.0 || o->outlier_sigmas > 2.0))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     return FLUXCAL_OK;
 }
@@ -371,6 +380,34 @@ static void mirror_upper(double *a, size_t n)
     for (i = 0; i < n; i++)
         for (j = 0; j < i; j++)
             a[i * n + j] = a[j * n + i];
+}
+
+/* Normal equations with the held parameters taken out: their rows and
+ * columns zero, a unit diagonal, no gradient, so every solve and every
+ * inverse leaves them where they are and the rest as if they were fixed. */
+static void hold_normal_equations(unsigned int held, double *a, double *b)
+{
+    size_t i, j;
+    for (i = 0; i < NP; i++) {
+        if (!(held & FLUXCAL_PARAM_BIT(i)))
+            continue;
+        for (j = 0; j < NP; j++)
+            a[i * NP + j] = a[j * NP + i] = 0.0;
+        a[i * NP + i] = 1.0;
+        if (b != NULL)
+            b[i] = 0.0;
+    }
+}
+
+/* The held parameters at their nominal values (fluxcal_fit_options.held):
+ * biases and angles 0, scale factors 1 (which a relative fit's rescaling
+ * then turns into its common value). */
+static void hold_parameters(unsigned int held, double x[NP])
+{
+    size_t i;
+    for (i = 0; i < NP; i++)
+        if (held & FLUXCAL_PARAM_BIT(i))
+            x[i] = i >= 3 && i < 6 ? 1.0 : 0.0;
 }
 
 /* The raw moduli's departure from a field, as sums about `shift` (the
@@ -765,6 +802,7 @@ static int damped_step(struct fit_workspace *ws, double lambda, const double *d)
         ws->system[i * NP + i] += lambda;
         ws->rhs[i] = -ws->jtr[i] / d[i];
     }
+    hold_normal_equations(ws->held, ws->system, ws->rhs);
     if (gsl_linalg_mcholesky_decomp(&a.matrix, &perm, &e.vector) != GSL_SUCCESS)
         return -1;
     if (gsl_linalg_mcholesky_solve(&a.matrix, &perm, &b.vector, &s.vector) != GSL_SUCCESS)
@@ -779,14 +817,16 @@ static int damped_step(struct fit_workspace *ws, double lambda, const double *d)
  * and eigen-decomposed; directions with a negligible eigenvalue get
  * infinite variance, and any parameter they touch is unobservable, as is
  * any whose 1-sigma exceeds the limit as a field error. */
-static void analyse(struct fit_workspace *ws, const double *jtj, const double x[NP], double sigma,
-                    double field, double limit, fluxcal_fit_result *res)
+static void analyse(struct fit_workspace *ws, const double *information, const double x[NP],
+                    double sigma, double field, double limit, fluxcal_fit_result *res)
 {
     double *h = ws->system, *d = ws->info_scale, *v = ws->info_evec, *e = ws->info_eval;
-    double e_max, e_min, null_weight[NP];
+    double e_max, e_min, null_weight[NP], jtj[NP * NP];
     unsigned int mask = 0;
     size_t i, j, k;
 
+    memcpy(jtj, information, sizeof jtj);
+    hold_normal_equations(ws->held, jtj, NULL);
     for (i = 0; i < NP; i++)
         if (!(jtj[i * NP + i] > 0.0))
             mask |= FLUXCAL_PARAM_BIT(i);
@@ -819,8 +859,14 @@ static void analyse(struct fit_workspace *ws, const double *jtj, const double x[
     for (i = 0; i < NP; i++)
         res->stddev[i] =
             null_weight[i] > 1e-6 ? HUGE_VAL : sqrt(fmax(res->covariance[i * NP + i], 0.0));
+    for (i = 0; i < NP; i++)
+        if (ws->held & FLUXCAL_PARAM_BIT(i)) {
+            res->stddev[i] = 0.0;
+            for (j = 0; j < NP; j++)
+                res->covariance[i * NP + j] = res->covariance[j * NP + i] = 0.0;
+        }
     mask |= fluxcal_unobservable_mask(res->stddev, x, field, limit);
-    res->unobservable = mask;
+    res->unobservable = mask & ~ws->held;
 }
 
 /* The fit's state between its stages. */
@@ -861,11 +907,13 @@ static double outlier_limit(double level_times_scale, double field)
  * trace(H) = 9), and no 1-sigma, sigma sqrt((J^T J)^-1_ii), lies beyond
  * the limit. 1 when that shows every parameter observable; 0 when the
  * eigen-decomposition must judge. */
-static int plainly_observable(struct fit_workspace *ws, const double *jtj, const double x[NP],
-                              double sigma, double field, double limit)
+static int plainly_observable(struct fit_workspace *ws, const double *information,
+                              const double x[NP], double sigma, double field, double limit)
 {
-    double *inv = ws->info_evec, *d = ws->info_scale, stddev[NP], trace = 0.0;
+    double *inv = ws->info_evec, *d = ws->info_scale, stddev[NP], trace = 0.0, jtj[NP * NP];
     size_t i;
+    memcpy(jtj, information, sizeof jtj);
+    hold_normal_equations(ws->held, jtj, NULL);
     for (i = 0; i < NP; i++)
         if (!(jtj[i * NP + i] > 0.0))
             return 0;
@@ -875,7 +923,7 @@ static int plainly_observable(struct fit_workspace *ws, const double *jtj, const
     for (i = 0; i < NP; i++) {
         double diagonal = fmax(inv[i * NP + i], 0.0);
         trace += diagonal * d[i] * d[i];
-        stddev[i] = sigma * sqrt(diagonal);
+        stddev[i] = ws->held & FLUXCAL_PARAM_BIT(i) ? 0.0 : sigma * sqrt(diagonal);
     }
     return trace < 1e13 && fluxcal_unobservable_mask(stddev, x, field, limit) == 0;
 }
@@ -1087,6 +1135,79 @@ static int robust_start(struct fit_workspace *ws, const sample_set *s, const dou
     return 0;
 }
 
+/* The axis a planar model turns the sensor about (its bias and scale factor
+ * held, the other scale factors free), or -1 for another model. */
+static int planar_axis(unsigned int held)
+{
+    int a;
+    for (a = 0; a < 3; a++) {
+        unsigned int own = FLUXCAL_PARAM_BIT(a) | FLUXCAL_PARAM_BIT(3 + a);
+        unsigned int scales = FLUXCAL_PARAM_BIT(3) | FLUXCAL_PARAM_BIT(4) | FLUXCAL_PARAM_BIT(5);
+        if ((held & own) == own && (held & scales) == FLUXCAL_PARAM_BIT(3 + a))
+            return a;
+    }
+    return -1;
+}
+
+/* Closed-form start of a planar model (the sensor turned about axis a): a
+ * circle through the in-plane components, p^2 + q^2 = 2 c_p p + 2 c_q q + d
+ * by least squares, whose radius is the in-plane part of |B| once the
+ * out-of-plane component (the axis' reading, its bias and scale held at 0
+ * and 1) is taken out; one scale factor for both in-plane axes, angles 0.
+ * Neither the ellipsoid nor the sphere of algebraic_start exists for
+ * readings on a circle. -1 when the readings do not make one. */
+static int planar_start(struct fit_workspace *ws, const sample_set *s, keep_rule *rule, int a,
+                        const double mean[3], double spread, double x[NP])
+{
+    int p = (a + 1) % 3, q = (a + 2) % 3;
+    double *ata = ws->sphere_ata, *atb = ws->sphere_atb, theta[3], sum_field_sq = 0.0;
+    double sum_axis_sq = 0.0, r_sq, target_sq, k_in;
+    size_t k, i, j, kept = 0;
+    memset(ata, 0, sizeof ws->sphere_ata);
+    memset(atb, 0, sizeof ws->sphere_atb);
+    rewind_rule(rule);
+    for (k = 0; k < s->n; k += s->stride) {
+        const double *r = s->raw + 3 * k;
+        double yp = (r[p] - mean[p]) / spread, yq = (r[q] - mean[q]) / spread;
+        double row[3] = {2.0 * yp, 2.0 * yq, 1.0}, rhs = yp * yp + yq * yq;
+        if (!keeps(rule, s, k))
+            continue;
+        kept++;
+        sum_field_sq += field_at(s, k) * field_at(s, k);
+        sum_axis_sq += r[a] * r[a];
+        for (i = 0; i < 3; i++) {
+            atb[i] += row[i] * rhs;
+            for (j = 0; j < 3; j++)
+                ata[i * 3 + j] += row[i] * row[j];
+        }
+    }
+    if (kept < 3 || solve_normal_equations(ws, 3, ata, atb, theta) != 0)
+        return -1;
+    r_sq = (theta[2] + theta[0] * theta[0] + theta[1] * theta[1]) * spread * spread;
+    target_sq = (sum_field_sq - sum_axis_sq) / (double)kept;
+    if (!(r_sq > 0.0) || !(target_sq > 0.0))
+        return -1;
+    k_in = sqrt(r_sq / target_sq);
+    for (i = 0; i < NP; i++)
+        x[i] = i >= 3 && i < 6 ? 1.0 : 0.0;
+    x[3 + p] = x[3 + q] = k_in;
+    x[p] = (mean[p] + theta[0] * spread) / k_in;
+    x[q] = (mean[q] + theta[1] * spread) / k_in;
+    return valid_state(x) ? 0 : -1;
+}
+
+/* A start of a reduced model: the held parameters at their nominal values,
+ * and the robust limit judged afresh at them (the model's own misfit is
+ * in every residual, and is no reading's fault). */
+static void hold_start(struct fit_workspace *ws, const sample_set *s, fit_state *st)
+{
+    if (ws->held == 0)
+        return;
+    hold_parameters(ws->held, st->x);
+    if (st->level != HUGE_VAL)
+        st->rule = outliers_beyond(robust_limit(ws, s, st), st->level);
+}
+
 /* Concentration, as in least trimmed squares: refit on the half of the
  * readings nearest the fit (1 when that changed the start). A third of the readings from elsewhere
  * (a disturbed stretch, a second sensor, a field that changed) pull the fit on all of them to a
@@ -1157,6 +1278,7 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
     int rc, started;
 
     result->samples = n;
+    ws->held = o->held;
     if (n < FLUXCAL_FIT_MIN_SAMPLES) {
         result->unobservable = FLUXCAL_PARAM_ALL;
         return FLUXCAL_ERR_TOO_FEW_SAMPLES;
@@ -1193,8 +1315,14 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
     if (st.level != HUGE_VAL && n > FIT_WORKING_SET)
         work.stride = (n + FIT_WORKING_SET - 1) / FIT_WORKING_SET;
     keep_all(&rule);
-    started = st.level != HUGE_VAL ? robust_start(ws, &work, mean, spread, &st)
-                                   : algebraic_start(ws, &all, &rule, mean, spread, st.x);
+    if (planar_axis(ws->held) >= 0) {
+        started = planar_start(ws, &work, &rule, planar_axis(ws->held), mean, spread, st.x);
+        if (started == 0 && st.level != HUGE_VAL)
+            st.rule = outliers_beyond(robust_limit(ws, &work, &st), st.level);
+    } else {
+        started = st.level != HUGE_VAL ? robust_start(ws, &work, mean, spread, &st)
+                                       : algebraic_start(ws, &all, &rule, mean, spread, st.x);
+    }
     if (started != 0) {
         /* No ellipsoid through the data: linearise at their centroid, so
          * the analysis can name what the attitudes leave undetermined. */
@@ -1205,6 +1333,7 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
         if (st.level != HUGE_VAL)
             st.rule = outliers_beyond(robust_limit(ws, &work, &st), st.level);
     }
+    hold_start(ws, &work, &st);
     if (result->reference == FLUXCAL_REFERENCE_RELATIVE) {
         double corrected, about_centre;
         keep_inliers(&rule, st.x, &st.rule);
@@ -1234,8 +1363,10 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
         fit_state plain = st;
         unsigned int verdict = result->unobservable;
         /* the start's pass (J^T J, J^T r, sums) still holds when it kept the plain one */
-        if (concentrate(ws, &work, mean, spread, &st))
+        if (concentrate(ws, &work, mean, spread, &st)) {
+            hold_start(ws, &work, &st);
             accumulate(st.x, &work, &st.rule, ws->jtj, ws->jtr, NULL, NULL, &st.at_x);
+        }
         if (verdict != 0) {
             assess(ws, o, &st, (double)n / (double)set_size(&work), all.constant, 1, result);
             if (result->unobservable != 0) {
@@ -1262,7 +1393,8 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
         iterate_robustly(ws, o, &all, 0.05, 2, &st);
     }
 
-    if (debias && result->reference != FLUXCAL_REFERENCE_RELATIVE && st.at_x.kept > NP) {
+    if (debias && result->reference != FLUXCAL_REFERENCE_RELATIVE && st.at_x.kept > NP &&
+        (ws->held & (FLUXCAL_PARAM_BIT(3) | FLUXCAL_PARAM_BIT(4) | FLUXCAL_PARAM_BIT(5))) == 0) {
         /* |B + eps| exceeds |B| by |eps_perp|^2 / 2|B| = sigma^2 / |B| on
          * average, so least squares on the modulus shrinks the corrected
          * field by that: 0.25 % at a noise of 5 % of the field, negligible
@@ -1439,7 +1571,7 @@ enum { MAX_BLOCKS = 8 };
 
 void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const double *raw,
                              const double *reference, double field, double limit, double run_limit,
-                             size_t blocks, double variance[9], double ratio[9])
+                             unsigned int held, size_t blocks, double variance[9], double ratio[9])
 {
     sample_set s;
     keep_rule rule;
@@ -1469,6 +1601,9 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
     for (k = 0; k < n; k++) {
         if (!kept_gradient(&rule, &s, k, g, &r))
             continue;
+        for (i = 0; i < NP; i++)
+            if (held & FLUXCAL_PARAM_BIT(i))
+                g[i] = 0.0;
         b = k * blocks / n;
         squares += r * r;
         kept++;
@@ -1484,6 +1619,7 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
     for (b = 0; b < blocks; b++)
         for (i = 0; i < NP * NP; i++)
             h[i] += hb[b][i];
+    hold_normal_equations(held, h, NULL);
     if (kept <= NP)
         return;
     for (i = 0; i < NP; i++) {

@@ -96,10 +96,11 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
  * some attitudes worse than others. HUGE_VAL for both when one stretch
  * holds all there is on some direction; ratio 1 and variance 0 when the
  * stretches would be too short to say. Readings the outlier limits set
- * aside (0: none) are left out. */
+ * aside (0: none) are left out; the parameters held (a reduced model's,
+ * fluxcal_fit_options.held) stay where they are: variance 0, ratio 1. */
 void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const double *raw,
                              const double *reference, double field, double limit, double run_limit,
-                             size_t blocks, double variance[9], double ratio[9]);
+                             unsigned int held, size_t blocks, double variance[9], double ratio[9]);
 
 /* The refusal both estimators share: more than a quarter of the readings
  * beyond the outlier level. */

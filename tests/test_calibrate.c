@@ -352,6 +352,165 @@ static void test_reference_log_as_good_as_the_truth(void **state)
     assert_true(sqrt(sum_log / sum_truth) < 1.25);
 }
 
+/* A sensor with the paper's errors turned about its own axis `axis` only,
+ * the field 60 degrees from the plane it turns in (a vehicle on the ground
+ * at mid latitudes), 1 nT of noise. */
+static void planar_readings(int axis, size_t n, uint64_t seed, double *raw)
+{
+    fluxcal_params truth;
+    scenario_rng rng;
+    size_t k;
+    fluxcal_params_paper_table1(&truth);
+    scenario_rng_seed(&rng, seed);
+    for (k = 0; k < n; k++) {
+        double psi = 2.0 * 3.14159265358979 * (double)k / (double)n + scenario_uniform(&rng);
+        double b[3], incl = 60.0 * DEG;
+        int i;
+        b[(axis + 1) % 3] = 50000.0 * cos(incl) * cos(psi);
+        b[(axis + 2) % 3] = 50000.0 * cos(incl) * sin(psi);
+        b[axis] = 50000.0 * sin(incl);
+        for (i = 0; i < 3; i++)
+            b[i] += scenario_gaussian(&rng);
+        fluxcal_forward(&truth, b, raw + 3 * k);
+    }
+}
+
+static int model_calibrate(int model, double field, size_t n, const double *raw,
+                           fluxcal_calibrate_result *r)
+{
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.field_nT = field;
+    o.model = model;
+    return calibrate_with(&o, n, raw, NULL, r);
+}
+
+/* Planar readings: the full model is refused and names the planar model of
+ * the right axis; auto fits it, holds its four terms exactly at nominal
+ * values with no uncertainty, says so, and gets the in-plane angle (which
+ * nothing held leaks into) within its 1-sigma's reach. */
+static void test_planar_readings_fit_the_planar_model(void **state)
+{
+    static const int in_plane_angle[3] = {FLUXCAL_P_GAMMA, FLUXCAL_P_BETA, FLUXCAL_P_ALPHA};
+    double raw[3 * 400], x[9], truth[9];
+    fluxcal_params paper;
+    int axis, i;
+    (void)state;
+    fluxcal_params_paper_table1(&paper);
+    fluxcal_params_to_vector(&paper, truth);
+    for (axis = 0; axis < 3; axis++) {
+        fluxcal_calibrate_result r;
+        int planar = FLUXCAL_MODEL_PLANAR_X + axis;
+        planar_readings(axis, 400, 40 + (uint64_t)axis, raw);
+        assert_status(model_calibrate(FLUXCAL_MODEL_FULL, 50000.0, 400, raw, &r),
+                      FLUXCAL_ERR_UNOBSERVABLE);
+        assert_int_equal(r.determinable_model, planar);
+        assert_status(model_calibrate(FLUXCAL_MODEL_AUTO, 50000.0, 400, raw, &r), FLUXCAL_OK);
+        assert_int_equal(r.model, planar);
+        assert_int_equal(r.held, fluxcal_model_held(planar));
+        assert_true(r.warnings & FLUXCAL_WARN_REDUCED);
+        assert_true(r.residual_rms_nT < 1.5);
+        fluxcal_params_to_vector(&r.params, x);
+        for (i = 0; i < 9; i++)
+            if (r.held & FLUXCAL_PARAM_BIT(i)) {
+                assert_near(x[i], i >= 3 && i < 6 ? 1.0 : 0.0, 0.0);
+                assert_near(r.stddev[i], 0.0, 0.0);
+                assert_near(r.covariance[10 * i], 0.0, 0.0);
+            }
+        i = in_plane_angle[axis];
+        assert_true(!(r.held & FLUXCAL_PARAM_BIT(i)));
+        assert_near(x[i], truth[i], 4.0 * r.stddev[i]);
+    }
+}
+
+/* The reduced models on a sensor that has only what they fit: estimates
+ * within 4 sigma of the truth, the held terms exact; on readings that
+ * determine everything, auto is the full model. Bad values are refused. */
+static void test_reduced_models_recover_what_they_fit(void **state)
+{
+    fluxcal_sim_options so = sim_defaults(9, 300);
+    fluxcal_calibrate_result r;
+    fluxcal_calibrate_options o;
+    sim_run run;
+    int i;
+    (void)state;
+    so.truth.nonorth_rad[0] = so.truth.nonorth_rad[1] = so.truth.nonorth_rad[2] = 0.0;
+    run = sim_run_make(&so);
+    assert_status(model_calibrate(FLUXCAL_MODEL_DIAGONAL, so.field_nT, run.n, run.raw, &r),
+                  FLUXCAL_OK);
+    assert_int_equal(r.held, fluxcal_model_held(FLUXCAL_MODEL_DIAGONAL));
+    {
+        double x[9], xt[9];
+        fluxcal_params_to_vector(&r.params, x);
+        fluxcal_params_to_vector(&so.truth, xt);
+        for (i = 0; i < 6; i++) {
+            assert_true(r.stddev[i] > 0.0);
+            assert_near(x[i], xt[i], 4.0 * r.stddev[i]);
+        }
+        for (i = 6; i < 9; i++)
+            assert_near(x[i], 0.0, 0.0);
+    }
+    sim_run_free(&run);
+    for (i = 0; i < 3; i++)
+        so.truth.scale[i] = 1.0;
+    run = sim_run_make(&so);
+    assert_status(model_calibrate(FLUXCAL_MODEL_OFFSETS, so.field_nT, run.n, run.raw, &r),
+                  FLUXCAL_OK);
+    for (i = 0; i < 3; i++) {
+        assert_near(r.params.bias_nT[i], so.truth.bias_nT[i], 4.0 * r.stddev[i]);
+        assert_near(r.params.scale[i], 1.0, 0.0);
+    }
+    /* relative: the held scale factors share one value, the relative one */
+    assert_status(model_calibrate(FLUXCAL_MODEL_OFFSETS, 0.0, run.n, run.raw, &r), FLUXCAL_OK);
+    assert_near(r.params.scale[0], r.params.scale[1], 1e-12);
+    assert_near(r.params.scale[0], r.params.scale[2], 1e-12);
+    assert_status(model_calibrate(FLUXCAL_MODEL_AUTO, so.field_nT, run.n, run.raw, &r), FLUXCAL_OK);
+    assert_int_equal(r.model, FLUXCAL_MODEL_FULL);
+    assert_int_equal(r.held, 0);
+    assert_false(r.warnings & FLUXCAL_WARN_REDUCED);
+    assert_status(model_calibrate(7, so.field_nT, run.n, run.raw, &r),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.method = FLUXCAL_METHOD_EKF;
+    o.field_nT = so.field_nT;
+    o.model = FLUXCAL_MODEL_DIAGONAL;
+    assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_string_equal(fluxcal_model_name(FLUXCAL_MODEL_PLANAR_Y), "planar-y");
+    assert_null(fluxcal_model_name(7));
+    assert_int_equal(fluxcal_model_held(-1), FLUXCAL_PARAM_ALL);
+    sim_run_free(&run);
+}
+
+/* A version 2 caller's result ends before the model's fields; the outliers
+ * of such a result are still listed. */
+static void test_version_2_result(void **state)
+{
+    fluxcal_sim_options so = sim_defaults(12, 200);
+    sim_run run = sim_run_make(&so);
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_result r;
+    size_t size = fluxcal_calibrate_workspace_size(), count, listed[8];
+    void *ws = malloc(size);
+    (void)state;
+    assert_non_null(ws);
+    run.raw[3 * 50] += 9000.0;
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.field_nT = 50000.0;
+    memset(&r, 0x5a, sizeof r);
+    assert_status(fluxcal_calibrate_result_init(&r, 2), FLUXCAL_OK);
+    assert_status(fluxcal_calibrate(&o, run.n, run.raw, NULL, ws, size, &r), FLUXCAL_OK);
+    assert_int_equal(r.version, 2);
+    assert_int_equal(r.outliers, 1);
+    /* what lies beyond a version 2 struct is not written */
+    assert_int_equal(r.determinable_model, (int)0x5a5a5a5a);
+    assert_status(fluxcal_calibrate_outliers(&r, run.n, run.raw, NULL, listed, 8, &count),
+                  FLUXCAL_OK);
+    assert_int_equal(count, 1);
+    assert_int_equal(listed[0], 50);
+    free(ws);
+    sim_run_free(&run);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -362,6 +521,9 @@ int main(void)
         cmocka_unit_test(test_field_uncertainty_holds),
         cmocka_unit_test(test_reference_log_rules),
         cmocka_unit_test(test_reference_log_as_good_as_the_truth),
+        cmocka_unit_test(test_planar_readings_fit_the_planar_model),
+        cmocka_unit_test(test_reduced_models_recover_what_they_fit),
+        cmocka_unit_test(test_version_2_result),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

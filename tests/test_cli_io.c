@@ -14,6 +14,7 @@
 #include <sys/stat.h>
 
 #include "calfile.h"
+#include "cli.h"
 #include "outfile.h"
 
 static void test_calibration_round_trip(void **state)
@@ -141,10 +142,30 @@ static void test_outputs_appear_together(void **state)
     rmdir(dir);
 }
 
+/* Every command's options fit the parser's table (cli_args.value). */
+static void test_option_tables_fit(void **state)
+{
+    const cli_command *const commands[] = {&cli_cmd_acquire, &cli_cmd_fit, &cli_cmd_apply,
+                                           &cli_cmd_export, &cli_cmd_devices};
+    size_t c;
+    (void)state;
+    for (c = 0; c < sizeof commands / sizeof commands[0]; c++) {
+        int n = 0;
+        while (commands[c]->options[n].name != NULL)
+            n++;
+        if (n > CLI_MAX_OPTIONS) {
+            print_error("%s has %d options, CLI_MAX_OPTIONS is %d\n", commands[c]->name, n,
+                        CLI_MAX_OPTIONS);
+            fail();
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_calibration_round_trip),
+        cmocka_unit_test(test_option_tables_fit),
         cmocka_unit_test(test_outputs_appear_together),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

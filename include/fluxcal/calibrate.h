@@ -58,8 +58,36 @@ extern "C" {
  * beyond 7.03 times (its 99.99 % point) is a warning. docs/uncertainty.md. */
 
 #define FLUXCAL_CALIBRATE_OPTIONS_VERSION 3
-#define FLUXCAL_CALIBRATE_RESULT_VERSION 2
+#define FLUXCAL_CALIBRATE_RESULT_VERSION 3
 #define FLUXCAL_FIGURES_VERSION 1
+
+/* Which parameters a batch fit determines (MATLAB magcal's sym, diag and
+ * eye; ArduPilot's sphere fit). A reduced model holds the others at their
+ * nominal values (fluxcal_fit_options.held): what it holds is not
+ * calibrated, and the result says so (FLUXCAL_WARN_REDUCED). */
+typedef enum fluxcal_model {
+    FLUXCAL_MODEL_FULL = 0,     /* all nine */
+    FLUXCAL_MODEL_DIAGONAL = 1, /* biases and scale factors; the angles held at 0 */
+    FLUXCAL_MODEL_OFFSETS = 2,  /* the biases; the scale factors held at 1 (relative:
+                                   at one common value) and the angles at 0 */
+    /* The sensor turned about one of its axes only (a vehicle on the
+     * ground): the in-plane terms. The axis' bias (0), scale factor (1) and
+     * the two angles that tie it to the others (0) are held. */
+    FLUXCAL_MODEL_PLANAR_X = 3, /* turned about x: by bz ky kz gamma */
+    FLUXCAL_MODEL_PLANAR_Y = 4, /* turned about y: bx bz kx kz beta */
+    FLUXCAL_MODEL_PLANAR_Z = 5, /* turned about z: bx by kx ky alpha */
+    /* The richest of full, diagonal, the planar ones and offsets that the
+     * attitudes determine, in that order; result.model says which. */
+    FLUXCAL_MODEL_AUTO = 6
+} fluxcal_model;
+
+/* The parameters a model holds, as a FLUXCAL_PARAM_BIT mask (0 for full or
+ * auto; FLUXCAL_PARAM_ALL for a value that is no model). */
+FLUXCAL_API unsigned int fluxcal_model_held(int model);
+/* The model's name as the front ends spell it: "full", "diagonal",
+ * "offsets", "planar-x", "planar-y", "planar-z", "auto"; NULL for a value
+ * that is no model. */
+FLUXCAL_API const char *fluxcal_model_name(int model);
 
 typedef enum fluxcal_method {
     FLUXCAL_METHOD_BATCH = 0, /* fluxcal_fit(): closed-form start, Levenberg-Marquardt */
@@ -88,6 +116,9 @@ typedef enum fluxcal_method {
 /* the estimate moves with the stretch of the readings it comes from far beyond chance: residuals
  * correlated in time or a model that does not fit every attitude (correlation_widening) */
 #define FLUXCAL_WARN_CORRELATED 0x100u
+/* a reduced model was fitted (result.model): the parameters it held (result.held) are their
+ * nominal values, not calibrated */
+#define FLUXCAL_WARN_REDUCED 0x200u
 
 typedef struct fluxcal_calibrate_options {
     unsigned int version;        /* FLUXCAL_CALIBRATE_OPTIONS_VERSION */
@@ -117,6 +148,8 @@ typedef struct fluxcal_calibrate_options {
                               factors by 1 - e / |B| and the biases by
                               1 + e / |B| together, which the covariance then
                               holds (a rank-one addition). */
+    int model;             /* batch: fluxcal_model; default FULL. The
+                              filter fits the full model only. */
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {
@@ -161,6 +194,12 @@ typedef struct fluxcal_calibrate_result {
     double correlation_widening; /* the 1-sigma values' widening for the
                                     residuals' correlation in time (>= 1;
                                     docs/uncertainty.md) */
+    /* version 3 */
+    int model;              /* the fluxcal_model fitted (auto: the one it chose) */
+    unsigned int held;      /* the parameters it held (fluxcal_model_held) */
+    int determinable_model; /* on FLUXCAL_ERR_UNOBSERVABLE (batch): the richest
+                               reduced model the attitudes determine, or -1
+                               for none; else the model fitted */
 } fluxcal_calibrate_result;
 
 FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options,

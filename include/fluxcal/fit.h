@@ -49,7 +49,7 @@ extern "C" {
  * at 10^6). Over 10^4 readings, the start and the robust scale are found
  * on every (n / 4096)-th reading and the iterations finish on all of them. */
 
-#define FLUXCAL_FIT_OPTIONS_VERSION 2
+#define FLUXCAL_FIT_OPTIONS_VERSION 3
 #define FLUXCAL_FIT_RESULT_VERSION 2
 #define FLUXCAL_FIT_MIN_SAMPLES 10
 
@@ -88,6 +88,15 @@ typedef struct fluxcal_fit_options {
     double outlier_sigmas; /* the rejection level in robust sigmas
                               (> 2), or 0 for the automatic level
                               above (default) */
+    /* version 3 */
+    unsigned int held; /* FLUXCAL_PARAM_BIT mask of parameters held at their
+                          nominal values instead of fitted (a reduced model,
+                          calibrate.h's fluxcal_model): biases at 0 nT,
+                          angles at 0, scale factors at 1 (in a relative fit,
+                          at the common value that makes the mean corrected
+                          modulus the data's mean radius). Their 1-sigma
+                          and covariance are 0 and they are never called
+                          unobservable. Default 0: all nine fitted. */
 } fluxcal_fit_options;
 
 typedef struct fluxcal_fit_result {

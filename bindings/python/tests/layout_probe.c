@@ -26,6 +26,7 @@ int main(void)
     FIELD(fluxcal_fit_options, "FitOptions", unobservable_limit);
     FIELD(fluxcal_fit_options, "FitOptions", keep_outliers);
     FIELD(fluxcal_fit_options, "FitOptions", outlier_sigmas);
+    FIELD(fluxcal_fit_options, "FitOptions", held);
 
     SIZE(fluxcal_fit_result, "FitResult");
     FIELD(fluxcal_fit_result, "FitResult", version);
@@ -89,6 +90,7 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", keep_outliers);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", outlier_sigmas);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", field_sigma_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", model);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
@@ -118,6 +120,9 @@ int main(void)
     FIELD(fluxcal_calibrate_result, "CalibrateResult", outlier_limit_nT);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", outlier_run_limit_nT);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", correlation_widening);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", model);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", held);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", determinable_model);
 
     SIZE(fluxcal_affine, "Affine");
     FIELD(fluxcal_affine, "Affine", version);

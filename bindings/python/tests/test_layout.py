@@ -36,8 +36,8 @@ def test_structs_match_the_compiler():
         for field in fields:
             assert getattr(struct, field).offset == layout[f"{name}.{field}"], f"{name}.{field}"
             checked += 1
-    # 1.2: outliers, ...; 1.3: Affine; 1.4: field_sigma_nT
-    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6 + 1
+    # 1.2: outliers, ...; 1.3: Affine; 1.4: field_sigma_nT, the models' fields
+    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6 + 1 + 5
 
 
 def test_constants_match_the_headers():

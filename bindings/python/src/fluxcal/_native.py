@@ -31,12 +31,12 @@ SONAME = "libfluxcal.so.1"
 #: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
 MIN_VERSION_NUMBER = 10400
 
-FIT_OPTIONS_VERSION = 2
+FIT_OPTIONS_VERSION = 3
 FIT_RESULT_VERSION = 2
 EKF_OPTIONS_VERSION = 2
 EKF_STATS_VERSION = 1
 CALIBRATE_OPTIONS_VERSION = 3
-CALIBRATE_RESULT_VERSION = 2
+CALIBRATE_RESULT_VERSION = 3
 FIGURES_VERSION = 1
 SIM_OPTIONS_VERSION = 1
 AFFINE_VERSION = 1
@@ -70,6 +70,10 @@ WARN_NO_HANDOVER = 0x20
 WARN_REPEATED = 0x40
 WARN_OUTLIERS = 0x80
 WARN_CORRELATED = 0x100
+WARN_REDUCED = 0x200
+#: fluxcal_model (calibrate.h), by the names the library gives them
+MODEL_FULL, MODEL_DIAGONAL, MODEL_OFFSETS = 0, 1, 2
+MODEL_PLANAR_X, MODEL_PLANAR_Y, MODEL_PLANAR_Z, MODEL_AUTO = 3, 4, 5, 6
 
 #: fluxcal_stop values, as the calibration file spells them.
 STOP_NAMES = ("none", "small step", "no improvement", "iteration limit")
@@ -84,7 +88,7 @@ class FitOptions(Structure):
     _fields_ = [("version", c_uint), ("field_nT", c_double), ("noise_nT", c_double),
                 ("max_iterations", c_uint), ("tolerance", c_double),
                 ("unobservable_limit", c_double), ("keep_outliers", c_int),
-                ("outlier_sigmas", c_double)]
+                ("outlier_sigmas", c_double), ("held", c_uint)]
 
 
 class FitResult(Structure):
@@ -119,7 +123,7 @@ class CalibrateOptions(Structure):
                 ("max_iterations", c_uint), ("tolerance", c_double),
                 ("unobservable_limit", c_double), ("coverage_warning", c_double),
                 ("consistency_limit", c_double), ("keep_outliers", c_int),
-                ("outlier_sigmas", c_double), ("field_sigma_nT", c_double)]
+                ("outlier_sigmas", c_double), ("field_sigma_nT", c_double), ("model", c_int)]
 
 
 class CalibrateResult(Structure):
@@ -132,7 +136,8 @@ class CalibrateResult(Structure):
                 ("samples", c_size_t), ("refused", c_size_t), ("handover", c_size_t),
                 ("consistency", c_double), ("repeated", c_size_t), ("noise_dof", c_double),
                 ("outliers", c_size_t), ("outlier_limit_nT", c_double),
-                ("outlier_run_limit_nT", c_double), ("correlation_widening", c_double)]
+                ("outlier_run_limit_nT", c_double), ("correlation_widening", c_double),
+                ("model", c_int), ("held", c_uint), ("determinable_model", c_int)]
 
 
 class Figures(Structure):
@@ -174,6 +179,8 @@ PROTOTYPES = {
     "fluxcal_igrf": (c_int, [c_double, c_double, c_double, c_double, POINTER(c_double),
                              POINTER(c_double)]),
     "fluxcal_decimal_year": (c_int, [c_int, c_int, c_int, POINTER(c_double)]),
+    "fluxcal_model_held": (c_uint, [c_int]),
+    "fluxcal_model_name": (c_char_p, [c_int]),
     "fluxcal_reference_at": (c_int, [c_size_t, c_void_p, c_void_p, c_double, c_double, c_size_t,
                                      c_void_p, c_void_p, c_void_p, c_void_p, c_void_p,
                                      _size_p]),
@@ -305,6 +312,10 @@ def load() -> Tuple[ctypes.CDLL, str]:
 
 lib, library_path = load()
 library_version: str = lib.fluxcal_version_string().decode("ascii")
+
+
+#: fluxcal_model_name() of each fluxcal_model, in enum order
+MODEL_NAMES = tuple(lib.fluxcal_model_name(i).decode("ascii") for i in range(MODEL_AUTO + 1))
 
 
 def message(status: int) -> str:

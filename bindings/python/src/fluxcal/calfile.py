@@ -280,6 +280,13 @@ def parse(data: bytes, check_params) -> Dict[str, Any]:
             raise FileProblem("\"reference_log\" must be an object")
         fields["reference_log"] = root.get("reference_log")
     fields["method"] = _string(root, "method")
+    if "model" in root:  # a reduced model: written for people, kept for a file written back
+        held = root.get("held")
+        if not isinstance(root["model"], str) or not isinstance(held, list) or \
+                not all(name in PARAMETER_NAMES for name in held):
+            raise FileProblem("\"model\" must name the model, with \"held\" the parameters it "
+                              "held (bx ... gamma)")
+        fields["model"], fields["held"] = root["model"], tuple(held)
     if "samples" not in root:
         raise FileProblem("incomplete calibration: no \"samples\"")
     if not _is_integer(root["samples"]) or root["samples"] < 0:

@@ -42,6 +42,7 @@ class Calibration:
                  reference: str = "relative", field_nT: Optional[float] = None,
                  field_model: Optional[Dict[str, object]] = None,
                  reference_log: Optional[Dict[str, object]] = None, samples: int = 0,
+                 model: Optional[str] = None, held: Tuple[str, ...] = (),
                  raw_rms_nT: Optional[float] = None,
                  residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                  sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
@@ -77,6 +78,7 @@ class Calibration:
                              "dict, with a column reference")
         self._set_fields(method=method, reference=reference, field_nT=field_nT,
                          field_model=field_model, reference_log=reference_log, samples=samples,
+                         model=model, held=held,
                          raw_rms_nT=raw_rms_nT, residual_rms_nT=residual_rms_nT,
                          coverage=coverage, sigma_nT=sigma_nT, iterations=iterations, stop=stop,
                          condition=condition, input=input, warnings=warnings,
@@ -87,6 +89,7 @@ class Calibration:
     def _set_fields(self, method: str, reference: str, field_nT: Optional[float] = None,
                     field_model: Optional[Dict[str, object]] = None,
                     reference_log: Optional[Dict[str, object]] = None, samples: int = 0,
+                    model: Optional[str] = None, held: Tuple[str, ...] = (),
                     raw_rms_nT: Optional[float] = None,
                     residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                     sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
@@ -105,6 +108,10 @@ class Calibration:
         #: the separate log the per-sample reference came from (fit(reference_log=...),
         #: fluxcal-cli fit --reference): the file's "reference_log" object; None otherwise
         self.reference_log = None if reference_log is None else dict(reference_log)
+        #: a reduced model's name (fit(model=...)) and the parameters it held at
+        #: their nominal values, not calibrated; None and () for the full model
+        self.model = model
+        self.held = tuple(held)
         self.samples = int(samples)
         self.raw_rms_nT = raw_rms_nT
         self.residual_rms_nT = residual_rms_nT
@@ -244,7 +251,8 @@ class Calibration:
                     nonorthogonality_deg=self.nonorthogonality_deg, stddev=self._stddev,
                     covariance=self._covariance, method=self.method, reference=self.reference,
                     field_nT=self.field_nT, field_model=self.field_model,
-                    reference_log=self.reference_log, samples=self.samples,
+                    reference_log=self.reference_log, samples=self.samples, model=self.model,
+                    held=self.held,
                     raw_rms_nT=self.raw_rms_nT,
                     residual_rms_nT=self.residual_rms_nT, coverage=self.coverage,
                     sigma_nT=self.sigma_nT, iterations=self.iterations, stop=self.stop,
@@ -267,8 +275,11 @@ class Calibration:
             raise ValueError(f"a calibration file needs {', '.join(missing)}; this calibration "
                              "has none (evaluate it on readings first: cal.evaluate(samples))")
         doc: dict = {"format": calfile.FORMAT, "version": calfile.VERSION,
-                     "fluxcal_version": self.fluxcal_version, "method": self.method,
-                     "reference": self.reference}
+                     "fluxcal_version": self.fluxcal_version, "method": self.method}
+        if self.model is not None:
+            doc["model"] = self.model
+            doc["held"] = list(self.held)
+        doc["reference"] = self.reference
         doc["field_nT" if self.reference == "constant" else "mean_field_nT"] = \
             float(self.field_nT or 0.0)
         if self.field_model is not None and self.reference == "constant":
@@ -350,7 +361,8 @@ class Calibration:
 
 
 # What _set_fields makes of the fields a library result leaves out.
-_LIBRARY_DEFAULTS = dict(field_nT=None, field_model=None, reference_log=None, samples=0,
+_LIBRARY_DEFAULTS = dict(field_nT=None, field_model=None, reference_log=None, model=None,
+                         held=(), samples=0,
                          raw_rms_nT=None,
                          residual_rms_nT=None,
                          coverage=None, sigma_nT=None, iterations=None, stop=None,

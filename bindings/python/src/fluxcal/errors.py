@@ -66,15 +66,18 @@ class TooFewSamplesError(Error, ValueError):
 
 class UnobservableError(Error):
     """FLUXCAL_ERR_UNOBSERVABLE: the attitudes do not determine some
-    parameters. ``parameters`` names them (bx ... gamma) and ``coverage``
-    is the fraction of the sphere the readings cover."""
+    parameters. ``parameters`` names them (bx ... gamma), ``coverage``
+    is the fraction of the sphere the readings cover, and ``determinable``
+    the reduced model they would determine (fit's model=), or None."""
     status = -8
 
     def __init__(self, message: str, status: Optional[int] = None,
-                 parameters: Tuple[str, ...] = (), coverage: Optional[float] = None):
+                 parameters: Tuple[str, ...] = (), coverage: Optional[float] = None,
+                 determinable: Optional[str] = None):
         super().__init__(message, status)
         self.parameters = parameters
         self.coverage = coverage
+        self.determinable = determinable
 
 
 class NoConvergenceError(Error):

@@ -42,7 +42,7 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         sigma: Optional[float] = None, *, field_sigma: Optional[float] = None,
         times: Optional[ArrayLike] = None,
         reference_log: Optional[Tuple[ArrayLike, ArrayLike]] = None,
-        reference_offset: float = 0.0, reference_max_gap: float = 5.0,
+        reference_offset: float = 0.0, reference_max_gap: float = 5.0, model: str = "full",
         max_iterations: Optional[int] = None, tolerance: Optional[float] = None,
         keep_outliers: bool = False) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
@@ -77,6 +77,15 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
                log or between two entries more than ``reference_max_gap`` s
                apart are left out (``Calibration.reference_log["dropped"]``
                counts them; ``outliers`` still index the samples given).
+    model:     what the batch fit determines: "full" (all nine), "diagonal"
+               (the angles held at 0), "offsets" (the biases only),
+               "planar-x", "planar-y", "planar-z" (the sensor turned about
+               one axis: its bias, scale factor and the two angles tying it
+               in held), or "auto" (the richest the attitudes determine;
+               ``Calibration.model`` says which). What a reduced model holds
+               is not calibrated (``Calibration.held``, and a warning).
+               UnobservableError.determinable names the model the attitudes
+               would determine when the one asked for is refused.
     max_iterations, tolerance: the batch fit's stopping rule (defaults
                200 and 1e-9, fit.h).
     keep_outliers: the batch fit sets aside readings beyond a robust level
@@ -104,6 +113,11 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         raise ValueError(f"method is 'batch' or 'ekf', not {method!r}")
     options = _native.calibrate_options()
     options.method = _native.METHOD_EKF if method == "ekf" else _native.METHOD_BATCH
+    if model not in _native.MODEL_NAMES:
+        raise ValueError(f"model is one of {', '.join(_native.MODEL_NAMES)}, not {model!r}")
+    if method == "ekf" and model not in ("full", "auto"):
+        raise ValueError(f"method='ekf' fits the full model only, not model={model!r}")
+    options.model = _native.MODEL_NAMES.index(model)
     field_model = None
     if isinstance(field, GeomagneticField):
         field_model = field.record()
@@ -192,6 +206,8 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         block, method=method, reference=_REFERENCE_KINDS[result.reference],
         field_nT=result.field_nT,
         field_model=field_model if result.reference == _native.REFERENCE_CONSTANT else None,
+        model=_native.MODEL_NAMES[result.model] if result.held else None,
+        held=_names(result.held),
         reference_log=log_record,
         samples=raw.shape[0], raw_rms_nT=result.raw_rms_nT,
         residual_rms_nT=result.residual_rms_nT, coverage=result.coverage,
@@ -249,6 +265,15 @@ def _words(r: _native.CalibrateResult, sigma: Optional[float]) -> List[str]:
     notes: List[str] = []
     if not r.warnings:
         return notes
+    if r.warnings & _native.WARN_REDUCED:
+        text = (f"the {_native.MODEL_NAMES[r.model]} model was fitted: "
+                f"{', '.join(_names(r.held))} held at nominal values (bias 0, scale 1, "
+                "angle 0), not calibrated")
+        if _native.MODEL_PLANAR_X <= r.model <= _native.MODEL_PLANAR_Z:
+            text += ("; the in-plane terms take up what the held ones do in this plane, so it "
+                     "corrects readings of the sensor turned about its "
+                     f"{'xyz'[r.model - _native.MODEL_PLANAR_X]} axis, not in other attitudes")
+        notes.append(text)
     if r.warnings & _native.WARN_RELATIVE:
         notes.append("no field and no reference: relative calibration (|B| taken as the "
                      "data's mean radius; the overall scale is not calibrated)")
@@ -289,11 +314,18 @@ def _words(r: _native.CalibrateResult, sigma: Optional[float]) -> List[str]:
     return notes
 
 
+def _names(mask: int) -> Tuple[str, ...]:
+    return tuple(name for i, name in enumerate(calfile.PARAMETER_NAMES) if mask & (1 << i))
+
+
 def _unobservable(r: _native.CalibrateResult, method: str) -> UnobservableError:
-    names = tuple(name for i, name in enumerate(calfile.PARAMETER_NAMES)
-                  if r.unobservable & (1 << i))
+    names = _names(r.unobservable)
     why = ": the filter's uncertainty stays above 1 % of the field" if method == "ekf" else ""
+    determinable = _native.MODEL_NAMES[r.determinable_model] \
+        if method == "batch" and r.determinable_model >= 0 else None
+    reduced = f", or fit what they determine: model={determinable!r}" if determinable else ""
     return UnobservableError(f"{_native.message(UnobservableError.status)} ({', '.join(names)}"
                              f"{why}); the readings cover {100.0 * r.coverage:.0f} % of the "
-                             "sphere: turn the sensor through more attitudes",
-                             UnobservableError.status, parameters=names, coverage=r.coverage)
+                             f"sphere: turn the sensor through more attitudes{reduced}",
+                             UnobservableError.status, parameters=names, coverage=r.coverage,
+                             determinable=determinable)
