@@ -30,6 +30,8 @@ const char *calfile_reference_name(int reference)
         return "constant";
     case FLUXCAL_REFERENCE_PER_SAMPLE:
         return "column";
+    case CALFILE_REFERENCE_VECTOR:
+        return "vector";
     default:
         return "relative";
     }
@@ -42,6 +44,50 @@ static json_t *triple(const double *v, int angles)
     for (i = 0; i < 3; i++)
         json_array_append_new(a, json_real(angles ? angle_deg(v[i]) : v[i]));
     return a;
+}
+
+/* A vector calibration's "rotation": 3 rows of 3 numbers, a rotation (its
+ * rows orthonormal to 1e-9, determinant +1), which apply turns the
+ * corrected field back through. */
+static int read_rotation(json_t *root, calibration *c, const char *path, char *message, size_t size)
+{
+    json_t *rot = json_object_get(root, "rotation");
+    double det;
+    size_t i, j, k;
+    for (i = 0; i < 3; i++) {
+        json_t *row = json_array_get(rot, i);
+        for (j = 0; j < 3; j++) {
+            json_t *e = json_array_get(row, j);
+            if (!json_is_array(rot) || json_array_size(rot) != 3 || !json_is_array(row) ||
+                json_array_size(row) != 3 || !json_is_number(e)) {
+                snprintf(message, size,
+                         "%s: a vector calibration needs \"rotation\": 3 rows of 3 numbers", path);
+                return -1;
+            }
+            c->rotation[3 * i + j] = json_number_value(e);
+        }
+    }
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            double dot = 0.0;
+            for (k = 0; k < 3; k++)
+                dot += c->rotation[3 * i + k] * c->rotation[3 * j + k];
+            if (!(fabs(dot - (i == j ? 1.0 : 0.0)) <= 1e-9)) {
+                snprintf(message, size,
+                         "%s: \"rotation\" is not a rotation (its rows are not "
+                         "orthonormal)",
+                         path);
+                return -1;
+            }
+        }
+    det = c->rotation[0] * (c->rotation[4] * c->rotation[8] - c->rotation[5] * c->rotation[7]) -
+          c->rotation[1] * (c->rotation[3] * c->rotation[8] - c->rotation[5] * c->rotation[6]) +
+          c->rotation[2] * (c->rotation[3] * c->rotation[7] - c->rotation[4] * c->rotation[6]);
+    if (!(det > 0.0)) {
+        snprintf(message, size, "%s: \"rotation\" is a reflection, not a rotation", path);
+        return -1;
+    }
+    return 0;
 }
 
 char *calfile_format(const calibration *c, const char *input, const char *const *warnings,
@@ -82,6 +128,14 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
         }
     } else {
         json_object_set_new(root, "mean_field_nT", json_real(c->field_nT));
+        if (c->reference == CALFILE_REFERENCE_VECTOR) {
+            json_t *rot = json_array();
+            for (i = 0; i < 3; i++)
+                json_array_append_new(rot, triple(c->rotation + 3 * i, 0));
+            json_object_set_new(root, "rotation", rot);
+            json_object_set_new(root, "rotation_deg", triple(c->rotation_rad, 1));
+            json_object_set_new(root, "rotation_stddev_deg", triple(c->rotation_stddev_rad, 1));
+        }
         if (c->reference == FLUXCAL_REFERENCE_PER_SAMPLE && c->reference_log.file != NULL) {
             json_t *log = json_object();
             json_object_set_new(log, "file", json_string(c->reference_log.file));
@@ -330,13 +384,17 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
         c->reference = FLUXCAL_REFERENCE_PER_SAMPLE;
     else if (strcmp(s, "relative") == 0)
         c->reference = FLUXCAL_REFERENCE_RELATIVE;
+    else if (strcmp(s, "vector") == 0)
+        c->reference = CALFILE_REFERENCE_VECTOR;
     else {
         snprintf(message, size,
-                 "%s: \"reference\" must be \"constant\", \"column\" or "
-                 "\"relative\", not \"%.40s\"",
+                 "%s: \"reference\" must be \"constant\", \"column\", \"relative\" or "
+                 "\"vector\", not \"%.40s\"",
                  path, s);
         return -1;
     }
+    if (c->reference == CALFILE_REFERENCE_VECTOR && read_rotation(root, c, path, message, size) < 0)
+        return -1;
     c->field_nT = 0.0;
     if (c->reference == FLUXCAL_REFERENCE_CONSTANT) {
         if (get_number(root, "field_nT", &c->field_nT, path, message, size) < 0)

@@ -10,14 +10,20 @@
 
 #define CALFILE_FORMAT "fluxcal-calibration"
 #define CALFILE_VERSION 1
+/* calibration.reference for a vector calibration (fit with ref_x, ref_y,
+ * ref_z columns), beside the fluxcal_reference values: "vector" in the
+ * file, which then holds the rotation to the reference frame. */
+#define CALFILE_REFERENCE_VECTOR 100
 
 typedef struct calibration {
     fluxcal_params params;
     double covariance[81]; /* x order; nT, 1, rad */
     double stddev[9];      /* x order; nT, 1, rad */
-    int reference;         /* fluxcal_reference */
-    double field_nT;       /* the constant field, the reference mean, or the
-                              relative radius */
+    int reference;         /* fluxcal_reference, or CALFILE_REFERENCE_VECTOR */
+    double rotation[9];    /* vector: R (row-major), u = R B_ref */
+    double rotation_rad[3], rotation_stddev_rad[3]; /* roll, pitch, yaw */
+    double field_nT; /* the constant field, the reference mean, or the
+                        relative radius */
     /* Where a constant field came from when a model gave it (fit --field
      * igrf:...), for fit to write: model NULL when none; the reader leaves
      * it so (apply does not need it). */

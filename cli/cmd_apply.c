@@ -159,7 +159,10 @@ static int run_apply(const cli_command *self, const cli_args *args)
                 cli_error("out of memory");
                 goto fail;
             }
-            fluxcal_correct(&cal.params, item.value, u);
+            if (cal.reference == CALFILE_REFERENCE_VECTOR)
+                fluxcal_vector_correct_n(&cal.params, cal.rotation, 1, item.value, u);
+            else
+                fluxcal_correct(&cal.params, item.value, u);
             for (i = 0; i < 3; i++)
                 if (!sample_value_ok(COL_BX + (int)i, u[i])) {
                     cli_error("%s:%lu: the corrected field (%g, %g, %g nT) is beyond what a "

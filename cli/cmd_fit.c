@@ -38,6 +38,7 @@ typedef struct fit_job {
     char warning_text[MAX_WARNINGS][480];
     size_t n_warnings;
     int has_truth;
+    int vector;         /* a vector calibration (ref_x, ref_y, ref_z columns) */
     double truth[9];    /* x order, angles in rad */
     size_t handover;    /* ekf */
     double consistency; /* ekf */
@@ -260,7 +261,12 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
     int cells = (int)floor(c->coverage * FLUXCAL_COVERAGE_CELLS + 0.5);
     size_t i;
     fprintf(out, "fluxcal fit: %s, %zu samples\n", sample_display_name(job->input), c->samples);
-    if (strcmp(c->method, "batch") == 0)
+    if (job->vector)
+        fprintf(out,
+                "  method      vector maximum likelihood (linear least-squares start + %u "
+                "alternating refinements)\n",
+                c->iterations);
+    else if (strcmp(c->method, "batch") == 0)
         fprintf(out,
                 "  method      batch maximum likelihood (closed-form start + %u "
                 "Levenberg-Marquardt step%s; stop: %s)\n",
@@ -278,7 +284,15 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
         mask_names(c->held, names, sizeof names);
         fprintf(out, "  model       %s: %s held, not calibrated\n", c->model, names);
     }
-    fprintf(out, "  reference   %s\n\n", reference_text);
+    fprintf(out, "  reference   %s\n", reference_text);
+    if (job->vector)
+        fprintf(out,
+                "  rotation    roll %.5f +- %.5f, pitch %.5f +- %.5f, yaw %.5f +- %.5f deg "
+                "(the sensor's frame from the reference's)\n",
+                angle_deg(c->rotation_rad[0]), angle_deg(c->rotation_stddev_rad[0]),
+                angle_deg(c->rotation_rad[1]), angle_deg(c->rotation_stddev_rad[1]),
+                angle_deg(c->rotation_rad[2]), angle_deg(c->rotation_stddev_rad[2]));
+    fputc('\n', out);
     fprintf(out, "  %-14s %-32s  %-32s  %s\n", "", "  non-orthogonality (deg)", "  scale factor",
             "  zero bias (nT)");
     fprintf(out, "  %-14s %10s %10s %10s   %10s %10s %10s   %10s %10s %10s\n", "", "alpha", "beta",
@@ -295,10 +309,15 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
             e[k] = x[k] - job->truth[k];
         row(out, "error", e);
     }
-    fprintf(out, "\n  modulus error RMS  %.4g nT before, %.4g nT after correction\n", c->raw_rms_nT,
-            c->residual_rms_nT);
+    if (job->vector)
+        fprintf(out, "\n  vector error RMS   %.4g nT before, %.4g nT after correction\n",
+                c->raw_rms_nT, c->residual_rms_nT);
+    else
+        fprintf(out, "\n  modulus error RMS  %.4g nT before, %.4g nT after correction\n",
+                c->raw_rms_nT, c->residual_rms_nT);
     fprintf(out, "  noise sigma        %.4g nT (%s)\n", c->sigma_nT,
             job->sigma_given ? "--sigma; the covariance assumes it"
+            : job->vector    ? "per axis, of the vector residual; the covariance assumes it"
             : strcmp(c->method, "batch") == 0
                 ? "of the modulus residual; the covariance assumes it"
                 : "per axis, from the innovations; the covariance assumes it");
@@ -321,6 +340,9 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
     else if (!(c->outlier_limit_nT > 0.0))
         fprintf(out, "  outliers           none judged (too few readings to tell one from the "
                      "noise)\n");
+    else if (job->vector)
+        fprintf(out, "  outliers           %zu set aside (vector residual beyond %.4g nT)\n",
+                c->outliers_count, c->outlier_limit_nT);
     else if (strcmp(c->method, "batch") == 0 && c->outliers_count == 0)
         fprintf(out, "  outliers           none (no residual beyond %.4g nT)\n",
                 c->outlier_limit_nT);
@@ -449,6 +471,108 @@ static int use_reference_log(const cli_command *self, fit_job *job, const char *
     job->set.has_ref = 1;
     job->kept_index = index;
     sample_set_free(&log);
+    return CLI_OK;
+}
+
+/* The vector calibration of a file with ref_x, ref_y, ref_z columns
+ * (fluxcal_vector_fit), into job->cal. CLI_OK, or an exit status after
+ * saying why. */
+static int fit_vector(fit_job *job, double sigma, int keep_outliers, char *reference_text,
+                      size_t size)
+{
+    fluxcal_vector_options o;
+    fluxcal_vector_result r;
+    size_t n = job->set.count, i, j, count;
+    int rc;
+    fluxcal_vector_options_init(&o, FLUXCAL_VECTOR_OPTIONS_VERSION);
+    o.noise_nT = sigma;
+    o.keep_outliers = keep_outliers;
+    fluxcal_vector_result_init(&r, FLUXCAL_VECTOR_RESULT_VERSION);
+    rc = fluxcal_vector_fit(&o, n, job->set.raw, job->set.ref_vector, &r);
+    if (rc == FLUXCAL_ERR_UNOBSERVABLE && r.unobservable == FLUXCAL_PARAM_ALL) {
+        cli_error("%s: the reference vectors (ref_x, ref_y, ref_z) do not span space: they lie "
+                  "in a plane or on a line, so the sensor's third direction is not seen; no "
+                  "calibration written",
+                  sample_display_name(job->input));
+        return CLI_FAILURE;
+    }
+    if (rc == FLUXCAL_ERR_BAD_PARAMS) {
+        cli_error("%s: the readings are not a sensor of this model against the reference: a "
+                  "mirror image of it (an axis wired reversed?) or angles beyond 28.6 degrees; "
+                  "no calibration written",
+                  sample_display_name(job->input));
+        return CLI_FAILURE;
+    }
+    if (rc == FLUXCAL_ERR_OUTLIERS) {
+        cli_error("%s: %s: %zu of %zu lie beyond the residual level; no calibration written",
+                  sample_display_name(job->input), fluxcal_strerror(rc), r.outliers, n);
+        return CLI_FAILURE;
+    }
+    if (rc == FLUXCAL_ERR_UNOBSERVABLE) {
+        char names[128];
+        mask_names(r.unobservable & FLUXCAL_PARAM_ALL, names, sizeof names);
+        cli_error("%s: %s (%s%s%s); apply fields in more directions; no calibration written",
+                  sample_display_name(job->input), fluxcal_strerror(rc), names,
+                  names[0] != '\0' && (r.unobservable >> 9) != 0 ? ", " : "",
+                  (r.unobservable >> 9) != 0 ? "the rotation" : "");
+        return CLI_FAILURE;
+    }
+    if (rc != FLUXCAL_OK) {
+        cli_error("%s: %s; no calibration written", sample_display_name(job->input),
+                  fluxcal_strerror(rc));
+        return CLI_FAILURE;
+    }
+    job->vector = 1;
+    job->cal.reference = CALFILE_REFERENCE_VECTOR;
+    job->cal.params = r.params;
+    for (i = 0; i < 9; i++) {
+        job->cal.stddev[i] = r.stddev[i];
+        for (j = 0; j < 9; j++)
+            job->cal.covariance[9 * i + j] = r.covariance[12 * i + j];
+    }
+    memcpy(job->cal.rotation, r.rotation, sizeof r.rotation);
+    for (i = 0; i < 3; i++) {
+        job->cal.rotation_rad[i] = r.rotation_rad[i];
+        job->cal.rotation_stddev_rad[i] = r.stddev[9 + i];
+    }
+    job->cal.field_nT = r.field_nT;
+    job->cal.samples = n;
+    job->cal.raw_rms_nT = r.raw_rms_nT;
+    job->cal.residual_rms_nT = r.residual_rms_nT;
+    job->cal.sigma_nT = r.sigma_nT;
+    job->cal.iterations = r.iterations;
+    job->cal.outlier_limit_nT = r.outlier_limit_nT;
+    fluxcal_coverage(&r.params, n, job->set.raw, &job->cal.coverage);
+    snprintf(job->cal.method, sizeof job->cal.method, "vector");
+    if (r.outliers > 0) {
+        job->outliers = malloc(r.outliers * sizeof *job->outliers);
+        job->is_outlier = calloc(n, 1);
+        if (job->outliers == NULL || job->is_outlier == NULL ||
+            fluxcal_vector_outliers(&r, n, job->set.raw, job->set.ref_vector, job->outliers,
+                                    r.outliers, &count) != FLUXCAL_OK ||
+            count != r.outliers) {
+            cli_error("out of memory");
+            return CLI_FAILURE;
+        }
+        for (i = 0; i < count; i++)
+            job->is_outlier[job->outliers[i]] = 1;
+        job->cal.outliers = job->outliers;
+        job->cal.outliers_count = count;
+        warn(job,
+             "%.0f readings lie beyond the residual level and were set aside (listed in the "
+             "calibration file); --keep-outliers fits them too",
+             (double)count, 0);
+    }
+    /* the modulus of the reference vectors is each reading's |B| for the report */
+    job->set.has_ref = 1;
+    for (i = 0; i < n; i++) {
+        const double *v = job->set.ref_vector + 3 * i;
+        job->set.ref[i] = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    }
+    snprintf(reference_text, size,
+             "the vector reference ref_x, ref_y, ref_z (mean |B| %.6g nT); the corrected field "
+             "is given in its frame",
+             r.field_nT);
     return CLI_OK;
 }
 
@@ -603,6 +727,31 @@ static int run_fit(const cli_command *self, const cli_args *args)
         cli_note("%s: |B| = %.1f nT from %s", sample_display_name(job->input), field.nT,
                  field_source);
     }
+    if (job->set.has_ref_vector) {
+        if (have_field || reference_path != NULL || is_ekf || model != FLUXCAL_MODEL_FULL) {
+            status = cli_usage_error(self,
+                                     "%s has a vector reference (ref_x, ref_y, ref_z): the "
+                                     "fit is the vector calibration, which takes none of "
+                                     "--field, --reference, --method ekf, --model",
+                                     sample_display_name(job->input));
+            goto done;
+        }
+        if (job->set.has_ref)
+            warn(job, "the file has both a ref column and a vector reference; ref is not used", 0,
+                 0);
+        status = fit_vector(job, have_sigma ? sigma : 0.0, keep_outliers, reference_text,
+                            sizeof reference_text);
+        if (status != CLI_OK)
+            goto done;
+        status = CLI_FAILURE;
+        snprintf(job->cal.fluxcal_version, sizeof job->cal.fluxcal_version, "%s",
+                 fluxcal_version_string());
+        if (report != NULL && moduli(job) < 0) {
+            cli_error("out of memory");
+            goto done;
+        }
+        goto publish;
+    }
     fluxcal_calibrate_options_init(&options, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
     options.method = is_ekf ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH;
     options.field_nT = job->set.has_ref || !have_field ? 0.0 : field.nT;
@@ -719,6 +868,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
         snprintf(reference_text, sizeof reference_text, "relative: the mean radius, %.6g nT",
                  job->cal.field_nT);
 
+publish:
     if (cli_stop_signal) {
         cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
         goto done;
@@ -749,7 +899,9 @@ static int run_fit(const cli_command *self, const cli_args *args)
         report_input in;
         memset(&in, 0, sizeof in);
         in.input = sample_display_name(job->input);
-        in.method = is_ekf ? "extended Kalman filter" : "batch maximum likelihood";
+        in.method = job->vector ? "vector maximum likelihood"
+                    : is_ekf    ? "extended Kalman filter"
+                                : "batch maximum likelihood";
         in.reference = reference_text;
         in.n = job->set.count;
         in.raw = job->set.raw;

@@ -15,7 +15,10 @@ static const char *const column_names[COL_KNOWN][6] = {{"bx", "x", "mx", "mag_x"
                                                        {"by", "y", "my", "mag_y", "magy", NULL},
                                                        {"bz", "z", "mz", "mag_z", "magz", NULL},
                                                        {"t", "time", "timestamp", NULL},
-                                                       {"ref", NULL}};
+                                                       {"ref", NULL},
+                                                       {"ref_x", NULL},
+                                                       {"ref_y", NULL},
+                                                       {"ref_z", NULL}};
 
 #define known_name(k) (column_names[k][0])
 
@@ -705,6 +708,10 @@ static int grow(sample_set *set)
     if (ref == NULL)
         return -1;
     set->t = ref;
+    ref = realloc(set->ref_vector, 3 * capacity * sizeof(double));
+    if (ref == NULL)
+        return -1;
+    set->ref_vector = ref;
     set->capacity = capacity;
     return 0;
 }
@@ -737,6 +744,15 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
         if (kind == SAMPLE_HEADER || (kind == SAMPLE_ROW && set->count == 0)) {
             set->has_ref = r.column[COL_REF] >= 0;
             set->has_t = r.column[COL_T] >= 0;
+            set->has_ref_vector =
+                r.column[COL_REF_X] >= 0 && r.column[COL_REF_Y] >= 0 && r.column[COL_REF_Z] >= 0;
+            if (!set->has_ref_vector && (r.column[COL_REF_X] >= 0 || r.column[COL_REF_Y] >= 0 ||
+                                         r.column[COL_REF_Z] >= 0)) {
+                snprintf(message, size,
+                         "%s:%lu: a vector reference needs all three of ref_x, ref_y and ref_z",
+                         r.name, r.line);
+                break;
+            }
         }
         if (kind == SAMPLE_COMMENT && !r.header_seen) {
             if (add_meta(set, item.text, item.length) < 0) {
@@ -759,6 +775,7 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
             memcpy(set->raw + 3 * set->count, item.value, 3 * sizeof(double));
             set->ref[set->count] = item.value[COL_REF];
             set->t[set->count] = item.value[COL_T];
+            memcpy(set->ref_vector + 3 * set->count, item.value + COL_REF_X, 3 * sizeof(double));
             set->count++;
         }
     }
@@ -780,6 +797,7 @@ void sample_set_free(sample_set *set)
     free(set->raw);
     free(set->ref);
     free(set->t);
+    free(set->ref_vector);
     memset(set, 0, sizeof *set);
 }
 
@@ -794,7 +812,7 @@ const char *sample_set_meta(const sample_set *set, const char *key)
 
 int sample_value_ok(int column, double v)
 {
-    if (column >= COL_BX && column <= COL_BZ)
+    if ((column >= COL_BX && column <= COL_BZ) || (column >= COL_REF_X && column <= COL_REF_Z))
         return fabs(v) <= SAMPLE_LIMIT_NT;
     if (column == COL_REF)
         return v > 0.0 && v <= SAMPLE_LIMIT_NT;

@@ -12,7 +12,17 @@
 #include "lines.h"
 
 /* The columns fluxcal knows, in this order in sample_item.value. */
-enum sample_column { COL_BX, COL_BY, COL_BZ, COL_T, COL_REF, COL_KNOWN };
+enum sample_column {
+    COL_BX,
+    COL_BY,
+    COL_BZ,
+    COL_T,
+    COL_REF,
+    COL_REF_X, /* a vector reference (fit's vector calibration), nT */
+    COL_REF_Y,
+    COL_REF_Z,
+    COL_KNOWN
+};
 
 /* Readings beyond this are not magnetometer data (1 T). */
 #define SAMPLE_LIMIT_NT 1e9
@@ -106,6 +116,8 @@ typedef struct sample_set {
     int has_ref;
     double *t; /* per sample when has_t */
     int has_t;
+    double *ref_vector; /* 3 per sample when has_ref_vector (ref_x, ref_y, ref_z) */
+    int has_ref_vector;
     /* "# key: value" comment lines, for the simulator's truth */
     char **meta_key, **meta_value;
     size_t meta_count;

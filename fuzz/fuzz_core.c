@@ -2,7 +2,7 @@
 /* libFuzzer target: any bytes as readings, a field and parameters, through
  * the core's public API (the calibration pipeline by both methods, the
  * filter sample by sample, the model both ways, the figures, IGRF-14 at any
- * place and date). Every call
+ * place and date, the vector calibration). Every call
  * must return, and what it calls a success must be finite. The first byte
  * chooses the field's kind and the method; the rest is read as doubles, so
  * NaN, infinities, subnormals and every exponent come up. libFuzzer's
@@ -117,6 +117,18 @@ static void fuzz_igrf(const double *values, size_t count)
         require(isfinite(year) && year >= 1.0 && year < 10000.0);
 }
 
+/* The vector calibration on readings and reference vectors from the same
+ * values: a success is finite. */
+static void fuzz_vector(const double *values, size_t count)
+{
+    fluxcal_vector_result r;
+    size_t n = count / 6;
+    fluxcal_vector_result_init(&r, FLUXCAL_VECTOR_RESULT_VERSION);
+    if (fluxcal_vector_fit(NULL, n, values, values + 3 * n, &r) == FLUXCAL_OK)
+        require(all_finite(r.rotation, 9) && all_finite(r.covariance, 144) &&
+                fluxcal_params_check(&r.params) == FLUXCAL_OK);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     double values[4 * MAX_SAMPLES + 9], field;
@@ -140,5 +152,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (count >= 9 + 3)
         fuzz_model(values, (count - 9) / 3, values + 9);
     fuzz_igrf(values, count);
+    fuzz_vector(values + 1, count - 1);
     return 0;
 }

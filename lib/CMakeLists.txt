@@ -11,6 +11,7 @@ set(FLUXCAL_SOURCES
   reference.c
   sim.c
   status.c
+  vector.c
   version.c
   workspace.c)
 
@@ -27,7 +28,8 @@ set(FLUXCAL_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/calibrate.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/sim.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/geomag.h
-  ${PROJECT_SOURCE_DIR}/include/fluxcal/reference.h)
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/reference.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/vector.h)
 set(FLUXCAL_PUBLIC_HEADERS ${FLUXCAL_PUBLIC_HEADERS} PARENT_SCOPE)
 
 # IGRF-14's coefficients: IAGA's file, carried as data, becomes a C table.

@@ -16,5 +16,6 @@
 #include "sim.h"
 #include "geomag.h"
 #include "reference.h"
+#include "vector.h"
 
 #endif

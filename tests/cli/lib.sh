@@ -32,3 +32,31 @@ split_reference() {
   awk -F, -v every="${4:-10}" -v shift="${5:-0}" '/^#/ {next} $1 == "t" {print "t,ref"; next}
     {if (n++ % every == 0) printf "%.10g,%s\n", $1 + shift, $5}' "$1" > "$3"
 }
+
+# coil FILE [N] [FLAGS]: N (default 60) readings of the paper's sensor mounted at roll 2,
+# pitch -1, yaw 30 degrees in a coil facility's applied fields (ref_x, ref_y, ref_z) of 20
+# to 80 uT, noise-free; FLAGS "flat" puts every applied field in the x-y plane, "mirror"
+# reverses the sensor's y axis.
+coil() {
+  awk -v n="${2:-60}" -v flags="${3:-}" 'BEGIN {
+    pi = 3.141592653589793; r = 2 * pi / 180; p = -1 * pi / 180; y = 30 * pi / 180
+    cr = cos(r); sr = sin(r); cp = cos(p); sp = sin(p); cy = cos(y); sy = sin(y)
+    R[0,0] = cy*cp; R[0,1] = cy*sp*sr - sy*cr; R[0,2] = cy*sp*cr + sy*sr
+    R[1,0] = sy*cp; R[1,1] = sy*sp*sr + cy*cr; R[1,2] = sy*sp*cr - cy*sr
+    R[2,0] = -sp;   R[2,1] = cp*sr;            R[2,2] = cp*cr
+    b[0] = 53; b[1] = 26; b[2] = 81; k[0] = 1.002; k[1] = 1.001; k[2] = 0.998
+    al = 0.15 * pi / 180; be = 0.08 * pi / 180; ga = -0.03 * pi / 180
+    print "bx,by,bz,ref_x,ref_y,ref_z"
+    for (i = 0; i < n; i++) {
+      z = 1 - (2 * i + 1) / n; rr = sqrt(1 - z * z); ph = i * 2.399963229728653
+      if (flags == "flat") { z = 0; rr = 1 }
+      m = 20000 + 60000 * ((i * 0.618034) - int(i * 0.618034))
+      v[0] = m * rr * cos(ph); v[1] = m * rr * sin(ph); v[2] = m * z
+      for (a = 0; a < 3; a++) { B[a] = b[a]; for (c = 0; c < 3; c++) B[a] += R[a,c] * v[c] }
+      for (a = 0; a < 3; a++) w[a] = k[a] * B[a]
+      o0 = w[0] + al * w[1] + be * w[2]; o1 = w[1] + ga * w[2]; o2 = w[2]
+      if (flags == "mirror") o1 = -o1
+      printf "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", o0, o1, o2, v[0], v[1], v[2]
+    }
+  }' > "$1"
+}

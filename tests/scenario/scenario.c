@@ -259,3 +259,129 @@ void scenario_contaminate(int kind, const fluxcal_params *truth, double noise, s
         }
     }
 }
+
+const double scenario_mount_deg[3] = {2.0, -1.0, 30.0};
+
+void scenario_rotation(const double rpy[3], double r[9])
+{
+    double cr = cos(rpy[0]), sr = sin(rpy[0]), cp = cos(rpy[1]), sp = sin(rpy[1]);
+    double cy = cos(rpy[2]), sy = sin(rpy[2]);
+    r[0] = cy * cp;
+    r[1] = cy * sp * sr - sy * cr;
+    r[2] = cy * sp * cr + sy * sr;
+    r[3] = sy * cp;
+    r[4] = sy * sp * sr + cy * cr;
+    r[5] = sy * sp * cr - cy * sr;
+    r[6] = -sp;
+    r[7] = cp * sr;
+    r[8] = cp * cr;
+}
+
+/* n applied fields of 20 to 80 uT in uniform directions and the readings of
+ * the sensor mounted at mount_deg, noise per axis. */
+void scenario_coil(size_t n, uint64_t seed, double noise, double *raw, double *ref)
+{
+    fluxcal_params truth;
+    scenario_rng rng;
+    double rpy[3], r[9];
+    size_t k;
+    int i, j;
+    fluxcal_params_paper_table1(&truth);
+    for (i = 0; i < 3; i++)
+        rpy[i] = scenario_mount_deg[i] * PI / 180.0;
+    scenario_rotation(rpy, r);
+    scenario_rng_seed(&rng, seed);
+    for (k = 0; k < n; k++) {
+        double d[3], b[3], magnitude = 20000.0 + 60000.0 * scenario_uniform(&rng);
+        scenario_direction(&rng, d);
+        for (i = 0; i < 3; i++)
+            ref[3 * k + i] = magnitude * d[i];
+        for (i = 0; i < 3; i++) {
+            b[i] = noise * scenario_gaussian(&rng);
+            for (j = 0; j < 3; j++)
+                b[i] += r[3 * i + j] * ref[3 * k + j];
+        }
+        fluxcal_forward(&truth, b, raw + 3 * k);
+    }
+}
+
+/* a x = b for a 4 x 4 system, by Gaussian elimination with partial pivoting. */
+static void solve4(const double *a_in, const double *b_in, double *x)
+{
+    double a[16], b[4];
+    int i, j, k;
+    memcpy(a, a_in, sizeof a);
+    memcpy(b, b_in, sizeof b);
+    for (k = 0; k < 4; k++) {
+        int p = k;
+        for (i = k + 1; i < 4; i++)
+            if (fabs(a[4 * i + k]) > fabs(a[4 * p + k]))
+                p = i;
+        for (j = 0; j < 4; j++) {
+            double t = a[4 * k + j];
+            a[4 * k + j] = a[4 * p + j];
+            a[4 * p + j] = t;
+        }
+        {
+            double t = b[k];
+            b[k] = b[p];
+            b[p] = t;
+        }
+        for (i = k + 1; i < 4; i++) {
+            double f = a[4 * i + k] / a[4 * k + k];
+            for (j = k; j < 4; j++)
+                a[4 * i + j] -= f * a[4 * k + j];
+            b[i] -= f * b[k];
+        }
+    }
+    for (i = 3; i >= 0; i--) {
+        double s = b[i];
+        for (j = i + 1; j < 4; j++)
+            s -= a[4 * i + j] * x[j];
+        x[i] = s / a[4 * i + i];
+    }
+}
+
+/* The plain linear least-squares fit B2 = M B_ref + c, as a peer would
+ * write it; its held-out error: |M^-1 (B2 - c) - B_ref|. */
+double scenario_linear_vector_error(size_t n, const double *raw, const double *ref, size_t m,
+                                    const double *test_raw, const double *test_ref)
+{
+    double a[16] = {0}, rhs[3][4] = {{0}}, sol[3][4], inv[9], sum = 0.0, det;
+    size_t k;
+    int i, j;
+    for (k = 0; k < n; k++) {
+        double g[4] = {ref[3 * k], ref[3 * k + 1], ref[3 * k + 2], 1.0};
+        for (i = 0; i < 4; i++) {
+            for (j = 0; j < 4; j++)
+                a[4 * i + j] += g[i] * g[j];
+            for (j = 0; j < 3; j++)
+                rhs[j][i] += raw[3 * k + j] * g[i];
+        }
+    }
+    for (j = 0; j < 3; j++)
+        solve4(a, rhs[j], sol[j]);
+    det = sol[0][0] * (sol[1][1] * sol[2][2] - sol[1][2] * sol[2][1]) -
+          sol[0][1] * (sol[1][0] * sol[2][2] - sol[1][2] * sol[2][0]) +
+          sol[0][2] * (sol[1][0] * sol[2][1] - sol[1][1] * sol[2][0]);
+    inv[0] = (sol[1][1] * sol[2][2] - sol[1][2] * sol[2][1]) / det;
+    inv[1] = (sol[0][2] * sol[2][1] - sol[0][1] * sol[2][2]) / det;
+    inv[2] = (sol[0][1] * sol[1][2] - sol[0][2] * sol[1][1]) / det;
+    inv[3] = (sol[1][2] * sol[2][0] - sol[1][0] * sol[2][2]) / det;
+    inv[4] = (sol[0][0] * sol[2][2] - sol[0][2] * sol[2][0]) / det;
+    inv[5] = (sol[0][2] * sol[1][0] - sol[0][0] * sol[1][2]) / det;
+    inv[6] = (sol[1][0] * sol[2][1] - sol[1][1] * sol[2][0]) / det;
+    inv[7] = (sol[0][1] * sol[2][0] - sol[0][0] * sol[2][1]) / det;
+    inv[8] = (sol[0][0] * sol[1][1] - sol[0][1] * sol[1][0]) / det;
+    for (k = 0; k < m; k++) {
+        double d[3], e = 0.0;
+        for (i = 0; i < 3; i++)
+            d[i] = test_raw[3 * k + i] - sol[i][3];
+        for (i = 0; i < 3; i++) {
+            double v = inv[3 * i] * d[0] + inv[3 * i + 1] * d[1] + inv[3 * i + 2] * d[2];
+            e += (v - test_ref[3 * k + i]) * (v - test_ref[3 * k + i]);
+        }
+        sum += e;
+    }
+    return sum / (double)m;
+}

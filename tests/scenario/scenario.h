@@ -98,6 +98,19 @@ typedef struct log_run {
 int log_scenario_make(const log_scenario *s, scenario_rng *rng, log_run *run);
 void log_run_free(log_run *run);
 
+/* A coil facility (the vector calibration): n applied fields of 20 to 80 uT
+ * in uniform directions (ref, 3 each) and the readings (raw) of the paper's
+ * sensor mounted at scenario_mount_deg (roll, pitch, yaw: R = Rz Ry Rx),
+ * noise per axis. */
+extern const double scenario_mount_deg[3];
+void scenario_rotation(const double rpy[3], double r[9]);
+void scenario_coil(size_t n, uint64_t seed, double noise, double *raw, double *ref);
+/* The plain linear least-squares fit of B2 = M B_ref + c to n readings, as
+ * a peer would write it, and its mean squared held-out vector error
+ * |M^-1 (B2 - c) - B_ref|^2 over m others. */
+double scenario_linear_vector_error(size_t n, const double *raw, const double *ref, size_t m,
+                                    const double *test_raw, const double *test_ref);
+
 /* The calibration error of params for a sensor with truth: the RMS over
  * `directions` uniformly spread field directions of |B| = field_nT of the
  * corrected field's vector error (nT). */

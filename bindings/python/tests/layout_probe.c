@@ -150,6 +150,30 @@ int main(void)
     FIELD(fluxcal_sim_options, "SimOptions", truth);
     FIELD(fluxcal_sim_options, "SimOptions", reference_noise_nT);
 
+    SIZE(fluxcal_vector_options, "VectorOptions");
+    FIELD(fluxcal_vector_options, "VectorOptions", version);
+    FIELD(fluxcal_vector_options, "VectorOptions", noise_nT);
+    FIELD(fluxcal_vector_options, "VectorOptions", max_iterations);
+    FIELD(fluxcal_vector_options, "VectorOptions", unobservable_limit);
+    FIELD(fluxcal_vector_options, "VectorOptions", keep_outliers);
+    FIELD(fluxcal_vector_options, "VectorOptions", outlier_sigmas);
+    SIZE(fluxcal_vector_result, "VectorResult");
+    FIELD(fluxcal_vector_result, "VectorResult", version);
+    FIELD(fluxcal_vector_result, "VectorResult", params);
+    FIELD(fluxcal_vector_result, "VectorResult", rotation);
+    FIELD(fluxcal_vector_result, "VectorResult", rotation_rad);
+    FIELD(fluxcal_vector_result, "VectorResult", covariance);
+    FIELD(fluxcal_vector_result, "VectorResult", stddev);
+    FIELD(fluxcal_vector_result, "VectorResult", raw_rms_nT);
+    FIELD(fluxcal_vector_result, "VectorResult", residual_rms_nT);
+    FIELD(fluxcal_vector_result, "VectorResult", sigma_nT);
+    FIELD(fluxcal_vector_result, "VectorResult", field_nT);
+    FIELD(fluxcal_vector_result, "VectorResult", samples);
+    FIELD(fluxcal_vector_result, "VectorResult", outliers);
+    FIELD(fluxcal_vector_result, "VectorResult", outlier_limit_nT);
+    FIELD(fluxcal_vector_result, "VectorResult", iterations);
+    FIELD(fluxcal_vector_result, "VectorResult", unobservable);
+
     printf("constants FIT_OPTIONS_VERSION %d FIT_RESULT_VERSION %d EKF_OPTIONS_VERSION %d "
            "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d COVERAGE_CELLS %d "
            "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d CALIBRATE_OPTIONS_VERSION %d "

@@ -27,7 +27,8 @@ def test_structs_match_the_compiler():
     layout, _ = probe()
     checked = 0
     for name in ("Params", "FitOptions", "FitResult", "EkfOptions", "EkfStats", "SimOptions",
-                 "CalibrateOptions", "CalibrateResult", "Figures", "Affine"):
+                 "CalibrateOptions", "CalibrateResult", "Figures", "Affine", "VectorOptions",
+                 "VectorResult"):
         struct = getattr(_native, name)
         assert _native.ctypes.sizeof(struct) == layout[f"{name} size"], name
         fields = [f[0] for f in struct._fields_]
@@ -36,8 +37,8 @@ def test_structs_match_the_compiler():
         for field in fields:
             assert getattr(struct, field).offset == layout[f"{name}.{field}"], f"{name}.{field}"
             checked += 1
-    # 1.2: outliers, ...; 1.3: Affine; 1.4: field_sigma_nT, the models' fields
-    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6 + 1 + 5
+    # 1.2: outliers, ...; 1.3: Affine; 1.4: field_sigma_nT, the models' fields, vector.h
+    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6 + 1 + 5 + 6 + 15
 
 
 def test_constants_match_the_headers():

@@ -40,6 +40,9 @@ CALIBRATE_RESULT_VERSION = 3
 FIGURES_VERSION = 1
 SIM_OPTIONS_VERSION = 1
 AFFINE_VERSION = 1
+PARAM_ALL = 0x1FF
+VECTOR_OPTIONS_VERSION = 1
+VECTOR_RESULT_VERSION = 1
 IGRF_NAME = "IGRF-14"
 IGRF_FIRST_YEAR = 1900.0
 IGRF_LAST_YEAR = 2030.0
@@ -140,6 +143,21 @@ class CalibrateResult(Structure):
                 ("model", c_int), ("held", c_uint), ("determinable_model", c_int)]
 
 
+class VectorOptions(Structure):
+    _fields_ = [("version", c_uint), ("noise_nT", c_double), ("max_iterations", c_uint),
+                ("unobservable_limit", c_double), ("keep_outliers", c_int),
+                ("outlier_sigmas", c_double)]
+
+
+class VectorResult(Structure):
+    _fields_ = [("version", c_uint), ("params", Params), ("rotation", c_double * 9),
+                ("rotation_rad", c_double * 3), ("covariance", c_double * 144),
+                ("stddev", c_double * 12), ("raw_rms_nT", c_double),
+                ("residual_rms_nT", c_double), ("sigma_nT", c_double), ("field_nT", c_double),
+                ("samples", c_size_t), ("outliers", c_size_t), ("outlier_limit_nT", c_double),
+                ("iterations", c_uint), ("unobservable", c_uint)]
+
+
 class Figures(Structure):
     _fields_ = [("version", c_uint), ("raw_rms_nT", c_double), ("residual_rms_nT", c_double),
                 ("field_nT", c_double), ("coverage_raw", c_double), ("coverage", c_double)]
@@ -179,6 +197,14 @@ PROTOTYPES = {
     "fluxcal_igrf": (c_int, [c_double, c_double, c_double, c_double, POINTER(c_double),
                              POINTER(c_double)]),
     "fluxcal_decimal_year": (c_int, [c_int, c_int, c_int, POINTER(c_double)]),
+    "fluxcal_vector_options_init": (c_int, [POINTER(VectorOptions), c_uint]),
+    "fluxcal_vector_result_init": (c_int, [POINTER(VectorResult), c_uint]),
+    "fluxcal_vector_fit": (c_int, [POINTER(VectorOptions), c_size_t, c_void_p, c_void_p,
+                                   POINTER(VectorResult)]),
+    "fluxcal_vector_correct_n": (c_int, [POINTER(Params), c_void_p, c_size_t, c_void_p,
+                                         c_void_p]),
+    "fluxcal_vector_outliers": (c_int, [POINTER(VectorResult), c_size_t, c_void_p, c_void_p,
+                                        c_void_p, c_size_t, _size_p]),
     "fluxcal_model_held": (c_uint, [c_int]),
     "fluxcal_model_name": (c_char_p, [c_int]),
     "fluxcal_reference_at": (c_int, [c_size_t, c_void_p, c_void_p, c_double, c_double, c_size_t,
@@ -372,6 +398,18 @@ def calibrate_options() -> CalibrateOptions:
 
 def calibrate_result() -> CalibrateResult:
     return CalibrateResult.from_buffer_copy(_CALIBRATE_RESULT)
+
+
+def vector_options() -> VectorOptions:
+    options = VectorOptions()
+    lib.fluxcal_vector_options_init(ctypes.byref(options), VECTOR_OPTIONS_VERSION)
+    return options
+
+
+def vector_result() -> VectorResult:
+    result = VectorResult()
+    lib.fluxcal_vector_result_init(ctypes.byref(result), VECTOR_RESULT_VERSION)
+    return result
 
 
 def figures() -> Figures:

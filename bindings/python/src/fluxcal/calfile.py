@@ -203,6 +203,31 @@ def _string(root: Dict[str, Any], key: str) -> str:
     return root[key]
 
 
+def _rotation(root: Dict[str, Any], fields: Dict[str, Any]) -> None:
+    """A vector calibration's rotation, checked as fluxcal-cli apply checks it."""
+    rot = root.get("rotation")
+    if not isinstance(rot, list) or len(rot) != 3 or not all(
+            isinstance(row, list) and len(row) == 3 and all(map(_is_number, row)) for row in rot):
+        raise FileProblem("a vector calibration needs \"rotation\": 3 rows of 3 numbers")
+    r = [[float(v) for v in row] for row in rot]
+    for i in range(3):
+        for j in range(3):
+            dot = sum(r[i][k] * r[j][k] for k in range(3))
+            if not abs(dot - (1.0 if i == j else 0.0)) <= 1e-9:
+                raise FileProblem("\"rotation\" is not a rotation (its rows are not "
+                                  "orthonormal)")
+    det = (r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) -
+           r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) +
+           r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]))
+    if not det > 0.0:
+        raise FileProblem("\"rotation\" is a reflection, not a rotation")
+    fields["rotation"] = r
+    for key in ("rotation_deg", "rotation_stddev_deg"):
+        value = root.get(key)
+        fields[key] = [float(v) for v in value] if isinstance(value, list) and len(value) == 3 \
+            and all(map(_is_number, value)) else [0.0, 0.0, 0.0]
+
+
 def parse(data: bytes, check_params) -> Dict[str, Any]:
     """The file's fields (angles still in degrees), checked in the order the
     CLI checks them. ``check_params(bias, scale, nonorth_deg)`` is the
@@ -261,9 +286,11 @@ def parse(data: bytes, check_params) -> Dict[str, Any]:
         raise FileProblem("\"covariance\" must be 9 rows of 9 numbers")
     fields["covariance"] = [[float(v) for v in row] for row in cov]
     reference = _string(root, "reference")
-    if reference not in ("constant", "column", "relative"):
-        raise FileProblem(f"\"reference\" must be \"constant\", \"column\" or \"relative\", "
-                          f"not \"{reference[:40]}\"")
+    if reference not in ("constant", "column", "relative", "vector"):
+        raise FileProblem(f"\"reference\" must be \"constant\", \"column\", \"relative\" or "
+                          f"\"vector\", not \"{reference[:40]}\"")
+    if reference == "vector":
+        _rotation(root, fields)
     fields["reference"] = reference
     fields["field_nT"] = None
     if reference == "constant":

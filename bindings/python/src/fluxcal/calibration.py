@@ -18,7 +18,7 @@ from .errors import CalibrationFileError, check
 from .model import Affine, ArrayLike, Parameters, _frozen, block_to_deg
 
 PathLike = Union[str, "os.PathLike[str]"]
-REFERENCE_KINDS = ("constant", "column", "relative")
+REFERENCE_KINDS = ("constant", "column", "relative", "vector")
 
 
 class Calibration:
@@ -43,6 +43,8 @@ class Calibration:
                  field_model: Optional[Dict[str, object]] = None,
                  reference_log: Optional[Dict[str, object]] = None, samples: int = 0,
                  model: Optional[str] = None, held: Tuple[str, ...] = (),
+                 rotation: Optional[ArrayLike] = None, rotation_deg: Optional[ArrayLike] = None,
+                 rotation_stddev_deg: Optional[ArrayLike] = None,
                  raw_rms_nT: Optional[float] = None,
                  residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                  sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
@@ -72,13 +74,16 @@ class Calibration:
                                                                                    dict)):
             raise ValueError("field_model (where a model put the constant field) is a dict, "
                              "with a constant reference")
+        if (rotation is None) != (reference != "vector"):
+            raise ValueError("a vector reference comes with its rotation, and only it")
         if reference_log is not None and (reference != "column" or not isinstance(reference_log,
                                                                                   dict)):
             raise ValueError("reference_log (the log the per-sample reference came from) is a "
                              "dict, with a column reference")
         self._set_fields(method=method, reference=reference, field_nT=field_nT,
                          field_model=field_model, reference_log=reference_log, samples=samples,
-                         model=model, held=held,
+                         model=model, held=held, rotation=rotation, rotation_deg=rotation_deg,
+                         rotation_stddev_deg=rotation_stddev_deg,
                          raw_rms_nT=raw_rms_nT, residual_rms_nT=residual_rms_nT,
                          coverage=coverage, sigma_nT=sigma_nT, iterations=iterations, stop=stop,
                          condition=condition, input=input, warnings=warnings,
@@ -90,6 +95,9 @@ class Calibration:
                     field_model: Optional[Dict[str, object]] = None,
                     reference_log: Optional[Dict[str, object]] = None, samples: int = 0,
                     model: Optional[str] = None, held: Tuple[str, ...] = (),
+                    rotation: Optional[ArrayLike] = None,
+                    rotation_deg: Optional[ArrayLike] = None,
+                    rotation_stddev_deg: Optional[ArrayLike] = None,
                     raw_rms_nT: Optional[float] = None,
                     residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                     sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
@@ -112,6 +120,14 @@ class Calibration:
         #: their nominal values, not calibrated; None and () for the full model
         self.model = model
         self.held = tuple(held)
+        #: a vector calibration's rotation R (3 x 3: the sensor's frame from the
+        #: reference's, u = R B_ref), its roll, pitch, yaw and their 1-sigma in
+        #: degrees; apply then gives the field in the reference frame. None otherwise
+        self.rotation = None if rotation is None else _frozen(np.array(rotation, dtype=float))
+        self.rotation_deg = None if rotation_deg is None else _frozen(
+            np.array(rotation_deg, dtype=float))
+        self.rotation_stddev_deg = None if rotation_stddev_deg is None else _frozen(
+            np.array(rotation_stddev_deg, dtype=float))
         self.samples = int(samples)
         self.raw_rms_nT = raw_rms_nT
         self.residual_rms_nT = residual_rms_nT
@@ -195,7 +211,11 @@ class Calibration:
         """The corrected field for raw readings: an (N, 3) array, or one (3,)
         reading. Gives the same doubles as ``fluxcal-cli apply`` with this
         calibration's file."""
-        return self._parameters.correct(samples, out)
+        if self.rotation is None:
+            return self._parameters.correct(samples, out)
+        return self._parameters._map(
+            lambda params, n, raw, dst: _native.lib.fluxcal_vector_correct_n(
+                params, self.rotation.ctypes.data, n, raw, dst), samples, out, "samples")
 
     def affine(self) -> Affine:
         """The correction as B = matrix @ (B2 - offset_nT), with the matrix's
@@ -252,7 +272,8 @@ class Calibration:
                     covariance=self._covariance, method=self.method, reference=self.reference,
                     field_nT=self.field_nT, field_model=self.field_model,
                     reference_log=self.reference_log, samples=self.samples, model=self.model,
-                    held=self.held,
+                    held=self.held, rotation=self.rotation, rotation_deg=self.rotation_deg,
+                    rotation_stddev_deg=self.rotation_stddev_deg,
                     raw_rms_nT=self.raw_rms_nT,
                     residual_rms_nT=self.residual_rms_nT, coverage=self.coverage,
                     sigma_nT=self.sigma_nT, iterations=self.iterations, stop=self.stop,
@@ -286,6 +307,10 @@ class Calibration:
             doc["field_model"] = self.field_model
         if self.reference_log is not None and self.reference == "column":
             doc["reference_log"] = self.reference_log
+        if self.rotation is not None:
+            doc["rotation"] = self.rotation.tolist()
+            doc["rotation_deg"] = self.rotation_deg.tolist()
+            doc["rotation_stddev_deg"] = self.rotation_stddev_deg.tolist()
         doc["bias_nT"] = self.bias_nT.tolist()
         doc["scale"] = self.scale.tolist()
         doc["nonorthogonality_deg"] = self.nonorthogonality_deg.tolist()
@@ -362,7 +387,8 @@ class Calibration:
 
 # What _set_fields makes of the fields a library result leaves out.
 _LIBRARY_DEFAULTS = dict(field_nT=None, field_model=None, reference_log=None, model=None,
-                         held=(), samples=0,
+                         held=(), rotation=None, rotation_deg=None, rotation_stddev_deg=None,
+                         samples=0,
                          raw_rms_nT=None,
                          residual_rms_nT=None,
                          coverage=None, sigma_nT=None, iterations=None, stop=None,

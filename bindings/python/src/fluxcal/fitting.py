@@ -43,6 +43,7 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         times: Optional[ArrayLike] = None,
         reference_log: Optional[Tuple[ArrayLike, ArrayLike]] = None,
         reference_offset: float = 0.0, reference_max_gap: float = 5.0, model: str = "full",
+        reference_vectors: Optional[ArrayLike] = None,
         max_iterations: Optional[int] = None, tolerance: Optional[float] = None,
         keep_outliers: bool = False) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
@@ -86,6 +87,13 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
                is not calibrated (``Calibration.held``, and a warning).
                UnobservableError.determinable names the model the attitudes
                would determine when the one asked for is refused.
+    reference_vectors: (N, 3) the field at each sample in a reference frame
+               (a coil facility's applied field, or a known attitude times a
+               known field): the vector calibration (vector.h), the nine
+               parameters and the rotation from the reference frame to the
+               sensor's (``Calibration.rotation``); ``apply`` then gives the
+               field in the reference frame. Not with field, reference,
+               reference_log, a model or method='ekf'.
     max_iterations, tolerance: the batch fit's stopping rule (defaults
                200 and 1e-9, fit.h).
     keep_outliers: the batch fit sets aside readings beyond a robust level
@@ -99,6 +107,13 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     ValueError/TypeError for arrays of the wrong shape or kind.
     """
     raw = _arrays.samples(samples)
+    if reference_vectors is not None:
+        if field is not None or reference is not None or reference_log is not None or \
+                model != "full" or method != "batch":
+            raise ValueError("reference_vectors make the vector calibration, which takes none "
+                             "of field, reference, reference_log, model or method='ekf'")
+        return _fit_vector(raw, _arrays.samples(reference_vectors, "reference_vectors"), sigma,
+                           keep_outliers)
     ref = _arrays.reference(reference, raw.shape[0])
     kept_index = log_record = None
     if reference_log is not None:
@@ -217,6 +232,72 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         outliers=outliers,
         outlier_limit_nT=result.outlier_limit_nT if result.outlier_limit_nT > 0 else None,
         correlation_widening=result.correlation_widening)
+
+
+def _fit_vector(raw: np.ndarray, vectors: np.ndarray, sigma, keep_outliers) -> Calibration:
+    """fluxcal_vector_fit, as fluxcal-cli fit does it for a file with ref_x,
+    ref_y, ref_z columns."""
+    if vectors.shape != raw.shape:
+        raise ValueError(f"reference_vectors must have the samples' shape {raw.shape}; got "
+                         f"{vectors.shape}")
+    if not isinstance(keep_outliers, bool):
+        raise TypeError(f"keep_outliers must be True or False, not {keep_outliers!r}")
+    options = _native.vector_options()
+    if sigma is not None:
+        sigma = _arrays.number(sigma, "sigma")
+        if not 0.0 < sigma < 1e9:
+            raise ValueError(f"sigma must be a noise level in nT (> 0), not {sigma!r}")
+        options.noise_nT = sigma
+    options.keep_outliers = int(keep_outliers)
+    result = _native.vector_result()
+    status = _native.lib.fluxcal_vector_fit(ctypes.byref(options), raw.shape[0],
+                                            _arrays.address(raw), _arrays.address(vectors),
+                                            ctypes.byref(result))
+    if status == UnobservableError.status and result.unobservable == _native.PARAM_ALL:
+        raise UnobservableError("the reference vectors do not span space: they lie in a plane "
+                                "or on a line, so the sensor's third direction is not seen",
+                                status, parameters=calfile.PARAMETER_NAMES)
+    if status == UnobservableError.status:
+        names = _names(result.unobservable & _native.PARAM_ALL)
+        raise UnobservableError(f"{_native.message(status)} ({', '.join(names)}"
+                                f"{', the rotation' if result.unobservable >> 9 else ''}); "
+                                "apply fields in more directions", status, parameters=names)
+    if status != 0:
+        raise error(status, "vector calibration")
+    notes: List[str] = []
+    outliers = _NO_OUTLIERS
+    if result.outliers:
+        listed = np.empty(result.outliers, dtype=np.uintp)
+        count = ctypes.c_size_t()
+        status = _native.lib.fluxcal_vector_outliers(
+            ctypes.byref(result), raw.shape[0], _arrays.address(raw), _arrays.address(vectors),
+            listed.ctypes.data, listed.size, ctypes.byref(count))
+        if status != 0 or count.value != listed.size:
+            raise error(status)
+        outliers = listed.astype(np.int64)
+        outliers.flags.writeable = False
+        notes.append(f"{result.outliers} readings lie beyond the residual level and were set "
+                     "aside (listed in the calibration file); keep_outliers=True fits them too")
+    for note in notes:
+        _warnings.warn(note, CalibrationWarning, stacklevel=3)
+    cov = np.ctypeslib.as_array(result.covariance).reshape(12, 12)
+    x = np.empty(9)
+    _native.lib.fluxcal_params_to_vector(ctypes.byref(result.params), x.ctypes.data)
+    block = np.concatenate([x, cov[:9, :9].ravel(), np.ctypeslib.as_array(result.stddev)[:9]])
+    coverage = ctypes.c_double()
+    _native.lib.fluxcal_coverage(ctypes.byref(result.params), raw.shape[0],
+                                 _arrays.address(raw), ctypes.byref(coverage))
+    rotation = np.ctypeslib.as_array(result.rotation).reshape(3, 3).copy()
+    return Calibration._from_library(
+        block, method="vector", reference="vector", field_nT=result.field_nT,
+        samples=raw.shape[0], raw_rms_nT=result.raw_rms_nT,
+        residual_rms_nT=result.residual_rms_nT, coverage=coverage.value,
+        sigma_nT=result.sigma_nT, iterations=result.iterations, warnings=tuple(notes),
+        outliers=outliers,
+        outlier_limit_nT=result.outlier_limit_nT if result.outlier_limit_nT > 0 else None,
+        correlation_widening=None, rotation=rotation,
+        rotation_deg=np.degrees(np.ctypeslib.as_array(result.rotation_rad)),
+        rotation_stddev_deg=np.degrees(np.ctypeslib.as_array(result.stddev)[9:]))
 
 
 def _from_log(raw: np.ndarray, times, log, offset, max_gap):

@@ -1,0 +1,89 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""fit(reference_vectors=...): the vector calibration against a coil
+facility's applied fields, its rotation, apply in the reference frame, its
+refusals, and the CLI's file for a file with ref_x, ref_y, ref_z columns."""
+from __future__ import annotations
+
+import math
+import warnings
+
+import fluxcal
+import numpy as np
+import pytest
+from conftest import read_samples, run_cli
+
+MOUNT_DEG = (2.0, -1.0, 30.0)
+
+
+def rotation(roll, pitch, yaw):
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def coil(count=150, seed=1, noise=1.0):
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(count, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    applied = d * rng.uniform(20000, 80000, (count, 1))
+    r = rotation(*np.radians(MOUNT_DEG))
+    truth = fluxcal.Parameters((53, 26, 81), (1.002, 1.001, 0.998), (0.15, 0.08, -0.03))
+    raw = truth.forward(applied @ r.T + rng.normal(0, noise, applied.shape))
+    return raw, applied, truth
+
+
+def test_recovers_the_sensor_and_its_mounting():
+    raw, applied, truth = coil()
+    cal = fluxcal.fit(raw, reference_vectors=applied)
+    assert cal.reference == "vector" and cal.method == "vector"
+    for got, want, sd in ((cal.bias_nT, truth.bias_nT, cal.stddev["bias_nT"]),
+                          (cal.scale, truth.scale, cal.stddev["scale"]),
+                          (cal.rotation_deg, MOUNT_DEG, cal.rotation_stddev_deg)):
+        assert np.all(np.abs(np.asarray(got) - np.asarray(want)) < 5 * np.asarray(sd))
+    corrected = cal.apply(raw)  # in the reference frame
+    assert np.sqrt(np.mean(np.sum((corrected - applied) ** 2, axis=1))) < 2.5
+    back = fluxcal.Calibration.from_json(cal.to_json())
+    assert np.array_equal(back.rotation, cal.rotation)
+    assert np.array_equal(back.apply(raw), corrected)
+
+
+def test_refusals():
+    raw, applied, _ = coil()
+    flat = applied.copy()
+    flat[:, 2] = 0.0
+    with pytest.raises(fluxcal.UnobservableError, match="do not span space"):
+        fluxcal.fit(raw, reference_vectors=flat)
+    mirrored = raw.copy()
+    mirrored[:, 1] *= -1
+    with pytest.raises(fluxcal.BadParamsError):
+        fluxcal.fit(mirrored, reference_vectors=applied)
+    with pytest.raises(ValueError, match="vector calibration"):
+        fluxcal.fit(raw, reference_vectors=applied, field=50000)
+    with pytest.raises(ValueError):
+        fluxcal.fit(raw, reference_vectors=applied[:10])
+
+
+def test_a_spike_is_set_aside():
+    raw, applied, _ = coil(seed=3)
+    raw[40, 0] += 2000.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", fluxcal.CalibrationWarning)
+        cal = fluxcal.fit(raw, reference_vectors=applied)
+    assert cal.outliers.tolist() == [40]
+
+
+def test_the_cli_gives_the_same_file(cli, tmp_path):
+    raw, applied, _ = coil(count=120, seed=5)
+    path = tmp_path / "coil.csv"
+    path.write_text("bx,by,bz,ref_x,ref_y,ref_z\n" + "".join(
+        ",".join(repr(float(v)) for v in (*a, *b)) + "\n" for a, b in zip(raw, applied)))
+    cli_text = run_cli(cli, "fit", str(path), "--json").stdout
+    cal = fluxcal.fit(raw, reference_vectors=applied)
+    cal.input = str(path)
+    assert cal.to_json() == cli_text
+    run_cli(cli, "fit", str(path), "--output", str(tmp_path / "c.json"))
+    run_cli(cli, "apply", str(path), "--cal", str(tmp_path / "c.json"), "--output",
+            str(tmp_path / "out.csv"))
+    assert np.array_equal(read_samples(tmp_path / "out.csv")[0], cal.apply(raw))
