@@ -278,8 +278,10 @@ static double median_length(size_t n, const double *raw, const double *ref, cons
         double e[3], len;
         residual(s, raw + 3 * k, ref + 3 * k, e, NULL);
         len = length3(e);
-        b = len > 0.0 ? (int)floor(BINS_PER_OCTAVE * (log2(len) - LOWEST_OCTAVE)) : 0;
-        bins[b < 0 ? 0 : b >= LENGTH_BINS ? LENGTH_BINS - 1 : b]++;
+        /* the bin as a double first: an infinite or NaN length has none */
+        double at = len > 0.0 ? floor(BINS_PER_OCTAVE * (log2(len) - LOWEST_OCTAVE)) : 0.0;
+        b = at >= 0.0 ? (at < LENGTH_BINS ? (int)at : LENGTH_BINS - 1) : 0;
+        bins[b]++;
     }
     for (b = 0; b < LENGTH_BINS; b++) {
         below += bins[b];
