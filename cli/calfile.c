@@ -176,6 +176,19 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
     }
     json_object_set_new(root, "covariance_parameters", names);
     json_object_set_new(root, "covariance_units", units);
+    if (c->has_thermal) {
+        json_t *t = json_object(), *tsd = json_object(), *range = json_array();
+        json_object_set_new(t, "t0_C", json_real(c->thermal.t0_C));
+        json_array_append_new(range, json_real(c->thermal_range_C[0]));
+        json_array_append_new(range, json_real(c->thermal_range_C[1]));
+        json_object_set_new(t, "range_C", range);
+        json_object_set_new(t, "bias_tempco_nT_per_K", triple(c->thermal.bias_tempco_nT_per_K, 0));
+        json_object_set_new(t, "scale_tempco_per_K", triple(c->thermal.scale_tempco_per_K, 0));
+        json_object_set_new(tsd, "bias_tempco_nT_per_K", triple(c->bias_tempco_stddev, 0));
+        json_object_set_new(tsd, "scale_tempco_per_K", triple(c->scale_tempco_stddev, 0));
+        json_object_set_new(t, "stddev", tsd);
+        json_object_set_new(root, "temperature", t);
+    }
     json_object_set_new(root, "samples", json_integer((json_int_t)c->samples));
     json_object_set_new(root, "raw_rms_nT", json_real(c->raw_rms_nT));
     json_object_set_new(root, "residual_rms_nT", json_real(c->residual_rms_nT));
@@ -448,6 +461,22 @@ static int parse(json_t *root, const char *path, calibration *c, char *message, 
         return -1;
     }
     c->samples = (size_t)json_integer_value(samples);
+    c->has_thermal = 0;
+    if (json_object_get(root, "temperature") != NULL) {
+        json_t *t = json_object_get(root, "temperature");
+        if (!json_is_object(t) ||
+            get_number(t, "t0_C", &c->thermal.t0_C, path, message, size) < 0 ||
+            get_triple(t, "bias_tempco_nT_per_K", c->thermal.bias_tempco_nT_per_K,
+                       " in \"temperature\"", path, message, size) < 0 ||
+            get_triple(t, "scale_tempco_per_K", c->thermal.scale_tempco_per_K,
+                       " in \"temperature\"", path, message, size) < 0) {
+            if (!json_is_object(t))
+                snprintf(message, size, "%s: \"temperature\" must be an object", path);
+            return -1;
+        }
+        c->thermal.at_t0 = c->params;
+        c->has_thermal = 1;
+    }
     if (get_number(root, "raw_rms_nT", &c->raw_rms_nT, path, message, size) < 0 ||
         get_number(root, "residual_rms_nT", &c->residual_rms_nT, path, message, size) < 0 ||
         get_number(root, "coverage", &c->coverage, path, message, size) < 0 ||

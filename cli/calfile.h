@@ -22,6 +22,12 @@ typedef struct calibration {
     int reference;         /* fluxcal_reference, or CALFILE_REFERENCE_VECTOR */
     double rotation[9];    /* vector: R (row-major), u = R B_ref */
     double rotation_rad[3], rotation_stddev_rad[3]; /* roll, pitch, yaw */
+    /* Temperature terms (fit with a temp column; thermal.h): params are
+     * then those at t0_C, and apply needs each reading's temperature. */
+    int has_thermal;
+    fluxcal_thermal_params thermal;
+    double thermal_range_C[2];
+    double bias_tempco_stddev[3], scale_tempco_stddev[3];
     double field_nT; /* the constant field, the reference mean, or the
                         relative radius */
     /* Where a constant field came from when a model gave it (fit --field

@@ -61,6 +61,19 @@ static void note_layout(const sample_reader *reader, char *layout, size_t size)
     cli_note_layout(reader->name, layout);
 }
 
+/* A calibration with temperature terms needs each reading's temperature:
+ * the file's temp column, or --temperature. 0 after saying so. */
+static int temperature_known(const calibration *cal, const char *cal_path,
+                             const sample_reader *reader, int have_temperature)
+{
+    if (!cal->has_thermal || reader->column[COL_TEMP] >= 0 || have_temperature)
+        return 1;
+    cli_error("%s has temperature terms (around %g degC); %s has no temp column: give "
+              "--temperature C for all its readings",
+              cal_path, cal->thermal.t0_C, reader->name);
+    return 0;
+}
+
 static int run_apply(const cli_command *self, const cli_args *args)
 {
     const char *cal_path = cli_get(self, args, "--cal");
@@ -78,10 +91,15 @@ static int run_apply(const cli_command *self, const cli_args *args)
     line_buffer line = {NULL, 0};
     outfile out;
     FILE *fp;
-    int status = CLI_FAILURE, done = 0;
+    int status = CLI_FAILURE, done = 0, have_temperature;
+    double temperature = 0.0;
 
     if (cal_path == NULL)
         return cli_usage_error(self, "--cal FILE is required");
+    if ((have_temperature = cli_get_number(self, args, "--temperature", &temperature)) < 0)
+        return CLI_USAGE;
+    if (have_temperature && !sample_value_ok(COL_TEMP, temperature))
+        return cli_usage_error(self, "--temperature must be in degC (above -273.15, below 1000)");
     if (cli_sample_format(self, args, &format, &unit_name) < 0)
         return CLI_USAGE;
     if (output_unit != NULL && !(sample_unit_nT(output_unit) > 0.0))
@@ -140,6 +158,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
                 goto write_error;
             break;
         case SAMPLE_HEADER:
+            if (!temperature_known(&cal, cal_path, &reader, have_temperature))
+                goto fail;
             note_layout(&reader, layout, sizeof layout);
             write_applied(out.fp, cal_path, &cal, out_unit_nT, out_unit_name);
             applied_noted = 1;
@@ -150,6 +170,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
             double u[3];
             size_t i, n, length = 0;
             char *p = reserve(&line, item.length + 3 * NUM_TEXT_MAX + 3);
+            if (!applied_noted && !temperature_known(&cal, cal_path, &reader, have_temperature))
+                goto fail;
             if (!applied_noted) { /* no header: before the first row */
                 note_layout(&reader, layout, sizeof layout);
                 write_applied(out.fp, cal_path, &cal, out_unit_nT, out_unit_name);
@@ -159,7 +181,16 @@ static int run_apply(const cli_command *self, const cli_args *args)
                 cli_error("out of memory");
                 goto fail;
             }
-            if (cal.reference == CALFILE_REFERENCE_VECTOR)
+            if (cal.has_thermal) {
+                double t = reader.column[COL_TEMP] >= 0 ? item.value[COL_TEMP] : temperature;
+                if (fluxcal_thermal_correct_n(&cal.thermal, 1, item.value, &t, u) != FLUXCAL_OK) {
+                    cli_error("%s:%lu: at %g degC the calibration's temperature terms are no "
+                              "model (a scale factor not positive): is %s for this range?%s",
+                              reader.name, reader.line, t, cal_path,
+                              out.to_stdout ? "" : " Nothing written");
+                    goto fail;
+                }
+            } else if (cal.reference == CALFILE_REFERENCE_VECTOR)
                 fluxcal_vector_correct_n(&cal.params, cal.rotation, 1, item.value, u);
             else
                 fluxcal_correct(&cal.params, item.value, u);
@@ -230,6 +261,9 @@ static const cli_option apply_options[] = {
     {"--force", NULL, "replace FILE if it exists (never the input)"},
     CLI_SAMPLE_FORMAT_OPTIONS,
     {"--output-unit", "U", "the unit of the corrected bx, by, bz (default: the input's)"},
+    {"--temperature", "C",
+     "for a calibration with temperature terms: the readings' temperature, degC, when the "
+     "file has no temp column"},
     {NULL, NULL, NULL}};
 
 const cli_command cli_cmd_apply = {

@@ -309,6 +309,22 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
             e[k] = x[k] - job->truth[k];
         row(out, "error", e);
     }
+    if (c->has_thermal) {
+        const fluxcal_thermal_params *th = &c->thermal;
+        fprintf(out,
+                "\n  temperature   the parameters above at T0 = %.2f degC (readings from %.2f to "
+                "%.2f degC)\n",
+                th->t0_C, c->thermal_range_C[0], c->thermal_range_C[1]);
+        fprintf(out,
+                "  bias tempco   %9.4f %9.4f %9.4f nT/K   +- %.4f %.4f %.4f\n"
+                "  scale tempco  %9.3f %9.3f %9.3f ppm/K  +- %.3f %.3f %.3f\n",
+                th->bias_tempco_nT_per_K[0], th->bias_tempco_nT_per_K[1],
+                th->bias_tempco_nT_per_K[2], c->bias_tempco_stddev[0], c->bias_tempco_stddev[1],
+                c->bias_tempco_stddev[2], 1e6 * th->scale_tempco_per_K[0],
+                1e6 * th->scale_tempco_per_K[1], 1e6 * th->scale_tempco_per_K[2],
+                1e6 * c->scale_tempco_stddev[0], 1e6 * c->scale_tempco_stddev[1],
+                1e6 * c->scale_tempco_stddev[2]);
+    }
     if (job->vector)
         fprintf(out, "\n  vector error RMS   %.4g nT before, %.4g nT after correction\n",
                 c->raw_rms_nT, c->residual_rms_nT);
@@ -377,7 +393,7 @@ static int use_reference_log(const cli_command *self, fit_job *job, const char *
     sample_format format;
     char message[768];
     double *raw, *ref;
-    size_t *index, kept;
+    size_t *index, kept, i;
     FILE *fp;
     int rc;
     if (!job->set.has_t)
@@ -463,6 +479,9 @@ static int use_reference_log(const cli_command *self, fit_job *job, const char *
              "%.0f of the %.0f samples lie outside the reference log or inside its gaps longer "
              "than --reference-max-gap; they were not fitted",
              (double)job->dropped, (double)job->total);
+    if (job->set.has_temp) /* the kept readings' temperatures, in their new places */
+        for (i = 0; i < kept; i++)
+            job->set.temp[i] = job->set.temp[index[i]];
     free(job->set.raw);
     free(job->set.ref);
     job->set.raw = raw;
@@ -574,6 +593,89 @@ static int fit_vector(fit_job *job, double sigma, int keep_outliers, char *refer
              "is given in its frame",
              r.field_nT);
     return CLI_OK;
+}
+
+/* The temperature terms (thermal.h) from the nine-parameter result r, into
+ * job->cal when the temp column determines them: 1; 0 when it does not
+ * (said in a warning: the nine stand); -1 out of memory. */
+static int fit_thermal(fit_job *job, const fluxcal_calibrate_result *r, double sigma)
+{
+    fluxcal_thermal_options o;
+    fluxcal_thermal_result t;
+    size_t n = job->set.count, i, j, count;
+    int rc;
+    fluxcal_thermal_options_init(&o, FLUXCAL_THERMAL_OPTIONS_VERSION);
+    o.field_nT = job->set.has_ref ? 0.0 : r->field_nT;
+    o.noise_nT = sigma;
+    o.keep_outliers = job->keep_outliers;
+    fluxcal_thermal_result_init(&t, FLUXCAL_THERMAL_RESULT_VERSION);
+    rc = fluxcal_thermal_fit(&o, &r->params, n, job->set.raw,
+                             job->set.has_ref ? job->set.ref : NULL, job->set.temp, &t);
+    if (rc == FLUXCAL_ERR_UNOBSERVABLE) {
+        warn(job,
+             "the temp column spans %.3g K, too little to determine the temperature terms (their "
+             "1-sigma over it exceeds 1 %% of the field, or under 1 K): the nine-parameter model "
+             "was fitted",
+             t.t_max_C - t.t_min_C, 0);
+        return 0;
+    }
+    if (rc != FLUXCAL_OK) {
+        char text[200];
+        snprintf(text, sizeof text,
+                 "the temperature terms could not be fitted (%s): the nine-parameter model was "
+                 "fitted",
+                 fluxcal_strerror(rc));
+        warn_text(job, text);
+        return 0;
+    }
+    job->cal.params = t.params.at_t0;
+    for (i = 0; i < 9; i++) {
+        job->cal.stddev[i] = t.stddev[i];
+        for (j = 0; j < 9; j++)
+            job->cal.covariance[9 * i + j] = t.covariance[15 * i + j];
+    }
+    job->cal.has_thermal = 1;
+    job->cal.thermal = t.params;
+    job->cal.thermal_range_C[0] = t.t_min_C;
+    job->cal.thermal_range_C[1] = t.t_max_C;
+    for (i = 0; i < 3; i++) {
+        job->cal.bias_tempco_stddev[i] = t.stddev[9 + i];
+        job->cal.scale_tempco_stddev[i] = t.stddev[12 + i];
+    }
+    job->cal.residual_rms_nT = t.residual_rms_nT;
+    job->cal.sigma_nT = t.sigma_nT;
+    job->cal.correlation_widening = 0.0;
+    job->cal.condition = 0.0;
+    job->cal.outlier_limit_nT = t.outlier_limit_nT;
+    job->outlier_run_limit_nT = 0.0;
+    free(job->outliers);
+    free(job->is_outlier);
+    job->outliers = NULL;
+    job->is_outlier = NULL;
+    job->cal.outliers = NULL;
+    job->cal.outliers_count = 0;
+    if (t.outliers > 0) {
+        job->outliers = malloc(t.outliers * sizeof *job->outliers);
+        job->is_outlier = calloc(n, 1);
+        if (job->outliers == NULL || job->is_outlier == NULL ||
+            fluxcal_thermal_outliers(&t, n, job->set.raw, job->set.has_ref ? job->set.ref : NULL,
+                                     job->set.temp, job->outliers, t.outliers,
+                                     &count) != FLUXCAL_OK ||
+            count != t.outliers)
+            return -1;
+        for (i = 0; i < count; i++) {
+            job->is_outlier[job->outliers[i]] = 1;
+            if (job->kept_index != NULL)
+                job->outliers[i] = job->kept_index[job->outliers[i]];
+        }
+        job->cal.outliers = job->outliers;
+        job->cal.outliers_count = count;
+        warn(job,
+             "%.0f readings lie beyond the residual level of the temperature model and were set "
+             "aside (listed in the calibration file); --keep-outliers fits them too",
+             (double)count, 0);
+    }
+    return 1;
 }
 
 static void free_job(fit_job *job)
@@ -836,6 +938,22 @@ static int run_fit(const cli_command *self, const cli_args *args)
              fluxcal_version_string());
     take_result(job, &result);
     job->sigma_given = have_sigma;
+    if (job->set.has_temp && (is_ekf || result.held != 0)) {
+        warn(job,
+             "the file has a temp column, but only the full batch model fits temperature "
+             "terms; temp is not used",
+             0, 0);
+    } else if (job->set.has_temp) {
+        int fitted = fit_thermal(job, &result, have_sigma ? sigma : 0.0);
+        if (fitted < 0) {
+            cli_error("out of memory");
+            goto done;
+        }
+        if (fitted)
+            /* the nine-parameter fit's findings on the residuals no longer stand */
+            result.warnings &= FLUXCAL_WARN_RELATIVE | FLUXCAL_WARN_LOW_COVERAGE |
+                               FLUXCAL_WARN_REPEATED | FLUXCAL_WARN_NOISE_ABOVE_SIGMA;
+    }
     word_warnings(job, &result, sigma);
     if (report != NULL && moduli(job) < 0) {
         cli_error("out of memory");

@@ -18,7 +18,8 @@ static const char *const column_names[COL_KNOWN][6] = {{"bx", "x", "mx", "mag_x"
                                                        {"ref", NULL},
                                                        {"ref_x", NULL},
                                                        {"ref_y", NULL},
-                                                       {"ref_z", NULL}};
+                                                       {"ref_z", NULL},
+                                                       {"temp", "temperature", "temp_c", NULL}};
 
 #define known_name(k) (column_names[k][0])
 
@@ -498,13 +499,18 @@ static int parse_row(sample_reader *r, const char *line, size_t length, double v
                  num_status_reason(st));
             return -1;
         }
-        if (k != COL_T)
+        if (k != COL_T && k != COL_TEMP)
             v *= r->format.unit_nT;
         if (!sample_value_ok(k, v)) {
             const char *unit = r->format.unit_nT == 1.0 ? " nT" : "";
             if (k == COL_REF)
                 fail(r, "column 'ref': %.*s%s is not a field magnitude (0 < ref <= 1e9 nT)",
                      (int)len, s, unit);
+            else if (k == COL_TEMP)
+                fail(r,
+                     "column 'temp': %.*s is not a temperature in degC (above -273.15, below "
+                     "1000)",
+                     (int)len, s);
             else
                 fail(r, "column '%s': %.*s%s is out of range (|value| > 1e9 nT)", known_name(k),
                      (int)len, s, unit);
@@ -712,6 +718,10 @@ static int grow(sample_set *set)
     if (ref == NULL)
         return -1;
     set->ref_vector = ref;
+    ref = realloc(set->temp, capacity * sizeof(double));
+    if (ref == NULL)
+        return -1;
+    set->temp = ref;
     set->capacity = capacity;
     return 0;
 }
@@ -744,6 +754,7 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
         if (kind == SAMPLE_HEADER || (kind == SAMPLE_ROW && set->count == 0)) {
             set->has_ref = r.column[COL_REF] >= 0;
             set->has_t = r.column[COL_T] >= 0;
+            set->has_temp = r.column[COL_TEMP] >= 0;
             set->has_ref_vector =
                 r.column[COL_REF_X] >= 0 && r.column[COL_REF_Y] >= 0 && r.column[COL_REF_Z] >= 0;
             if (!set->has_ref_vector && (r.column[COL_REF_X] >= 0 || r.column[COL_REF_Y] >= 0 ||
@@ -776,6 +787,7 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
             set->ref[set->count] = item.value[COL_REF];
             set->t[set->count] = item.value[COL_T];
             memcpy(set->ref_vector + 3 * set->count, item.value + COL_REF_X, 3 * sizeof(double));
+            set->temp[set->count] = item.value[COL_TEMP];
             set->count++;
         }
     }
@@ -798,6 +810,7 @@ void sample_set_free(sample_set *set)
     free(set->ref);
     free(set->t);
     free(set->ref_vector);
+    free(set->temp);
     memset(set, 0, sizeof *set);
 }
 
@@ -816,5 +829,7 @@ int sample_value_ok(int column, double v)
         return fabs(v) <= SAMPLE_LIMIT_NT;
     if (column == COL_REF)
         return v > 0.0 && v <= SAMPLE_LIMIT_NT;
+    if (column == COL_TEMP)
+        return v > -273.15 && v < 1000.0;
     return isfinite(v);
 }

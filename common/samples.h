@@ -21,6 +21,7 @@ enum sample_column {
     COL_REF_X, /* a vector reference (fit's vector calibration), nT */
     COL_REF_Y,
     COL_REF_Z,
+    COL_TEMP, /* the sensor's temperature, degC (fit's temperature terms) */
     COL_KNOWN
 };
 
@@ -28,7 +29,8 @@ enum sample_column {
 #define SAMPLE_LIMIT_NT 1e9
 
 /* Whether a value may stand in a column of a sample file (docs/formats.md):
- * bx, by, bz within 1e9 nT, ref in (0, 1e9], t finite. The reader refuses
+ * bx, by, bz within 1e9 nT, ref in (0, 1e9], t finite, temp in
+ * (-273.15, 1000) degC. The reader refuses
  * the rest, so the writers never write it. */
 int sample_value_ok(int column, double v);
 #define SAMPLE_MAX_LINE (1u << 20)
@@ -118,6 +120,8 @@ typedef struct sample_set {
     int has_t;
     double *ref_vector; /* 3 per sample when has_ref_vector (ref_x, ref_y, ref_z) */
     int has_ref_vector;
+    double *temp; /* per sample when has_temp, degC */
+    int has_temp;
     /* "# key: value" comment lines, for the simulator's truth */
     char **meta_key, **meta_value;
     size_t meta_count;

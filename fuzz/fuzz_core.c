@@ -2,7 +2,7 @@
 /* libFuzzer target: any bytes as readings, a field and parameters, through
  * the core's public API (the calibration pipeline by both methods, the
  * filter sample by sample, the model both ways, the figures, IGRF-14 at any
- * place and date, the vector calibration). Every call
+ * place and date, the vector calibration, the temperature terms). Every call
  * must return, and what it calls a success must be finite. The first byte
  * chooses the field's kind and the method; the rest is read as doubles, so
  * NaN, infinities, subnormals and every exponent come up. libFuzzer's
@@ -129,6 +129,23 @@ static void fuzz_vector(const double *values, size_t count)
                 fluxcal_params_check(&r.params) == FLUXCAL_OK);
 }
 
+/* The temperature terms on readings and temperatures from the values, from
+ * the identity: a success is finite. */
+static void fuzz_thermal(const double *values, size_t count)
+{
+    fluxcal_thermal_options o;
+    fluxcal_thermal_result r;
+    fluxcal_params start;
+    size_t n = count / 4;
+    fluxcal_params_identity(&start);
+    fluxcal_thermal_options_init(&o, FLUXCAL_THERMAL_OPTIONS_VERSION);
+    o.field_nT = 50000.0;
+    fluxcal_thermal_result_init(&r, FLUXCAL_THERMAL_RESULT_VERSION);
+    if (fluxcal_thermal_fit(&o, &start, n, values, NULL, values + 3 * n, &r) == FLUXCAL_OK)
+        require(all_finite(r.covariance, 225) &&
+                fluxcal_params_check(&r.params.at_t0) == FLUXCAL_OK);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     double values[4 * MAX_SAMPLES + 9], field;
@@ -153,5 +170,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fuzz_model(values, (count - 9) / 3, values + 9);
     fuzz_igrf(values, count);
     fuzz_vector(values + 1, count - 1);
+    fuzz_thermal(values + 1, count - 1);
     return 0;
 }

@@ -6,6 +6,8 @@ set(FLUXCAL_SOURCES
   fit.c
   geomag.c
   linalg.c
+  median.c
+  thermal.c
   model.c
   observability.c
   reference.c
@@ -29,7 +31,8 @@ set(FLUXCAL_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/sim.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/geomag.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/reference.h
-  ${PROJECT_SOURCE_DIR}/include/fluxcal/vector.h)
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/vector.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/thermal.h)
 set(FLUXCAL_PUBLIC_HEADERS ${FLUXCAL_PUBLIC_HEADERS} PARENT_SCOPE)
 
 # IGRF-14's coefficients: IAGA's file, carried as data, becomes a C table.

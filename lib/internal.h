@@ -106,6 +106,18 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
  * beyond the outlier level. */
 int fluxcal_too_many_outliers(size_t outliers, size_t n);
 
+/* The median of non-negative values (residual lengths, nT) in fixed
+ * memory, from eighth-octave bins: within 5 % of the true one, enough for
+ * an outlier level (median.c). */
+enum { FLUXCAL_MEDIAN_BINS = 512 };
+typedef struct fluxcal_median {
+    size_t bins[FLUXCAL_MEDIAN_BINS];
+    size_t count;
+} fluxcal_median;
+void fluxcal_median_reset(fluxcal_median *m);
+void fluxcal_median_add(fluxcal_median *m, double v);
+double fluxcal_median_value(const fluxcal_median *m);
+
 /* The parameters of the quadric y^T Q y + g^T y + h = 0 in coordinates
  * y = (B2 - origin) / scale, scaled so that the corrected field's squared
  * modulus is `target` (in scale^2 units) on it: Q = M^T M with M upper

@@ -13,10 +13,6 @@ typedef struct vector_state {
  * Gaussian residual is sigma times this at its median. */
 #define CHI3_MEDIAN 1.5381722
 
-/* Residual lengths binned by eighth octaves from 2^-20 to 2^44 nT: a median
- * read off them is within 5 % of the true one, in fixed memory. */
-enum { LENGTH_BINS = 512, BINS_PER_OCTAVE = 8, LOWEST_OCTAVE = -20 };
-
 static void residual(const vector_state *s, const double raw[3], const double ref[3], double e[3],
                      double w_ref[3])
 {
@@ -268,27 +264,18 @@ static size_t kept_at(size_t n, const double *raw, const double *ref, double lim
     return count;
 }
 
-/* The median residual length over all readings, from eighth-octave bins. */
+/* The median residual length over all readings. */
 static double median_length(size_t n, const double *raw, const double *ref, const vector_state *s)
 {
-    size_t bins[LENGTH_BINS], k, below = 0;
-    int b;
-    memset(bins, 0, sizeof bins);
+    fluxcal_median m;
+    size_t k;
+    fluxcal_median_reset(&m);
     for (k = 0; k < n; k++) {
-        double e[3], len;
+        double e[3];
         residual(s, raw + 3 * k, ref + 3 * k, e, NULL);
-        len = length3(e);
-        /* the bin as a double first: an infinite or NaN length has none */
-        double at = len > 0.0 ? floor(BINS_PER_OCTAVE * (log2(len) - LOWEST_OCTAVE)) : 0.0;
-        b = at >= 0.0 ? (at < LENGTH_BINS ? (int)at : LENGTH_BINS - 1) : 0;
-        bins[b]++;
+        fluxcal_median_add(&m, length3(e));
     }
-    for (b = 0; b < LENGTH_BINS; b++) {
-        below += bins[b];
-        if (2 * below >= n)
-            break;
-    }
-    return exp2((b + 0.5) / BINS_PER_OCTAVE + LOWEST_OCTAVE);
+    return fluxcal_median_value(&m);
 }
 
 /* The parameters of the state: A K = W^-1, and roll, pitch, yaw of R. */

@@ -5,7 +5,7 @@ pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 
 # One cmocka executable per area, each a ctest test.
 set(FLUXCAL_TEST_AREAS api model fit calibrate outliers ekf observability sim paper realdata
-  geomag vector)
+  geomag vector thermal)
 if(NOT FLUXCAL_SANITIZE)
   # It replaces malloc for the whole process, which the sanitizers own.
   list(APPEND FLUXCAL_TEST_AREAS noalloc)
@@ -19,6 +19,7 @@ target_link_libraries(test_ekf PRIVATE fluxcal_scenarios)
 target_link_libraries(test_outliers PRIVATE fluxcal_scenarios)
 target_link_libraries(test_calibrate PRIVATE fluxcal_scenarios)
 target_link_libraries(test_vector PRIVATE fluxcal_scenarios)
+target_link_libraries(test_thermal PRIVATE fluxcal_scenarios)
 # A hang (the observability test's degenerate numbers) fails, not stalls.
 set_tests_properties(observability PROPERTIES TIMEOUT 60)
 # A user's clone has no ../shared; the test skips then.

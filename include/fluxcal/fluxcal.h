@@ -17,5 +17,6 @@
 #include "geomag.h"
 #include "reference.h"
 #include "vector.h"
+#include "thermal.h"
 
 #endif

@@ -60,3 +60,23 @@ coil() {
     }
   }' > "$1"
 }
+
+# sweep FILE [LO HI] [N]: N (default 300) readings of the paper's sensor with bias tempcos
+# 1, -0.6, 0.8 nT/K and scale tempcos 20, -10, 30 ppm/K (about 25 degC), the temperature
+# ramping from LO to HI (default 10, 40) and back, attitudes on a golden-angle spiral,
+# noise-free, with a temp column.
+sweep() {
+  awk -v lo="${2:-10}" -v hi="${3:-40}" -v n="${4:-300}" 'BEGIN {
+    pi = 3.141592653589793; al = 0.15 * pi / 180; be = 0.08 * pi / 180; ga = -0.03 * pi / 180
+    b[0] = 53; b[1] = 26; b[2] = 81; k[0] = 1.002; k[1] = 1.001; k[2] = 0.998
+    b1[0] = 1; b1[1] = -0.6; b1[2] = 0.8; k1[0] = 2e-5; k1[1] = -1e-5; k1[2] = 3e-5
+    print "bx,by,bz,temp"
+    for (i = 0; i < n; i++) {
+      ph = 2 * i / n; T = lo + (hi - lo) * (ph < 1 ? ph : 2 - ph); dT = T - 25
+      z = 1 - (2 * ((i * 37) % n) + 1) / n; r = sqrt(1 - z * z); p = i * 2.399963229728653
+      B[0] = 50000 * r * cos(p); B[1] = 50000 * r * sin(p); B[2] = 50000 * z
+      for (a = 0; a < 3; a++) w[a] = k[a] * (1 + k1[a] * dT) * (B[a] + b[a] + b1[a] * dT)
+      printf "%.4f,%.4f,%.4f,%.3f\n", w[0] + al * w[1] + be * w[2], w[1] + ga * w[2], w[2], T
+    }
+  }' > "$1"
+}

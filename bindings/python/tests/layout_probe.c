@@ -174,6 +174,36 @@ int main(void)
     FIELD(fluxcal_vector_result, "VectorResult", iterations);
     FIELD(fluxcal_vector_result, "VectorResult", unobservable);
 
+    SIZE(fluxcal_thermal_options, "ThermalOptions");
+    FIELD(fluxcal_thermal_options, "ThermalOptions", version);
+    FIELD(fluxcal_thermal_options, "ThermalOptions", field_nT);
+    FIELD(fluxcal_thermal_options, "ThermalOptions", noise_nT);
+    FIELD(fluxcal_thermal_options, "ThermalOptions", max_iterations);
+    FIELD(fluxcal_thermal_options, "ThermalOptions", unobservable_limit);
+    FIELD(fluxcal_thermal_options, "ThermalOptions", keep_outliers);
+    FIELD(fluxcal_thermal_options, "ThermalOptions", outlier_sigmas);
+    SIZE(fluxcal_thermal_result, "ThermalResult");
+    FIELD(fluxcal_thermal_result, "ThermalResult", version);
+    FIELD(fluxcal_thermal_result, "ThermalResult", params);
+    FIELD(fluxcal_thermal_result, "ThermalResult", covariance);
+    FIELD(fluxcal_thermal_result, "ThermalResult", stddev);
+    FIELD(fluxcal_thermal_result, "ThermalResult", raw_rms_nT);
+    FIELD(fluxcal_thermal_result, "ThermalResult", residual_rms_nT);
+    FIELD(fluxcal_thermal_result, "ThermalResult", sigma_nT);
+    FIELD(fluxcal_thermal_result, "ThermalResult", field_nT);
+    FIELD(fluxcal_thermal_result, "ThermalResult", t_min_C);
+    FIELD(fluxcal_thermal_result, "ThermalResult", t_max_C);
+    FIELD(fluxcal_thermal_result, "ThermalResult", samples);
+    FIELD(fluxcal_thermal_result, "ThermalResult", outliers);
+    FIELD(fluxcal_thermal_result, "ThermalResult", outlier_limit_nT);
+    FIELD(fluxcal_thermal_result, "ThermalResult", iterations);
+    FIELD(fluxcal_thermal_result, "ThermalResult", unobservable);
+    SIZE(fluxcal_thermal_params, "ThermalParams");
+    FIELD(fluxcal_thermal_params, "ThermalParams", at_t0);
+    FIELD(fluxcal_thermal_params, "ThermalParams", t0_C);
+    FIELD(fluxcal_thermal_params, "ThermalParams", bias_tempco_nT_per_K);
+    FIELD(fluxcal_thermal_params, "ThermalParams", scale_tempco_per_K);
+
     printf("constants FIT_OPTIONS_VERSION %d FIT_RESULT_VERSION %d EKF_OPTIONS_VERSION %d "
            "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d COVERAGE_CELLS %d "
            "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d CALIBRATE_OPTIONS_VERSION %d "

@@ -28,7 +28,7 @@ def test_structs_match_the_compiler():
     checked = 0
     for name in ("Params", "FitOptions", "FitResult", "EkfOptions", "EkfStats", "SimOptions",
                  "CalibrateOptions", "CalibrateResult", "Figures", "Affine", "VectorOptions",
-                 "VectorResult"):
+                 "VectorResult", "ThermalOptions", "ThermalResult", "ThermalParams"):
         struct = getattr(_native, name)
         assert _native.ctypes.sizeof(struct) == layout[f"{name} size"], name
         fields = [f[0] for f in struct._fields_]
@@ -37,8 +37,9 @@ def test_structs_match_the_compiler():
         for field in fields:
             assert getattr(struct, field).offset == layout[f"{name}.{field}"], f"{name}.{field}"
             checked += 1
-    # 1.2: outliers, ...; 1.3: Affine; 1.4: field_sigma_nT, the models' fields, vector.h
-    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6 + 1 + 5 + 6 + 15
+    # 1.2: outliers, ...; 1.3: Affine; 1.4: field_sigma_nT, the models' fields, vector.h,
+    # thermal.h
+    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6 + 1 + 5 + 6 + 15 + 7 + 15 + 4
 
 
 def test_constants_match_the_headers():

@@ -41,6 +41,8 @@ FIGURES_VERSION = 1
 SIM_OPTIONS_VERSION = 1
 AFFINE_VERSION = 1
 PARAM_ALL = 0x1FF
+THERMAL_OPTIONS_VERSION = 1
+THERMAL_RESULT_VERSION = 1
 VECTOR_OPTIONS_VERSION = 1
 VECTOR_RESULT_VERSION = 1
 IGRF_NAME = "IGRF-14"
@@ -158,6 +160,26 @@ class VectorResult(Structure):
                 ("iterations", c_uint), ("unobservable", c_uint)]
 
 
+class ThermalParams(Structure):
+    _fields_ = [("at_t0", Params), ("t0_C", c_double), ("bias_tempco_nT_per_K", c_double * 3),
+                ("scale_tempco_per_K", c_double * 3)]
+
+
+class ThermalOptions(Structure):
+    _fields_ = [("version", c_uint), ("field_nT", c_double), ("noise_nT", c_double),
+                ("max_iterations", c_uint), ("unobservable_limit", c_double),
+                ("keep_outliers", c_int), ("outlier_sigmas", c_double)]
+
+
+class ThermalResult(Structure):
+    _fields_ = [("version", c_uint), ("params", ThermalParams), ("covariance", c_double * 225),
+                ("stddev", c_double * 15), ("raw_rms_nT", c_double),
+                ("residual_rms_nT", c_double), ("sigma_nT", c_double), ("field_nT", c_double),
+                ("t_min_C", c_double), ("t_max_C", c_double), ("samples", c_size_t),
+                ("outliers", c_size_t), ("outlier_limit_nT", c_double), ("iterations", c_uint),
+                ("unobservable", c_uint)]
+
+
 class Figures(Structure):
     _fields_ = [("version", c_uint), ("raw_rms_nT", c_double), ("residual_rms_nT", c_double),
                 ("field_nT", c_double), ("coverage_raw", c_double), ("coverage", c_double)]
@@ -205,6 +227,15 @@ PROTOTYPES = {
                                          c_void_p]),
     "fluxcal_vector_outliers": (c_int, [POINTER(VectorResult), c_size_t, c_void_p, c_void_p,
                                         c_void_p, c_size_t, _size_p]),
+    "fluxcal_thermal_at": (c_int, [POINTER(ThermalParams), c_double, POINTER(Params)]),
+    "fluxcal_thermal_correct_n": (c_int, [POINTER(ThermalParams), c_size_t, c_void_p, c_void_p,
+                                          c_void_p]),
+    "fluxcal_thermal_options_init": (c_int, [POINTER(ThermalOptions), c_uint]),
+    "fluxcal_thermal_result_init": (c_int, [POINTER(ThermalResult), c_uint]),
+    "fluxcal_thermal_fit": (c_int, [POINTER(ThermalOptions), POINTER(Params), c_size_t, c_void_p,
+                                    c_void_p, c_void_p, POINTER(ThermalResult)]),
+    "fluxcal_thermal_outliers": (c_int, [POINTER(ThermalResult), c_size_t, c_void_p, c_void_p,
+                                         c_void_p, c_void_p, c_size_t, _size_p]),
     "fluxcal_model_held": (c_uint, [c_int]),
     "fluxcal_model_name": (c_char_p, [c_int]),
     "fluxcal_reference_at": (c_int, [c_size_t, c_void_p, c_void_p, c_double, c_double, c_size_t,

@@ -319,6 +319,15 @@ def parse(data: bytes, check_params) -> Dict[str, Any]:
     if not _is_integer(root["samples"]) or root["samples"] < 0:
         raise FileProblem("\"samples\" must be a count")
     fields["samples"] = root["samples"]
+    if "temperature" in root:  # temperature terms: apply needs them
+        t = root["temperature"]
+        ok = isinstance(t, dict) and _is_number(t.get("t0_C")) and all(
+            isinstance(t.get(key), list) and len(t[key]) == 3 and all(map(_is_number, t[key]))
+            for key in ("bias_tempco_nT_per_K", "scale_tempco_per_K"))
+        if not ok:
+            raise FileProblem("\"temperature\" must be an object with t0_C and the tempcos "
+                              "(3 numbers each)")
+        fields["temperature"] = t
     for key in ("raw_rms_nT", "residual_rms_nT", "coverage"):
         fields[key] = _number(root, key)
     fields["fluxcal_version"] = _string(root, "fluxcal_version")

@@ -14,7 +14,7 @@ from typing import Dict, Optional, Tuple, Union
 import numpy as np
 
 from . import _arrays, _native, calfile, exports
-from .errors import CalibrationFileError, check
+from .errors import CalibrationFileError, check, error
 from .model import Affine, ArrayLike, Parameters, _frozen, block_to_deg
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -45,6 +45,7 @@ class Calibration:
                  model: Optional[str] = None, held: Tuple[str, ...] = (),
                  rotation: Optional[ArrayLike] = None, rotation_deg: Optional[ArrayLike] = None,
                  rotation_stddev_deg: Optional[ArrayLike] = None,
+                 temperature: Optional[Dict[str, object]] = None,
                  raw_rms_nT: Optional[float] = None,
                  residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                  sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
@@ -83,7 +84,7 @@ class Calibration:
         self._set_fields(method=method, reference=reference, field_nT=field_nT,
                          field_model=field_model, reference_log=reference_log, samples=samples,
                          model=model, held=held, rotation=rotation, rotation_deg=rotation_deg,
-                         rotation_stddev_deg=rotation_stddev_deg,
+                         rotation_stddev_deg=rotation_stddev_deg, temperature=temperature,
                          raw_rms_nT=raw_rms_nT, residual_rms_nT=residual_rms_nT,
                          coverage=coverage, sigma_nT=sigma_nT, iterations=iterations, stop=stop,
                          condition=condition, input=input, warnings=warnings,
@@ -98,6 +99,7 @@ class Calibration:
                     rotation: Optional[ArrayLike] = None,
                     rotation_deg: Optional[ArrayLike] = None,
                     rotation_stddev_deg: Optional[ArrayLike] = None,
+                    temperature: Optional[Dict[str, object]] = None,
                     raw_rms_nT: Optional[float] = None,
                     residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
                     sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
@@ -128,6 +130,10 @@ class Calibration:
             np.array(rotation_deg, dtype=float))
         self.rotation_stddev_deg = None if rotation_stddev_deg is None else _frozen(
             np.array(rotation_stddev_deg, dtype=float))
+        #: temperature terms (fit(temperature=...)): the file's "temperature"
+        #: object (t0_C, range_C, bias_tempco_nT_per_K, scale_tempco_per_K and
+        #: their stddev); the parameters are then those at t0_C. None otherwise
+        self.temperature = None if temperature is None else dict(temperature)
         self.samples = int(samples)
         self.raw_rms_nT = raw_rms_nT
         self.residual_rms_nT = residual_rms_nT
@@ -207,15 +213,43 @@ class Calibration:
         """9x9, x order, (nT^2, 1, deg^2)."""
         return self._covariance
 
-    def apply(self, samples: ArrayLike, out: Optional[np.ndarray] = None) -> np.ndarray:
+    def apply(self, samples: ArrayLike, out: Optional[np.ndarray] = None,
+              temperature: Optional[ArrayLike] = None) -> np.ndarray:
         """The corrected field for raw readings: an (N, 3) array, or one (3,)
         reading. Gives the same doubles as ``fluxcal-cli apply`` with this
-        calibration's file."""
+        calibration's file. A calibration with temperature terms needs the
+        readings' temperature in degC: one per reading, or one for all."""
+        if self.temperature is not None:
+            return self._apply_thermal(samples, out, temperature)
+        if temperature is not None:
+            raise ValueError("this calibration has no temperature terms: give no temperature")
         if self.rotation is None:
             return self._parameters.correct(samples, out)
         return self._parameters._map(
             lambda params, n, raw, dst: _native.lib.fluxcal_vector_correct_n(
                 params, self.rotation.ctypes.data, n, raw, dst), samples, out, "samples")
+
+    def _apply_thermal(self, samples, out, temperature) -> np.ndarray:
+        if temperature is None:
+            raise ValueError(f"this calibration has temperature terms (around "
+                             f"{self.temperature['t0_C']:g} degC): give temperature=")
+        array = _arrays._real(samples, "samples")
+        rows = array.reshape(-1, 3) if array.shape == (3,) else _arrays.samples(array)
+        temps = np.broadcast_to(np.asarray(temperature, dtype=np.float64),
+                                (rows.shape[0],)).copy()
+        params = _native.ThermalParams()
+        params.at_t0 = self._parameters._c()
+        params.t0_C = float(self.temperature["t0_C"])
+        params.bias_tempco_nT_per_K[:] = [float(v) for v in
+                                          self.temperature["bias_tempco_nT_per_K"]]
+        params.scale_tempco_per_K[:] = [float(v) for v in self.temperature["scale_tempco_per_K"]]
+        result = np.empty_like(rows) if out is None else out.reshape(rows.shape)
+        status = _native.lib.fluxcal_thermal_correct_n(ctypes.byref(params), rows.shape[0],
+                                                       rows.ctypes.data, temps.ctypes.data,
+                                                       result.ctypes.data)
+        if status != 0:
+            raise error(status, "temperature terms")
+        return result.reshape(array.shape) if out is None else out
 
     def affine(self) -> Affine:
         """The correction as B = matrix @ (B2 - offset_nT), with the matrix's
@@ -273,7 +307,7 @@ class Calibration:
                     field_nT=self.field_nT, field_model=self.field_model,
                     reference_log=self.reference_log, samples=self.samples, model=self.model,
                     held=self.held, rotation=self.rotation, rotation_deg=self.rotation_deg,
-                    rotation_stddev_deg=self.rotation_stddev_deg,
+                    rotation_stddev_deg=self.rotation_stddev_deg, temperature=self.temperature,
                     raw_rms_nT=self.raw_rms_nT,
                     residual_rms_nT=self.residual_rms_nT, coverage=self.coverage,
                     sigma_nT=self.sigma_nT, iterations=self.iterations, stop=self.stop,
@@ -319,6 +353,8 @@ class Calibration:
         doc["covariance"] = self._covariance.tolist()
         doc["covariance_parameters"] = list(calfile.PARAMETER_NAMES)
         doc["covariance_units"] = list(calfile.PARAMETER_UNITS)
+        if self.temperature is not None:
+            doc["temperature"] = self.temperature
         doc["samples"] = self.samples
         doc["raw_rms_nT"] = float(self.raw_rms_nT)
         doc["residual_rms_nT"] = float(self.residual_rms_nT)
@@ -388,6 +424,7 @@ class Calibration:
 # What _set_fields makes of the fields a library result leaves out.
 _LIBRARY_DEFAULTS = dict(field_nT=None, field_model=None, reference_log=None, model=None,
                          held=(), rotation=None, rotation_deg=None, rotation_stddev_deg=None,
+                         temperature=None,
                          samples=0,
                          raw_rms_nT=None,
                          residual_rms_nT=None,

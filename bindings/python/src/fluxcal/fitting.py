@@ -43,7 +43,7 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         times: Optional[ArrayLike] = None,
         reference_log: Optional[Tuple[ArrayLike, ArrayLike]] = None,
         reference_offset: float = 0.0, reference_max_gap: float = 5.0, model: str = "full",
-        reference_vectors: Optional[ArrayLike] = None,
+        reference_vectors: Optional[ArrayLike] = None, temperature: Optional[ArrayLike] = None,
         max_iterations: Optional[int] = None, tolerance: Optional[float] = None,
         keep_outliers: bool = False) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
@@ -94,6 +94,12 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
                sensor's (``Calibration.rotation``); ``apply`` then gives the
                field in the reference frame. Not with field, reference,
                reference_log, a model or method='ekf'.
+    temperature: (N,) each sample's temperature in degC: the batch fit adds
+               temperature terms (thermal.h: biases and scale factors linear
+               in temperature about the mean, T0) when the spread determines
+               them, else says why and keeps the nine (``Calibration.
+               temperature`` holds them; ``apply`` then needs temperatures).
+               Full model, batch method only.
     max_iterations, tolerance: the batch fit's stopping rule (defaults
                200 and 1e-9, fit.h).
     keep_outliers: the batch fit sets aside readings beyond a robust level
@@ -115,6 +121,9 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         return _fit_vector(raw, _arrays.samples(reference_vectors, "reference_vectors"), sigma,
                            keep_outliers)
     ref = _arrays.reference(reference, raw.shape[0])
+    temps = _arrays.reference(temperature, raw.shape[0], "temperature")
+    if temps is not None and (method != "batch" or model != "full"):
+        raise ValueError("temperature terms are fitted by the full batch model only")
     kept_index = log_record = None
     if reference_log is not None:
         if ref is not None or field is not None:
@@ -122,6 +131,8 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
                              "field=")
         raw, ref, kept_index, log_record = _from_log(raw, times, reference_log,
                                                      reference_offset, reference_max_gap)
+        if temps is not None:
+            temps = np.ascontiguousarray(temps[kept_index])
     elif times is not None:
         raise ValueError("times are the samples' for reference_log: give it")
     if method not in ("batch", "ekf"):
@@ -206,7 +217,27 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         if kept_index is not None:  # the samples' order as given
             outliers = kept_index[outliers].astype(np.int64)
         outliers.flags.writeable = False
-    notes = _words(result, sigma)
+    block = np.frombuffer(result, dtype=np.float64, count=LIBRARY_BLOCK,
+                          offset=_BLOCK_OFFSET).copy()
+    thermal = None
+    thermal_notes: List[str] = []
+    limit = result.outlier_limit_nT
+    figures = {"residual_rms_nT": result.residual_rms_nT, "sigma_nT": result.sigma_nT,
+               "condition": result.condition if method == "batch" else None,
+               "correlation_widening": result.correlation_widening}
+    if temps is not None:
+        fitted = _fit_thermal(raw, ref, temps, result, sigma, keep_outliers, kept_index)
+        if isinstance(fitted, str):
+            thermal_notes.append(fitted)
+        else:
+            block, thermal, outliers = fitted["block"], fitted["record"], fitted["outliers"]
+            thermal_notes.extend(fitted["notes"])
+            limit = fitted["limit"]
+            figures = {"residual_rms_nT": fitted["residual"], "sigma_nT": fitted["sigma"],
+                       "condition": None, "correlation_widening": None}
+            result.warnings &= (_native.WARN_RELATIVE | _native.WARN_LOW_COVERAGE |
+                                _native.WARN_REPEATED | _native.WARN_NOISE_ABOVE_SIGMA)
+    notes = thermal_notes + _words(result, sigma)
     if log_record is not None and log_record["dropped"] > 0:
         notes.insert(0, f"{log_record['dropped']} of the {log_record['dropped'] + result.samples} "
                         "samples lie outside the reference log or inside its gaps longer than "
@@ -215,8 +246,6 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         _warnings.warn(note, CalibrationWarning, stacklevel=2)
     stop = result.stop if 0 <= result.stop < len(_native.STOP_NAMES) else 0
     batch = method == "batch"
-    block = np.frombuffer(result, dtype=np.float64, count=LIBRARY_BLOCK,
-                          offset=_BLOCK_OFFSET).copy()
     return Calibration._from_library(
         block, method=method, reference=_REFERENCE_KINDS[result.reference],
         field_nT=result.field_nT,
@@ -224,14 +253,65 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         model=_native.MODEL_NAMES[result.model] if result.held else None,
         held=_names(result.held),
         reference_log=log_record,
-        samples=raw.shape[0], raw_rms_nT=result.raw_rms_nT,
-        residual_rms_nT=result.residual_rms_nT, coverage=result.coverage,
-        sigma_nT=result.sigma_nT, iterations=result.iterations if batch else None,
-        stop=_native.STOP_NAMES[stop] if batch else None,
-        condition=result.condition if batch else None, warnings=tuple(notes),
-        outliers=outliers,
-        outlier_limit_nT=result.outlier_limit_nT if result.outlier_limit_nT > 0 else None,
-        correlation_widening=result.correlation_widening)
+        samples=raw.shape[0], raw_rms_nT=result.raw_rms_nT, coverage=result.coverage,
+        iterations=result.iterations if batch else None,
+        stop=_native.STOP_NAMES[stop] if batch else None, warnings=tuple(notes),
+        outliers=outliers, outlier_limit_nT=limit if limit > 0 else None, temperature=thermal,
+        **figures)
+
+
+def _fit_thermal(raw, ref, temps, r: _native.CalibrateResult, sigma, keep_outliers, kept_index):
+    """fluxcal_thermal_fit from the nine-parameter result r, as fluxcal-cli fit
+    does it for a temp column: what replaces the nine's (block, record,
+    outliers, notes, limit, residual, sigma), or the note saying why the nine
+    stand."""
+    options = _native.ThermalOptions()
+    _native.lib.fluxcal_thermal_options_init(ctypes.byref(options),
+                                             _native.THERMAL_OPTIONS_VERSION)
+    options.field_nT = 0.0 if ref is not None else r.field_nT
+    options.noise_nT = sigma or 0.0
+    options.keep_outliers = int(keep_outliers)
+    t = _native.ThermalResult()
+    _native.lib.fluxcal_thermal_result_init(ctypes.byref(t), _native.THERMAL_RESULT_VERSION)
+    status = _native.lib.fluxcal_thermal_fit(
+        ctypes.byref(options), ctypes.byref(r.params), raw.shape[0], _arrays.address(raw),
+        _arrays.address(ref), _arrays.address(temps), ctypes.byref(t))
+    if status == UnobservableError.status:
+        return (f"the temp column spans {t.t_max_C - t.t_min_C:.3g} K, too little to determine "
+                "the temperature terms (their 1-sigma over it exceeds 1 % of the field, or "
+                "under 1 K): the nine-parameter model was fitted")
+    if status != 0:
+        return (f"the temperature terms could not be fitted ({_native.message(status)}): the "
+                "nine-parameter model was fitted")
+    cov = np.ctypeslib.as_array(t.covariance).reshape(15, 15)
+    sd = np.ctypeslib.as_array(t.stddev)
+    x = np.empty(9)
+    _native.lib.fluxcal_params_to_vector(ctypes.byref(t.params.at_t0), x.ctypes.data)
+    block = np.concatenate([x, cov[:9, :9].ravel(), sd[:9]])
+    record = {"t0_C": t.params.t0_C, "range_C": [t.t_min_C, t.t_max_C],
+              "bias_tempco_nT_per_K": list(t.params.bias_tempco_nT_per_K),
+              "scale_tempco_per_K": list(t.params.scale_tempco_per_K),
+              "stddev": {"bias_tempco_nT_per_K": sd[9:12].tolist(),
+                         "scale_tempco_per_K": sd[12:15].tolist()}}
+    notes = []
+    outliers = _NO_OUTLIERS
+    if t.outliers:
+        listed = np.empty(t.outliers, dtype=np.uintp)
+        count = ctypes.c_size_t()
+        status = _native.lib.fluxcal_thermal_outliers(
+            ctypes.byref(t), raw.shape[0], _arrays.address(raw), _arrays.address(ref),
+            _arrays.address(temps), listed.ctypes.data, listed.size, ctypes.byref(count))
+        if status != 0 or count.value != listed.size:
+            raise error(status)
+        outliers = listed.astype(np.int64)
+        if kept_index is not None:
+            outliers = kept_index[outliers].astype(np.int64)
+        outliers.flags.writeable = False
+        notes.append(f"{t.outliers} readings lie beyond the residual level of the temperature "
+                     "model and were set aside (listed in the calibration file); "
+                     "keep_outliers=True fits them too")
+    return {"block": block, "record": record, "outliers": outliers, "notes": notes,
+            "limit": t.outlier_limit_nT, "residual": t.residual_rms_nT, "sigma": t.sigma_nT}
 
 
 def _fit_vector(raw: np.ndarray, vectors: np.ndarray, sigma, keep_outliers) -> Calibration:
