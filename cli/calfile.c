@@ -187,6 +187,22 @@ char *calfile_format(const calibration *c, const char *input, const char *const 
         json_object_set_new(tsd, "bias_tempco_nT_per_K", triple(c->bias_tempco_stddev, 0));
         json_object_set_new(tsd, "scale_tempco_per_K", triple(c->scale_tempco_stddev, 0));
         json_object_set_new(t, "stddev", tsd);
+        {
+            json_t *tc = json_array();
+            for (i = 0; i < 15; i++) {
+                json_t *row = json_array();
+                for (j = 0; j < 15; j++) {
+                    double v = c->thermal_covariance[15 * i + j];
+                    if (i >= 6 && i < 9)
+                        v = angle_deg(v);
+                    if (j >= 6 && j < 9)
+                        v = angle_deg(v);
+                    json_array_append_new(row, json_real(v));
+                }
+                json_array_append_new(tc, row);
+            }
+            json_object_set_new(t, "covariance", tc);
+        }
         json_object_set_new(root, "temperature", t);
     }
     json_object_set_new(root, "samples", json_integer((json_int_t)c->samples));

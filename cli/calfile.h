@@ -28,8 +28,9 @@ typedef struct calibration {
     fluxcal_thermal_params thermal;
     double thermal_range_C[2];
     double bias_tempco_stddev[3], scale_tempco_stddev[3];
-    double field_nT; /* the constant field, the reference mean, or the
-                        relative radius */
+    double thermal_covariance[225]; /* b0 k0 angles b1 k1; nT, 1, rad, nT/K, 1/K */
+    double field_nT;                /* the constant field, the reference mean, or the
+                                       relative radius */
     /* Where a constant field came from when a model gave it (fit --field
      * igrf:...), for fit to write: model NULL when none; the reader leaves
      * it so (apply does not need it). */

@@ -636,6 +636,7 @@ static int fit_thermal(fit_job *job, const fluxcal_calibrate_result *r, double s
     }
     job->cal.has_thermal = 1;
     job->cal.thermal = t.params;
+    memcpy(job->cal.thermal_covariance, t.covariance, sizeof t.covariance);
     job->cal.thermal_range_C[0] = t.t_min_C;
     job->cal.thermal_range_C[1] = t.t_max_C;
     for (i = 0; i < 3; i++) {

@@ -4,6 +4,7 @@ the pipeline ``fluxcal-cli fit`` runs too (same readings, same doubles)."""
 from __future__ import annotations
 
 import ctypes
+import math
 import threading
 import warnings as _warnings
 from typing import List, Optional, Tuple, Union
@@ -285,6 +286,9 @@ def _fit_thermal(raw, ref, temps, r: _native.CalibrateResult, sigma, keep_outlie
                 "nine-parameter model was fitted")
     cov = np.ctypeslib.as_array(t.covariance).reshape(15, 15)
     sd = np.ctypeslib.as_array(t.stddev)
+    to_deg = np.ones(15)
+    to_deg[6:9] = 180.0 / math.pi  # the file's units: the angles in degrees, as calfile.c
+    cov_deg = cov * to_deg[:, None] * to_deg[None, :]
     x = np.empty(9)
     _native.lib.fluxcal_params_to_vector(ctypes.byref(t.params.at_t0), x.ctypes.data)
     block = np.concatenate([x, cov[:9, :9].ravel(), sd[:9]])
@@ -292,7 +296,8 @@ def _fit_thermal(raw, ref, temps, r: _native.CalibrateResult, sigma, keep_outlie
               "bias_tempco_nT_per_K": list(t.params.bias_tempco_nT_per_K),
               "scale_tempco_per_K": list(t.params.scale_tempco_per_K),
               "stddev": {"bias_tempco_nT_per_K": sd[9:12].tolist(),
-                         "scale_tempco_per_K": sd[12:15].tolist()}}
+                         "scale_tempco_per_K": sd[12:15].tolist()},
+              "covariance": cov_deg.tolist()}
     notes = []
     outliers = _NO_OUTLIERS
     if t.outliers:
