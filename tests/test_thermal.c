@@ -9,19 +9,26 @@
 
 static const double bias_tempco[3] = {1.0, -0.6, 0.8}, scale_tempco[3] = {2e-5, -1e-5, 3e-5};
 
-/* n readings in uniform attitudes as the temperature ramps from t_lo to
- * t_hi and back, in 50000 nT, noise per axis. */
-static void sweep(size_t n, uint64_t seed, double t_lo, double t_hi, double *raw, double *t)
+/* The sensor: the paper's at 25 degC, with the tempcos above. */
+static fluxcal_thermal_params sensor(void)
 {
     fluxcal_thermal_params truth;
-    scenario_rng rng;
-    size_t k;
-    int i;
     memset(&truth, 0, sizeof truth);
     fluxcal_params_paper_table1(&truth.at_t0);
     truth.t0_C = 25.0;
     memcpy(truth.bias_tempco_nT_per_K, bias_tempco, sizeof bias_tempco);
     memcpy(truth.scale_tempco_per_K, scale_tempco, sizeof scale_tempco);
+    return truth;
+}
+
+/* n readings in uniform attitudes as the temperature ramps from t_lo to
+ * t_hi and back, in 50000 nT, noise per axis. */
+static void sweep(size_t n, uint64_t seed, double t_lo, double t_hi, double *raw, double *t)
+{
+    fluxcal_thermal_params truth = sensor();
+    scenario_rng rng;
+    size_t k;
+    int i;
     scenario_rng_seed(&rng, seed);
     for (k = 0; k < n; k++) {
         double d[3], b[3], phase = 2.0 * (double)k / (double)n;
@@ -37,12 +44,7 @@ static void sweep(size_t n, uint64_t seed, double t_lo, double t_hi, double *raw
 
 static void truth_at(double t, fluxcal_params *p)
 {
-    fluxcal_thermal_params truth;
-    memset(&truth, 0, sizeof truth);
-    fluxcal_params_paper_table1(&truth.at_t0);
-    truth.t0_C = 25.0;
-    memcpy(truth.bias_tempco_nT_per_K, bias_tempco, sizeof bias_tempco);
-    memcpy(truth.scale_tempco_per_K, scale_tempco, sizeof scale_tempco);
+    fluxcal_thermal_params truth = sensor();
     assert_status(fluxcal_thermal_at(&truth, t, p), FLUXCAL_OK);
 }
 

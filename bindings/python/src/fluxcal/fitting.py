@@ -207,14 +207,8 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         raise error(status)
     outliers = _NO_OUTLIERS
     if result.outliers:
-        listed = np.empty(result.outliers, dtype=np.uintp)
-        count = ctypes.c_size_t()
-        status = _native.lib.fluxcal_calibrate_outliers(
-            ctypes.byref(result), raw.shape[0], raw_address, ref_address, listed.ctypes.data,
-            listed.size, ctypes.byref(count))
-        if status != 0 or count.value != listed.size:
-            raise error(status)
-        outliers = listed.astype(np.int64)
+        outliers = _listed(_native.lib.fluxcal_calibrate_outliers, result, result.outliers,
+                           raw.shape[0], raw, ref)
         if kept_index is not None:  # the samples' order as given
             outliers = kept_index[outliers].astype(np.int64)
         outliers.flags.writeable = False
@@ -301,14 +295,8 @@ def _fit_thermal(raw, ref, temps, r: _native.CalibrateResult, sigma, keep_outlie
     notes = []
     outliers = _NO_OUTLIERS
     if t.outliers:
-        listed = np.empty(t.outliers, dtype=np.uintp)
-        count = ctypes.c_size_t()
-        status = _native.lib.fluxcal_thermal_outliers(
-            ctypes.byref(t), raw.shape[0], _arrays.address(raw), _arrays.address(ref),
-            _arrays.address(temps), listed.ctypes.data, listed.size, ctypes.byref(count))
-        if status != 0 or count.value != listed.size:
-            raise error(status)
-        outliers = listed.astype(np.int64)
+        outliers = _listed(_native.lib.fluxcal_thermal_outliers, t, t.outliers, raw.shape[0],
+                           raw, ref, temps)
         if kept_index is not None:
             outliers = kept_index[outliers].astype(np.int64)
         outliers.flags.writeable = False
@@ -352,14 +340,8 @@ def _fit_vector(raw: np.ndarray, vectors: np.ndarray, sigma, keep_outliers) -> C
     notes: List[str] = []
     outliers = _NO_OUTLIERS
     if result.outliers:
-        listed = np.empty(result.outliers, dtype=np.uintp)
-        count = ctypes.c_size_t()
-        status = _native.lib.fluxcal_vector_outliers(
-            ctypes.byref(result), raw.shape[0], _arrays.address(raw), _arrays.address(vectors),
-            listed.ctypes.data, listed.size, ctypes.byref(count))
-        if status != 0 or count.value != listed.size:
-            raise error(status)
-        outliers = listed.astype(np.int64)
+        outliers = _listed(_native.lib.fluxcal_vector_outliers, result, result.outliers,
+                           raw.shape[0], raw, vectors)
         outliers.flags.writeable = False
         notes.append(f"{result.outliers} readings lie beyond the residual level and were set "
                      "aside (listed in the calibration file); keep_outliers=True fits them too")
@@ -478,6 +460,18 @@ def _words(r: _native.CalibrateResult, sigma: Optional[float]) -> List[str]:
         notes.append("the readings never surrounded a well-determined centre, so the paper's "
                      "filter did not take over: the estimate is the quadric stage's")
     return notes
+
+
+def _listed(function, result, count: int, n: int, *arrays) -> np.ndarray:
+    """The indices a library outlier lister gives (count of them, for n
+    readings and the arrays it takes), read-only int64."""
+    listed = np.empty(count, dtype=np.uintp)
+    found = ctypes.c_size_t()
+    status = function(ctypes.byref(result), n, *(_arrays.address(a) for a in arrays),
+                      listed.ctypes.data, listed.size, ctypes.byref(found))
+    if status != 0 or found.value != listed.size:
+        raise error(status)
+    return listed.astype(np.int64)
 
 
 def _names(mask: int) -> Tuple[str, ...]:
