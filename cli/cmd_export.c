@@ -341,6 +341,15 @@ static int run_export(const cli_command *self, const cli_args *args)
         cli_warning("%s is a relative calibration: the overall scale is not calibrated (the "
                     "corrected field's mean modulus is the data's, %.6g nT)",
                     cal_path, cal.field_nT);
+    if (cal.has_thermal)
+        cli_warning("%s has temperature terms, which the export cannot hold: it corrects as at "
+                    "%g degC only",
+                    cal_path, cal.thermal.t0_C);
+    if (cal.reference == CALFILE_REFERENCE_VECTOR)
+        cli_warning("%s is a vector calibration: the export is the sensor-frame correction, "
+                    "without the rotation to the reference frame (the target's own mounting "
+                    "setting holds that)",
+                    cal_path);
     if (format == FORMAT_ARDUPILOT) {
         int i;
         for (i = 0; i < 3; i++)

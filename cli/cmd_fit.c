@@ -223,7 +223,10 @@ static int moduli(fit_job *job)
     for (i = 0; i < n; i++) {
         const double *b = job->set.raw + 3 * i;
         double u[3];
-        fluxcal_correct(&job->cal.params, b, u);
+        if (job->cal.has_thermal)
+            fluxcal_thermal_correct_n(&job->cal.thermal, 1, b, job->set.temp + i, u);
+        else
+            fluxcal_correct(&job->cal.params, b, u);
         job->modulus_before[i] = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
         job->modulus_after[i] = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
         job->reference[i] = job->set.has_ref ? job->set.ref[i] : job->cal.field_nT;

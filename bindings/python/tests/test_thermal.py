@@ -88,3 +88,10 @@ def test_the_cli_gives_the_same_file(cli, tmp_path):
             str(tmp_path / "o.csv"))
     assert np.array_equal(read_samples(tmp_path / "o.csv")[0], cal.apply(raw, temperature=temps))
     assert not math.isnan(cal.residual_rms_nT)
+
+
+def test_export_says_what_it_cannot_hold():
+    raw, temps = sweep(count=300)
+    cal = fit(raw, field=50000, temperature=temps)
+    with pytest.warns(fluxcal.CalibrationWarning, match="temperature terms"):
+        cal.export("ardupilot")

@@ -192,6 +192,14 @@ def export_text(cal: "Calibration", fmt: str, *, source: str, instance: Optional
                       "calibrated (the corrected field's mean modulus is the data's, "
                       f"{format(cal.field_nT or 0.0, '.6g')} nT)", CalibrationWarning,
                       stacklevel=3)
+    if cal.temperature is not None:
+        warnings.warn(f"{source} has temperature terms, which the export cannot hold: it "
+                      f"corrects as at {format(cal.temperature['t0_C'], 'g')} degC only",
+                      CalibrationWarning, stacklevel=3)
+    if cal.rotation is not None:
+        warnings.warn(f"{source} is a vector calibration: the export is the sensor-frame "
+                      "correction, without the rotation to the reference frame (the target's "
+                      "own mounting setting holds that)", CalibrationWarning, stacklevel=3)
     if fmt == "ardupilot" and not all(abs(o) / NT_PER_MILLIGAUSS <= ARDUPILOT_OFFSETS_MAX_MG
                                       for o in affine.offset_nT):
         warnings.warn(f"offsets beyond {ARDUPILOT_OFFSETS_MAX_MG:.0f} mG: ArduPilot's pre-arm "
