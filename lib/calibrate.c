@@ -734,6 +734,8 @@ static int calibrate_run(const fluxcal_calibrate_options *o, size_t n, const dou
     rc = o->method == FLUXCAL_METHOD_EKF
              ? run_ekf(o, n, raw_nT, reference_nT, workspace, workspace_size, result)
              : run_models(o, n, raw_nT, reference_nT, workspace, workspace_size, result);
+    if (o->method == FLUXCAL_METHOD_EKF && rc != FLUXCAL_ERR_UNOBSERVABLE)
+        result->determinable_model = FLUXCAL_MODEL_FULL;
     fluxcal_params_identity(&identity);
     if (rc == FLUXCAL_ERR_UNOBSERVABLE || rc == FLUXCAL_ERR_OUTLIERS) {
         fluxcal_params_identity(&result->params);
