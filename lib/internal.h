@@ -24,6 +24,14 @@ int fluxcal_all_finite(const double *v, size_t n);
 int fluxcal_cholesky_lower(size_t n, const double *a, double *l);
 /* x = (L L^T)^-1 b for that factor (x may not be b). */
 void fluxcal_cholesky_solve(size_t n, const double *l, const double *b, double *x);
+/* For a symmetric positive definite n x n matrix a (n <= FLUXCAL_SPD_MAX),
+ * scaled to a unit diagonal so its condition is what the problem gives and
+ * not its units: x solving (D^-1 a D^-1 + lambda I) D x = b when b is not
+ * NULL, else the inverse of a into inv (lambda 0). -1 when it is not
+ * positive definite or the answer is not finite. */
+#define FLUXCAL_SPD_MAX 16
+int fluxcal_scaled_spd(size_t n, const double *a, double lambda, const double *b, double *x,
+                       double *inv);
 
 /* Eigenvalues (descending) and eigenvectors (columns of evec, row-major) of
  * the symmetric matrix a, which is destroyed. scratch holds 4 n doubles.

@@ -97,3 +97,40 @@ int fluxcal_symmetric_eigen(size_t n, double *a, double *eval, double *evec, dou
         eval[i] = eval[i] / scale_a / scale_b;
     return 0;
 }
+
+int fluxcal_scaled_spd(size_t n, const double *a, double lambda, const double *b, double *x,
+                       double *inv)
+{
+    double s[FLUXCAL_SPD_MAX * FLUXCAL_SPD_MAX], l[FLUXCAL_SPD_MAX * FLUXCAL_SPD_MAX];
+    double d[FLUXCAL_SPD_MAX];
+    size_t i, j;
+    if (n == 0 || n > FLUXCAL_SPD_MAX)
+        return -1;
+    for (i = 0; i < n; i++) {
+        if (!(a[i * n + i] > 0.0))
+            return -1;
+        d[i] = sqrt(a[i * n + i]);
+    }
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++)
+            s[i * n + j] = a[i * n + j] / (d[i] * d[j]) + (i == j ? lambda : 0.0);
+    if (fluxcal_cholesky_lower(n, s, l) != 0)
+        return -1;
+    if (b != NULL) {
+        double y[FLUXCAL_SPD_MAX], z[FLUXCAL_SPD_MAX];
+        for (i = 0; i < n; i++)
+            y[i] = b[i] / d[i];
+        fluxcal_cholesky_solve(n, l, y, z);
+        for (i = 0; i < n; i++)
+            x[i] = z[i] / d[i];
+        return fluxcal_all_finite(x, n) ? 0 : -1;
+    }
+    for (j = 0; j < n; j++) {
+        double unit[FLUXCAL_SPD_MAX] = {0}, col[FLUXCAL_SPD_MAX];
+        unit[j] = 1.0;
+        fluxcal_cholesky_solve(n, l, unit, col);
+        for (i = 0; i < n; i++)
+            inv[i * n + j] = col[i] / (d[i] * d[j]);
+    }
+    return fluxcal_all_finite(inv, n * n) ? 0 : -1;
+}

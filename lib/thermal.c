@@ -111,41 +111,6 @@ static size_t gather(const thermal_set *s, const double theta[NT], const double 
     return count;
 }
 
-/* (D^-1 a D^-1 + lambda I) y = D^-1 b, x = D^-1 y; or the inverse of a
- * (lambda 0, b NULL) into inv. -1 when singular. */
-static int scaled_solve(const double *a, double lambda, const double *b, double *x, double *inv)
-{
-    double s[NT * NT], l[NT * NT], d[NT];
-    size_t i, j;
-    for (i = 0; i < NT; i++) {
-        if (!(a[i * NT + i] > 0.0))
-            return -1;
-        d[i] = sqrt(a[i * NT + i]);
-    }
-    for (i = 0; i < NT; i++)
-        for (j = 0; j < NT; j++)
-            s[i * NT + j] = a[i * NT + j] / (d[i] * d[j]) + (i == j ? lambda : 0.0);
-    if (fluxcal_cholesky_lower(NT, s, l) != 0)
-        return -1;
-    if (b != NULL) {
-        double y[NT], z[NT];
-        for (i = 0; i < NT; i++)
-            y[i] = b[i] / d[i];
-        fluxcal_cholesky_solve(NT, l, y, z);
-        for (i = 0; i < NT; i++)
-            x[i] = z[i] / d[i];
-        return fluxcal_all_finite(x, NT) ? 0 : -1;
-    }
-    for (j = 0; j < NT; j++) {
-        double unit[NT] = {0}, col[NT];
-        unit[j] = 1.0;
-        fluxcal_cholesky_solve(NT, l, unit, col);
-        for (i = 0; i < NT; i++)
-            inv[i * NT + j] = col[i] / (d[i] * d[j]);
-    }
-    return fluxcal_all_finite(inv, NT * NT) ? 0 : -1;
-}
-
 /* Levenberg-Marquardt on the readings kept under the start's residuals
  * and limit. */
 static void refine(const thermal_set *s, double theta[NT], double limit, unsigned int max,
@@ -160,7 +125,7 @@ static void refine(const thermal_set *s, double theta[NT], double limit, unsigne
         size_t i;
         for (i = 0; i < NT; i++)
             b[i] = -jtr[i];
-        if (scaled_solve(jtj, lambda, b, step, NULL) == 0) {
+        if (fluxcal_scaled_spd(NT, jtj, lambda, b, step, NULL) == 0) {
             for (i = 0; i < NT; i++)
                 trial[i] = theta[i] + step[i];
             if (gather(s, trial, rule, limit, NULL, NULL, &trial_cost) == 0)
@@ -311,7 +276,7 @@ static int thermal_run(const fluxcal_thermal_options *o, const fluxcal_params *s
     theta_to(theta, s->t0, &res->params);
     if (fluxcal_params_check(&res->params.at_t0) != FLUXCAL_OK)
         return FLUXCAL_ERR_BAD_PARAMS;
-    if (scaled_solve(jtj, 0.0, NULL, NULL, res->covariance) != 0) {
+    if (fluxcal_scaled_spd(NT, jtj, 0.0, NULL, NULL, res->covariance) != 0) {
         res->unobservable = FLUXCAL_PARAM_ALL | 0x7e00u;
         return FLUXCAL_ERR_UNOBSERVABLE;
     }

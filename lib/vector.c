@@ -45,30 +45,6 @@ static int kept(const vector_state *s, const double *raw, const double *ref, siz
     return !(length3(e) > limit);
 }
 
-/* Solve the symmetric positive definite m x m system a x = b, scaled to a
- * unit diagonal; -1 when it is singular. */
-static int solve_spd(size_t m, const double *a, const double *b, double *x)
-{
-    double s[16], l[16], d[4], y[4];
-    size_t i, j;
-    for (i = 0; i < m; i++) {
-        if (!(a[i * m + i] > 0.0))
-            return -1;
-        d[i] = sqrt(a[i * m + i]);
-    }
-    for (i = 0; i < m; i++) {
-        for (j = 0; j < m; j++)
-            s[i * m + j] = a[i * m + j] / (d[i] * d[j]);
-        y[i] = b[i] / d[i];
-    }
-    if (fluxcal_cholesky_lower(m, s, l) != 0)
-        return -1;
-    fluxcal_cholesky_solve(m, l, y, x);
-    for (i = 0; i < m; i++)
-        x[i] /= d[i];
-    return fluxcal_all_finite(x, m) ? 0 : -1;
-}
-
 /* The linear least-squares start: B2 = M B_ref + c row by row, then
  * M = U Q (U upper triangular, Q a rotation, by Gram-Schmidt from the last
  * row), so A K = U, R = Q and b = U^-1 c. */
@@ -91,7 +67,7 @@ static int linear_start(size_t n, const double *raw, const double *ref, vector_s
         }
     }
     for (j = 0; j < 3; j++)
-        if (solve_spd(4, nmat, rhs[j], row[j]) != 0)
+        if (fluxcal_scaled_spd(4, nmat, 0.0, rhs[j], row[j], NULL) != 0)
             return -1;
     for (i = 3; i-- > 0;) {
         double m[3], norm;
@@ -215,8 +191,9 @@ static size_t refine(size_t n, const double *raw, const double *ref, double limi
         if (count < FLUXCAL_FIT_MIN_SAMPLES || !(sum <= previous * (1.0 - 1e-13)))
             break;
         previous = sum;
-        if (solve_spd(4, a0, b0, x0) != 0 || solve_spd(3, a1, b1, x1) != 0 ||
-            solve_spd(2, a2, b2, x2) != 0)
+        if (fluxcal_scaled_spd(4, a0, 0.0, b0, x0, NULL) != 0 ||
+            fluxcal_scaled_spd(3, a1, 0.0, b1, x1, NULL) != 0 ||
+            fluxcal_scaled_spd(2, a2, 0.0, b2, x2, NULL) != 0)
             break;
         s->w[0] = x0[0];
         s->w[1] = x0[1];
@@ -350,7 +327,7 @@ static int covariance(size_t n, const double *raw, const double *ref, double lim
 {
     static const double step[NV] = {1e-7, 1e-7, 1e-7, 1e-7, 1e-7, 1e-7,
                                     1e-3, 1e-3, 1e-3, 1e-7, 1e-7, 1e-7};
-    double jtj[NV * NV] = {0}, d[NV], scaled[NV * NV], l[NV * NV], inv[NV * NV], g[NV * NV];
+    double jtj[NV * NV] = {0}, inv[NV * NV], g[NV * NV];
     size_t k, i, j, m;
     for (k = 0; k < n; k++) {
         const double *p = raw + 3 * k;
@@ -377,23 +354,10 @@ static int covariance(size_t n, const double *raw, const double *ref, double lim
                 for (j = 0; j < NV; j++)
                     jtj[i * NV + j] += rows[m][i] * rows[m][j];
     }
-    for (i = 0; i < NV; i++) {
-        if (!(jtj[i * NV + i] > 0.0))
-            return -1;
-        d[i] = sqrt(jtj[i * NV + i]);
-    }
-    for (i = 0; i < NV; i++)
-        for (j = 0; j < NV; j++)
-            scaled[i * NV + j] = jtj[i * NV + j] / (d[i] * d[j]);
-    if (fluxcal_cholesky_lower(NV, scaled, l) != 0)
+    if (fluxcal_scaled_spd(NV, jtj, 0.0, NULL, NULL, inv) != 0)
         return -1;
-    for (j = 0; j < NV; j++) {
-        double unit[NV] = {0}, col[NV];
-        unit[j] = 1.0;
-        fluxcal_cholesky_solve(NV, l, unit, col);
-        for (i = 0; i < NV; i++)
-            inv[i * NV + j] = col[i] / (d[i] * d[j]) * variance;
-    }
+    for (i = 0; i < NV * NV; i++)
+        inv[i] *= variance;
     for (j = 0; j < NV; j++) {
         double delta[NV] = {0}, plus[NV], minus[NV];
         vector_state moved;
