@@ -698,30 +698,23 @@ static int add_meta(sample_set *set, const char *text, size_t length)
     return 0;
 }
 
+/* One of the set's arrays to count doubles; it stays as it was on failure. */
+static int grow_array(double **array, size_t count)
+{
+    double *grown = realloc(*array, count * sizeof(double));
+    if (grown == NULL)
+        return -1;
+    *array = grown;
+    return 0;
+}
+
 static int grow(sample_set *set)
 {
     size_t capacity = set->capacity ? set->capacity * 2 : 4096;
-    double *raw = realloc(set->raw, 3 * capacity * sizeof(double));
-    double *ref;
-    if (raw == NULL)
+    if (grow_array(&set->raw, 3 * capacity) < 0 || grow_array(&set->ref, capacity) < 0 ||
+        grow_array(&set->t, capacity) < 0 || grow_array(&set->ref_vector, 3 * capacity) < 0 ||
+        grow_array(&set->temp, capacity) < 0)
         return -1;
-    set->raw = raw;
-    ref = realloc(set->ref, capacity * sizeof(double));
-    if (ref == NULL)
-        return -1;
-    set->ref = ref;
-    ref = realloc(set->t, capacity * sizeof(double));
-    if (ref == NULL)
-        return -1;
-    set->t = ref;
-    ref = realloc(set->ref_vector, 3 * capacity * sizeof(double));
-    if (ref == NULL)
-        return -1;
-    set->ref_vector = ref;
-    ref = realloc(set->temp, capacity * sizeof(double));
-    if (ref == NULL)
-        return -1;
-    set->temp = ref;
     set->capacity = capacity;
     return 0;
 }
