@@ -496,6 +496,35 @@ static int use_reference_log(const cli_command *self, fit_job *job, const char *
     return CLI_OK;
 }
 
+/* Room for the count readings a fit set aside (job->outliers, which its
+ * lister fills) and for the report's per-sample flags, replacing any
+ * earlier fit's. -1 out of memory. */
+static int outliers_room(fit_job *job, size_t count)
+{
+    free(job->outliers);
+    free(job->is_outlier);
+    job->outliers = malloc((count > 0 ? count : 1) * sizeof *job->outliers);
+    job->is_outlier = calloc(job->set.count > 0 ? job->set.count : 1, 1);
+    job->cal.outliers = NULL;
+    job->cal.outliers_count = 0;
+    return job->outliers != NULL && job->is_outlier != NULL ? 0 : -1;
+}
+
+/* The count readings the lister put in job->outliers (indices among the
+ * fitted readings): the report's flags, and the calibration's list in the
+ * sample file's order (a reference log may have dropped some). */
+static void outliers_taken(fit_job *job, size_t count)
+{
+    size_t i;
+    for (i = 0; i < count; i++) {
+        job->is_outlier[job->outliers[i]] = 1;
+        if (job->kept_index != NULL)
+            job->outliers[i] = job->kept_index[job->outliers[i]];
+    }
+    job->cal.outliers = job->outliers;
+    job->cal.outliers_count = count;
+}
+
 /* The vector calibration of a file with ref_x, ref_y, ref_z columns
  * (fluxcal_vector_fit), into job->cal. CLI_OK, or an exit status after
  * saying why. */
@@ -567,19 +596,14 @@ static int fit_vector(fit_job *job, double sigma, int keep_outliers, char *refer
     fluxcal_coverage(&r.params, n, job->set.raw, &job->cal.coverage);
     snprintf(job->cal.method, sizeof job->cal.method, "vector");
     if (r.outliers > 0) {
-        job->outliers = malloc(r.outliers * sizeof *job->outliers);
-        job->is_outlier = calloc(n, 1);
-        if (job->outliers == NULL || job->is_outlier == NULL ||
+        if (outliers_room(job, r.outliers) < 0 ||
             fluxcal_vector_outliers(&r, n, job->set.raw, job->set.ref_vector, job->outliers,
                                     r.outliers, &count) != FLUXCAL_OK ||
             count != r.outliers) {
             cli_error("out of memory");
             return CLI_FAILURE;
         }
-        for (i = 0; i < count; i++)
-            job->is_outlier[job->outliers[i]] = 1;
-        job->cal.outliers = job->outliers;
-        job->cal.outliers_count = count;
+        outliers_taken(job, count);
         warn(job,
              "%.0f readings lie beyond the residual level and were set aside (listed in the "
              "calibration file); --keep-outliers fits them too",
@@ -652,28 +676,15 @@ static int fit_thermal(fit_job *job, const fluxcal_calibrate_result *r, double s
     job->cal.condition = 0.0;
     job->cal.outlier_limit_nT = t.outlier_limit_nT;
     job->outlier_run_limit_nT = 0.0;
-    free(job->outliers);
-    free(job->is_outlier);
-    job->outliers = NULL;
-    job->is_outlier = NULL;
-    job->cal.outliers = NULL;
-    job->cal.outliers_count = 0;
+    if (outliers_room(job, t.outliers) < 0)
+        return -1;
     if (t.outliers > 0) {
-        job->outliers = malloc(t.outliers * sizeof *job->outliers);
-        job->is_outlier = calloc(n, 1);
-        if (job->outliers == NULL || job->is_outlier == NULL ||
-            fluxcal_thermal_outliers(&t, n, job->set.raw, job->set.has_ref ? job->set.ref : NULL,
+        if (fluxcal_thermal_outliers(&t, n, job->set.raw, job->set.has_ref ? job->set.ref : NULL,
                                      job->set.temp, job->outliers, t.outliers,
                                      &count) != FLUXCAL_OK ||
             count != t.outliers)
             return -1;
-        for (i = 0; i < count; i++) {
-            job->is_outlier[job->outliers[i]] = 1;
-            if (job->kept_index != NULL)
-                job->outliers[i] = job->kept_index[job->outliers[i]];
-        }
-        job->cal.outliers = job->outliers;
-        job->cal.outliers_count = count;
+        outliers_taken(job, count);
         warn(job,
              "%.0f readings lie beyond the residual level of the temperature model and were set "
              "aside (listed in the calibration file); --keep-outliers fits them too",
@@ -915,10 +926,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
         goto done;
     }
     if (result.outliers > 0) {
-        size_t count, i;
-        job->outliers = malloc(result.outliers * sizeof *job->outliers);
-        job->is_outlier = calloc(job->set.count, 1);
-        if (job->outliers == NULL || job->is_outlier == NULL ||
+        size_t count;
+        if (outliers_room(job, result.outliers) < 0 ||
             fluxcal_calibrate_outliers(&result, job->set.count, job->set.raw,
                                        job->set.has_ref ? job->set.ref : NULL, job->outliers,
                                        result.outliers, &count) != FLUXCAL_OK ||
@@ -926,13 +935,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
             cli_error("out of memory");
             goto done;
         }
-        for (i = 0; i < count; i++) {
-            job->is_outlier[job->outliers[i]] = 1;
-            if (job->kept_index != NULL) /* the file's sample order, as documented */
-                job->outliers[i] = job->kept_index[job->outliers[i]];
-        }
-        job->cal.outliers = job->outliers;
-        job->cal.outliers_count = count;
+        outliers_taken(job, count);
     }
     job->cal.reference = result.reference;
     job->cal.model = result.held != 0 ? fluxcal_model_name(result.model) : NULL;
