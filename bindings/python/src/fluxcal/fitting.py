@@ -167,11 +167,8 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
             raise ValueError("give field or reference, not both: a per-sample reference "
                              "replaces the constant field")
         options.field_nT = field
-    if sigma is not None:
-        sigma = _arrays.number(sigma, "sigma")
-        if not 0.0 < sigma < 1e9:
-            raise ValueError(f"sigma must be a noise level in nT (> 0), not {sigma!r}")
-        options.noise_nT = sigma
+    sigma = _noise(sigma)
+    options.noise_nT = sigma or 0.0
     if max_iterations is not None:
         if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or \
                 not 0 < max_iterations < 2**32:
@@ -180,9 +177,7 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         options.max_iterations = max_iterations
     if tolerance is not None:
         options.tolerance = _arrays.number(tolerance, "tolerance")
-    if not isinstance(keep_outliers, bool):
-        raise TypeError(f"keep_outliers must be True or False, not {keep_outliers!r}")
-    options.keep_outliers = int(keep_outliers)
+    options.keep_outliers = _flag(keep_outliers)
     result = _native.calibrate_result()
     raw_address, ref_address = _arrays.address(raw), _arrays.address(ref)
     status = _native.lib.fluxcal_calibrate(ctypes.byref(options), raw.shape[0], raw_address,
@@ -307,21 +302,31 @@ def _fit_thermal(raw, ref, temps, r: _native.CalibrateResult, sigma, keep_outlie
             "limit": t.outlier_limit_nT, "residual": t.residual_rms_nT, "sigma": t.sigma_nT}
 
 
+def _noise(sigma) -> Optional[float]:
+    """fit's sigma=, checked: None, or a noise level in nT."""
+    if sigma is None:
+        return None
+    sigma = _arrays.number(sigma, "sigma")
+    if not 0.0 < sigma < 1e9:
+        raise ValueError(f"sigma must be a noise level in nT (> 0), not {sigma!r}")
+    return sigma
+
+
+def _flag(keep_outliers) -> int:
+    if not isinstance(keep_outliers, bool):
+        raise TypeError(f"keep_outliers must be True or False, not {keep_outliers!r}")
+    return int(keep_outliers)
+
+
 def _fit_vector(raw: np.ndarray, vectors: np.ndarray, sigma, keep_outliers) -> Calibration:
     """fluxcal_vector_fit, as fluxcal-cli fit does it for a file with ref_x,
     ref_y, ref_z columns."""
     if vectors.shape != raw.shape:
         raise ValueError(f"reference_vectors must have the samples' shape {raw.shape}; got "
                          f"{vectors.shape}")
-    if not isinstance(keep_outliers, bool):
-        raise TypeError(f"keep_outliers must be True or False, not {keep_outliers!r}")
     options = _native.vector_options()
-    if sigma is not None:
-        sigma = _arrays.number(sigma, "sigma")
-        if not 0.0 < sigma < 1e9:
-            raise ValueError(f"sigma must be a noise level in nT (> 0), not {sigma!r}")
-        options.noise_nT = sigma
-    options.keep_outliers = int(keep_outliers)
+    options.noise_nT = _noise(sigma) or 0.0
+    options.keep_outliers = _flag(keep_outliers)
     result = _native.vector_result()
     status = _native.lib.fluxcal_vector_fit(ctypes.byref(options), raw.shape[0],
                                             _arrays.address(raw), _arrays.address(vectors),
