@@ -59,9 +59,12 @@ find_package(GSL 2.5 REQUIRED)
 add_subdirectory(lib)
 option(FLUXCAL_BUILD_DEVICE "Build libfluxcal-device (needs libusb and hidapi)" ON)
 if(FLUXCAL_BUILD_DEVICE OR FLUXCAL_BUILD_CLI)
-  # common/'s correctly rounded conversions are C++ (double-conversion), so
+  # common/'s correctly rounded conversions are C++ (Dragonbox, fast_float), so
   # its users link as C++; enabled here, where device/ and cli/ see it.
   enable_language(CXX)
+  # here, for the fuzzers too, which compile common/ on their own
+  find_package(dragonbox 1.1 REQUIRED)
+  find_package(FastFloat REQUIRED)
   add_subdirectory(common)
 endif()
 if(FLUXCAL_BUILD_DEVICE)

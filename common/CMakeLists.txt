@@ -3,8 +3,6 @@
 # (lib/ never links it: the core reads no text): one number grammar, both
 # ways, and one sample-file reader. Position-independent and hidden, for
 # libfluxcal-device.
-find_package(double-conversion 3 REQUIRED)
-
 add_library(fluxcal_text STATIC numtext.c decimal.cc lines.c samples.c)
 # poll() and read() for the descriptor source
 target_compile_definitions(fluxcal_text PRIVATE _POSIX_C_SOURCE=200809L)
@@ -13,7 +11,12 @@ set_target_properties(fluxcal_text PROPERTIES
   C_VISIBILITY_PRESET hidden
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON
-  CXX_STANDARD 11
+  CXX_STANDARD 17
   CXX_EXTENSIONS OFF)
 target_include_directories(fluxcal_text PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(fluxcal_text PUBLIC double-conversion::double-conversion m)
+# Both header-only here: their headers, and nothing of theirs to link (or
+# to name in the link interface cli/ and device/ see).
+target_include_directories(fluxcal_text PRIVATE
+  $<TARGET_PROPERTY:dragonbox::dragonbox,INTERFACE_INCLUDE_DIRECTORIES>
+  $<TARGET_PROPERTY:FastFloat::fast_float,INTERFACE_INCLUDE_DIRECTORIES>)
+target_link_libraries(fluxcal_text PUBLIC m)

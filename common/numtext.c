@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* The strict syntax check is ours; the conversions are double-conversion's
- * (decimal.cc), which know no locale. */
+/* The strict syntax check is ours; the conversions are Dragonbox's and
+ * fast_float's (decimal.cc), which know no locale. */
 #include "numtext.h"
 
 #include <math.h>

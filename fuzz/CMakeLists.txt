@@ -61,7 +61,7 @@ endif()
 # The text layer (common/) and the calibration file reader (cli/): numbers,
 # sample files, calibration files. The replays link the libraries as built;
 # the libFuzzer binaries compile the readers' sources with clang (C) and
-# clang++ (common/'s double-conversion glue).
+# clang++ (common/'s Dragonbox and fast_float glue, header-only).
 set(_text_targets numbers samples)
 if(TARGET fluxcal_cli_internal)
   list(APPEND _text_targets calfile)
@@ -83,22 +83,28 @@ if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
     -I${PROJECT_SOURCE_DIR}/common -I${PROJECT_SOURCE_DIR}/cli -I${PROJECT_SOURCE_DIR}/include)
   set(_objects_flags ${_flags} -fsanitize=fuzzer-no-link,address,undefined)
   set(_common ${PROJECT_SOURCE_DIR}/common)
+  set(_number_includes)
+  foreach(_package dragonbox::dragonbox FastFloat::fast_float)
+    get_target_property(_dirs ${_package} INTERFACE_INCLUDE_DIRECTORIES)
+    foreach(_include ${_dirs})
+      list(APPEND _number_includes -I${_include})
+    endforeach()
+  endforeach()
   foreach(target ${_text_targets})
     set(_binary ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target})
     set(_dir ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target}.objects)
     if(target STREQUAL "calfile")
       set(_c_sources ${PROJECT_SOURCE_DIR}/cli/calfile.c)
-      set(_libraries $<TARGET_FILE:fluxcal> -Wl,-rpath,$<TARGET_FILE_DIR:fluxcal> -ljansson
-        -ldouble-conversion -lm)
+      set(_libraries $<TARGET_FILE:fluxcal> -Wl,-rpath,$<TARGET_FILE_DIR:fluxcal> -ljansson -lm)
     else()
       set(_c_sources ${_common}/numtext.c ${_common}/lines.c ${_common}/samples.c)
-      set(_libraries -ldouble-conversion -lm)
+      set(_libraries -lm)
     endif()
     set(_objects ${_dir}/harness.o ${_dir}/decimal.o)
     set(_commands COMMAND ${CMAKE_COMMAND} -E make_directory ${_dir}
       COMMAND ${FLUXCAL_CLANG} -std=c99 ${_objects_flags} -c
         ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${target}.c -o ${_dir}/harness.o
-      COMMAND ${FLUXCAL_CLANGXX} -std=c++11 ${_objects_flags} -c ${_common}/decimal.cc
+      COMMAND ${FLUXCAL_CLANGXX} -std=c++17 ${_objects_flags} ${_number_includes} -c ${_common}/decimal.cc
         -o ${_dir}/decimal.o)
     foreach(source ${_c_sources})
       get_filename_component(_name ${source} NAME_WE)

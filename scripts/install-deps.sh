@@ -7,7 +7,7 @@
 # de_DE.UTF-8 locale the tests run the CLI under (it must not change any number).
 set -eu
 packages="build-essential g++ cmake ninja-build pkg-config binutils libgsl-dev libcmocka-dev
-  abigail-tools libjansson-dev libdouble-conversion-dev libxml2-utils locales python3 python3-venv
+  abigail-tools libjansson-dev libdragonbox-dev libfast-float-dev libxml2-utils locales python3 python3-venv
   chromium-headless-shell libusb-1.0-0-dev libhidapi-dev zlib1g-dev umockdev libumockdev-dev
   gir1.2-umockdev-1.0 python3-gi clang clang-format libclang-rt-14-dev libeigen3-dev"
 missing=""

@@ -25,7 +25,7 @@ _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
 def number(value: float) -> str:
-    """fluxcal-cli's numbers (double-conversion's shortest form): the
+    """fluxcal-cli's numbers (the shortest form, as common/decimal.cc writes it): the
     shortest digits that read back as the same double (repr's), plain from
     1e-6 up to 1e21, else d.ddde+X."""
     text = repr(float(value))
