@@ -9,10 +9,11 @@ doing the same job (same columns, full precision), on the same file; the
 ratio is what counts (target: >= 3x faster), and the peak RSS of apply on
 files of N and 2N rows (target: <= 16 MB whatever the size). With polars
 installed (pip install polars), also polars doing the same correction
-(read_csv, three column expressions, write_csv) with one and with two threads
-on the same file (issue 13's target: apply at least as fast). fit: 10^6 rows
-end to end, time and peak RSS. Needs numpy (pip install numpy) and GNU time
-(apt-get install time)."""
+(read_csv, three column expressions, write_csv) on the same file with one
+thread and with as many as apply uses by default, against apply --threads 1
+and apply (issue 13's target: apply at least as fast with the same cores).
+fit: 10^6 rows end to end, time and peak RSS (target <= 0.4 s). Needs numpy
+(pip install numpy) and GNU time (apt-get install time)."""
 import argparse
 import importlib.util
 import json
@@ -130,13 +131,18 @@ def main():
                       f"numpy loadtxt/savetxt {t_np:.2f} s: {t_np / t_cli:.1f}x faster "
                       f"(target >= 3x) [{'PASS' if t_np / t_cli >= 3 else 'FAIL'}]")
                 if importlib.util.find_spec("polars") is not None:
-                    for threads in (1, 2):
+                    cores = len(os.sched_getaffinity(0))
+                    for threads in sorted({1, min(cores, 8)}):
+                        t_own, _ = timed([cli, "apply", "--threads", str(threads), "--cal",
+                                          path("cal.json"), src, "--output", path("own.csv")])
                         t_pl = polars_apply(path("cal.json"), src, path("polars.csv"), threads)
-                        a, b = (first_rows(path(n)) for n in (f"out{rows}.csv", "polars.csv"))
+                        a, b = (first_rows(path(n)) for n in ("own.csv", "polars.csv"))
                         assert np.allclose(a, b, rtol=1e-12, atol=0), "fluxcal and polars disagree"
-                        print(f"  polars read_csv/with_columns/write_csv, {threads} thread(s): "
-                              f"{t_pl:.2f} s: fluxcal-cli takes {t_cli / t_pl:.2f}x its time "
-                              f"(target <= 1) [{'PASS' if t_cli <= t_pl else 'FAIL'}]")
+                        os.remove(path("own.csv"))
+                        print(f"  {threads} thread(s): fluxcal-cli apply {t_own:.2f} s, polars "
+                              f"read_csv/with_columns/write_csv {t_pl:.2f} s: fluxcal-cli takes "
+                              f"{t_own / t_pl:.2f}x its time (target <= 1) "
+                              f"[{'PASS' if t_own <= t_pl else 'FAIL'}]")
             os.remove(src)
             os.remove(path(f"out{rows}.csv"))
         worst = max(rss.values())
@@ -148,7 +154,8 @@ def main():
         t_fit, rss_fit = timed([cli, "fit", src, "--field", "50000", "--output",
                                 path("fit.json")])
         print(f"fit 1000000 rows end to end (parse + fit + summary): {t_fit:.2f} s, "
-              f"peak RSS {rss_fit:.1f} MB")
+              f"peak RSS {rss_fit:.1f} MB (target <= 0.4 s) "
+              f"[{'PASS' if t_fit <= 0.4 else 'FAIL'}]")
 
 
 if __name__ == "__main__":

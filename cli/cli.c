@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "cli.h"
+#include "rows.h"
 #include "samples.h"
 
 #include <errno.h>
@@ -198,6 +199,22 @@ int cli_sample_format(const cli_command *cmd, const cli_args *args, sample_forma
     }
     format->no_header = cli_get(cmd, args, "--no-header") != NULL;
     return unit != NULL || counts > 0 || columns != NULL || format->no_header;
+}
+
+int cli_threads(const cli_command *cmd, const cli_args *args)
+{
+    double n;
+    int given = cli_get_number(cmd, args, "--threads", &n);
+    if (given < 0)
+        return -1;
+    if (given == 0)
+        return sample_rows_default_threads();
+    if (!(n >= 1 && n <= SAMPLE_ROWS_MAX_THREADS) || n != (double)(int)n) {
+        cli_usage_error(cmd, "--threads must be a whole number from 1 to %d",
+                        SAMPLE_ROWS_MAX_THREADS);
+        return -1;
+    }
+    return (int)n;
 }
 
 FILE *cli_open_input(const char *path)

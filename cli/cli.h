@@ -96,6 +96,15 @@ int cli_usage_error(const cli_command *cmd, const char *format, ...)
 struct sample_format;
 int cli_sample_format(const cli_command *cmd, const cli_args *args, struct sample_format *format,
                       const char **unit_name);
+
+/* --threads N for a command that reads big sample files: the threads that
+ * read rows (common/rows.h), by default as many as there are processors. N,
+ * or -1 after a usage error. */
+#define CLI_THREADS_OPTION                                                                         \
+    {                                                                                              \
+        "--threads", "N", "threads reading the rows (default: one per processor, at most 8)"       \
+    }
+int cli_threads(const cli_command *cmd, const cli_args *args);
 #define CLI_SAMPLE_FORMAT_OPTIONS                                                                  \
     {"--unit", "U", "the unit of bx, by, bz and ref in the file: nT (default), uT, mG, G or T"},   \
         {"--unit-nT", "F", "raw counts: the nT in one count (instead of --unit)"},                 \

@@ -13,23 +13,114 @@
 #include "cli.h"
 #include "numtext.h"
 #include "outfile.h"
+#include "rows.h"
 #include "samples.h"
 
-typedef struct line_buffer {
-    char *data;
-    size_t capacity;
-} line_buffer;
+/* What every row's correction needs, read by all the threads. */
+typedef struct apply_job {
+    const calibration *cal;
+    const char *cal_path;
+    const sample_reader *reader;
+    double out_unit_nT;
+    double temperature;          /* --temperature, for a file without a temp column */
+    const char *nothing_written; /* " Nothing written", or "" for standard output */
+    FILE *out;
+    const char *output_name;
+} apply_job;
 
-static char *reserve(line_buffer *b, size_t size)
+/* One chunk's corrected lines, until they are written in order. */
+typedef struct apply_slot {
+    char *text;
+    size_t length, capacity;
+} apply_slot;
+
+static int reserve(apply_slot *slot, size_t more)
 {
-    if (size > b->capacity) {
-        char *bigger = realloc(b->data, size);
+    if (slot->length + more > slot->capacity) {
+        size_t capacity = 2 * (slot->length + more);
+        char *bigger = realloc(slot->text, capacity);
         if (bigger == NULL)
-            return NULL;
-        b->data = bigger;
-        b->capacity = size;
+            return -1;
+        slot->text = bigger;
+        slot->capacity = capacity;
     }
-    return b->data;
+    return 0;
+}
+
+/* The corrected row, or the line as it was, into the slot. */
+static int correct_line(void *context, void *slot_memory, const sample_item *item, char *reason)
+{
+    const apply_job *job = context;
+    const sample_reader *reader = job->reader;
+    const calibration *cal = job->cal;
+    apply_slot *slot = slot_memory;
+    double u[3];
+    size_t i, n;
+    char *p;
+    if (reserve(slot, item->length + 3 * NUM_TEXT_MAX + 3) < 0) {
+        snprintf(reason, SAMPLE_REASON_MAX, "out of memory");
+        return -1;
+    }
+    p = slot->text + slot->length;
+    if (item->kind != SAMPLE_ROW) {
+        memcpy(p, item->text, item->length);
+        p[item->length] = '\n';
+        slot->length += item->length + 1;
+        return 0;
+    }
+    if (cal->has_thermal) {
+        double t = reader->column[COL_TEMP] >= 0 ? item->value[COL_TEMP] : job->temperature;
+        if (fluxcal_thermal_correct_n(&cal->thermal, 1, item->value, &t, u) != FLUXCAL_OK) {
+            snprintf(reason, SAMPLE_REASON_MAX,
+                     "at %g degC the calibration's temperature terms are no model (a scale "
+                     "factor not positive): is %s for this range?%s",
+                     t, job->cal_path, job->nothing_written);
+            return -1;
+        }
+    } else if (cal->reference == CALFILE_REFERENCE_VECTOR)
+        fluxcal_vector_correct_n(&cal->params, cal->rotation, 1, item->value, u);
+    else
+        fluxcal_correct(&cal->params, item->value, u);
+    for (i = 0; i < 3; i++)
+        if (!sample_value_ok(COL_BX + (int)i, u[i])) {
+            snprintf(reason, SAMPLE_REASON_MAX,
+                     "the corrected field (%g, %g, %g nT) is beyond what a sample file holds "
+                     "(|b| <= 1e9 nT): is %s this sensor's calibration?%s",
+                     u[0], u[1], u[2], job->cal_path, job->nothing_written);
+            return -1;
+        }
+    for (i = 0; i < reader->columns; i++) {
+        int k;
+        if (i > 0)
+            *p++ = reader->separator;
+        for (k = COL_BX; k <= COL_BZ; k++)
+            if (reader->column[k] == (int)i)
+                break;
+        if (k <= COL_BZ) {
+            p += num_format(job->out_unit_nT == 1.0 ? u[k] : u[k] / job->out_unit_nT, p);
+        } else {
+            const char *field = sample_field_text(item, i, &n);
+            memcpy(p, field, n);
+            p += n;
+        }
+    }
+    *p++ = '\n';
+    slot->length = (size_t)(p - slot->text);
+    return 0;
+}
+
+static int write_chunk(void *context, void *slot_memory, unsigned long first_line, char *message)
+{
+    const apply_job *job = context;
+    apply_slot *slot = slot_memory;
+    size_t length = slot->length;
+    (void)first_line;
+    slot->length = 0;
+    if (fwrite(slot->text, 1, length, job->out) != length) {
+        snprintf(message, SAMPLE_ROWS_MESSAGE_MAX, "%s: write error", job->output_name);
+        return -1;
+    }
+    return 0;
 }
 
 static int write_line(FILE *out, const char *text, size_t length)
@@ -82,23 +173,27 @@ static int run_apply(const cli_command *self, const cli_args *args)
     const char *inputs[3], *unit_name, *output_unit = cli_get(self, args, "--output-unit");
     char message[768], layout[200];
     sample_format format;
-    double out_unit_nT;
     const char *out_unit_name;
-    int applied_noted = 0;
     calibration cal;
     sample_reader reader;
     sample_item item;
-    line_buffer line = {NULL, 0};
+    apply_job job;
+    apply_slot slots[2 * SAMPLE_ROWS_MAX_THREADS];
+    void *slot_pointers[2 * SAMPLE_ROWS_MAX_THREADS];
+    sample_rows_consumer rows;
     outfile out;
     FILE *fp;
-    int status = CLI_FAILURE, done = 0, have_temperature;
-    double temperature = 0.0;
+    int status = CLI_FAILURE, have_temperature, threads;
+    size_t i;
 
+    memset(slots, 0, sizeof slots);
+    memset(&job, 0, sizeof job);
     if (cal_path == NULL)
         return cli_usage_error(self, "--cal FILE is required");
-    if ((have_temperature = cli_get_number(self, args, "--temperature", &temperature)) < 0)
+    if ((have_temperature = cli_get_number(self, args, "--temperature", &job.temperature)) < 0 ||
+        (threads = cli_threads(self, args)) < 0)
         return CLI_USAGE;
-    if (have_temperature && !sample_value_ok(COL_TEMP, temperature))
+    if (have_temperature && !sample_value_ok(COL_TEMP, job.temperature))
         return cli_usage_error(self, "--temperature must be in degC (above -273.15, below 1000)");
     if (cli_sample_format(self, args, &format, &unit_name) < 0)
         return CLI_USAGE;
@@ -121,7 +216,7 @@ static int run_apply(const cli_command *self, const cli_args *args)
         format.unit_nT = cal.unit_nT > 0.0 ? cal.unit_nT : 1.0;
         unit_name = cal.unit;
     }
-    out_unit_nT = output_unit != NULL ? sample_unit_nT(output_unit) : format.unit_nT;
+    job.out_unit_nT = output_unit != NULL ? sample_unit_nT(output_unit) : format.unit_nT;
     out_unit_name = output_unit != NULL ? output_unit : unit_name;
     fp = cli_open_input(input);
     if (fp == NULL)
@@ -141,98 +236,65 @@ static int run_apply(const cli_command *self, const cli_args *args)
         cli_close_input(fp);
         return CLI_FAILURE;
     }
+    job.cal = &cal;
+    job.cal_path = cal_path;
+    job.reader = &reader;
+    job.nothing_written = out.to_stdout ? "" : " Nothing written";
+    job.out = out.fp;
+    job.output_name = out.to_stdout ? "<stdout>" : output;
     setvbuf(out.fp, NULL, _IOFBF, 1u << 16);
     cli_catch_signals();
-    while (!done) {
-        if (cli_stop_signal) {
-            /* as Ctrl-C ends every command: the output does not appear */
-            cli_error("interrupted (%s); %s", cli_signal_name(cli_stop_signal),
-                      out.to_stdout ? "standard output has the rows before it" : "nothing written");
-            goto fail;
-        }
+    /* Up to the header, or a header-less file's first row, in order: the
+     * comment naming the calibration goes before either. */
+    while (!reader.header_seen) {
         sample_kind kind = sample_reader_next(&reader, &item);
-        switch (kind) {
-        case SAMPLE_COMMENT:
-        case SAMPLE_BLANK:
-            if (write_line(out.fp, item.text, item.length) < 0)
-                goto write_error;
-            break;
-        case SAMPLE_HEADER:
-            if (!temperature_known(&cal, cal_path, &reader, have_temperature))
-                goto fail;
-            note_layout(&reader, layout, sizeof layout);
-            write_applied(out.fp, cal_path, &cal, out_unit_nT, out_unit_name);
-            applied_noted = 1;
-            if (write_line(out.fp, item.text, item.length) < 0)
-                goto write_error;
-            break;
-        case SAMPLE_ROW: {
-            double u[3];
-            size_t i, n, length = 0;
-            char *p = reserve(&line, item.length + 3 * NUM_TEXT_MAX + 3);
-            if (!applied_noted && !temperature_known(&cal, cal_path, &reader, have_temperature))
-                goto fail;
-            if (!applied_noted) { /* no header: before the first row */
-                note_layout(&reader, layout, sizeof layout);
-                write_applied(out.fp, cal_path, &cal, out_unit_nT, out_unit_name);
-                applied_noted = 1;
-            }
-            if (p == NULL) {
-                cli_error("out of memory");
-                goto fail;
-            }
-            if (cal.has_thermal) {
-                double t = reader.column[COL_TEMP] >= 0 ? item.value[COL_TEMP] : temperature;
-                if (fluxcal_thermal_correct_n(&cal.thermal, 1, item.value, &t, u) != FLUXCAL_OK) {
-                    cli_error("%s:%lu: at %g degC the calibration's temperature terms are no "
-                              "model (a scale factor not positive): is %s for this range?%s",
-                              reader.name, reader.line, t, cal_path,
-                              out.to_stdout ? "" : " Nothing written");
-                    goto fail;
-                }
-            } else if (cal.reference == CALFILE_REFERENCE_VECTOR)
-                fluxcal_vector_correct_n(&cal.params, cal.rotation, 1, item.value, u);
-            else
-                fluxcal_correct(&cal.params, item.value, u);
-            for (i = 0; i < 3; i++)
-                if (!sample_value_ok(COL_BX + (int)i, u[i])) {
-                    cli_error("%s:%lu: the corrected field (%g, %g, %g nT) is beyond what a "
-                              "sample file holds (|b| <= 1e9 nT): is %s this sensor's "
-                              "calibration?%s",
-                              reader.name, reader.line, u[0], u[1], u[2], cal_path,
-                              out.to_stdout ? "" : " Nothing written");
-                    goto fail;
-                }
-            for (i = 0; i < reader.columns; i++) {
-                int k;
-                if (i > 0)
-                    p[length++] = reader.separator;
-                for (k = COL_BX; k <= COL_BZ; k++)
-                    if (reader.column[k] == (int)i)
-                        break;
-                if (k <= COL_BZ) {
-                    length +=
-                        num_format(out_unit_nT == 1.0 ? u[k] : u[k] / out_unit_nT, p + length);
-                } else {
-                    const char *field = sample_field_text(&reader, &item, i, &n);
-                    memcpy(p + length, field, n);
-                    length += n;
-                }
-            }
-            p[length++] = '\n';
-            if (fwrite(p, 1, length, out.fp) != length)
-                goto write_error;
-            break;
-        }
-        case SAMPLE_END:
-            done = 1;
-            break;
-        case SAMPLE_ERROR:
-            if (cli_stop_signal)
-                continue; /* the read was cut short by it: said above */
+        if (cli_stop_signal)
+            goto interrupted;
+        if (kind == SAMPLE_ERROR) {
             cli_error("%s", reader.message);
             goto fail;
         }
+        if (kind == SAMPLE_COMMENT || kind == SAMPLE_BLANK) {
+            if (write_line(out.fp, item.text, item.length) < 0)
+                goto write_error;
+            continue;
+        }
+        if (!temperature_known(&cal, cal_path, &reader, have_temperature))
+            goto fail;
+        note_layout(&reader, layout, sizeof layout);
+        write_applied(out.fp, cal_path, &cal, job.out_unit_nT, out_unit_name);
+        if (kind == SAMPLE_HEADER) {
+            if (write_line(out.fp, item.text, item.length) < 0)
+                goto write_error;
+        } else {
+            char reason[SAMPLE_REASON_MAX];
+            if (correct_line(&job, &slots[0], &item, reason) < 0) {
+                cli_error("%s:%lu: %s", reader.name, reader.line, reason);
+                goto fail;
+            }
+            if (write_chunk(&job, &slots[0], reader.line, message) < 0) {
+                cli_error("%s", message);
+                goto fail;
+            }
+        }
+    }
+    memset(&rows, 0, sizeof rows);
+    rows.context = &job;
+    rows.line = correct_line;
+    rows.chunk_done = write_chunk;
+    for (i = 0; i < sample_rows_slots(threads); i++)
+        slot_pointers[i] = &slots[i];
+    rows.slots = slot_pointers;
+    rows.options.threads = threads;
+    rows.options.stop = &cli_stop_signal;
+    switch (sample_rows_run(&reader, &rows)) {
+    case SAMPLE_ROWS_DONE:
+        break;
+    case SAMPLE_ROWS_STOPPED:
+        goto interrupted;
+    case SAMPLE_ROWS_FAILED:
+        cli_error("%s", reader.message);
+        goto fail;
     }
     if (outfile_commit(&out, message, sizeof message) < 0) {
         cli_error("%s", message);
@@ -241,13 +303,19 @@ static int run_apply(const cli_command *self, const cli_args *args)
     }
     status = CLI_OK;
     goto cleanup;
+interrupted:
+    /* as Ctrl-C ends every command: the output does not appear */
+    cli_error("interrupted (%s); %s", cli_signal_name(cli_stop_signal),
+              out.to_stdout ? "standard output has the rows before it" : "nothing written");
+    goto fail;
 write_error:
-    cli_error("%s: write error", out.to_stdout ? "<stdout>" : output);
+    cli_error("%s: write error", job.output_name);
 fail:
     outfile_abort(&out);
 cleanup:
     cli_release_signals();
-    free(line.data);
+    for (i = 0; i < sizeof slots / sizeof slots[0]; i++)
+        free(slots[i].text);
     sample_reader_free(&reader);
     cli_close_input(fp);
     return status;
@@ -264,6 +332,7 @@ static const cli_option apply_options[] = {
     {"--temperature", "C",
      "for a calibration with temperature terms: the readings' temperature, degC, when the "
      "file has no temp column"},
+    CLI_THREADS_OPTION,
     {NULL, NULL, NULL}};
 
 const cli_command cli_cmd_apply = {

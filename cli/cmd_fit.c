@@ -14,6 +14,7 @@
 #include "cli.h"
 #include "field.h"
 #include "numtext.h"
+#include "rows.h"
 #include "outfile.h"
 #include "report.h"
 #include "samples.h"
@@ -22,6 +23,7 @@
 
 typedef struct fit_job {
     const char *input;
+    sample_rows_options rows; /* how its rows are read */
     sample_set set;
     calibration cal;
     double *modulus_before, *modulus_after, *reference; /* per sample */
@@ -416,7 +418,7 @@ static int use_reference_log(const cli_command *self, fit_job *job, const char *
         return CLI_FAILURE;
     sample_format_init(&format);
     format.reference_log = 1;
-    rc = sample_set_read(&log, fp, path, &format, NULL, 0, message, sizeof message);
+    rc = sample_set_read(&log, fp, path, &format, &job->rows, NULL, 0, message, sizeof message);
     cli_close_input(fp);
     if (rc < 0) {
         cli_error("%s", message);
@@ -734,13 +736,15 @@ static int run_fit(const cli_command *self, const cli_args *args)
     FILE *fp;
     outfile cal_out, report_out;
     char *text = NULL;
+    int threads;
 
     memset(&field, 0, sizeof field);
     if ((have_sigma = cli_get_number(self, args, "--sigma", &sigma)) < 0 ||
         (have_field_sigma = cli_get_number(self, args, "--field-sigma", &field_sigma)) < 0 ||
         (have_offset = cli_get_number(self, args, "--reference-offset", &reference_offset)) < 0 ||
         (have_gap = cli_get_number(self, args, "--reference-max-gap", &reference_max_gap)) < 0 ||
-        cli_sample_format(self, args, &format, &unit_name) < 0)
+        cli_sample_format(self, args, &format, &unit_name) < 0 ||
+        (threads = cli_threads(self, args)) < 0)
         return CLI_USAGE;
     if (have_field && field_parse(field_text, &field, message, sizeof message) < 0)
         return cli_usage_error(self, "%s", message);
@@ -798,8 +802,9 @@ static int run_fit(const cli_command *self, const cli_args *args)
     /* Every signal that ends a command ends this one as Ctrl-C does: no
      * calibration, no report, no partial file. */
     cli_catch_signals();
-    if (sample_set_read(&job->set, fp, job->input, &format, layout, sizeof layout, message,
-                        sizeof message) < 0) {
+    job->rows.threads = threads;
+    if (sample_set_read(&job->set, fp, job->input, &format, &job->rows, layout, sizeof layout,
+                        message, sizeof message) < 0) {
         cli_close_input(fp);
         if (cli_stop_signal)
             cli_error("interrupted (%s) while reading %s; nothing written",
@@ -1120,6 +1125,7 @@ static const cli_option fit_options[] = {
     {"--json", NULL, "print the calibration as JSON instead of the summary"},
     {"--force", NULL, "replace output files that exist"},
     CLI_SAMPLE_FORMAT_OPTIONS,
+    CLI_THREADS_OPTION,
     {NULL, NULL, NULL}};
 
 const cli_command cli_cmd_fit = {

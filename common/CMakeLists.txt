@@ -3,7 +3,8 @@
 # (lib/ never links it: the core reads no text): one number grammar, both
 # ways, and one sample-file reader. Position-independent and hidden, for
 # libfluxcal-device.
-add_library(fluxcal_text STATIC numtext.c decimal.cc lines.c samples.c)
+find_package(Threads REQUIRED)
+add_library(fluxcal_text STATIC numtext.c decimal.cc lines.c samples.c rows.c)
 # poll() and read() for the descriptor source
 target_compile_definitions(fluxcal_text PRIVATE _POSIX_C_SOURCE=200809L)
 set_target_properties(fluxcal_text PROPERTIES
@@ -19,4 +20,4 @@ target_include_directories(fluxcal_text PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(fluxcal_text PRIVATE
   $<TARGET_PROPERTY:dragonbox::dragonbox,INTERFACE_INCLUDE_DIRECTORIES>
   $<TARGET_PROPERTY:FastFloat::fast_float,INTERFACE_INCLUDE_DIRECTORIES>)
-target_link_libraries(fluxcal_text PUBLIC m)
+target_link_libraries(fluxcal_text PUBLIC Threads::Threads m)

@@ -39,6 +39,23 @@ static const double exact_pow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1
 num_status num_parse(const char *text, size_t len, double *value)
 {
     const char *s = text, *end = text + len, *p;
+    while (s < end && is_blank(*s))
+        s++;
+    while (end > s && is_blank(end[-1]))
+        end--;
+    /* Most numbers are plain decimals that fast_float reads whole: its
+     * grammar is ours once a second sign, "inf" and "nan" are kept out, and
+     * its conversion is exact for any length. Anything else, the scan below
+     * reads or says what is wrong with. */
+    p = s < end && (*s == '+' || *s == '-') ? s + 1 : s;
+    if (p < end && (is_digit(*p) || *p == '.') && num_read(s, (size_t)(end - s), value))
+        return isinf(*value) ? NUM_RANGE : NUM_OK;
+    return num_parse_scan(s, (size_t)(end - s), value);
+}
+
+num_status num_parse_scan(const char *text, size_t len, double *value)
+{
+    const char *s = text, *end = text + len, *p;
     int negative = 0, digits = 0, significant = 0, exp10 = 0, exp_sign = 1, exp_value = 0;
     int seen_point = 0;
     uint64_t mantissa = 0;

@@ -19,13 +19,20 @@ typedef enum num_status {
 /* Parse text[0..len) (blanks around it allowed) into *value. */
 num_status num_parse(const char *text, size_t len, double *value);
 
+/* The same answer by the strict scan alone, which num_parse falls back on
+ * for what fast_float does not read whole: the reference the fuzzers hold
+ * the fast path to. */
+num_status num_parse_scan(const char *text, size_t len, double *value);
+
 /* A sentence for a failed parse of 'text', for messages. */
 const char *num_status_reason(num_status status);
 
 /* The shortest decimal text (at most 17 significant digits) that reads back
  * as exactly v; v must be finite. Writes a NUL-terminated string of at most
- * NUM_TEXT_MAX - 1 characters and returns its length. (decimal.cc) */
-#define NUM_TEXT_MAX 32
+ * 25 characters and returns its length; the rest of out's NUM_TEXT_MAX bytes
+ * may be overwritten. (decimal.cc) */
+#define NUM_TEXT_MAX 40
+#define NUM_TEXT_LONGEST 25
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -33,6 +40,10 @@ size_t num_format(double v, char out[NUM_TEXT_MAX]);
 /* Text num_parse has checked, to the correctly rounded double (infinite on
  * overflow). (decimal.cc) */
 double num_convert(const char *text, size_t length);
+/* 1 when text (a sign, then fast_float's decimal grammar) is a number
+ * whole, with the correctly rounded double (infinite on overflow) in
+ * *value; else 0. (decimal.cc) */
+int num_read(const char *text, size_t length, double *value);
 #ifdef __cplusplus
 }
 #endif

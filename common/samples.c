@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "numtext.h"
+#include "rows.h"
 
 /* Each known column's names, its own first (the one messages use), then the
  * others other tools and phones write; case is ignored. */
@@ -146,13 +147,35 @@ static int is_separator(const sample_reader *r, char c)
     return r->separator == ' ' ? c == ' ' || c == '\t' : c == r->separator;
 }
 
+/* What each byte is to split(), once the separator is known: a table, so
+ * that an ordinary byte costs one load and one test. */
+enum { BYTE_PLAIN = 0, BYTE_SEPARATOR = 1, BYTE_BAD = 2 };
+static void set_separator(sample_reader *r, char separator)
+{
+    int c;
+    r->separator = separator;
+    for (c = 0; c < 256; c++)
+        r->byte_class[c] = bad_byte((unsigned char)c) ? BYTE_BAD
+                           : is_separator(r, (char)c) ? BYTE_SEPARATOR
+                                                      : BYTE_PLAIN;
+}
+
+static void say(char *reason, const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    vsnprintf(reason, SAMPLE_REASON_MAX, format, ap);
+    va_end(ap);
+}
+
 /* Split a line at the separator outside double quotes (runs of blanks, and
  * blanks around the line, for ' '). Returns the number of fields (at most
- * max; one more means "too many"), or 0 on a bad byte or quote, with the
- * message set. */
-static size_t split(sample_reader *r, const char *line, size_t length, sample_field *fields,
-                    size_t max)
+ * max; one more means "too many"), or 0 on a bad byte or quote, with
+ * reason[SAMPLE_REASON_MAX] set. */
+static size_t split(const sample_reader *r, const char *line, size_t length, sample_field *fields,
+                    size_t max, char *reason)
 {
+    const unsigned char *byte_class = r->byte_class;
     size_t count = 0, i = 0;
     if (r->separator == ' ') {
         while (i < length && is_separator(r, line[i]))
@@ -165,12 +188,12 @@ static size_t split(sample_reader *r, const char *line, size_t length, sample_fi
         if (i < length && line[i] == '"') {
             for (i++;; i++) {
                 if (i >= length) {
-                    fail(r, "unterminated quote in field %zu", count + 1);
+                    say(reason, "unterminated quote in field %zu", count + 1);
                     return 0;
                 }
                 if (bad_byte((unsigned char)line[i])) { /* quotes hide no binary data */
-                    fail(r, "binary data (byte 0x%02x at column %zu)", (unsigned char)line[i],
-                         i + 1);
+                    say(reason, "binary data (byte 0x%02x at column %zu)", (unsigned char)line[i],
+                        i + 1);
                     return 0;
                 }
                 if (line[i] == '"') {
@@ -183,16 +206,16 @@ static size_t split(sample_reader *r, const char *line, size_t length, sample_fi
                 }
             }
             if (i < length && !is_separator(r, line[i])) {
-                fail(r, "text after a closing quote in field %zu", count + 1);
+                say(reason, "text after a closing quote in field %zu", count + 1);
                 return 0;
             }
         } else {
-            for (; i < length && !is_separator(r, line[i]); i++) {
-                unsigned char c = (unsigned char)line[i];
-                if (bad_byte(c)) {
-                    fail(r, "binary data (byte 0x%02x at column %zu)", c, i + 1);
-                    return 0;
-                }
+            while (i < length && byte_class[(unsigned char)line[i]] == BYTE_PLAIN)
+                i++;
+            if (i < length && byte_class[(unsigned char)line[i]] == BYTE_BAD) {
+                say(reason, "binary data (byte 0x%02x at column %zu)", (unsigned char)line[i],
+                    i + 1);
+                return 0;
             }
         }
         if (count < max) {
@@ -242,13 +265,13 @@ static void trim(const char **s, size_t *n)
     }
 }
 
-static int check_bytes(sample_reader *r, const char *line, size_t length)
+static int check_bytes(const char *line, size_t length, char *reason)
 {
     size_t i;
     for (i = 0; i < length; i++) {
         unsigned char c = (unsigned char)line[i];
         if (bad_byte(c)) {
-            fail(r, "binary data (byte 0x%02x at column %zu)", c, i + 1);
+            say(reason, "binary data (byte 0x%02x at column %zu)", c, i + 1);
             return -1;
         }
     }
@@ -411,10 +434,13 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
     sample_field probe[64];
     size_t n = 0, i, cap = 64;
     sample_field *fields = probe;
+    char reason[SAMPLE_REASON_MAX];
     for (;;) {
-        n = split(r, line, length, fields, cap);
-        if (n == 0)
+        n = split(r, line, length, fields, cap, reason);
+        if (n == 0) {
+            fail(r, "%s", reason);
             goto fail; /* the grown array too, past 64 columns */
+        }
         if (n <= cap)
             break;
         cap = n * 2;
@@ -464,17 +490,18 @@ fail:
     return -1;
 }
 
-static int parse_row(sample_reader *r, const char *line, size_t length, double value[COL_KNOWN])
+static int parse_row(const sample_reader *r, sample_field *fields, const char *line, size_t length,
+                     double value[COL_KNOWN], char *reason)
 {
-    size_t n = split(r, line, length, r->fields, r->columns), k;
+    size_t n = split(r, line, length, fields, r->columns, reason), k;
     if (n == 0)
         return -1;
     if (n != r->columns) {
         if (n > r->columns)
-            fail(r, "more fields than the header's %zu (a decimal comma or a stray separator?)",
-                 r->columns);
+            say(reason, "more fields than the header's %zu (a decimal comma or a stray separator?)",
+                r->columns);
         else
-            fail(r, "%zu fields where the header has %zu", n, r->columns);
+            say(reason, "%zu fields where the header has %zu", n, r->columns);
         return -1;
     }
     for (k = 0; k < COL_KNOWN; k++) {
@@ -486,17 +513,17 @@ static int parse_row(sample_reader *r, const char *line, size_t length, double v
             value[k] = NAN;
             continue;
         }
-        s = line + r->fields[r->column[k]].start;
-        len = r->fields[r->column[k]].length;
+        s = line + fields[r->column[k]].start;
+        len = fields[r->column[k]].length;
         trim(&s, &len);
         st = num_parse(s, len, &v);
         if (st == NUM_EMPTY) {
-            fail(r, "column '%s' is empty", known_name(k));
+            say(reason, "column '%s' is empty", known_name(k));
             return -1;
         }
         if (st != NUM_OK) {
-            fail(r, "column '%s': '%.*s' is %s", known_name(k), (int)(len > 40 ? 40 : len), s,
-                 num_status_reason(st));
+            say(reason, "column '%s': '%.*s' is %s", known_name(k), (int)(len > 40 ? 40 : len), s,
+                num_status_reason(st));
             return -1;
         }
         if (k != COL_T && k != COL_TEMP)
@@ -504,16 +531,16 @@ static int parse_row(sample_reader *r, const char *line, size_t length, double v
         if (!sample_value_ok(k, v)) {
             const char *unit = r->format.unit_nT == 1.0 ? " nT" : "";
             if (k == COL_REF)
-                fail(r, "column 'ref': %.*s%s is not a field magnitude (0 < ref <= 1e9 nT)",
-                     (int)len, s, unit);
+                say(reason, "column 'ref': %.*s%s is not a field magnitude (0 < ref <= 1e9 nT)",
+                    (int)len, s, unit);
             else if (k == COL_TEMP)
-                fail(r,
-                     "column 'temp': %.*s is not a temperature in degC (above -273.15, below "
-                     "1000)",
-                     (int)len, s);
+                say(reason,
+                    "column 'temp': %.*s is not a temperature in degC (above -273.15, below "
+                    "1000)",
+                    (int)len, s);
             else
-                fail(r, "column '%s': %.*s%s is out of range (|value| > 1e9 nT)", known_name(k),
-                     (int)len, s, unit);
+                say(reason, "column '%s': %.*s%s is out of range (|value| > 1e9 nT)", known_name(k),
+                    (int)len, s, unit);
             return -1;
         }
         value[k] = v;
@@ -530,73 +557,106 @@ static int is_blank_line(const char *s, size_t n)
     return 1;
 }
 
-sample_kind sample_reader_next(sample_reader *r, sample_item *item)
+sample_kind sample_parse_line(const sample_reader *r, sample_field *fields, const char *line,
+                              size_t length, int unterminated, sample_item *item, char *reason)
 {
-    char *line = NULL;
-    size_t length = 0;
-    int got = next_line(r, &line, &length);
     item->text = line;
     item->length = length;
-    if (got < 0)
-        return item->kind = SAMPLE_ERROR;
-    if (got == 0) {
-        if (!r->header_seen) {
-            if (r->line == 0)
-                fail(r, "empty file");
-            else
-                fail(r, "no header line (a sample file names its columns: bx,by,bz)");
-            return item->kind = SAMPLE_ERROR;
-        }
-        if (r->rows == 0) {
-            fail(r, "no samples (only a header)");
-            return item->kind = SAMPLE_ERROR;
-        }
-        return item->kind = SAMPLE_END;
-    }
-    if (length > 0 && line[0] == '#') {
-        if (check_bytes(r, line, length) < 0)
-            return item->kind = SAMPLE_ERROR;
-        return item->kind = SAMPLE_COMMENT;
-    }
+    item->fields = fields;
+    if (length > 0 && line[0] == '#')
+        return item->kind = check_bytes(line, length, reason) < 0 ? SAMPLE_ERROR : SAMPLE_COMMENT;
     if (is_blank_line(line, length))
         return item->kind = SAMPLE_BLANK;
-    if (r->separator == 0)
-        r->separator = detect_separator(line, length);
-    if (!r->header_seen && r->format.no_header) {
+    if (unterminated) {
+        /* a writer stopped in the middle of it, as likely as not */
+        say(reason, "the last line has no line end (was the file cut off?); end it with a "
+                    "newline to use it");
+        return item->kind = SAMPLE_ERROR;
+    }
+    if (parse_row(r, fields, line, length, item->value, reason) < 0)
+        return item->kind = SAMPLE_ERROR;
+    return item->kind = SAMPLE_ROW;
+}
+
+/* The header, or in a file without one the layout its first row gives. 0,
+ * or -1 with the message set. */
+static int read_layout(sample_reader *r, const char *line, size_t length, sample_kind *kind)
+{
+    set_separator(r, detect_separator(line, length));
+    if (r->format.no_header) {
         /* the first row says how many fields a row has */
         sample_field probe[SAMPLE_MAX_COLUMN_LETTERS];
-        size_t n = split(r, line, length, probe, SAMPLE_MAX_COLUMN_LETTERS);
-        if (n == 0)
-            return item->kind = SAMPLE_ERROR;
+        char reason[SAMPLE_REASON_MAX];
+        size_t n = split(r, line, length, probe, SAMPLE_MAX_COLUMN_LETTERS, reason);
+        if (n == 0) {
+            fail(r, "%s", reason);
+            return -1;
+        }
         if (n > SAMPLE_MAX_COLUMN_LETTERS) {
             fail(r, "more than %d fields in a file without a header", SAMPLE_MAX_COLUMN_LETTERS);
-            return item->kind = SAMPLE_ERROR;
+            return -1;
         }
         r->fields = malloc((n + 1) * sizeof *r->fields);
         if (r->fields == NULL) {
             fail(r, "out of memory");
-            return item->kind = SAMPLE_ERROR;
+            return -1;
         }
         if (assign_columns(r, line, NULL, n) < 0)
-            return item->kind = SAMPLE_ERROR;
+            return -1;
         r->columns = n;
-        r->header_seen = 1;
-    } else if (!r->header_seen) {
+        *kind = SAMPLE_ROW;
+    } else {
         if (parse_header(r, line, length) < 0)
+            return -1;
+        *kind = SAMPLE_HEADER;
+    }
+    r->header_seen = 1;
+    return 0;
+}
+
+sample_kind sample_reader_end(sample_reader *r)
+{
+    if (!r->header_seen) {
+        if (r->line == 0)
+            fail(r, "empty file");
+        else
+            fail(r, "no header line (a sample file names its columns: bx,by,bz)");
+        return SAMPLE_ERROR;
+    }
+    if (r->rows == 0) {
+        fail(r, "no samples (only a header)");
+        return SAMPLE_ERROR;
+    }
+    return SAMPLE_END;
+}
+
+sample_kind sample_reader_next(sample_reader *r, sample_item *item)
+{
+    char *line = NULL, reason[SAMPLE_REASON_MAX];
+    size_t length = 0;
+    int got = next_line(r, &line, &length);
+    sample_kind kind;
+    item->text = line;
+    item->length = length;
+    item->fields = r->fields;
+    if (got < 0)
+        return item->kind = SAMPLE_ERROR;
+    if (got == 0)
+        return item->kind = sample_reader_end(r);
+    if (!r->header_seen && !(length > 0 && line[0] == '#') && !is_blank_line(line, length)) {
+        if (read_layout(r, line, length, &kind) < 0)
             return item->kind = SAMPLE_ERROR;
-        r->header_seen = 1;
-        return item->kind = SAMPLE_HEADER;
+        if (kind == SAMPLE_HEADER) {
+            item->fields = r->fields;
+            return item->kind = SAMPLE_HEADER;
+        }
     }
-    if (r->lines.unterminated) {
-        /* a writer stopped in the middle of it, as likely as not */
-        fail(r, "the last line has no line end (was the file cut off?); end it with a "
-                "newline to use it");
-        return item->kind = SAMPLE_ERROR;
-    }
-    if (parse_row(r, line, length, item->value) < 0)
-        return item->kind = SAMPLE_ERROR;
-    r->rows++;
-    return item->kind = SAMPLE_ROW;
+    kind = sample_parse_line(r, r->fields, line, length, r->lines.unterminated, item, reason);
+    if (kind == SAMPLE_ERROR)
+        fail(r, "%s", reason);
+    else if (kind == SAMPLE_ROW)
+        r->rows++;
+    return kind;
 }
 
 /* text += piece, as far as size allows (always NUL-terminated). */
@@ -649,11 +709,10 @@ void sample_reader_describe(const sample_reader *r, char *text, size_t size)
         text[strlen(text) - 2] = '\0';
 }
 
-const char *sample_field_text(const sample_reader *r, const sample_item *item, size_t i,
-                              size_t *length)
+const char *sample_field_text(const sample_item *item, size_t i, size_t *length)
 {
-    *length = r->fields[i].length;
-    return item->text + r->fields[i].start;
+    *length = item->fields[i].length;
+    return item->text + item->fields[i].start;
 }
 
 static int add_meta(sample_set *set, const char *text, size_t length)
@@ -719,71 +778,168 @@ static int grow(sample_set *set)
     return 0;
 }
 
+/* The rows of one chunk, as read (COL_KNOWN values each), until the set
+ * takes them in file order. */
+typedef struct set_slot {
+    double *values;
+    size_t count, capacity;
+    unsigned long lines;          /* seen in this chunk */
+    unsigned long first_row_line; /* of the chunk's first row, counted from 0 */
+} set_slot;
+
+typedef struct set_reading {
+    sample_set *set;
+    const sample_reader *reader;
+    int time_ordered; /* a reference log: t strictly increasing */
+} set_reading;
+
+static void say_not_after(char *text, size_t size, double t, double before)
+{
+    snprintf(text, size,
+             "t = %.15g is not after the row before's %.15g (a reference log is in time "
+             "order, each time once)",
+             t, before);
+}
+
+static int take_row(void *context, void *slot_memory, const sample_item *item, char *reason)
+{
+    const set_reading *reading = context;
+    set_slot *slot = slot_memory;
+    if (item->kind == SAMPLE_ROW) {
+        if (slot->count == slot->capacity) {
+            size_t capacity = slot->capacity ? 2 * slot->capacity : 1024;
+            double *grown = realloc(slot->values, capacity * COL_KNOWN * sizeof(double));
+            if (grown == NULL) {
+                say(reason, "out of memory");
+                return -1;
+            }
+            slot->values = grown;
+            slot->capacity = capacity;
+        }
+        if (reading->time_ordered && slot->count > 0 &&
+            !(item->value[COL_T] > slot->values[(slot->count - 1) * COL_KNOWN + COL_T])) {
+            say_not_after(reason, SAMPLE_REASON_MAX, item->value[COL_T],
+                          slot->values[(slot->count - 1) * COL_KNOWN + COL_T]);
+            return -1;
+        }
+        if (slot->count == 0)
+            slot->first_row_line = slot->lines;
+        memcpy(slot->values + slot->count * COL_KNOWN, item->value, sizeof item->value);
+        slot->count++;
+    }
+    slot->lines++;
+    return 0;
+}
+
+static int add_row(sample_set *set, const double value[COL_KNOWN])
+{
+    if (set->count == set->capacity && grow(set) < 0)
+        return -1;
+    memcpy(set->raw + 3 * set->count, value, 3 * sizeof(double));
+    set->ref[set->count] = value[COL_REF];
+    set->t[set->count] = value[COL_T];
+    memcpy(set->ref_vector + 3 * set->count, value + COL_REF_X, 3 * sizeof(double));
+    set->temp[set->count] = value[COL_TEMP];
+    set->count++;
+    return 0;
+}
+
+static int take_chunk(void *context, void *slot_memory, unsigned long first_line, char *message)
+{
+    const set_reading *reading = context;
+    set_slot *slot = slot_memory;
+    sample_set *set = reading->set;
+    size_t i;
+    int status = 0;
+    if (reading->time_ordered && slot->count > 0 && set->count > 0 &&
+        !(slot->values[COL_T] > set->t[set->count - 1])) {
+        int n = snprintf(message, SAMPLE_ROWS_MESSAGE_MAX, "%s:%lu: ", reading->reader->name,
+                         first_line + slot->first_row_line);
+        say_not_after(message + n, SAMPLE_ROWS_MESSAGE_MAX - (size_t)n, slot->values[COL_T],
+                      set->t[set->count - 1]);
+        status = -1;
+    }
+    for (i = 0; status == 0 && i < slot->count; i++)
+        if (add_row(set, slot->values + i * COL_KNOWN) < 0) {
+            snprintf(message, SAMPLE_ROWS_MESSAGE_MAX, "%s:%lu: out of memory",
+                     reading->reader->name, first_line);
+            status = -1;
+        }
+    slot->count = 0;
+    slot->lines = 0;
+    return status;
+}
+
 int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_format *format,
-                    char *layout, size_t layout_size, char *message, size_t size)
+                    const sample_rows_options *options, char *layout, size_t layout_size,
+                    char *message, size_t size)
 {
     sample_reader r;
     sample_item item;
+    set_slot slots[2 * SAMPLE_ROWS_MAX_THREADS];
+    void *slot_pointers[2 * SAMPLE_ROWS_MAX_THREADS];
+    set_reading reading;
+    sample_rows_consumer consumer;
+    size_t i, n_slots = sample_rows_slots(options != NULL ? options->threads : 1);
     int status = -1;
     memset(set, 0, sizeof *set);
+    memset(slots, 0, sizeof slots);
     if (layout_size > 0)
         layout[0] = '\0';
     if (sample_reader_init_format(&r, fp, name, format) < 0) {
         snprintf(message, size, "%s", r.message);
         return -1;
     }
-    for (;;) {
+    /* up to the header (or a header-less file's first row), in order */
+    while (!r.header_seen) {
         sample_kind kind = sample_reader_next(&r, &item);
         if (kind == SAMPLE_ERROR) {
             snprintf(message, size, "%s", r.message);
-            break;
+            goto done;
         }
-        if (kind == SAMPLE_END) {
-            if (layout_size > 0)
-                sample_reader_describe(&r, layout, layout_size);
-            status = 0;
-            break;
-        }
-        if (kind == SAMPLE_HEADER || (kind == SAMPLE_ROW && set->count == 0)) {
-            set->has_ref = r.column[COL_REF] >= 0;
-            set->has_t = r.column[COL_T] >= 0;
-            set->has_temp = r.column[COL_TEMP] >= 0;
-            set->has_ref_vector =
-                r.column[COL_REF_X] >= 0 && r.column[COL_REF_Y] >= 0 && r.column[COL_REF_Z] >= 0;
-            if (!set->has_ref_vector && (r.column[COL_REF_X] >= 0 || r.column[COL_REF_Y] >= 0 ||
-                                         r.column[COL_REF_Z] >= 0)) {
-                snprintf(message, size,
-                         "%s:%lu: a vector reference needs all three of ref_x, ref_y and ref_z",
-                         r.name, r.line);
-                break;
-            }
-        }
-        if (kind == SAMPLE_COMMENT && !r.header_seen) {
-            if (add_meta(set, item.text, item.length) < 0) {
-                snprintf(message, size, "%s: out of memory", r.name);
-                break;
-            }
-        } else if (kind == SAMPLE_ROW) {
-            if (set->count == set->capacity && grow(set) < 0) {
-                snprintf(message, size, "%s:%lu: out of memory", r.name, r.line);
-                break;
-            }
-            if (format != NULL && format->reference_log && set->count > 0 &&
-                !(item.value[COL_T] > set->t[set->count - 1])) {
-                snprintf(message, size,
-                         "%s:%lu: t = %.15g is not after the row before's %.15g (a reference "
-                         "log is in time order, each time once)",
-                         r.name, r.line, item.value[COL_T], set->t[set->count - 1]);
-                break;
-            }
-            memcpy(set->raw + 3 * set->count, item.value, 3 * sizeof(double));
-            set->ref[set->count] = item.value[COL_REF];
-            set->t[set->count] = item.value[COL_T];
-            memcpy(set->ref_vector + 3 * set->count, item.value + COL_REF_X, 3 * sizeof(double));
-            set->temp[set->count] = item.value[COL_TEMP];
-            set->count++;
+        if (kind == SAMPLE_COMMENT && add_meta(set, item.text, item.length) < 0) {
+            snprintf(message, size, "%s: out of memory", r.name);
+            goto done;
         }
     }
+    set->has_ref = r.column[COL_REF] >= 0;
+    set->has_t = r.column[COL_T] >= 0;
+    set->has_temp = r.column[COL_TEMP] >= 0;
+    set->has_ref_vector =
+        r.column[COL_REF_X] >= 0 && r.column[COL_REF_Y] >= 0 && r.column[COL_REF_Z] >= 0;
+    if (!set->has_ref_vector &&
+        (r.column[COL_REF_X] >= 0 || r.column[COL_REF_Y] >= 0 || r.column[COL_REF_Z] >= 0)) {
+        snprintf(message, size,
+                 "%s:%lu: a vector reference needs all three of ref_x, ref_y and ref_z", r.name,
+                 r.line);
+        goto done;
+    }
+    if (item.kind == SAMPLE_ROW && add_row(set, item.value) < 0) {
+        snprintf(message, size, "%s:%lu: out of memory", r.name, r.line);
+        goto done;
+    }
+    reading.set = set;
+    reading.reader = &r;
+    reading.time_ordered = format != NULL && format->reference_log;
+    memset(&consumer, 0, sizeof consumer);
+    consumer.context = &reading;
+    consumer.line = take_row;
+    consumer.chunk_done = take_chunk;
+    for (i = 0; i < n_slots; i++)
+        slot_pointers[i] = &slots[i];
+    consumer.slots = slot_pointers;
+    if (options != NULL)
+        consumer.options = *options;
+    if (sample_rows_run(&r, &consumer) != SAMPLE_ROWS_DONE) {
+        snprintf(message, size, "%s", r.message);
+        goto done;
+    }
+    if (layout_size > 0)
+        sample_reader_describe(&r, layout, layout_size);
+    status = 0;
+done:
+    for (i = 0; i < n_slots; i++)
+        free(slots[i].values);
     sample_reader_free(&r);
     if (status < 0)
         sample_set_free(set);

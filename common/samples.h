@@ -73,7 +73,8 @@ typedef struct sample_item {
     const char *text; /* the whole line (no BOM, no line ending), valid
                          until the next call */
     size_t length;
-    double value[COL_KNOWN]; /* SAMPLE_ROW: known columns; NaN when absent */
+    double value[COL_KNOWN];    /* SAMPLE_ROW: known columns; NaN when absent */
+    const sample_field *fields; /* SAMPLE_ROW, SAMPLE_HEADER: where each field is in text */
 } sample_item;
 
 typedef struct sample_reader {
@@ -86,7 +87,8 @@ typedef struct sample_reader {
     size_t columns;
     int column[COL_KNOWN]; /* index of each known column, or -1 */
     sample_format format;
-    char separator; /* ',', ';', '\t', or ' ' for runs of blanks */
+    char separator;                /* ',', ';', '\t', or ' ' for runs of blanks */
+    unsigned char byte_class[256]; /* what each byte is to the field splitter */
     char columns_letters[SAMPLE_MAX_COLUMN_LETTERS + 1];
     int aliased;          /* a known column was found under another name (x, mx, mag_x...) */
     sample_field *fields; /* 'columns' + 1 of them */
@@ -106,9 +108,22 @@ void sample_reader_describe(const sample_reader *reader, char *text, size_t size
 void sample_reader_free(sample_reader *reader);
 sample_kind sample_reader_next(sample_reader *reader, sample_item *item);
 
-/* Field i of the current row or header, as it was written. */
-const char *sample_field_text(const sample_reader *reader, const sample_item *item, size_t i,
-                              size_t *length);
+/* Why a line is refused, without the "file:line: " messages put before it. */
+#define SAMPLE_REASON_MAX 400
+/* One line after the header (a comment, a blank line or a row), by the
+ * rules sample_reader_next follows: any thread may call it at once on its
+ * own lines, with its own fields (reader->columns + 1 of them), since the
+ * reader is only read. unterminated: the line is the input's last and has
+ * no line end. SAMPLE_ERROR sets reason[SAMPLE_REASON_MAX]; a row is not
+ * counted in reader->rows. */
+sample_kind sample_parse_line(const sample_reader *reader, sample_field *fields, const char *line,
+                              size_t length, int unterminated, sample_item *item, char *reason);
+/* At the end of the input: SAMPLE_END, or SAMPLE_ERROR (message set) when
+ * there was no header or no row. */
+sample_kind sample_reader_end(sample_reader *reader);
+
+/* Field i of a row or header, as it was written. */
+const char *sample_field_text(const sample_item *item, size_t i, size_t *length);
 
 /* A sample file held in memory, for fit. */
 typedef struct sample_set {
@@ -127,10 +142,13 @@ typedef struct sample_set {
     size_t meta_count;
 } sample_set;
 
-/* Read a whole file; 0 on success, else -1 with reader-style message in
- * message[]. Too few rows for anything is the caller's judgement. */
+/* Read a whole file, its rows as options say (common/rows.h; NULL: on one
+ * thread); 0 on success, else -1 with reader-style message in message[].
+ * Too few rows for anything is the caller's judgement. */
+struct sample_rows_options;
 int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_format *format,
-                    char *layout, size_t layout_size, char *message, size_t size);
+                    const struct sample_rows_options *options, char *layout, size_t layout_size,
+                    char *message, size_t size);
 void sample_set_free(sample_set *set);
 const char *sample_set_meta(const sample_set *set, const char *key);
 

@@ -97,8 +97,9 @@ if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
       set(_c_sources ${PROJECT_SOURCE_DIR}/cli/calfile.c)
       set(_libraries $<TARGET_FILE:fluxcal> -Wl,-rpath,$<TARGET_FILE_DIR:fluxcal> -ljansson -lm)
     else()
-      set(_c_sources ${_common}/numtext.c ${_common}/lines.c ${_common}/samples.c)
-      set(_libraries -lm)
+      set(_c_sources ${_common}/numtext.c ${_common}/lines.c ${_common}/samples.c
+        ${_common}/rows.c)
+      set(_libraries -pthread -lm)
     endif()
     set(_objects ${_dir}/harness.o ${_dir}/decimal.o)
     set(_commands COMMAND ${CMAKE_COMMAND} -E make_directory ${_dir}
@@ -117,7 +118,7 @@ if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
       COMMAND ${FLUXCAL_CLANGXX} ${_flags} -fsanitize=fuzzer,address,undefined ${_objects}
         ${_libraries} -o ${_binary}
       DEPENDS fuzz_${target}.c ${_c_sources} ${_common}/decimal.cc ${_common}/numtext.h
-        ${_common}/samples.h ${_common}/lines.h ${PROJECT_SOURCE_DIR}/cli/calfile.h
+        ${_common}/samples.h ${_common}/lines.h ${_common}/rows.h ${PROJECT_SOURCE_DIR}/cli/calfile.h
       COMMENT "libFuzzer target fuzz_${target}")
     add_custom_target(fuzz_${target}_build ALL DEPENDS ${_binary})
     if(target STREQUAL "calfile")

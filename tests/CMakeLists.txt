@@ -87,6 +87,51 @@ if(TARGET fluxcal_text)
   target_link_libraries(test_text PRIVATE fluxcal_text fluxcal PkgConfig::CMOCKA m)
   target_compile_definitions(test_text PRIVATE _POSIX_C_SOURCE=200809L)
   add_test(NAME text COMMAND test_text)
+  add_executable(test_rows common/test_rows.c)
+  target_link_libraries(test_rows PRIVATE fluxcal_text fluxcal PkgConfig::CMOCKA m)
+  target_compile_definitions(test_rows PRIVATE _POSIX_C_SOURCE=200809L)
+  add_test(NAME rows COMMAND test_rows)
+  # The same under ThreadSanitizer: the rows reader is the one part of
+  # fluxcal that runs threads. clang builds it on its own (every other
+  # target has one sanitizer build, and TSan mixes with none of them).
+  find_program(FLUXCAL_CLANG NAMES clang clang-14)
+  find_program(FLUXCAL_CLANGXX NAMES clang++ clang++-14)
+  if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
+    set(_dir ${CMAKE_CURRENT_BINARY_DIR}/test_rows_tsan.objects)
+    set(_flags -g -O1 -fsanitize=thread -D_POSIX_C_SOURCE=200809L
+      -I${PROJECT_SOURCE_DIR}/common -I${PROJECT_SOURCE_DIR}/include)
+    foreach(_package dragonbox::dragonbox FastFloat::fast_float)
+      get_target_property(_dirs ${_package} INTERFACE_INCLUDE_DIRECTORIES)
+      foreach(_include ${_dirs})
+        list(APPEND _flags -I${_include})
+      endforeach()
+    endforeach()
+    set(_commands COMMAND ${CMAKE_COMMAND} -E make_directory ${_dir}
+      COMMAND ${FLUXCAL_CLANGXX} -std=c++17 ${_flags} -c ${PROJECT_SOURCE_DIR}/common/decimal.cc
+        -o ${_dir}/decimal.o)
+    set(_objects ${_dir}/decimal.o)
+    set(_sources ${CMAKE_CURRENT_SOURCE_DIR}/common/test_rows.c)
+    foreach(_name numtext lines samples rows)
+      list(APPEND _sources ${PROJECT_SOURCE_DIR}/common/${_name}.c)
+    endforeach()
+    foreach(_source ${_sources})
+      get_filename_component(_name ${_source} NAME_WE)
+      list(APPEND _commands COMMAND ${FLUXCAL_CLANG} -std=c99 ${_flags} -c ${_source}
+        -o ${_dir}/${_name}.o)
+      list(APPEND _objects ${_dir}/${_name}.o)
+    endforeach()
+    add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/test_rows_tsan
+      ${_commands}
+      COMMAND ${FLUXCAL_CLANGXX} -fsanitize=thread ${_objects} -lcmocka -lm
+        -o ${CMAKE_CURRENT_BINARY_DIR}/test_rows_tsan
+      DEPENDS ${_sources} ${PROJECT_SOURCE_DIR}/common/decimal.cc
+        ${PROJECT_SOURCE_DIR}/common/rows.h ${PROJECT_SOURCE_DIR}/common/samples.h
+        ${PROJECT_SOURCE_DIR}/common/lines.h ${PROJECT_SOURCE_DIR}/common/numtext.h
+      COMMENT "test_rows under ThreadSanitizer")
+    add_custom_target(test_rows_tsan_build ALL DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/test_rows_tsan)
+    add_test(NAME rows-tsan COMMAND ${CMAKE_CURRENT_BINARY_DIR}/test_rows_tsan)
+    set_tests_properties(rows-tsan PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1")
+  endif()
 endif()
 
 if(TARGET fluxcal-cli)
@@ -96,7 +141,7 @@ if(TARGET fluxcal-cli)
 
   # Golden tests of the command line: exit status, stdout, stderr, files.
   find_package(Python3 COMPONENTS Interpreter REQUIRED)
-  foreach(mode paper signals progress locale export)
+  foreach(mode paper signals progress locale export threads)
     add_test(NAME cli-e2e-${mode} COMMAND Python3::Interpreter
       ${CMAKE_CURRENT_SOURCE_DIR}/cli/end_to_end.py $<TARGET_FILE:fluxcal-cli> ${mode})
   endforeach()

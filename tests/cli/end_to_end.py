@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """fluxcal-cli end to end, with the standard library only.
 
-    end_to_end.py CLI paper|signals|progress|locale|export
+    end_to_end.py CLI paper|signals|progress|locale|export|threads
     end_to_end.py CLI realdata DIR     (exit 77, a skip, when DIR is absent)
 """
 import json
@@ -363,6 +363,43 @@ def export(tmp):
           f"; rotation dropped {affine['rotation_deg']:.3f} deg")
 
 
+def threads(tmp):
+    """apply and fit read big files in chunks on several threads: the same
+    bytes out whatever the number, comments and blank lines in place."""
+    src = os.path.join(tmp, "big.csv")
+    run("acquire", "--quiet", "--device", "sim:seed=4,count=60000", "--output", src)
+    with open(src, "a", encoding="utf-8") as f:
+        f.write("# a note at the end\n\n")
+    with open(src, encoding="utf-8") as f:
+        lines = f.read().split("\n")
+    # a comment and a blank line in the middle of the rows, and CRLF in part
+    lines[30000:30000] = ["# halfway", ""]
+    for i in range(40000, 40100):
+        lines[i] += "\r"
+    with open(src, "w", encoding="utf-8") as f:
+        f.write("\n".join(lines))
+    cal = os.path.join(tmp, "cal.json")
+    fits = [run("fit", src, "--field", "50000", "--json", "--threads", str(n)).stdout
+            for n in (1, 2, 8)]
+    assert fits[0] == fits[1] == fits[2], "fit differs between thread counts"
+    run("fit", src, "--field", "50000", "--output", cal)
+    outputs = {}
+    for n in (1, 2, 3, 8):
+        out = os.path.join(tmp, f"applied{n}.csv")
+        run("apply", "--cal", cal, src, "--output", out, "--threads", str(n))
+        with open(out, "rb") as f:
+            outputs[n] = f.read()
+    assert len(set(outputs.values())) == 1, "apply differs between thread counts"
+    text = outputs[1].decode()
+    assert "\n# halfway\n\n" in text and text.endswith("# a note at the end\n\n"), text[-80:]
+    # and from a pipe
+    with open(src, "rb") as f:
+        piped = run("apply", "--cal", cal, "-", "--threads", "2", stdin=f.read()).stdout
+    assert piped == outputs[1], "apply from a pipe differs"
+    print(f"threads: fit and apply give the same bytes on 1, 2, 3 and 8 threads "
+          f"({len(outputs[1]) // 1000} kB)")
+
+
 if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
         mode = sys.argv[2]
@@ -370,4 +407,4 @@ if __name__ == "__main__":
             realdata(tmp, sys.argv[3])
         else:
             {"paper": paper, "signals": signals, "progress": progress, "locale": locale,
-             "export": export}[mode](tmp)
+             "export": export, "threads": threads}[mode](tmp)

@@ -139,9 +139,105 @@ static void test_format_round_trips(void **state)
         memcpy(&v, &bits, sizeof v);
         if (v != v || v - v != 0.0)
             continue; /* NaN or infinite: never formatted */
-        assert_true(num_format(v, text) < NUM_TEXT_MAX);
+        assert_true(num_format(v, text) <= NUM_TEXT_LONGEST);
         assert_int_equal(parse(text, &back), NUM_OK);
         assert_memory_equal(&v, &back, sizeof v);
+    }
+}
+
+/* Where plain notation ends and exponents begin, the longest texts, and
+ * the shortest digits (the forms double-conversion wrote before Dragonbox,
+ * so that no file written by an earlier fluxcal changes). */
+static void test_format_forms(void **state)
+{
+    static const struct {
+        double v;
+        const char *text;
+    } forms[] = {{358.57849499414345, "358.57849499414345"},
+                 {-49817.063744415136, "-49817.063744415136"},
+                 {1e21, "1e+21"},
+                 {9.999999999999999e20, "999999999999999900000"},
+                 {123456789012345680000.0, "123456789012345680000"},
+                 {1e-6, "0.000001"},
+                 {-1.2345678901234567e-6, "-0.0000012345678901234567"},
+                 {1e-7, "1e-7"},
+                 {-1.2345678901234566e-7, "-1.2345678901234566e-7"},
+                 {5e-324, "5e-324"},
+                 {-2.2250738585072014e-308, "-2.2250738585072014e-308"},
+                 {1.7976931348623157e308, "1.7976931348623157e+308"},
+                 {1e100, "1e+100"},
+                 {12345.0, "12345"},
+                 {0.5, "0.5"},
+                 {100.25, "100.25"},
+                 {1e20, "100000000000000000000"}};
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof forms / sizeof forms[0]; i++) {
+        struct {
+            char text[NUM_TEXT_MAX];
+            char guard[8];
+        } out;
+        memset(out.guard, 'G', sizeof out.guard);
+        assert_int_equal(num_format(forms[i].v, out.text), strlen(forms[i].text));
+        assert_string_equal(out.text, forms[i].text);
+        assert_memory_equal(out.guard, "GGGGGGGG", sizeof out.guard);
+    }
+}
+
+/* The fast path (fast_float) and the strict scan give the same answer on
+ * what either could get wrong: signs, points, exponents, lengths. */
+static void test_fast_path_agrees_with_the_scan(void **state)
+{
+    static const char *const texts[] = {
+        "1",
+        "-1",
+        "+1",
+        "++1",
+        "+-1",
+        "-",
+        "+",
+        ".",
+        "-.",
+        ".5",
+        "-.5",
+        "5.",
+        "5.e3",
+        ".e3",
+        "1e",
+        "1e+",
+        "1e-5",
+        "1E5",
+        "1e5.5",
+        "0x10",
+        "1,5",
+        "1;5",
+        "inf",
+        "-nan",
+        "1 2",
+        " 7 ",
+        "1e400",
+        "-1e400",
+        "1e-400",
+        "4.9e-324",
+        "2.4703282292062327e-324",
+        "2.4703282292062328e-324",
+        "17976931348623158079372897140530341507993413271003782693617377898044496829276475094664901"
+        "797758720709633028641669288791094655554785194040263065748867150582068190890200070838367"
+        "627385484581771153176447573027006985557136695962284291481986083493647529271907416844436"
+        "5510704342711559699508093042880177904174497791.9999",
+        "00000000000000000000000000000000000001",
+        "1.00000000000000011102230246251565404236316680908203125"};
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof texts / sizeof texts[0]; i++) {
+        double fast = -7.0, scanned = -7.0;
+        num_status a = num_parse(texts[i], strlen(texts[i]), &fast);
+        num_status b = num_parse_scan(texts[i], strlen(texts[i]), &scanned);
+        if (a != b || (a == NUM_OK && memcmp(&fast, &scanned, sizeof fast) != 0)) {
+            print_error("'%s': %d %.17g against %d %.17g\n", texts[i], (int)a, fast, (int)b,
+                        scanned);
+            fail();
+        }
     }
 }
 
@@ -368,6 +464,8 @@ int main(void)
         cmocka_unit_test(test_numbers_match_strtod),
         cmocka_unit_test(test_long_zeros_and_exponents),
         cmocka_unit_test(test_format_round_trips),
+        cmocka_unit_test(test_format_forms),
+        cmocka_unit_test(test_fast_path_agrees_with_the_scan),
         cmocka_unit_test(test_numbers_ignore_the_locale),
         cmocka_unit_test(test_lines_from_a_descriptor),
         cmocka_unit_test(test_lines_at_the_length_limit),
