@@ -264,9 +264,12 @@ static sample_rows_status deliver(pipeline *p, chunk *c)
     return SAMPLE_ROWS_DONE;
 }
 
+/* Half a MiB of input in flight in all: 128 KiB chunks on two threads,
+ * 32 KiB on eight. A consumer's output may be ten times its input (apply
+ * on rows like "1,2,3"), and memory stays constant whatever the file. */
 static size_t default_chunk_size(size_t count)
 {
-    size_t size = ((size_t)1 << 20) / count;
+    size_t size = ((size_t)512 << 10) / count;
     if (size < ((size_t)32 << 10))
         size = (size_t)32 << 10;
     if (size > ((size_t)128 << 10))

@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -168,6 +169,28 @@ static void say(char *reason, const char *format, ...)
     va_end(ap);
 }
 
+/* Past the plain bytes from i, eight at a time while a whole word is plain:
+ * no byte below 0x20 (control bytes; a tab is left to the table, which
+ * knows whether it separates), none 0x7f, none the separator. The tests
+ * are exact for "is there such a byte" (Bit Twiddling Hacks' haszero and
+ * hasless). */
+static size_t skip_plain_words(const char *line, size_t i, size_t length, char separator)
+{
+    const uint64_t ones = UINT64_C(0x0101010101010101), highs = UINT64_C(0x8080808080808080);
+    const uint64_t sep = ones * (unsigned char)separator, del = ones * 0x7f;
+    while (i + 8 <= length) {
+        uint64_t w, control, deletes, separators;
+        memcpy(&w, line + i, 8);
+        control = (w - ones * 0x20) & ~w & highs;
+        deletes = ((w ^ del) - ones) & ~(w ^ del) & highs;
+        separators = ((w ^ sep) - ones) & ~(w ^ sep) & highs;
+        if ((control | deletes | separators) != 0)
+            break;
+        i += 8;
+    }
+    return i;
+}
+
 /* Split a line at the separator outside double quotes (runs of blanks, and
  * blanks around the line, for ' '). Returns the number of fields (at most
  * max; one more means "too many"), or 0 on a bad byte or quote, with
@@ -210,6 +233,7 @@ static size_t split(const sample_reader *r, const char *line, size_t length, sam
                 return 0;
             }
         } else {
+            i = skip_plain_words(line, i, length, r->separator);
             while (i < length && byte_class[(unsigned char)line[i]] == BYTE_PLAIN)
                 i++;
             if (i < length && byte_class[(unsigned char)line[i]] == BYTE_BAD) {

@@ -267,6 +267,43 @@ static long read_text(const char *text, size_t length, double first[COL_KNOWN], 
     return rows;
 }
 
+/* The splitter's eight-bytes-at-a-time skip: a byte of every kind at every
+ * place in a long field, against what a byte-by-byte look says. */
+static void test_reader_bytes_in_long_fields(void **state)
+{
+    static const unsigned char bytes[] = {0x01, 0x1f, 0x7f, ',', '\t', ' ', 0xc3, 0x80, '"'};
+    size_t b, at;
+    (void)state;
+    for (b = 0; b < sizeof bytes; b++)
+        for (at = 0; at < 24; at++) {
+            char text[128], message[800], expect[100];
+            char field[25];
+            long rows;
+            memset(field, 'n', 24);
+            field[24] = '\0';
+            field[at] = (char)bytes[b];
+            snprintf(text, sizeof text, "bx,by,bz,note\n1,2,3,%s\n", field);
+            rows = read_text(text, strlen(text), NULL, message);
+            if (bytes[b] < 0x20 && bytes[b] != '\t') {
+                snprintf(expect, sizeof expect, "binary data (byte 0x%02x at column %zu)", bytes[b],
+                         7 + at);
+            } else if (bytes[b] == 0x7f) {
+                snprintf(expect, sizeof expect, "binary data (byte 0x7f at column %zu)", 7 + at);
+            } else if (bytes[b] == ',') {
+                snprintf(expect, sizeof expect, "more fields than the header's 4");
+            } else if (bytes[b] == '"' && at == 0) {
+                snprintf(expect, sizeof expect, "unterminated quote in field 4");
+            } else {
+                assert_int_equal(rows, 1);
+                continue;
+            }
+            if (rows != -2 || strstr(message, expect) == NULL) {
+                print_error("byte 0x%02x at %zu: %ld rows, '%s'\n", bytes[b], at, rows, message);
+                fail();
+            }
+        }
+}
+
 static void test_reader_forms(void **state)
 {
     static const char dos[] = "\xEF\xBB\xBF# note\r\nref,\"bz\", by ,bx,t\r\n"
@@ -470,6 +507,7 @@ int main(void)
         cmocka_unit_test(test_lines_from_a_descriptor),
         cmocka_unit_test(test_lines_at_the_length_limit),
         cmocka_unit_test(test_reader_forms),
+        cmocka_unit_test(test_reader_bytes_in_long_fields),
         cmocka_unit_test(test_reader_errors_name_the_line),
         cmocka_unit_test(test_reader_long_line),
     };
