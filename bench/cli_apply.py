@@ -25,6 +25,8 @@ import time
 
 import numpy as np
 
+ROUNDS = 5
+
 
 def timed(cmd):
     """Wall time and peak RSS (MB) of a command. The RSS comes from GNU time
@@ -131,17 +133,26 @@ def main():
                       f"numpy loadtxt/savetxt {t_np:.2f} s: {t_np / t_cli:.1f}x faster "
                       f"(target >= 3x) [{'PASS' if t_np / t_cli >= 3 else 'FAIL'}]")
                 if importlib.util.find_spec("polars") is not None:
+                    # alternating, best of ROUNDS each: a shared machine's noise
+                    # (2-3x between runs here) hits both sides alike
                     cores = len(os.sched_getaffinity(0))
                     for threads in sorted({1, min(cores, 8)}):
-                        t_own, _ = timed([cli, "apply", "--threads", str(threads), "--cal",
-                                          path("cal.json"), src, "--output", path("own.csv")])
-                        t_pl = polars_apply(path("cal.json"), src, path("polars.csv"), threads)
-                        a, b = (first_rows(path(n)) for n in ("own.csv", "polars.csv"))
-                        assert np.allclose(a, b, rtol=1e-12, atol=0), "fluxcal and polars disagree"
-                        os.remove(path("own.csv"))
-                        print(f"  {threads} thread(s): fluxcal-cli apply {t_own:.2f} s, polars "
-                              f"read_csv/with_columns/write_csv {t_pl:.2f} s: fluxcal-cli takes "
-                              f"{t_own / t_pl:.2f}x its time (target <= 1) "
+                        own, pl = [], []
+                        for _ in range(ROUNDS):
+                            own.append(timed([cli, "apply", "--threads", str(threads), "--cal",
+                                              path("cal.json"), src, "--output",
+                                              path("own.csv")])[0])
+                            pl.append(polars_apply(path("cal.json"), src, path("polars.csv"),
+                                                   threads))
+                            a, b = (first_rows(path(n)) for n in ("own.csv", "polars.csv"))
+                            assert np.allclose(a, b, rtol=1e-12, atol=0), \
+                                "fluxcal and polars disagree"
+                            os.remove(path("own.csv"))
+                        t_own, t_pl = min(own), min(pl)
+                        print(f"  {threads} thread(s), best of {ROUNDS}: fluxcal-cli apply "
+                              f"{t_own:.2f} s (worst {max(own):.2f}), polars read_csv/"
+                              f"with_columns/write_csv {t_pl:.2f} s (worst {max(pl):.2f}): "
+                              f"fluxcal-cli takes {t_own / t_pl:.2f}x its time (target <= 1) "
                               f"[{'PASS' if t_own <= t_pl else 'FAIL'}]")
             os.remove(src)
             os.remove(path(f"out{rows}.csv"))
