@@ -296,7 +296,9 @@ sample_rows_status sample_rows_run(sample_reader *r, const sample_rows_consumer 
     p.chunk_size = consumer->options.chunk_size > 0 ? consumer->options.chunk_size
                                                     : default_chunk_size(p.count);
     p.chunks = calloc(p.count, sizeof *p.chunks);
-    p.carry = malloc(SAMPLE_MAX_LINE + 3);
+    /* what follows a chunk's last line end: at most a chunk's new bytes, or
+     * a line that grew the chunk to the longest allowed */
+    p.carry = malloc((p.chunk_size > SAMPLE_MAX_LINE ? p.chunk_size : SAMPLE_MAX_LINE) + 3);
     own_fields = malloc((r->columns + 1) * sizeof *own_fields);
     if (p.chunks == NULL || p.carry == NULL || own_fields == NULL) {
         snprintf(r->message, sizeof r->message, "%s: out of memory", r->name);

@@ -350,6 +350,35 @@ static void test_line_length_limit(void **state)
     }
 }
 
+/* Chunks bigger than the longest line: what follows a chunk's last line
+ * end may then be longer than a line may be (and is refused as one). */
+static void test_chunks_bigger_than_a_line(void **state)
+{
+    const size_t long_line = 2 * SAMPLE_MAX_LINE;
+    size_t length, with_end;
+    char *rows = make_file(1000, 0, NULL, &length), *text = malloc(length + long_line + 2);
+    reading expected, got;
+    collector c;
+    (void)state;
+    assert_non_null(text);
+    memcpy(text, rows, length);
+    memset(text + length, '7', long_line);
+    for (with_end = 0; with_end < 2; with_end++) {
+        size_t total = length + long_line;
+        if (with_end)
+            text[total++] = '\n';
+        read_in_order(text, total, NULL, &expected);
+        memset(&c, 0, sizeof c);
+        read_in_chunks(text, total, NULL, 2, 3 * SAMPLE_MAX_LINE, &c, &got);
+        assert_same_reading(&expected, &got);
+        assert_non_null(strstr(got.message, "line longer than"));
+        free_reading(&expected);
+        free_reading(&got);
+    }
+    free(text);
+    free(rows);
+}
+
 static void test_consumer_refusals(void **state)
 {
     size_t length;
@@ -481,13 +510,10 @@ static void test_set_read(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_rows_as_in_order),
-        cmocka_unit_test(test_first_bad_line_named),
-        cmocka_unit_test(test_edges_of_the_input),
-        cmocka_unit_test(test_headerless_and_columns),
-        cmocka_unit_test(test_line_length_limit),
-        cmocka_unit_test(test_consumer_refusals),
-        cmocka_unit_test(test_stop),
+        cmocka_unit_test(test_rows_as_in_order),   cmocka_unit_test(test_first_bad_line_named),
+        cmocka_unit_test(test_edges_of_the_input), cmocka_unit_test(test_headerless_and_columns),
+        cmocka_unit_test(test_line_length_limit),  cmocka_unit_test(test_chunks_bigger_than_a_line),
+        cmocka_unit_test(test_consumer_refusals),  cmocka_unit_test(test_stop),
         cmocka_unit_test(test_set_read),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
