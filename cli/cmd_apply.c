@@ -116,7 +116,7 @@ static int write_chunk(void *context, void *slot_memory, unsigned long first_lin
     size_t length = slot->length;
     (void)first_line;
     slot->length = 0;
-    if (fwrite(slot->text, 1, length, job->out) != length) {
+    if (length > 0 && fwrite(slot->text, 1, length, job->out) != length) {
         snprintf(message, SAMPLE_ROWS_MESSAGE_MAX, "%s: write error", job->output_name);
         return -1;
     }
