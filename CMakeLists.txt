@@ -62,9 +62,17 @@ if(FLUXCAL_BUILD_DEVICE OR FLUXCAL_BUILD_CLI)
   # common/'s correctly rounded conversions are C++ (Dragonbox, fast_float), so
   # its users link as C++; enabled here, where device/ and cli/ see it.
   enable_language(CXX)
-  # here, for the fuzzers too, which compile common/ on their own
+  # here, for the fuzzers and the ThreadSanitizer test too, which compile
+  # common/ on their own with FLUXCAL_NUMBER_INCLUDES
   find_package(dragonbox 1.1 REQUIRED)
   find_package(FastFloat REQUIRED)
+  set(FLUXCAL_NUMBER_INCLUDES)
+  foreach(_package dragonbox::dragonbox FastFloat::fast_float)
+    get_target_property(_dirs ${_package} INTERFACE_INCLUDE_DIRECTORIES)
+    foreach(_include ${_dirs})
+      list(APPEND FLUXCAL_NUMBER_INCLUDES -I${_include})
+    endforeach()
+  endforeach()
   add_subdirectory(common)
 endif()
 if(FLUXCAL_BUILD_DEVICE)

@@ -83,13 +83,6 @@ if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
     -I${PROJECT_SOURCE_DIR}/common -I${PROJECT_SOURCE_DIR}/cli -I${PROJECT_SOURCE_DIR}/include)
   set(_objects_flags ${_flags} -fsanitize=fuzzer-no-link,address,undefined)
   set(_common ${PROJECT_SOURCE_DIR}/common)
-  set(_number_includes)
-  foreach(_package dragonbox::dragonbox FastFloat::fast_float)
-    get_target_property(_dirs ${_package} INTERFACE_INCLUDE_DIRECTORIES)
-    foreach(_include ${_dirs})
-      list(APPEND _number_includes -I${_include})
-    endforeach()
-  endforeach()
   foreach(target ${_text_targets})
     set(_binary ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target})
     set(_dir ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target}.objects)
@@ -105,7 +98,8 @@ if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
     set(_commands COMMAND ${CMAKE_COMMAND} -E make_directory ${_dir}
       COMMAND ${FLUXCAL_CLANG} -std=c99 ${_objects_flags} -c
         ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${target}.c -o ${_dir}/harness.o
-      COMMAND ${FLUXCAL_CLANGXX} -std=c++17 ${_objects_flags} ${_number_includes} -c ${_common}/decimal.cc
+      COMMAND ${FLUXCAL_CLANGXX} -std=c++17 ${_objects_flags} ${FLUXCAL_NUMBER_INCLUDES}
+        -c ${_common}/decimal.cc
         -o ${_dir}/decimal.o)
     foreach(source ${_c_sources})
       get_filename_component(_name ${source} NAME_WE)
@@ -118,7 +112,8 @@ if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
       COMMAND ${FLUXCAL_CLANGXX} ${_flags} -fsanitize=fuzzer,address,undefined ${_objects}
         ${_libraries} -o ${_binary}
       DEPENDS fuzz_${target}.c ${_c_sources} ${_common}/decimal.cc ${_common}/numtext.h
-        ${_common}/samples.h ${_common}/lines.h ${_common}/rows.h ${PROJECT_SOURCE_DIR}/cli/calfile.h
+        ${_common}/samples.h ${_common}/lines.h ${_common}/rows.h
+        ${PROJECT_SOURCE_DIR}/cli/calfile.h
       COMMENT "libFuzzer target fuzz_${target}")
     add_custom_target(fuzz_${target}_build ALL DEPENDS ${_binary})
     if(target STREQUAL "calfile")

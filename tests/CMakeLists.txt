@@ -99,13 +99,7 @@ if(TARGET fluxcal_text)
   if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
     set(_dir ${CMAKE_CURRENT_BINARY_DIR}/test_rows_tsan.objects)
     set(_flags -g -O1 -fsanitize=thread -D_POSIX_C_SOURCE=200809L
-      -I${PROJECT_SOURCE_DIR}/common -I${PROJECT_SOURCE_DIR}/include)
-    foreach(_package dragonbox::dragonbox FastFloat::fast_float)
-      get_target_property(_dirs ${_package} INTERFACE_INCLUDE_DIRECTORIES)
-      foreach(_include ${_dirs})
-        list(APPEND _flags -I${_include})
-      endforeach()
-    endforeach()
+      -I${PROJECT_SOURCE_DIR}/common -I${PROJECT_SOURCE_DIR}/include ${FLUXCAL_NUMBER_INCLUDES})
     set(_commands COMMAND ${CMAKE_COMMAND} -E make_directory ${_dir}
       COMMAND ${FLUXCAL_CLANGXX} -std=c++17 ${_flags} -c ${PROJECT_SOURCE_DIR}/common/decimal.cc
         -o ${_dir}/decimal.o)
