@@ -3,6 +3,10 @@
  * into chunks at line ends and hands them back in order; with workers it
  * queues them, without it reads each chunk's lines itself, so the two
  * cannot disagree on a line. */
+#ifdef __linux__
+#define _GNU_SOURCE /* sched_getaffinity: the processors this process may use */
+#include <sched.h>
+#endif
 #include "rows.h"
 
 #include <errno.h>
@@ -50,7 +54,15 @@ size_t sample_rows_slots(int threads)
 
 int sample_rows_default_threads(void)
 {
-    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    long n;
+#ifdef __linux__
+    cpu_set_t allowed;
+    if (sched_getaffinity(0, sizeof allowed, &allowed) == 0) {
+        n = CPU_COUNT(&allowed);
+        return n < 1 ? 1 : n > SAMPLE_ROWS_MAX_THREADS ? SAMPLE_ROWS_MAX_THREADS : (int)n;
+    }
+#endif
+    n = sysconf(_SC_NPROCESSORS_ONLN);
     if (n < 1)
         return 1;
     return n > SAMPLE_ROWS_MAX_THREADS ? SAMPLE_ROWS_MAX_THREADS : (int)n;

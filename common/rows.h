@@ -58,7 +58,8 @@ typedef enum sample_rows_status {
  * is an error, as with sample_reader_next. */
 sample_rows_status sample_rows_run(sample_reader *reader, const sample_rows_consumer *consumer);
 
-/* The threads to use by default: the processors online, at most
+/* The threads to use by default: the processors this process may run on
+ * (its affinity, as taskset sets it; else those online), at most
  * SAMPLE_ROWS_MAX_THREADS. */
 int sample_rows_default_threads(void);
 

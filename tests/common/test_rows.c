@@ -405,6 +405,16 @@ static void test_consumer_refusals(void **state)
     free(text);
 }
 
+static void test_default_threads(void **state)
+{
+    int n = sample_rows_default_threads();
+    (void)state;
+    assert_true(n >= 1 && n <= SAMPLE_ROWS_MAX_THREADS);
+    assert_int_equal(sample_rows_slots(1), 1);
+    assert_int_equal(sample_rows_slots(n), n == 1 ? 1 : 2 * (size_t)n);
+    assert_int_equal(sample_rows_slots(100), 2 * SAMPLE_ROWS_MAX_THREADS);
+}
+
 static void test_stop(void **state)
 {
     static volatile sig_atomic_t stop = 1;
@@ -510,11 +520,17 @@ static void test_set_read(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_rows_as_in_order),   cmocka_unit_test(test_first_bad_line_named),
-        cmocka_unit_test(test_edges_of_the_input), cmocka_unit_test(test_headerless_and_columns),
-        cmocka_unit_test(test_line_length_limit),  cmocka_unit_test(test_chunks_bigger_than_a_line),
-        cmocka_unit_test(test_consumer_refusals),  cmocka_unit_test(test_stop),
+        cmocka_unit_test(test_rows_as_in_order),
+        cmocka_unit_test(test_first_bad_line_named),
+        cmocka_unit_test(test_edges_of_the_input),
+        cmocka_unit_test(test_headerless_and_columns),
+        cmocka_unit_test(test_line_length_limit),
+        cmocka_unit_test(test_chunks_bigger_than_a_line),
+        cmocka_unit_test(test_consumer_refusals),
+        cmocka_unit_test(test_default_threads),
+        cmocka_unit_test(test_stop),
         cmocka_unit_test(test_set_read),
+        /* one per line */
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
