@@ -803,6 +803,7 @@ static int run_fit(const cli_command *self, const cli_args *args)
      * calibration, no report, no partial file. */
     cli_catch_signals();
     job->rows.threads = threads;
+    job->rows.stop = &cli_stop_signal;
     if (sample_set_read(&job->set, fp, job->input, &format, &job->rows, layout, sizeof layout,
                         message, sizeof message) < 0) {
         cli_close_input(fp);

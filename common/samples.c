@@ -954,7 +954,13 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     consumer.slots = slot_pointers;
     if (options != NULL)
         consumer.options = *options;
-    if (sample_rows_run(&r, &consumer) != SAMPLE_ROWS_DONE) {
+    switch (sample_rows_run(&r, &consumer)) {
+    case SAMPLE_ROWS_DONE:
+        break;
+    case SAMPLE_ROWS_STOPPED:
+        snprintf(message, size, "%s: reading stopped (options->stop)", r.name);
+        goto done;
+    case SAMPLE_ROWS_FAILED:
         snprintf(message, size, "%s", r.message);
         goto done;
     }
