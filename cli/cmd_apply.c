@@ -179,8 +179,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
     sample_item item;
     apply_job job;
     apply_slot slots[2 * SAMPLE_ROWS_MAX_THREADS];
-    void *slot_pointers[2 * SAMPLE_ROWS_MAX_THREADS];
     sample_rows_consumer rows;
+    sample_rows_options options;
     outfile out;
     FILE *fp;
     int status = CLI_FAILURE, have_temperature, threads;
@@ -278,15 +278,11 @@ static int run_apply(const cli_command *self, const cli_args *args)
             }
         }
     }
-    memset(&rows, 0, sizeof rows);
-    rows.context = &job;
-    rows.line = correct_line;
-    rows.chunk_done = write_chunk;
-    for (i = 0; i < sample_rows_slots(threads); i++)
-        slot_pointers[i] = &slots[i];
-    rows.slots = slot_pointers;
-    rows.options.threads = threads;
-    rows.options.stop = &cli_stop_signal;
+    options.threads = threads;
+    options.chunk_size = 0;
+    options.stop = &cli_stop_signal;
+    sample_rows_consumer_init(&rows, &job, correct_line, write_chunk, slots, sizeof slots[0],
+                              &options);
     switch (sample_rows_run(&reader, &rows)) {
     case SAMPLE_ROWS_DONE:
         break;

@@ -45,6 +45,21 @@ typedef struct pipeline {
     int quit;
 } pipeline;
 
+void sample_rows_consumer_init(sample_rows_consumer *consumer, void *context,
+                               int (*line)(void *, void *, const sample_item *, char *),
+                               int (*chunk_done)(void *, void *, unsigned long, char *),
+                               void *slots, size_t slot_size, const sample_rows_options *options)
+{
+    memset(consumer, 0, sizeof *consumer);
+    consumer->context = context;
+    consumer->line = line;
+    consumer->chunk_done = chunk_done;
+    consumer->slots = slots;
+    consumer->slot_size = slot_size;
+    if (options != NULL)
+        consumer->options = *options;
+}
+
 size_t sample_rows_slots(int threads)
 {
     return threads <= 1 ? 1
@@ -320,7 +335,7 @@ sample_rows_status sample_rows_run(sample_reader *r, const sample_rows_consumer 
         return SAMPLE_ROWS_FAILED;
     }
     for (i = 0; i < p.count; i++)
-        p.chunks[i].slot = consumer->slots[i];
+        p.chunks[i].slot = (char *)consumer->slots + i * consumer->slot_size;
     pthread_mutex_init(&p.lock, NULL);
     pthread_cond_init(&p.queued, NULL);
     pthread_cond_init(&p.done, NULL);

@@ -37,9 +37,16 @@ typedef struct sample_rows_consumer {
      * number of the chunk's first line. 0, or -1 with the whole message in
      * message[SAMPLE_ROWS_MESSAGE_MAX], which ends the run. */
     int (*chunk_done)(void *context, void *slot, unsigned long first_line, char *message);
-    void **slots; /* sample_rows_slots(options.threads) of them, empty */
+    void *slots;      /* sample_rows_slots(options.threads) of them, empty, each */
+    size_t slot_size; /* slot_size bytes long */
     sample_rows_options options;
 } sample_rows_consumer;
+
+/* A consumer with these callbacks, slots and options (NULL: one thread). */
+void sample_rows_consumer_init(sample_rows_consumer *consumer, void *context,
+                               int (*line)(void *, void *, const sample_item *, char *),
+                               int (*chunk_done)(void *, void *, unsigned long, char *),
+                               void *slots, size_t slot_size, const sample_rows_options *options);
 
 #define SAMPLE_ROWS_MESSAGE_MAX 800
 

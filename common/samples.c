@@ -901,7 +901,6 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     sample_reader r;
     sample_item item;
     set_slot slots[2 * SAMPLE_ROWS_MAX_THREADS];
-    void *slot_pointers[2 * SAMPLE_ROWS_MAX_THREADS];
     set_reading reading;
     sample_rows_consumer consumer;
     size_t i, n_slots = sample_rows_slots(options != NULL ? options->threads : 1);
@@ -945,15 +944,8 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     reading.set = set;
     reading.reader = &r;
     reading.time_ordered = format != NULL && format->reference_log;
-    memset(&consumer, 0, sizeof consumer);
-    consumer.context = &reading;
-    consumer.line = take_row;
-    consumer.chunk_done = take_chunk;
-    for (i = 0; i < n_slots; i++)
-        slot_pointers[i] = &slots[i];
-    consumer.slots = slot_pointers;
-    if (options != NULL)
-        consumer.options = *options;
+    sample_rows_consumer_init(&consumer, &reading, take_row, take_chunk, slots, sizeof slots[0],
+                              options);
     switch (sample_rows_run(&r, &consumer)) {
     case SAMPLE_ROWS_DONE:
         break;

@@ -114,7 +114,7 @@ static void read_in_chunks(const uint8_t *data, size_t size, digest *d, char *me
     sample_reader r;
     sample_item item;
     digest slots[4];
-    void *slot_pointers[4] = {&slots[0], &slots[1], &slots[2], &slots[3]};
+    sample_rows_options options;
     sample_rows_consumer consumer;
     size_t i;
     if (fp == NULL)
@@ -130,13 +130,11 @@ static void read_in_chunks(const uint8_t *data, size_t size, digest *d, char *me
         }
         add_item(d, &item);
     }
-    memset(&consumer, 0, sizeof consumer);
-    consumer.context = d;
-    consumer.line = digest_line;
-    consumer.chunk_done = digest_chunk;
-    consumer.slots = slot_pointers;
-    consumer.options.threads = 1 + (int)(size / 61 % 2);
-    consumer.options.chunk_size = 1 + size % 61;
+    options.threads = 1 + (int)(size / 61 % 2);
+    options.chunk_size = 1 + size % 61;
+    options.stop = NULL;
+    sample_rows_consumer_init(&consumer, d, digest_line, digest_chunk, slots, sizeof slots[0],
+                              &options);
     if (sample_rows_run(&r, &consumer) != SAMPLE_ROWS_DONE)
         strcpy(message, r.message);
 done:

@@ -152,8 +152,8 @@ static sample_rows_status read_in_chunks(const char *text, size_t length,
     sample_reader r;
     sample_item item;
     record_list slots[2 * SAMPLE_ROWS_MAX_THREADS];
-    void *slot_pointers[2 * SAMPLE_ROWS_MAX_THREADS];
     sample_rows_consumer consumer;
+    sample_rows_options options;
     sample_rows_status status = SAMPLE_ROWS_DONE;
     size_t i;
     memset(out, 0, sizeof *out);
@@ -170,15 +170,11 @@ static sample_rows_status read_in_chunks(const char *text, size_t length,
         }
         add_record(&out->lines, &item);
     }
-    memset(&consumer, 0, sizeof consumer);
-    consumer.context = c;
-    consumer.line = collect_line;
-    consumer.chunk_done = collect_chunk;
-    for (i = 0; i < sample_rows_slots(threads); i++)
-        slot_pointers[i] = &slots[i];
-    consumer.slots = slot_pointers;
-    consumer.options.threads = threads;
-    consumer.options.chunk_size = chunk_size;
+    options.threads = threads;
+    options.chunk_size = chunk_size;
+    options.stop = NULL;
+    sample_rows_consumer_init(&consumer, c, collect_line, collect_chunk, slots, sizeof slots[0],
+                              &options);
     status = sample_rows_run(&r, &consumer);
     if (status == SAMPLE_ROWS_FAILED)
         snprintf(out->message, sizeof out->message, "%s", r.message);
@@ -424,7 +420,7 @@ static void test_stop(void **state)
     sample_reader r;
     sample_item item;
     record_list slots[4];
-    void *slot_pointers[4] = {&slots[0], &slots[1], &slots[2], &slots[3]};
+    sample_rows_options options = {2, 0, &stop};
     sample_rows_consumer consumer;
     collector c;
     record_list all;
@@ -436,13 +432,8 @@ static void test_stop(void **state)
     assert_int_equal(sample_reader_init(&r, fp, "mem.csv"), 0);
     while (!r.header_seen)
         assert_int_not_equal(sample_reader_next(&r, &item), SAMPLE_ERROR);
-    memset(&consumer, 0, sizeof consumer);
-    consumer.context = &c;
-    consumer.line = collect_line;
-    consumer.chunk_done = collect_chunk;
-    consumer.slots = slot_pointers;
-    consumer.options.threads = 2;
-    consumer.options.stop = &stop;
+    sample_rows_consumer_init(&consumer, &c, collect_line, collect_chunk, slots, sizeof slots[0],
+                              &options);
     assert_int_equal(sample_rows_run(&r, &consumer), SAMPLE_ROWS_STOPPED);
     assert_int_equal(all.count, 0);
     free_list(&all);
