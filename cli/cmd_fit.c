@@ -14,9 +14,9 @@
 #include "cli.h"
 #include "field.h"
 #include "numtext.h"
-#include "rows.h"
 #include "outfile.h"
 #include "report.h"
+#include "rows.h"
 #include "samples.h"
 
 #define MAX_WARNINGS 8
