@@ -21,7 +21,6 @@ enum { CHUNK_FREE, CHUNK_QUEUED, CHUNK_DONE };
 typedef struct chunk {
     char *text; /* whole lines, the last without its end only at the input's end */
     size_t capacity, length;
-    int unterminated;
     void *slot;
     /* the worker's account */
     unsigned long lines, rows; /* read without fault */
@@ -140,7 +139,6 @@ static int fill(pipeline *p, chunk *c)
 {
     const size_t max_line = SAMPLE_MAX_LINE;
     c->length = 0;
-    c->unterminated = 0;
     c->lines = c->rows = 0;
     c->failed = 0;
     if (reserve(&c->text, &c->capacity, p->carry_length + p->chunk_size + 1) < 0) {
@@ -175,7 +173,6 @@ static int fill(pipeline *p, chunk *c)
         }
         if (p->source_done) {
             p->finished = 1;
-            c->unterminated = c->length > 0;
             return c->length > 0;
         }
         if (c->length > max_line + 1) {
