@@ -74,6 +74,7 @@ static size_t set_size(const sample_set *s)
  * takes nothing more with it). HUGE_VAL: none. */
 typedef struct outlier_rule {
     double limit, run_limit;
+    int beyond_seen; /* a pass under it met a reading beyond limit (accumulate) */
 } outlier_rule;
 
 /* Neighbours beyond this many sigmas go with an outlier. */
@@ -83,6 +84,7 @@ static outlier_rule no_outliers(void)
 {
     outlier_rule r;
     r.limit = r.run_limit = HUGE_VAL;
+    r.beyond_seen = 0;
     return r;
 }
 
@@ -96,6 +98,7 @@ static outlier_rule outliers_beyond(double limit, double level)
     outlier_rule r;
     r.limit = limit;
     r.run_limit = fluxcal_run_limit(limit, level);
+    r.beyond_seen = 0;
     return r;
 }
 
@@ -520,17 +523,27 @@ static void add_gradients(gradient_block *b, double *jtj, double *jtr)
     b->used = 0;
 }
 
-static void accumulate(const double x[NP], const sample_set *s, const outlier_rule *rule,
-                       double *jtj, double *jtr, histogram_fill *histogram, unsigned char *hit,
-                       pass_sums *out)
+/* The pass first runs as if no reading were beyond the rule's limit: then
+ * the rule sets nothing aside (a stretch needs a reading beyond the limit
+ * in its run), so its look-ahead, which computes every residual a second
+ * time (a third of a fit on clean data), is not needed, and the sums are
+ * the same to the bit. The first reading beyond the limit starts the pass
+ * again with the look-ahead, and the rule remembers it: the next passes
+ * under it take the look-ahead from the start, instead of perhaps running
+ * most of the way again (outliers near the end). */
+static void accumulate(const double x[NP], const sample_set *s, outlier_rule *rule, double *jtj,
+                       double *jtr, histogram_fill *histogram, unsigned char *hit, pass_sums *out)
 {
     keep_rule keep;
     sensor_map *m = &keep.map;
     gradient_block block;
     double limit_sq = rule->limit == HUGE_VAL ? HUGE_VAL : rule->limit * rule->limit;
     double unit = 1.0 / s->constant;
+    int judged = rule->limit != HUGE_VAL;
+    int hopeful = judged && histogram == NULL && !rule->beyond_seen;
     size_t k, i;
     keep_inliers(&keep, x, rule);
+again:
     memset(out, 0, sizeof *out);
     block.used = 0;
     if (hit)
@@ -542,7 +555,7 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
     for (k = 0; k < s->n; k += s->stride) {
         double u[3], g[NP], norm, r, r_sq;
         out->count++;
-        if (rule->limit != HUGE_VAL && !keeps(&keep, s, k)) {
+        if (judged && !hopeful && !keeps(&keep, s, k)) {
             out->cost += limit_sq;
             out->in_runs += (size_t)in_run(&keep, k);
             continue;
@@ -550,6 +563,11 @@ static void accumulate(const double x[NP], const sample_set *s, const outlier_ru
         sensor_map_gradient(m, s->raw + 3 * k, u, g);
         norm = sensor_map_modulus(u);
         r = norm - field_at(s, k);
+        if (hopeful && beyond_limit(r, rule->limit)) {
+            hopeful = 0;
+            rule->beyond_seen = 1;
+            goto again;
+        }
         r_sq = r * r;
         if (histogram)
             fill_add(histogram, fabs(r) * unit);
@@ -1228,6 +1246,7 @@ static int concentrate(struct fit_workspace *ws, const sample_set *s, const doub
     for (round = 0; round < 4; round++) {
         outlier_rule half;
         half.limit = half.run_limit = median_residual(ws, s, st);
+        half.beyond_seen = 0;
         keep_inliers(&rule, st->x, &half);
         if (algebraic_start(ws, s, &rule, mean, spread, refit) != 0)
             break;
@@ -1471,6 +1490,7 @@ size_t fluxcal_next_outlier(const fluxcal_params *params, size_t n, const double
     s.constant = field;
     outliers.limit = limit;
     outliers.run_limit = run_limit;
+    outliers.beyond_seen = 0;
     fluxcal_params_to_vector(params, x);
     keep_inliers(&rule, x, &outliers);
     rule.scanned = *scanned;
@@ -1594,6 +1614,7 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
     s.constant = field;
     outliers.limit = limit > 0.0 ? limit : HUGE_VAL;
     outliers.run_limit = run_limit > 0.0 ? run_limit : HUGE_VAL;
+    outliers.beyond_seen = 0;
     fluxcal_params_to_vector(params, x);
     keep_inliers(&rule, x, &outliers);
     memset(hb, 0, sizeof hb);
