@@ -1557,20 +1557,23 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
 }
 
 /* The kept readings' normalised gradient dr/dx at k under the rule, and r;
- * 0 when the reading is set aside or has no gradient. */
-static int kept_gradient(keep_rule *rule, const sample_set *s, size_t k, double g[NP], double *r)
+ * 0 when the reading is set aside or has no gradient. judged = 0 asks
+ * about every reading as if the rule set none aside (r is then set even
+ * without a gradient; accumulate() says why). */
+static int kept_gradient(keep_rule *rule, const sample_set *s, size_t k, int judged, double g[NP],
+                         double *r)
 {
     double u[3], norm;
     size_t i;
-    if (rule->outliers.limit != HUGE_VAL && !keeps(rule, s, k))
+    if (judged && rule->outliers.limit != HUGE_VAL && !keeps(rule, s, k))
         return 0;
     sensor_map_gradient(&rule->map, s->raw + 3 * k, u, g);
     norm = sensor_map_modulus(u);
+    *r = norm - field_at(s, k);
     if (!(norm > 0.0) || !isfinite(norm))
         return 0;
     for (i = 0; i < NP; i++)
         g[i] /= norm;
-    *r = norm - field_at(s, k);
     return 1;
 }
 
@@ -1601,6 +1604,7 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
     double delta[MAX_BLOCKS][NP], t1[NP * NP], t2[NP * NP], u[NP * NP];
     double expect[NP], sum[NP], sum_sq[NP], squares = 0.0;
     size_t k, b, i, j, kept = 0;
+    int hopeful;
     for (i = 0; i < NP; i++) {
         ratio[i] = 1.0;
         variance[i] = 0.0;
@@ -1617,10 +1621,20 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
     outliers.beyond_seen = 0;
     fluxcal_params_to_vector(params, x);
     keep_inliers(&rule, x, &outliers);
+    /* first as if no reading were beyond the limit, as accumulate() does */
+    hopeful = outliers.limit != HUGE_VAL;
+again:
     memset(hb, 0, sizeof hb);
     memset(sb, 0, sizeof sb);
+    squares = 0.0;
+    kept = 0;
     for (k = 0; k < n; k++) {
-        if (!kept_gradient(&rule, &s, k, g, &r))
+        int usable = kept_gradient(&rule, &s, k, !hopeful, g, &r);
+        if (hopeful && beyond_limit(r, outliers.limit)) {
+            hopeful = 0;
+            goto again;
+        }
+        if (!usable)
             continue;
         for (i = 0; i < NP; i++)
             if (held & FLUXCAL_PARAM_BIT(i))
