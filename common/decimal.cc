@@ -119,7 +119,14 @@ extern "C" size_t num_format(double v, char out[NUM_TEXT_MAX])
     return static_cast<size_t>(p - out);
 }
 
-extern "C" int num_read(const char *text, size_t length, double *value)
+namespace
+{
+
+// fast_float on text after a sign of ours (it refuses a leading '+'): the
+// correctly rounded double, infinite on overflow (whether or not this
+// fast_float also says result_out_of_range), and whether it read the text
+// whole.
+bool read_decimal(const char *text, size_t length, double *value)
 {
     const char *end = text + length;
     bool negative = false;
@@ -127,22 +134,26 @@ extern "C" int num_read(const char *text, size_t length, double *value)
         negative = *text++ == '-';
     double v = 0.0;
     auto answer = fast_float::from_chars(text, end, v);
-    if (answer.ptr != end || answer.ec == std::errc::invalid_argument)
-        return 0;
     *value = negative ? -v : v;
+    return answer.ptr == end && answer.ec != std::errc::invalid_argument;
+}
+
+} // namespace
+
+extern "C" int num_read(const char *text, size_t length, double *value)
+{
+    double v;
+    if (!read_decimal(text, length, &v))
+        return 0;
+    *value = v;
     return 1;
 }
 
-// Overflow gives infinity (whether or not this fast_float also says
-// result_out_of_range), which num_parse reports as out of range. The sign is
-// ours: fast_float refuses a leading '+'.
+// Text the strict scan has checked, which num_parse then reports as out of
+// range when it overflows.
 extern "C" double num_convert(const char *text, size_t length)
 {
-    const char *end = text + length;
-    bool negative = false;
-    if (text < end && (*text == '+' || *text == '-'))
-        negative = *text++ == '-';
-    double value = 0.0;
-    fast_float::from_chars(text, end, value);
-    return negative ? -value : value;
+    double value;
+    read_decimal(text, length, &value);
+    return value;
 }
