@@ -44,6 +44,13 @@ long line_source_stdio(void *context, char *buffer, size_t room, int timeout_ms)
     return (long)n;
 }
 
+int line_too_long(const char *line, size_t length, int terminated, size_t max_line)
+{
+    if (!terminated)
+        return length > max_line;
+    return length > max_line + 1 || (length == max_line + 1 && line[length - 1] != '\r');
+}
+
 int line_reader_init(line_reader *r, line_source read, void *context, size_t max_line)
 {
     memset(r, 0, sizeof *r);
@@ -103,7 +110,7 @@ int line_reader_next(line_reader *r, int timeout_ms, char **line, size_t *length
                 r->overlong = 0;
                 continue;
             }
-            if (len > r->max_line + 1 || (len == r->max_line + 1 && start[len - 1] != '\r'))
+            if (line_too_long(start, len, 1, r->max_line))
                 return LINE_TOO_LONG;
             if (len > 0 && start[len - 1] == '\r')
                 len--;
@@ -125,7 +132,7 @@ int line_reader_next(line_reader *r, int timeout_ms, char **line, size_t *length
             size_t len = r->end - r->start;
             if (len == 0 || r->overlong)
                 return LINE_EOF;
-            if (len > r->max_line) {
+            if (line_too_long(start, len, 0, r->max_line)) {
                 r->start = r->end;
                 return LINE_TOO_LONG;
             }

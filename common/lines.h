@@ -29,6 +29,11 @@ typedef struct line_reader {
 
 enum { LINE_OK = 0, LINE_TIMEOUT = 1, LINE_EOF = 2, LINE_ERROR = -1, LINE_TOO_LONG = -2 };
 
+/* Whether a line of length bytes, without its "\n", is longer than
+ * max_line: a '\r' before the "\n" is the line end's, not the line's; a
+ * last line without a line end (terminated 0) counts every byte. */
+int line_too_long(const char *line, size_t length, int terminated, size_t max_line);
+
 /* 0, or -1 when out of memory. */
 int line_reader_init(line_reader *r, line_source read, void *context, size_t max_line);
 void line_reader_free(line_reader *r);

@@ -178,8 +178,7 @@ static int fill(pipeline *p, chunk *c)
         if (c->length > max_line + 1) {
             /* no line end where one must be: the line reader's rule */
             c->failed = 1;
-            snprintf(c->reason, sizeof c->reason, "line longer than %u bytes (binary data?)",
-                     SAMPLE_MAX_LINE);
+            sample_say_too_long(c->reason);
             p->finished = 1;
             return 1;
         }
@@ -197,7 +196,6 @@ static int fill(pipeline *p, chunk *c)
  * thread; stops at the first bad one. */
 static void read_lines(const pipeline *p, chunk *c, sample_field *fields)
 {
-    const size_t max_line = SAMPLE_MAX_LINE;
     size_t at = 0;
     if (c->failed)
         return;
@@ -209,12 +207,8 @@ static void read_lines(const pipeline *p, chunk *c, sample_field *fields)
         sample_item item;
         sample_kind kind;
         at += raw + (newline != NULL);
-        /* as the line reader counts: "\r\n" ends a line, and at the very
-         * end the '\r' still counts against the limit */
-        if (unterminated ? raw > max_line
-                         : raw > max_line + 1 || (raw == max_line + 1 && start[raw - 1] != '\r')) {
-            snprintf(c->reason, sizeof c->reason, "line longer than %u bytes (binary data?)",
-                     SAMPLE_MAX_LINE);
+        if (line_too_long(start, raw, !unterminated, SAMPLE_MAX_LINE)) {
+            sample_say_too_long(c->reason);
             c->failed = 1;
             return;
         }

@@ -127,10 +127,13 @@ static int next_line(sample_reader *r, char **line, size_t *length)
         return 1;
     case LINE_EOF:
         return 0;
-    case LINE_TOO_LONG:
+    case LINE_TOO_LONG: {
+        char reason[SAMPLE_REASON_MAX];
         r->line++;
-        fail(r, "line longer than %u bytes (binary data?)", SAMPLE_MAX_LINE);
+        sample_say_too_long(reason);
+        fail(r, "%s", reason);
         return -1;
+    }
     default:
         fail(r, errno == ENOMEM ? "out of memory" : "read error");
         return -1;
@@ -167,6 +170,11 @@ static void say(char *reason, const char *format, ...)
     va_start(ap, format);
     vsnprintf(reason, SAMPLE_REASON_MAX, format, ap);
     va_end(ap);
+}
+
+void sample_say_too_long(char *reason)
+{
+    say(reason, "line longer than %u bytes (binary data?)", SAMPLE_MAX_LINE);
 }
 
 /* Past the plain bytes from i, eight at a time while a whole word is plain:

@@ -110,6 +110,9 @@ sample_kind sample_reader_next(sample_reader *reader, sample_item *item);
 
 /* Why a line is refused, without the "file:line: " messages put before it. */
 #define SAMPLE_REASON_MAX 400
+/* Why a line longer than SAMPLE_MAX_LINE is refused, into reason. */
+void sample_say_too_long(char *reason);
+
 /* One line after the header (a comment, a blank line or a row), by the
  * rules sample_reader_next follows: any thread may call it at once on its
  * own lines, with its own fields (reader->columns + 1 of them), since the
