@@ -52,6 +52,12 @@ set_target_properties(fluxcal_objects PROPERTIES
   POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden)
 target_compile_definitions(fluxcal_objects PRIVATE FLUXCAL_BUILDING_LIBRARY)
+# The core never reads errno, and a sqrt() that may set it cannot be turned
+# into vector arithmetic: every pass of the batch fit takes one per reading.
+# The results are the same to the bit (sqrt is correctly rounded either way).
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(fluxcal_objects PRIVATE -fno-math-errno)
+endif()
 target_include_directories(fluxcal_objects PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
 target_include_directories(fluxcal_objects PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

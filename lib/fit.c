@@ -506,21 +506,122 @@ static double column_dot(const double *a, const double *b)
     return (s0 + s1) + (s2 + s3);
 }
 
-/* Add the block to the upper triangle of jtj and to jtr, and empty it; the
- * unused tail is zeroed so every sum runs the block's full length. */
-static void add_gradients(gradient_block *b, double *jtj, double *jtr)
+/* Add the first `used` entries of the columns (dr_k/dx_i for each i, then
+ * r_k) to the upper triangle of jtj and to jtr; the unused tail is zeroed
+ * so every sum runs the block's full length. */
+static void add_columns(double column[NP + 1][GRADIENT_BLOCK], size_t used, double *jtj,
+                        double *jtr)
 {
     size_t i, j;
-    if (b->used == 0)
+    if (used == 0)
         return;
     for (i = 0; i <= NP; i++)
-        memset(b->column[i] + b->used, 0, (GRADIENT_BLOCK - b->used) * sizeof(double));
+        memset(column[i] + used, 0, (GRADIENT_BLOCK - used) * sizeof(double));
     for (i = 0; i < NP; i++) {
-        jtr[i] += column_dot(b->column[i], b->column[NP]);
+        jtr[i] += column_dot(column[i], column[NP]);
         for (j = i; j < NP; j++)
-            jtj[i * NP + j] += column_dot(b->column[i], b->column[j]);
+            jtj[i * NP + j] += column_dot(column[i], column[j]);
     }
+}
+
+/* Add the block to the sums and empty it. */
+static void add_gradients(gradient_block *b, double *jtj, double *jtr)
+{
+    add_columns(b->column, b->used, jtj, jtr);
     b->used = 0;
+}
+
+/* A run of up to GRADIENT_BLOCK consecutive readings of a set (in its
+ * order), corrected together by loops over the whole run without branches,
+ * which the compiler turns into vector arithmetic (at -O2 too: the count is
+ * fixed, so there is no remainder to handle). Entries past `used` are
+ * padding, never summed. */
+typedef struct reading_run {
+    double raw[3][GRADIENT_BLOCK], u[3][GRADIENT_BLOCK], norm[GRADIENT_BLOCK];
+    /* sensor_map_gradient's g for each i when asked (normalised by |u| for
+     * J^T J: then a gradient block's columns), and r */
+    double column[NP + 1][GRADIENT_BLOCK];
+    size_t first, used; /* set index of the first; how many */
+} reading_run;
+
+#define RUN_RESIDUAL(run) ((run)->column[NP])
+
+static void correct_run(const sensor_map *m, const sample_set *s, size_t first, reading_run *run)
+{
+    /* a copy the run's stores cannot alias: no overlap checks in the loop */
+    const sensor_map map = *m;
+    double *r = RUN_RESIDUAL(run);
+    size_t j, k, used = 0;
+    for (k = first; k < s->n && used < GRADIENT_BLOCK; k += s->stride, used++) {
+        run->raw[0][used] = s->raw[3 * k];
+        run->raw[1][used] = s->raw[3 * k + 1];
+        run->raw[2][used] = s->raw[3 * k + 2];
+        r[used] = field_at(s, k);
+    }
+    for (j = used; j < GRADIENT_BLOCK; j++)
+        run->raw[0][j] = run->raw[1][j] = run->raw[2][j] = r[j] = 0.0;
+    run->first = first;
+    run->used = used;
+    for (j = 0; j < GRADIENT_BLOCK; j++) {
+        double raw_j[3], w[3], u[3];
+        raw_j[0] = run->raw[0][j];
+        raw_j[1] = run->raw[1][j];
+        raw_j[2] = run->raw[2][j];
+        sensor_map_correct(&map, raw_j, w, u);
+        run->u[0][j] = u[0];
+        run->u[1][j] = u[1];
+        run->u[2][j] = u[2];
+        run->norm[j] = sensor_map_modulus(u);
+        r[j] = run->norm[j] - r[j];
+    }
+    for (j = used; j < GRADIENT_BLOCK; j++)
+        r[j] = 0.0;
+}
+
+/* g into the run's columns, divided by |u| when `normalise` (J^T J's). */
+static void run_gradients(const sensor_map *m, reading_run *run, int normalise)
+{
+    const sensor_map map = *m; /* as in correct_run() */
+    size_t i, j;
+    for (j = 0; j < GRADIENT_BLOCK; j++) {
+        double raw_j[3], u[3];
+        raw_j[0] = run->raw[0][j];
+        raw_j[1] = run->raw[1][j];
+        raw_j[2] = run->raw[2][j];
+        sensor_map_gradient_strided(&map, raw_j, u, &run->column[0][j], GRADIENT_BLOCK);
+    }
+    if (normalise) {
+        double inv[GRADIENT_BLOCK];
+        for (j = 0; j < GRADIENT_BLOCK; j++)
+            inv[j] = 1.0 / (run->norm[j] > 0.0 ? run->norm[j] : 1.0);
+        for (i = 0; i < NP; i++)
+            for (j = 0; j < GRADIENT_BLOCK; j++)
+                run->column[i][j] *= inv[j];
+    }
+}
+
+/* Add the run's readings that count to J^T J and J^T r: a whole run
+ * straight from its columns when the block is empty, else one at a time
+ * through the block, in the same order either way. */
+static void add_run(reading_run *run, const unsigned char *counts, gradient_block *b, double *jtj,
+                    double *jtr)
+{
+    size_t i, j;
+    int every = run->used == GRADIENT_BLOCK;
+    for (j = 0; j < run->used; j++)
+        every &= counts[j];
+    if (every && b->used == 0) {
+        add_columns(run->column, GRADIENT_BLOCK, jtj, jtr);
+        return;
+    }
+    for (j = 0; j < run->used; j++) {
+        if (!counts[j])
+            continue;
+        for (i = 0; i <= NP; i++)
+            b->column[i][b->used] = run->column[i][j];
+        if (++b->used == GRADIENT_BLOCK)
+            add_gradients(b, jtj, jtr);
+    }
 }
 
 /* The pass first runs as if no reading were beyond the rule's limit: then
@@ -530,74 +631,117 @@ static void add_gradients(gradient_block *b, double *jtj, double *jtr)
  * the same to the bit. The first reading beyond the limit starts the pass
  * again with the look-ahead, and the rule remembers it: the next passes
  * under it take the look-ahead from the start, instead of perhaps running
- * most of the way again (outliers near the end). */
+ * most of the way again (outliers near the end). The readings are
+ * corrected a run at a time; every sum still adds them one by one in the
+ * set's order. */
 static void accumulate(const double x[NP], const sample_set *s, outlier_rule *rule, double *jtj,
                        double *jtr, histogram_fill *histogram, unsigned char *hit, pass_sums *out)
 {
     keep_rule keep;
     sensor_map *m = &keep.map;
     gradient_block block;
+    reading_run run;
     double limit_sq = rule->limit == HUGE_VAL ? HUGE_VAL : rule->limit * rule->limit;
     double unit = 1.0 / s->constant;
     int judged = rule->limit != HUGE_VAL;
     int hopeful = judged && histogram == NULL && !rule->beyond_seen;
-    size_t k, i;
+    size_t k, i, j;
     keep_inliers(&keep, x, rule);
-again:
-    memset(out, 0, sizeof *out);
+again : {
+    /* the sums in locals: through out and jtr, which may alias the
+     * readings as far as the compiler knows, every reading would wait
+     * on the last one's store */
+    double cost = 0.0, kept_squares = 0.0, gradient[NP] = {0.0};
+    size_t count = 0, kept = 0, in_runs = 0, cells = 0;
     block.used = 0;
     if (hit)
         memset(hit, 0, FLUXCAL_COVERAGE_CELLS);
-    if (jtr)
-        memset(jtr, 0, NP * sizeof *jtr);
     if (jtj)
         memset(jtj, 0, NP * NP * sizeof *jtj);
-    for (k = 0; k < s->n; k += s->stride) {
-        double u[3], g[NP], norm, r, r_sq;
-        out->count++;
-        if (judged && !hopeful && !keeps(&keep, s, k)) {
-            out->cost += limit_sq;
-            out->in_runs += (size_t)in_run(&keep, k);
-            continue;
-        }
-        sensor_map_gradient(m, s->raw + 3 * k, u, g);
-        norm = sensor_map_modulus(u);
-        r = norm - field_at(s, k);
-        if (hopeful && beyond_limit(r, rule->limit)) {
-            hopeful = 0;
-            rule->beyond_seen = 1;
-            goto again;
-        }
-        r_sq = r * r;
-        if (histogram)
-            fill_add(histogram, fabs(r) * unit);
-        out->cost += r_sq;
-        out->kept_squares += r_sq;
-        out->kept++;
-        if (hit && out->cells < FLUXCAL_COVERAGE_CELLS) { /* all hit: nothing to add */
-            int cell = fluxcal_coverage_cell(u);
-            if (cell >= 0 && !hit[cell]) {
-                hit[cell] = 1;
-                out->cells++;
+    for (k = 0; k < s->n; k = run.first + run.used * s->stride) {
+        /* which readings of the run count, with a gradient */
+        unsigned char counts[GRADIENT_BLOCK];
+        correct_run(m, s, k, &run);
+        if (hopeful) {
+            int beyond = 0;
+            for (j = 0; j < GRADIENT_BLOCK; j++)
+                beyond |= beyond_limit(RUN_RESIDUAL(&run)[j], rule->limit);
+            if (beyond) {
+                hopeful = 0;
+                rule->beyond_seen = 1;
+                goto again;
             }
         }
-        if (jtj && norm > 0.0) {
-            double inv = 1.0 / norm;
-            for (i = 0; i < NP; i++)
-                block.column[i][block.used] = g[i] * inv;
-            block.column[NP][block.used] = r;
-            if (++block.used == GRADIENT_BLOCK)
-                add_gradients(&block, jtj, jtr);
-        } else if (jtr && norm > 0.0) {
-            double scaled = r / norm;
-            for (i = 0; i < NP; i++)
-                jtr[i] += g[i] * scaled;
+        count += run.used;
+        if ((!judged || hopeful) && !histogram && !hit) {
+            /* every reading counts: no call in the loop, so the sums
+             * stay in registers (a call would spill them) */
+            double sum = kept_squares;
+            for (j = 0; j < run.used; j++) {
+                counts[j] = run.norm[j] > 0.0;
+                sum += RUN_RESIDUAL(&run)[j] * RUN_RESIDUAL(&run)[j];
+            }
+            cost = kept_squares = sum;
+            kept += run.used;
+        } else {
+            for (j = 0; j < run.used; j++) {
+                size_t at = run.first + j * s->stride;
+                double r = RUN_RESIDUAL(&run)[j], r_sq = r * r;
+                counts[j] = 0;
+                if (judged && !hopeful && !keeps(&keep, s, at)) {
+                    cost += limit_sq;
+                    in_runs += (size_t)in_run(&keep, at);
+                    continue;
+                }
+                counts[j] = run.norm[j] > 0.0;
+                if (histogram)
+                    fill_add(histogram, fabs(r) * unit);
+                cost += r_sq;
+                kept_squares += r_sq;
+                kept++;
+                if (hit && cells < FLUXCAL_COVERAGE_CELLS) { /* all hit: nothing to add */
+                    double u[3];
+                    int cell;
+                    u[0] = run.u[0][j];
+                    u[1] = run.u[1][j];
+                    u[2] = run.u[2][j];
+                    cell = fluxcal_coverage_cell(u);
+                    if (cell >= 0 && !hit[cell]) {
+                        hit[cell] = 1;
+                        cells++;
+                    }
+                }
+            }
+        }
+        if (!jtj && !jtr)
+            continue;
+        run_gradients(m, &run, jtj != NULL);
+        if (jtj) {
+            add_run(&run, counts, &block, jtj, gradient);
+        } else {
+            for (j = 0; j < run.used; j++) {
+                double scaled;
+                if (!counts[j])
+                    continue;
+                scaled = RUN_RESIDUAL(&run)[j] / run.norm[j];
+                for (i = 0; i < NP; i++)
+                    gradient[i] += run.column[i][j] * scaled;
+            }
         }
     }
     if (jtj) {
-        add_gradients(&block, jtj, jtr);
+        add_gradients(&block, jtj, gradient);
         mirror_upper(jtj, NP);
     }
+    if (jtr)
+        memcpy(jtr, gradient, sizeof gradient);
+    out->cost = cost;
+    out->kept_squares = kept_squares;
+    out->count = count;
+    out->kept = kept;
+    out->in_runs = in_runs;
+    out->cells = cells;
+}
 }
 
 static int valid_state(const double x[NP])
@@ -710,11 +854,13 @@ static int algebraic_start(struct fit_workspace *ws, const sample_set *s, keep_r
     /* sphere unknown i collects ellipsoid unknowns sphere_of[i] */
     static const int sphere_of[NQ] = {0, 0, 0, -1, -1, -1, 1, 2, 3};
     double *ata = ws->quad_ata, *atb = ws->quad_atb;
+    /* the sums in locals, which the readings cannot alias: pairs of them
+     * then add as vectors, where through the workspace every entry waited
+     * on its store */
+    double sum_ata[NQ * NQ] = {0.0}, sum_atb[NQ] = {0.0};
     double theta[NQ], q[9], mean_target = 0.0;
     size_t k, i, j, kept = 0;
 
-    memset(ata, 0, sizeof ws->quad_ata);
-    memset(atb, 0, sizeof ws->quad_atb);
     rewind_rule(rule);
     for (k = 0; k < s->n; k += s->stride) {
         double y[3], fk = field_at(s, k) / spread, row[NQ];
@@ -726,11 +872,13 @@ static int algebraic_start(struct fit_workspace *ws, const sample_set *s, keep_r
         mean_target += fk * fk;
         kept++;
         for (i = 0; i < NQ; i++) {
-            atb[i] += row[i];
+            sum_atb[i] += row[i];
             for (j = i; j < NQ; j++)
-                ata[i * NQ + j] += row[i] * row[j];
+                sum_ata[i * NQ + j] += row[i] * row[j];
         }
     }
+    memcpy(ata, sum_ata, sizeof sum_ata);
+    memcpy(atb, sum_atb, sizeof sum_atb);
     if (kept < NQ)
         return -1;
     mean_target /= (double)kept;

@@ -40,24 +40,31 @@ static inline void sensor_map_correct(const sensor_map *m, const double raw[3], 
 }
 
 /* u as above and g = (du/dx)^T u, so that d|u|^2/dx = 2 g: the one Jacobian
- * both estimators linearise with (x in the order of fluxcal_params). */
-static inline void sensor_map_gradient(const sensor_map *m, const double raw[3], double u[3],
-                                       double g[9])
+ * both estimators linearise with (x in the order of fluxcal_params), g_i at
+ * g[i * stride] (the batch fit fills columns of many readings at once). */
+static inline void sensor_map_gradient_strided(const sensor_map *m, const double raw[3],
+                                               double u[3], double *g, size_t stride)
 {
     double w[3];
     double ux, uy;
     sensor_map_correct(m, raw, w, u);
     ux = u[0] * m->inv_scale[0];
     uy = u[1] * m->inv_scale[1];
-    g[0] = -u[0];
-    g[1] = -u[1];
-    g[2] = -u[2];
-    g[3] = -ux * w[0] * m->inv_scale[0];
-    g[4] = -uy * w[1] * m->inv_scale[1];
-    g[5] = -u[2] * w[2] * m->inv_scale[2] * m->inv_scale[2];
-    g[6] = ux * (m->gamma * raw[2] - raw[1]);
-    g[7] = -ux * raw[2];
-    g[8] = ux * m->alpha * raw[2] - uy * raw[2];
+    g[0 * stride] = -u[0];
+    g[1 * stride] = -u[1];
+    g[2 * stride] = -u[2];
+    g[3 * stride] = -ux * w[0] * m->inv_scale[0];
+    g[4 * stride] = -uy * w[1] * m->inv_scale[1];
+    g[5 * stride] = -u[2] * w[2] * m->inv_scale[2] * m->inv_scale[2];
+    g[6 * stride] = ux * (m->gamma * raw[2] - raw[1]);
+    g[7 * stride] = -ux * raw[2];
+    g[8 * stride] = ux * m->alpha * raw[2] - uy * raw[2];
+}
+
+static inline void sensor_map_gradient(const sensor_map *m, const double raw[3], double u[3],
+                                       double g[9])
+{
+    sensor_map_gradient_strided(m, raw, u, g, 1);
 }
 
 /* |u|, and the outlier rule on the modulus residual |u| - |B|: one
