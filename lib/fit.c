@@ -1,4 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
+#include <float.h>
+
 #include <gsl/gsl_cdf.h>
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_matrix.h>
@@ -429,43 +431,73 @@ static double raw_rms(const raw_moduli *m, size_t n, int by_reference, double fi
     return sqrt(fmax(m->sum_sq - 2.0 * d * m->sum + (double)n * d * d, 0.0) / (double)n);
 }
 
-/* One pass: validates the samples and gathers their mean and spread, the
- * mean of the reference and the raw moduli's sums. */
-static int scan_samples(size_t n, const double *raw, const double *reference, double field,
-                        double mean[3], double *spread, double *mean_reference, raw_moduli *moduli)
+/* The first problem with the samples, in their order: a value that is not
+ * finite, or a reference that is not positive. */
+static int first_invalid(size_t n, const double *raw, const double *reference)
 {
-    double sum[3] = {0.0, 0.0, 0.0}, sum_sq = 0.0, sum_ref = 0.0, mean_sq;
     size_t k;
-    int i;
-    moduli->shift = field > 0.0 ? field
-                    : n > 0     ? sqrt(raw[0] * raw[0] + raw[1] * raw[1] + raw[2] * raw[2])
-                                : 0.0;
-    moduli->sum = moduli->sum_sq = 0.0;
     for (k = 0; k < n; k++) {
-        const double *r = raw + 3 * k;
-        double modulus_sq, e;
-        if (!isfinite(r[0]) || !isfinite(r[1]) || !isfinite(r[2]))
+        if (!fluxcal_all_finite(raw + 3 * k, 3))
             return FLUXCAL_ERR_NONFINITE;
         if (reference) {
             if (!isfinite(reference[k]))
                 return FLUXCAL_ERR_NONFINITE;
             if (!(reference[k] > 0.0))
                 return FLUXCAL_ERR_BAD_REFERENCE;
-            sum_ref += reference[k];
         }
-        for (i = 0; i < 3; i++)
-            sum[i] += r[i];
+    }
+    return FLUXCAL_OK;
+}
+
+/* One pass: validates the samples and gathers their mean and spread, the
+ * mean of the reference and the raw moduli's sums. The loop only notes
+ * that some value is bad (no early return, so the compiler can turn it
+ * into vector arithmetic); first_invalid() then says which problem comes
+ * first. The sums are in locals, added in order. */
+static int scan_samples(size_t n, const double *raw, const double *reference, double field,
+                        double mean[3], double *spread, double *mean_reference, raw_moduli *moduli)
+{
+    double sum0 = 0.0, sum1 = 0.0, sum2 = 0.0, sum_sq = 0.0, sum_ref = 0.0, mean_sq;
+    double e_sum = 0.0, e_sum_sq = 0.0, shift;
+    size_t k;
+    int i, valid = 1;
+    shift = field > 0.0 ? field
+            : n > 0     ? sqrt(raw[0] * raw[0] + raw[1] * raw[1] + raw[2] * raw[2])
+                        : 0.0;
+    for (k = 0; k < n; k++) {
+        const double *r = raw + 3 * k;
+        double modulus_sq, e, target = shift;
+        /* finite: within the largest double (NaN compares false) */
+        valid &= (fabs(r[0]) <= DBL_MAX) & (fabs(r[1]) <= DBL_MAX) & (fabs(r[2]) <= DBL_MAX);
+        if (reference) {
+            valid &= (fabs(reference[k]) <= DBL_MAX) & (reference[k] > 0.0);
+            sum_ref += reference[k];
+            target = reference[k];
+        }
+        sum0 += r[0];
+        sum1 += r[1];
+        sum2 += r[2];
         modulus_sq = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
         sum_sq += modulus_sq;
-        e = sqrt(modulus_sq) - (reference ? reference[k] : moduli->shift);
-        moduli->sum += e;
-        moduli->sum_sq += e * e;
+        e = sqrt(modulus_sq) - target;
+        e_sum += e;
+        e_sum_sq += e * e;
     }
+    if (!valid) {
+        /* nothing the caller reads, but every output set */
+        mean[0] = mean[1] = mean[2] = *spread = *mean_reference = 0.0;
+        moduli->shift = moduli->sum = moduli->sum_sq = 0.0;
+        return first_invalid(n, raw, reference);
+    }
+    moduli->shift = shift;
+    moduli->sum = e_sum;
+    moduli->sum_sq = e_sum_sq;
+    mean[0] = sum0 / (double)n;
+    mean[1] = sum1 / (double)n;
+    mean[2] = sum2 / (double)n;
     mean_sq = 0.0;
-    for (i = 0; i < 3; i++) {
-        mean[i] = sum[i] / (double)n;
+    for (i = 0; i < 3; i++)
         mean_sq += mean[i] * mean[i];
-    }
     *spread = sqrt(fmax(sum_sq / (double)n - mean_sq, 0.0));
     *mean_reference = sum_ref / (double)n;
     return FLUXCAL_OK;
@@ -624,6 +656,44 @@ static void add_run(reading_run *run, const unsigned char *counts, gradient_bloc
     }
 }
 
+/* J^T r alone: each reading's g r / |u| added in order, the nine sums side
+ * by side in registers (through an array indexed in a loop, at -O2 each
+ * waited on its store). */
+static void add_run_gradient(const reading_run *run, const unsigned char *counts,
+                             double gradient[NP])
+{
+    double scaled[GRADIENT_BLOCK];
+    double s0 = gradient[0], s1 = gradient[1], s2 = gradient[2], s3 = gradient[3];
+    double s4 = gradient[4], s5 = gradient[5], s6 = gradient[6], s7 = gradient[7];
+    double s8 = gradient[8];
+    size_t j;
+    for (j = 0; j < GRADIENT_BLOCK; j++)
+        scaled[j] = RUN_RESIDUAL(run)[j] / (run->norm[j] > 0.0 ? run->norm[j] : 1.0);
+    for (j = 0; j < run->used; j++) {
+        double f = scaled[j];
+        if (!counts[j])
+            continue;
+        s0 += run->column[0][j] * f;
+        s1 += run->column[1][j] * f;
+        s2 += run->column[2][j] * f;
+        s3 += run->column[3][j] * f;
+        s4 += run->column[4][j] * f;
+        s5 += run->column[5][j] * f;
+        s6 += run->column[6][j] * f;
+        s7 += run->column[7][j] * f;
+        s8 += run->column[8][j] * f;
+    }
+    gradient[0] = s0;
+    gradient[1] = s1;
+    gradient[2] = s2;
+    gradient[3] = s3;
+    gradient[4] = s4;
+    gradient[5] = s5;
+    gradient[6] = s6;
+    gradient[7] = s7;
+    gradient[8] = s8;
+}
+
 /* The pass first runs as if no reading were beyond the rule's limit: then
  * the rule sets nothing aside (a stretch needs a reading beyond the limit
  * in its run), so its look-ahead, which computes every residual a second
@@ -645,7 +715,7 @@ static void accumulate(const double x[NP], const sample_set *s, outlier_rule *ru
     double unit = 1.0 / s->constant;
     int judged = rule->limit != HUGE_VAL;
     int hopeful = judged && histogram == NULL && !rule->beyond_seen;
-    size_t k, i, j;
+    size_t k, j;
     keep_inliers(&keep, x, rule);
 again : {
     /* the sums in locals: through out and jtr, which may alias the
@@ -719,14 +789,7 @@ again : {
         if (jtj) {
             add_run(&run, counts, &block, jtj, gradient);
         } else {
-            for (j = 0; j < run.used; j++) {
-                double scaled;
-                if (!counts[j])
-                    continue;
-                scaled = RUN_RESIDUAL(&run)[j] / run.norm[j];
-                for (i = 0; i < NP; i++)
-                    gradient[i] += run.column[i][j] * scaled;
-            }
+            add_run_gradient(&run, counts, gradient);
         }
     }
     if (jtj) {
@@ -1393,7 +1456,8 @@ static int concentrate(struct fit_workspace *ws, const sample_set *s, const doub
     memcpy(x, st->x, sizeof x);
     for (round = 0; round < 4; round++) {
         outlier_rule half;
-        half.limit = half.run_limit = median_residual(ws, s, st);
+        /* the first round's is the plain start's, just found */
+        half.limit = half.run_limit = round == 0 ? plain : median_residual(ws, s, st);
         half.beyond_seen = 0;
         keep_inliers(&rule, st->x, &half);
         if (algebraic_start(ws, s, &rule, mean, spread, refit) != 0)
