@@ -31,6 +31,8 @@ option(FLUXCAL_BUILD_CLI "Build fluxcal-cli (needs jansson)" ON)
 option(FLUXCAL_BUILD_TESTS "Build the test suite" ON)
 option(FLUXCAL_BUILD_BENCH "Build the benchmarks" ON)
 option(FLUXCAL_BUILD_EXAMPLES "Build the examples" ON)
+option(FLUXCAL_PORTABLE
+  "Only portable C in the core: no AVX kernels for the batch fit, chosen at run time on x86" OFF)
 set(FLUXCAL_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
 option(FLUXCAL_GSL_STATIC
   "Link GSL into libfluxcal.so itself (a library that needs nothing but libc and libm)" OFF)

@@ -52,6 +52,9 @@ set_target_properties(fluxcal_objects PROPERTIES
   POSITION_INDEPENDENT_CODE ON
   C_VISIBILITY_PRESET hidden)
 target_compile_definitions(fluxcal_objects PRIVATE FLUXCAL_BUILDING_LIBRARY)
+if(FLUXCAL_PORTABLE)
+  target_compile_definitions(fluxcal_objects PRIVATE FLUXCAL_PORTABLE)
+endif()
 # The core never reads errno, and a sqrt() that may set it cannot be turned
 # into vector arithmetic: every pass of the batch fit takes one per reading.
 # The results are the same to the bit (sqrt is correctly rounded either way).

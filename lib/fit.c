@@ -7,6 +7,11 @@
 #include <gsl/gsl_permutation.h>
 #include <gsl/gsl_vector.h>
 
+#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__)) &&     \
+    !defined(FLUXCAL_PORTABLE)
+#include <cpuid.h>
+#endif
+
 #include "quadric.h"
 #include "sensor_map.h"
 
@@ -56,6 +61,7 @@ typedef struct sample_set {
     const double *raw;
     const double *reference;
     double constant;
+    int wide; /* the passes take the AVX kernels (wide_kernels()) */
 } sample_set;
 
 static double field_at(const sample_set *s, size_t k)
@@ -525,7 +531,49 @@ typedef struct gradient_block {
     size_t used;
 } gradient_block;
 
-static double column_dot(const double *a, const double *b)
+/* The passes' kernels are compiled twice on x86 with GCC or Clang: for the
+ * baseline instruction set, and for AVX, taken at run time when the
+ * processor and the system support it. AVX without FMA: the same
+ * operations in the same order, so the same results to the bit, four
+ * readings to an instruction instead of two. FLUXCAL_PORTABLE leaves only
+ * the baseline (CI builds it so, and the same golden outputs hold). */
+#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__)) &&     \
+    !defined(FLUXCAL_PORTABLE)
+#define FIT_AVX_KERNELS 1
+#define FIT_KERNEL static inline __attribute__((always_inline))
+#else
+#define FIT_KERNEL static inline
+#endif
+#if defined(__GNUC__) || defined(__clang__)
+#define FIT_NOINLINE static __attribute__((noinline))
+#else
+#define FIT_NOINLINE static
+#endif
+
+/* Sets at least this large take the AVX kernels where there are some: below
+ * it asking the processor (a trap to the hypervisor on a virtual machine)
+ * would cost more than it saves. */
+#define WIDE_KERNELS_MIN 4096
+
+static int wide_kernels(size_t n)
+{
+#ifdef FIT_AVX_KERNELS
+    unsigned int eax, ebx, ecx, edx, xcr0_low, xcr0_high;
+    if (n < WIDE_KERNELS_MIN || !__get_cpuid(1, &eax, &ebx, &ecx, &edx))
+        return 0;
+    if (!(ecx & bit_OSXSAVE) || !(ecx & bit_AVX))
+        return 0;
+    /* the system saves the AVX registers (XCR0: SSE and AVX state) */
+    __asm__ volatile("xgetbv" : "=a"(xcr0_low), "=d"(xcr0_high) : "c"(0));
+    (void)xcr0_high;
+    return (xcr0_low & 6) == 6;
+#else
+    (void)n;
+    return 0;
+#endif
+}
+
+FIT_KERNEL double column_dot_body(const double *a, const double *b)
 {
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
     size_t k;
@@ -538,28 +586,48 @@ static double column_dot(const double *a, const double *b)
     return (s0 + s1) + (s2 + s3);
 }
 
+/* One dot a call, not inlined: inlined into the loops below, the compiler
+ * vectorised across the dots, with a shuffle for every product. */
+FIT_NOINLINE double column_dot(const double *a, const double *b)
+{
+    return column_dot_body(a, b);
+}
+
+#ifdef FIT_AVX_KERNELS
+__attribute__((target("avx"))) FIT_NOINLINE double column_dot_avx(const double *a, const double *b)
+{
+    return column_dot_body(a, b);
+}
+#endif
+
 /* Add the first `used` entries of the columns (dr_k/dx_i for each i, then
  * r_k) to the upper triangle of jtj and to jtr; the unused tail is zeroed
  * so every sum runs the block's full length. */
-static void add_columns(double column[NP + 1][GRADIENT_BLOCK], size_t used, double *jtj,
+static void add_columns(int wide, double column[NP + 1][GRADIENT_BLOCK], size_t used, double *jtj,
                         double *jtr)
 {
+    double (*dot)(const double *, const double *) = column_dot;
     size_t i, j;
     if (used == 0)
         return;
+#ifdef FIT_AVX_KERNELS
+    if (wide)
+        dot = column_dot_avx;
+#endif
+    (void)wide;
     for (i = 0; i <= NP; i++)
         memset(column[i] + used, 0, (GRADIENT_BLOCK - used) * sizeof(double));
     for (i = 0; i < NP; i++) {
-        jtr[i] += column_dot(column[i], column[NP]);
+        jtr[i] += dot(column[i], column[NP]);
         for (j = i; j < NP; j++)
-            jtj[i * NP + j] += column_dot(column[i], column[j]);
+            jtj[i * NP + j] += dot(column[i], column[j]);
     }
 }
 
 /* Add the block to the sums and empty it. */
-static void add_gradients(gradient_block *b, double *jtj, double *jtr)
+static void add_gradients(int wide, gradient_block *b, double *jtj, double *jtr)
 {
-    add_columns(b->column, b->used, jtj, jtr);
+    add_columns(wide, b->column, b->used, jtj, jtr);
     b->used = 0;
 }
 
@@ -578,7 +646,8 @@ typedef struct reading_run {
 
 #define RUN_RESIDUAL(run) ((run)->column[NP])
 
-static void correct_run(const sensor_map *m, const sample_set *s, size_t first, reading_run *run)
+FIT_KERNEL void correct_run_body(const sensor_map *m, const sample_set *s, size_t first,
+                                 reading_run *run)
 {
     /* a copy the run's stores cannot alias: no overlap checks in the loop */
     const sensor_map map = *m;
@@ -611,7 +680,7 @@ static void correct_run(const sensor_map *m, const sample_set *s, size_t first, 
 }
 
 /* g into the run's columns, divided by |u| when `normalise` (J^T J's). */
-static void run_gradients(const sensor_map *m, reading_run *run, int normalise)
+FIT_KERNEL void run_gradients_body(const sensor_map *m, reading_run *run, int normalise)
 {
     const sensor_map map = *m; /* as in correct_run() */
     size_t i, j;
@@ -632,18 +701,55 @@ static void run_gradients(const sensor_map *m, reading_run *run, int normalise)
     }
 }
 
+#ifdef FIT_AVX_KERNELS
+__attribute__((target("avx"))) static void correct_run_avx(const sensor_map *m, const sample_set *s,
+                                                           size_t first, reading_run *run)
+{
+    correct_run_body(m, s, first, run);
+}
+
+__attribute__((target("avx"))) static void run_gradients_avx(const sensor_map *m, reading_run *run,
+                                                             int normalise)
+{
+    run_gradients_body(m, run, normalise);
+}
+#endif
+
+static void correct_run(const sensor_map *m, const sample_set *s, size_t first, reading_run *run)
+{
+#ifdef FIT_AVX_KERNELS
+    if (s->wide) {
+        correct_run_avx(m, s, first, run);
+        return;
+    }
+#endif
+    correct_run_body(m, s, first, run);
+}
+
+static void run_gradients(int wide, const sensor_map *m, reading_run *run, int normalise)
+{
+#ifdef FIT_AVX_KERNELS
+    if (wide) {
+        run_gradients_avx(m, run, normalise);
+        return;
+    }
+#endif
+    (void)wide;
+    run_gradients_body(m, run, normalise);
+}
+
 /* Add the run's readings that count to J^T J and J^T r: a whole run
  * straight from its columns when the block is empty, else one at a time
  * through the block, in the same order either way. */
-static void add_run(reading_run *run, const unsigned char *counts, gradient_block *b, double *jtj,
-                    double *jtr)
+static void add_run(int wide, reading_run *run, const unsigned char *counts, gradient_block *b,
+                    double *jtj, double *jtr)
 {
     size_t i, j;
     int every = run->used == GRADIENT_BLOCK;
     for (j = 0; j < run->used; j++)
         every &= counts[j];
     if (every && b->used == 0) {
-        add_columns(run->column, GRADIENT_BLOCK, jtj, jtr);
+        add_columns(wide, run->column, GRADIENT_BLOCK, jtj, jtr);
         return;
     }
     for (j = 0; j < run->used; j++) {
@@ -652,7 +758,7 @@ static void add_run(reading_run *run, const unsigned char *counts, gradient_bloc
         for (i = 0; i <= NP; i++)
             b->column[i][b->used] = run->column[i][j];
         if (++b->used == GRADIENT_BLOCK)
-            add_gradients(b, jtj, jtr);
+            add_gradients(wide, b, jtj, jtr);
     }
 }
 
@@ -785,15 +891,15 @@ again : {
         }
         if (!jtj && !jtr)
             continue;
-        run_gradients(m, &run, jtj != NULL);
+        run_gradients(s->wide, m, &run, jtj != NULL);
         if (jtj) {
-            add_run(&run, counts, &block, jtj, gradient);
+            add_run(s->wide, &run, counts, &block, jtj, gradient);
         } else {
             add_run_gradient(&run, counts, gradient);
         }
     }
     if (jtj) {
-        add_gradients(&block, jtj, gradient);
+        add_gradients(s->wide, &block, jtj, gradient);
         mirror_upper(jtj, NP);
     }
     if (jtr)
@@ -1523,6 +1629,7 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
     all.stride = 1;
     all.raw = raw_nT;
     all.reference = reference_nT;
+    all.wide = wide_kernels(n);
     if (reference_nT) {
         result->reference = FLUXCAL_REFERENCE_PER_SAMPLE;
         all.constant = mean_reference;
@@ -1698,6 +1805,7 @@ size_t fluxcal_next_outlier(const fluxcal_params *params, size_t n, const double
     s.n = n;
     s.stride = 1;
     s.raw = raw;
+    s.wide = 0;
     s.reference = reference;
     s.constant = field;
     outliers.limit = limit;
@@ -1755,6 +1863,7 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
     s.n = n;
     s.stride = n > FIT_WORKING_SET ? (n + FIT_WORKING_SET - 1) / FIT_WORKING_SET : 1;
     s.raw = raw;
+    s.wide = wide_kernels(n);
     s.reference = reference;
     s.constant = reference != NULL ? mean_reference : field;
     memset(&st, 0, sizeof st);
@@ -1826,6 +1935,7 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
     s.n = n;
     s.stride = 1;
     s.raw = raw;
+    s.wide = 0;
     s.reference = reference;
     s.constant = field;
     outliers.limit = limit > 0.0 ? limit : HUGE_VAL;

@@ -32,7 +32,8 @@ build build -DCMAKE_BUILD_TYPE=RelWithDebInfo
   build build-asan -DCMAKE_BUILD_TYPE=Debug -DFLUXCAL_SANITIZE=address,undefined \
     -DFLUXCAL_BUILD_BENCH=OFF
 )
-build build-release -DCMAKE_BUILD_TYPE=Release -DFLUXCAL_BUILD_BENCH=OFF
+# without the fit's AVX kernels: the golden outputs hold all the same
+build build-release -DCMAKE_BUILD_TYPE=Release -DFLUXCAL_BUILD_BENCH=OFF -DFLUXCAL_PORTABLE=ON
 (
   export CC=clang CXX=clang++
   build build-clang -DCMAKE_BUILD_TYPE=RelWithDebInfo
