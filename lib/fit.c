@@ -437,6 +437,48 @@ static double raw_rms(const raw_moduli *m, size_t n, int by_reference, double fi
     return sqrt(fmax(m->sum_sq - 2.0 * d * m->sum + (double)n * d * d, 0.0) / (double)n);
 }
 
+/* The passes' kernels are compiled twice on x86 with GCC or Clang: for the
+ * baseline instruction set, and for AVX, taken at run time when the
+ * processor and the system support it. AVX without FMA: the same
+ * operations in the same order, so the same results to the bit, four
+ * readings to an instruction instead of two. FLUXCAL_PORTABLE leaves only
+ * the baseline (CI builds it so, and the same golden outputs hold). */
+#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__)) &&     \
+    !defined(FLUXCAL_PORTABLE)
+#define FIT_AVX_KERNELS 1
+#define FIT_KERNEL static inline __attribute__((always_inline))
+#else
+#define FIT_KERNEL static inline
+#endif
+#if defined(__GNUC__) || defined(__clang__)
+#define FIT_NOINLINE static __attribute__((noinline))
+#else
+#define FIT_NOINLINE static
+#endif
+
+/* Sets at least this large take the AVX kernels where there are some: below
+ * it asking the processor (a trap to the hypervisor on a virtual machine)
+ * would cost more than it saves. */
+#define WIDE_KERNELS_MIN 4096
+
+static int wide_kernels(size_t n)
+{
+#ifdef FIT_AVX_KERNELS
+    unsigned int eax, ebx, ecx, edx, xcr0_low, xcr0_high;
+    if (n < WIDE_KERNELS_MIN || !__get_cpuid(1, &eax, &ebx, &ecx, &edx))
+        return 0;
+    if (!(ecx & bit_OSXSAVE) || !(ecx & bit_AVX))
+        return 0;
+    /* the system saves the AVX registers (XCR0: SSE and AVX state) */
+    __asm__ volatile("xgetbv" : "=a"(xcr0_low), "=d"(xcr0_high) : "c"(0));
+    (void)xcr0_high;
+    return (xcr0_low & 6) == 6;
+#else
+    (void)n;
+    return 0;
+#endif
+}
+
 /* The first problem with the samples, in their order: a value that is not
  * finite, or a reference that is not positive. */
 static int first_invalid(size_t n, const double *raw, const double *reference)
@@ -460,8 +502,9 @@ static int first_invalid(size_t n, const double *raw, const double *reference)
  * that some value is bad (no early return, so the compiler can turn it
  * into vector arithmetic); first_invalid() then says which problem comes
  * first. The sums are in locals, added in order. */
-static int scan_samples(size_t n, const double *raw, const double *reference, double field,
-                        double mean[3], double *spread, double *mean_reference, raw_moduli *moduli)
+FIT_KERNEL int scan_samples_body(size_t n, const double *raw, const double *reference, double field,
+                                 double mean[3], double *spread, double *mean_reference,
+                                 raw_moduli *moduli)
 {
     double sum0 = 0.0, sum1 = 0.0, sum2 = 0.0, sum_sq = 0.0, sum_ref = 0.0, mean_sq;
     double e_sum = 0.0, e_sum_sq = 0.0, shift;
@@ -509,6 +552,27 @@ static int scan_samples(size_t n, const double *raw, const double *reference, do
     return FLUXCAL_OK;
 }
 
+#ifdef FIT_AVX_KERNELS
+__attribute__((target("avx"))) static int
+scan_samples_avx(size_t n, const double *raw, const double *reference, double field, double mean[3],
+                 double *spread, double *mean_reference, raw_moduli *moduli)
+{
+    return scan_samples_body(n, raw, reference, field, mean, spread, mean_reference, moduli);
+}
+#endif
+
+static int scan_samples(int wide, size_t n, const double *raw, const double *reference,
+                        double field, double mean[3], double *spread, double *mean_reference,
+                        raw_moduli *moduli)
+{
+#ifdef FIT_AVX_KERNELS
+    if (wide)
+        return scan_samples_avx(n, raw, reference, field, mean, spread, mean_reference, moduli);
+#endif
+    (void)wide;
+    return scan_samples_body(n, raw, reference, field, mean, spread, mean_reference, moduli);
+}
+
 /* What one pass gathers at x: the robust cost sum min(r_k^2, limit^2), the
  * kept readings' (|r_k| <= limit) sum of squares and count, and, when asked,
  * their Gauss-Newton normal equations J^T J (full) and J^T r (or J^T r
@@ -530,48 +594,6 @@ typedef struct gradient_block {
     double column[NP + 1][GRADIENT_BLOCK]; /* dr_k/dx_i for each i, then r_k */
     size_t used;
 } gradient_block;
-
-/* The passes' kernels are compiled twice on x86 with GCC or Clang: for the
- * baseline instruction set, and for AVX, taken at run time when the
- * processor and the system support it. AVX without FMA: the same
- * operations in the same order, so the same results to the bit, four
- * readings to an instruction instead of two. FLUXCAL_PORTABLE leaves only
- * the baseline (CI builds it so, and the same golden outputs hold). */
-#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__)) &&     \
-    !defined(FLUXCAL_PORTABLE)
-#define FIT_AVX_KERNELS 1
-#define FIT_KERNEL static inline __attribute__((always_inline))
-#else
-#define FIT_KERNEL static inline
-#endif
-#if defined(__GNUC__) || defined(__clang__)
-#define FIT_NOINLINE static __attribute__((noinline))
-#else
-#define FIT_NOINLINE static
-#endif
-
-/* Sets at least this large take the AVX kernels where there are some: below
- * it asking the processor (a trap to the hypervisor on a virtual machine)
- * would cost more than it saves. */
-#define WIDE_KERNELS_MIN 4096
-
-static int wide_kernels(size_t n)
-{
-#ifdef FIT_AVX_KERNELS
-    unsigned int eax, ebx, ecx, edx, xcr0_low, xcr0_high;
-    if (n < WIDE_KERNELS_MIN || !__get_cpuid(1, &eax, &ebx, &ecx, &edx))
-        return 0;
-    if (!(ecx & bit_OSXSAVE) || !(ecx & bit_AVX))
-        return 0;
-    /* the system saves the AVX registers (XCR0: SSE and AVX state) */
-    __asm__ volatile("xgetbv" : "=a"(xcr0_low), "=d"(xcr0_high) : "c"(0));
-    (void)xcr0_high;
-    return (xcr0_low & 6) == 6;
-#else
-    (void)n;
-    return 0;
-#endif
-}
 
 FIT_KERNEL double column_dot_body(const double *a, const double *b)
 {
@@ -653,11 +675,28 @@ FIT_KERNEL void correct_run_body(const sensor_map *m, const sample_set *s, size_
     const sensor_map map = *m;
     double *r = RUN_RESIDUAL(run);
     size_t j, k, used = 0;
-    for (k = first; k < s->n && used < GRADIENT_BLOCK; k += s->stride, used++) {
-        run->raw[0][used] = s->raw[3 * k];
-        run->raw[1][used] = s->raw[3 * k + 1];
-        run->raw[2][used] = s->raw[3 * k + 2];
-        r[used] = field_at(s, k);
+    if (s->stride == 1 && s->n - first >= GRADIENT_BLOCK) {
+        /* a whole run of consecutive readings: a fixed count, which the
+         * compiler copies apart with vector loads and shuffles */
+        const double *from = s->raw + 3 * first;
+        for (j = 0; j < GRADIENT_BLOCK; j++) {
+            run->raw[0][j] = from[3 * j];
+            run->raw[1][j] = from[3 * j + 1];
+            run->raw[2][j] = from[3 * j + 2];
+        }
+        if (s->reference)
+            memcpy(r, s->reference + first, GRADIENT_BLOCK * sizeof *r);
+        else
+            for (j = 0; j < GRADIENT_BLOCK; j++)
+                r[j] = s->constant;
+        used = GRADIENT_BLOCK;
+    } else {
+        for (k = first; k < s->n && used < GRADIENT_BLOCK; k += s->stride, used++) {
+            run->raw[0][used] = s->raw[3 * k];
+            run->raw[1][used] = s->raw[3 * k + 1];
+            run->raw[2][used] = s->raw[3 * k + 2];
+            r[used] = field_at(s, k);
+        }
     }
     for (j = used; j < GRADIENT_BLOCK; j++)
         run->raw[0][j] = run->raw[1][j] = run->raw[2][j] = r[j] = 0.0;
@@ -694,7 +733,8 @@ FIT_KERNEL void run_gradients_body(const sensor_map *m, reading_run *run, int no
     if (normalise) {
         double inv[GRADIENT_BLOCK];
         for (j = 0; j < GRADIENT_BLOCK; j++)
-            inv[j] = 1.0 / (run->norm[j] > 0.0 ? run->norm[j] : 1.0);
+            /* d + 0 is d: the form the compiler turns into vector division */
+            inv[j] = 1.0 / (run->norm[j] + (run->norm[j] > 0.0 ? 0.0 : 1.0));
         for (i = 0; i < NP; i++)
             for (j = 0; j < GRADIENT_BLOCK; j++)
                 run->column[i][j] *= inv[j];
@@ -765,8 +805,8 @@ static void add_run(int wide, reading_run *run, const unsigned char *counts, gra
 /* J^T r alone: each reading's g r / |u| added in order, the nine sums side
  * by side in registers (through an array indexed in a loop, at -O2 each
  * waited on its store). */
-static void add_run_gradient(const reading_run *run, const unsigned char *counts,
-                             double gradient[NP])
+FIT_KERNEL void add_run_gradient_body(const reading_run *run, const unsigned char *counts,
+                                      double gradient[NP])
 {
     double scaled[GRADIENT_BLOCK];
     double s0 = gradient[0], s1 = gradient[1], s2 = gradient[2], s3 = gradient[3];
@@ -774,7 +814,7 @@ static void add_run_gradient(const reading_run *run, const unsigned char *counts
     double s8 = gradient[8];
     size_t j;
     for (j = 0; j < GRADIENT_BLOCK; j++)
-        scaled[j] = RUN_RESIDUAL(run)[j] / (run->norm[j] > 0.0 ? run->norm[j] : 1.0);
+        scaled[j] = RUN_RESIDUAL(run)[j] / (run->norm[j] + (run->norm[j] > 0.0 ? 0.0 : 1.0));
     for (j = 0; j < run->used; j++) {
         double f = scaled[j];
         if (!counts[j])
@@ -798,6 +838,27 @@ static void add_run_gradient(const reading_run *run, const unsigned char *counts
     gradient[6] = s6;
     gradient[7] = s7;
     gradient[8] = s8;
+}
+
+#ifdef FIT_AVX_KERNELS
+__attribute__((target("avx"))) static void
+add_run_gradient_avx(const reading_run *run, const unsigned char *counts, double gradient[NP])
+{
+    add_run_gradient_body(run, counts, gradient);
+}
+#endif
+
+static void add_run_gradient(int wide, const reading_run *run, const unsigned char *counts,
+                             double gradient[NP])
+{
+#ifdef FIT_AVX_KERNELS
+    if (wide) {
+        add_run_gradient_avx(run, counts, gradient);
+        return;
+    }
+#endif
+    (void)wide;
+    add_run_gradient_body(run, counts, gradient);
 }
 
 /* The pass first runs as if no reading were beyond the rule's limit: then
@@ -895,7 +956,7 @@ again : {
         if (jtj) {
             add_run(s->wide, &run, counts, &block, jtj, gradient);
         } else {
-            add_run_gradient(&run, counts, gradient);
+            add_run_gradient(s->wide, &run, counts, gradient);
         }
     }
     if (jtj) {
@@ -1620,8 +1681,9 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
         result->unobservable = FLUXCAL_PARAM_ALL;
         return FLUXCAL_ERR_TOO_FEW_SAMPLES;
     }
-    rc = scan_samples(n, raw_nT, reference_nT, reference_nT ? 0.0 : o->field_nT, mean, &spread,
-                      &mean_reference, &moduli);
+    all.wide = wide_kernels(n);
+    rc = scan_samples(all.wide, n, raw_nT, reference_nT, reference_nT ? 0.0 : o->field_nT, mean,
+                      &spread, &mean_reference, &moduli);
     if (rc != FLUXCAL_OK)
         return rc;
 
@@ -1629,7 +1691,6 @@ static int fit_run(const fluxcal_fit_options *o, int debias, size_t n, const dou
     all.stride = 1;
     all.raw = raw_nT;
     all.reference = reference_nT;
-    all.wide = wide_kernels(n);
     if (reference_nT) {
         result->reference = FLUXCAL_REFERENCE_PER_SAMPLE;
         all.constant = mean_reference;
@@ -1856,7 +1917,7 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
     double mean[3], spread, mean_reference, x[NP];
     raw_moduli moduli;
     if (level == HUGE_VAL || n < FLUXCAL_FIT_MIN_SAMPLES ||
-        scan_samples(n, raw, reference, field, mean, &spread, &mean_reference, &moduli) !=
+        scan_samples(0, n, raw, reference, field, mean, &spread, &mean_reference, &moduli) !=
             FLUXCAL_OK ||
         !(spread > 0.0))
         return 0;
