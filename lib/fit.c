@@ -1068,6 +1068,51 @@ static int solve_normal_equations(struct fit_workspace *ws, size_t n, double *a,
     return fluxcal_all_finite(theta, n) ? 0 : -1;
 }
 
+/* The kept readings' rows of the algebraic fit (quadric_row9 of y = (B2 -
+ * mean) / spread), added to its normal equations and the mean square
+ * target in the readings' order. */
+FIT_KERNEL void add_quadric_rows_body(double raw[][3], const double *field, size_t count,
+                                      const double mean[3], double spread, double ata[NQ * NQ],
+                                      double atb[NQ], double *mean_target)
+{
+    size_t k, i, j;
+    for (k = 0; k < count; k++) {
+        double y[3], fk = field[k] / spread, row[NQ];
+        for (i = 0; i < 3; i++)
+            y[i] = (raw[k][i] - mean[i]) / spread;
+        quadric_row9(y, row);
+        *mean_target += fk * fk;
+        for (i = 0; i < NQ; i++) {
+            atb[i] += row[i];
+            for (j = i; j < NQ; j++)
+                ata[i * NQ + j] += row[i] * row[j];
+        }
+    }
+}
+
+#ifdef FIT_AVX_KERNELS
+__attribute__((target("avx"))) static void
+add_quadric_rows_avx(double raw[][3], const double *field, size_t count, const double mean[3],
+                     double spread, double ata[NQ * NQ], double atb[NQ], double *mean_target)
+{
+    add_quadric_rows_body(raw, field, count, mean, spread, ata, atb, mean_target);
+}
+#endif
+
+static void add_quadric_rows(int wide, double raw[][3], const double *field, size_t count,
+                             const double mean[3], double spread, double ata[NQ * NQ],
+                             double atb[NQ], double *mean_target)
+{
+#ifdef FIT_AVX_KERNELS
+    if (wide) {
+        add_quadric_rows_avx(raw, field, count, mean, spread, ata, atb, mean_target);
+        return;
+    }
+#endif
+    (void)wide;
+    add_quadric_rows_body(raw, field, count, mean, spread, ata, atb, mean_target);
+}
+
 /* Closed-form start: the algebraic ellipsoid y^T Q y + g^T y = 1 in
  * coordinates y = (B2 - mean) / spread, least squares through its normal
  * equations over the readings the rule keeps, then scaled to the field.
@@ -1088,25 +1133,25 @@ static int algebraic_start(struct fit_workspace *ws, const sample_set *s, keep_r
      * then add as vectors, where through the workspace every entry waited
      * on its store */
     double sum_ata[NQ * NQ] = {0.0}, sum_atb[NQ] = {0.0};
-    double theta[NQ], q[9], mean_target = 0.0;
-    size_t k, i, j, kept = 0;
+    double theta[NQ], q[9], mean_target = 0.0, kept_raw[GRADIENT_BLOCK][3];
+    double kept_field[GRADIENT_BLOCK];
+    size_t k, i, j, kept = 0, queued = 0;
 
     rewind_rule(rule);
     for (k = 0; k < s->n; k += s->stride) {
-        double y[3], fk = field_at(s, k) / spread, row[NQ];
         if (!keeps(rule, s, k))
             continue;
-        for (i = 0; i < 3; i++)
-            y[i] = (s->raw[3 * k + i] - mean[i]) / spread;
-        quadric_row9(y, row);
-        mean_target += fk * fk;
+        memcpy(kept_raw[queued], s->raw + 3 * k, sizeof kept_raw[queued]);
+        kept_field[queued] = field_at(s, k);
         kept++;
-        for (i = 0; i < NQ; i++) {
-            sum_atb[i] += row[i];
-            for (j = i; j < NQ; j++)
-                sum_ata[i * NQ + j] += row[i] * row[j];
+        if (++queued == GRADIENT_BLOCK) {
+            add_quadric_rows(s->wide, kept_raw, kept_field, queued, mean, spread, sum_ata, sum_atb,
+                             &mean_target);
+            queued = 0;
         }
     }
+    add_quadric_rows(s->wide, kept_raw, kept_field, queued, mean, spread, sum_ata, sum_atb,
+                     &mean_target);
     memcpy(ata, sum_ata, sizeof sum_ata);
     memcpy(atb, sum_atb, sizeof sum_atb);
     if (kept < NQ)
