@@ -456,6 +456,31 @@ static double raw_rms(const raw_moduli *m, size_t n, int by_reference, double fi
 #define FIT_NOINLINE static
 #endif
 
+/* name(wide, params...): kernel name_body(args), or its AVX build name_avx
+ * when wide. */
+#define FIT_UNPAREN(...) __VA_ARGS__
+#ifdef FIT_AVX_KERNELS
+#define FIT_KERNEL_CHOICE(name, params, args)                                                      \
+    __attribute__((target("avx"))) static void name##_avx params                                   \
+    {                                                                                              \
+        name##_body args;                                                                          \
+    }                                                                                              \
+    static void name(int wide, FIT_UNPAREN params)                                                 \
+    {                                                                                              \
+        if (wide)                                                                                  \
+            name##_avx args;                                                                       \
+        else                                                                                       \
+            name##_body args;                                                                      \
+    }
+#else
+#define FIT_KERNEL_CHOICE(name, params, args)                                                      \
+    static void name(int wide, FIT_UNPAREN params)                                                 \
+    {                                                                                              \
+        (void)wide;                                                                                \
+        name##_body args;                                                                          \
+    }
+#endif
+
 /* Sets at least this large take the AVX kernels where there are some: below
  * it asking the processor (a trap to the hypervisor on a virtual machine)
  * would cost more than it saves. */
@@ -741,42 +766,11 @@ FIT_KERNEL void run_gradients_body(const sensor_map *m, reading_run *run, int no
     }
 }
 
-#ifdef FIT_AVX_KERNELS
-__attribute__((target("avx"))) static void correct_run_avx(const sensor_map *m, const sample_set *s,
-                                                           size_t first, reading_run *run)
-{
-    correct_run_body(m, s, first, run);
-}
-
-__attribute__((target("avx"))) static void run_gradients_avx(const sensor_map *m, reading_run *run,
-                                                             int normalise)
-{
-    run_gradients_body(m, run, normalise);
-}
-#endif
-
-static void correct_run(const sensor_map *m, const sample_set *s, size_t first, reading_run *run)
-{
-#ifdef FIT_AVX_KERNELS
-    if (s->wide) {
-        correct_run_avx(m, s, first, run);
-        return;
-    }
-#endif
-    correct_run_body(m, s, first, run);
-}
-
-static void run_gradients(int wide, const sensor_map *m, reading_run *run, int normalise)
-{
-#ifdef FIT_AVX_KERNELS
-    if (wide) {
-        run_gradients_avx(m, run, normalise);
-        return;
-    }
-#endif
-    (void)wide;
-    run_gradients_body(m, run, normalise);
-}
+FIT_KERNEL_CHOICE(correct_run,
+                  (const sensor_map *m, const sample_set *s, size_t first, reading_run *run),
+                  (m, s, first, run))
+FIT_KERNEL_CHOICE(run_gradients, (const sensor_map *m, reading_run *run, int normalise),
+                  (m, run, normalise))
 
 /* Add the run's readings that count to J^T J and J^T r: a whole run
  * straight from its columns when the block is empty, else one at a time
@@ -840,26 +834,9 @@ FIT_KERNEL void add_run_gradient_body(const reading_run *run, const unsigned cha
     gradient[8] = s8;
 }
 
-#ifdef FIT_AVX_KERNELS
-__attribute__((target("avx"))) static void
-add_run_gradient_avx(const reading_run *run, const unsigned char *counts, double gradient[NP])
-{
-    add_run_gradient_body(run, counts, gradient);
-}
-#endif
-
-static void add_run_gradient(int wide, const reading_run *run, const unsigned char *counts,
-                             double gradient[NP])
-{
-#ifdef FIT_AVX_KERNELS
-    if (wide) {
-        add_run_gradient_avx(run, counts, gradient);
-        return;
-    }
-#endif
-    (void)wide;
-    add_run_gradient_body(run, counts, gradient);
-}
+FIT_KERNEL_CHOICE(add_run_gradient,
+                  (const reading_run *run, const unsigned char *counts, double gradient[NP]),
+                  (run, counts, gradient))
 
 /* The pass first runs as if no reading were beyond the rule's limit: then
  * the rule sets nothing aside (a stretch needs a reading beyond the limit
@@ -898,7 +875,7 @@ again : {
     for (k = 0; k < s->n; k = run.first + run.used * s->stride) {
         /* which readings of the run count, with a gradient */
         unsigned char counts[GRADIENT_BLOCK];
-        correct_run(m, s, k, &run);
+        correct_run(s->wide, m, s, k, &run);
         if (hopeful) {
             int beyond = 0;
             for (j = 0; j < GRADIENT_BLOCK; j++)
@@ -1090,28 +1067,10 @@ FIT_KERNEL void add_quadric_rows_body(double raw[][3], const double *field, size
     }
 }
 
-#ifdef FIT_AVX_KERNELS
-__attribute__((target("avx"))) static void
-add_quadric_rows_avx(double raw[][3], const double *field, size_t count, const double mean[3],
-                     double spread, double ata[NQ * NQ], double atb[NQ], double *mean_target)
-{
-    add_quadric_rows_body(raw, field, count, mean, spread, ata, atb, mean_target);
-}
-#endif
-
-static void add_quadric_rows(int wide, double raw[][3], const double *field, size_t count,
-                             const double mean[3], double spread, double ata[NQ * NQ],
-                             double atb[NQ], double *mean_target)
-{
-#ifdef FIT_AVX_KERNELS
-    if (wide) {
-        add_quadric_rows_avx(raw, field, count, mean, spread, ata, atb, mean_target);
-        return;
-    }
-#endif
-    (void)wide;
-    add_quadric_rows_body(raw, field, count, mean, spread, ata, atb, mean_target);
-}
+FIT_KERNEL_CHOICE(add_quadric_rows,
+                  (double raw[][3], const double *field, size_t count, const double mean[3],
+                   double spread, double ata[NQ * NQ], double atb[NQ], double *mean_target),
+                  (raw, field, count, mean, spread, ata, atb, mean_target))
 
 /* Closed-form start: the algebraic ellipsoid y^T Q y + g^T y = 1 in
  * coordinates y = (B2 - mean) / spread, least squares through its normal
