@@ -859,14 +859,16 @@ static void accumulate(const double x[NP], const sample_set *s, outlier_rule *ru
     double unit = 1.0 / s->constant;
     int judged = rule->limit != HUGE_VAL;
     int hopeful = judged && histogram == NULL && !rule->beyond_seen;
-    size_t k, j;
+    /* the sums in locals: through out and jtr, which may alias the readings
+     * as far as the compiler knows, every reading would wait on the last
+     * one's store */
+    double cost, kept_squares, gradient[NP];
+    size_t count, kept, in_runs, cells, k, j;
     keep_inliers(&keep, x, rule);
-again : {
-    /* the sums in locals: through out and jtr, which may alias the
-     * readings as far as the compiler knows, every reading would wait
-     * on the last one's store */
-    double cost = 0.0, kept_squares = 0.0, gradient[NP] = {0.0};
-    size_t count = 0, kept = 0, in_runs = 0, cells = 0;
+again:
+    cost = kept_squares = 0.0;
+    memset(gradient, 0, sizeof gradient);
+    count = kept = in_runs = cells = 0;
     block.used = 0;
     if (hit)
         memset(hit, 0, FLUXCAL_COVERAGE_CELLS);
@@ -948,7 +950,6 @@ again : {
     out->kept = kept;
     out->in_runs = in_runs;
     out->cells = cells;
-}
 }
 
 static int valid_state(const double x[NP])
