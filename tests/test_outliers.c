@@ -229,6 +229,56 @@ static void test_one_wild_reading_decides_nothing(void **state)
     scenario_run_free(&a.run);
 }
 
+/* Sets of 20 000 readings, whose passes run on the fit's AVX kernels where
+ * the processor has AVX (4096 readings and more) and on a working set of
+ * every fifth: spikes and a passing disturbance are named and cost the
+ * batch fit no more than 1.25x its error on the untouched readings. */
+static void test_large_sets_set_aside_the_same(void **state)
+{
+    static const int kinds[] = {SCENARIO_SPIKES, SCENARIO_PASSING};
+    size_t c, seed, k;
+    (void)state;
+    for (c = 0; c < sizeof kinds / sizeof kinds[0]; c++) {
+        double clean_sq = 0.0, dirty_sq = 0.0;
+        for (seed = 1; seed <= 6; seed++) {
+            acquisition a = acquire(40000 + 100 * c + seed, 20000, SCENARIO_WALK, 1.0);
+            scenario_rng rng;
+            double *dirty = malloc(3 * a.run.n * sizeof *dirty);
+            double *untouched = malloc(3 * a.run.n * sizeof *untouched);
+            unsigned char *touched = calloc(a.run.n, 1);
+            size_t kept = 0, i, j, *list;
+            fluxcal_calibrate_result r;
+            assert_true(dirty != NULL && untouched != NULL && touched != NULL);
+            memcpy(dirty, a.run.raw, 3 * a.run.n * sizeof *dirty);
+            scenario_rng_seed(&rng, seed);
+            scenario_contaminate(kinds[c], &a.s.truth, 1.0, &rng, a.run.n, dirty, touched);
+            for (k = 0; k < a.run.n; k++)
+                if (!touched[k])
+                    memcpy(untouched + 3 * kept++, a.run.raw + 3 * k, 3 * sizeof(double));
+            assert_status(run(FLUXCAL_METHOD_BATCH, 0, kept, untouched, &r), FLUXCAL_OK);
+            clean_sq += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
+            assert_status(run(FLUXCAL_METHOD_BATCH, 0, a.run.n, dirty, &r), FLUXCAL_OK);
+            dirty_sq += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
+            assert_true(r.warnings & FLUXCAL_WARN_OUTLIERS);
+            list = outlier_list(&r, a.run.n, dirty, NULL);
+            for (i = 0, j = 0; i < a.run.n; i++)
+                if (fabs(true_modulus(&a, dirty, i) - true_modulus(&a, a.run.raw, i)) > 10.0) {
+                    while (j < r.outliers && list[j] < i)
+                        j++;
+                    assert_true(j < r.outliers && list[j] == i);
+                }
+            free(list);
+            free(dirty);
+            free(untouched);
+            free(touched);
+            scenario_run_free(&a.run);
+        }
+        print_message("20 000 readings, %s: batch %.3f of its error on the untouched\n",
+                      c == 0 ? "spikes" : "passing disturbance", sqrt(dirty_sq / clean_sq));
+        assert_true(sqrt(dirty_sq / clean_sq) <= 1.25);
+    }
+}
+
 /* A third of the readings 5 uT off: more than a quarter beyond the level is
  * a refusal, with the count, by both methods; keeping them fits them. */
 static void test_too_many_outliers_is_a_refusal(void **state)
@@ -344,6 +394,7 @@ int main(void)
         cmocka_unit_test(test_clean_readings_keep_everything),
         cmocka_unit_test(test_contamination_does_not_pull),
         cmocka_unit_test(test_one_wild_reading_decides_nothing),
+        cmocka_unit_test(test_large_sets_set_aside_the_same),
         cmocka_unit_test(test_reference_spikes_are_set_aside),
         cmocka_unit_test(test_too_many_outliers_is_a_refusal),
         cmocka_unit_test(test_outlier_list_contract),
