@@ -684,7 +684,8 @@ static void add_gradients(int wide, gradient_block *b, double *jtj, double *jtr)
  * fixed, so there is no remainder to handle). Entries past `used` are
  * padding, never summed. */
 typedef struct reading_run {
-    double raw[3][GRADIENT_BLOCK], u[3][GRADIENT_BLOCK], norm[GRADIENT_BLOCK];
+    double raw[3][GRADIENT_BLOCK], w[3][GRADIENT_BLOCK], u[3][GRADIENT_BLOCK];
+    double norm[GRADIENT_BLOCK];
     /* sensor_map_gradient's g for each i when asked (normalised by |u| for
      * J^T J: then a gradient block's columns), and r */
     double column[NP + 1][GRADIENT_BLOCK];
@@ -733,6 +734,9 @@ FIT_KERNEL void correct_run_body(const sensor_map *m, const sample_set *s, size_
         raw_j[1] = run->raw[1][j];
         raw_j[2] = run->raw[2][j];
         sensor_map_correct(&map, raw_j, w, u);
+        run->w[0][j] = w[0];
+        run->w[1][j] = w[1];
+        run->w[2][j] = w[2];
         run->u[0][j] = u[0];
         run->u[1][j] = u[1];
         run->u[2][j] = u[2];
@@ -749,11 +753,18 @@ FIT_KERNEL void run_gradients_body(const sensor_map *m, reading_run *run, int no
     const sensor_map map = *m; /* as in correct_run() */
     size_t i, j;
     for (j = 0; j < GRADIENT_BLOCK; j++) {
-        double raw_j[3], u[3];
+        /* from the w and u correct_run() found */
+        double raw_j[3], w[3], u[3];
         raw_j[0] = run->raw[0][j];
         raw_j[1] = run->raw[1][j];
         raw_j[2] = run->raw[2][j];
-        sensor_map_gradient_strided(&map, raw_j, u, &run->column[0][j], GRADIENT_BLOCK);
+        w[0] = run->w[0][j];
+        w[1] = run->w[1][j];
+        w[2] = run->w[2][j];
+        u[0] = run->u[0][j];
+        u[1] = run->u[1][j];
+        u[2] = run->u[2][j];
+        sensor_map_gradient_at(&map, raw_j, w, u, &run->column[0][j], GRADIENT_BLOCK);
     }
     if (normalise) {
         double inv[GRADIENT_BLOCK];

@@ -39,17 +39,15 @@ static inline void sensor_map_correct(const sensor_map *m, const double raw[3], 
     u[2] = w[2] * m->inv_scale[2] - m->bias[2];
 }
 
-/* u as above and g = (du/dx)^T u, so that d|u|^2/dx = 2 g: the one Jacobian
- * both estimators linearise with (x in the order of fluxcal_params), g_i at
- * g[i * stride] (the batch fit fills columns of many readings at once). */
-static inline void sensor_map_gradient_strided(const sensor_map *m, const double raw[3],
-                                               double u[3], double *g, size_t stride)
+/* g = (du/dx)^T u from the correction's w and u at raw, so that d|u|^2/dx =
+ * 2 g: the one Jacobian both estimators linearise with (x in the order of
+ * fluxcal_params), g_i at g[i * stride] (the batch fit fills columns of many
+ * readings at once, from the w and u it corrected them with). */
+static inline void sensor_map_gradient_at(const sensor_map *m, const double raw[3],
+                                          const double w[3], const double u[3], double *g,
+                                          size_t stride)
 {
-    double w[3];
-    double ux, uy;
-    sensor_map_correct(m, raw, w, u);
-    ux = u[0] * m->inv_scale[0];
-    uy = u[1] * m->inv_scale[1];
+    double ux = u[0] * m->inv_scale[0], uy = u[1] * m->inv_scale[1];
     g[0 * stride] = -u[0];
     g[1 * stride] = -u[1];
     g[2 * stride] = -u[2];
@@ -61,10 +59,13 @@ static inline void sensor_map_gradient_strided(const sensor_map *m, const double
     g[8 * stride] = ux * m->alpha * raw[2] - uy * raw[2];
 }
 
+/* u as sensor_map_correct() gives it, and g at raw. */
 static inline void sensor_map_gradient(const sensor_map *m, const double raw[3], double u[3],
                                        double g[9])
 {
-    sensor_map_gradient_strided(m, raw, u, g, 1);
+    double w[3];
+    sensor_map_correct(m, raw, w, u);
+    sensor_map_gradient_at(m, raw, w, u, g, 1);
 }
 
 /* |u|, and the outlier rule on the modulus residual |u| - |B|: one
