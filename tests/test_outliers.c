@@ -63,6 +63,56 @@ static size_t *outlier_list(const fluxcal_calibrate_result *r, size_t n, const d
     return list;
 }
 
+/* A's readings contaminated by `kind` (seeded by seed), and those it left
+ * untouched, in order. */
+typedef struct contaminated {
+    double *dirty, *untouched;
+    size_t untouched_n;
+} contaminated;
+
+static contaminated contaminate(const acquisition *a, int kind, uint64_t seed)
+{
+    contaminated d;
+    scenario_rng rng;
+    unsigned char *touched = calloc(a->run.n, 1);
+    size_t k;
+    d.dirty = malloc(3 * a->run.n * sizeof *d.dirty);
+    d.untouched = malloc(3 * a->run.n * sizeof *d.untouched);
+    d.untouched_n = 0;
+    assert_true(d.dirty != NULL && d.untouched != NULL && touched != NULL);
+    memcpy(d.dirty, a->run.raw, 3 * a->run.n * sizeof *d.dirty);
+    scenario_rng_seed(&rng, seed);
+    scenario_contaminate(kind, &a->s.truth, 1.0, &rng, a->run.n, d.dirty, touched);
+    for (k = 0; k < a->run.n; k++)
+        if (!touched[k])
+            memcpy(d.untouched + 3 * d.untouched_n++, a->run.raw + 3 * k, 3 * sizeof(double));
+    free(touched);
+    return d;
+}
+
+static void contaminated_free(contaminated *d)
+{
+    free(d->dirty);
+    free(d->untouched);
+}
+
+/* Every reading whose field modulus (the truth's correction) the
+ * contamination moved by 10 sigma is named among r's outliers (a
+ * disturbance across the field moves it by |d|^2 / 2|B|: a burst's
+ * readings need not all be). */
+static void assert_moved_named(const acquisition *a, const double *dirty,
+                               const fluxcal_calibrate_result *r)
+{
+    size_t *list = outlier_list(r, a->run.n, dirty, NULL), i, j;
+    for (i = 0, j = 0; i < a->run.n; i++)
+        if (fabs(true_modulus(a, dirty, i) - true_modulus(a, a->run.raw, i)) > 10.0) {
+            while (j < r->outliers && list[j] < i)
+                j++;
+            assert_true(j < r->outliers && list[j] == i);
+        }
+    free(list);
+}
+
 /* At 80 clean readings nothing is set aside in at least 99 % of runs, and
  * the calibration error is within 2 % of the fit that keeps everything. */
 static void test_clean_readings_keep_everything(void **state)
@@ -103,54 +153,27 @@ static void test_contamination_does_not_pull(void **state)
                  {"spikes, hand-turned", SCENARIO_WALK, SCENARIO_SPIKES},
                  {"burst", SCENARIO_WALK, SCENARIO_BURST},
                  {"passing disturbance", SCENARIO_WALK, SCENARIO_PASSING}};
-    size_t c, seed, k;
+    size_t c, seed;
     (void)state;
     for (c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         double clean_sq[2] = {0, 0}, dirty_sq[2] = {0, 0}, keep_sq = 0.0, ratio[2];
         int m;
         for (seed = 1; seed <= 200; seed++) {
             acquisition a = acquire(9000 + 1000 * c + seed, 400, cases[c].order, 1.0);
-            scenario_rng rng;
-            double *dirty = malloc(3 * a.run.n * sizeof *dirty);
-            double *untouched = malloc(3 * a.run.n * sizeof *untouched);
-            unsigned char *touched = calloc(a.run.n, 1);
-            size_t kept = 0, *list;
+            contaminated d = contaminate(&a, cases[c].kind, seed);
             fluxcal_calibrate_result r;
-            assert_true(dirty != NULL && untouched != NULL && touched != NULL);
-            memcpy(dirty, a.run.raw, 3 * a.run.n * sizeof *dirty);
-            scenario_rng_seed(&rng, seed);
-            scenario_contaminate(cases[c].kind, &a.s.truth, 1.0, &rng, a.run.n, dirty, touched);
-            for (k = 0; k < a.run.n; k++)
-                if (!touched[k])
-                    memcpy(untouched + 3 * kept++, a.run.raw + 3 * k, 3 * sizeof(double));
             for (m = 0; m < 2; m++) {
-                assert_status(run(m, 0, kept, untouched, &r), FLUXCAL_OK);
+                assert_status(run(m, 0, d.untouched_n, d.untouched, &r), FLUXCAL_OK);
                 clean_sq[m] += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
-                assert_status(run(m, 0, a.run.n, dirty, &r), FLUXCAL_OK);
+                assert_status(run(m, 0, a.run.n, d.dirty, &r), FLUXCAL_OK);
                 dirty_sq[m] += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
                 assert_true(r.warnings & FLUXCAL_WARN_OUTLIERS);
-                if (m == FLUXCAL_METHOD_BATCH) {
-                    /* every reading whose field modulus (the truth's
-                     * correction) the contamination moved by 10 sigma is
-                     * named (a disturbance across the field moves it by
-                     * |d|^2 / 2|B|: a burst's readings need not all be) */
-                    size_t i, j;
-                    list = outlier_list(&r, a.run.n, dirty, NULL);
-                    for (i = 0, j = 0; i < a.run.n; i++)
-                        if (fabs(true_modulus(&a, dirty, i) - true_modulus(&a, a.run.raw, i)) >
-                            10.0) {
-                            while (j < r.outliers && list[j] < i)
-                                j++;
-                            assert_true(j < r.outliers && list[j] == i);
-                        }
-                    free(list);
-                }
+                if (m == FLUXCAL_METHOD_BATCH)
+                    assert_moved_named(&a, d.dirty, &r);
             }
-            assert_status(run(FLUXCAL_METHOD_BATCH, 1, a.run.n, dirty, &r), FLUXCAL_OK);
+            assert_status(run(FLUXCAL_METHOD_BATCH, 1, a.run.n, d.dirty, &r), FLUXCAL_OK);
             keep_sq += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
-            free(dirty);
-            free(untouched);
-            free(touched);
+            contaminated_free(&d);
             scenario_run_free(&a.run);
         }
         for (m = 0; m < 2; m++)
@@ -236,41 +259,21 @@ static void test_one_wild_reading_decides_nothing(void **state)
 static void test_large_sets_set_aside_the_same(void **state)
 {
     static const int kinds[] = {SCENARIO_SPIKES, SCENARIO_PASSING};
-    size_t c, seed, k;
+    size_t c, seed;
     (void)state;
     for (c = 0; c < sizeof kinds / sizeof kinds[0]; c++) {
         double clean_sq = 0.0, dirty_sq = 0.0;
         for (seed = 1; seed <= 6; seed++) {
             acquisition a = acquire(40000 + 100 * c + seed, 20000, SCENARIO_WALK, 1.0);
-            scenario_rng rng;
-            double *dirty = malloc(3 * a.run.n * sizeof *dirty);
-            double *untouched = malloc(3 * a.run.n * sizeof *untouched);
-            unsigned char *touched = calloc(a.run.n, 1);
-            size_t kept = 0, i, j, *list;
+            contaminated d = contaminate(&a, kinds[c], seed);
             fluxcal_calibrate_result r;
-            assert_true(dirty != NULL && untouched != NULL && touched != NULL);
-            memcpy(dirty, a.run.raw, 3 * a.run.n * sizeof *dirty);
-            scenario_rng_seed(&rng, seed);
-            scenario_contaminate(kinds[c], &a.s.truth, 1.0, &rng, a.run.n, dirty, touched);
-            for (k = 0; k < a.run.n; k++)
-                if (!touched[k])
-                    memcpy(untouched + 3 * kept++, a.run.raw + 3 * k, 3 * sizeof(double));
-            assert_status(run(FLUXCAL_METHOD_BATCH, 0, kept, untouched, &r), FLUXCAL_OK);
+            assert_status(run(FLUXCAL_METHOD_BATCH, 0, d.untouched_n, d.untouched, &r), FLUXCAL_OK);
             clean_sq += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
-            assert_status(run(FLUXCAL_METHOD_BATCH, 0, a.run.n, dirty, &r), FLUXCAL_OK);
+            assert_status(run(FLUXCAL_METHOD_BATCH, 0, a.run.n, d.dirty, &r), FLUXCAL_OK);
             dirty_sq += pow(scenario_field_error(&a.s.truth, &r.params, FIELD), 2);
             assert_true(r.warnings & FLUXCAL_WARN_OUTLIERS);
-            list = outlier_list(&r, a.run.n, dirty, NULL);
-            for (i = 0, j = 0; i < a.run.n; i++)
-                if (fabs(true_modulus(&a, dirty, i) - true_modulus(&a, a.run.raw, i)) > 10.0) {
-                    while (j < r.outliers && list[j] < i)
-                        j++;
-                    assert_true(j < r.outliers && list[j] == i);
-                }
-            free(list);
-            free(dirty);
-            free(untouched);
-            free(touched);
+            assert_moved_named(&a, d.dirty, &r);
+            contaminated_free(&d);
             scenario_run_free(&a.run);
         }
         print_message("20 000 readings, %s: batch %.3f of its error on the untouched\n",
