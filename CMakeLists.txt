@@ -20,7 +20,7 @@ project(fluxcal
 # incompatible change; the minor number counts added interfaces (one node
 # each in lib/libfluxcal.map).
 set(FLUXCAL_SOVERSION 1)
-set(FLUXCAL_ABI_VERSION 1.4.0)
+set(FLUXCAL_ABI_VERSION 1.5.0)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   # Debug information is kept so libabigail can read the ABI.
@@ -60,9 +60,13 @@ find_package(GSL 2.5 REQUIRED)
 
 add_subdirectory(lib)
 option(FLUXCAL_BUILD_DEVICE "Build libfluxcal-device (needs libusb and hidapi)" ON)
-if(FLUXCAL_BUILD_DEVICE OR FLUXCAL_BUILD_CLI)
-  # common/'s correctly rounded conversions are C++ (Dragonbox, fast_float), so
-  # its users link as C++; enabled here, where device/ and cli/ see it.
+option(FLUXCAL_BUILD_FILE "Build libfluxcal-file (needs jansson)" ON)
+if(FLUXCAL_BUILD_CLI AND NOT FLUXCAL_BUILD_FILE)
+  message(FATAL_ERROR "fluxcal-cli needs libfluxcal-file: FLUXCAL_BUILD_FILE=ON")
+endif()
+if(FLUXCAL_BUILD_DEVICE OR FLUXCAL_BUILD_CLI OR FLUXCAL_BUILD_FILE)
+  # common/'s correctly rounded conversions are C++ (Dragonbox, fast_float);
+  # enabled here, where file/, device/ and cli/ see it.
   enable_language(CXX)
   # here, for the fuzzers and the ThreadSanitizer test too, which compile
   # common/ on their own with FLUXCAL_NUMBER_INCLUDES
@@ -76,6 +80,9 @@ if(FLUXCAL_BUILD_DEVICE OR FLUXCAL_BUILD_CLI)
     endforeach()
   endforeach()
   add_subdirectory(common)
+endif()
+if(FLUXCAL_BUILD_FILE)
+  add_subdirectory(file)
 endif()
 if(FLUXCAL_BUILD_DEVICE)
   add_subdirectory(device)

@@ -7,8 +7,6 @@ pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.10)
 
 add_library(fluxcal_cli_internal STATIC
   cli.c
-  calfile.c
-  outfile.c
   report.c
   cmd_acquire.c
   cmd_fit.c
@@ -20,7 +18,7 @@ target_include_directories(fluxcal_cli_internal PUBLIC ${CMAKE_CURRENT_SOURCE_DI
   ${PROJECT_SOURCE_DIR}/common)
 # POSIX for mkstemp, fsync, sigaction, clock_gettime, isatty.
 target_compile_definitions(fluxcal_cli_internal PUBLIC _POSIX_C_SOURCE=200809L)
-target_link_libraries(fluxcal_cli_internal PUBLIC fluxcal fluxcal-device fluxcal_text
+target_link_libraries(fluxcal_cli_internal PUBLIC fluxcal fluxcal-file fluxcal-device fluxcal_text
   PkgConfig::JANSSON m)
 set_target_properties(fluxcal_cli_internal PROPERTIES CXX_STANDARD 11 CXX_EXTENSIONS OFF)
 

@@ -1,13 +1,18 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "cli.h"
+#include "outfile.h"
 #include "rows.h"
 #include "samples.h"
+#include "textout.h"
 
 #include <errno.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+
+#include <fluxcal/file.h>
+#include <fluxcal/fluxcal.h>
 
 #include "numtext.h"
 
@@ -296,21 +301,45 @@ const char *cli_signal_name(int signo)
 
 void cli_write_comment_text(FILE *fp, const char *text)
 {
-    const unsigned char *p;
-    for (p = (const unsigned char *)text; *p != '\0'; p++) {
-        if (*p == '\\')
-            fputs("\\\\", fp);
-        else if (*p == '\n')
-            fputs("\\n", fp);
-        else if (*p == '\t')
-            fputs("\\t", fp);
-        else if (*p == '\r')
-            fputs("\\r", fp);
-        else if (*p < 0x20 || *p == 0x7f)
-            fprintf(fp, "\\x%02x", *p);
-        else
-            fputc(*p, fp);
+    char buffer[4096], *big;
+    text_out out;
+    size_t needed;
+    text_out_init(&out, buffer, sizeof buffer);
+    text_out_comment(&out, text);
+    if (text_out_finish(&out, &needed) == 0) {
+        fputs(buffer, fp);
+        return;
     }
+    big = malloc(needed);
+    if (big == NULL)
+        return;
+    text_out_init(&out, big, needed);
+    text_out_comment(&out, text);
+    text_out_finish(&out, NULL);
+    fputs(big, fp);
+    free(big);
+}
+
+int cli_outfile_error(int rc, const char *message)
+{
+    cli_error("%s%s", message, rc == OUTFILE_EXISTS ? " (use --force to replace it)" : "");
+    return CLI_FAILURE;
+}
+
+void cli_cancel_outputs(outfile *const *outputs, size_t count)
+{
+    size_t i;
+    for (i = 0; i < count; i++)
+        outfile_abort(outputs[i]);
+}
+
+int cli_load_calibration(const char *path, fluxcal_calibration *calibration)
+{
+    char message[1024];
+    if (fluxcal_calibration_load(path, calibration, message, sizeof message) == FLUXCAL_OK)
+        return CLI_OK;
+    cli_error("%s", message);
+    return CLI_FAILURE;
 }
 
 int cli_now(time_t *when)

@@ -121,6 +121,18 @@ void cli_close_input(FILE *fp);
 /* Text inside a comment line, kept on that line: control characters are
  * written as \n, \t, \r or \xHH and a backslash as two. */
 void cli_write_comment_text(FILE *fp, const char *text);
+/* An output that could not be opened or committed (common/outfile.h's
+ * rc and message): said, with how to replace a file that exists; returns
+ * CLI_FAILURE. */
+int cli_outfile_error(int rc, const char *message);
+/* Throw away outputs that will not appear. */
+struct outfile;
+void cli_cancel_outputs(struct outfile *const *outputs, size_t count);
+/* A calibration file into the record (libfluxcal-file); CLI_OK, or
+ * CLI_FAILURE after saying what is wrong with it. */
+struct fluxcal_calibration;
+int cli_load_calibration(const char *path, struct fluxcal_calibration *calibration);
+
 /* Whether an open stream is a directory (fopen opens those for reading). */
 int cli_is_directory(FILE *fp);
 

@@ -91,24 +91,49 @@ static void progress_show(progress *p, int final)
     fflush(stderr);
 }
 
-static int write_row(FILE *fp, const fluxcal_reading *r, int with_ref)
+/* A batch of readings as the device gives them, in columns. */
+#define BATCH 256
+typedef struct batch {
+    double t_s[BATCH], b_nT[3 * BATCH], ref_nT[BATCH], temperature_C[BATCH];
+} batch;
+
+typedef struct row_columns {
+    int ref, temperature;
+} row_columns;
+
+/* 1 when a sample file can hold the i-th reading (the reader would refuse
+ * it otherwise). */
+static int row_fits(const batch *b, size_t i, row_columns with)
 {
-    char line[5 * NUM_TEXT_MAX + 8], *p = line;
+    const double *v = b->b_nT + 3 * i;
+    return sample_value_ok(COL_T, b->t_s[i]) && sample_value_ok(COL_BX, v[0]) &&
+           sample_value_ok(COL_BY, v[1]) && sample_value_ok(COL_BZ, v[2]) &&
+           (!with.ref || sample_value_ok(COL_REF, b->ref_nT[i])) &&
+           (!with.temperature || sample_value_ok(COL_TEMP, b->temperature_C[i]));
+}
+
+static int write_row(FILE *fp, const batch *b, size_t i, row_columns with)
+{
+    char line[6 * NUM_TEXT_MAX + 8], *p = line;
     int k;
-    p += num_format(r->t_s, p);
+    p += num_format(b->t_s[i], p);
     for (k = 0; k < 3; k++) {
         *p++ = ',';
-        p += num_format(r->b_nT[k], p);
+        p += num_format(b->b_nT[3 * i + k], p);
     }
-    if (with_ref) {
+    if (with.ref) {
         *p++ = ',';
-        p += num_format(r->ref_nT, p);
+        p += num_format(b->ref_nT[i], p);
+    }
+    if (with.temperature) {
+        *p++ = ',';
+        p += num_format(b->temperature_C[i], p);
     }
     *p++ = '\n';
     return fwrite(line, 1, (size_t)(p - line), fp) == (size_t)(p - line) ? 0 : -1;
 }
 
-static void write_preamble(FILE *fp, const fluxcal_device *dev, int with_ref, time_t when)
+static void write_preamble(FILE *fp, const fluxcal_device *dev, row_columns with, time_t when)
 {
     const char *key, *value;
     struct tm utc;
@@ -127,7 +152,7 @@ static void write_preamble(FILE *fp, const fluxcal_device *dev, int with_ref, ti
         cli_write_comment_text(fp, value);
         fputc('\n', fp);
     }
-    fprintf(fp, "t,bx,by,bz%s\n", with_ref ? ",ref" : "");
+    fprintf(fp, "t,bx,by,bz%s%s\n", with.ref ? ",ref" : "", with.temperature ? ",temp" : "");
 }
 
 /* What went missing on the way, as "lost 3 samples in 2 gaps, ...", or ""
@@ -171,11 +196,13 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     int quiet = cli_get(self, args, "--quiet") != NULL;
     double count_value = 0.0, duration = 0.0, started, deadline = 0.0;
     size_t count = 0, total = 0;
-    int have_count, have_duration, with_ref, result = CLI_OK, status;
+    int have_count, have_duration, result = CLI_OK, status, rc;
+    row_columns with;
     char message[512], device_message[512] = "", losses[256];
     fluxcal_device *dev = NULL;
     fluxcal_device_options device_options;
-    fluxcal_reading batch[256];
+    fluxcal_device_columns columns;
+    batch *readings;
     outfile out;
     progress *prog;
 
@@ -209,7 +236,8 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         cli_error("%s", message);
         return CLI_FAILURE;
     }
-    with_ref = fluxcal_device_has_reference(dev);
+    with.ref = fluxcal_device_has_reference(dev);
+    with.temperature = fluxcal_device_has_temperature(dev);
     /* A file: device reads a file, which the output must not replace. */
     if (strncmp(uri, "file:", 5) == 0) {
         size_t len = strcspn(uri + 5, ",");
@@ -219,32 +247,40 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             inputs[0] = replay_path;
         }
     }
-    if (outfile_open(&out, output, cli_get(self, args, "--force") != NULL, inputs, message,
-                     sizeof message) < 0) {
-        cli_error("%s", message);
+    if ((rc = outfile_open(&out, output, cli_get(self, args, "--force") != NULL, inputs, message,
+                           sizeof message)) < 0) {
+        cli_outfile_error(rc, message);
         fluxcal_device_close(dev);
         return CLI_FAILURE;
     }
     prog = calloc(1, sizeof *prog);
-    if (prog == NULL) {
+    readings = malloc(sizeof *readings);
+    if (prog == NULL || readings == NULL) {
         cli_error("out of memory");
+        free(prog);
+        free(readings);
         outfile_abort(&out);
         fluxcal_device_close(dev);
         return CLI_FAILURE;
     }
+    fluxcal_device_columns_init(&columns, FLUXCAL_DEVICE_COLUMNS_VERSION);
+    columns.t_s = readings->t_s;
+    columns.b_nT = readings->b_nT;
+    columns.ref_nT = readings->ref_nT;
+    columns.temperature_C = readings->temperature_C;
     prog->stride = 1;
     prog->enabled = !quiet && isatty(STDERR_FILENO);
 
     cli_catch_signals();
 
-    write_preamble(out.fp, dev, with_ref, acquired);
+    write_preamble(out.fp, dev, with, acquired);
     fflush(out.fp);
     started = prog->started = now_s();
     if (have_duration)
         deadline = started + duration;
     /* --count counts readings taken from the device, left out or not */
     while (!cli_stop_signal && (count == 0 || total + out_of_range < count)) {
-        size_t want = sizeof batch / sizeof batch[0], got = 0, i;
+        size_t want = BATCH, got = 0, i;
         int timeout_ms = 200;
         if (count > 0 && count - total - out_of_range < want)
             want = count - total - out_of_range;
@@ -255,23 +291,19 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             if (left * 1000.0 < timeout_ms)
                 timeout_ms = (int)(left * 1000.0) + 1;
         }
-        ds = fluxcal_device_read(dev, batch, want, timeout_ms, &got, device_message,
-                                 sizeof device_message);
+        ds = fluxcal_device_read_columns(dev, &columns, want, timeout_ms, &got, device_message,
+                                         sizeof device_message);
         for (i = 0; i < got; i++) {
-            const fluxcal_reading *b = &batch[i];
-            if (!sample_value_ok(COL_T, b->t_s) || !sample_value_ok(COL_BX, b->b_nT[0]) ||
-                !sample_value_ok(COL_BY, b->b_nT[1]) || !sample_value_ok(COL_BZ, b->b_nT[2]) ||
-                (with_ref && !sample_value_ok(COL_REF, b->ref_nT))) {
-                /* A sample file cannot hold it (the reader would refuse the
-                 * file): left out, counted and said, like the device's
-                 * own losses; the run goes on. */
+            if (!row_fits(readings, i, with)) {
+                /* left out, counted and said, like the device's own
+                 * losses; the run goes on */
                 out_of_range++;
                 continue;
             }
-            if (write_row(out.fp, b, with_ref) < 0)
+            if (write_row(out.fp, readings, i, with) < 0)
                 break;
             written++;
-            progress_add(prog, b->b_nT);
+            progress_add(prog, readings->b_nT + 3 * i);
         }
         total = written;
         if (fflush(out.fp) != 0 || i < got) {
@@ -333,8 +365,8 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         else
             cli_error("%s: no samples arrived; nothing written", uri);
         result = CLI_FAILURE;
-    } else if (outfile_commit(&out, message, sizeof message) < 0) {
-        cli_error("%s", message);
+    } else if ((rc = outfile_commit(&out, message, sizeof message)) < 0) {
+        cli_outfile_error(rc, message);
         result = CLI_FAILURE;
     } else {
         const char *where = out.to_stdout ? "standard output" : output;
@@ -358,6 +390,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
         }
     }
     free(prog);
+    free(readings);
     fluxcal_device_close(dev);
     return result;
 }

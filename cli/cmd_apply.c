@@ -7,9 +7,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <fluxcal/file.h>
 #include <fluxcal/fluxcal.h>
 
-#include "calfile.h"
 #include "cli.h"
 #include "numtext.h"
 #include "outfile.h"
@@ -18,7 +18,7 @@
 
 /* What every row's correction needs, read by all the threads. */
 typedef struct apply_job {
-    const calibration *cal;
+    const fluxcal_calibration *cal;
     const char *cal_path;
     const sample_reader *reader;
     double out_unit_nT;
@@ -52,7 +52,7 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
 {
     const apply_job *job = context;
     const sample_reader *reader = job->reader;
-    const calibration *cal = job->cal;
+    const fluxcal_calibration *cal = job->cal;
     apply_slot *slot = slot_memory;
     double u[3];
     size_t i, n;
@@ -68,19 +68,18 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
         slot->length += item->length + 1;
         return 0;
     }
-    if (cal->has_thermal) {
+    {
         double t = reader->column[COL_TEMP] >= 0 ? item->value[COL_TEMP] : job->temperature;
-        if (fluxcal_thermal_correct_n(&cal->thermal, 1, item->value, &t, u) != FLUXCAL_OK) {
+        if (fluxcal_calibration_correct_n(cal, 1, item->value,
+                                          fluxcal_calibration_needs_temperature(cal) ? &t : NULL,
+                                          u) != FLUXCAL_OK) {
             snprintf(reason, SAMPLE_REASON_MAX,
                      "at %g degC the calibration's temperature terms are no model (a scale "
                      "factor not positive): is %s for this range?%s",
                      t, job->cal_path, job->nothing_written);
             return -1;
         }
-    } else if (cal->reference == CALFILE_REFERENCE_VECTOR)
-        fluxcal_vector_correct_n(&cal->params, cal->rotation, 1, item->value, u);
-    else
-        fluxcal_correct(&cal->params, item->value, u);
+    }
     for (i = 0; i < 3; i++)
         if (!sample_value_ok(COL_BX + (int)i, u[i])) {
             snprintf(reason, SAMPLE_REASON_MAX,
@@ -132,12 +131,13 @@ static int write_line(FILE *out, const char *text, size_t length)
 
 /* The comment line naming the calibration, before the header (or the first
  * row of a file without one), with the unit when it is not nT. */
-static void write_applied(FILE *out, const char *cal_path, const calibration *cal, double unit_nT,
-                          const char *unit)
+static void write_applied(FILE *out, const char *cal_path, const fluxcal_calibration *cal,
+                          double unit_nT, const char *unit)
 {
     fputs("# fluxcal_applied: ", out);
     cli_write_comment_text(out, cal_path);
-    fprintf(out, " (%s calibration, fluxcal %s", cal->method, fluxcal_version_string());
+    fprintf(out, " (%s calibration, fluxcal %s", fluxcal_method_name(cal->method),
+            fluxcal_version_string());
     if (unit_nT != 1.0) {
         fputs("; bx, by, bz in ", out);
         cli_write_comment_text(out, unit);
@@ -154,14 +154,15 @@ static void note_layout(const sample_reader *reader, char *layout, size_t size)
 
 /* A calibration with temperature terms needs each reading's temperature:
  * the file's temp column, or --temperature. 0 after saying so. */
-static int temperature_known(const calibration *cal, const char *cal_path,
+static int temperature_known(const fluxcal_calibration *cal, const char *cal_path,
                              const sample_reader *reader, int have_temperature)
 {
-    if (!cal->has_thermal || reader->column[COL_TEMP] >= 0 || have_temperature)
+    if (!fluxcal_calibration_needs_temperature(cal) || reader->column[COL_TEMP] >= 0 ||
+        have_temperature)
         return 1;
     cli_error("%s has temperature terms (around %g degC); %s has no temp column: give "
               "--temperature C for all its readings",
-              cal_path, cal->thermal.t0_C, reader->name);
+              cal_path, cal->t0_C, reader->name);
     return 0;
 }
 
@@ -174,7 +175,7 @@ static int run_apply(const cli_command *self, const cli_args *args)
     char message[768], layout[200];
     sample_format format;
     const char *out_unit_name;
-    calibration cal;
+    fluxcal_calibration cal;
     sample_reader reader;
     sample_item item;
     apply_job job;
@@ -183,7 +184,7 @@ static int run_apply(const cli_command *self, const cli_args *args)
     sample_rows_options options;
     outfile out;
     FILE *fp;
-    int status = CLI_FAILURE, have_temperature, threads;
+    int status = CLI_FAILURE, have_temperature, threads, rc;
     size_t i;
 
     memset(slots, 0, sizeof slots);
@@ -206,10 +207,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
         cli_error("%s: refusing to write over an input file", output);
         return CLI_FAILURE;
     }
-    if (calfile_load(cal_path, &cal, message, sizeof message) < 0) {
-        cli_error("%s", message);
+    if (cli_load_calibration(cal_path, &cal) != CLI_OK)
         return CLI_FAILURE;
-    }
     /* The samples are in the calibration's unit unless --unit says otherwise;
      * the output in the input's unless --output-unit does. */
     if (cli_get(self, args, "--unit") == NULL && cli_get(self, args, "--unit-nT") == NULL) {
@@ -229,9 +228,9 @@ static int run_apply(const cli_command *self, const cli_args *args)
         cli_close_input(fp);
         return CLI_FAILURE;
     }
-    if (outfile_open(&out, output, cli_get(self, args, "--force") != NULL, inputs, message,
-                     sizeof message) < 0) {
-        cli_error("%s", message);
+    if ((rc = outfile_open(&out, output, cli_get(self, args, "--force") != NULL, inputs, message,
+                           sizeof message)) < 0) {
+        cli_outfile_error(rc, message);
         sample_reader_free(&reader);
         cli_close_input(fp);
         return CLI_FAILURE;
@@ -292,8 +291,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
         cli_error("%s", reader.message);
         goto fail;
     }
-    if (outfile_commit(&out, message, sizeof message) < 0) {
-        cli_error("%s", message);
+    if ((rc = outfile_commit(&out, message, sizeof message)) < 0) {
+        cli_outfile_error(rc, message);
         out.fp = NULL;
         goto fail;
     }

@@ -1,16 +1,19 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* fit: the nine parameters from a sample file, by the batch maximum-
- * likelihood fit or the paper's extended Kalman filter, with a summary for
- * people, JSON for programs, a calibration file and an SVG report. */
+/* fit: a sample file to a calibration. Read the readings (and a reference
+ * log), make one fluxcal_calibrate() call, write what libfluxcal-file
+ * makes of the record (the calibration file, the warnings, a refusal's
+ * words), and print a summary for people or the file for programs, with an
+ * SVG report when asked. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include <fluxcal/file.h>
 #include <fluxcal/fluxcal.h>
 
 #include "angles.h"
-#include "calfile.h"
 #include "cli.h"
 #include "field.h"
 #include "numtext.h"
@@ -19,52 +22,109 @@
 #include "rows.h"
 #include "samples.h"
 
-#define MAX_WARNINGS 8
+/* The command line, checked. */
+typedef struct fit_args {
+    const char *input, *output, *report, *reference_path;
+    int json, force, method, model, threads, keep_outliers;
+    double sigma, field_sigma, reference_offset, reference_max_gap;
+    int have_sigma, have_field, have_field_sigma, have_offset, have_gap;
+    field_choice field;
+    sample_format format;
+    const char *unit_name;
+} fit_args;
 
+/* What the fit reads and makes. */
 typedef struct fit_job {
-    const char *input;
-    sample_rows_options rows; /* how its rows are read */
-    sample_set set;
-    calibration cal;
-    double *modulus_before, *modulus_after, *reference; /* per sample */
-    /* fit --reference: the readings inside the log, their |B| from it, and
-     * each one's index among the file's (outliers are listed by those) */
-    size_t *kept_index;
-    size_t total, dropped;
-    size_t *outliers;          /* indices of the readings set aside */
-    unsigned char *is_outlier; /* per sample, for the report */
-    double outlier_run_limit_nT;
-    size_t refused;
-    int keep_outliers;
-    const char *warnings[MAX_WARNINGS];
-    char warning_text[MAX_WARNINGS][480];
-    size_t n_warnings;
-    int has_truth;
-    int vector;         /* a vector calibration (ref_x, ref_y, ref_z columns) */
-    double truth[9];    /* x order, angles in rad */
-    size_t handover;    /* ekf */
-    double consistency; /* ekf */
-    int sigma_given;
+    fit_args a;
+    sample_rows_options rows;
+    sample_set set, log;
+    fluxcal_calibrate_options options;
+    fluxcal_calibrate_result result;
+    size_t *outliers; /* the record lists them here */
+    int has_truth, has_thermal_truth;
+    double truth[9]; /* the simulator's, x order, angles in rad */
+    double truth_t0_C, truth_bias_tempco[3], truth_scale_tempco[3]; /* its temperature terms */
 } fit_job;
 
-static void warn(fit_job *job, const char *format, double a, double b)
+/* ---- The command line ---- */
+
+static int parse_model(const cli_command *self, const char *name, int is_ekf, int *model)
 {
-    if (job->n_warnings == MAX_WARNINGS)
-        return;
-    snprintf(job->warning_text[job->n_warnings], sizeof job->warning_text[0], format, a, b);
-    job->warnings[job->n_warnings] = job->warning_text[job->n_warnings];
-    job->n_warnings++;
+    *model = FLUXCAL_MODEL_FULL;
+    if (name == NULL)
+        return CLI_OK;
+    for (*model = 0; fluxcal_model_name(*model) != NULL; ++*model)
+        if (strcmp(name, fluxcal_model_name(*model)) == 0)
+            break;
+    if (fluxcal_model_name(*model) == NULL)
+        return cli_usage_error(self,
+                               "--model is full, diagonal, offsets, planar-x, planar-y, planar-z "
+                               "or auto, not '%s'",
+                               name);
+    if (is_ekf && *model != FLUXCAL_MODEL_FULL && *model != FLUXCAL_MODEL_AUTO)
+        return cli_usage_error(self, "--method ekf fits the full model only, not --model %s", name);
+    return CLI_OK;
 }
 
-/* A warning already worded (names of parameters, models). */
-static void warn_text(fit_job *job, const char *text)
+/* The numbers and the choices that go together; CLI_OK or CLI_USAGE. */
+static int check_choices(const cli_command *self, fit_args *a)
 {
-    if (job->n_warnings == MAX_WARNINGS)
-        return;
-    snprintf(job->warning_text[job->n_warnings], sizeof job->warning_text[0], "%s", text);
-    job->warnings[job->n_warnings] = job->warning_text[job->n_warnings];
-    job->n_warnings++;
+    if ((a->have_offset || a->have_gap) && a->reference_path == NULL)
+        return cli_usage_error(self, "--reference-offset and --reference-max-gap apply to "
+                                     "--reference FILE: give it");
+    if (a->have_gap && !(a->reference_max_gap > 0.0))
+        return cli_usage_error(self, "--reference-max-gap must be a time in seconds (> 0)");
+    if (a->have_field_sigma && !a->have_field)
+        return cli_usage_error(self, "--field-sigma is the uncertainty of --field: give --field");
+    if (a->have_field_sigma && !(a->field_sigma >= 0.0 && a->field_sigma < 1e9))
+        return cli_usage_error(self, "--field-sigma must be a field 1-sigma in nT (>= 0)");
+    if (a->have_sigma && !(a->sigma > 0.0 && a->sigma < 1e9))
+        return cli_usage_error(self, "--sigma must be a noise level in nT (> 0)");
+    if (a->output != NULL && a->report != NULL && outfile_same_target(a->output, a->report))
+        return cli_usage_error(self, "--output and --report name the same file");
+    if ((a->output != NULL && strcmp(a->output, "-") == 0) ||
+        (a->report != NULL && strcmp(a->report, "-") == 0))
+        return cli_usage_error(self, "--output and --report write files (use --json for "
+                                     "standard output)");
+    return CLI_OK;
 }
+
+static int parse_args(const cli_command *self, const cli_args *args, fit_args *a)
+{
+    const char *method = cli_get(self, args, "--method"), *field = cli_get(self, args, "--field");
+    char message[768];
+    memset(a, 0, sizeof *a);
+    a->output = cli_get(self, args, "--output");
+    a->report = cli_get(self, args, "--report");
+    a->reference_path = cli_get(self, args, "--reference");
+    a->json = cli_get(self, args, "--json") != NULL;
+    a->force = cli_get(self, args, "--force") != NULL;
+    a->keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
+    a->input = args->n_positional > 0 ? args->positional[0] : "-";
+    a->reference_max_gap = 5.0;
+    if ((a->have_sigma = cli_get_number(self, args, "--sigma", &a->sigma)) < 0 ||
+        (a->have_field_sigma = cli_get_number(self, args, "--field-sigma", &a->field_sigma)) < 0 ||
+        (a->have_offset = cli_get_number(self, args, "--reference-offset", &a->reference_offset)) <
+            0 ||
+        (a->have_gap = cli_get_number(self, args, "--reference-max-gap", &a->reference_max_gap)) <
+            0 ||
+        cli_sample_format(self, args, &a->format, &a->unit_name) < 0 ||
+        (a->threads = cli_threads(self, args)) < 0)
+        return CLI_USAGE;
+    a->have_field = field != NULL;
+    if (a->have_field && field_parse(field, &a->field, message, sizeof message) < 0)
+        return cli_usage_error(self, "%s", message);
+    if (method != NULL && strcmp(method, "batch") != 0 && strcmp(method, "ekf") != 0)
+        return cli_usage_error(self, "--method is batch or ekf, not '%s'", method);
+    a->method =
+        method != NULL && strcmp(method, "ekf") == 0 ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH;
+    if (parse_model(self, cli_get(self, args, "--model"), a->method == FLUXCAL_METHOD_EKF,
+                    &a->model) != CLI_OK)
+        return CLI_USAGE;
+    return check_choices(self, a);
+}
+
+/* ---- Reading ---- */
 
 static int parse_triple(const char *text, double out[3])
 {
@@ -84,157 +144,422 @@ static int parse_triple(const char *text, double out[3])
     return 0;
 }
 
-/* The simulator writes its true parameters; show them beside the estimate. */
+/* A simulated chamber run's temperature terms (sim:temperature=...). */
+static void read_thermal_truth(fit_job *job)
+{
+    const char *range = sample_set_meta(&job->set, "sim.temperature_low_high_t0_C");
+    const char *b = sample_set_meta(&job->set, "sim.true_bias_tempco_nT_per_K");
+    const char *s = sample_set_meta(&job->set, "sim.true_scale_tempco_per_K");
+    double low_high_t0[3];
+    if (range == NULL || b == NULL || s == NULL || parse_triple(range, low_high_t0) < 0 ||
+        parse_triple(b, job->truth_bias_tempco) < 0 || parse_triple(s, job->truth_scale_tempco) < 0)
+        return;
+    job->truth_t0_C = low_high_t0[2];
+    job->has_thermal_truth = 1;
+}
+
+/* The simulator's parameters at the fit's T0, where the estimate is: 0 when
+ * they are not a sensor there. */
+static int truth_at(const fit_job *job, double t0_C, double x[9])
+{
+    fluxcal_thermal_params t;
+    fluxcal_params at;
+    fluxcal_params_from_vector(&t.at_t0, job->truth);
+    t.t0_C = job->truth_t0_C;
+    memcpy(t.bias_tempco_nT_per_K, job->truth_bias_tempco, sizeof t.bias_tempco_nT_per_K);
+    memcpy(t.scale_tempco_per_K, job->truth_scale_tempco, sizeof t.scale_tempco_per_K);
+    if (fluxcal_thermal_at(&t, t0_C, &at) != FLUXCAL_OK)
+        return 0;
+    fluxcal_params_to_vector(&at, x);
+    return 1;
+}
+
+/* The simulator writes its true parameters; the summary shows them beside
+ * the estimate. A corrected file still carries the raw file's truth, which
+ * no longer describes it. */
 static void read_truth(fit_job *job)
 {
     const char *b = sample_set_meta(&job->set, "sim.true_bias_nT");
     const char *s = sample_set_meta(&job->set, "sim.true_scale");
     const char *a = sample_set_meta(&job->set, "sim.true_nonorthogonality_deg");
     int k;
-    /* A corrected file still carries the raw file's truth, which no longer
-     * describes it. */
-    if (sample_set_meta(&job->set, "fluxcal_applied") != NULL)
-        return;
-    if (b == NULL || s == NULL || a == NULL || parse_triple(b, job->truth) < 0 ||
-        parse_triple(s, job->truth + 3) < 0 || parse_triple(a, job->truth + 6) < 0)
+    if (sample_set_meta(&job->set, "fluxcal_applied") != NULL || b == NULL || s == NULL ||
+        a == NULL || parse_triple(b, job->truth) < 0 || parse_triple(s, job->truth + 3) < 0 ||
+        parse_triple(a, job->truth + 6) < 0)
         return;
     for (k = 6; k < 9; k++)
         job->truth[k] = angle_rad(job->truth[k]);
     job->has_truth = 1;
+    read_thermal_truth(job);
 }
 
-static void mask_names(unsigned int mask, char *out, size_t size)
+/* A sample file or a log into set; CLI_OK, or CLI_FAILURE after saying why. */
+static int read_set(fit_job *job, const char *path, const sample_format *format, sample_set *set,
+                    int say_layout)
 {
-    int i;
-    out[0] = '\0';
-    for (i = 0; i < 9; i++)
-        if (mask & FLUXCAL_PARAM_BIT(i)) {
-            if (out[0] != '\0')
-                strncat(out, ", ", size - strlen(out) - 1);
-            strncat(out, calfile_parameter_names[i], size - strlen(out) - 1);
+    char message[768], layout[200];
+    FILE *fp = cli_open_input(path);
+    int rc;
+    if (fp == NULL)
+        return CLI_FAILURE;
+    rc = sample_set_read(set, fp, path, format, &job->rows, layout, sizeof layout, message,
+                         sizeof message);
+    cli_close_input(fp);
+    if (rc < 0 && cli_stop_signal)
+        cli_error("interrupted (%s) while reading %s; nothing written",
+                  cli_signal_name(cli_stop_signal), sample_display_name(path));
+    else if (rc < 0)
+        cli_error("%s", message);
+    else if (say_layout)
+        cli_note_layout(sample_display_name(path), layout);
+    return rc < 0 ? CLI_FAILURE : CLI_OK;
+}
+
+/* fit --reference: the log, which the core interpolates to every reading's
+ * time. CLI_OK, or an exit status after saying why. */
+static int read_log(const cli_command *self, fit_job *job)
+{
+    const fit_args *a = &job->a;
+    sample_format format;
+    if (!job->set.has_t)
+        return cli_usage_error(self,
+                               "%s has no t column: --reference interpolates the log to each "
+                               "sample's time",
+                               sample_display_name(a->input));
+    if (job->set.has_ref)
+        return cli_usage_error(self,
+                               "%s has a ref column of its own; --reference would replace it: "
+                               "give one of the two",
+                               sample_display_name(a->input));
+    if (strcmp(a->reference_path, "-") == 0 && strcmp(a->input, "-") == 0)
+        return cli_usage_error(self, "the samples and --reference cannot both be standard input");
+    sample_format_init(&format);
+    format.reference_log = 1;
+    if (read_set(job, a->reference_path, &format, &job->log, 0) != CLI_OK)
+        return CLI_FAILURE;
+    if (job->log.count < 2) {
+        cli_error("%s: one entry: a reference log needs two at least to interpolate between",
+                  sample_display_name(a->reference_path));
+        return CLI_FAILURE;
+    }
+    return CLI_OK;
+}
+
+/* A vector reference takes none of the scalar ones. */
+static int check_vector_file(const cli_command *self, const fit_job *job)
+{
+    const fit_args *a = &job->a;
+    if (!job->set.has_ref_vector)
+        return CLI_OK;
+    if (a->have_field || a->reference_path != NULL || a->method == FLUXCAL_METHOD_EKF ||
+        a->model != FLUXCAL_MODEL_FULL)
+        return cli_usage_error(self,
+                               "%s has a vector reference (ref_x, ref_y, ref_z): the fit is the "
+                               "vector calibration, which takes none of --field, --reference, "
+                               "--method ekf, --model",
+                               sample_display_name(a->input));
+    return CLI_OK;
+}
+
+/* ---- The one call ---- */
+
+/* The options for the core from the command line and the file. */
+static int set_options(fit_job *job)
+{
+    fluxcal_calibrate_options *o = &job->options;
+    const fit_args *a = &job->a;
+    char message[768];
+    time_t now;
+    fluxcal_calibrate_options_init(o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o->method = a->method;
+    o->model = a->model;
+    o->noise_nT = a->have_sigma ? a->sigma : 0.0;
+    o->keep_outliers = a->keep_outliers;
+    if (a->have_field_sigma)
+        o->field_sigma_nT = a->field_sigma;
+    if (a->have_field && !a->field.from_model)
+        o->field_nT = a->field.nT;
+    if (a->have_field && a->field.from_model) {
+        job->a.field.model.source = FLUXCAL_FIELD_IGRF;
+        if (cli_now(&now) < 0) {
+            cli_error("SOURCE_DATE_EPOCH must be whole seconds from 1970 to 9999, not '%.40s'",
+                      getenv("SOURCE_DATE_EPOCH"));
+            return CLI_FAILURE;
         }
-}
-
-/* The core's warnings, in the command line's words. */
-static void word_warnings(fit_job *job, const fluxcal_calibrate_result *r, double sigma)
-{
-    if (r->warnings & FLUXCAL_WARN_REDUCED) {
-        char names[96], text[400];
-        mask_names(r->held, names, sizeof names);
-        snprintf(text, sizeof text,
-                 "the %s model was fitted: %s held at nominal values (bias 0, scale 1, angle 0), "
-                 "not calibrated",
-                 fluxcal_model_name(r->model), names);
-        if (r->model >= FLUXCAL_MODEL_PLANAR_X && r->model <= FLUXCAL_MODEL_PLANAR_Z)
-            snprintf(text + strlen(text), sizeof text - strlen(text),
-                     "; the in-plane terms take up what the held ones do in this plane, so it "
-                     "corrects readings of the sensor turned about its %c axis, not in other "
-                     "attitudes",
-                     "xyz"[r->model - FLUXCAL_MODEL_PLANAR_X]);
-        warn_text(job, text);
+        if (field_resolve(&job->a.field, sample_set_meta(&job->set, "acquired"), now, message,
+                          sizeof message) < 0) {
+            cli_error("%s: %s", sample_display_name(a->input), message);
+            return CLI_FAILURE;
+        }
+        o->field_model = job->a.field.model;
     }
-    if (r->warnings & FLUXCAL_WARN_RELATIVE)
-        warn(job,
-             "no --field and no ref column: relative calibration (|B| taken as the data's "
-             "mean radius; the overall scale is not calibrated)",
-             0, 0);
-    if (r->warnings & FLUXCAL_WARN_LOW_COVERAGE)
-        warn(job,
-             "the readings cover only %.0f %% of the sphere; more attitudes would "
-             "tighten the estimate",
-             100.0 * r->coverage, 0);
-    if (r->warnings & FLUXCAL_WARN_NOISE_ABOVE_SIGMA)
-        warn(job,
-             "the residual RMS (%.3g nT) is well above --sigma %.3g nT: the noise, the "
-             "field or the model is not what was assumed",
-             r->residual_rms_nT, sigma);
-    if (r->warnings & FLUXCAL_WARN_REFUSED)
-        warn(job,
-             "the filter refused %.0f of %.0f samples (not finite, out of the model or "
-             "beyond its innovation gate)",
-             (double)r->refused, (double)r->samples);
-    if (r->warnings & FLUXCAL_WARN_INCONSISTENT)
-        warn(job,
-             "the filter's innovations are %.3g times the variance its covariance "
-             "predicts (1 is consistent): the noise is not white or not as assumed; the "
-             "1-sigma values may not hold",
-             r->consistency, 0);
-    if (r->warnings & FLUXCAL_WARN_REPEATED)
-        warn(job,
-             "%.0f readings repeat the one before them exactly (a stale value logged "
-             "again?); they are not counted as information",
-             (double)r->repeated, 0);
-    if (r->warnings & FLUXCAL_WARN_OUTLIERS)
-        warn(job,
-             r->method == FLUXCAL_METHOD_BATCH
-                 ? "%.0f readings (%.2g %%) lie beyond the outlier level and were set aside: "
-                   "spikes or disturbances? (listed in the calibration file; "
-                   "--keep-outliers fits them too)"
-                 : "%.0f readings (%.2g %%) lie beyond the filter's gate under its estimate "
-                   "(listed in the calibration file)",
-             (double)r->outliers, 100.0 * (double)r->outliers / (double)r->samples);
-    if (r->warnings & FLUXCAL_WARN_CORRELATED)
-        warn(job,
-             "the estimate moves with the stretch of the recording it is fitted on more "
-             "than white noise allows (residuals correlated in time, a drifting field or "
-             "sensor, or attitudes the model fits unevenly): the 1-sigma values were "
-             "widened up to %.3gx for it",
-             r->correlation_widening, 0);
-    if (r->warnings & FLUXCAL_WARN_NO_HANDOVER)
-        warn(job,
-             "the readings never surrounded a well-determined centre, so the paper's "
-             "filter did not take over: the estimate is the quadric stage's",
-             0, 0);
-}
-
-static void take_result(fit_job *job, const fluxcal_calibrate_result *r)
-{
-    static const char *const stops[] = {"none", "small step", "no improvement", "iteration limit"};
-    job->cal.params = r->params;
-    memcpy(job->cal.covariance, r->covariance, sizeof r->covariance);
-    memcpy(job->cal.stddev, r->stddev, sizeof r->stddev);
-    job->cal.sigma_nT = r->sigma_nT;
-    job->cal.field_nT = r->field_nT;
-    job->cal.raw_rms_nT = r->raw_rms_nT;
-    job->cal.residual_rms_nT = r->residual_rms_nT;
-    job->cal.coverage = r->coverage;
-    job->cal.samples = r->samples;
-    job->handover = r->handover;
-    job->consistency = r->consistency;
-    job->refused = r->refused;
-    job->cal.outlier_limit_nT = r->outlier_limit_nT;
-    job->outlier_run_limit_nT = r->outlier_run_limit_nT;
-    job->cal.correlation_widening = r->correlation_widening;
-    if (r->method == FLUXCAL_METHOD_BATCH) {
-        job->cal.iterations = r->iterations;
-        job->cal.stop = stops[r->stop >= 0 && r->stop <= 3 ? r->stop : 0];
-        job->cal.condition = r->condition;
+    o->temperature_C = job->set.has_temp ? job->set.temp : NULL;
+    o->reference_vectors_nT = job->set.has_ref_vector ? job->set.ref_vector : NULL;
+    if (a->reference_path != NULL) {
+        o->times_s = job->set.t;
+        o->log_count = job->log.count;
+        o->log_t_s = job->log.t;
+        o->log_nT = job->log.ref;
+        o->log_offset_s = a->reference_offset;
+        o->log_max_gap_s = a->reference_max_gap;
+        o->reference_log_name = sample_display_name(a->reference_path);
     }
+    o->input_name = sample_display_name(a->input);
+    o->unit_name = a->unit_name;
+    o->unit_nT = a->format.unit_nT;
+    job->outliers = malloc((job->set.count > 0 ? job->set.count : 1) * sizeof *job->outliers);
+    if (job->outliers == NULL) {
+        cli_error("out of memory");
+        return CLI_FAILURE;
+    }
+    o->outlier_indices = job->outliers;
+    o->outlier_capacity = job->set.count;
+    return CLI_OK;
 }
 
-/* The modulus before and after, against the reference, for every sample:
- * what the report draws. */
-static int moduli(fit_job *job)
+/* fluxcal_calibrate(), and on a refusal the library's words for it.
+ * CLI_OK, or an exit status after saying why. */
+static int calibrate(const cli_command *self, fit_job *job)
 {
-    size_t n = job->set.count, i;
-    job->modulus_before = malloc(n * sizeof(double));
-    job->modulus_after = malloc(n * sizeof(double));
-    job->reference = malloc(n * sizeof(double));
-    if (job->modulus_before == NULL || job->modulus_after == NULL || job->reference == NULL)
-        return -1;
-    for (i = 0; i < n; i++) {
-        const double *b = job->set.raw + 3 * i;
-        double u[3];
-        if (job->cal.has_thermal)
-            fluxcal_thermal_correct_n(&job->cal.thermal, 1, b, job->set.temp + i, u);
-        else
-            fluxcal_correct(&job->cal.params, b, u);
-        job->modulus_before[i] = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
-        job->modulus_after[i] = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-        job->reference[i] = job->set.has_ref ? job->set.ref[i] : job->cal.field_nT;
+    size_t size = fluxcal_calibrate_workspace_size_for(&job->options, job->set.count), needed;
+    void *workspace = size < SIZE_MAX ? malloc(size) : NULL;
+    char words[4096];
+    int rc;
+    if (workspace == NULL) {
+        cli_error("out of memory");
+        return CLI_FAILURE;
+    }
+    fluxcal_calibrate_result_init(&job->result, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    rc = fluxcal_calibrate(&job->options, job->set.count, job->set.raw,
+                           job->set.has_ref ? job->set.ref : NULL, workspace, size, &job->result);
+    free(workspace);
+    if (job->a.field.from_model && job->result.calibration.field_nT > 0.0 && !job->set.has_ref) {
+        char described[200];
+        field_describe(&job->options.field_model, described, sizeof described);
+        cli_note("%s: |B| = %.1f nT from %s", sample_display_name(job->a.input),
+                 job->result.calibration.field_nT, described);
+    }
+    if (rc == FLUXCAL_OK)
+        return CLI_OK;
+    if (rc == FLUXCAL_ERR_NO_FIELD)
+        return cli_usage_error(self, "--method ekf needs the field: give --field NT or a file "
+                                     "with a ref column");
+    fluxcal_calibrate_refusal(&job->result, rc, words, sizeof words, &needed);
+    cli_error("%s: %s; no calibration written", sample_display_name(job->a.input), words);
+    return CLI_FAILURE;
+}
+
+/* ---- What it made ---- */
+
+/* The calibration file's text (malloc'd), NULL after saying why. */
+static char *calibration_text(const fluxcal_calibration *c)
+{
+    size_t needed = 0;
+    char *text;
+    int rc = fluxcal_calibration_write(c, NULL, 0, &needed);
+    if (rc != FLUXCAL_ERR_BUFFER_TOO_SMALL || (text = malloc(needed)) == NULL ||
+        fluxcal_calibration_write(c, text, needed, &needed) != FLUXCAL_OK) {
+        cli_error("the calibration cannot be written: %s", fluxcal_strerror(rc));
+        return NULL;
+    }
+    return text;
+}
+
+/* How |B| was known, for the summary and the report. */
+static void describe_reference(const fit_job *job, char *text, size_t size)
+{
+    const fluxcal_calibration *c = &job->result.calibration;
+    const fluxcal_reference_log *log = &c->reference_log;
+    char described[200];
+    if (c->reference == FLUXCAL_REFERENCE_CONSTANT && c->field_model.source == FLUXCAL_FIELD_IGRF) {
+        field_describe(&c->field_model, described, sizeof described);
+        snprintf(text, size, "constant |B| = %.1f nT +- %g (%s)", c->field_nT, c->field_sigma_nT,
+                 described);
+    } else if (c->reference == FLUXCAL_REFERENCE_CONSTANT && c->field_sigma_nT > 0.0)
+        snprintf(text, size, "constant |B| = %g nT +- %g (--field)", c->field_nT,
+                 c->field_sigma_nT);
+    else if (c->reference == FLUXCAL_REFERENCE_CONSTANT)
+        snprintf(text, size, "constant |B| = %g nT (--field)", c->field_nT);
+    else if (c->reference == FLUXCAL_REFERENCE_PER_SAMPLE && log->used)
+        snprintf(text, size,
+                 "the reference log %s, interpolated (%zu entries, %+g s offset, gaps above %g s "
+                 "left out), mean %.6g nT",
+                 log->file, log->entries, log->offset_s, log->max_gap_s, c->field_nT);
+    else if (c->reference == FLUXCAL_REFERENCE_PER_SAMPLE)
+        snprintf(text, size, "the file's ref column (mean %.6g nT)", c->field_nT);
+    else if (c->reference == FLUXCAL_REFERENCE_VECTOR)
+        snprintf(text, size,
+                 "the vector reference ref_x, ref_y, ref_z (mean |B| %.6g nT); the corrected "
+                 "field is given in its frame",
+                 c->field_nT);
+    else
+        snprintf(text, size, "relative: the mean radius, %.6g nT", c->field_nT);
+}
+
+/* The readings the report draws (those fitted) with |B| and the flags of
+ * those set aside, and their moduli before and after correction. */
+typedef struct drawn {
+    size_t n;
+    double *raw, *corrected, *temperature, *before, *after, *reference;
+    unsigned char *outlier;
+} drawn;
+
+static void drawn_free(drawn *d)
+{
+    free(d->raw);
+    free(d->corrected);
+    free(d->temperature);
+    free(d->before);
+    free(d->after);
+    free(d->reference);
+    free(d->outlier);
+}
+
+static double modulus(const double v[3])
+{
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+/* With a log, the readings within it and |B| there: the same public rule
+ * the core applied (reference.h), for the drawing. */
+static int drawn_readings(const fit_job *job, drawn *d, size_t *index)
+{
+    const fluxcal_calibrate_options *o = &job->options;
+    size_t n = job->set.count, k;
+    d->n = n;
+    if (o->log_count > 0)
+        return fluxcal_reference_at(o->log_count, o->log_t_s, o->log_nT, o->log_offset_s,
+                                    o->log_max_gap_s, n, o->times_s, job->set.raw, d->raw,
+                                    d->reference, index, &d->n) == FLUXCAL_OK
+                   ? 0
+                   : -1;
+    memcpy(d->raw, job->set.raw, 3 * n * sizeof *d->raw);
+    for (k = 0; k < n; k++) {
+        index[k] = k;
+        d->reference[k] = job->set.has_ref_vector ? modulus(job->set.ref_vector + 3 * k)
+                          : job->set.has_ref      ? job->set.ref[k]
+                                                  : job->result.calibration.field_nT;
     }
     return 0;
 }
+
+static int draw_readings(const fit_job *job, drawn *d)
+{
+    const fluxcal_calibration *c = &job->result.calibration;
+    size_t n = job->set.count ? job->set.count : 1, k, i, *index = malloc(n * sizeof *index);
+    unsigned char *set_aside = calloc(n, 1);
+    int rc = -1;
+    memset(d, 0, sizeof *d);
+    d->raw = malloc(3 * n * sizeof *d->raw);
+    d->corrected = malloc(3 * n * sizeof *d->corrected);
+    d->temperature = malloc(n * sizeof *d->temperature);
+    d->before = malloc(n * sizeof *d->before);
+    d->after = malloc(n * sizeof *d->after);
+    d->reference = malloc(n * sizeof *d->reference);
+    d->outlier = calloc(n, 1);
+    if (index != NULL && set_aside != NULL && d->raw && d->corrected && d->temperature &&
+        d->before && d->after && d->reference && d->outlier && drawn_readings(job, d, index) == 0) {
+        for (i = 0; c->outliers != NULL && i < c->outliers_count; i++)
+            set_aside[c->outliers[i]] = 1;
+        for (k = 0; k < d->n; k++) {
+            d->outlier[k] = set_aside[index[k]];
+            d->temperature[k] = job->set.has_temp ? job->set.temp[index[k]] : 0.0;
+        }
+        rc = fluxcal_calibration_correct_n(
+                 c, d->n, d->raw, fluxcal_calibration_needs_temperature(c) ? d->temperature : NULL,
+                 d->corrected) == FLUXCAL_OK
+                 ? 0
+                 : -1;
+        for (k = 0; rc == 0 && k < d->n; k++) {
+            d->before[k] = modulus(d->raw + 3 * k);
+            d->after[k] = modulus(d->corrected + 3 * k);
+        }
+    }
+    free(index);
+    free(set_aside);
+    return rc;
+}
+
+static int write_report(FILE *out, const fit_job *job, const char *reference_text)
+{
+    const fluxcal_calibration *c = &job->result.calibration;
+    report_input in;
+    drawn d;
+    int rc;
+    if (draw_readings(job, &d) < 0) {
+        drawn_free(&d);
+        return -1;
+    }
+    memset(&in, 0, sizeof in);
+    in.input = c->input;
+    in.method = c->kind == FLUXCAL_KIND_VECTOR    ? "vector maximum likelihood"
+                : c->method == FLUXCAL_METHOD_EKF ? "extended Kalman filter"
+                                                  : "batch maximum likelihood";
+    in.reference = reference_text;
+    in.n = d.n;
+    in.raw = d.raw;
+    in.modulus_before = d.before;
+    in.modulus_after = d.after;
+    in.reference_nT = d.reference;
+    in.params = &c->params;
+    in.raw_rms_nT = c->raw_rms_nT;
+    in.residual_rms_nT = c->residual_rms_nT;
+    in.coverage = c->coverage;
+    in.outlier = d.outlier;
+    in.n_outliers = c->outliers_count;
+    rc = report_write(out, &in);
+    drawn_free(&d);
+    return rc;
+}
+
+/* The calibration and its report appear together or not at all. CLI_OK,
+ * or CLI_FAILURE after saying why. */
+static int publish(const fit_job *job, const char *text, const char *reference_text)
+{
+    const fit_args *a = &job->a;
+    const char *inputs[3] = {a->input, a->reference_path, NULL};
+    outfile cal_out, report_out, *outputs[2];
+    char message[768];
+    size_t count = 0;
+    int rc;
+    if (cli_stop_signal) {
+        cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
+        return CLI_FAILURE;
+    }
+    if (a->output != NULL &&
+        (rc = outfile_open(&cal_out, a->output, a->force, inputs, message, sizeof message)) < 0)
+        return cli_outfile_error(rc, message);
+    if (a->output != NULL)
+        outputs[count++] = &cal_out;
+    if (a->report != NULL && (rc = outfile_open(&report_out, a->report, a->force, inputs, message,
+                                                sizeof message)) < 0) {
+        if (a->output != NULL)
+            outfile_abort(&cal_out);
+        return cli_outfile_error(rc, message);
+    }
+    if (a->report != NULL)
+        outputs[count++] = &report_out;
+    if (a->output != NULL)
+        fputs(text, cal_out.fp);
+    if (a->report != NULL && write_report(report_out.fp, job, reference_text) < 0) {
+        cli_error("%s: out of memory writing the report", a->report);
+        cli_cancel_outputs(outputs, count);
+        return CLI_FAILURE;
+    }
+    if (cli_stop_signal) {
+        cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
+        cli_cancel_outputs(outputs, count);
+        return CLI_FAILURE;
+    }
+    if ((rc = outfile_commit_all(outputs, count, message, sizeof message)) < 0) {
+        cli_outfile_error(rc, message);
+        cli_error("nothing written");
+        return CLI_FAILURE;
+    }
+    return CLI_OK;
+}
+
+/* ---- The summary ---- */
 
 /* A value rounded to 'decimals', without the "-0.000" of a tiny negative. */
 static void cell(FILE *out, double v, int decimals)
@@ -259,94 +584,137 @@ static void row(FILE *out, const char *label, const double x[9])
     fputc('\n', out);
 }
 
-static void print_summary(FILE *out, const fit_job *job, const char *reference_text)
+static void print_method(FILE *out, const fit_job *job)
 {
-    const calibration *c = &job->cal;
-    double x[9];
-    int cells = (int)floor(c->coverage * FLUXCAL_COVERAGE_CELLS + 0.5);
-    size_t i;
-    fprintf(out, "fluxcal fit: %s, %zu samples\n", sample_display_name(job->input), c->samples);
-    if (job->vector)
+    const fluxcal_calibration *c = &job->result.calibration;
+    static const char *const stops[] = {"none", "small step", "no improvement", "iteration limit"};
+    if (c->kind == FLUXCAL_KIND_VECTOR)
         fprintf(out,
                 "  method      vector maximum likelihood (linear least-squares start + %u "
                 "alternating refinements)\n",
                 c->iterations);
-    else if (strcmp(c->method, "batch") == 0)
+    else if (c->method == FLUXCAL_METHOD_BATCH)
         fprintf(out,
                 "  method      batch maximum likelihood (closed-form start + %u "
                 "Levenberg-Marquardt step%s; stop: %s)\n",
-                c->iterations, c->iterations == 1 ? "" : "s", c->stop);
-    else if (job->handover > 0)
+                c->iterations, c->iterations == 1 ? "" : "s",
+                stops[c->stop >= 0 && c->stop <= 3 ? c->stop : 0]);
+    else if (c->handover > 0)
         fprintf(out,
                 "  method      online filter, one pass: least squares on the quadric, then "
                 "the paper's\n              extended Kalman filter from sample %zu\n",
-                job->handover + 1);
+                c->handover + 1);
     else
         fprintf(out, "  method      online filter, one pass: least squares on the quadric (the "
                      "paper's\n              extended Kalman filter did not take over)\n");
-    if (c->model != NULL) {
-        char names[96];
-        mask_names(c->held, names, sizeof names);
-        fprintf(out, "  model       %s: %s held, not calibrated\n", c->model, names);
-    }
-    fprintf(out, "  reference   %s\n", reference_text);
-    if (job->vector)
-        fprintf(out,
-                "  rotation    roll %.5f +- %.5f, pitch %.5f +- %.5f, yaw %.5f +- %.5f deg "
-                "(the sensor's frame from the reference's)\n",
-                angle_deg(c->rotation_rad[0]), angle_deg(c->rotation_stddev_rad[0]),
-                angle_deg(c->rotation_rad[1]), angle_deg(c->rotation_stddev_rad[1]),
-                angle_deg(c->rotation_rad[2]), angle_deg(c->rotation_stddev_rad[2]));
+}
+
+static void print_names(FILE *out, unsigned int mask)
+{
+    int i, first = 1;
+    for (i = 0; i < 9; i++)
+        if (mask & FLUXCAL_PARAM_BIT(i)) {
+            fprintf(out, "%s%s", first ? "" : ", ", fluxcal_param_name(i));
+            first = 0;
+        }
+}
+
+static void print_table(FILE *out, const fit_job *job)
+{
+    const fluxcal_calibration *c = &job->result.calibration;
+    double x[9], e[9], truth[9];
+    int k, thermal_truth = c->kind == FLUXCAL_KIND_THERMAL && job->has_thermal_truth,
+           has_truth = job->has_truth;
+    memcpy(truth, job->truth, sizeof truth);
+    if (thermal_truth)
+        has_truth = truth_at(job, c->t0_C, truth);
     fputc('\n', out);
     fprintf(out, "  %-14s %-32s  %-32s  %s\n", "", "  non-orthogonality (deg)", "  scale factor",
             "  zero bias (nT)");
     fprintf(out, "  %-14s %10s %10s %10s   %10s %10s %10s   %10s %10s %10s\n", "", "alpha", "beta",
             "gamma", "x", "y", "z", "x", "y", "z");
-    if (job->has_truth)
-        row(out, "preset (sim)", job->truth);
+    if (has_truth)
+        row(out, thermal_truth ? "preset at T0" : "preset (sim)", truth);
     fluxcal_params_to_vector(&c->params, x);
     row(out, "estimate", x);
     row(out, "1 sigma", c->stddev);
-    if (job->has_truth) {
-        double e[9];
-        int k;
-        for (k = 0; k < 9; k++)
-            e[k] = x[k] - job->truth[k];
+    for (k = 0; has_truth && k < 9; k++)
+        e[k] = x[k] - truth[k];
+    if (has_truth)
         row(out, "error", e);
-    }
-    if (c->has_thermal) {
-        const fluxcal_thermal_params *th = &c->thermal;
+    if (c->kind != FLUXCAL_KIND_THERMAL)
+        return;
+    fprintf(out,
+            "\n  temperature   the parameters above at T0 = %.2f degC (readings from %.2f to "
+            "%.2f degC)\n",
+            c->t0_C, c->temperature_range_C[0], c->temperature_range_C[1]);
+    fprintf(out,
+            "  bias tempco   %9.4f %9.4f %9.4f nT/K   +- %.4f %.4f %.4f\n"
+            "  scale tempco  %9.3f %9.3f %9.3f ppm/K  +- %.3f %.3f %.3f\n",
+            c->bias_tempco_nT_per_K[0], c->bias_tempco_nT_per_K[1], c->bias_tempco_nT_per_K[2],
+            c->thermal_stddev[0], c->thermal_stddev[1], c->thermal_stddev[2],
+            1e6 * c->scale_tempco_per_K[0], 1e6 * c->scale_tempco_per_K[1],
+            1e6 * c->scale_tempco_per_K[2], 1e6 * c->thermal_stddev[3], 1e6 * c->thermal_stddev[4],
+            1e6 * c->thermal_stddev[5]);
+    if (thermal_truth)
         fprintf(out,
-                "\n  temperature   the parameters above at T0 = %.2f degC (readings from %.2f to "
-                "%.2f degC)\n",
-                th->t0_C, c->thermal_range_C[0], c->thermal_range_C[1]);
+                "  preset (sim)  %9.4f %9.4f %9.4f nT/K, %.3f %.3f %.3f ppm/K (about %.2f "
+                "degC)\n",
+                job->truth_bias_tempco[0], job->truth_bias_tempco[1], job->truth_bias_tempco[2],
+                1e6 * job->truth_scale_tempco[0], 1e6 * job->truth_scale_tempco[1],
+                1e6 * job->truth_scale_tempco[2], job->truth_t0_C);
+}
+
+static void print_outliers(FILE *out, const fluxcal_calibration *c)
+{
+    if (c->keep_outliers)
+        fprintf(out, "  outliers           kept (--keep-outliers)\n");
+    else if (!(c->outlier_limit_nT > 0.0))
+        fprintf(out, "  outliers           none judged (too few readings to tell one from the "
+                     "noise)\n");
+    else if (c->kind == FLUXCAL_KIND_VECTOR)
+        fprintf(out, "  outliers           %zu set aside (vector residual beyond %.4g nT)\n",
+                c->outliers_count, c->outlier_limit_nT);
+    else if (c->method == FLUXCAL_METHOD_BATCH && c->outliers_count == 0)
+        fprintf(out, "  outliers           none (no residual beyond %.4g nT)\n",
+                c->outlier_limit_nT);
+    else if (c->method == FLUXCAL_METHOD_BATCH)
         fprintf(out,
-                "  bias tempco   %9.4f %9.4f %9.4f nT/K   +- %.4f %.4f %.4f\n"
-                "  scale tempco  %9.3f %9.3f %9.3f ppm/K  +- %.3f %.3f %.3f\n",
-                th->bias_tempco_nT_per_K[0], th->bias_tempco_nT_per_K[1],
-                th->bias_tempco_nT_per_K[2], c->bias_tempco_stddev[0], c->bias_tempco_stddev[1],
-                c->bias_tempco_stddev[2], 1e6 * th->scale_tempco_per_K[0],
-                1e6 * th->scale_tempco_per_K[1], 1e6 * th->scale_tempco_per_K[2],
-                1e6 * c->scale_tempco_stddev[0], 1e6 * c->scale_tempco_stddev[1],
-                1e6 * c->scale_tempco_stddev[2]);
-    }
-    if (job->vector)
-        fprintf(out, "\n  vector error RMS   %.4g nT before, %.4g nT after correction\n",
-                c->raw_rms_nT, c->residual_rms_nT);
+                "  outliers           %zu set aside: residuals beyond %.4g nT, with their "
+                "neighbours beyond %.4g nT\n",
+                c->outliers_count, c->outlier_limit_nT, c->outlier_run_limit_nT);
+    else if (c->outliers_count == 0)
+        fprintf(out,
+                "  outliers           none beyond the filter's gate (%.4g nT); %zu readings "
+                "refused\n",
+                c->outlier_limit_nT, c->refused);
     else
-        fprintf(out, "\n  modulus error RMS  %.4g nT before, %.4g nT after correction\n",
-                c->raw_rms_nT, c->residual_rms_nT);
+        fprintf(out,
+                "  outliers           %zu beyond the filter's gate (%.4g nT) under its "
+                "estimate; %zu readings refused\n",
+                c->outliers_count, c->outlier_limit_nT, c->refused);
+}
+
+static void print_figures(FILE *out, const fluxcal_calibration *c)
+{
+    int cells = (int)floor(c->coverage * FLUXCAL_COVERAGE_CELLS + 0.5);
+    fprintf(out,
+            c->kind == FLUXCAL_KIND_VECTOR
+                ? "\n  vector error RMS   %.4g nT before, %.4g nT after correction\n"
+                : "\n  modulus error RMS  %.4g nT before, %.4g nT after correction\n",
+            c->raw_rms_nT, c->residual_rms_nT);
     fprintf(out, "  noise sigma        %.4g nT (%s)\n", c->sigma_nT,
-            job->sigma_given ? "--sigma; the covariance assumes it"
-            : job->vector    ? "per axis, of the vector residual; the covariance assumes it"
-            : strcmp(c->method, "batch") == 0
+            c->noise_nT > 0.0                ? "--sigma; the covariance assumes it"
+            : c->kind == FLUXCAL_KIND_VECTOR ? "per axis, of the vector residual; the covariance "
+                                               "assumes it"
+            : c->method == FLUXCAL_METHOD_BATCH
                 ? "of the modulus residual; the covariance assumes it"
                 : "per axis, from the innovations; the covariance assumes it");
-    if (strcmp(c->method, "ekf") == 0 && job->consistency > 0.0)
+    if (c->method == FLUXCAL_METHOD_EKF && c->consistency > 0.0)
         fprintf(out,
                 "  consistency        %.3g (innovation variance over the predicted; 1 is "
                 "consistent)\n",
-                job->consistency);
+                c->consistency);
     fprintf(out, "  coverage           %.0f %% of the sphere (%d of %d equal-area cells)\n",
             100.0 * c->coverage, cells, FLUXCAL_COVERAGE_CELLS);
     if (c->condition > 0.0)
@@ -356,739 +724,110 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
                 "  1 sigma widened    up to %.3gx, to the jackknife over four stretches of the "
                 "recording (docs/uncertainty.md)\n",
                 c->correlation_widening);
-    if (job->keep_outliers)
-        fprintf(out, "  outliers           kept (--keep-outliers)\n");
-    else if (!(c->outlier_limit_nT > 0.0))
-        fprintf(out, "  outliers           none judged (too few readings to tell one from the "
-                     "noise)\n");
-    else if (job->vector)
-        fprintf(out, "  outliers           %zu set aside (vector residual beyond %.4g nT)\n",
-                c->outliers_count, c->outlier_limit_nT);
-    else if (strcmp(c->method, "batch") == 0 && c->outliers_count == 0)
-        fprintf(out, "  outliers           none (no residual beyond %.4g nT)\n",
-                c->outlier_limit_nT);
-    else if (strcmp(c->method, "batch") == 0)
-        fprintf(out,
-                "  outliers           %zu set aside: residuals beyond %.4g nT, with their "
-                "neighbours beyond %.4g nT\n",
-                c->outliers_count, c->outlier_limit_nT, job->outlier_run_limit_nT);
-    else if (c->outliers_count == 0)
-        fprintf(out,
-                "  outliers           none beyond the filter's gate (%.4g nT); %zu readings "
-                "refused\n",
-                c->outlier_limit_nT, job->refused);
-    else
-        fprintf(out,
-                "  outliers           %zu beyond the filter's gate (%.4g nT) under its "
-                "estimate; %zu readings refused\n",
-                c->outliers_count, c->outlier_limit_nT, job->refused);
-    if (job->n_warnings == 0)
+}
+
+static void print_warnings(FILE *out, const fluxcal_calibration *c)
+{
+    size_t i, count = fluxcal_calibration_warning_count(c), needed;
+    char words[FLUXCAL_NOTES_MAX];
+    if (count == 0)
         fprintf(out, "  warnings           none\n");
-    for (i = 0; i < job->n_warnings; i++)
-        fprintf(out, "  %-18s %s\n", i == 0 ? "warnings" : "", job->warnings[i]);
-}
-
-/* fit --reference: the log read and interpolated to every reading's time
- * (fluxcal_reference_at), the set replaced by the readings it covers.
- * CLI_OK, or an exit status after saying why. */
-static int use_reference_log(const cli_command *self, fit_job *job, const char *path,
-                             double offset_s, double max_gap_s, char *description, size_t size)
-{
-    sample_set log;
-    sample_format format;
-    char message[768];
-    double *raw, *ref;
-    size_t *index, kept, i;
-    FILE *fp;
-    int rc;
-    if (!job->set.has_t)
-        return cli_usage_error(self,
-                               "%s has no t column: --reference interpolates the log to each "
-                               "sample's time",
-                               sample_display_name(job->input));
-    if (job->set.has_ref)
-        return cli_usage_error(self,
-                               "%s has a ref column of its own; --reference would replace it: "
-                               "give one of the two",
-                               sample_display_name(job->input));
-    if (strcmp(path, "-") == 0 && strcmp(job->input, "-") == 0)
-        return cli_usage_error(self, "the samples and --reference cannot both be standard input");
-    fp = cli_open_input(path);
-    if (fp == NULL)
-        return CLI_FAILURE;
-    sample_format_init(&format);
-    format.reference_log = 1;
-    rc = sample_set_read(&log, fp, path, &format, &job->rows, NULL, 0, message, sizeof message);
-    cli_close_input(fp);
-    if (rc < 0) {
-        cli_error("%s", message);
-        return CLI_FAILURE;
-    }
-    if (log.count < 2) {
-        cli_error("%s: one entry: a reference log needs two at least to interpolate between",
-                  sample_display_name(path));
-        sample_set_free(&log);
-        return CLI_FAILURE;
-    }
-    raw = malloc(3 * job->set.count * sizeof *raw);
-    ref = malloc(job->set.count * sizeof *ref);
-    index = malloc(job->set.count * sizeof *index);
-    if (raw == NULL || ref == NULL || index == NULL) {
-        cli_error("out of memory");
-        free(raw);
-        free(ref);
-        free(index);
-        sample_set_free(&log);
-        return CLI_FAILURE;
-    }
-    rc = fluxcal_reference_at(log.count, log.t, log.ref, offset_s, max_gap_s, job->set.count,
-                              job->set.t, job->set.raw, raw, ref, index, &kept);
-    if (rc != FLUXCAL_OK) {
-        cli_error("%s with %s: %s", sample_display_name(path), sample_display_name(job->input),
-                  fluxcal_strerror(rc));
-    } else if (kept < FLUXCAL_FIT_MIN_SAMPLES) {
-        double first = job->set.t[0], last = job->set.t[0];
-        size_t k;
-        for (k = 1; k < job->set.count; k++) {
-            first = fmin(first, job->set.t[k]);
-            last = fmax(last, job->set.t[k]);
-        }
-        cli_error("%s: %zu of %zu samples lie within the reference log %s (samples from t = %g "
-                  "to %g s; the log from %g to %g s, %+g s --reference-offset, gaps above %g s "
-                  "left out): too few to fit; no calibration written",
-                  sample_display_name(job->input), kept, job->set.count, sample_display_name(path),
-                  first, last, log.t[0] + offset_s, log.t[log.count - 1] + offset_s, offset_s,
-                  max_gap_s);
-        rc = FLUXCAL_ERR_TOO_FEW_SAMPLES;
-    }
-    if (rc != FLUXCAL_OK) {
-        free(raw);
-        free(ref);
-        free(index);
-        sample_set_free(&log);
-        return CLI_FAILURE;
-    }
-    snprintf(description, size,
-             "the reference log %s, interpolated (%zu entries, %+g s offset, gaps above %g s "
-             "left out)",
-             sample_display_name(path), log.count, offset_s, max_gap_s);
-    job->cal.reference_log.file = sample_display_name(path);
-    job->cal.reference_log.entries = log.count;
-    job->cal.reference_log.offset_s = offset_s;
-    job->cal.reference_log.max_gap_s = max_gap_s;
-    job->total = job->set.count;
-    job->dropped = job->set.count - kept;
-    job->cal.reference_log.dropped = job->dropped;
-    if (job->dropped > 0)
-        warn(job,
-             "%.0f of the %.0f samples lie outside the reference log or inside its gaps longer "
-             "than --reference-max-gap; they were not fitted",
-             (double)job->dropped, (double)job->total);
-    if (job->set.has_temp) /* the kept readings' temperatures, in their new places */
-        for (i = 0; i < kept; i++)
-            job->set.temp[i] = job->set.temp[index[i]];
-    free(job->set.raw);
-    free(job->set.ref);
-    job->set.raw = raw;
-    job->set.ref = ref;
-    job->set.count = kept;
-    job->set.has_ref = 1;
-    job->kept_index = index;
-    sample_set_free(&log);
-    return CLI_OK;
-}
-
-/* Room for the count readings a fit set aside (job->outliers, which its
- * lister fills) and for the report's per-sample flags, replacing any
- * earlier fit's. -1 out of memory. */
-static int outliers_room(fit_job *job, size_t count)
-{
-    free(job->outliers);
-    free(job->is_outlier);
-    job->outliers = malloc((count > 0 ? count : 1) * sizeof *job->outliers);
-    job->is_outlier = calloc(job->set.count > 0 ? job->set.count : 1, 1);
-    job->cal.outliers = NULL;
-    job->cal.outliers_count = 0;
-    return job->outliers != NULL && job->is_outlier != NULL ? 0 : -1;
-}
-
-/* The count readings the lister put in job->outliers (indices among the
- * fitted readings): the report's flags, and the calibration's list in the
- * sample file's order (a reference log may have dropped some). */
-static void outliers_taken(fit_job *job, size_t count)
-{
-    size_t i;
     for (i = 0; i < count; i++) {
-        job->is_outlier[job->outliers[i]] = 1;
-        if (job->kept_index != NULL)
-            job->outliers[i] = job->kept_index[job->outliers[i]];
+        fluxcal_calibration_warning(c, i, NULL, words, sizeof words, &needed);
+        fprintf(out, "  %-18s %s\n", i == 0 ? "warnings" : "", words);
     }
-    job->cal.outliers = job->outliers;
-    job->cal.outliers_count = count;
 }
 
-/* The vector calibration of a file with ref_x, ref_y, ref_z columns
- * (fluxcal_vector_fit), into job->cal. CLI_OK, or an exit status after
- * saying why. */
-static int fit_vector(fit_job *job, double sigma, int keep_outliers, char *reference_text,
-                      size_t size)
+static void print_summary(FILE *out, const fit_job *job, const char *reference_text)
 {
-    fluxcal_vector_options o;
-    fluxcal_vector_result r;
-    size_t n = job->set.count, i, j, count;
-    int rc;
-    fluxcal_vector_options_init(&o, FLUXCAL_VECTOR_OPTIONS_VERSION);
-    o.noise_nT = sigma;
-    o.keep_outliers = keep_outliers;
-    fluxcal_vector_result_init(&r, FLUXCAL_VECTOR_RESULT_VERSION);
-    rc = fluxcal_vector_fit(&o, n, job->set.raw, job->set.ref_vector, &r);
-    if (rc == FLUXCAL_ERR_UNOBSERVABLE && r.unobservable == FLUXCAL_PARAM_ALL) {
-        cli_error("%s: the reference vectors (ref_x, ref_y, ref_z) do not span space: they lie "
-                  "in a plane or on a line, so the sensor's third direction is not seen; no "
-                  "calibration written",
-                  sample_display_name(job->input));
-        return CLI_FAILURE;
+    const fluxcal_calibration *c = &job->result.calibration;
+    fprintf(out, "fluxcal fit: %s, %zu samples\n", c->input, c->samples);
+    print_method(out, job);
+    if (c->held != 0) {
+        fprintf(out, "  model       %s: ", fluxcal_model_name(c->model));
+        print_names(out, c->held);
+        fprintf(out, " held, not calibrated\n");
     }
-    if (rc == FLUXCAL_ERR_BAD_PARAMS) {
-        cli_error("%s: the readings are not a sensor of this model against the reference: a "
-                  "mirror image of it (an axis wired reversed?) or angles beyond 28.6 degrees; "
-                  "no calibration written",
-                  sample_display_name(job->input));
-        return CLI_FAILURE;
-    }
-    if (rc == FLUXCAL_ERR_OUTLIERS) {
-        cli_error("%s: %s: %zu of %zu lie beyond the residual level; no calibration written",
-                  sample_display_name(job->input), fluxcal_strerror(rc), r.outliers, n);
-        return CLI_FAILURE;
-    }
-    if (rc == FLUXCAL_ERR_UNOBSERVABLE) {
-        char names[128];
-        mask_names(r.unobservable & FLUXCAL_PARAM_ALL, names, sizeof names);
-        cli_error("%s: %s (%s%s%s); apply fields in more directions; no calibration written",
-                  sample_display_name(job->input), fluxcal_strerror(rc), names,
-                  names[0] != '\0' && (r.unobservable >> 9) != 0 ? ", " : "",
-                  (r.unobservable >> 9) != 0 ? "the rotation" : "");
-        return CLI_FAILURE;
-    }
-    if (rc != FLUXCAL_OK) {
-        cli_error("%s: %s; no calibration written", sample_display_name(job->input),
-                  fluxcal_strerror(rc));
-        return CLI_FAILURE;
-    }
-    job->vector = 1;
-    job->cal.reference = CALFILE_REFERENCE_VECTOR;
-    job->cal.params = r.params;
-    for (i = 0; i < 9; i++) {
-        job->cal.stddev[i] = r.stddev[i];
-        for (j = 0; j < 9; j++)
-            job->cal.covariance[9 * i + j] = r.covariance[12 * i + j];
-    }
-    memcpy(job->cal.rotation, r.rotation, sizeof r.rotation);
-    for (i = 0; i < 3; i++) {
-        job->cal.rotation_rad[i] = r.rotation_rad[i];
-        job->cal.rotation_stddev_rad[i] = r.stddev[9 + i];
-    }
-    job->cal.field_nT = r.field_nT;
-    job->cal.samples = n;
-    job->cal.raw_rms_nT = r.raw_rms_nT;
-    job->cal.residual_rms_nT = r.residual_rms_nT;
-    job->cal.sigma_nT = r.sigma_nT;
-    job->cal.iterations = r.iterations;
-    job->cal.outlier_limit_nT = r.outlier_limit_nT;
-    fluxcal_coverage(&r.params, n, job->set.raw, &job->cal.coverage);
-    snprintf(job->cal.method, sizeof job->cal.method, "vector");
-    if (r.outliers > 0) {
-        if (outliers_room(job, r.outliers) < 0 ||
-            fluxcal_vector_outliers(&r, n, job->set.raw, job->set.ref_vector, job->outliers,
-                                    r.outliers, &count) != FLUXCAL_OK ||
-            count != r.outliers) {
-            cli_error("out of memory");
-            return CLI_FAILURE;
-        }
-        outliers_taken(job, count);
-        warn(job,
-             "%.0f readings lie beyond the residual level and were set aside (listed in the "
-             "calibration file); --keep-outliers fits them too",
-             (double)count, 0);
-    }
-    /* the modulus of the reference vectors is each reading's |B| for the report */
-    job->set.has_ref = 1;
-    for (i = 0; i < n; i++) {
-        const double *v = job->set.ref_vector + 3 * i;
-        job->set.ref[i] = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    }
-    snprintf(reference_text, size,
-             "the vector reference ref_x, ref_y, ref_z (mean |B| %.6g nT); the corrected field "
-             "is given in its frame",
-             r.field_nT);
-    return CLI_OK;
+    fprintf(out, "  reference   %s\n", reference_text);
+    if (c->kind == FLUXCAL_KIND_VECTOR)
+        fprintf(out,
+                "  rotation    roll %.5f +- %.5f, pitch %.5f +- %.5f, yaw %.5f +- %.5f deg "
+                "(the sensor's frame from the reference's)\n",
+                angle_deg(c->rotation_rad[0]), angle_deg(c->rotation_stddev_rad[0]),
+                angle_deg(c->rotation_rad[1]), angle_deg(c->rotation_stddev_rad[1]),
+                angle_deg(c->rotation_rad[2]), angle_deg(c->rotation_stddev_rad[2]));
+    print_table(out, job);
+    print_figures(out, c);
+    print_outliers(out, c);
+    print_warnings(out, c);
 }
 
-/* The temperature terms (thermal.h) from the nine-parameter result r, into
- * job->cal when the temp column determines them: 1; 0 when it does not
- * (said in a warning: the nine stand); -1 out of memory. */
-static int fit_thermal(fit_job *job, const fluxcal_calibrate_result *r, double sigma)
+/* The warnings on standard error, for --json (its readers may not look). */
+static void warn_all(const fluxcal_calibration *c)
 {
-    fluxcal_thermal_options o;
-    fluxcal_thermal_result t;
-    size_t n = job->set.count, i, j, count;
-    int rc;
-    fluxcal_thermal_options_init(&o, FLUXCAL_THERMAL_OPTIONS_VERSION);
-    o.field_nT = job->set.has_ref ? 0.0 : r->field_nT;
-    o.noise_nT = sigma;
-    o.keep_outliers = job->keep_outliers;
-    fluxcal_thermal_result_init(&t, FLUXCAL_THERMAL_RESULT_VERSION);
-    rc = fluxcal_thermal_fit(&o, &r->params, n, job->set.raw,
-                             job->set.has_ref ? job->set.ref : NULL, job->set.temp, &t);
-    if (rc == FLUXCAL_ERR_UNOBSERVABLE) {
-        warn(job,
-             "the temp column spans %.3g K, too little to determine the temperature terms (their "
-             "1-sigma over it exceeds 1 %% of the field, or under 1 K): the nine-parameter model "
-             "was fitted",
-             t.t_max_C - t.t_min_C, 0);
-        return 0;
+    size_t i, count = fluxcal_calibration_warning_count(c), needed;
+    char words[FLUXCAL_NOTES_MAX];
+    for (i = 0; i < count; i++) {
+        fluxcal_calibration_warning(c, i, NULL, words, sizeof words, &needed);
+        cli_warning("%s", words);
     }
-    if (rc != FLUXCAL_OK) {
-        char text[200];
-        snprintf(text, sizeof text,
-                 "the temperature terms could not be fitted (%s): the nine-parameter model was "
-                 "fitted",
-                 fluxcal_strerror(rc));
-        warn_text(job, text);
-        return 0;
-    }
-    job->cal.params = t.params.at_t0;
-    for (i = 0; i < 9; i++) {
-        job->cal.stddev[i] = t.stddev[i];
-        for (j = 0; j < 9; j++)
-            job->cal.covariance[9 * i + j] = t.covariance[15 * i + j];
-    }
-    job->cal.has_thermal = 1;
-    job->cal.thermal = t.params;
-    memcpy(job->cal.thermal_covariance, t.covariance, sizeof t.covariance);
-    job->cal.thermal_range_C[0] = t.t_min_C;
-    job->cal.thermal_range_C[1] = t.t_max_C;
-    for (i = 0; i < 3; i++) {
-        job->cal.bias_tempco_stddev[i] = t.stddev[9 + i];
-        job->cal.scale_tempco_stddev[i] = t.stddev[12 + i];
-    }
-    job->cal.residual_rms_nT = t.residual_rms_nT;
-    job->cal.sigma_nT = t.sigma_nT;
-    job->cal.correlation_widening = 0.0;
-    job->cal.condition = 0.0;
-    job->cal.outlier_limit_nT = t.outlier_limit_nT;
-    job->outlier_run_limit_nT = 0.0;
-    if (outliers_room(job, t.outliers) < 0)
-        return -1;
-    if (t.outliers > 0) {
-        if (fluxcal_thermal_outliers(&t, n, job->set.raw, job->set.has_ref ? job->set.ref : NULL,
-                                     job->set.temp, job->outliers, t.outliers,
-                                     &count) != FLUXCAL_OK ||
-            count != t.outliers)
-            return -1;
-        outliers_taken(job, count);
-        warn(job,
-             "%.0f readings lie beyond the residual level of the temperature model and were set "
-             "aside (listed in the calibration file); --keep-outliers fits them too",
-             (double)count, 0);
-    }
-    return 1;
 }
 
 static void free_job(fit_job *job)
 {
-    free(job->kept_index);
     sample_set_free(&job->set);
-    free(job->modulus_before);
-    free(job->modulus_after);
-    free(job->reference);
+    sample_set_free(&job->log);
     free(job->outliers);
-    free(job->is_outlier);
+    free(job);
 }
 
+/* Read, one call, write. */
 static int run_fit(const cli_command *self, const cli_args *args)
 {
-    const char *method = cli_get(self, args, "--method");
-    const char *output = cli_get(self, args, "--output");
-    const char *report = cli_get(self, args, "--report");
-    int json = cli_get(self, args, "--json") != NULL;
-    int force = cli_get(self, args, "--force") != NULL;
-    int keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
-    const char *field_text = cli_get(self, args, "--field");
-    const char *reference_path = cli_get(self, args, "--reference");
-    const char *model_name = cli_get(self, args, "--model");
-    int model = FLUXCAL_MODEL_FULL;
-    double reference_offset = 0.0, reference_max_gap = 5.0;
-    int have_offset, have_gap;
-    char log_text[256];
-    field_choice field;
-    double sigma = 0.0, field_sigma = 0.0;
-    int have_field = field_text != NULL, have_sigma, have_field_sigma, is_ekf, calibrated,
-        status = CLI_FAILURE;
-    char message[768], reference_text[320], layout[200], field_source[160];
-    sample_format format;
-    const char *unit_name;
-    fluxcal_calibrate_options options;
-    fluxcal_calibrate_result result;
-    void *workspace;
-    const char *inputs[2];
-    fit_job *job;
-    FILE *fp;
-    outfile cal_out, report_out;
-    char *text = NULL;
-    int threads;
-
-    memset(&field, 0, sizeof field);
-    if ((have_sigma = cli_get_number(self, args, "--sigma", &sigma)) < 0 ||
-        (have_field_sigma = cli_get_number(self, args, "--field-sigma", &field_sigma)) < 0 ||
-        (have_offset = cli_get_number(self, args, "--reference-offset", &reference_offset)) < 0 ||
-        (have_gap = cli_get_number(self, args, "--reference-max-gap", &reference_max_gap)) < 0 ||
-        cli_sample_format(self, args, &format, &unit_name) < 0 ||
-        (threads = cli_threads(self, args)) < 0)
-        return CLI_USAGE;
-    if (have_field && field_parse(field_text, &field, message, sizeof message) < 0)
-        return cli_usage_error(self, "%s", message);
-    if ((have_offset || have_gap) && reference_path == NULL)
-        return cli_usage_error(self, "--reference-offset and --reference-max-gap apply to "
-                                     "--reference FILE: give it");
-    if (have_gap && !(reference_max_gap > 0.0))
-        return cli_usage_error(self, "--reference-max-gap must be a time in seconds (> 0)");
-    if (have_field_sigma && !have_field)
-        return cli_usage_error(self, "--field-sigma is the uncertainty of --field: give --field");
-    if (have_field_sigma && !(field_sigma >= 0.0 && field_sigma < 1e9))
-        return cli_usage_error(self, "--field-sigma must be a field 1-sigma in nT (>= 0)");
-    if (!have_field_sigma && have_field && field.from_model)
-        field_sigma = FLUXCAL_IGRF_TOTAL_SIGMA_NT;
-    if (have_sigma && !(sigma > 0.0 && sigma < 1e9))
-        return cli_usage_error(self, "--sigma must be a noise level in nT (> 0)");
-    if (method == NULL)
-        method = "batch";
-    if (strcmp(method, "batch") != 0 && strcmp(method, "ekf") != 0)
-        return cli_usage_error(self, "--method is batch or ekf, not '%s'", method);
-    is_ekf = strcmp(method, "ekf") == 0;
-    if (model_name != NULL) {
-        for (model = 0; fluxcal_model_name(model) != NULL; model++)
-            if (strcmp(model_name, fluxcal_model_name(model)) == 0)
-                break;
-        if (fluxcal_model_name(model) == NULL)
-            return cli_usage_error(self,
-                                   "--model is full, diagonal, offsets, planar-x, planar-y, "
-                                   "planar-z or auto, not '%s'",
-                                   model_name);
-        if (is_ekf && model != FLUXCAL_MODEL_FULL && model != FLUXCAL_MODEL_AUTO)
-            return cli_usage_error(self, "--method ekf fits the full model only, not --model %s",
-                                   model_name);
-    }
-    if (output != NULL && report != NULL && outfile_same_target(output, report))
-        return cli_usage_error(self, "--output and --report name the same file");
-    if ((output != NULL && strcmp(output, "-") == 0) ||
-        (report != NULL && strcmp(report, "-") == 0))
-        return cli_usage_error(self, "--output and --report write files (use --json for "
-                                     "standard output)");
-
-    job = calloc(1, sizeof *job);
+    char reference_text[1024], *text = NULL;
+    int status;
+    fit_job *job = calloc(1, sizeof *job);
     if (job == NULL) {
         cli_error("out of memory");
         return CLI_FAILURE;
     }
-    job->input = args->n_positional > 0 ? args->positional[0] : "-";
-    inputs[0] = job->input;
-    inputs[1] = NULL;
-    fp = cli_open_input(job->input);
-    if (fp == NULL) {
+    status = parse_args(self, args, &job->a);
+    if (status != CLI_OK) {
         free(job);
-        return CLI_FAILURE;
+        return status;
     }
     /* Every signal that ends a command ends this one as Ctrl-C does: no
      * calibration, no report, no partial file. */
     cli_catch_signals();
-    job->rows.threads = threads;
+    job->rows.threads = job->a.threads;
     job->rows.stop = &cli_stop_signal;
-    if (sample_set_read(&job->set, fp, job->input, &format, &job->rows, layout, sizeof layout,
-                        message, sizeof message) < 0) {
-        cli_close_input(fp);
-        if (cli_stop_signal)
-            cli_error("interrupted (%s) while reading %s; nothing written",
-                      cli_signal_name(cli_stop_signal), sample_display_name(job->input));
-        else
-            cli_error("%s", message);
-        cli_release_signals();
-        free(job);
-        return CLI_FAILURE;
-    }
-    cli_close_input(fp);
-    cli_note_layout(sample_display_name(job->input), layout);
-    job->cal.unit_nT = format.unit_nT;
-    snprintf(job->cal.unit, sizeof job->cal.unit, "%s", unit_name);
-    read_truth(job);
-
-    if (reference_path != NULL) {
-        status = use_reference_log(self, job, reference_path, reference_offset, reference_max_gap,
-                                   log_text, sizeof log_text);
-        if (status != CLI_OK)
-            goto done;
+    status = read_set(job, job->a.input, &job->a.format, &job->set, 1);
+    if (status == CLI_OK)
+        read_truth(job);
+    if (status == CLI_OK && job->a.reference_path != NULL)
+        status = read_log(self, job);
+    if (status == CLI_OK)
+        status = check_vector_file(self, job);
+    if (status == CLI_OK)
+        status = set_options(job);
+    if (status == CLI_OK)
+        status = calibrate(self, job);
+    if (status == CLI_OK && (text = calibration_text(&job->result.calibration)) == NULL)
         status = CLI_FAILURE;
+    if (status == CLI_OK) {
+        describe_reference(job, reference_text, sizeof reference_text);
+        status = publish(job, text, reference_text);
     }
-    if (job->set.has_ref && have_field) {
-        if (field.from_model)
-            warn(job, "the file has a ref column; --field igrf:... is not used", 0, 0);
-        else
-            warn(job, "the file has a ref column; --field %g nT is not used", field.nT, 0);
-    } else if (have_field && field.from_model) {
-        time_t now;
-        if (cli_now(&now) < 0) {
-            cli_error("SOURCE_DATE_EPOCH must be whole seconds from 1970 to 9999, not '%.40s'",
-                      getenv("SOURCE_DATE_EPOCH"));
-            goto done;
-        }
-        if (field_resolve(&field, sample_set_meta(&job->set, "acquired"), now, message,
-                          sizeof message) < 0) {
-            cli_error("%s: %s", sample_display_name(job->input), message);
-            goto done;
-        }
-        field_describe(&field, field_source, sizeof field_source);
-        cli_note("%s: |B| = %.1f nT from %s", sample_display_name(job->input), field.nT,
-                 field_source);
-    }
-    if (job->set.has_ref_vector) {
-        if (have_field || reference_path != NULL || is_ekf || model != FLUXCAL_MODEL_FULL) {
-            status = cli_usage_error(self,
-                                     "%s has a vector reference (ref_x, ref_y, ref_z): the "
-                                     "fit is the vector calibration, which takes none of "
-                                     "--field, --reference, --method ekf, --model",
-                                     sample_display_name(job->input));
-            goto done;
-        }
-        if (job->set.has_ref)
-            warn(job, "the file has both a ref column and a vector reference; ref is not used", 0,
-                 0);
-        status = fit_vector(job, have_sigma ? sigma : 0.0, keep_outliers, reference_text,
-                            sizeof reference_text);
-        if (status != CLI_OK)
-            goto done;
-        status = CLI_FAILURE;
-        snprintf(job->cal.fluxcal_version, sizeof job->cal.fluxcal_version, "%s",
-                 fluxcal_version_string());
-        if (report != NULL && moduli(job) < 0) {
-            cli_error("out of memory");
-            goto done;
-        }
-        goto publish;
-    }
-    fluxcal_calibrate_options_init(&options, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
-    options.method = is_ekf ? FLUXCAL_METHOD_EKF : FLUXCAL_METHOD_BATCH;
-    options.field_nT = job->set.has_ref || !have_field ? 0.0 : field.nT;
-    options.field_sigma_nT = job->set.has_ref ? 0.0 : field_sigma;
-    options.noise_nT = have_sigma ? sigma : 0.0;
-    options.keep_outliers = keep_outliers;
-    options.model = model;
-    job->keep_outliers = keep_outliers;
-    fluxcal_calibrate_result_init(&result, FLUXCAL_CALIBRATE_RESULT_VERSION);
-    workspace = malloc(fluxcal_calibrate_workspace_size());
-    if (workspace == NULL) {
-        cli_error("out of memory");
-        goto done;
-    }
-    calibrated = fluxcal_calibrate(&options, job->set.count, job->set.raw,
-                                   job->set.has_ref ? job->set.ref : NULL, workspace,
-                                   fluxcal_calibrate_workspace_size(), &result);
-    free(workspace);
-    if (calibrated == FLUXCAL_ERR_NO_FIELD) {
-        status = cli_usage_error(self, "--method ekf needs the field: give --field NT or a "
-                                       "file with a ref column");
-        goto done;
-    }
-    if (calibrated == FLUXCAL_ERR_TOO_FEW_SAMPLES) {
-        cli_error("%s: too few samples to fit: %zu (at least %d, from many attitudes)",
-                  sample_display_name(job->input), job->set.count, FLUXCAL_FIT_MIN_SAMPLES);
-        goto done;
-    }
-    if (calibrated == FLUXCAL_ERR_UNOBSERVABLE) {
-        char names[96];
-        char reduced[160] = "";
-        mask_names(result.unobservable, names, sizeof names);
-        if (!is_ekf && result.determinable_model >= 0)
-            snprintf(reduced, sizeof reduced, ", or fit what they determine: --model %s",
-                     fluxcal_model_name(result.determinable_model));
-        cli_error("%s: %s (%s%s); the readings cover %.0f %% of the sphere: turn the sensor "
-                  "through more attitudes%s; no calibration written",
-                  sample_display_name(job->input), fluxcal_strerror(calibrated), names,
-                  is_ekf ? ": the filter's uncertainty stays above 1 % of the field" : "",
-                  100.0 * result.coverage, reduced);
-        goto done;
-    }
-    if (calibrated == FLUXCAL_ERR_OUTLIERS) {
-        cli_error("%s: %s: %zu of %zu (%.0f %%) lie beyond that of the best fit, so no "
-                  "calibration describes the recording as a whole (a disturbed site, a second "
-                  "sensor's readings, a field that changed?); look at the recording, or fit "
-                  "them all with --keep-outliers; no calibration written",
-                  sample_display_name(job->input), fluxcal_strerror(calibrated), result.outliers,
-                  result.samples, 100.0 * (double)result.outliers / (double)result.samples);
-        goto done;
-    }
-    if (calibrated != FLUXCAL_OK) {
-        cli_error("%s: %s; no calibration written", sample_display_name(job->input),
-                  fluxcal_strerror(calibrated));
-        goto done;
-    }
-    if (result.outliers > 0) {
-        size_t count;
-        if (outliers_room(job, result.outliers) < 0 ||
-            fluxcal_calibrate_outliers(&result, job->set.count, job->set.raw,
-                                       job->set.has_ref ? job->set.ref : NULL, job->outliers,
-                                       result.outliers, &count) != FLUXCAL_OK ||
-            count != result.outliers) {
-            cli_error("out of memory");
-            goto done;
-        }
-        outliers_taken(job, count);
-    }
-    job->cal.reference = result.reference;
-    job->cal.model = result.held != 0 ? fluxcal_model_name(result.model) : NULL;
-    job->cal.held = result.held;
-    snprintf(job->cal.method, sizeof job->cal.method, "%s", method);
-    snprintf(job->cal.fluxcal_version, sizeof job->cal.fluxcal_version, "%s",
-             fluxcal_version_string());
-    take_result(job, &result);
-    job->sigma_given = have_sigma;
-    if (job->set.has_temp && (is_ekf || result.held != 0)) {
-        warn(job,
-             "the file has a temp column, but only the full batch model fits temperature "
-             "terms; temp is not used",
-             0, 0);
-    } else if (job->set.has_temp) {
-        int fitted = fit_thermal(job, &result, have_sigma ? sigma : 0.0);
-        if (fitted < 0) {
-            cli_error("out of memory");
-            goto done;
-        }
-        if (fitted)
-            /* the nine-parameter fit's findings on the residuals no longer stand */
-            result.warnings &= FLUXCAL_WARN_RELATIVE | FLUXCAL_WARN_LOW_COVERAGE |
-                               FLUXCAL_WARN_REPEATED | FLUXCAL_WARN_NOISE_ABOVE_SIGMA;
-    }
-    word_warnings(job, &result, sigma);
-    if (report != NULL && moduli(job) < 0) {
-        cli_error("out of memory");
-        goto done;
-    }
-
-    if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT && field.from_model) {
-        snprintf(reference_text, sizeof reference_text, "constant |B| = %.1f nT +- %g (%s)",
-                 job->cal.field_nT, field_sigma, field_source);
-        job->cal.field_model.model = FLUXCAL_IGRF_NAME;
-        job->cal.field_model.latitude_deg = field.latitude_deg;
-        job->cal.field_model.longitude_deg = field.longitude_deg;
-        job->cal.field_model.altitude_km = field.altitude_km;
-        job->cal.field_model.decimal_year = field.decimal_year;
-        job->cal.field_model.date = field.date;
-        job->cal.field_model.date_source = field.date_source;
-    } else if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT && field_sigma > 0.0)
-        snprintf(reference_text, sizeof reference_text, "constant |B| = %g nT +- %g (--field)",
-                 job->cal.field_nT, field_sigma);
-    else if (job->cal.reference == FLUXCAL_REFERENCE_CONSTANT)
-        snprintf(reference_text, sizeof reference_text, "constant |B| = %g nT (--field)",
-                 job->cal.field_nT);
-    else if (job->cal.reference == FLUXCAL_REFERENCE_PER_SAMPLE && reference_path != NULL)
-        snprintf(reference_text, sizeof reference_text, "%s, mean %.6g nT", log_text,
-                 job->cal.field_nT);
-    else if (job->cal.reference == FLUXCAL_REFERENCE_PER_SAMPLE)
-        snprintf(reference_text, sizeof reference_text, "the file's ref column (mean %.6g nT)",
-                 job->cal.field_nT);
-    else
-        snprintf(reference_text, sizeof reference_text, "relative: the mean radius, %.6g nT",
-                 job->cal.field_nT);
-
-publish:
-    if (cli_stop_signal) {
-        cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
-        goto done;
-    }
-    text =
-        calfile_format(&job->cal, sample_display_name(job->input), job->warnings, job->n_warnings);
-    if (text == NULL) {
-        cli_error("out of memory");
-        goto done;
-    }
-    /* Both files are written before either appears. */
-    cal_out.fp = report_out.fp = NULL;
-    if (output != NULL &&
-        outfile_open(&cal_out, output, force, inputs, message, sizeof message) < 0) {
-        cli_error("%s", message);
-        goto done;
-    }
-    if (report != NULL &&
-        outfile_open(&report_out, report, force, inputs, message, sizeof message) < 0) {
-        cli_error("%s", message);
-        if (output != NULL)
-            outfile_abort(&cal_out);
-        goto done;
-    }
-    if (output != NULL)
-        fputs(text, cal_out.fp);
-    if (report != NULL) {
-        report_input in;
-        memset(&in, 0, sizeof in);
-        in.input = sample_display_name(job->input);
-        in.method = job->vector ? "vector maximum likelihood"
-                    : is_ekf    ? "extended Kalman filter"
-                                : "batch maximum likelihood";
-        in.reference = reference_text;
-        in.n = job->set.count;
-        in.raw = job->set.raw;
-        in.modulus_before = job->modulus_before;
-        in.modulus_after = job->modulus_after;
-        in.reference_nT = job->reference;
-        in.params = &job->cal.params;
-        in.raw_rms_nT = job->cal.raw_rms_nT;
-        in.residual_rms_nT = job->cal.residual_rms_nT;
-        in.coverage = job->cal.coverage;
-        in.outlier = job->is_outlier;
-        in.n_outliers = job->cal.outliers_count;
-        if (report_write(report_out.fp, &in) < 0) {
-            cli_error("%s: out of memory writing the report", report);
-            outfile_abort(&report_out);
-            if (output != NULL)
-                outfile_abort(&cal_out);
-            goto done;
-        }
-    }
-    if (cli_stop_signal) {
-        cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
-        if (report != NULL)
-            outfile_abort(&report_out);
-        if (output != NULL)
-            outfile_abort(&cal_out);
-        goto done;
-    }
-    {
-        /* the calibration and its report appear together or not at all */
-        outfile *outputs[2];
-        size_t count = 0;
-        if (output != NULL)
-            outputs[count++] = &cal_out;
-        if (report != NULL)
-            outputs[count++] = &report_out;
-        if (outfile_commit_all(outputs, count, message, sizeof message) < 0) {
-            cli_error("%s; nothing written", message);
-            goto done;
-        }
-    }
-    if (json) {
-        size_t i;
-        /* The summary lists them; JSON readers may not look. */
-        for (i = 0; i < job->n_warnings; i++)
-            cli_warning("%s", job->warnings[i]);
+    if (status == CLI_OK && job->a.json) {
+        warn_all(&job->result.calibration);
         fputs(text, stdout);
-    } else
+    } else if (status == CLI_OK) {
         print_summary(stdout, job, reference_text);
-    status = CLI_OK; /* main checks that standard output took it */
-done:
+    }
     cli_release_signals();
     free(text);
     free_job(job);
-    free(job);
-    return status;
+    return status; /* main checks that standard output took it */
 }
 
 static const cli_option fit_options[] = {

@@ -39,7 +39,7 @@ int field_parse(const char *text, field_choice *f, char *message, size_t size)
     size_t lengths[4], count = 0, i;
     double values[3];
     memset(f, 0, sizeof *f);
-    f->decimal_year = NAN;
+    f->model.decimal_year = NAN;
     if (strncmp(text, "igrf:", 5) != 0) {
         num_status st = num_parse(text, strlen(text), &f->nT);
         if (st != NUM_OK) {
@@ -96,23 +96,24 @@ int field_parse(const char *text, field_choice *f, char *message, size_t size)
                  values[2], FLUXCAL_IGRF_MIN_ALTITUDE_KM);
         return -1;
     }
-    f->latitude_deg = values[0];
-    f->longitude_deg = values[1];
-    f->altitude_km = values[2];
+    f->model.source = FLUXCAL_FIELD_IGRF;
+    f->model.latitude_deg = values[0];
+    f->model.longitude_deg = values[1];
+    f->model.altitude_km = values[2];
     if (count == 4) {
         const char *date = fields[3];
         size_t len = lengths[3];
-        if (parse_date(date, len, &f->decimal_year) == 0) {
-            memcpy(f->date, date, 10);
-            f->date[10] = '\0';
-        } else if (num_parse(date, len, &f->decimal_year) != NUM_OK) {
+        if (parse_date(date, len, &f->model.decimal_year) == 0) {
+            memcpy(f->model.date, date, 10);
+            f->model.date[10] = '\0';
+        } else if (num_parse(date, len, &f->model.decimal_year) != NUM_OK) {
             snprintf(message, size,
                      "--field " SPEC ": the date '%.*s' is neither YYYY-MM-DD (a real day) nor "
                      "a decimal year",
                      (int)(len > 40 ? 40 : len), date);
             return -1;
         }
-        if (!in_span(f->decimal_year)) {
+        if (!in_span(f->model.decimal_year)) {
             snprintf(message, size,
                      "--field " SPEC ": the date %.*s is outside " FLUXCAL_IGRF_NAME
                      "'s span, %.1f to %.1f",
@@ -120,57 +121,57 @@ int field_parse(const char *text, field_choice *f, char *message, size_t size)
                      FLUXCAL_IGRF_LAST_YEAR);
             return -1;
         }
-        f->date_source = "given";
+        f->model.date_source = f->model.date[0] != '\0' ? FLUXCAL_DATE_GIVEN : FLUXCAL_DATE_NONE;
     }
     return 0;
 }
 
+static const char *date_words(int source)
+{
+    return source == FLUXCAL_DATE_ACQUIRED ? "the file's acquisition date"
+           : source == FLUXCAL_DATE_TODAY  ? "today"
+                                           : "given";
+}
+
 int field_resolve(field_choice *f, const char *acquired, time_t now, char *message, size_t size)
 {
-    int rc;
-    if (!f->from_model)
+    fluxcal_field_model *m = &f->model;
+    if (!f->from_model || !isnan(m->decimal_year))
         return 0;
-    if (isnan(f->decimal_year)) {
-        if (acquired != NULL && strlen(acquired) >= 10 &&
-            parse_date(acquired, 10, &f->decimal_year) == 0) {
-            f->date_source = "the file's acquisition date";
-            memcpy(f->date, acquired, 10);
-        } else {
-            struct tm utc;
-            gmtime_r(&now, &utc);
-            strftime(f->date, sizeof f->date, "%Y-%m-%d", &utc);
-            f->date_source = "today";
-            if (parse_date(f->date, 10, &f->decimal_year) < 0) {
-                snprintf(message, size, "--field igrf: today's date %s cannot be read", f->date);
-                return -1;
-            }
-        }
-        f->date[10] = '\0';
-        if (!in_span(f->decimal_year)) {
-            snprintf(message, size,
-                     "--field igrf: %s, %s, is outside " FLUXCAL_IGRF_NAME
-                     "'s span, %.1f to %.1f: give the date as igrf:LAT,LON,ALT_KM,DATE",
-                     f->date_source, f->date, FLUXCAL_IGRF_FIRST_YEAR, FLUXCAL_IGRF_LAST_YEAR);
+    if (acquired != NULL && strlen(acquired) >= 10 &&
+        parse_date(acquired, 10, &m->decimal_year) == 0) {
+        m->date_source = FLUXCAL_DATE_ACQUIRED;
+        memcpy(m->date, acquired, 10);
+    } else {
+        struct tm utc;
+        gmtime_r(&now, &utc);
+        strftime(m->date, sizeof m->date, "%Y-%m-%d", &utc);
+        m->date_source = FLUXCAL_DATE_TODAY;
+        if (parse_date(m->date, 10, &m->decimal_year) < 0) {
+            snprintf(message, size, "--field igrf: today's date %s cannot be read", m->date);
             return -1;
         }
     }
-    rc = fluxcal_igrf(f->latitude_deg, f->longitude_deg, f->altitude_km, f->decimal_year, NULL,
-                      &f->nT);
-    if (rc != FLUXCAL_OK) {
-        snprintf(message, size, "--field igrf: %s", fluxcal_strerror(rc));
+    m->date[10] = '\0';
+    if (!in_span(m->decimal_year)) {
+        snprintf(message, size,
+                 "--field igrf: %s, %s, is outside " FLUXCAL_IGRF_NAME
+                 "'s span, %.1f to %.1f: give the date as igrf:LAT,LON,ALT_KM,DATE",
+                 date_words(m->date_source), m->date, FLUXCAL_IGRF_FIRST_YEAR,
+                 FLUXCAL_IGRF_LAST_YEAR);
         return -1;
     }
     return 0;
 }
 
-void field_describe(const field_choice *f, char *text, size_t size)
+void field_describe(const fluxcal_field_model *m, char *text, size_t size)
 {
     char when[64];
-    if (f->date[0] != '\0')
-        snprintf(when, sizeof when, "%s (%s)", f->date, f->date_source);
+    if (m->date[0] != '\0')
+        snprintf(when, sizeof when, "%s (%s)", m->date, date_words(m->date_source));
     else
-        snprintf(when, sizeof when, "%.4f", f->decimal_year);
-    snprintf(text, size, FLUXCAL_IGRF_NAME " at %.6g %c, %.6g %c, %g km, %s", fabs(f->latitude_deg),
-             f->latitude_deg < 0.0 ? 'S' : 'N', fabs(f->longitude_deg),
-             f->longitude_deg < 0.0 ? 'W' : 'E', f->altitude_km, when);
+        snprintf(when, sizeof when, "%.4f", m->decimal_year);
+    snprintf(text, size, FLUXCAL_IGRF_NAME " at %.6g %c, %.6g %c, %g km, %s", fabs(m->latitude_deg),
+             m->latitude_deg < 0.0 ? 'S' : 'N', fabs(m->longitude_deg),
+             m->longitude_deg < 0.0 ? 'W' : 'E', m->altitude_km, when);
 }

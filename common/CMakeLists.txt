@@ -4,7 +4,10 @@
 # ways, and one sample-file reader. Position-independent and hidden, for
 # libfluxcal-device.
 find_package(Threads REQUIRED)
-add_library(fluxcal_text STATIC numtext.c decimal.cc lines.c samples.c rows.c)
+add_library(fluxcal_text STATIC numtext.c decimal.cc textout.c outfile.c lines.c samples.c rows.c)
+# No exceptions (Dragonbox and fast_float throw none): nothing of the C++
+# runtime is needed, so libfluxcal-file links as C.
+set_source_files_properties(decimal.cc PROPERTIES COMPILE_OPTIONS "-fno-exceptions;-fno-rtti")
 # poll() and read() for the descriptor source
 target_compile_definitions(fluxcal_text PRIVATE _POSIX_C_SOURCE=200809L)
 set_target_properties(fluxcal_text PROPERTIES

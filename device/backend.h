@@ -19,8 +19,10 @@ typedef struct device_backend {
     size_t priv_size; /* device.c allocates this much, zeroed, for the back-end */
     int (*open)(fluxcal_device *dev, void *priv, const char *options, size_t count_hint,
                 char *message, size_t size);
-    int (*read)(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max, int timeout_ms,
-                size_t *got, char *message, size_t size);
+    /* temperature_C: NULL, or max of them for the back-ends that measure
+     * it (device_set_temperature) */
+    int (*read)(fluxcal_device *dev, void *priv, fluxcal_reading *out, double *temperature_C,
+                size_t max, int timeout_ms, size_t *got, char *message, size_t size);
     void (*close)(void *priv);
     void (*enumerate)(void (*found)(void *context, const char *uri, const char *description),
                       void *context);
@@ -28,6 +30,7 @@ typedef struct device_backend {
 
 /* For back-ends. */
 void device_set_reference(fluxcal_device *dev, int has_reference);
+void device_set_temperature(fluxcal_device *dev, int has_temperature);
 void device_add_metadata(fluxcal_device *dev, const char *key, const char *value);
 void device_count(fluxcal_device *dev, int counter, unsigned long long n);
 /* Seconds of CLOCK_MONOTONIC since start. */

@@ -1,7 +1,9 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "backend.h"
 
+#include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,7 +18,10 @@ static const device_backend *const backends[] = {&device_backend_hid, &device_ba
 struct fluxcal_device {
     const device_backend *backend;
     void *priv;
-    int has_reference;
+    int has_reference, has_temperature;
+    /* fluxcal_device_read_columns() reads through this, grown as asked */
+    fluxcal_reading *scratch;
+    size_t scratch_size;
     unsigned long long counters[DEVICE_COUNTERS];
     size_t meta_count;
     char meta_key[DEVICE_META_MAX][DEVICE_META_KEY];
@@ -112,11 +117,28 @@ int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
     return FLUXCAL_DEVICE_ERR_USAGE;
 }
 
+/* The back-end's read, for both front doors. */
+static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *temperature_C,
+                        size_t max, int timeout_ms, size_t *got, char *message, size_t size)
+{
+    int status;
+    if (timeout_ms < 0)
+        timeout_ms = 0;
+    status = dev->backend->read(dev, dev->priv, out, dev->has_temperature ? temperature_C : NULL,
+                                max, timeout_ms, got, message, size);
+    if (temperature_C != NULL && !dev->has_temperature) {
+        size_t k;
+        for (k = 0; k < *got; k++)
+            temperature_C[k] = NAN;
+    }
+    dev->counters[FLUXCAL_DEVICE_READINGS] += *got;
+    return status;
+}
+
 int fluxcal_device_read(fluxcal_device *dev, fluxcal_reading *out, size_t max, int timeout_ms,
                         size_t *got, char *message, size_t size)
 {
     char scratch[2];
-    int status;
     size_t dummy;
     if (got == NULL)
         got = &dummy;
@@ -131,16 +153,72 @@ int fluxcal_device_read(fluxcal_device *dev, fluxcal_reading *out, size_t max, i
     }
     if (max == 0)
         return FLUXCAL_DEVICE_OK;
-    if (timeout_ms < 0)
-        timeout_ms = 0;
-    status = dev->backend->read(dev, dev->priv, out, max, timeout_ms, got, message, size);
-    dev->counters[FLUXCAL_DEVICE_READINGS] += *got;
+    return read_backend(dev, out, NULL, max, timeout_ms, got, message, size);
+}
+
+int fluxcal_device_columns_init(fluxcal_device_columns *columns, unsigned int version)
+{
+    if (columns == NULL || version != FLUXCAL_DEVICE_COLUMNS_VERSION)
+        return FLUXCAL_DEVICE_ERR_USAGE;
+    memset(columns, 0, sizeof *columns);
+    columns->version = version;
+    return FLUXCAL_DEVICE_OK;
+}
+
+int fluxcal_device_read_columns(fluxcal_device *dev, const fluxcal_device_columns *columns,
+                                size_t max, int timeout_ms, size_t *got, char *message, size_t size)
+{
+    char scratch[2];
+    size_t dummy, k;
+    int status;
+    if (got == NULL)
+        got = &dummy;
+    *got = 0;
+    if (message == NULL || size == 0) {
+        message = scratch;
+        size = sizeof scratch;
+    }
+    if (columns == NULL || columns->version != FLUXCAL_DEVICE_COLUMNS_VERSION) {
+        say(message, size, "device columns: no columns, or a version this library does not know");
+        return FLUXCAL_DEVICE_ERR_USAGE;
+    }
+    if (dev == NULL || (columns->b_nT == NULL && max > 0)) {
+        say(message, size, "no device or no buffer");
+        return FLUXCAL_DEVICE_ERR_USAGE;
+    }
+    if (max == 0)
+        return FLUXCAL_DEVICE_OK;
+    if (max > dev->scratch_size) {
+        fluxcal_reading *grown =
+            max <= SIZE_MAX / sizeof *grown ? realloc(dev->scratch, max * sizeof *grown) : NULL;
+        if (grown == NULL) {
+            say(message, size, "out of memory");
+            return FLUXCAL_DEVICE_ERR_MEMORY;
+        }
+        dev->scratch = grown;
+        dev->scratch_size = max;
+    }
+    status = read_backend(dev, dev->scratch, columns->temperature_C, max, timeout_ms, got, message,
+                          size);
+    for (k = 0; k < *got; k++) {
+        const fluxcal_reading *r = &dev->scratch[k];
+        if (columns->t_s != NULL)
+            columns->t_s[k] = r->t_s;
+        memcpy(columns->b_nT + 3 * k, r->b_nT, sizeof r->b_nT);
+        if (columns->ref_nT != NULL)
+            columns->ref_nT[k] = r->ref_nT;
+    }
     return status;
 }
 
 int fluxcal_device_has_reference(const fluxcal_device *dev)
 {
     return dev != NULL && dev->has_reference;
+}
+
+int fluxcal_device_has_temperature(const fluxcal_device *dev)
+{
+    return dev != NULL && dev->has_temperature;
 }
 
 int fluxcal_device_metadata(const fluxcal_device *dev, size_t index, const char **key,
@@ -167,6 +245,7 @@ void fluxcal_device_close(fluxcal_device *dev)
     if (dev->backend->close != NULL)
         dev->backend->close(dev->priv);
     free(dev->priv);
+    free(dev->scratch);
     free(dev);
 }
 
@@ -218,6 +297,11 @@ unsigned int fluxcal_device_version_number(void)
 void device_set_reference(fluxcal_device *dev, int has_reference)
 {
     dev->has_reference = has_reference;
+}
+
+void device_set_temperature(fluxcal_device *dev, int has_temperature)
+{
+    dev->has_temperature = has_temperature;
 }
 
 void device_add_metadata(fluxcal_device *dev, const char *key, const char *value)

@@ -25,6 +25,7 @@ typedef struct file_device {
     double rate_hz, first_t;
     struct timespec start;
     fluxcal_reading pending; /* read, not yet due (realtime) */
+    double pending_temperature_C;
     int has_pending;
 } file_device;
 
@@ -43,6 +44,7 @@ static void hold_row(file_device *f, const sample_item *item)
     f->pending.b_nT[1] = item->value[COL_BY];
     f->pending.b_nT[2] = item->value[COL_BZ];
     f->pending.ref_nT = item->value[COL_REF];
+    f->pending_temperature_C = item->value[COL_TEMP];
     f->rows++;
     f->has_pending = 1;
 }
@@ -156,6 +158,7 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
         return status;
     }
     device_set_reference(dev, f->reader.column[COL_REF] >= 0);
+    device_set_temperature(dev, f->reader.column[COL_TEMP] >= 0);
     device_add_metadata(dev, "file.source", f->path);
     clock_gettime(CLOCK_MONOTONIC, &f->start);
     f->first_t = NAN;
@@ -170,8 +173,8 @@ static int wait_until_due(file_device *f, double t, int timeout_ms)
     return device_wait_until(&f->start, t - f->first_t, timeout_ms);
 }
 
-static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
-                     int timeout_ms, size_t *got, char *message, size_t size)
+static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, double *temperature_C,
+                     size_t max, int timeout_ms, size_t *got, char *message, size_t size)
 {
     file_device *f = priv;
     (void)dev;
@@ -189,6 +192,8 @@ static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size
         }
         if (f->realtime && !wait_until_due(f, f->pending.t_s, *got > 0 ? 0 : timeout_ms))
             return *got > 0 ? FLUXCAL_DEVICE_OK : FLUXCAL_DEVICE_TIMEOUT;
+        if (temperature_C != NULL)
+            temperature_C[*got] = f->pending_temperature_C;
         out[(*got)++] = f->pending;
         f->has_pending = 0;
     }

@@ -284,11 +284,13 @@ static int hid_open_device(fluxcal_device *dev, void *priv, const char *options,
     return FLUXCAL_DEVICE_OK;
 }
 
-static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
-                           int timeout_ms, size_t *got, char *message, size_t size)
+static int hid_read_device(fluxcal_device *dev, void *priv, fluxcal_reading *out,
+                           double *temperature_C, size_t max, int timeout_ms, size_t *got,
+                           char *message, size_t size)
 {
     hid_sensor *s = priv;
     unsigned char report[HID_REPORT_MAX + 1];
+    (void)temperature_C; /* measures none */
     while (*got < max) {
         const unsigned char *data = report;
         int n = s->api.read_timeout(s->handle, report, sizeof report, *got > 0 ? 0 : timeout_ms);

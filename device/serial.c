@@ -230,10 +230,11 @@ static int parse_line(const serial_device *s, const char *line, fluxcal_reading 
     return 1;
 }
 
-static int serial_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
-                       int timeout_ms, size_t *got, char *message, size_t size)
+static int serial_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, double *temperature_C,
+                       size_t max, int timeout_ms, size_t *got, char *message, size_t size)
 {
     serial_device *s = priv;
+    (void)temperature_C; /* measures none */
     while (*got < max) {
         char *line;
         size_t len;

@@ -2,7 +2,12 @@
 /* The built-in simulator: the paper's set-up by default (80 random
  * attitudes, |B| = 50000 nT, 1 nT noise, Table 1's errors), every part of
  * it an option: sim:seed=7,count=500,field=48000,noise=2,bias=100/-50/20,
- * scale=1/1/1,nonorth_deg=0/0/0,ref=0.05,drift=30,rate=10,realtime=1. */
+ * scale=1/1/1,nonorth_deg=0/0/0,ref=0.05,drift=30,rate=10,realtime=1; and a
+ * sensor whose temperature cycles from 10 to 40 degC and back with
+ * temperature=10/40 (a reading's temperature then comes with it; one
+ * number: constant), its biases and scale factors following it by
+ * bias_tempco=1/-0.6/0.8 (nT/K) and scale_tempco=2e-5/-1e-5/3e-5 (1/K)
+ * about t0=25 (degC; the errors above are at t0). */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -19,7 +24,7 @@
 typedef struct sim_device {
     void *workspace;
     fluxcal_sim *sim;
-    int has_reference;
+    int has_reference, has_temperature;
     int realtime;
     double rate_hz;
     size_t count, produced; /* count 0: endless */
@@ -27,7 +32,8 @@ typedef struct sim_device {
 } sim_device;
 
 static const char sim_keys[] =
-    "seed, count, rate, field, noise, bias, scale, nonorth_deg, ref, drift, realtime";
+    "seed, count, rate, field, noise, bias, scale, nonorth_deg, ref, drift, realtime, "
+    "temperature, t0, bias_tempco, scale_tempco";
 
 static int parse_numbers(const char *text, size_t len, double *out, size_t n)
 {
@@ -84,13 +90,29 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
 #define KEY(name) device_key_is(key, key_len, name)
         if (item < 0)
             return bad(message, size, key, len, "expected key=value");
-        if (KEY("bias") || KEY("scale") || KEY("nonorth_deg")) {
+        if (KEY("temperature")) {
+            if (parse_numbers(value, value_len, v, 2) == 0) {
+                o.temperature_low_C = v[0];
+                o.temperature_high_C = v[1];
+            } else if (parse_numbers(value, value_len, v, 1) == 0) {
+                o.temperature_low_C = o.temperature_high_C = v[0];
+            } else {
+                return bad(message, size, key, len,
+                           "expected a temperature range LOW/HIGH or one temperature, degC");
+            }
+            s->has_temperature = 1;
+        } else if (KEY("bias") || KEY("scale") || KEY("nonorth_deg") || KEY("bias_tempco") ||
+                   KEY("scale_tempco")) {
             if (parse_numbers(value, value_len, v, 3) < 0)
                 return bad(message, size, key, len, "expected three numbers x/y/z");
             if (KEY("bias"))
                 memcpy(o.truth.bias_nT, v, sizeof v);
             else if (KEY("scale"))
                 memcpy(o.truth.scale, v, sizeof v);
+            else if (KEY("bias_tempco"))
+                memcpy(o.bias_tempco_nT_per_K, v, sizeof v);
+            else if (KEY("scale_tempco"))
+                memcpy(o.scale_tempco_per_K, v, sizeof v);
             else {
                 int k;
                 for (k = 0; k < 3; k++)
@@ -122,6 +144,8 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
                 s->has_reference = 1;
             } else if (KEY("drift")) {
                 o.drift_nT = v[0];
+            } else if (KEY("t0")) {
+                o.t0_C = v[0];
             } else {
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                    "sim: unknown option '%.*s' (options: %s)", (int)key_len, key,
@@ -134,8 +158,9 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
         o.count = count_hint;
     s->count = o.count;
     if (o.count == 0) {
-        if (o.drift_nT != 0.0) {
-            snprintf(message, size, "sim: drift needs a finite count");
+        if (o.drift_nT != 0.0 || o.temperature_low_C != o.temperature_high_C) {
+            snprintf(message, size, "sim: %s needs a finite count",
+                     o.drift_nT != 0.0 ? "drift" : "a temperature cycle");
             return FLUXCAL_DEVICE_ERR_USAGE;
         }
         o.count = SIZE_MAX; /* endless */
@@ -155,6 +180,7 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
     s->rate_hz = o.rate_hz;
     clock_gettime(CLOCK_MONOTONIC, &s->start);
     device_set_reference(dev, s->has_reference);
+    device_set_temperature(dev, s->has_temperature);
     {
         char text[32];
         snprintf(text, sizeof text, "%lu", o.seed);
@@ -174,17 +200,24 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
     meta_triple(dev, "sim.true_bias_nT", o.truth.bias_nT, 0);
     meta_triple(dev, "sim.true_scale", o.truth.scale, 0);
     meta_triple(dev, "sim.true_nonorthogonality_deg", o.truth.nonorth_rad, 1);
+    if (s->has_temperature) {
+        double range[3] = {o.temperature_low_C, o.temperature_high_C, o.t0_C};
+        meta_triple(dev, "sim.temperature_low_high_t0_C", range, 0);
+        meta_triple(dev, "sim.true_bias_tempco_nT_per_K", o.bias_tempco_nT_per_K, 0);
+        meta_triple(dev, "sim.true_scale_tempco_per_K", o.scale_tempco_per_K, 0);
+    }
     return FLUXCAL_DEVICE_OK;
 }
 
-static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
-                    int timeout_ms, size_t *got, char *message, size_t size)
+static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, double *temperature_C,
+                    size_t max, int timeout_ms, size_t *got, char *message, size_t size)
 {
     sim_device *s = priv;
-    (void)dev;
-    double raw[3 * 64], ref[64], t[64];
+    double raw[3 * 64], ref[64], t[64], temperature[64];
     size_t want = max < 64 ? max : 64, produced = 0, k;
+    fluxcal_sim_columns columns;
     int status;
+    (void)dev;
     if (s->count > 0 && s->produced >= s->count)
         return FLUXCAL_DEVICE_END;
     if (s->realtime) {
@@ -195,7 +228,12 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
         if (k < want)
             want = k;
     }
-    status = fluxcal_sim_read(s->sim, want, raw, ref, t, NULL, &produced);
+    fluxcal_sim_columns_init(&columns, FLUXCAL_SIM_COLUMNS_VERSION);
+    columns.raw_nT = raw;
+    columns.reference_nT = ref;
+    columns.t_s = t;
+    columns.temperature_C = temperature;
+    status = fluxcal_sim_read_columns(s->sim, want, &columns, &produced);
     if (status != FLUXCAL_OK) {
         snprintf(message, size, "sim: %s", fluxcal_strerror(status));
         return FLUXCAL_DEVICE_ERR_IO;
@@ -206,6 +244,8 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_
         out[k].t_s = t[k];
         memcpy(out[k].b_nT, raw + 3 * k, sizeof out[k].b_nT);
         out[k].ref_nT = s->has_reference ? ref[k] : NAN;
+        if (temperature_C != NULL)
+            temperature_C[k] = temperature[k];
     }
     s->produced += produced;
     *got = produced;

@@ -304,11 +304,12 @@ static void drain(usb_device *u, fluxcal_reading *out, size_t max, size_t *got)
     }
 }
 
-static int usb_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, size_t max,
-                    int timeout_ms, size_t *got, char *message, size_t size)
+static int usb_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, double *temperature_C,
+                    size_t max, int timeout_ms, size_t *got, char *message, size_t size)
 {
     usb_device *u = priv;
     struct timespec start;
+    (void)temperature_C; /* measures none */
     clock_gettime(CLOCK_MONOTONIC, &start);
     for (;;) {
         long waited_ms, left_ms;

@@ -58,19 +58,19 @@ if(FLUXCAL_CLANG AND NOT FLUXCAL_SANITIZE)
   set_tests_properties(fuzz-core PROPERTIES TIMEOUT 300)
 endif()
 
-# The text layer (common/) and the calibration file reader (cli/): numbers,
+# The text layer (common/) and the calibration file reader (file/): numbers,
 # sample files, calibration files. The replays link the libraries as built;
 # the libFuzzer binaries compile the readers' sources with clang (C) and
 # clang++ (common/'s Dragonbox and fast_float glue, header-only).
 set(_text_targets numbers samples)
-if(TARGET fluxcal_cli_internal)
+if(TARGET fluxcal-file)
   list(APPEND _text_targets calfile)
 endif()
 foreach(target ${_text_targets})
   add_executable(fuzz_replay_${target} replay.c fuzz_${target}.c)
   target_compile_definitions(fuzz_replay_${target} PRIVATE _POSIX_C_SOURCE=200809L)
   if(target STREQUAL "calfile")
-    target_link_libraries(fuzz_replay_${target} PRIVATE fluxcal_cli_internal)
+    target_link_libraries(fuzz_replay_${target} PRIVATE fluxcal-file m)
   else()
     target_link_libraries(fuzz_replay_${target} PRIVATE fluxcal_text)
   endif()
@@ -80,14 +80,15 @@ endforeach()
 find_program(FLUXCAL_CLANGXX NAMES clang++ clang++-14)
 if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
   set(_flags -g -O1 -fno-sanitize-recover=undefined -D_POSIX_C_SOURCE=200809L
-    -I${PROJECT_SOURCE_DIR}/common -I${PROJECT_SOURCE_DIR}/cli -I${PROJECT_SOURCE_DIR}/include)
+    -I${PROJECT_SOURCE_DIR}/common -I${PROJECT_SOURCE_DIR}/file -I${PROJECT_SOURCE_DIR}/include)
   set(_objects_flags ${_flags} -fsanitize=fuzzer-no-link,address,undefined)
   set(_common ${PROJECT_SOURCE_DIR}/common)
   foreach(target ${_text_targets})
     set(_binary ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target})
     set(_dir ${CMAKE_CURRENT_BINARY_DIR}/fuzz_${target}.objects)
     if(target STREQUAL "calfile")
-      set(_c_sources ${PROJECT_SOURCE_DIR}/cli/calfile.c)
+      file(GLOB _c_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/file/*.c)
+      list(APPEND _c_sources ${_common}/textout.c ${_common}/outfile.c ${_common}/numtext.c)
       set(_libraries $<TARGET_FILE:fluxcal> -Wl,-rpath,$<TARGET_FILE_DIR:fluxcal> -ljansson -lm)
     else()
       set(_c_sources ${_common}/numtext.c ${_common}/lines.c ${_common}/samples.c
@@ -113,7 +114,7 @@ if(FLUXCAL_CLANG AND FLUXCAL_CLANGXX AND NOT FLUXCAL_SANITIZE)
         ${_libraries} -o ${_binary}
       DEPENDS fuzz_${target}.c ${_c_sources} ${_common}/decimal.cc ${_common}/numtext.h
         ${_common}/samples.h ${_common}/lines.h ${_common}/rows.h
-        ${PROJECT_SOURCE_DIR}/cli/calfile.h
+        ${PROJECT_SOURCE_DIR}/file/file_internal.h ${PROJECT_SOURCE_DIR}/include/fluxcal/file.h
       COMMENT "libFuzzer target fuzz_${target}")
     add_custom_target(fuzz_${target}_build ALL DEPENDS ${_binary})
     if(target STREQUAL "calfile")

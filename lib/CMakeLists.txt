@@ -1,8 +1,13 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 set(FLUXCAL_SOURCES
   calibrate.c
+  calibrate_ekf.c
+  calibrate_nine.c
+  calibrate_stages.c
+  calibration.c
   coverage.c
   ekf.c
+  figures.c
   fit.c
   geomag.c
   linalg.c
@@ -27,12 +32,16 @@ set(FLUXCAL_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/coverage.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/ekf.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/fit.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/calibration.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/calibrate.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/sim.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/geomag.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/reference.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/vector.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/thermal.h)
+# C++17 over the C libraries, installed with the core's headers; it takes in
+# file.h and device.h when they are installed beside it.
+set(FLUXCAL_CXX_HEADER ${PROJECT_SOURCE_DIR}/include/fluxcal/fluxcal.hpp)
 set(FLUXCAL_PUBLIC_HEADERS ${FLUXCAL_PUBLIC_HEADERS} PARENT_SCOPE)
 
 # IGRF-14's coefficients: IAGA's file, carried as data, becomes a C table.
@@ -110,7 +119,8 @@ endif()
 
 # Install: headers, both libraries, pkg-config file and a CMake package.
 include(CMakePackageConfigHelpers)
-install(FILES ${FLUXCAL_PUBLIC_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fluxcal)
+install(FILES ${FLUXCAL_PUBLIC_HEADERS} ${FLUXCAL_CXX_HEADER}
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fluxcal)
 install(TARGETS fluxcal fluxcal_static EXPORT fluxcalTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -10,6 +10,16 @@
 #define FLUXCAL_TAG_EKF 0x464c5845u /* "FLXE" */
 #define FLUXCAL_TAG_SIM 0x464c5853u /* "FLXS" */
 
+/* A name into a record's fixed buffer of size bytes: NUL-terminated, cut
+ * at a UTF-8 character boundary when it is longer; NULL gives "". */
+void fluxcal_copy_name(char *to, size_t size, const char *from);
+/* FLUXCAL_ERR_NONFINITE or _INVALID_ARGUMENT for a temperature that is not
+ * one a reading may have (calibration.h), else FLUXCAL_OK. */
+int fluxcal_check_temperatures(size_t n, const double *t_C);
+/* 1 when r (row-major) is a rotation: finite, rows orthonormal to 1e-9,
+ * determinant +1. */
+int fluxcal_is_rotation(const double r[9]);
+
 /* Validate a caller buffer for an object of need bytes and zero it. */
 int fluxcal_workspace_claim(void *workspace, size_t have, size_t need);
 int fluxcal_all_finite(const double *v, size_t n);

@@ -31,6 +31,13 @@ static const struct status_text status_texts[] = {
      "the method needs the field's magnitude: a constant or a per-sample reference"},
     {FLUXCAL_ERR_OUTLIERS, "FLUXCAL_ERR_OUTLIERS",
      "more than a quarter of the readings lie beyond the outlier level"},
+    {FLUXCAL_ERR_MISSING_COLUMN, "FLUXCAL_ERR_MISSING_COLUMN",
+     "the calibration needs a column of the readings that was not given"},
+    {FLUXCAL_ERR_BUFFER_TOO_SMALL, "FLUXCAL_ERR_BUFFER_TOO_SMALL", "the buffer is too small"},
+    {FLUXCAL_ERR_BAD_FILE, "FLUXCAL_ERR_BAD_FILE", "not a calibration file this fluxcal reads"},
+    {FLUXCAL_ERR_IO, "FLUXCAL_ERR_IO", "the file could not be read or written"},
+    {FLUXCAL_ERR_EXISTS, "FLUXCAL_ERR_EXISTS", "the file exists"},
+    {FLUXCAL_ERR_OUT_OF_MEMORY, "FLUXCAL_ERR_OUT_OF_MEMORY", "out of memory"},
 };
 
 static const struct status_text *find_status(int code)

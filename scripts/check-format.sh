@@ -9,9 +9,9 @@ set -eu
 cd "$(dirname "$0")/.."
 ruff=${1:-ruff}
 if git rev-parse --is-inside-work-tree >/dev/null 2>&1; then
-  git ls-files -z '*.c' '*.h' '*.cc' | xargs -0 clang-format --dry-run --Werror
+  git ls-files -z '*.c' '*.h' '*.cc' '*.cpp' '*.hpp' | xargs -0 clang-format --dry-run --Werror
 else
-  find . -path './build*' -prune -o \( -name '*.c' -o -name '*.h' -o -name '*.cc' \) -print0 |
+  find . -path './build*' -prune -o \( -name '*.c' -o -name '*.h' -o -name '*.cc' -o -name '*.cpp' -o -name '*.hpp' \) -print0 |
     xargs -0 clang-format --dry-run --Werror
 fi
 "$ruff" check --quiet .

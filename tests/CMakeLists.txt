@@ -4,7 +4,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 
 # One cmocka executable per area, each a ctest test.
-set(FLUXCAL_TEST_AREAS api model fit calibrate outliers ekf observability sim paper realdata
+set(FLUXCAL_TEST_AREAS api model fit calibrate calibration outliers ekf observability sim paper realdata
   geomag vector thermal)
 if(NOT FLUXCAL_SANITIZE)
   # It replaces malloc for the whole process, which the sanitizers own.
@@ -18,6 +18,7 @@ endforeach()
 target_link_libraries(test_ekf PRIVATE fluxcal_scenarios)
 target_link_libraries(test_outliers PRIVATE fluxcal_scenarios)
 target_link_libraries(test_calibrate PRIVATE fluxcal_scenarios)
+target_link_libraries(test_calibration PRIVATE fluxcal_scenarios)
 target_link_libraries(test_vector PRIVATE fluxcal_scenarios)
 target_link_libraries(test_thermal PRIVATE fluxcal_scenarios)
 # A hang (the observability test's degenerate numbers) fails, not stalls.
@@ -35,7 +36,8 @@ endif()
 set(_headertest_dir ${CMAKE_CURRENT_BINARY_DIR}/headertest)
 set(_headertest_c "")
 set(_headertest_cxx "")
-foreach(header ${FLUXCAL_PUBLIC_HEADERS} ${FLUXCAL_DEVICE_PUBLIC_HEADERS})
+foreach(header ${FLUXCAL_PUBLIC_HEADERS} ${FLUXCAL_DEVICE_PUBLIC_HEADERS}
+    ${FLUXCAL_FILE_PUBLIC_HEADERS})
   get_filename_component(name ${header} NAME_WE)
   file(WRITE ${_headertest_dir}/${name}.c "#include <fluxcal/${name}.h>\nint headertest_${name}_c;\n")
   file(WRITE ${_headertest_dir}/${name}.cpp "#include <fluxcal/${name}.h>\nint headertest_${name}_cxx;\n")
@@ -62,12 +64,42 @@ if(TARGET fluxcal-device)
   target_compile_definitions(test_device PRIVATE _DEFAULT_SOURCE)
   target_link_libraries(test_device PRIVATE fluxcal_device_decoders PkgConfig::CMOCKA m)
   add_test(NAME device COMMAND test_device)
+  add_executable(test_device_columns test_device_columns.c)
+  target_compile_definitions(test_device_columns PRIVATE _DEFAULT_SOURCE)
+  target_link_libraries(test_device_columns PRIVATE fluxcal-device fluxcal PkgConfig::CMOCKA m)
+  add_test(NAME device-columns COMMAND test_device_columns)
   add_test(NAME exports-device COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.sh
     $<TARGET_FILE:fluxcal-device> ${PROJECT_SOURCE_DIR}/abi/libfluxcal-device.symbols)
   if(NOT FLUXCAL_SANITIZE)
     add_test(NAME abi-device COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_abi.sh
       $<TARGET_FILE:fluxcal-device> ${PROJECT_SOURCE_DIR}/abi/libfluxcal-device.abi)
     set_tests_properties(abi-device PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
+endif()
+# libfluxcal-file: the calibration file, exports, words, publishing.
+if(TARGET fluxcal-file)
+  add_executable(test_file test_file.c)
+  target_compile_definitions(test_file PRIVATE _POSIX_C_SOURCE=200809L
+    FLUXCAL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  target_link_libraries(test_file PRIVATE fluxcal-file fluxcal fluxcal_scenarios
+    PkgConfig::CMOCKA m)
+  add_test(NAME file COMMAND test_file)
+  if(TARGET fluxcal-device AND CMAKE_CXX_COMPILER)
+    # the C++ header over all three libraries
+    add_executable(test_cpp test_cpp.cpp)
+    set_target_properties(test_cpp PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
+      CXX_EXTENSIONS OFF)
+    target_compile_definitions(test_cpp PRIVATE _POSIX_C_SOURCE=200809L
+      FLUXCAL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+    target_link_libraries(test_cpp PRIVATE fluxcal-file fluxcal-device fluxcal PkgConfig::CMOCKA)
+    add_test(NAME cpp COMMAND test_cpp)
+  endif()
+  add_test(NAME exports-file COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.sh
+    $<TARGET_FILE:fluxcal-file> ${PROJECT_SOURCE_DIR}/abi/libfluxcal-file.symbols)
+  if(NOT FLUXCAL_SANITIZE)
+    add_test(NAME abi-file COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_abi.sh
+      $<TARGET_FILE:fluxcal-file> ${PROJECT_SOURCE_DIR}/abi/libfluxcal-file.abi)
+    set_tests_properties(abi-file PROPERTIES SKIP_RETURN_CODE 77)
   endif()
 endif()
 add_test(NAME core_objects COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_core_objects.sh
@@ -167,6 +199,12 @@ if(TARGET fluxcal-cli)
     add_test(NAME cli-${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/golden.sh
       $<TARGET_FILE_DIR:fluxcal-cli> ${case})
   endforeach()
+endif()
+# Instrument software reads what fit writes: every kind, C and C++, as apply.
+if(TARGET instrument AND TARGET fluxcal-cli)
+  add_test(NAME example-instrument COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_consumers.sh
+    $<TARGET_FILE:fluxcal-cli> $<TARGET_FILE:instrument> $<TARGET_FILE:instrument_cpp>
+    ${CMAKE_CURRENT_BINARY_DIR}/consumers)
 endif()
 # The device-to-filter example ends near the simulator's Table 1 bias (53, 26, 81 nT).
 if(TARGET online_calibration)

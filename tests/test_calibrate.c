@@ -213,10 +213,21 @@ static void test_field_uncertainty_holds(void **state)
         fluxcal_calibrate_result r;
         fluxcal_sim_options so = sim_defaults(3, 80);
         sim_run run = sim_run_make(&so);
-        fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+        fluxcal_calibrate_result exact;
+        /* version 3: a negative uncertainty is an error; from version 4 it
+         * is the default, the source's own (0 for a number) */
+        fluxcal_calibrate_options_init(&o, 3);
         o.field_nT = 50000.0;
         o.field_sigma_nT = -1.0;
         assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+        o.field_sigma_nT = 0.0;
+        assert_status(calibrate_with(&o, run.n, run.raw, NULL, &exact), FLUXCAL_OK);
+        fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+        assert_near(o.field_sigma_nT, -1.0, 0.0);
+        o.field_nT = 50000.0;
+        assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_OK);
+        assert_memory_equal(r.covariance, exact.covariance, sizeof r.covariance);
+        assert_near(r.calibration.field_sigma_nT, 0.0, 0.0);
         o.field_sigma_nT = NAN;
         assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_ERR_NONFINITE);
         /* version 2: the struct ends before field_sigma_nT; what lies beyond is not read */

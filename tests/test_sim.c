@@ -162,6 +162,157 @@ static void test_bad_options(void **state)
     free(ws);
 }
 
+/* Readings, temperatures and the truth of a run with temperature terms. */
+static void sim_thermal_run(const fluxcal_sim_options *o, double *raw, double *t_C)
+{
+    void *ws = malloc(fluxcal_sim_workspace_size());
+    fluxcal_sim_columns columns;
+    fluxcal_sim *sim;
+    size_t got = 0;
+    assert_status(fluxcal_sim_init(ws, fluxcal_sim_workspace_size(), o, &sim), FLUXCAL_OK);
+    assert_status(fluxcal_sim_columns_init(&columns, FLUXCAL_SIM_COLUMNS_VERSION), FLUXCAL_OK);
+    columns.raw_nT = raw;
+    columns.temperature_C = t_C;
+    assert_status(fluxcal_sim_read_columns(sim, o->count, &columns, &got), FLUXCAL_OK);
+    assert_int_equal(got, o->count);
+    free(ws);
+}
+
+/* A version 1 caller, and a version 2 one that asks for no temperature,
+ * get the readings version 1 always gave; the temperature is constant. */
+static void test_version_1_and_constant_temperature(void **state)
+{
+    fluxcal_sim_options v1, v2 = sim_defaults(9, 50);
+    double raw1[150], raw2[150], t_C[50];
+    size_t k;
+    (void)state;
+    assert_status(fluxcal_sim_options_init(&v1, 1), FLUXCAL_OK);
+    v1.seed = 9;
+    v1.count = 50;
+    {
+        sim_run r = sim_run_make(&v1);
+        memcpy(raw1, r.raw, sizeof raw1);
+        sim_run_free(&r);
+    }
+    sim_thermal_run(&v2, raw2, t_C);
+    assert_memory_equal(raw1, raw2, sizeof raw1);
+    for (k = 0; k < 50; k++)
+        assert_near(t_C[k], 25.0, 0.0);
+}
+
+/* The temperature climbs from low to high over the first half and back;
+ * the readings follow thermal.h's model of it exactly (no noise). */
+static void test_temperature_cycle_follows_the_model(void **state)
+{
+    fluxcal_sim_options o = sim_defaults(4, 101);
+    fluxcal_thermal_params truth;
+    double raw[3 * 101], t_C[101], true_nT[3 * 101], plain[3 * 101];
+    void *ws = malloc(fluxcal_sim_workspace_size());
+    fluxcal_sim_columns columns;
+    fluxcal_sim *sim;
+    size_t got, k;
+    int i;
+    (void)state;
+    o.noise_nT = 0.0;
+    o.temperature_low_C = -10.0;
+    o.temperature_high_C = 40.0;
+    o.t0_C = 20.0;
+    o.bias_tempco_nT_per_K[0] = 2.0;
+    o.scale_tempco_per_K[2] = -5e-5;
+    assert_status(fluxcal_sim_init(ws, fluxcal_sim_workspace_size(), &o, &sim), FLUXCAL_OK);
+    fluxcal_sim_columns_init(&columns, FLUXCAL_SIM_COLUMNS_VERSION);
+    columns.raw_nT = raw;
+    columns.temperature_C = t_C;
+    columns.true_nT = true_nT;
+    assert_status(fluxcal_sim_read_columns(sim, 101, &columns, &got), FLUXCAL_OK);
+    assert_int_equal(got, 101);
+    assert_near(t_C[0], -10.0, 0.0);
+    assert_near(t_C[50], 40.0, 1e-12);
+    assert_near(t_C[100], -10.0, 1e-12);
+    assert_near(t_C[25], 15.0, 1e-12);
+    assert_near(t_C[75], 15.0, 1e-12);
+    memset(&truth, 0, sizeof truth);
+    truth.at_t0 = o.truth;
+    truth.t0_C = 20.0;
+    truth.bias_tempco_nT_per_K[0] = 2.0;
+    truth.scale_tempco_per_K[2] = -5e-5;
+    assert_status(fluxcal_thermal_correct_n(&truth, 101, raw, t_C, plain), FLUXCAL_OK);
+    for (k = 0; k < 101; k++)
+        for (i = 0; i < 3; i++)
+            assert_near(plain[3 * k + i], true_nT[3 * k + i], 1e-7);
+    /* the columns' version is checked, and raw is required */
+    columns.version = 0;
+    assert_status(fluxcal_sim_read_columns(sim, 1, &columns, &got), FLUXCAL_ERR_VERSION);
+    assert_status(fluxcal_sim_columns_init(&columns, 2), FLUXCAL_ERR_VERSION);
+    fluxcal_sim_columns_init(&columns, FLUXCAL_SIM_COLUMNS_VERSION);
+    assert_status(fluxcal_sim_read_columns(sim, 1, &columns, &got), FLUXCAL_ERR_INVALID_ARGUMENT);
+    free(ws);
+}
+
+/* What the simulator makes, the pipeline takes apart again: the tempcos of
+ * a chamber run come back within four of their 1-sigma. */
+static void test_thermal_run_is_recovered(void **state)
+{
+    enum { N = 3000 };
+    static const double bias_tempco[3] = {1.5, -0.8, 0.6}, scale_tempco[3] = {3e-5, -2e-5, 1e-5};
+    fluxcal_sim_options o = sim_defaults(21, N);
+    fluxcal_calibrate_options co;
+    fluxcal_calibrate_result *r = malloc(sizeof *r);
+    double *raw = malloc(3 * N * sizeof *raw), *t_C = malloc(N * sizeof *t_C);
+    void *ws = malloc(fluxcal_calibrate_workspace_size());
+    int i;
+    (void)state;
+    o.temperature_low_C = 0.0;
+    o.temperature_high_C = 50.0;
+    memcpy(o.bias_tempco_nT_per_K, bias_tempco, sizeof bias_tempco);
+    memcpy(o.scale_tempco_per_K, scale_tempco, sizeof scale_tempco);
+    sim_thermal_run(&o, raw, t_C);
+    fluxcal_calibrate_options_init(&co, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    co.field_nT = o.field_nT;
+    co.temperature_C = t_C;
+    fluxcal_calibrate_result_init(r, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    assert_status(fluxcal_calibrate(&co, N, raw, NULL, ws, fluxcal_calibrate_workspace_size(), r),
+                  FLUXCAL_OK);
+    assert_int_equal(r->calibration.kind, FLUXCAL_KIND_THERMAL);
+    assert_near(r->calibration.temperature_range_C[0], 0.0, 0.02);
+    assert_near(r->calibration.temperature_range_C[1], 50.0, 0.02);
+    for (i = 0; i < 3; i++) {
+        double sb = r->calibration.thermal_stddev[i], sk = r->calibration.thermal_stddev[3 + i];
+        assert_true(sb > 0.0 && sk > 0.0);
+        assert_near(r->calibration.bias_tempco_nT_per_K[i], bias_tempco[i], 4.0 * sb);
+        assert_near(r->calibration.scale_tempco_per_K[i], scale_tempco[i], 4.0 * sk);
+    }
+    free(r);
+    free(raw);
+    free(t_C);
+    free(ws);
+}
+
+static void test_bad_temperature_options(void **state)
+{
+    char *ws = malloc(fluxcal_sim_workspace_size());
+    size_t size = fluxcal_sim_workspace_size();
+    fluxcal_sim *sim;
+    fluxcal_sim_options o;
+    (void)state;
+    o = sim_defaults(1, 10);
+    o.temperature_low_C = -300.0;
+    assert_status(fluxcal_sim_init(ws, size, &o, &sim), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o = sim_defaults(1, 10);
+    o.temperature_high_C = NAN;
+    assert_status(fluxcal_sim_init(ws, size, &o, &sim), FLUXCAL_ERR_NONFINITE);
+    o = sim_defaults(1, 10);
+    o.bias_tempco_nT_per_K[1] = INFINITY;
+    assert_status(fluxcal_sim_init(ws, size, &o, &sim), FLUXCAL_ERR_NONFINITE);
+    /* a scale factor that reaches zero within the range is no sensor */
+    o = sim_defaults(1, 10);
+    o.temperature_high_C = 125.0;
+    o.scale_tempco_per_K[0] = -0.01;
+    assert_status(fluxcal_sim_init(ws, size, &o, &sim), FLUXCAL_ERR_BAD_PARAMS);
+    assert_status(fluxcal_sim_options_init(&o, 3), FLUXCAL_ERR_VERSION);
+    free(ws);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -172,6 +323,10 @@ int main(void)
         cmocka_unit_test(test_noise_statistics),
         cmocka_unit_test(test_attitudes_are_uniform),
         cmocka_unit_test(test_bad_options),
+        cmocka_unit_test(test_version_1_and_constant_temperature),
+        cmocka_unit_test(test_temperature_cycle_follows_the_model),
+        cmocka_unit_test(test_thermal_run_is_recovered),
+        cmocka_unit_test(test_bad_temperature_options),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

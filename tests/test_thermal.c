@@ -7,44 +7,15 @@
 
 #include "scenario.h"
 
-static const double bias_tempco[3] = {1.0, -0.6, 0.8}, scale_tempco[3] = {2e-5, -1e-5, 3e-5};
-
-/* The sensor: the paper's at 25 degC, with the tempcos above. */
-static fluxcal_thermal_params sensor(void)
-{
-    fluxcal_thermal_params truth;
-    memset(&truth, 0, sizeof truth);
-    fluxcal_params_paper_table1(&truth.at_t0);
-    truth.t0_C = 25.0;
-    memcpy(truth.bias_tempco_nT_per_K, bias_tempco, sizeof bias_tempco);
-    memcpy(truth.scale_tempco_per_K, scale_tempco, sizeof scale_tempco);
-    return truth;
-}
-
-/* n readings in uniform attitudes as the temperature ramps from t_lo to
- * t_hi and back, in 50000 nT, noise per axis. */
 static void sweep(size_t n, uint64_t seed, double t_lo, double t_hi, double *raw, double *t)
 {
-    fluxcal_thermal_params truth = sensor();
-    scenario_rng rng;
-    size_t k;
-    int i;
-    scenario_rng_seed(&rng, seed);
-    for (k = 0; k < n; k++) {
-        double d[3], b[3], phase = 2.0 * (double)k / (double)n;
-        fluxcal_params at;
-        t[k] = t_lo + (t_hi - t_lo) * (phase < 1.0 ? phase : 2.0 - phase);
-        scenario_direction(&rng, d);
-        for (i = 0; i < 3; i++)
-            b[i] = 50000.0 * d[i] + scenario_gaussian(&rng);
-        assert_status(fluxcal_thermal_at(&truth, t[k], &at), FLUXCAL_OK);
-        fluxcal_forward(&at, b, raw + 3 * k);
-    }
+    scenario_thermal_sweep(n, seed, t_lo, t_hi, raw, t);
 }
 
 static void truth_at(double t, fluxcal_params *p)
 {
-    fluxcal_thermal_params truth = sensor();
+    fluxcal_thermal_params truth;
+    scenario_thermal_truth(&truth);
     assert_status(fluxcal_thermal_at(&truth, t, p), FLUXCAL_OK);
 }
 
@@ -73,7 +44,9 @@ static void test_recovers_the_tempcos(void **state)
     double sum_sq = 0.0, err15[3] = {0}, err9[3] = {0};
     unsigned long seed;
     int i, count = 0, seeds = 40;
+    fluxcal_thermal_params truth15;
     (void)state;
+    scenario_thermal_truth(&truth15);
     for (seed = 1; seed <= (unsigned long)seeds; seed++) {
         fluxcal_calibrate_result r9;
         fluxcal_thermal_result r;
@@ -84,8 +57,10 @@ static void test_recovers_the_tempcos(void **state)
         assert_near(r.params.t0_C, 25.0, 0.1);
         assert_int_equal(r.outliers, 0);
         for (i = 0; i < 3; i++) {
-            double e = (r.params.bias_tempco_nT_per_K[i] - bias_tempco[i]) / r.stddev[9 + i];
-            double f = (r.params.scale_tempco_per_K[i] - scale_tempco[i]) / r.stddev[12 + i];
+            double e = (r.params.bias_tempco_nT_per_K[i] - truth15.bias_tempco_nT_per_K[i]) /
+                       r.stddev[9 + i];
+            double f =
+                (r.params.scale_tempco_per_K[i] - truth15.scale_tempco_per_K[i]) / r.stddev[12 + i];
             assert_true(fabs(e) < 5.0 && fabs(f) < 5.0);
             sum_sq += e * e + f * f;
             count += 2;

@@ -14,7 +14,7 @@ else()
 endif()
 
 add_executable(python_layout_probe tests/layout_probe.c)
-target_link_libraries(python_layout_probe PRIVATE fluxcal)
+target_link_libraries(python_layout_probe PRIVATE fluxcal-file fluxcal)
 
 # Every name libfluxcal exports, answering version 2.0.0: a library this
 # package must refuse to load.
@@ -37,7 +37,7 @@ if(_python_ready EQUAL 0)
   add_test(NAME python-bindings
     COMMAND ${_python} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python-bindings PROPERTIES ENVIRONMENT
-    "FLUXCAL_LIBRARY=$<TARGET_FILE:fluxcal>;PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/src;FLUXCAL_LAYOUT_PROBE=$<TARGET_FILE:python_layout_probe>;FLUXCAL_FAKE_V2=$<TARGET_FILE:python_fake_v2>;FLUXCAL_CLI=$<$<TARGET_EXISTS:fluxcal-cli>:$<TARGET_FILE:fluxcal-cli>>;FLUXCAL_SOURCE_DIR=${PROJECT_SOURCE_DIR}${_sanitizer_env}")
+    "FLUXCAL_LIBRARY=$<TARGET_FILE:fluxcal>;FLUXCAL_FILE_LIBRARY=$<TARGET_FILE:fluxcal-file>;PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}/src;FLUXCAL_LAYOUT_PROBE=$<TARGET_FILE:python_layout_probe>;FLUXCAL_FAKE_V2=$<TARGET_FILE:python_fake_v2>;FLUXCAL_CLI=$<$<TARGET_EXISTS:fluxcal-cli>:$<TARGET_FILE:fluxcal-cli>>;FLUXCAL_SOURCE_DIR=${PROJECT_SOURCE_DIR}${_sanitizer_env}")
 else()
   add_test(NAME python-bindings COMMAND ${_python} -c
     "import sys; print('skipped: ${_python} has no numpy or pytest (scripts/test.sh makes a venv with both)'); sys.exit(77)")

@@ -3,6 +3,7 @@
 #define FLUXCAL_CALIBRATE_H
 
 #include <stddef.h>
+#include "calibration.h"
 #include "export.h"
 #include "fit.h"
 #include "model.h"
@@ -57,29 +58,9 @@ extern "C" {
  * correlation_widening is the largest widening of a 1-sigma, and evidence
  * beyond 7.03 times (its 99.99 % point) is a warning. docs/uncertainty.md. */
 
-#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 3
-#define FLUXCAL_CALIBRATE_RESULT_VERSION 3
-#define FLUXCAL_FIGURES_VERSION 1
-
-/* Which parameters a batch fit determines (MATLAB magcal's sym, diag and
- * eye; ArduPilot's sphere fit). A reduced model holds the others at their
- * nominal values (fluxcal_fit_options.held): what it holds is not
- * calibrated, and the result says so (FLUXCAL_WARN_REDUCED). */
-typedef enum fluxcal_model {
-    FLUXCAL_MODEL_FULL = 0,     /* all nine */
-    FLUXCAL_MODEL_DIAGONAL = 1, /* biases and scale factors; the angles held at 0 */
-    FLUXCAL_MODEL_OFFSETS = 2,  /* the biases; the scale factors held at 1 (relative:
-                                   at one common value) and the angles at 0 */
-    /* The sensor turned about one of its axes only (a vehicle on the
-     * ground): the in-plane terms. The axis' bias (0), scale factor (1) and
-     * the two angles that tie it to the others (0) are held. */
-    FLUXCAL_MODEL_PLANAR_X = 3, /* turned about x: by bz ky kz gamma */
-    FLUXCAL_MODEL_PLANAR_Y = 4, /* turned about y: bx bz kx kz beta */
-    FLUXCAL_MODEL_PLANAR_Z = 5, /* turned about z: bx by kx ky alpha */
-    /* The richest of full, diagonal, the planar ones and offsets that the
-     * attitudes determine, in that order; result.model says which. */
-    FLUXCAL_MODEL_AUTO = 6
-} fluxcal_model;
+#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 4
+#define FLUXCAL_CALIBRATE_RESULT_VERSION 4
+#define FLUXCAL_FIGURES_VERSION 2
 
 /* The parameters a model holds, as a FLUXCAL_PARAM_BIT mask (0 for full or
  * auto; FLUXCAL_PARAM_ALL for a value that is no model). */
@@ -88,37 +69,6 @@ FLUXCAL_API unsigned int fluxcal_model_held(int model);
  * "offsets", "planar-x", "planar-y", "planar-z", "auto"; NULL for a value
  * that is no model. */
 FLUXCAL_API const char *fluxcal_model_name(int model);
-
-typedef enum fluxcal_method {
-    FLUXCAL_METHOD_BATCH = 0, /* fluxcal_fit(): closed-form start, Levenberg-Marquardt */
-    FLUXCAL_METHOD_EKF = 1    /* the online filter (ekf.h), one pass, in sample order */
-} fluxcal_method;
-
-/* Warnings: each a bit of fluxcal_calibrate_result.warnings, for the front
- * end to word. None of them withholds the calibration. */
-/* no field and no reference: the overall scale is not calibrated */
-#define FLUXCAL_WARN_RELATIVE 0x1u
-/* coverage below coverage_warning */
-#define FLUXCAL_WARN_LOW_COVERAGE 0x2u
-/* the residual RMS exceeds twice the noise the caller fixed */
-#define FLUXCAL_WARN_NOISE_ABOVE_SIGMA 0x4u
-/* ekf: the innovations do not match the covariance (consistency) */
-#define FLUXCAL_WARN_INCONSISTENT 0x8u
-/* ekf: samples were refused */
-#define FLUXCAL_WARN_REFUSED 0x10u
-/* ekf: the paper's filter never took over; the estimate is the quadric's */
-#define FLUXCAL_WARN_NO_HANDOVER 0x20u
-/* over 5 % of the readings repeat the one before them exactly (a logger that repeats a stale
- * value); they are not counted as information */
-#define FLUXCAL_WARN_REPEATED 0x40u
-/* readings were set aside (batch) or lie beyond the gate (ekf) */
-#define FLUXCAL_WARN_OUTLIERS 0x80u
-/* the estimate moves with the stretch of the readings it comes from far beyond chance: residuals
- * correlated in time or a model that does not fit every attitude (correlation_widening) */
-#define FLUXCAL_WARN_CORRELATED 0x100u
-/* a reduced model was fitted (result.model): the parameters it held (result.held) are their
- * nominal values, not calibrated */
-#define FLUXCAL_WARN_REDUCED 0x200u
 
 typedef struct fluxcal_calibrate_options {
     unsigned int version;        /* FLUXCAL_CALIBRATE_OPTIONS_VERSION */
@@ -150,6 +100,52 @@ typedef struct fluxcal_calibrate_options {
                               holds (a rank-one addition). */
     int model;             /* batch: fluxcal_model; default FULL. The
                               filter fits the full model only. */
+    /* version 4: the stages around the fit, so that a calibration of any
+     * kind is this one call. Each column is NULL when absent and otherwise
+     * holds one entry per reading (three for vectors). */
+    const double *temperature_C;        /* degC, in (-273.15, 1000): temperature
+                                           terms (thermal.h), fitted after the nine
+                                           by the full batch model when the spread
+                                           determines them (else a warning says why
+                                           and the nine stand); the record is then
+                                           of kind THERMAL */
+    const double *reference_vectors_nT; /* the field in a reference frame: the
+                                           vector calibration (vector.h),
+                                           kind VECTOR. It takes no constant
+                                           field, log, filter or reduced model
+                                           (FLUXCAL_ERR_INVALID_ARGUMENT); a
+                                           per-sample magnitude beside it is
+                                           not used (a warning) */
+    const double *times_s;              /* seconds: with a log, below */
+    /* A scalar magnetometer's log of log_count entries on its own clock
+     * (fluxcal_reference_at(), reference.h): the per-sample reference at each
+     * reading's time. The readings outside it or in its gaps are left out of
+     * the fit (counted in the record's reference_log.dropped); outliers are
+     * still listed by their place among the n. It needs times_s and takes
+     * no reference_nT; the workspace then grows with n
+     * (fluxcal_calibrate_workspace_size_for). */
+    size_t log_count;
+    const double *log_t_s, *log_nT;
+    double log_offset_s;  /* the log's clock plus this is the readings'; default 0 */
+    double log_max_gap_s; /* default 5 */
+    /* A constant field from a model: field_model.source FLUXCAL_FIELD_IGRF
+     * with its place and decimal_year (field_nT 0): |B| is IGRF-14's there,
+     * and the record keeps the model. */
+    fluxcal_field_model field_model;
+    /* In version 4 a negative field_sigma_nT (the default) is the source's
+     * own: 0 for a number, FLUXCAL_IGRF_TOTAL_SIGMA_NT for a model. */
+    /* Where to list the readings set aside (the record's outliers then
+     * points here): up to outlier_capacity indices among the n, in order;
+     * NULL for no list (the count is in the record all the same). */
+    size_t *outlier_indices;
+    size_t outlier_capacity;
+    /* For the record only, copied in: the readings' name, the log's name,
+     * and the unit the front end read them in (NULL: none, "nT"; unit_nT 0
+     * or 1: nT). The readings given here are nT whatever it was. */
+    const char *input_name;
+    const char *reference_log_name;
+    const char *unit_name;
+    double unit_nT;
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {
@@ -174,7 +170,7 @@ typedef struct fluxcal_calibrate_result {
     unsigned int unobservable; /* FLUXCAL_PARAM_BIT mask with
                                   FLUXCAL_ERR_UNOBSERVABLE */
     unsigned int warnings;     /* FLUXCAL_WARN_* */
-    size_t samples;            /* given */
+    size_t samples;            /* fitted: given, less those outside a log */
     size_t refused;            /* ekf: samples the filter refused */
     size_t handover;           /* ekf: samples taken in when the paper's
                                   filter took over (0: it did not) */
@@ -200,6 +196,13 @@ typedef struct fluxcal_calibrate_result {
     int determinable_model; /* on FLUXCAL_ERR_UNOBSERVABLE (batch): the richest
                                reduced model the attitudes determine, or -1
                                for none; else the model fitted */
+    /* version 4: the calibration as a record, with the stages of options
+     * version 4 in it (the fields above are then the nine-parameter fit's,
+     * before temperature terms). On a refusal it holds what was tried (kind,
+     * method, reference, samples, coverage, the log's span) with the
+     * identity sensor. With reference vectors, unobservable bits 9, 10, 11
+     * name roll, pitch and yaw. */
+    fluxcal_calibration calibration;
 } fluxcal_calibrate_result;
 
 FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options,
@@ -207,12 +210,19 @@ FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *option
 FLUXCAL_API int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result,
                                               unsigned int version);
 
-/* Independent of the number of samples. */
+/* Independent of the number of samples: enough for every call without a
+ * reference log. */
 FLUXCAL_API size_t fluxcal_calibrate_workspace_size(void);
+/* Enough for these options and n readings: fluxcal_calibrate_workspace_size()
+ * but with a reference log (options->log_count > 0), whose readings are
+ * gathered in it; SIZE_MAX when that does not fit in memory. options may
+ * be NULL for the defaults. */
+FLUXCAL_API size_t fluxcal_calibrate_workspace_size_for(const fluxcal_calibrate_options *options,
+                                                        size_t n);
 
-/* A version 1 options struct is read only up to its own size (its readings
- * get the robust fit); a version 1 result is filled only as far as version 1
- * reaches. */
+/* An older options struct is read only up to its own size (a version 1's
+ * readings get the robust fit); an older result is filled only as far as
+ * its version reaches. */
 
 /* Calibrate from n readings raw_nT ((n,3)) with reference_nT NULL or n
  * magnitudes; options may be NULL for the defaults.
@@ -231,6 +241,9 @@ FLUXCAL_API int fluxcal_calibrate(const fluxcal_calibrate_options *options, size
 
 /* The 0-based indices, in input order, of the readings result counted as
  * outliers: the same n readings and reference given to fluxcal_calibrate().
+ * For a calibration with temperature terms, reference vectors or a log,
+ * whose rule this does not know, FLUXCAL_ERR_INVALID_ARGUMENT: such a call
+ * lists them itself (options->outlier_indices).
  * Up to capacity indices are written (indices may be NULL when capacity is
  * 0); *count gets how many there are. FLUXCAL_ERR_INVALID_ARGUMENT when the
  * readings are not the ones result describes (n differs). */
@@ -247,6 +260,8 @@ typedef struct fluxcal_figures {
     double field_nT;        /* the constant, or the reference array's mean */
     double coverage_raw;    /* of the readings as they are */
     double coverage;        /* of the corrected readings */
+    /* version 2 */
+    double raw_radius_nT; /* the readings' mean modulus, as they are */
 } fluxcal_figures;
 
 FLUXCAL_API int fluxcal_figures_init(fluxcal_figures *figures, unsigned int version);

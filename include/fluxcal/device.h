@@ -82,6 +82,34 @@ FLUXCAL_DEVICE_API int fluxcal_device_read(fluxcal_device *device, fluxcal_readi
 /* 1 when readings carry ref_nT. */
 FLUXCAL_DEVICE_API int fluxcal_device_has_reference(const fluxcal_device *device);
 
+/* Readings with everything the device measures, in columns: where
+ * fluxcal_device_read_columns() puts each, NULL for one not wanted but
+ * b_nT. Later versions add columns at the end. */
+#define FLUXCAL_DEVICE_COLUMNS_VERSION 1
+
+typedef struct fluxcal_device_columns {
+    unsigned int version;  /* FLUXCAL_DEVICE_COLUMNS_VERSION */
+    double *t_s;           /* max: device time, seconds from the start of the run */
+    double *b_nT;          /* (max,3), required: the raw three-axis readings, nT */
+    double *ref_nT;        /* max: the scalar reference's magnitude; NaN without one */
+    double *temperature_C; /* max: the sensor's temperature, degC; NaN without one */
+} fluxcal_device_columns;
+
+/* Every column NULL. */
+FLUXCAL_DEVICE_API int fluxcal_device_columns_init(fluxcal_device_columns *columns,
+                                                   unsigned int version);
+
+/* fluxcal_device_read() into columns, the temperature included; the same
+ * statuses. */
+FLUXCAL_DEVICE_API int fluxcal_device_read_columns(fluxcal_device *device,
+                                                   const fluxcal_device_columns *columns,
+                                                   size_t max, int timeout_ms, size_t *got,
+                                                   char *message, size_t message_size);
+
+/* 1 when readings carry the sensor's temperature (sim:temperature=..., a
+ * sample file's temperature column). */
+FLUXCAL_DEVICE_API int fluxcal_device_has_temperature(const fluxcal_device *device);
+
 /* "key: value" facts about the device and its run, index 0 up; 0 past the end. */
 FLUXCAL_DEVICE_API int fluxcal_device_metadata(const fluxcal_device *device, size_t index,
                                                const char **key, const char **value);

@@ -56,7 +56,8 @@ extern "C" {
 typedef enum fluxcal_reference {
     FLUXCAL_REFERENCE_CONSTANT = 0,   /* options->field_nT */
     FLUXCAL_REFERENCE_PER_SAMPLE = 1, /* the reference array */
-    FLUXCAL_REFERENCE_RELATIVE = 2    /* mean radius; overall scale arbitrary */
+    FLUXCAL_REFERENCE_RELATIVE = 2,   /* mean radius; overall scale arbitrary */
+    FLUXCAL_REFERENCE_VECTOR = 3      /* reference vectors (vector.h; never fluxcal_fit's) */
 } fluxcal_reference;
 
 typedef enum fluxcal_stop {

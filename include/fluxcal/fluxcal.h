@@ -12,6 +12,7 @@
 #include "coverage.h"
 #include "ekf.h"
 #include "fit.h"
+#include "calibration.h"
 #include "calibrate.h"
 #include "sim.h"
 #include "geomag.h"

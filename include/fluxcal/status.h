@@ -47,7 +47,24 @@ typedef enum fluxcal_status {
     FLUXCAL_ERR_NO_FIELD = -14,
     /* More than a quarter of the readings lie beyond the outlier level of
      * the robust fit: no calibration describes the recording as a whole. */
-    FLUXCAL_ERR_OUTLIERS = -15
+    FLUXCAL_ERR_OUTLIERS = -15,
+    /* The calibration needs a column of the readings that was not given
+     * (each reading's temperature, for temperature terms). */
+    FLUXCAL_ERR_MISSING_COLUMN = -16,
+    /* The caller's buffer cannot hold the text; *needed says how much would
+     * (libfluxcal-file). */
+    FLUXCAL_ERR_BUFFER_TOO_SMALL = -17,
+    /* A calibration file that is not one, or not one this library reads; the
+     * message names the key and the problem (libfluxcal-file). */
+    FLUXCAL_ERR_BAD_FILE = -18,
+    /* The system refused to read or write a file; the message says why
+     * (libfluxcal-file). */
+    FLUXCAL_ERR_IO = -19,
+    /* The file to write exists and replacing it was not asked for
+     * (libfluxcal-file). */
+    FLUXCAL_ERR_EXISTS = -20,
+    /* An allocation failed (libfluxcal-file; the core never allocates). */
+    FLUXCAL_ERR_OUT_OF_MEMORY = -21
 } fluxcal_status;
 
 /* A sentence for a person, e.g. "workspace is too small". Never NULL; an

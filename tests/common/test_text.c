@@ -1,7 +1,9 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* common/, the text layer the CLI and the device back-ends share: numbers
- * (strict syntax, correctly rounded, shortest round-trip output, the same in
- * every locale), the line reader and the streaming sample-file reader. */
+/* common/, the text layer the CLI, libfluxcal-file and the device
+ * back-ends share: numbers (strict syntax, correctly rounded, shortest
+ * round-trip output, the same in every locale), text built into a buffer,
+ * outputs that appear whole, the line reader and the streaming sample-file
+ * reader. */
 #include <locale.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -10,11 +12,14 @@
 
 #include "../support.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "lines.h"
 #include "numtext.h"
+#include "outfile.h"
 #include "samples.h"
+#include "textout.h"
 
 static num_status parse(const char *s, double *v)
 {
@@ -422,6 +427,167 @@ static void test_numbers_ignore_the_locale(void **state)
     setlocale(LC_NUMERIC, "C");
 }
 
+/* Text into a caller's buffer: the size it needs said, what fits written
+ * and terminated, never half a UTF-8 character; numbers with a point
+ * whatever the locale. */
+static void test_text_out(void **state)
+{
+    char small[8], big[128];
+    text_out out;
+    size_t needed;
+    (void)state;
+    text_out_init(&out, big, sizeof big);
+    setlocale(LC_NUMERIC, "de_DE.UTF-8");
+    text_out_format(&out, "%.3g nT, %zu of %d, %5.1f%% %s, %e; ", 1.5, (size_t)7, -3, 12.25,
+                    "bx, by", 1e-9);
+    text_out_number(&out, 0.1);
+    setlocale(LC_NUMERIC, "C");
+    assert_int_equal(text_out_finish(&out, &needed), 0);
+    assert_string_equal(big, "1.5 nT, 7 of -3,  12.2% bx, by, 1.000000e-09; 0.1");
+    assert_int_equal(needed, strlen(big) + 1);
+    /* too small: counted, cut, terminated */
+    text_out_init(&out, small, sizeof small);
+    text_out_str(&out, "0123456789");
+    assert_int_equal(text_out_finish(&out, &needed), -1);
+    assert_int_equal(needed, 11);
+    assert_string_equal(small, "0123456");
+    /* a cut through a character drops it whole: "ab" then two of e-acute's bytes */
+    text_out_init(&out, small, 5);
+    text_out_str(&out, "ab\xc3\xa9\xc3\xa9");
+    assert_int_equal(text_out_finish(&out, &needed), -1);
+    assert_string_equal(small, "ab\xc3\xa9");
+    text_out_init(&out, small, 4);
+    text_out_str(&out, "ab\xc3\xa9");
+    assert_int_equal(text_out_finish(&out, &needed), -1);
+    assert_string_equal(small, "ab");
+    /* no buffer at all: only the count */
+    text_out_init(&out, NULL, 0);
+    text_out_comment(&out, "a\tb\\c\x01");
+    assert_int_equal(text_out_finish(&out, &needed), -1);
+    assert_int_equal(needed, strlen("a\\tb\\\\c\\x01") + 1);
+    text_out_init(&out, big, sizeof big);
+    text_out_c_comment(&out, "x*/y\x7f");
+    text_out_finish(&out, NULL);
+    assert_string_equal(big, "x*\\/y\\x7F");
+    assert_true(text_is_identifier("fluxcal_cal2", 63));
+    assert_false(text_is_identifier("2cal", 63));
+    assert_false(text_is_identifier("a-b", 63));
+    assert_false(text_is_identifier("", 63));
+    assert_false(text_is_identifier("abcd", 3));
+}
+
+/* The names in dir, sorted, one a line. */
+static const char *listing(const char *dir)
+{
+    static char text[512];
+    char command[256];
+    FILE *ls;
+    size_t got;
+    snprintf(command, sizeof command, "LC_ALL=C ls -A %s", dir);
+    ls = popen(command, "r");
+    assert_non_null(ls);
+    got = fread(text, 1, sizeof text - 1, ls);
+    text[got] = '\0';
+    pclose(ls);
+    return text;
+}
+
+static char *slurp(const char *path)
+{
+    static char text[256];
+    FILE *fp = fopen(path, "r");
+    size_t got;
+    if (fp == NULL)
+        return NULL;
+    got = fread(text, 1, sizeof text - 1, fp);
+    fclose(fp);
+    text[got] = '\0';
+    return text;
+}
+
+/* The second of two outputs cannot go into place (a directory took its
+ * name after it was opened): the first, already in place, is taken back,
+ * and what it replaced is there again, byte for byte; no temporary file is
+ * left. Then both succeed. */
+static void test_outputs_appear_together(void **state)
+{
+    char dir[] = "/tmp/fluxcal-outfile-XXXXXX", a[128], b[128], inner[160], message[512];
+    outfile first, second, *both[2] = {&first, &second};
+    int replace;
+    (void)state;
+    assert_non_null(mkdtemp(dir));
+    snprintf(a, sizeof a, "%s/cal.json", dir);
+    snprintf(b, sizeof b, "%s/report.svg", dir);
+    snprintf(inner, sizeof inner, "%s/report.svg/x", dir);
+    for (replace = 0; replace < 2; replace++) {
+        FILE *old;
+        if (replace) {
+            old = fopen(a, "w");
+            assert_non_null(old);
+            fputs("the old calibration\n", old);
+            fclose(old);
+        }
+        assert_int_equal(outfile_open(&first, a, replace, NULL, message, sizeof message), 0);
+        assert_int_equal(outfile_open(&second, b, replace, NULL, message, sizeof message), 0);
+        fputs("new calibration\n", first.fp);
+        fputs("new report\n", second.fp);
+        assert_int_equal(mkdir(b, 0700), 0);
+        old = fopen(inner, "w");
+        assert_non_null(old);
+        fclose(old);
+        assert_true(outfile_commit_all(both, 2, message, sizeof message) < 0);
+        assert_non_null(strstr(message, b));
+        if (replace)
+            assert_string_equal(slurp(a), "the old calibration\n");
+        else
+            assert_null(slurp(a));
+        assert_int_equal(unlink(inner), 0);
+        assert_int_equal(rmdir(b), 0);
+        assert_string_equal(listing(dir), replace ? "cal.json\n" : "");
+    }
+    assert_int_equal(outfile_open(&first, a, 1, NULL, message, sizeof message), 0);
+    assert_int_equal(outfile_open(&second, b, 1, NULL, message, sizeof message), 0);
+    fputs("new calibration\n", first.fp);
+    fputs("new report\n", second.fp);
+    assert_int_equal(outfile_commit_all(both, 2, message, sizeof message), 0);
+    assert_string_equal(slurp(a), "new calibration\n");
+    assert_string_equal(slurp(b), "new report\n");
+    assert_string_equal(listing(dir), "cal.json\nreport.svg\n");
+    unlink(a);
+    unlink(b);
+    rmdir(dir);
+}
+
+/* An output is never a file that exists unless asked, and never an input,
+ * whatever its name for it; it says which with its own status. */
+static void test_outputs_refuse(void **state)
+{
+    char dir[] = "/tmp/fluxcal-outfile-XXXXXX", a[128], link_name[128], message[512];
+    const char *inputs[2];
+    outfile out;
+    FILE *fp;
+    (void)state;
+    assert_non_null(mkdtemp(dir));
+    snprintf(a, sizeof a, "%s/in.csv", dir);
+    snprintf(link_name, sizeof link_name, "%s/link.csv", dir);
+    fp = fopen(a, "w");
+    assert_non_null(fp);
+    fputs("t,bx,by,bz\n", fp);
+    fclose(fp);
+    assert_int_equal(symlink(a, link_name), 0);
+    inputs[0] = a;
+    inputs[1] = NULL;
+    assert_int_equal(outfile_open(&out, a, 0, NULL, message, sizeof message), OUTFILE_EXISTS);
+    assert_non_null(strstr(message, "file exists"));
+    assert_int_equal(outfile_open(&out, link_name, 1, inputs, message, sizeof message), -1);
+    assert_non_null(strstr(message, "input"));
+    assert_string_equal(slurp(a), "t,bx,by,bz\n");
+    unlink(link_name);
+    unlink(a);
+    assert_string_equal(listing(dir), "");
+    rmdir(dir);
+}
+
 /* Lines from a descriptor (a serial line): ends with and without "\r", a
  * line too long reported once and skipped, a last line without an end, and
  * a timeout rather than a hang when nothing comes. */
@@ -504,6 +670,9 @@ int main(void)
         cmocka_unit_test(test_format_forms),
         cmocka_unit_test(test_fast_path_agrees_with_the_scan),
         cmocka_unit_test(test_numbers_ignore_the_locale),
+        cmocka_unit_test(test_text_out),
+        cmocka_unit_test(test_outputs_appear_together),
+        cmocka_unit_test(test_outputs_refuse),
         cmocka_unit_test(test_lines_from_a_descriptor),
         cmocka_unit_test(test_lines_at_the_length_limit),
         cmocka_unit_test(test_reader_forms),

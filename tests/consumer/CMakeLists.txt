@@ -1,11 +1,21 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 cmake_minimum_required(VERSION 3.18)
-project(fluxcal_consumer LANGUAGES C)
+project(fluxcal_consumer LANGUAGES C CXX)
 option(CONSUMER_STATIC "Link the static library" OFF)
-find_package(fluxcal 1.0 REQUIRED)
+set(FLUXCAL_EXAMPLES "" CACHE PATH "The source tree's examples/, to build instrument from")
+find_package(fluxcal 1.5 REQUIRED)
 add_executable(consumer consumer.c)
 if(CONSUMER_STATIC)
   target_link_libraries(consumer PRIVATE fluxcal::fluxcal_static)
 else()
   target_link_libraries(consumer PRIVATE fluxcal::fluxcal)
+endif()
+# Instrument software as a user builds it: the C example and the C++ one,
+# over the installed libraries and headers only.
+if(FLUXCAL_EXAMPLES AND NOT CONSUMER_STATIC)
+  add_executable(instrument ${FLUXCAL_EXAMPLES}/instrument.c)
+  target_link_libraries(instrument PRIVATE fluxcal::fluxcal fluxcal::file fluxcal::device)
+  add_executable(instrument_cpp ${FLUXCAL_EXAMPLES}/instrument.cpp)
+  set_target_properties(instrument_cpp PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
+  target_link_libraries(instrument_cpp PRIVATE fluxcal::fluxcal fluxcal::file fluxcal::device)
 endif()

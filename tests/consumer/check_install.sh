@@ -1,7 +1,10 @@
 #!/bin/sh
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Install the build into a scratch prefix, then build and run a consumer
-# against it four ways: CMake package and pkg-config, shared and static.
+# against it four ways: CMake package and pkg-config, shared and static; and
+# instrument software (examples/instrument.c and .cpp) by the CMake package
+# and by pkg-config, which must read what the installed fluxcal-cli fit
+# writes as its apply does (check_consumers.sh).
 #   check_install.sh BUILD_DIR SOURCE_DIR WORK_DIR
 set -eu
 build=$1 src=$2 work=$3
@@ -10,6 +13,8 @@ prefix=$work/prefix
 cmake --install "$build" --prefix "$prefix" >/dev/null
 libdir=$(ls -d "$prefix"/lib*/ | head -n 1)
 test -f "$prefix/include/fluxcal/fluxcal.h"
+test -f "$prefix/include/fluxcal/fluxcal.hpp"
+test -f "$prefix/include/fluxcal/file.h"
 test -f "$libdir/libfluxcal.a"
 test -L "$libdir/libfluxcal.so.1"
 test -f "$libdir/pkgconfig/fluxcal.pc"
@@ -20,7 +25,7 @@ soname=$(readelf -d "$libdir/libfluxcal.so" | sed -n 's/.*SONAME.*\[\(.*\)\].*/\
 for kind in shared static; do
   flag=OFF; [ $kind = static ] && flag=ON
   cmake -S "$src/tests/consumer" -B "$work/cmake-$kind" -DCMAKE_PREFIX_PATH="$prefix" \
-    -DCONSUMER_STATIC=$flag >/dev/null
+    -DCONSUMER_STATIC=$flag -DFLUXCAL_EXAMPLES="$src/examples" >/dev/null
   cmake --build "$work/cmake-$kind" >/dev/null
   LD_LIBRARY_PATH=$libdir "$work/cmake-$kind/consumer"
 done
@@ -38,4 +43,18 @@ $cc -std=c99 -Wall -Wextra -pedantic -Werror -DFLUXCAL_STATIC_DEFINE $(pkg-confi
   "$libdir/libfluxcal.a" $(pkg-config --libs-only-other --static fluxcal) \
   $(pkg-config --libs --static gsl) -lm
 "$work/pc-static"
-echo "check_install: installed tree and four consumer builds OK"
+
+$cc -std=c99 -Wall -Wextra -pedantic -Werror \
+  $(pkg-config --cflags fluxcal fluxcal-file fluxcal-device) "$src/examples/instrument.c" \
+  -o "$work/pc-instrument" $(pkg-config --libs fluxcal fluxcal-file fluxcal-device)
+cxx=${CXX:-c++}
+$cxx -std=c++17 -Wall -Wextra -pedantic -Werror \
+  $(pkg-config --cflags fluxcal fluxcal-file fluxcal-device) "$src/examples/instrument.cpp" \
+  -o "$work/pc-instrument-cpp" $(pkg-config --libs fluxcal fluxcal-file fluxcal-device)
+for build in cmake pc; do
+  if [ $build = cmake ]; then c="$work/cmake-shared/instrument" cpp="$work/cmake-shared/instrument_cpp"
+  else c="$work/pc-instrument" cpp="$work/pc-instrument-cpp"; fi
+  LD_LIBRARY_PATH=$libdir "$src/tests/consumer/check_consumers.sh" "$prefix/bin/fluxcal-cli" \
+    "$c" "$cpp" "$work/consumers-$build"
+done
+echo "check_install: installed tree, four consumer builds and instrument software OK"

@@ -385,3 +385,34 @@ double scenario_linear_vector_error(size_t n, const double *raw, const double *r
     }
     return sum / (double)m;
 }
+
+void scenario_thermal_truth(fluxcal_thermal_params *truth)
+{
+    static const double bias_tempco[3] = {1.0, -0.6, 0.8}, scale_tempco[3] = {2e-5, -1e-5, 3e-5};
+    memset(truth, 0, sizeof *truth);
+    fluxcal_params_paper_table1(&truth->at_t0);
+    truth->t0_C = 25.0;
+    memcpy(truth->bias_tempco_nT_per_K, bias_tempco, sizeof bias_tempco);
+    memcpy(truth->scale_tempco_per_K, scale_tempco, sizeof scale_tempco);
+}
+
+void scenario_thermal_sweep(size_t n, uint64_t seed, double t_lo, double t_hi, double *raw,
+                            double *t)
+{
+    fluxcal_thermal_params truth;
+    scenario_rng rng;
+    size_t k;
+    int i;
+    scenario_thermal_truth(&truth);
+    scenario_rng_seed(&rng, seed);
+    for (k = 0; k < n; k++) {
+        double d[3], b[3], phase = 2.0 * (double)k / (double)n;
+        fluxcal_params at;
+        t[k] = t_lo + (t_hi - t_lo) * (phase < 1.0 ? phase : 2.0 - phase);
+        scenario_direction(&rng, d);
+        for (i = 0; i < 3; i++)
+            b[i] = 50000.0 * d[i] + scenario_gaussian(&rng);
+        fluxcal_thermal_at(&truth, t[k], &at);
+        fluxcal_forward(&at, b, raw + 3 * k);
+    }
+}

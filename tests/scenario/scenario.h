@@ -111,6 +111,14 @@ void scenario_coil(size_t n, uint64_t seed, double noise, double *raw, double *r
 double scenario_linear_vector_error(size_t n, const double *raw, const double *ref, size_t m,
                                     const double *test_raw, const double *test_ref);
 
+/* A sensor with temperature terms: the paper's at 25 degC with bias
+ * tempcos 1, -0.6, 0.8 nT/K and scale tempcos 20, -10, 30 ppm/K; and n of
+ * its readings in uniform attitudes as the temperature ramps from t_lo to
+ * t_hi and back (t, one each), in 50000 nT with 1 nT of noise per axis. */
+void scenario_thermal_truth(fluxcal_thermal_params *truth);
+void scenario_thermal_sweep(size_t n, uint64_t seed, double t_lo, double t_hi, double *raw,
+                            double *t);
+
 /* The calibration error of params for a sensor with truth: the RMS over
  * `directions` uniformly spread field directions of |B| = field_nT of the
  * corrected field's vector error (nT). */

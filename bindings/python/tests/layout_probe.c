@@ -5,6 +5,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include <fluxcal/file.h>
 #include <fluxcal/fluxcal.h>
 
 #define SIZE(type, name) printf("%s size %zu\n", name, sizeof(type))
@@ -16,37 +17,6 @@ int main(void)
     FIELD(fluxcal_params, "Params", bias_nT);
     FIELD(fluxcal_params, "Params", scale);
     FIELD(fluxcal_params, "Params", nonorth_rad);
-
-    SIZE(fluxcal_fit_options, "FitOptions");
-    FIELD(fluxcal_fit_options, "FitOptions", version);
-    FIELD(fluxcal_fit_options, "FitOptions", field_nT);
-    FIELD(fluxcal_fit_options, "FitOptions", noise_nT);
-    FIELD(fluxcal_fit_options, "FitOptions", max_iterations);
-    FIELD(fluxcal_fit_options, "FitOptions", tolerance);
-    FIELD(fluxcal_fit_options, "FitOptions", unobservable_limit);
-    FIELD(fluxcal_fit_options, "FitOptions", keep_outliers);
-    FIELD(fluxcal_fit_options, "FitOptions", outlier_sigmas);
-    FIELD(fluxcal_fit_options, "FitOptions", held);
-
-    SIZE(fluxcal_fit_result, "FitResult");
-    FIELD(fluxcal_fit_result, "FitResult", version);
-    FIELD(fluxcal_fit_result, "FitResult", params);
-    FIELD(fluxcal_fit_result, "FitResult", covariance);
-    FIELD(fluxcal_fit_result, "FitResult", stddev);
-    FIELD(fluxcal_fit_result, "FitResult", raw_rms_nT);
-    FIELD(fluxcal_fit_result, "FitResult", residual_rms_nT);
-    FIELD(fluxcal_fit_result, "FitResult", sigma_nT);
-    FIELD(fluxcal_fit_result, "FitResult", field_nT);
-    FIELD(fluxcal_fit_result, "FitResult", condition);
-    FIELD(fluxcal_fit_result, "FitResult", coverage);
-    FIELD(fluxcal_fit_result, "FitResult", samples);
-    FIELD(fluxcal_fit_result, "FitResult", iterations);
-    FIELD(fluxcal_fit_result, "FitResult", stop);
-    FIELD(fluxcal_fit_result, "FitResult", reference);
-    FIELD(fluxcal_fit_result, "FitResult", unobservable);
-    FIELD(fluxcal_fit_result, "FitResult", outliers);
-    FIELD(fluxcal_fit_result, "FitResult", outlier_limit_nT);
-    FIELD(fluxcal_fit_result, "FitResult", outlier_run_limit_nT);
 
     SIZE(fluxcal_ekf_options, "EkfOptions");
     FIELD(fluxcal_ekf_options, "EkfOptions", version);
@@ -91,6 +61,21 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", outlier_sigmas);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", field_sigma_nT);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", model);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", temperature_C);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", reference_vectors_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", times_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", log_count);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", log_t_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", log_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", log_offset_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", log_max_gap_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", field_model);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", outlier_indices);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", outlier_capacity);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", input_name);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", reference_log_name);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", unit_name);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", unit_nT);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
@@ -123,6 +108,90 @@ int main(void)
     FIELD(fluxcal_calibrate_result, "CalibrateResult", model);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", held);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", determinable_model);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", calibration);
+
+    SIZE(fluxcal_field_model, "FieldModel");
+    FIELD(fluxcal_field_model, "FieldModel", source);
+    FIELD(fluxcal_field_model, "FieldModel", latitude_deg);
+    FIELD(fluxcal_field_model, "FieldModel", longitude_deg);
+    FIELD(fluxcal_field_model, "FieldModel", altitude_km);
+    FIELD(fluxcal_field_model, "FieldModel", decimal_year);
+    FIELD(fluxcal_field_model, "FieldModel", date);
+    FIELD(fluxcal_field_model, "FieldModel", date_source);
+
+    SIZE(fluxcal_reference_log, "ReferenceLog");
+    FIELD(fluxcal_reference_log, "ReferenceLog", used);
+    FIELD(fluxcal_reference_log, "ReferenceLog", file);
+    FIELD(fluxcal_reference_log, "ReferenceLog", entries);
+    FIELD(fluxcal_reference_log, "ReferenceLog", dropped);
+    FIELD(fluxcal_reference_log, "ReferenceLog", offset_s);
+    FIELD(fluxcal_reference_log, "ReferenceLog", max_gap_s);
+    FIELD(fluxcal_reference_log, "ReferenceLog", first_s);
+    FIELD(fluxcal_reference_log, "ReferenceLog", last_s);
+    FIELD(fluxcal_reference_log, "ReferenceLog", log_first_s);
+    FIELD(fluxcal_reference_log, "ReferenceLog", log_last_s);
+
+    SIZE(fluxcal_export_options, "ExportOptions");
+    FIELD(fluxcal_export_options, "ExportOptions", version);
+    FIELD(fluxcal_export_options, "ExportOptions", format);
+    FIELD(fluxcal_export_options, "ExportOptions", instance);
+    FIELD(fluxcal_export_options, "ExportOptions", system_id);
+    FIELD(fluxcal_export_options, "ExportOptions", name);
+    FIELD(fluxcal_export_options, "ExportOptions", source);
+
+#define CAL(field) FIELD(fluxcal_calibration, "Calibration", field)
+    SIZE(fluxcal_calibration, "Calibration");
+    CAL(version);
+    CAL(kind);
+    CAL(method);
+    CAL(reference);
+    CAL(model);
+    CAL(held);
+    CAL(params);
+    CAL(covariance);
+    CAL(stddev);
+    CAL(t0_C);
+    CAL(bias_tempco_nT_per_K);
+    CAL(scale_tempco_per_K);
+    CAL(thermal_covariance);
+    CAL(thermal_stddev);
+    CAL(has_temperature_range);
+    CAL(temperature_range_C);
+    CAL(temperature_status);
+    CAL(rotation);
+    CAL(rotation_rad);
+    CAL(rotation_stddev_rad);
+    CAL(field_nT);
+    CAL(field_sigma_nT);
+    CAL(field_model);
+    CAL(reference_log);
+    CAL(unit_nT);
+    CAL(unit);
+    CAL(raw_radius_nT);
+    CAL(samples);
+    CAL(raw_rms_nT);
+    CAL(residual_rms_nT);
+    CAL(coverage_raw);
+    CAL(coverage);
+    CAL(sigma_nT);
+    CAL(noise_nT);
+    CAL(iterations);
+    CAL(stop);
+    CAL(condition);
+    CAL(correlation_widening);
+    CAL(refused);
+    CAL(handover);
+    CAL(consistency);
+    CAL(repeated);
+    CAL(keep_outliers);
+    CAL(outliers_count);
+    CAL(outlier_limit_nT);
+    CAL(outlier_run_limit_nT);
+    CAL(outliers);
+    CAL(warnings);
+    CAL(notes);
+    CAL(fluxcal_version);
+    CAL(input);
 
     SIZE(fluxcal_affine, "Affine");
     FIELD(fluxcal_affine, "Affine", version);
@@ -138,6 +207,7 @@ int main(void)
     FIELD(fluxcal_figures, "Figures", field_nT);
     FIELD(fluxcal_figures, "Figures", coverage_raw);
     FIELD(fluxcal_figures, "Figures", coverage);
+    FIELD(fluxcal_figures, "Figures", raw_radius_nT);
 
     SIZE(fluxcal_sim_options, "SimOptions");
     FIELD(fluxcal_sim_options, "SimOptions", version);
@@ -149,70 +219,31 @@ int main(void)
     FIELD(fluxcal_sim_options, "SimOptions", noise_nT);
     FIELD(fluxcal_sim_options, "SimOptions", truth);
     FIELD(fluxcal_sim_options, "SimOptions", reference_noise_nT);
+    FIELD(fluxcal_sim_options, "SimOptions", temperature_low_C);
+    FIELD(fluxcal_sim_options, "SimOptions", temperature_high_C);
+    FIELD(fluxcal_sim_options, "SimOptions", t0_C);
+    FIELD(fluxcal_sim_options, "SimOptions", bias_tempco_nT_per_K);
+    FIELD(fluxcal_sim_options, "SimOptions", scale_tempco_per_K);
+    SIZE(fluxcal_sim_columns, "SimColumns");
+    FIELD(fluxcal_sim_columns, "SimColumns", version);
+    FIELD(fluxcal_sim_columns, "SimColumns", raw_nT);
+    FIELD(fluxcal_sim_columns, "SimColumns", reference_nT);
+    FIELD(fluxcal_sim_columns, "SimColumns", t_s);
+    FIELD(fluxcal_sim_columns, "SimColumns", true_nT);
+    FIELD(fluxcal_sim_columns, "SimColumns", temperature_C);
 
-    SIZE(fluxcal_vector_options, "VectorOptions");
-    FIELD(fluxcal_vector_options, "VectorOptions", version);
-    FIELD(fluxcal_vector_options, "VectorOptions", noise_nT);
-    FIELD(fluxcal_vector_options, "VectorOptions", max_iterations);
-    FIELD(fluxcal_vector_options, "VectorOptions", unobservable_limit);
-    FIELD(fluxcal_vector_options, "VectorOptions", keep_outliers);
-    FIELD(fluxcal_vector_options, "VectorOptions", outlier_sigmas);
-    SIZE(fluxcal_vector_result, "VectorResult");
-    FIELD(fluxcal_vector_result, "VectorResult", version);
-    FIELD(fluxcal_vector_result, "VectorResult", params);
-    FIELD(fluxcal_vector_result, "VectorResult", rotation);
-    FIELD(fluxcal_vector_result, "VectorResult", rotation_rad);
-    FIELD(fluxcal_vector_result, "VectorResult", covariance);
-    FIELD(fluxcal_vector_result, "VectorResult", stddev);
-    FIELD(fluxcal_vector_result, "VectorResult", raw_rms_nT);
-    FIELD(fluxcal_vector_result, "VectorResult", residual_rms_nT);
-    FIELD(fluxcal_vector_result, "VectorResult", sigma_nT);
-    FIELD(fluxcal_vector_result, "VectorResult", field_nT);
-    FIELD(fluxcal_vector_result, "VectorResult", samples);
-    FIELD(fluxcal_vector_result, "VectorResult", outliers);
-    FIELD(fluxcal_vector_result, "VectorResult", outlier_limit_nT);
-    FIELD(fluxcal_vector_result, "VectorResult", iterations);
-    FIELD(fluxcal_vector_result, "VectorResult", unobservable);
-
-    SIZE(fluxcal_thermal_options, "ThermalOptions");
-    FIELD(fluxcal_thermal_options, "ThermalOptions", version);
-    FIELD(fluxcal_thermal_options, "ThermalOptions", field_nT);
-    FIELD(fluxcal_thermal_options, "ThermalOptions", noise_nT);
-    FIELD(fluxcal_thermal_options, "ThermalOptions", max_iterations);
-    FIELD(fluxcal_thermal_options, "ThermalOptions", unobservable_limit);
-    FIELD(fluxcal_thermal_options, "ThermalOptions", keep_outliers);
-    FIELD(fluxcal_thermal_options, "ThermalOptions", outlier_sigmas);
-    SIZE(fluxcal_thermal_result, "ThermalResult");
-    FIELD(fluxcal_thermal_result, "ThermalResult", version);
-    FIELD(fluxcal_thermal_result, "ThermalResult", params);
-    FIELD(fluxcal_thermal_result, "ThermalResult", covariance);
-    FIELD(fluxcal_thermal_result, "ThermalResult", stddev);
-    FIELD(fluxcal_thermal_result, "ThermalResult", raw_rms_nT);
-    FIELD(fluxcal_thermal_result, "ThermalResult", residual_rms_nT);
-    FIELD(fluxcal_thermal_result, "ThermalResult", sigma_nT);
-    FIELD(fluxcal_thermal_result, "ThermalResult", field_nT);
-    FIELD(fluxcal_thermal_result, "ThermalResult", t_min_C);
-    FIELD(fluxcal_thermal_result, "ThermalResult", t_max_C);
-    FIELD(fluxcal_thermal_result, "ThermalResult", samples);
-    FIELD(fluxcal_thermal_result, "ThermalResult", outliers);
-    FIELD(fluxcal_thermal_result, "ThermalResult", outlier_limit_nT);
-    FIELD(fluxcal_thermal_result, "ThermalResult", iterations);
-    FIELD(fluxcal_thermal_result, "ThermalResult", unobservable);
-    SIZE(fluxcal_thermal_params, "ThermalParams");
-    FIELD(fluxcal_thermal_params, "ThermalParams", at_t0);
-    FIELD(fluxcal_thermal_params, "ThermalParams", t0_C);
-    FIELD(fluxcal_thermal_params, "ThermalParams", bias_tempco_nT_per_K);
-    FIELD(fluxcal_thermal_params, "ThermalParams", scale_tempco_per_K);
-
-    printf("constants FIT_OPTIONS_VERSION %d FIT_RESULT_VERSION %d EKF_OPTIONS_VERSION %d "
+    printf("constants EKF_OPTIONS_VERSION %d EXPORT_OPTIONS_VERSION %d FIGURES_VERSION %d "
            "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d COVERAGE_CELLS %d "
            "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d CALIBRATE_OPTIONS_VERSION %d "
            "CALIBRATE_RESULT_VERSION %d IGRF_FIRST_YEAR %.17g IGRF_LAST_YEAR %.17g "
-           "IGRF_MIN_ALTITUDE_KM %.17g IGRF_TOTAL_SIGMA_NT %.17g VERSION_NUMBER %d\n",
-           FLUXCAL_FIT_OPTIONS_VERSION, FLUXCAL_FIT_RESULT_VERSION, FLUXCAL_EKF_OPTIONS_VERSION,
+           "IGRF_MIN_ALTITUDE_KM %.17g IGRF_TOTAL_SIGMA_NT %.17g CALIBRATION_VERSION %d "
+           "NAME_MAX %d NOTES_MAX %d VERSION_NUMBER %d SIM_COLUMNS_VERSION %d\n",
+           FLUXCAL_EKF_OPTIONS_VERSION, FLUXCAL_EXPORT_OPTIONS_VERSION, FLUXCAL_FIGURES_VERSION,
            FLUXCAL_SIM_OPTIONS_VERSION, FLUXCAL_FIT_MIN_SAMPLES, FLUXCAL_COVERAGE_CELLS,
            FLUXCAL_WORKSPACE_ALIGNMENT, FLUXCAL_AFFINE_VERSION, FLUXCAL_CALIBRATE_OPTIONS_VERSION,
            FLUXCAL_CALIBRATE_RESULT_VERSION, FLUXCAL_IGRF_FIRST_YEAR, FLUXCAL_IGRF_LAST_YEAR,
-           FLUXCAL_IGRF_MIN_ALTITUDE_KM, FLUXCAL_IGRF_TOTAL_SIGMA_NT, FLUXCAL_VERSION_NUMBER);
+           FLUXCAL_IGRF_MIN_ALTITUDE_KM, FLUXCAL_IGRF_TOTAL_SIGMA_NT, FLUXCAL_CALIBRATION_VERSION,
+           FLUXCAL_NAME_MAX, FLUXCAL_NOTES_MAX, FLUXCAL_VERSION_NUMBER,
+           FLUXCAL_SIM_COLUMNS_VERSION);
     return 0;
 }

@@ -10,20 +10,12 @@ import warnings
 import fluxcal
 import numpy as np
 import pytest
-from conftest import acquire, dof_widening, read_samples, run_cli
-
-# Three warnings name each front end's own way of giving an option.
-WORDING = (("no field and no reference", "no --field and no ref column"),
-           ("well above sigma", "well above --sigma"),
-           ("keep_outliers=True fits them too", "--keep-outliers fits them too"))
+from conftest import SOURCE_DIR, acquire, dof_widening, read_samples, run_cli
 
 
 def python_text(cal: fluxcal.Calibration, input_name: str) -> str:
     cal.input = input_name
-    text = cal.to_json()
-    for ours, theirs in WORDING:
-        text = text.replace(ours, theirs)
-    return text
+    return cal.to_json()
 
 
 def fit_quietly(*args, **kwargs) -> fluxcal.Calibration:
@@ -79,9 +71,44 @@ def test_apply_gives_the_cli_rows(cli, tmp_path):
     raw = read_samples(samples)[0]
     from_fit = fluxcal.fit(raw, field=50000).apply(raw)
     from_file = fluxcal.Calibration.load(tmp_path / "c.json").apply(raw)
-    # The CLI prints the shortest text that reads back as the same double.
-    assert np.array_equal(from_fit, cli_rows)
+    # The CLI prints the shortest text that reads back as the same double;
+    # the file's angles are degrees, a trip that may move their last bit.
     assert np.array_equal(from_file, cli_rows)
+    assert np.allclose(from_fit, cli_rows, rtol=1e-12, atol=0)
+
+
+def _kind_samples(cli, kind, path):
+    """A sample file fit makes a calibration of that kind from."""
+    if kind == "vector":
+        from test_vector import coil
+        raw, applied, _ = coil(count=120)
+        rows = np.hstack([raw, applied])
+        path.write_text("bx,by,bz,ref_x,ref_y,ref_z\n" + "".join(
+            ",".join(repr(float(v)) for v in row) + "\n" for row in rows))
+        return path
+    uri = {"sensor": "sim:seed=11,count=300",
+           "thermal": "sim:seed=2,count=600,temperature=10/40,bias_tempco=1/-0.6/0.8"}[kind]
+    return acquire(cli, path, uri)
+
+
+@pytest.mark.parametrize("kind", ["sensor", "thermal", "vector"])
+def test_every_kind_fit_writes_applies_as_the_cli_does(cli, tmp_path, kind):
+    samples = _kind_samples(cli, kind, tmp_path / "s.csv")
+    field = [] if kind == "vector" else ["--field", "50000"]
+    run_cli(cli, "fit", str(samples), *field, "--output", str(tmp_path / "c.json"))
+    run_cli(cli, "apply", str(samples), "--cal", str(tmp_path / "c.json"), "--output",
+            str(tmp_path / "out.csv"))
+    cal = fluxcal.Calibration.load(tmp_path / "c.json")
+    assert cal.kind == kind
+    raw = read_samples(samples)[0]
+    temperature = None
+    if kind == "thermal":
+        columns = [line for line in samples.read_text().splitlines() if line[0] != "#"]
+        temperature = np.array([float(row.split(",")[-1]) for row in columns[1:]])
+    got = cal.apply(raw, temperature=temperature)
+    want = read_samples(tmp_path / "out.csv")[0]
+    scale = np.linalg.norm(want, axis=1, keepdims=True)
+    assert np.max(np.abs(got - want) / scale) <= 1e-12
 
 
 def test_cli_file_reads_and_writes_back_byte_for_byte(cli, tmp_path):
@@ -102,7 +129,7 @@ def test_python_file_is_read_by_the_cli(cli, tmp_path):
     out = tmp_path / "out.csv"
     run_cli(cli, "apply", str(samples), "--cal", str(tmp_path / "py.json"), "--output",
             str(out))
-    assert np.array_equal(read_samples(out)[0], cal.apply(run.samples))
+    assert np.allclose(read_samples(out)[0], cal.apply(run.samples), rtol=1e-12, atol=0)
     # ... and fitted by the CLI from the same readings, the same values.
     run_cli(cli, "fit", str(samples), "--field", "50000", "--output", str(tmp_path / "cli.json"))
     ours = json.loads((tmp_path / "py.json").read_text())
@@ -122,7 +149,9 @@ def test_ekf_estimate_saved_after_evaluation_is_read_by_the_cli(cli, tmp_path):
     samples = acquire(cli, tmp_path / "s.csv", "sim:seed=14,count=300")
     run_cli(cli, "apply", str(samples), "--cal", str(tmp_path / "ekf.json"), "--output",
             str(tmp_path / "out.csv"))
-    assert np.array_equal(read_samples(tmp_path / "out.csv")[0], cal.apply(run.samples))
+    # the file's angles are degrees: their last bit may move on the way
+    assert np.allclose(read_samples(tmp_path / "out.csv")[0], cal.apply(run.samples), rtol=1e-12,
+                       atol=0)
     # The filter through the CLI is the same filter.
     cli_cal = json.loads(run_cli(cli, "fit", str(samples), "--method", "ekf", "--field",
                                  "50000", "--json").stdout)
@@ -212,8 +241,8 @@ def test_bad_files_are_refused_in_the_cli_words(cli, tmp_path, case):
 
 
 @pytest.mark.parametrize("text,where", [
-    # jansson, in the CLI, puts this error at the same line and column.
-    ('{"format": "fluxcal-calibration",\n  "version": 1,,}', "2:16"),
+    # libfluxcal-file (jansson) says where the JSON breaks
+    ('{"format": "fluxcal-calibration",\n  "version": 1,,}', "line 2, column 16"),
     ('{"a": 1, "a": 2}', None),
     ('{"a": NaN}', None),
     (b'{"a": "\xff"}', None),
@@ -224,7 +253,8 @@ def test_files_that_are_not_json(tmp_path, text, where):
     with pytest.raises(fluxcal.CalibrationFileError, match="not a calibration file") as caught:
         fluxcal.Calibration.load(path)
     if where is not None:
-        assert str(caught.value).startswith(f"{path}:{where}: ")
+        assert str(caught.value).startswith(f"{path}: not a calibration file (invalid JSON at "
+                                            f"{where}: ")
 
 
 def test_missing_file(tmp_path):
@@ -295,9 +325,37 @@ def test_field_from_igrf_gives_the_cli_file(cli, tmp_path, spec, place, extra, k
         acquired = re.search(r"^# acquired: (\d{4}-\d{2}-\d{2})", samples.read_text(), re.M)
         place = place[:3] + (acquired.group(1),)
     cal = fit_quietly(raw, field=fluxcal.igrf(*place), **kwargs)
+    text = python_text(cal, str(samples))
     if cli_doc["field_model"].get("date_source") == "the file's acquisition date":
-        cal.field_model["date_source"] = "the file's acquisition date"
-    assert python_text(cal, str(samples)) == cli_text
+        text = text.replace('"date_source": "given"', '"date_source": "the file\'s acquisition '
+                            'date"')
+    assert text == cli_text
     again = fluxcal.Calibration.from_json(cli_text)
     assert again.field_model == cli_doc["field_model"]
     assert again.to_json() == cli_text
+
+
+HOSTILE = SOURCE_DIR / "tests" / "data" / "calfiles" / "hostile"
+
+
+def hostile_cases():
+    if not (HOSTILE / "messages.tsv").exists():
+        return []
+    lines = (HOSTILE / "messages.tsv").read_text(encoding="utf-8").splitlines()
+    return [tuple(line.split("\t", 1)) for line in lines if line and not line.startswith("#")]
+
+
+@pytest.mark.parametrize("name,message", hostile_cases())
+def test_the_shared_hostile_files(cli, tmp_path, name, message):
+    """The files every front end refuses with the same words
+    (tests/data/calfiles/hostile): from_json, load and the CLI's apply."""
+    path = HOSTILE / name
+    with pytest.raises(fluxcal.CalibrationFileError) as caught:
+        fluxcal.Calibration.from_json(path.read_bytes(), name)
+    assert str(caught.value) == f"{name}: {message}"
+    with pytest.raises(fluxcal.CalibrationFileError) as caught:
+        fluxcal.Calibration.load(path)
+    assert str(caught.value) == f"{path}: {message}"
+    result = run_cli(cli, "apply", "--cal", str(path), str(HOSTILE.parent / "readings.csv"),
+                     check=False)
+    assert result.returncode == 1 and result.stderr == f"fluxcal-cli: {path}: {message}\n"

@@ -52,7 +52,7 @@ def same_but_rounding(evaluated, fitted, noise_given=False):
         doc.pop("covariance")
     # the fit says what it found beyond the filter's gate: nothing, here
     assert b.pop("outliers_count") == 0 and b.pop("outliers") == []
-    assert b.pop("outlier_limit_nT") > 0
+    assert b.pop("outlier_limit_nT") > 0 and b.pop("outlier_run_limit_nT") > 0
     assert a == b
 
 

@@ -5,6 +5,7 @@ library itself."""
 from __future__ import annotations
 
 import ctypes
+import os
 
 import fluxcal
 import numpy as np
@@ -20,7 +21,7 @@ def planar(n=200):
 
 
 def raw_ekf_init(size, offset=0):
-    options = _native.ekf_options()
+    options = _native.fresh(_native.EKF_OPTIONS)
     buffer = np.zeros(_native.EKF_WORKSPACE_SIZE // 8 + 2)
     handle = ctypes.c_void_p()
     return lib.fluxcal_ekf_init(buffer.ctypes.data + offset, size, ctypes.byref(options),
@@ -63,7 +64,7 @@ REACH = {
     fluxcal.WorkspaceMisalignedError:
         lambda: errors.check(raw_ekf_init(_native.EKF_WORKSPACE_SIZE, offset=1)),
     fluxcal.VersionError: lambda: errors.check(
-        lib.fluxcal_fit_options_init(ctypes.byref(_native.FitOptions()), 99)),
+        lib.fluxcal_calibration_init(ctypes.byref(_native.Calibration()), 99)),
     fluxcal.TooFewSamplesError:
         lambda: fluxcal.fit(fluxcal.simulate(count=9).samples, field=50000),
     fluxcal.UnobservableError: lambda: fluxcal.fit(planar(), field=50000),
@@ -77,7 +78,30 @@ REACH = {
     fluxcal.GatedError: lambda: gated_filter().update([60000.0, 0.0, 0.0]),
     fluxcal.NoFieldError: lambda: fluxcal.fit(fluxcal.simulate(count=80).samples, method="ekf"),
     fluxcal.OutliersError: lambda: fluxcal.fit(half_disturbed(), field=50000),
+    fluxcal.BufferTooSmallError: lambda: errors.check(_native.file_lib.fluxcal_calibration_write(
+        ctypes.byref(_native.fresh(_native.CALIBRATION)), None, 0,
+        ctypes.byref(ctypes.c_size_t()))),
+    fluxcal.CalibrationFileError: lambda: fluxcal.Calibration.from_json("{}"),
+    fluxcal.FileAccessError: lambda: fluxcal.fit(fluxcal.simulate().samples, field=5e4).save(
+        "/nonexistent-folder/cal.json"),
+    fluxcal.OutputExistsError: lambda: [fluxcal.fit(fluxcal.simulate().samples,
+                                                    field=5e4).save(SAVED) for _ in range(2)],
+    fluxcal.MissingColumnError: lambda: errors.check(lib.fluxcal_calibration_correct_n(
+        ctypes.byref(thermal_record()), 1, np.zeros(3).ctypes.data, None,
+        np.zeros(3).ctypes.data)),
 }
+
+
+# An allocation that fails cannot be brought about from here.
+UNREACHABLE = {fluxcal.OutOfMemoryError}
+SAVED = f"/tmp/fluxcal-test-errors-{os.getpid()}.json"
+
+
+def thermal_record():
+    record = _native.Calibration()
+    lib.fluxcal_calibration_init(ctypes.byref(record), _native.CALIBRATION_VERSION)
+    record.kind = 1  # FLUXCAL_KIND_THERMAL, whose correction needs temperatures
+    return record
 
 
 def test_every_status_has_its_class():
@@ -86,22 +110,28 @@ def test_every_status_has_its_class():
     while _native.status_name(code) is not None:
         statuses.append(code)
         code -= 1
-    assert statuses == list(range(-1, -16, -1))
+    assert statuses == list(range(-1, -22, -1))
     assert sorted(errors.BY_STATUS) == sorted(statuses)
-    assert set(errors.BY_STATUS.values()) == set(REACH)
+    assert set(errors.BY_STATUS.values()) == set(REACH) | UNREACHABLE
     for code, cls in errors.BY_STATUS.items():
         assert issubclass(cls, fluxcal.Error) and cls.status == code
 
 
 @pytest.mark.parametrize("cls", sorted(REACH, key=lambda c: -c.status), ids=lambda c: c.__name__)
 def test_each_class_is_raised_by_the_library(cls):
+    if os.path.exists(SAVED):
+        os.unlink(SAVED)
     with pytest.raises(cls) as caught:
         REACH[cls]()
+    if os.path.exists(SAVED):
+        os.unlink(SAVED)
     error = caught.value
     assert type(error) is cls
     assert error.status == cls.status
     assert error.status_name == _native.status_name(cls.status)
-    assert _native.message(cls.status) in str(error)
+    if cls not in (fluxcal.CalibrationFileError, fluxcal.FileAccessError,
+                   fluxcal.OutputExistsError):  # these say libfluxcal-file's own words
+        assert _native.message(cls.status) in str(error)
 
 
 def test_unobservable_names_the_parameters():

@@ -9,7 +9,6 @@ import fluxcal
 import numpy as np
 import pytest
 from conftest import acquire, read_samples, run_cli
-from fluxcal.exports import number
 
 SENSOR = "sim:seed=3,count=300,bias=400/-250/900,scale=1.05/0.96/1.01,nonorth_deg=2/-1.5/3"
 
@@ -68,7 +67,7 @@ def test_export_writes_a_file_whole_and_keeps_an_existing_one(fitted, tmp_path):
 
 def test_export_refuses_what_the_cli_refuses(fitted):
     _, cal, _ = fitted
-    for fmt, kwargs, words in (("mavlink", {}, "not one of"),
+    for fmt, kwargs, words in (("mavlink", {}, "must be one of"),
                                ("ardupilot", {"instance": 0}, "from 1 to 3"),
                                ("ardupilot", {"instance": 1.5}, "whole number"),
                                ("px4", {"instance": 4}, "from 0 to 3"),
@@ -94,26 +93,3 @@ def test_a_relative_calibration_exports_with_a_warning():
     assert "expmfs = " in text
 
 
-def test_numbers_are_written_as_the_cli_writes_them(cli, fitted, tmp_path):
-    """Every corrected value apply writes (the shortest round-trip text) is
-    what the exporter's number() writes for the same double."""
-    folder, _, _ = fitted
-    out = tmp_path / "c.csv"
-    run_cli(cli, "apply", "--cal", str(folder / "cal.json"), str(folder / "s.csv"),
-            "--output", str(out))
-    header, checked = None, 0
-    for line in out.read_text(encoding="utf-8").splitlines():
-        if line.startswith("#") or not line:
-            continue
-        if header is None:
-            header = line.split(",")
-            continue
-        for name, text in zip(header, line.split(",")):
-            if name in ("bx", "by", "bz"):
-                assert number(float(text)) == text
-                checked += 1
-    assert checked == 900
-    for value, text in ((1.0, "1"), (-0.0, "-0"), (1e-7, "1e-7"), (1e-6, "0.000001"),
-                        (1e21, "1e+21"), (1.5e16, "15000000000000000"), (0.1, "0.1"),
-                        (5e-324, "5e-324"), (-2.5e-300, "-2.5e-300")):
-        assert number(value) == text

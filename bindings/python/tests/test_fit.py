@@ -91,7 +91,7 @@ def test_partial_coverage_is_warned():
 
 def test_sigma_far_below_the_residual_is_warned():
     run = fluxcal.simulate(seed=6, count=200, noise=5)
-    with pytest.warns(fluxcal.CalibrationWarning, match="well above sigma"):
+    with pytest.warns(fluxcal.CalibrationWarning, match="well above the noise given"):
         fluxcal.fit(run.samples, field=50000, sigma=1)
 
 

@@ -82,7 +82,10 @@ def test_the_model_uncertainty_reaches_the_scale_factors():
     cov = modelled.covariance[3:6, 3:6]
     corr = cov / np.sqrt(np.outer(np.diag(cov), np.diag(cov)))
     assert corr.min() > 0.99
-    assert modelled.field_model == field.record()
+    assert modelled.field_model == {
+        "model": "IGRF-14", "latitude_deg": field.latitude_deg,
+        "longitude_deg": field.longitude_deg, "altitude_km": field.altitude_km,
+        "decimal_year": field.decimal_year, "date": field.date, "date_source": "given"}
     assert modelled.field_model["model"] == "IGRF-14"
     back = fluxcal.Calibration.from_json(modelled.to_json())
     assert back.field_model == modelled.field_model

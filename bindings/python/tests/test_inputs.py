@@ -80,7 +80,7 @@ def test_bad_reference():
     ({"field": "50000"}, TypeError, "field must be a number"),
     ({"field": True}, TypeError, "field must be a number"),
     ({"field": 5e4, "sigma": 0}, ValueError, "sigma"),
-    ({"field": 5e4, "method": "lsq"}, ValueError, "batch' or 'ekf"),
+    ({"field": 5e4, "method": "lsq"}, ValueError, "must be one of batch, ekf"),
     ({"method": "ekf"}, ValueError, "needs the field"),
     ({"field": 5e4, "max_iterations": 0}, ValueError, "max_iterations"),
     ({"field": float("nan")}, ValueError, "field"),

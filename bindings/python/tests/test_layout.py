@@ -26,9 +26,9 @@ def probe():
 def test_structs_match_the_compiler():
     layout, _ = probe()
     checked = 0
-    for name in ("Params", "FitOptions", "FitResult", "EkfOptions", "EkfStats", "SimOptions",
-                 "CalibrateOptions", "CalibrateResult", "Figures", "Affine", "VectorOptions",
-                 "VectorResult", "ThermalOptions", "ThermalResult", "ThermalParams"):
+    for name in ("Params", "EkfOptions", "EkfStats", "SimOptions", "SimColumns", "CalibrateOptions",
+                 "CalibrateResult", "Figures", "Affine", "FieldModel", "ReferenceLog",
+                 "Calibration", "ExportOptions"):
         struct = getattr(_native, name)
         assert _native.ctypes.sizeof(struct) == layout[f"{name} size"], name
         fields = [f[0] for f in struct._fields_]
@@ -37,9 +37,9 @@ def test_structs_match_the_compiler():
         for field in fields:
             assert getattr(struct, field).offset == layout[f"{name}.{field}"], f"{name}.{field}"
             checked += 1
-    # 1.2: outliers, ...; 1.3: Affine; 1.4: field_sigma_nT, the models' fields, vector.h,
-    # thermal.h
-    assert checked == 41 + 4 + 12 + 10 + 23 + 6 + 11 + 6 + 1 + 5 + 6 + 15 + 7 + 15 + 4
+    # the structs this package reads; 1.5: the record, calibrate's version 4, the exports,
+    # the simulator's temperature
+    assert checked == 3 + 12 + 12 + 14 + 6 + 29 + 31 + 7 + 6 + 7 + 10 + 51 + 6
 
 
 def test_constants_match_the_headers():
@@ -49,11 +49,13 @@ def test_constants_match_the_headers():
         assert getattr(_native, name) == value, name
 
 
-def test_every_exported_function_has_a_prototype():
-    symbols = (SOURCE_DIR / "abi" / "libfluxcal.symbols").read_text().split()
-    exported = {s.split("@")[0] for s in symbols}
-    assert exported == set(_native.PROTOTYPES)
-    for name in exported:
-        function = getattr(_native.lib, name)
-        assert function.argtypes is not None, name
-        assert function.restype == _native.PROTOTYPES[name][0], name
+def test_every_function_called_has_its_prototype():
+    for symbols, prototypes, lib in (("libfluxcal.symbols", _native.PROTOTYPES, _native.lib),
+                                     ("libfluxcal-file.symbols", _native.FILE_PROTOTYPES,
+                                      _native.file_lib)):
+        exported = {s.split("@")[0] for s in (SOURCE_DIR / "abi" / symbols).read_text().split()}
+        assert set(prototypes) <= exported
+        for name in prototypes:
+            function = getattr(lib, name)
+            assert function.argtypes is not None, name
+            assert function.restype == prototypes[name][0], name

@@ -39,7 +39,7 @@ def test_planar_readings(axis):
     with pytest.raises(fluxcal.UnobservableError) as refused:
         fluxcal.fit(raw, field=50000)
     assert refused.value.determinable == name
-    assert f"model='{name}'" in str(refused.value)
+    assert f"the {name} model" in str(refused.value)
     with pytest.warns(fluxcal.CalibrationWarning, match=f"the {name} model was fitted"):
         cal = fluxcal.fit(raw, field=50000, model="auto")
     assert cal.model == name

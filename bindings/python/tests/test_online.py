@@ -103,4 +103,4 @@ def test_a_wrong_sigma_is_said():
     with pytest.warns(fluxcal.CalibrationWarning) as caught:
         fluxcal.fit(run.samples, field=50000, method="ekf", sigma=1.0)
     text = " ".join(str(w.message) for w in caught)
-    assert "times the variance its covariance predicts" in text and "above sigma" in text
+    assert "times the variance its covariance predicts" in text and "above the noise given" in text

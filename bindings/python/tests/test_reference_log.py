@@ -88,8 +88,7 @@ def test_the_cli_gives_the_same_file(cli, tmp_path):
     cli_text = run_cli(cli, "fit", str(fg), "--json", "--reference", str(log),
                        "--reference-offset", "-0.7").stdout
     log_t = np.array([float(line.split(",")[0]) for line in log.read_text().split()[1:]])
-    cal = fit(raw, times=t, reference_log=(log_t, ref[::10]), reference_offset=-0.7)
-    cal.input = str(fg)
-    cal.reference_log = {"file": str(log), **cal.reference_log}
-    assert cal.to_json().replace("than reference_max_gap", "than --reference-max-gap") == cli_text
+    cal = fit(raw, times=t, reference_log=(log_t, ref[::10]), reference_offset=-0.7,
+              input=str(fg), reference_log_name=str(log))
+    assert cal.to_json() == cli_text
     assert fluxcal.Calibration.from_json(cli_text).to_json() == cli_text

@@ -95,3 +95,28 @@ def test_export_says_what_it_cannot_hold():
     cal = fit(raw, field=50000, temperature=temps)
     with pytest.warns(fluxcal.CalibrationWarning, match="temperature terms"):
         cal.export("ardupilot")
+
+
+def test_simulate_cycles_the_temperature_as_the_cli_does(cli, tmp_path):
+    options = dict(seed=3, count=400, temperature=(10, 40), bias_tempco=B1, scale_tempco=K1)
+    run = fluxcal.simulate(**options)
+    assert run.temperature_C[0] == 10.0 and run.temperature_C.max() == pytest.approx(40.0)
+    uri = ("sim:seed=3,count=400,temperature=10/40,bias_tempco=1/-0.6/0.8,"
+           "scale_tempco=2e-5/-1e-5/3e-5")
+    path = tmp_path / "chamber.csv"
+    run_cli(cli, "acquire", "--device", uri, "--output", str(path), "--quiet")
+    header, *rows = [line for line in path.read_text().splitlines() if not line.startswith("#")]
+    assert header == "t,bx,by,bz,temp"
+    table = np.array([[float(x) for x in row.split(",")] for row in rows])
+    assert np.array_equal(table[:, 1:4], run.samples)
+    assert np.array_equal(table[:, 4], run.temperature_C)
+    cal = fit(run.samples, field=50000, temperature=run.temperature_C)
+    assert cal.kind == "thermal"
+    t = cal.temperature
+    for got, want, sigma in zip(t["bias_tempco_nT_per_K"], B1, t["stddev"]["bias_tempco_nT_per_K"]):
+        assert abs(got - want) < 4 * sigma
+    assert fluxcal.simulate(**{**options, "temperature": None}).temperature_C is None
+    with pytest.raises(ValueError, match="temperature"):
+        fluxcal.simulate(temperature=(1, 2, 3))
+    with pytest.raises(fluxcal.InvalidArgumentError):
+        fluxcal.simulate(temperature=(-300, 20))

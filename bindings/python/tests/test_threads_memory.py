@@ -32,11 +32,10 @@ def test_concurrent_fits_equal_serial_fits():
 
 def test_the_gil_is_released_during_a_long_call():
     big = fluxcal.simulate(seed=5, count=300000).samples
-    options = _native.fit_options()
+    options = _native.fresh(_native.CALIBRATE_OPTIONS)
     options.field_nT = 50000.0
-    result = _native.FitResult()
-    _native.lib.fluxcal_fit_result_init(ctypes.byref(result), _native.FIT_RESULT_VERSION)
-    workspace = np.empty(_native.FIT_WORKSPACE_SIZE // 8 + 1)
+    result = _native.fresh(_native.CALIBRATE_RESULT)
+    workspace = np.empty(_native.CALIBRATE_WORKSPACE_SIZE // 8 + 1)
     ticks = [0]
     done = threading.Event()
 
@@ -48,9 +47,10 @@ def test_the_gil_is_released_during_a_long_call():
     counter.start()
     try:
         before = ticks[0]
-        status = _native.lib.fluxcal_fit(ctypes.byref(options), big.shape[0], big.ctypes.data,
-                                         None, workspace.ctypes.data,
-                                         _native.FIT_WORKSPACE_SIZE, ctypes.byref(result))
+        status = _native.lib.fluxcal_calibrate(ctypes.byref(options), big.shape[0],
+                                               big.ctypes.data, None, workspace.ctypes.data,
+                                               _native.CALIBRATE_WORKSPACE_SIZE,
+                                               ctypes.byref(result))
         during = ticks[0] - before
     finally:
         done.set()

@@ -19,43 +19,50 @@ from .ekf import Ekf
 from .errors import (
     BadParamsError,
     BadReferenceError,
+    BufferTooSmallError,
     CalibrationFileError,
+    CalibrationWarning,
     Error,
+    FileAccessError,
     GatedError,
     InvalidArgumentError,
+    MissingColumnError,
     NoConvergenceError,
     NoFieldError,
     NonFiniteError,
     NotPositiveDefiniteError,
     NumericalError,
     OutliersError,
+    OutOfMemoryError,
+    OutputExistsError,
     TooFewSamplesError,
     UnobservableError,
     VersionError,
     WorkspaceMisalignedError,
     WorkspaceTooSmallError,
 )
-from .fitting import CalibrationWarning, fit
+from .fitting import fit
 from .geomag import GeomagneticField, decimal_year, igrf
 from .model import Affine, Parameters
 from .simulation import Simulation, simulate
 
-__version__ = "1.4.0"
+__version__ = "1.5.0"
 #: The libfluxcal in use: its version and the file the loader mapped.
 library_version: str = _native.library_version
 library_path: str = _native.library_path
+file_library_path: str = _native.file_library_path
 #: The fewest samples fit accepts.
 FIT_MIN_SAMPLES = _native.FIT_MIN_SAMPLES
 #: How far |B| at a site may lie from IGRF-14's, 1-sigma, when nothing better is known (nT).
 IGRF_TOTAL_SIGMA_NT = _native.IGRF_TOTAL_SIGMA_NT
 
 __all__ = [
-    "Affine", "BadParamsError", "BadReferenceError", "Calibration", "CalibrationFileError",
-    "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES", "GatedError", "GeomagneticField",
-    "IGRF_TOTAL_SIGMA_NT", "InvalidArgumentError", "NoConvergenceError", "NoFieldError",
-    "NonFiniteError", "NotPositiveDefiniteError", "NumericalError",
-    "OutliersError",
-    "Parameters", "Simulation", "TooFewSamplesError", "UnobservableError", "VersionError",
-    "WorkspaceMisalignedError", "WorkspaceTooSmallError", "decimal_year", "fit", "igrf",
-    "library_path", "library_version", "simulate",
+    "Affine", "BadParamsError", "BadReferenceError", "BufferTooSmallError", "Calibration",
+    "CalibrationFileError", "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES",
+    "FileAccessError", "GatedError", "GeomagneticField", "IGRF_TOTAL_SIGMA_NT",
+    "InvalidArgumentError", "MissingColumnError", "NoConvergenceError", "NoFieldError",
+    "NonFiniteError", "NotPositiveDefiniteError", "NumericalError", "OutOfMemoryError",
+    "OutliersError", "OutputExistsError", "Parameters", "Simulation", "TooFewSamplesError",
+    "UnobservableError", "VersionError", "WorkspaceMisalignedError", "WorkspaceTooSmallError",
+    "decimal_year", "fit", "igrf", "library_path", "library_version", "simulate",
 ]

@@ -51,6 +51,17 @@ def reference(value, n: int, what: str = "reference") -> Optional[np.ndarray]:
     return array
 
 
+def temperatures(value, n: int, what: str = "temperature") -> np.ndarray:
+    """n temperatures in degC: one per reading, or one for all."""
+    array = _real(value, what)
+    if array.ndim == 0:
+        return np.full(n, float(array))
+    if array.shape != (n,):
+        raise ValueError(f"{what} must be one temperature per reading, shape ({n},), or one for "
+                         f"all; got shape {array.shape}")
+    return array
+
+
 def triple(value, what: str) -> np.ndarray:
     array = _real(value, what)
     if array.shape != (3,):

@@ -1,24 +1,53 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""A calibration: the parameters with their uncertainty and how they were
-found, applied to readings, saved and loaded in fluxcal-cli's file format."""
+"""A calibration: libfluxcal's record (calibration.h) with Python's names
+and units. Everything it says or writes comes from C: the correction of
+every kind, the file and the exports (libfluxcal-file), the warnings' words."""
 from __future__ import annotations
 
 import ctypes
-import errno
-import math
 import os
-import tempfile
-from pathlib import Path
+import warnings as _warnings
 from typing import Dict, Optional, Tuple, Union
 
 import numpy as np
 
-from . import _arrays, _native, calfile, exports
-from .errors import CalibrationFileError, check, error
-from .model import Affine, ArrayLike, Parameters, _frozen, block_to_deg
+from . import _arrays, _native
+from .errors import CalibrationFileError, CalibrationWarning, check, error
+from .model import _TO_DEG, _TO_RAD, Affine, ArrayLike, Parameters, map_rows
 
 PathLike = Union[str, "os.PathLike[str]"]
-REFERENCE_KINDS = ("constant", "column", "relative", "vector")
+REFERENCE_KINDS = _native.REFERENCE_NAMES
+_DATE_SOURCES = {_native.DATE_GIVEN: "given",
+                 _native.DATE_ACQUIRED: "the file's acquisition date",
+                 _native.DATE_TODAY: "today"}
+_TO_DEG15 = np.concatenate([_TO_DEG, np.ones(6)])
+
+
+def _index(names: Tuple[str, ...], value: str, what: str) -> int:
+    if value not in names:
+        raise ValueError(f"{what} must be one of {', '.join(names)}, not {value!r}")
+    return names.index(value)
+
+
+def _put(target, values, what: str, shape) -> None:
+    array = _arrays._real(values, what)
+    if array.shape != shape:
+        raise ValueError(f"{what} must have shape {shape}; got shape {array.shape}")
+    ctypes.memmove(target, array.ctypes.data, array.nbytes)
+
+
+def _text(raw: bytes) -> str:
+    return raw.decode("utf-8", "replace")
+
+
+def _out(values, shape=None, scale=None) -> np.ndarray:
+    array = np.array(values, dtype=np.float64)
+    if shape is not None:
+        array = array.reshape(shape)
+    if scale is not None:
+        array = array * scale
+    array.flags.writeable = False
+    return array
 
 
 class Calibration:
@@ -27,12 +56,15 @@ class Calibration:
 
     Angles are in degrees and ``covariance`` is 9x9 in the x order
     (bx by bz kx ky kz alpha beta gamma) in (nT^2, 1, deg^2), as in the
-    file. ``reference`` says where |B| came from: "constant" (``field_nT``
-    given), "column" (a per-sample scalar reference; ``field_nT`` is its
-    mean) or "relative" (the data's mean radius: the overall scale is not
-    calibrated). ``raw_rms_nT``, ``residual_rms_nT`` and ``coverage`` are
-    None for an estimate that has not been evaluated on readings
-    (``Ekf.estimate``; see ``evaluate``).
+    file. ``kind`` is "sensor", "thermal" (temperature terms: ``apply``
+    needs temperatures) or "vector" (a rotation to a reference frame).
+    ``reference`` says where |B| came from: "constant" (``field_nT``),
+    "column" (a per-sample reference; ``field_nT`` is its mean), "relative"
+    (the data's mean radius: the overall scale is not calibrated) or
+    "vector". ``raw_rms_nT``, ``residual_rms_nT`` and ``coverage`` are None
+    for an estimate not evaluated on readings (``Ekf.estimate``; see
+    ``evaluate``). Made by ``fluxcal.fit``, ``load``, ``from_json`` or by
+    hand with the keywords below (the file's names).
     """
 
     def __init__(self, bias_nT: ArrayLike = (0.0, 0.0, 0.0), scale: ArrayLike = (1.0, 1.0, 1.0),
@@ -40,221 +72,222 @@ class Calibration:
                  stddev: Optional[Dict[str, ArrayLike]] = None,
                  covariance: Optional[ArrayLike] = None, method: str = "manual",
                  reference: str = "relative", field_nT: Optional[float] = None,
-                 field_model: Optional[Dict[str, object]] = None,
-                 reference_log: Optional[Dict[str, object]] = None, samples: int = 0,
-                 model: Optional[str] = None, held: Tuple[str, ...] = (),
-                 rotation: Optional[ArrayLike] = None, rotation_deg: Optional[ArrayLike] = None,
-                 rotation_stddev_deg: Optional[ArrayLike] = None,
-                 temperature: Optional[Dict[str, object]] = None,
-                 raw_rms_nT: Optional[float] = None,
+                 samples: int = 0, raw_rms_nT: Optional[float] = None,
                  residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
-                 sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
-                 stop: Optional[str] = None, condition: Optional[float] = None,
-                 input: Optional[str] = None, warnings: Tuple[str, ...] = (),
-                 fluxcal_version: Optional[str] = None, outliers: ArrayLike = (),
-                 outlier_limit_nT: Optional[float] = None,
-                 correlation_widening: Optional[float] = None, unit: str = "nT",
-                 unit_nT: float = 1.0):
-        self._parameters = Parameters(bias_nT, scale, nonorthogonality_deg)
-        if reference not in REFERENCE_KINDS:
-            raise ValueError(f"reference must be one of {', '.join(REFERENCE_KINDS)}, not "
-                             f"{reference!r}")
+                 sigma_nT: Optional[float] = None, input: Optional[str] = None,
+                 warnings: Tuple[str, ...] = (), unit: str = "nT", unit_nT: float = 1.0):
+        """A calibration of the nine parameters given by hand (for the other
+        kinds, fit or load one); ``warnings`` become its notes."""
+        r = _native.fresh(_native.CALIBRATION)
+        r.params = Parameters(bias_nT, scale, nonorthogonality_deg)._c()
+        r.method = _index(_native.METHOD_NAMES, method, "method")
+        r.reference = _index(REFERENCE_KINDS[:3], reference, "reference")
         if reference == "constant" and not (field_nT is not None and field_nT > 0.0):
             raise ValueError("a constant reference needs field_nT > 0")
-        self._stddev = None if stddev is None else {
-            key: _frozen(_arrays.triple(stddev[key], f"stddev[{key!r}]"))
-            for key in ("bias_nT", "scale", "nonorthogonality_deg")}
-        if covariance is None:
-            self._covariance = None
-        else:
+        if stddev is not None:
+            for key, at in (("bias_nT", 0), ("scale", 3), ("nonorthogonality_deg", 6)):
+                values = _arrays.triple(stddev[key], f"stddev[{key!r}]")
+                r.stddev[at:at + 3] = (values * _TO_RAD[at:at + 3]).tolist()
+        if covariance is not None:
             cov = _arrays._real(covariance, "covariance")
             if cov.shape != (9, 9):
                 raise ValueError(f"covariance must be 9x9; got shape {cov.shape}")
-            self._covariance = _frozen(cov)
-        if field_model is not None and (reference != "constant" or not isinstance(field_model,
-                                                                                   dict)):
-            raise ValueError("field_model (where a model put the constant field) is a dict, "
-                             "with a constant reference")
-        if (rotation is None) != (reference != "vector"):
-            raise ValueError("a vector reference comes with its rotation, and only it")
-        if reference_log is not None and (reference != "column" or not isinstance(reference_log,
-                                                                                  dict)):
-            raise ValueError("reference_log (the log the per-sample reference came from) is a "
-                             "dict, with a column reference")
-        self._set_fields(method=method, reference=reference, field_nT=field_nT,
-                         field_model=field_model, reference_log=reference_log, samples=samples,
-                         model=model, held=held, rotation=rotation, rotation_deg=rotation_deg,
-                         rotation_stddev_deg=rotation_stddev_deg, temperature=temperature,
-                         raw_rms_nT=raw_rms_nT, residual_rms_nT=residual_rms_nT,
-                         coverage=coverage, sigma_nT=sigma_nT, iterations=iterations, stop=stop,
-                         condition=condition, input=input, warnings=warnings,
-                         fluxcal_version=fluxcal_version, outliers=outliers,
-                         outlier_limit_nT=outlier_limit_nT,
-                         correlation_widening=correlation_widening, unit=unit, unit_nT=unit_nT)
-
-    def _set_fields(self, method: str, reference: str, field_nT: Optional[float] = None,
-                    field_model: Optional[Dict[str, object]] = None,
-                    reference_log: Optional[Dict[str, object]] = None, samples: int = 0,
-                    model: Optional[str] = None, held: Tuple[str, ...] = (),
-                    rotation: Optional[ArrayLike] = None,
-                    rotation_deg: Optional[ArrayLike] = None,
-                    rotation_stddev_deg: Optional[ArrayLike] = None,
-                    temperature: Optional[Dict[str, object]] = None,
-                    raw_rms_nT: Optional[float] = None,
-                    residual_rms_nT: Optional[float] = None, coverage: Optional[float] = None,
-                    sigma_nT: Optional[float] = None, iterations: Optional[int] = None,
-                    stop: Optional[str] = None, condition: Optional[float] = None,
-                    input: Optional[str] = None, warnings: Tuple[str, ...] = (),
-                    fluxcal_version: Optional[str] = None, outliers: ArrayLike = (),
-                    outlier_limit_nT: Optional[float] = None,
-                    correlation_widening: Optional[float] = None, unit: str = "nT",
-                    unit_nT: float = 1.0) -> None:
-        self.method = method
-        self.reference = reference
-        self.field_nT = None if field_nT is None else float(field_nT)
-        #: where a model put the constant field (fit(field=fluxcal.igrf(...))):
-        #: the calibration file's "field_model" object; None when no model did
-        self.field_model = None if field_model is None else dict(field_model)
-        #: the separate log the per-sample reference came from (fit(reference_log=...),
-        #: fluxcal-cli fit --reference): the file's "reference_log" object; None otherwise
-        self.reference_log = None if reference_log is None else dict(reference_log)
-        #: a reduced model's name (fit(model=...)) and the parameters it held at
-        #: their nominal values, not calibrated; None and () for the full model
-        self.model = model
-        self.held = tuple(held)
-        #: a vector calibration's rotation R (3 x 3: the sensor's frame from the
-        #: reference's, u = R B_ref), its roll, pitch, yaw and their 1-sigma in
-        #: degrees; apply then gives the field in the reference frame. None otherwise
-        self.rotation = None if rotation is None else _frozen(np.array(rotation, dtype=float))
-        self.rotation_deg = None if rotation_deg is None else _frozen(
-            np.array(rotation_deg, dtype=float))
-        self.rotation_stddev_deg = None if rotation_stddev_deg is None else _frozen(
-            np.array(rotation_stddev_deg, dtype=float))
-        #: temperature terms (fit(temperature=...)): the file's "temperature"
-        #: object (t0_C, range_C, bias_tempco_nT_per_K, scale_tempco_per_K and
-        #: their stddev); the parameters are then those at t0_C. None otherwise
-        self.temperature = None if temperature is None else dict(temperature)
-        self.samples = int(samples)
-        self.raw_rms_nT = raw_rms_nT
-        self.residual_rms_nT = residual_rms_nT
-        self.coverage = coverage
-        self.sigma_nT = sigma_nT
-        self.iterations = iterations
-        self.stop = stop
-        self.condition = condition
+            _put(r.covariance, cov * _TO_RAD[:, None] * _TO_RAD[None, :], "covariance", (9, 9))
+        r.field_nT, r.samples = float(field_nT or 0.0), int(samples)
+        r.sigma_nT = float(sigma_nT or 0.0)
+        r.raw_rms_nT, r.residual_rms_nT = float(raw_rms_nT or 0.0), float(residual_rms_nT or 0.0)
+        r.coverage = float(coverage or 0.0)
+        r.notes = "\n".join(w.replace("\n", " ") for w in warnings).encode("utf-8")
+        r.unit, r.unit_nT = str(unit).encode("utf-8"), float(unit_nT)
+        check(_native.lib.fluxcal_calibration_check(ctypes.byref(r)), "calibration")
+        self._record, self._outliers = r, _frozen_indices(())
+        self._evaluated = None not in (raw_rms_nT, residual_rms_nT, coverage)
+        self._stddev_known, self._covariance_known = stddev is not None, covariance is not None
         self.input = input
-        self.warnings = tuple(warnings)
-        self.fluxcal_version = fluxcal_version or _native.library_version
-        #: the indices (into the fitted samples, in order) of the readings
-        #: the fit set aside, with the level they lay beyond (None: no
-        #: reading was judged); see fluxcal.fit
-        if not (isinstance(outliers, np.ndarray) and outliers.dtype == np.int64 and
-                outliers.ndim == 1 and not outliers.flags.writeable):
-            outliers = np.array(outliers, dtype=np.int64).reshape(-1)
-            outliers.flags.writeable = False
-        self.outliers = outliers
-        self.outlier_limit_nT = None if outlier_limit_nT is None else float(outlier_limit_nT)
-        #: how much the 1-sigma values were widened for the residuals'
-        #: correlation in time (1: none); None when not known
-        self.correlation_widening = None if correlation_widening is None \
-            else float(correlation_widening)
-        #: the unit of the sample files the calibration was fitted on and
-        #: fluxcal-cli apply reads and writes (fit --unit): its name and nT
-        #: per unit; the parameters are in nT whatever it is
-        self.unit = str(unit)
-        self.unit_nT = float(unit_nT)
 
     @classmethod
-    def _from_library(cls, block: np.ndarray, **fields) -> "Calibration":
-        """From a library block (model.LIBRARY_BLOCK: x, covariance, 1-sigma,
-        in rad; taken over and converted in place) to the file's units, as
-        the CLI converts. The values are the library's and the fields its
-        front end's (Python floats and ints, a tuple of warnings, read-only
-        int64 outliers), so neither is checked or converted again."""
-        block = block_to_deg(block)
+    def _from_record(cls, record: _native.Calibration, outliers: np.ndarray,
+                     evaluated: bool = True) -> "Calibration":
+        """Over a record the library filled (taken as it is)."""
         self = cls.__new__(cls)
-        self._parameters = Parameters._from_degrees(block[0:9])
-        self._covariance = block[9:90].reshape(9, 9)
-        self._stddev = {"bias_nT": block[90:93], "scale": block[93:96],
-                        "nonorthogonality_deg": block[96:99]}
-        self.__dict__.update(_LIBRARY_DEFAULTS)
-        self.__dict__.update(fields)
+        self._record, self._outliers, self._evaluated = record, outliers, evaluated
+        self._stddev_known = self._covariance_known = True
         return self
 
     # The model -------------------------------------------------------------
 
     @property
+    def kind(self) -> str:
+        return _native.lib.fluxcal_kind_name(self._record.kind).decode("ascii")
+
+    @property
     def parameters(self) -> Parameters:
-        return self._parameters
+        return Parameters._from_struct(self._record.params)
 
-    @property
-    def bias_nT(self) -> np.ndarray:
-        """bx, by, bz in nT."""
-        return self._parameters.bias_nT
-
-    @property
-    def scale(self) -> np.ndarray:
-        """kx, ky, kz."""
-        return self._parameters.scale
-
-    @property
-    def nonorthogonality_deg(self) -> np.ndarray:
-        """alpha, beta, gamma in degrees."""
-        return self._parameters.nonorthogonality_deg
+    bias_nT = property(lambda self: _out(self._record.params.bias_nT), doc="bx, by, bz (nT)")
+    scale = property(lambda self: _out(self._record.params.scale), doc="kx, ky, kz")
+    nonorthogonality_deg = property(
+        lambda self: _out(self._record.params.nonorth_rad, scale=_TO_DEG[6:]),
+        doc="alpha, beta, gamma (deg)")
 
     @property
     def stddev(self) -> Optional[Dict[str, np.ndarray]]:
         """1-sigma of each parameter, keyed like the parameters: bias_nT,
         scale, nonorthogonality_deg (deg)."""
-        return None if self._stddev is None else dict(self._stddev)
+        if not self._stddev_known:
+            return None
+        sd = _out(self._record.stddev, scale=_TO_DEG)
+        return {"bias_nT": sd[0:3], "scale": sd[3:6], "nonorthogonality_deg": sd[6:9]}
 
     @property
     def covariance(self) -> Optional[np.ndarray]:
         """9x9, x order, (nT^2, 1, deg^2)."""
-        return self._covariance
+        if not self._covariance_known:
+            return None
+        return _out(np.ctypeslib.as_array(self._record.covariance).reshape(9, 9) *
+                    _TO_DEG[:, None] * _TO_DEG[None, :])
+
+    def _vector(self, values, **how) -> Optional[np.ndarray]:
+        return _out(values, **how) if self._record.kind == _native.KIND_VECTOR else None
+
+    rotation = property(lambda self: self._vector(self._record.rotation, shape=(3, 3)),
+                        doc="a vector calibration's R (3 x 3: the sensor's frame from the "
+                            "reference's, u = R B_ref); apply then gives the field in the "
+                            "reference frame. None for another kind")
+    rotation_deg = property(lambda self: self._vector(self._record.rotation_rad,
+                                                      scale=_TO_DEG[6:]), doc="roll, pitch, yaw")
+    rotation_stddev_deg = property(lambda self: self._vector(self._record.rotation_stddev_rad,
+                                                             scale=_TO_DEG[6:]))
+
+    @property
+    def temperature(self) -> Optional[Dict[str, object]]:
+        """Temperature terms as the file's "temperature" object (t0_C,
+        range_C, bias_tempco_nT_per_K, scale_tempco_per_K, their stddev and
+        the fifteen's covariance in degrees); the parameters are then those
+        at t0_C. None for another kind."""
+        r = self._record
+        if r.kind != _native.KIND_THERMAL:
+            return None
+        cov = np.ctypeslib.as_array(r.thermal_covariance).reshape(15, 15)
+        return {"t0_C": r.t0_C, "range_C": list(r.temperature_range_C),
+                "bias_tempco_nT_per_K": list(r.bias_tempco_nT_per_K),
+                "scale_tempco_per_K": list(r.scale_tempco_per_K),
+                "stddev": {"bias_tempco_nT_per_K": list(r.thermal_stddev[0:3]),
+                           "scale_tempco_per_K": list(r.thermal_stddev[3:6])},
+                "covariance": (cov * _TO_DEG15[:, None] * _TO_DEG15[None, :]).tolist()}
+
+    # What it was fitted against and how well --------------------------------
+
+    method = property(lambda self: _native.METHOD_NAMES[self._record.method])
+    reference = property(lambda self: REFERENCE_KINDS[self._record.reference])
+    samples = property(lambda self: self._record.samples)
+    unit = property(lambda self: _text(self._record.unit))
+    unit_nT = property(lambda self: self._record.unit_nT)
+    fluxcal_version = property(lambda self: _text(self._record.fluxcal_version))
+    @property
+    def input(self) -> Optional[str]:
+        """The name of the readings it came from (settable: the file records it)."""
+        return _text(self._record.input) or None
+
+    @input.setter
+    def input(self, name: Optional[str]) -> None:
+        self._record.input = (name or "").encode("utf-8")[:_native.NAME_MAX - 1]
+    outliers = property(lambda self: self._outliers,
+                        doc="indices of the readings the fit set aside (read-only int64)")
+    warning_flags = property(lambda self: self._record.warnings,
+                             doc="the FLUXCAL_WARN_* flags (calibrate.h) behind warnings")
+
+    @property
+    def field_nT(self) -> Optional[float]:
+        return self._record.field_nT or None
+
+    def _figure(self, name: str) -> Optional[float]:
+        return getattr(self._record, name) if self._evaluated else None
+
+    raw_rms_nT = property(lambda self: self._figure("raw_rms_nT"))
+    residual_rms_nT = property(lambda self: self._figure("residual_rms_nT"))
+    coverage = property(lambda self: self._figure("coverage"))
+    sigma_nT = property(lambda self: self._record.sigma_nT or None)
+    condition = property(lambda self: self._record.condition or None)
+    correlation_widening = property(lambda self: self._record.correlation_widening or None)
+    outlier_limit_nT = property(lambda self: self._record.outlier_limit_nT or None)
+
+    @property
+    def iterations(self) -> Optional[int]:
+        return self._record.iterations if self.method == "batch" else None
+
+    @property
+    def stop(self) -> Optional[str]:
+        return _native.STOP_NAMES[self._record.stop] if self.method == "batch" else None
+
+    @property
+    def model(self) -> Optional[str]:
+        """A reduced model's name, with ``held`` the parameters it held at
+        their nominal values (not calibrated); None and () for the full one."""
+        return _native.MODEL_NAMES[self._record.model] if self._record.held else None
+
+    @property
+    def held(self) -> Tuple[str, ...]:
+        return tuple(n for i, n in enumerate(_native.PARAMETER_NAMES) if self._record.held >> i & 1)
+
+    @property
+    def field_model(self) -> Optional[Dict[str, object]]:
+        """Where a model put the constant field: the file's "field_model"."""
+        f = self._record.field_model
+        if f.source != _native.FIELD_IGRF or self.reference != "constant":
+            return None
+        doc: Dict[str, object] = {"model": _native.IGRF_NAME, "latitude_deg": f.latitude_deg,
+                                  "longitude_deg": f.longitude_deg,
+                                  "altitude_km": f.altitude_km, "decimal_year": f.decimal_year}
+        if f.date and f.date_source in _DATE_SOURCES:
+            doc.update(date=_text(f.date), date_source=_DATE_SOURCES[f.date_source])
+        return doc
+
+    @property
+    def reference_log(self) -> Optional[Dict[str, object]]:
+        """The separate log the per-sample reference came from: the file's
+        "reference_log" object (file, entries, offset_s, max_gap_s, dropped)."""
+        log = self._record.reference_log
+        if not log.used:
+            return None
+        doc = {"file": _text(log.file)} if log.file else {}
+        doc.update(entries=log.entries, offset_s=log.offset_s, max_gap_s=log.max_gap_s,
+                   dropped=log.dropped)
+        return doc
+
+    @property
+    def warnings(self) -> Tuple[str, ...]:
+        """Each warning in libfluxcal-file's words, as every front end shows it."""
+        lib, r = _native.file_lib, ctypes.byref(self._record)
+        return tuple(_native.text(lib.fluxcal_calibration_warning, r, i, None)[1]
+                     for i in range(lib.fluxcal_calibration_warning_count(r)))
+
+    # Using it ----------------------------------------------------------------
 
     def apply(self, samples: ArrayLike, out: Optional[np.ndarray] = None,
               temperature: Optional[ArrayLike] = None) -> np.ndarray:
-        """The corrected field for raw readings: an (N, 3) array, or one (3,)
-        reading. Gives the same doubles as ``fluxcal-cli apply`` with this
-        calibration's file. A calibration with temperature terms needs the
-        readings' temperature in degC: one per reading, or one for all."""
-        if self.temperature is not None:
-            return self._apply_thermal(samples, out, temperature)
-        if temperature is not None:
-            raise ValueError("this calibration has no temperature terms: give no temperature")
-        if self.rotation is None:
-            return self._parameters.correct(samples, out)
-        return self._parameters._map(
-            lambda params, n, raw, dst: _native.lib.fluxcal_vector_correct_n(
-                params, self.rotation.ctypes.data, n, raw, dst), samples, out, "samples")
-
-    def _apply_thermal(self, samples, out, temperature) -> np.ndarray:
-        if temperature is None:
-            raise ValueError(f"this calibration has temperature terms (around "
-                             f"{self.temperature['t0_C']:g} degC): give temperature=")
+        """The corrected field for raw readings (nT): an (N, 3) array, or one
+        (3,) reading, by fluxcal_calibration_correct_n, the same doubles as
+        ``fluxcal-cli apply``. A calibration with temperature terms needs the
+        readings' temperatures in degC: one per reading, or one for all
+        (MissingColumnError without); the others take none. A vector
+        calibration gives the field in its reference frame."""
         array = _arrays._real(samples, "samples")
-        rows = array.reshape(-1, 3) if array.shape == (3,) else _arrays.samples(array)
-        temps = np.broadcast_to(np.asarray(temperature, dtype=np.float64),
-                                (rows.shape[0],)).copy()
-        params = _native.ThermalParams()
-        params.at_t0 = self._parameters._c()
-        params.t0_C = float(self.temperature["t0_C"])
-        params.bias_tempco_nT_per_K[:] = [float(v) for v in
-                                          self.temperature["bias_tempco_nT_per_K"]]
-        params.scale_tempco_per_K[:] = [float(v) for v in self.temperature["scale_tempco_per_K"]]
-        result = np.empty_like(rows) if out is None else out.reshape(rows.shape)
-        status = _native.lib.fluxcal_thermal_correct_n(ctypes.byref(params), rows.shape[0],
-                                                       rows.ctypes.data, temps.ctypes.data,
-                                                       result.ctypes.data)
-        if status != 0:
-            raise error(status, "temperature terms")
-        return result.reshape(array.shape) if out is None else out
+        rows = 1 if array.shape == (3,) else _arrays.samples(array).shape[0]
+        temps = None if temperature is None else _arrays.temperatures(temperature, rows)
+        what = "samples" if temps is None else "samples and temperatures"
+        needs = _native.lib.fluxcal_calibration_needs_temperature(ctypes.byref(self._record))
+        if temps is None and needs:
+            what = f"temperature terms (around {self._record.t0_C:g} degC): give temperature="
+        elif temps is not None and not needs:
+            what = "this calibration has no temperature terms: give no temperature"
+        return map_rows(lambda n, raw, dst: _native.lib.fluxcal_calibration_correct_n(
+            ctypes.byref(self._record), n, raw, _arrays.address(temps), dst), array, out, what)
 
     def affine(self) -> Affine:
         """The correction as B = matrix @ (B2 - offset_nT), with the matrix's
         rotation and symmetric factors (docs/formats.md)."""
-        return self._parameters.affine()
+        return self.parameters.affine()
 
     def export(self, format: str, path: Optional[PathLike] = None, *,
                instance: Optional[int] = None, system_id: Optional[int] = None,
@@ -262,23 +295,35 @@ class Calibration:
                overwrite: bool = False) -> str:
         """This calibration in another tool's parameters: ``format`` is
         "ardupilot", "px4", "matlab", "c-header" or "json", with the options
-        and text of ``fluxcal-cli export`` (``source`` names the calibration
-        in the file's comment, as the CLI names its --cal file). Returns the
-        text, and writes it to ``path`` too when given (as ``save`` does:
-        complete or not at all, an existing file kept unless ``overwrite``).
-        The symmetric forms drop a rotation of ``affine().rotation_deg``."""
-        text = exports.export_text(self, format, source=source, instance=instance,
-                                   system_id=system_id, name=name)
+        and text of ``fluxcal-cli export`` (libfluxcal-file writes both;
+        ``source`` names the calibration in the file's comment). What the
+        export cannot carry is issued as CalibrationWarning. Returns the
+        text, and writes it to ``path`` too when given (as ``save`` does)."""
+        o = _native.fresh(_native.EXPORT_OPTIONS)
+        _index(_native.EXPORT_FORMATS, format, "format")
+        o.format = format.encode("ascii")
+        o.instance = -1 if instance is None else _whole(instance, "instance")
+        o.system_id = -1 if system_id is None else _whole(system_id, "system_id")
+        o.name = None if name is None else str(name).encode("utf-8")
+        o.source = str(source).encode("utf-8")
+        lib, r = _native.file_lib, ctypes.byref(self._record)
+        status, text = _native.text(lib.fluxcal_calibration_export, r, ctypes.byref(o))
+        if status != 0:
+            problem = _native.text(lib.fluxcal_export_options_problem, ctypes.byref(o))[1]
+            raise error(status, f"export {format}", problem or None)
+        for i in range(lib.fluxcal_export_warning_count(r, ctypes.byref(o))):
+            _warnings.warn(_native.text(lib.fluxcal_export_warning, r, ctypes.byref(o), i)[1],
+                           CalibrationWarning, stacklevel=2)
         if path is not None:
-            _write_whole(Path(path), text.encode("utf-8"), overwrite)
+            _publish(path, text, overwrite)
         return text
 
     def evaluate(self, samples: ArrayLike, reference: Optional[ArrayLike] = None,
                  field: Optional[float] = None) -> "Calibration":
         """This calibration with its figures (modulus error RMS before and
         after, coverage, sample count; the reference mean when a reference is
-        given) computed on these readings, e.g. held-out data or what an
-        Ekf took in. The field defaults to this calibration's."""
+        given) computed on these readings by fluxcal_evaluate, e.g. held-out
+        data or what an Ekf took in. The field defaults to this calibration's."""
         raw = _arrays.samples(samples)
         ref = _arrays.reference(reference, raw.shape[0])
         if raw.shape[0] == 0:
@@ -287,211 +332,110 @@ class Calibration:
             field = self.field_nT if field is None else _arrays.number(field, "field")
             if field is None or not field > 0.0:
                 raise ValueError("give the field (nT) or a reference array to evaluate on")
-        figures = _native.figures()
-        check(_native.lib.fluxcal_evaluate(ctypes.byref(self._parameters._c()), raw.shape[0],
+        figures = _native.fresh(_native.FIGURES)
+        check(_native.lib.fluxcal_evaluate(ctypes.byref(self._record.params), raw.shape[0],
                                            _arrays.address(raw), _arrays.address(ref),
                                            field or 0.0, ctypes.byref(figures)), "samples")
-        fields = self._fields()
-        fields.update(samples=raw.shape[0], raw_rms_nT=figures.raw_rms_nT,
-                      residual_rms_nT=figures.residual_rms_nT, coverage=figures.coverage)
-        if ref is not None:
-            fields.update(reference="column", field_nT=figures.field_nT)
-        elif self.reference != "constant" or field != self.field_nT:
-            fields.update(reference="constant", field_nT=field)
-        return Calibration(**fields)
-
-    def _fields(self) -> dict:
-        return dict(bias_nT=self.bias_nT, scale=self.scale,
-                    nonorthogonality_deg=self.nonorthogonality_deg, stddev=self._stddev,
-                    covariance=self._covariance, method=self.method, reference=self.reference,
-                    field_nT=self.field_nT, field_model=self.field_model,
-                    reference_log=self.reference_log, samples=self.samples, model=self.model,
-                    held=self.held, rotation=self.rotation, rotation_deg=self.rotation_deg,
-                    rotation_stddev_deg=self.rotation_stddev_deg, temperature=self.temperature,
-                    raw_rms_nT=self.raw_rms_nT,
-                    residual_rms_nT=self.residual_rms_nT, coverage=self.coverage,
-                    sigma_nT=self.sigma_nT, iterations=self.iterations, stop=self.stop,
-                    condition=self.condition, input=self.input, warnings=self.warnings,
-                    fluxcal_version=self.fluxcal_version, outliers=self.outliers,
-                    outlier_limit_nT=self.outlier_limit_nT,
-                    correlation_widening=self.correlation_widening, unit=self.unit,
-                    unit_nT=self.unit_nT)
+        record = _native.Calibration.from_buffer_copy(self._record)
+        record.samples, record.raw_rms_nT = raw.shape[0], figures.raw_rms_nT
+        record.residual_rms_nT, record.coverage = figures.residual_rms_nT, figures.coverage
+        record.coverage_raw, record.raw_radius_nT = figures.coverage_raw, figures.raw_radius_nT
+        if ref is not None or record.reference != _native.REFERENCE_CONSTANT or \
+                field != record.field_nT:
+            record.reference = _native.REFERENCE_PER_SAMPLE if ref is not None \
+                else _native.REFERENCE_CONSTANT
+            record.field_nT = figures.field_nT if ref is not None else field
+        out = Calibration._from_record(record, self._outliers)
+        out._stddev_known, out._covariance_known = self._stddev_known, self._covariance_known
+        return out
 
     # The file ----------------------------------------------------------------
 
     def to_json(self) -> str:
-        """The calibration file's text, as fluxcal-cli writes it."""
-        missing = [name for name, value in (("stddev", self._stddev),
-                                            ("covariance", self._covariance),
-                                            ("raw_rms_nT", self.raw_rms_nT),
-                                            ("residual_rms_nT", self.residual_rms_nT),
-                                            ("coverage", self.coverage)) if value is None]
+        """The calibration file's text, written by libfluxcal-file."""
+        missing = [name for name, known in (("stddev", self._stddev_known),
+                                            ("covariance", self._covariance_known),
+                                            ("the figures", self._evaluated)) if not known]
         if missing:
             raise ValueError(f"a calibration file needs {', '.join(missing)}; this calibration "
                              "has none (evaluate it on readings first: cal.evaluate(samples))")
-        doc: dict = {"format": calfile.FORMAT, "version": calfile.VERSION,
-                     "fluxcal_version": self.fluxcal_version, "method": self.method}
-        if self.model is not None:
-            doc["model"] = self.model
-            doc["held"] = list(self.held)
-        doc["reference"] = self.reference
-        doc["field_nT" if self.reference == "constant" else "mean_field_nT"] = \
-            float(self.field_nT or 0.0)
-        if self.field_model is not None and self.reference == "constant":
-            doc["field_model"] = self.field_model
-        if self.reference_log is not None and self.reference == "column":
-            doc["reference_log"] = self.reference_log
-        if self.rotation is not None:
-            doc["rotation"] = self.rotation.tolist()
-            doc["rotation_deg"] = self.rotation_deg.tolist()
-            doc["rotation_stddev_deg"] = self.rotation_stddev_deg.tolist()
-        doc["bias_nT"] = self.bias_nT.tolist()
-        doc["scale"] = self.scale.tolist()
-        doc["nonorthogonality_deg"] = self.nonorthogonality_deg.tolist()
-        doc["stddev"] = {key: self._stddev[key].tolist()
-                         for key in ("bias_nT", "scale", "nonorthogonality_deg")}
-        doc["covariance"] = self._covariance.tolist()
-        doc["covariance_parameters"] = list(calfile.PARAMETER_NAMES)
-        doc["covariance_units"] = list(calfile.PARAMETER_UNITS)
-        if self.temperature is not None:
-            doc["temperature"] = self.temperature
-        doc["samples"] = self.samples
-        doc["raw_rms_nT"] = float(self.raw_rms_nT)
-        doc["residual_rms_nT"] = float(self.residual_rms_nT)
-        doc["coverage"] = float(self.coverage)
-        if self.sigma_nT is not None and self.sigma_nT > 0.0:
-            doc["sigma_nT"] = float(self.sigma_nT)
-        if self.stop is not None:
-            doc["iterations"] = int(self.iterations or 0)
-            doc["stop"] = self.stop
-        if self.condition is not None and self.condition > 0.0:
-            doc["condition"] = float(self.condition)
-        if self.correlation_widening is not None and self.correlation_widening > 0.0:
-            doc["correlation_widening"] = float(self.correlation_widening)
-        if self.outlier_limit_nT is not None and self.outlier_limit_nT > 0.0:
-            doc["outlier_limit_nT"] = float(self.outlier_limit_nT)
-            doc["outliers_count"] = int(self.outliers.size)
-            doc["outliers"] = [int(k) for k in self.outliers]
-        if self.input is not None:
-            doc["input"] = self.input
-        if self.unit_nT != 1.0:
-            doc["unit"] = self.unit
-            doc["unit_nT"] = float(self.unit_nT)
-        doc["warnings"] = list(self.warnings)
-        return calfile.dumps(doc)
+        record = _native.Calibration.from_buffer_copy(self._record)
+        listed = np.ascontiguousarray(self._outliers, dtype=np.uintp)
+        record.outliers, record.outliers_count = listed.ctypes.data, listed.size
+        status, text = _native.text(_native.file_lib.fluxcal_calibration_write,
+                                    ctypes.byref(record))
+        check(status, "calibration file")
+        return text
 
     def save(self, path: PathLike, *, overwrite: bool = False) -> None:
         """Write the calibration file. An existing file is kept unless
-        ``overwrite``; the file appears complete or not at all (written
-        beside the target, flushed to disk, then renamed over it)."""
-        _write_whole(Path(path), self.to_json().encode("utf-8"), overwrite)
+        ``overwrite``; the file appears complete or not at all
+        (fluxcal_file_publish: written beside the target, flushed, renamed)."""
+        _publish(path, self.to_json(), overwrite)
 
     @classmethod
     def from_json(cls, data: Union[str, bytes], path: str = "<string>") -> "Calibration":
         """Read a calibration file's text; CalibrationFileError (a
-        ValueError) says what is wrong, in fluxcal-cli's words."""
+        ValueError) says what is wrong, in libfluxcal-file's words."""
         if isinstance(data, str):
             data = data.encode("utf-8")
-        try:
-            fields = calfile.parse(data, _params_ok)
-        except calfile.FileProblem as problem:
-            where = path if problem.position is None else f"{path}:{problem.position}"
-            raise CalibrationFileError(f"{where}: {problem}", path) from None
-        return cls(**fields)
+        record, buffer = _native.fresh(_native.CALIBRATION), ctypes.create_string_buffer(1024)
+        status = _native.file_lib.fluxcal_calibration_read(data, len(data), ctypes.byref(record),
+                                                           buffer, len(buffer))
+        if status != 0:
+            raise CalibrationFileError(f"{path}: {_text(buffer.value)}", status, path)
+        return cls._from_record(record, _read_outliers(data, record.outliers_count))
 
     @classmethod
     def load(cls, path: PathLike) -> "Calibration":
-        """Read a calibration file written by fluxcal-cli or by ``save``."""
+        """Read a calibration file written by fluxcal-cli or by ``save``
+        (fluxcal_calibration_load); CalibrationFileError names the file."""
         name = os.fspath(path)
-        try:
+        record, buffer = _native.fresh(_native.CALIBRATION), ctypes.create_string_buffer(1024)
+        status = _native.file_lib.fluxcal_calibration_load(os.fsencode(name), ctypes.byref(record),
+                                                           buffer, len(buffer))
+        if status != 0:
+            raise CalibrationFileError(_text(buffer.value), status, name)
+        outliers = np.empty(0, dtype=np.int64)
+        if record.outliers_count:
             with open(name, "rb") as f:
-                data = f.read()
-        except OSError as e:
-            raise CalibrationFileError(f"{name}: {e.strerror}", name) from e
-        return cls.from_json(data, name)
+                outliers = _read_outliers(f.read(), record.outliers_count)
+        return cls._from_record(record, outliers)
 
     def __repr__(self) -> str:
-        p = self._parameters
         def show(v, digits):
             return "(" + ", ".join(f"{x:.{digits}g}" for x in v) + ")"
         rms = ("" if self.residual_rms_nT is None
                else f", residual_rms_nT={self.residual_rms_nT:.4g}")
         return (f"Calibration(method={self.method!r}, reference={self.reference!r}, "
-                f"bias_nT={show(p.bias_nT, 6)}, scale={show(p.scale, 7)}, "
-                f"nonorthogonality_deg={show(p.nonorthogonality_deg, 5)}{rms})")
+                f"bias_nT={show(self.bias_nT, 6)}, scale={show(self.scale, 7)}, "
+                f"nonorthogonality_deg={show(self.nonorthogonality_deg, 5)}{rms})")
 
 
-# What _set_fields makes of the fields a library result leaves out.
-_LIBRARY_DEFAULTS = dict(field_nT=None, field_model=None, reference_log=None, model=None,
-                         held=(), rotation=None, rotation_deg=None, rotation_stddev_deg=None,
-                         temperature=None,
-                         samples=0,
-                         raw_rms_nT=None,
-                         residual_rms_nT=None,
-                         coverage=None, sigma_nT=None, iterations=None, stop=None,
-                         condition=None, input=None, warnings=(),
-                         fluxcal_version=_native.library_version,
-                         outliers=np.empty(0, dtype=np.int64), outlier_limit_nT=None,
-                         correlation_widening=None, unit="nT", unit_nT=1.0)
-_LIBRARY_DEFAULTS["outliers"].flags.writeable = False
+def _frozen_indices(values) -> np.ndarray:
+    array = np.array(values, dtype=np.int64).reshape(-1)
+    array.flags.writeable = False
+    return array
 
 
-def _params_ok(bias, scale, angles_deg) -> bool:
-    struct = _native.Params()
-    struct.bias_nT[:] = bias
-    struct.scale[:] = scale
-    struct.nonorth_rad[:] = [math.radians(a) for a in angles_deg]
-    return _native.lib.fluxcal_params_check(ctypes.byref(struct)) == 0
+def _read_outliers(data: bytes, count: int) -> np.ndarray:
+    listed, found = np.empty(count, dtype=np.uintp), ctypes.c_size_t()
+    check(_native.file_lib.fluxcal_calibration_read_outliers(data, len(data), listed.ctypes.data,
+                                                             count, ctypes.byref(found)))
+    return _frozen_indices(listed[:min(count, found.value)])
 
 
-def _write_whole(target: Path, text: bytes, overwrite: bool) -> None:
-    """Write a file that appears complete or not at all: beside the target,
-    flushed to disk, then renamed over it (never over an existing file
-    unless ``overwrite``)."""
-    if not overwrite and os.path.lexists(target):
-        raise FileExistsError(f"{target}: exists (pass overwrite=True to replace it)")
-    fd, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial",
-                                     dir=target.parent if str(target.parent) else ".")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(temporary, 0o666 & ~_umask())
-        if overwrite:
-            os.replace(temporary, target)
-        else:
-            _publish_new(temporary, target)
-    except BaseException:
-        if os.path.lexists(temporary):
-            os.unlink(temporary)
-        raise
+def _whole(value, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{what} must be a whole number, not {value!r}")
+    return int(value)
 
 
-def _publish_new(temporary: str, target: Path) -> None:
-    """Rename into place unless the target exists: link() refuses an
-    existing name, so a file that appeared since the check is not lost."""
-    try:
-        os.link(temporary, target)
-    except FileExistsError:
-        raise FileExistsError(f"{target}: exists (pass overwrite=True to replace it)") from None
-    except OSError as e:
-        if e.errno not in (errno.EPERM, errno.EXDEV, errno.ENOTSUP, errno.EOPNOTSUPP):
-            raise
-        # A file system without hard links: the check above is all there is.
-        os.replace(temporary, target)
-        return
-    os.unlink(temporary)
-
-
-def _umask() -> int:
-    """The process's umask, read without setting it (os.umask would change
-    it for every thread for a moment)."""
-    try:
-        with open("/proc/self/status", encoding="ascii") as f:
-            for line in f:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    return 0o022
+def _publish(path: PathLike, text: str, overwrite: bool) -> None:
+    data, buffer = text.encode("utf-8"), ctypes.create_string_buffer(1024)
+    status = _native.file_lib.fluxcal_file_publish(os.fsencode(os.fspath(path)), data, len(data),
+                                                   int(bool(overwrite)), None, buffer,
+                                                   len(buffer))
+    if status != 0:
+        hint = " (pass overwrite=True to replace it)" if status == -20 else ""
+        raise error(status, message=_text(buffer.value) + hint)

@@ -9,7 +9,7 @@ from typing import Optional, Union
 import numpy as np
 
 from . import _arrays, _native
-from .calibration import Calibration
+from .calibration import Calibration, _frozen_indices
 from .errors import error
 from .model import _TO_RAD, ArrayLike, Parameters, covariance_to_deg, covariance_to_rad
 
@@ -53,7 +53,7 @@ class Ekf:
                  initial_stddev: Optional[ArrayLike] = None,
                  initial_covariance: Optional[ArrayLike] = None, reference_noise: float = 0.0,
                  forgetting: float = 1.0, estimate_noise: bool = True, gate: float = 8.0):
-        options = _native.ekf_options()
+        options = _native.fresh(_native.EKF_OPTIONS)
         options.estimate_noise = bool(estimate_noise)
         options.gate = _arrays.number(gate, "gate")
         if field is not None:
@@ -98,6 +98,7 @@ class Ekf:
         if status != 0:
             raise error(status, "Ekf options")
         self._handle = handle
+        self._options = options
         self._field = options.field_nT if options.field_nT > 0.0 else None
         self._lock = threading.Lock()
         self._reference_sum = 0.0
@@ -170,7 +171,7 @@ class Ekf:
                 "consistency_samples": stats.consistency_samples}
 
     def _stats(self) -> _native.EkfStats:
-        stats = _native.ekf_stats()
+        stats = _native.fresh(_native.EKF_STATS)
         status = _native.lib.fluxcal_ekf_get_stats(self._handle, ctypes.byref(stats))
         if status != 0:
             raise error(status, "Ekf.stats")
@@ -197,16 +198,22 @@ class Ekf:
             params = self._estimate()
             cov = self._covariance_rad()
             count = _native.lib.fluxcal_ekf_count(self._handle)
-            sigma = self._stats().sigma_nT
+            stats = self._stats()
             mean_reference = self._reference_sum / self._reference_count \
                 if self._reference_count else None
-        block = np.concatenate([np.frombuffer(params, dtype=np.float64, count=9), cov.ravel(),
-                                np.sqrt(np.diagonal(cov))])
-        return Calibration._from_library(
-            block, method="ekf",
-            reference="constant" if self._field is not None else "column",
-            field_nT=self._field if self._field is not None else mean_reference,
-            samples=count, sigma_nT=sigma)
+        record = _native.fresh(_native.CALIBRATION)
+        record.method = _native.METHOD_EKF
+        record.reference = _native.REFERENCE_CONSTANT if self._field is not None \
+            else _native.REFERENCE_PER_SAMPLE
+        record.field_nT = (self._field if self._field is not None else mean_reference) or 0.0
+        record.params, record.samples, record.sigma_nT = params, count, stats.sigma_nT
+        record.consistency, record.handover = stats.consistency, stats.handover
+        record.refused = stats.refused
+        if not self._options.estimate_noise and len(set(self._options.noise_nT)) == 1:
+            record.noise_nT = self._options.noise_nT[0]  # the noise it was given
+        ctypes.memmove(record.covariance, cov.ctypes.data, cov.nbytes)
+        record.stddev[:] = np.sqrt(np.maximum(np.diagonal(cov), 0.0)).tolist()
+        return Calibration._from_record(record, _frozen_indices(()), evaluated=False)
 
     def _estimate(self) -> _native.Params:
         params = _native.Params()

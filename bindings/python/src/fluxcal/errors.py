@@ -28,40 +28,61 @@ class Error(Exception):
         return None if self.status is None else _native.status_name(self.status)
 
 
-class InvalidArgumentError(Error, ValueError):
-    """FLUXCAL_ERR_INVALID_ARGUMENT: a count was zero or an option out of range."""
-    status = -1
+def _status(name: str, status: int, bases: tuple, doc: str) -> Type[Error]:
+    return type(name, (Error, *bases), {"status": status, "__doc__": doc,
+                                        "__module__": __name__})
 
 
-class NonFiniteError(Error, ValueError):
-    """FLUXCAL_ERR_NONFINITE: a sample, reference, option or parameter was NaN or infinite."""
-    status = -2
-
-
-class BadParamsError(Error, ValueError):
-    """FLUXCAL_ERR_BAD_PARAMS: the parameters are not an invertible sensor model."""
-    status = -3
-
-
-class WorkspaceTooSmallError(Error):
-    """FLUXCAL_ERR_WORKSPACE_TOO_SMALL (only through the raw ctypes layer:
-    the binding sizes every workspace itself)."""
-    status = -4
-
-
-class WorkspaceMisalignedError(Error):
-    """FLUXCAL_ERR_WORKSPACE_MISALIGNED (only through the raw ctypes layer)."""
-    status = -5
-
-
-class VersionError(Error):
-    """FLUXCAL_ERR_VERSION: a struct version the loaded library does not know."""
-    status = -6
-
-
-class TooFewSamplesError(Error, ValueError):
-    """FLUXCAL_ERR_TOO_FEW_SAMPLES: fewer than 10 samples to fit."""
-    status = -7
+# (name, status, the built-in kind it also is, what it means): one class per status.
+InvalidArgumentError = _status("InvalidArgumentError", -1, (ValueError,),
+                               "FLUXCAL_ERR_INVALID_ARGUMENT: a count was zero or an option "
+                               "out of range.")
+NonFiniteError = _status("NonFiniteError", -2, (ValueError,),
+                         "FLUXCAL_ERR_NONFINITE: a sample, reference, option or parameter was "
+                         "NaN or infinite.")
+BadParamsError = _status("BadParamsError", -3, (ValueError,),
+                         "FLUXCAL_ERR_BAD_PARAMS: the parameters are not an invertible sensor "
+                         "model.")
+WorkspaceTooSmallError = _status("WorkspaceTooSmallError", -4, (),
+                                 "FLUXCAL_ERR_WORKSPACE_TOO_SMALL (only through the raw ctypes "
+                                 "layer: the binding sizes every workspace itself).")
+WorkspaceMisalignedError = _status("WorkspaceMisalignedError", -5, (),
+                                   "FLUXCAL_ERR_WORKSPACE_MISALIGNED (only through the raw "
+                                   "ctypes layer).")
+VersionError = _status("VersionError", -6, (),
+                       "FLUXCAL_ERR_VERSION: a struct version the loaded library does not know.")
+TooFewSamplesError = _status("TooFewSamplesError", -7, (ValueError,),
+                             "FLUXCAL_ERR_TOO_FEW_SAMPLES: fewer than 10 samples to fit.")
+NoConvergenceError = _status("NoConvergenceError", -9, (),
+                             "FLUXCAL_ERR_NO_CONVERGENCE: the iteration limit came first.")
+NotPositiveDefiniteError = _status("NotPositiveDefiniteError", -10, (ValueError,),
+                                   "FLUXCAL_ERR_NOT_POSITIVE_DEFINITE: a given covariance is not "
+                                   "symmetric positive definite.")
+BadReferenceError = _status("BadReferenceError", -11, (ValueError,),
+                            "FLUXCAL_ERR_BAD_REFERENCE: a reference magnitude was zero or "
+                            "negative.")
+NumericalError = _status("NumericalError", -12, (ArithmeticError,),
+                         "FLUXCAL_ERR_NUMERICAL: a step would have left the model; the state is "
+                         "unchanged.")
+GatedError = _status("GatedError", -13, (),
+                     "FLUXCAL_ERR_GATED: the filter refused a sample beyond its innovation "
+                     "gate; the state is unchanged.")
+NoFieldError = _status("NoFieldError", -14, (ValueError,),
+                       "FLUXCAL_ERR_NO_FIELD: the method needs the field's magnitude, a "
+                       "constant or a per-sample reference.")
+MissingColumnError = _status("MissingColumnError", -16, (ValueError,),
+                             "FLUXCAL_ERR_MISSING_COLUMN: the calibration needs a column of the "
+                             "readings that was not given (each reading's temperature).")
+BufferTooSmallError = _status("BufferTooSmallError", -17, (),
+                              "FLUXCAL_ERR_BUFFER_TOO_SMALL (only through the raw ctypes layer: "
+                              "the binding sizes every buffer itself).")
+FileAccessError = _status("FileAccessError", -19, (OSError,),
+                          "FLUXCAL_ERR_IO: the system refused to read or write a file.")
+OutputExistsError = _status("OutputExistsError", -20, (FileExistsError,),
+                            "FLUXCAL_ERR_EXISTS: the file to write exists (pass "
+                            "overwrite=True).")
+OutOfMemoryError = _status("OutOfMemoryError", -21, (MemoryError,),
+                           "FLUXCAL_ERR_OUT_OF_MEMORY: an allocation in libfluxcal-file failed.")
 
 
 class UnobservableError(Error):
@@ -80,38 +101,6 @@ class UnobservableError(Error):
         self.determinable = determinable
 
 
-class NoConvergenceError(Error):
-    """FLUXCAL_ERR_NO_CONVERGENCE: the iteration limit came first."""
-    status = -9
-
-
-class NotPositiveDefiniteError(Error, ValueError):
-    """FLUXCAL_ERR_NOT_POSITIVE_DEFINITE: a given covariance is not symmetric positive definite."""
-    status = -10
-
-
-class BadReferenceError(Error, ValueError):
-    """FLUXCAL_ERR_BAD_REFERENCE: a reference magnitude was zero or negative."""
-    status = -11
-
-
-class NumericalError(Error, ArithmeticError):
-    """FLUXCAL_ERR_NUMERICAL: a step would have left the model; the state is unchanged."""
-    status = -12
-
-
-class GatedError(Error):
-    """FLUXCAL_ERR_GATED: the filter refused a sample beyond its innovation
-    gate; the state is unchanged."""
-    status = -13
-
-
-class NoFieldError(Error, ValueError):
-    """FLUXCAL_ERR_NO_FIELD: the method needs the field's magnitude, a
-    constant or a per-sample reference."""
-    status = -14
-
-
 class OutliersError(Error):
     """FLUXCAL_ERR_OUTLIERS: more than a quarter of the readings lie beyond
     the robust fit's outlier level; no calibration describes the recording
@@ -126,12 +115,19 @@ class OutliersError(Error):
 
 
 class CalibrationFileError(Error, ValueError):
-    """A calibration file that cannot be read: ``path`` names it and the
-    message says what is wrong, in the words fluxcal-cli uses."""
+    """FLUXCAL_ERR_BAD_FILE: a calibration file that cannot be read;
+    ``path`` names it and the message, libfluxcal-file's, says what is wrong."""
+    status = -18
 
-    def __init__(self, message: str, path: str):
-        super().__init__(message)
+    def __init__(self, message: str, status: Optional[int] = None, path: str = ""):
+        super().__init__(message, status)
         self.path = path
+
+
+
+class CalibrationWarning(UserWarning):
+    """A calibration was found but something about it deserves a look (it
+    is also in ``Calibration.warnings`` and in the file)."""
 
 
 BY_STATUS: Dict[int, Type[Error]] = {
@@ -139,13 +135,15 @@ BY_STATUS: Dict[int, Type[Error]] = {
         InvalidArgumentError, NonFiniteError, BadParamsError, WorkspaceTooSmallError,
         WorkspaceMisalignedError, VersionError, TooFewSamplesError, UnobservableError,
         NoConvergenceError, NotPositiveDefiniteError, BadReferenceError, NumericalError,
-        GatedError, NoFieldError, OutliersError)
+        GatedError, NoFieldError, OutliersError, MissingColumnError, BufferTooSmallError,
+        CalibrationFileError, FileAccessError, OutputExistsError, OutOfMemoryError)
 }
 
 
-def error(status: int, context: str = "") -> Error:
-    """The exception for a status, its message the library's."""
-    text = _native.message(status)
+def error(status: int, context: str = "", message: Optional[str] = None) -> Error:
+    """The exception for a status, its message the library's (message, when
+    given, is one a library call wrote)."""
+    text = message if message is not None else _native.message(status)
     if context:
         text = f"{context}: {text}"
     return BY_STATUS.get(status, Error)(text, status)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import ctypes
 import datetime as _datetime
 import re
-from typing import Dict, Optional, Union
+from typing import Optional, Union
 
 from . import _native
 from .errors import error
@@ -30,16 +30,16 @@ class GeomagneticField:
     __slots__ = ("model", "latitude_deg", "longitude_deg", "altitude_km", "decimal_year", "date",
                  "date_source", "north_nT", "east_nT", "down_nT", "total_nT", "sigma_nT")
 
-    def record(self) -> Dict[str, object]:
-        """The calibration file's "field_model" object, as fluxcal-cli writes it."""
-        doc: Dict[str, object] = {"model": self.model, "latitude_deg": self.latitude_deg,
-                                  "longitude_deg": self.longitude_deg,
-                                  "altitude_km": self.altitude_km,
-                                  "decimal_year": self.decimal_year}
+    def _model(self) -> _native.FieldModel:
+        """What fluxcal_calibrate takes (and the calibration records) of it."""
+        model = _native.FieldModel(source=_native.FIELD_IGRF, latitude_deg=self.latitude_deg,
+                                   longitude_deg=self.longitude_deg,
+                                   altitude_km=self.altitude_km, decimal_year=self.decimal_year)
         if self.date is not None:
-            doc["date"] = self.date
-            doc["date_source"] = self.date_source
-        return doc
+            model.date = self.date.encode("ascii")
+            model.date_source = _native.DATE_TODAY if self.date_source == "today" \
+                else _native.DATE_GIVEN
+        return model
 
     def __repr__(self) -> str:
         when = self.date if self.date is not None else f"{self.decimal_year:.4f}"

@@ -22,24 +22,6 @@ ArrayLike = Union[np.ndarray, Sequence[Sequence[float]], Sequence[float]]
 #: Multiplying a covariance row or column of an angle by this takes rad to deg.
 _TO_DEG = np.array([1.0] * 6 + [180.0 / math.pi] * 3)
 _TO_RAD = np.array([1.0] * 6 + [math.pi / 180.0] * 3)
-# A result's x, 9x9 covariance and nine 1-sigma values, as the library lays
-# them out one after the other, from its units (rad) to the file's (deg):
-# each element times its row's factor, then its column's, as
-# covariance_to_deg does (x and the 1-sigma values are one row each).
-LIBRARY_BLOCK = 9 + 81 + 9
-_BLOCK_ROW_TO_DEG = np.concatenate([_TO_DEG, np.repeat(_TO_DEG, 9), _TO_DEG])
-_BLOCK_COLUMN_TO_DEG = np.concatenate([np.ones(9), np.tile(_TO_DEG, 9), np.ones(9)])
-
-
-def block_to_deg(block: np.ndarray) -> np.ndarray:
-    """A library block (LIBRARY_BLOCK doubles, converted in place) in the
-    file's units, read-only."""
-    block *= _BLOCK_ROW_TO_DEG
-    block *= _BLOCK_COLUMN_TO_DEG
-    block.setflags(write=False)
-    return block
-
-
 def _frozen(values) -> np.ndarray:
     array = np.array(values, dtype=np.float64)
     array.flags.writeable = False
@@ -167,31 +149,14 @@ class Parameters:
         """Raw readings to the field: B = K^-1 A^-1 B2 - b, for an (N, 3)
         array or one (3,) reading. ``out`` (float64, C-contiguous, the same
         shape; may be the input itself) receives the result."""
-        return self._map(_native.lib.fluxcal_correct_n, samples, out, "samples")
+        return map_rows(lambda n, raw, dst: _native.lib.fluxcal_correct_n(
+            ctypes.byref(self._c()), n, raw, dst), samples, out, "samples")
 
     def forward(self, true_nT: ArrayLike, out: Optional[np.ndarray] = None) -> np.ndarray:
         """The field to what this sensor would read, without noise:
         B2 = A K (B + b)."""
-        return self._map(_native.lib.fluxcal_forward_n, true_nT, out, "true_nT")
-
-    def _map(self, function, values: ArrayLike, out: Optional[np.ndarray],
-             what: str) -> np.ndarray:
-        array = _arrays._real(values, what)
-        one = array.ndim == 1
-        if array.shape != (3,) and (array.ndim != 2 or array.shape[1] != 3):
-            raise ValueError(f"{what} must have shape (N, 3), or (3,) for one reading; got "
-                             f"shape {array.shape}")
-        if out is None:
-            out = np.empty_like(array)
-        elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and
-                  out.flags.c_contiguous and out.flags.writeable and out.shape == array.shape):
-            raise ValueError(f"out must be a writeable C-contiguous float64 array of shape "
-                             f"{array.shape}")
-        status = function(ctypes.byref(self._c()), 1 if one else array.shape[0],
-                          _arrays.address(array), _arrays.address(out))
-        if status != 0:
-            raise error(status, what)
-        return out
+        return map_rows(lambda n, raw, dst: _native.lib.fluxcal_forward_n(
+            ctypes.byref(self._c()), n, raw, dst), true_nT, out, "true_nT")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Parameters):
@@ -206,3 +171,24 @@ class Parameters:
             return "(" + ", ".join(f"{x:.10g}" for x in v) + ")"
         return (f"Parameters(bias_nT={show(self._bias)}, scale={show(self._scale)}, "
                 f"nonorthogonality_deg={show(self._angles)})")
+
+
+def map_rows(function, values: ArrayLike, out: Optional[np.ndarray], what: str) -> np.ndarray:
+    """function(n, in, out) over an (N, 3) array or one (3,) reading, into
+    ``out`` (float64, C-contiguous, writeable, the same shape; may be the
+    input itself) or a new array; its status raised."""
+    array = _arrays._real(values, what)
+    one = array.ndim == 1
+    if array.shape != (3,) and (array.ndim != 2 or array.shape[1] != 3):
+        raise ValueError(f"{what} must have shape (N, 3), or (3,) for one reading; got "
+                         f"shape {array.shape}")
+    if out is None:
+        out = np.empty_like(array)
+    elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and
+              out.flags.c_contiguous and out.flags.writeable and out.shape == array.shape):
+        raise ValueError(f"out must be a writeable C-contiguous float64 array of shape "
+                         f"{array.shape}")
+    status = function(1 if one else array.shape[0], _arrays.address(array), _arrays.address(out))
+    if status != 0:
+        raise error(status, what)
+    return out

@@ -17,29 +17,38 @@ from .model import ArrayLike, Parameters
 class Simulation(NamedTuple):
     """One simulated run. ``samples`` is what the sensor read (N, 3),
     ``reference`` the scalar reference channel (N,) or None, ``t_s`` the
-    sample times, ``true_nT`` the field it was exposed to (N, 3) and
-    ``truth`` the sensor errors it was given."""
+    sample times, ``true_nT`` the field it was exposed to (N, 3),
+    ``truth`` the sensor errors it was given (at ``t0`` with temperature
+    terms) and ``temperature_C`` the sensor's temperature (N,), or None
+    when no temperature was asked for."""
     samples: np.ndarray
     reference: Optional[np.ndarray]
     t_s: np.ndarray
     true_nT: np.ndarray
     truth: Parameters
+    temperature_C: Optional[np.ndarray] = None
 
 
 def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
              rate: Optional[float] = None, field: Optional[float] = None,
              noise: Optional[float] = None, bias: Optional[ArrayLike] = None,
              scale: Optional[ArrayLike] = None, nonorth_deg: Optional[ArrayLike] = None,
-             ref: Optional[float] = None, drift: Optional[float] = None) -> Simulation:
+             ref: Optional[float] = None, drift: Optional[float] = None,
+             temperature: Optional[ArrayLike] = None, t0: Optional[float] = None,
+             bias_tempco: Optional[ArrayLike] = None,
+             scale_tempco: Optional[ArrayLike] = None) -> Simulation:
     """The paper's simulation: random attitudes of a sensor with known
     errors in a field of known magnitude. Every option left out takes the
     library's default, which is also the CLI's: seed 1, count 80 samples,
     rate 10 Hz, field 50000 nT, noise 1 nT per axis, Table 1's bias,
     scale and nonorth_deg (deg), drift 0 nT over the run, and no reference
-    channel. ``ref`` adds one with that noise 1-sigma (nT). The same
-    options give the same readings as ``fluxcal-cli acquire --device
-    sim:seed=...,count=...``."""
-    options = _native.sim_options()
+    channel. ``ref`` adds one with that noise 1-sigma (nT). ``temperature``
+    (low, high) cycles the sensor from low to high degC and back over the
+    run (one number: constant) and returns it; ``bias_tempco`` (nT/K) and
+    ``scale_tempco`` (1/K) make its errors follow it about ``t0`` (degC,
+    default 25). The same options give the same readings as
+    ``fluxcal-cli acquire --device sim:seed=...,count=...``."""
+    options = _native.fresh(_native.SIM_OPTIONS)
     if seed is not None:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or \
                 not 0 <= seed <= 0xFFFFFFFF:
@@ -66,6 +75,18 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
         if not ref >= 0.0:
             raise ValueError(f"ref is the reference channel's noise in nT (>= 0), not {ref!r}")
         options.reference_noise_nT = ref
+    if temperature is not None:
+        low_high = np.atleast_1d(np.asarray(temperature, dtype=np.float64))
+        if low_high.shape not in ((1,), (2,)):
+            raise ValueError("temperature is a range (low, high) or one temperature, degC")
+        options.temperature_low_C, options.temperature_high_C = float(low_high[0]), \
+            float(low_high[-1])
+    if t0 is not None:
+        options.t0_C = _arrays.number(t0, "t0")
+    if bias_tempco is not None:
+        options.bias_tempco_nT_per_K[:] = _arrays.triple(bias_tempco, "bias_tempco").tolist()
+    if scale_tempco is not None:
+        options.scale_tempco_per_K[:] = _arrays.triple(scale_tempco, "scale_tempco").tolist()
     workspace = np.empty(-(-_native.SIM_WORKSPACE_SIZE // 8), dtype=np.float64)
     handle = ctypes.c_void_p()
     status = _native.lib.fluxcal_sim_init(_arrays.address(workspace), _native.SIM_WORKSPACE_SIZE,
@@ -77,11 +98,15 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
     reference = np.empty(n)
     t_s = np.empty(n)
     true_nT = np.empty((n, 3))
+    temperature_C = np.empty(n)
+    columns = _native.fresh(_native.SIM_COLUMNS)
+    columns.raw_nT, columns.reference_nT, columns.t_s, columns.true_nT, columns.temperature_C = \
+        (_arrays.address(a) for a in (samples, reference, t_s, true_nT, temperature_C))
     produced = ctypes.c_size_t(0)
-    status = _native.lib.fluxcal_sim_read(handle, n, _arrays.address(samples),
-                                          _arrays.address(reference), _arrays.address(t_s),
-                                          _arrays.address(true_nT), ctypes.byref(produced))
+    status = _native.lib.fluxcal_sim_read_columns(handle, n, ctypes.byref(columns),
+                                                  ctypes.byref(produced))
     if status != 0:
         raise error(status, "simulate")
     return Simulation(samples, reference if ref is not None else None, t_s, true_nT,
-                      Parameters._from_struct(options.truth))
+                      Parameters._from_struct(options.truth),
+                      temperature_C if temperature is not None else None)

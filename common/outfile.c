@@ -10,6 +10,28 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+/* The process's umask. Linux says it in /proc (since 4.7) without it being
+ * set: umask() itself must set it to read it, which for a moment changes it
+ * for every thread of the process (a library's caller may have others). */
+static mode_t process_umask(void)
+{
+    char line[128];
+    FILE *status = fopen("/proc/self/status", "r");
+    mode_t mask;
+    while (status != NULL && fgets(line, sizeof line, status) != NULL) {
+        unsigned int value;
+        if (sscanf(line, "Umask: %o", &value) == 1) {
+            fclose(status);
+            return (mode_t)value;
+        }
+    }
+    if (status != NULL)
+        fclose(status);
+    mask = umask(0);
+    umask(mask);
+    return mask;
+}
+
 /* The file a name leads to, as device and inode; "-" is standard input. */
 static int identity(const char *name, struct stat *st)
 {
@@ -75,8 +97,8 @@ int outfile_open(outfile *out, const char *path, int replace, const char *const 
         }
     if (stat(path, &st) == 0) {
         if (!replace) {
-            snprintf(message, size, "%s: file exists (use --force to replace it)", path);
-            return -1;
+            snprintf(message, size, "%s: file exists", path);
+            return OUTFILE_EXISTS;
         }
         if (!S_ISREG(st.st_mode)) {
             snprintf(message, size, "%s: not a regular file", path);
@@ -95,8 +117,7 @@ int outfile_open(outfile *out, const char *path, int replace, const char *const 
         return -1;
     }
     /* mkstemp makes the file private; a finished output gets the usual mode. */
-    mask = umask(0);
-    umask(mask);
+    mask = process_umask();
     if (fchmod(fd, 0666 & ~mask) != 0 || (out->fp = fdopen(fd, "w")) == NULL) {
         snprintf(message, size, "%s: %s", out->temp, strerror(errno));
         close(fd);
@@ -150,9 +171,9 @@ static int install(outfile *out, char *message, size_t size)
             return 0;
         }
         if (errno == EEXIST) {
-            snprintf(message, size, "%s: file exists (use --force to replace it)", out->path);
+            snprintf(message, size, "%s: file exists", out->path);
             outfile_abort(out);
-            return -1;
+            return OUTFILE_EXISTS;
         }
     }
     if (rename(out->temp, out->path) != 0) {
@@ -175,6 +196,7 @@ int outfile_commit_all(outfile *const *outs, size_t count, char *message, size_t
     int existed[OUTFILE_MAX_TOGETHER];
     size_t i, j, installed = 0;
     struct stat st;
+    int rc = 0;
     if (count > OUTFILE_MAX_TOGETHER) {
         snprintf(message, size, "too many outputs at once");
         for (i = 0; i < count; i++)
@@ -199,7 +221,7 @@ int outfile_commit_all(outfile *const *outs, size_t count, char *message, size_t
         }
     }
     for (; installed < count; installed++)
-        if (install(outs[installed], message, size) < 0)
+        if ((rc = install(outs[installed], message, size)) < 0)
             break;
     if (installed < count) {
         for (j = 0; j < installed; j++) {
@@ -215,7 +237,7 @@ int outfile_commit_all(outfile *const *outs, size_t count, char *message, size_t
     for (i = 0; i < count; i++)
         if (backup[i][0] != '\0')
             unlink(backup[i]);
-    return installed < count ? -1 : 0;
+    return installed < count ? rc : 0;
 }
 
 void outfile_abort(outfile *out)

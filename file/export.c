@@ -1,0 +1,483 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* A calibration in the parameters of the tool the sensor lives in
+ * (docs/formats.md): ArduPilot and PX4 parameter files, MATLAB's magcal
+ * form, a C header for firmware, or the affine map as JSON. The numbers come
+ * from fluxcal_params_to_affine(); this file words them in each target's
+ * units, signs and syntax. */
+#include <stdlib.h>
+
+#include <jansson.h>
+
+#include "file_internal.h"
+
+#define NT_PER_MILLIGAUSS 100.0
+#define NT_PER_GAUSS 1e5
+#define NT_PER_MICROTESLA 1e3
+/* ArduPilot's pre-arm check refuses offsets beyond COMPASS_OFFS_MAX, 1800 mG
+ * by default. */
+#define ARDUPILOT_OFFSETS_MAX_MG 1800.0
+#define NAME_MAX_LENGTH 63
+
+enum export_format { FORMAT_ARDUPILOT, FORMAT_PX4, FORMAT_MATLAB, FORMAT_C_HEADER, FORMAT_JSON };
+static const char *const format_names[] = {"ardupilot", "px4", "matlab", "c-header", "json"};
+#define FORMATS ((int)(sizeof format_names / sizeof format_names[0]))
+
+/* One export being written: the options resolved to their defaults. */
+typedef struct export_job {
+    const fluxcal_calibration *cal;
+    fluxcal_affine affine;
+    int format, instance, system_id;
+    const char *name, *source;
+} export_job;
+
+const char *fluxcal_export_format(int index)
+{
+    return index >= 0 && index < FORMATS ? format_names[index] : NULL;
+}
+
+int fluxcal_export_options_init(fluxcal_export_options *options, unsigned int version)
+{
+    if (options == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (version != FLUXCAL_EXPORT_OPTIONS_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    memset(options, 0, sizeof *options);
+    options->version = version;
+    options->format = "json";
+    options->instance = -1;
+    options->system_id = -1;
+    return FLUXCAL_OK;
+}
+
+static int all_finite(const double *v, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+/* What is wrong with options for their format, in words (problem may be
+ * NULL); 1 when something is. */
+static int options_problem(const fluxcal_export_options *o, int format, text_out *problem)
+{
+    text_out ignored;
+    int per_vehicle = format == FORMAT_ARDUPILOT || format == FORMAT_PX4;
+    if (problem == NULL) {
+        text_out_init(&ignored, NULL, 0);
+        problem = &ignored;
+    }
+    if (format == FORMATS)
+        text_out_format(problem, "format %s: not one of ardupilot, px4, matlab, c-header, json",
+                        o->format);
+    else if (o->instance >= 0 && !per_vehicle)
+        text_out_str(problem, "instance applies to ardupilot and px4 only");
+    else if (format == FORMAT_ARDUPILOT && o->instance >= 0 && (o->instance < 1 || o->instance > 3))
+        text_out_format(problem, "instance %d: ardupilot's compasses are numbered from 1 to 3",
+                        o->instance);
+    else if (format == FORMAT_PX4 && o->instance > 3)
+        text_out_format(problem, "instance %d: px4's magnetometers are numbered from 0 to 3",
+                        o->instance);
+    else if (o->system_id != -1 && format != FORMAT_PX4)
+        text_out_str(problem, "system_id applies to px4 only");
+    else if (o->system_id != -1 && (o->system_id < 1 || o->system_id > 255))
+        text_out_format(problem, "system_id %d: a vehicle id is from 1 to 255", o->system_id);
+    else if (o->name != NULL && format != FORMAT_C_HEADER)
+        text_out_str(problem, "name applies to c-header only");
+    else if (o->name != NULL && !text_is_identifier(o->name, NAME_MAX_LENGTH))
+        text_out_format(problem,
+                        "name %s: not a C identifier of at most %d characters (letters, digits, "
+                        "'_', not starting with a digit)",
+                        o->name, NAME_MAX_LENGTH);
+    else
+        return 0;
+    return 1;
+}
+
+int fluxcal_export_options_problem(const fluxcal_export_options *o, char *buffer, size_t size,
+                                   size_t *needed)
+{
+    text_out out;
+    int format;
+    if (o == NULL || o->format == NULL || needed == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (o->version != FLUXCAL_EXPORT_OPTIONS_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    for (format = 0; format < FORMATS; format++)
+        if (strcmp(o->format, format_names[format]) == 0)
+            break;
+    text_out_init(&out, buffer, size);
+    options_problem(o, format, &out);
+    return file_finish(&out, needed);
+}
+
+/* The options as a job; FLUXCAL_ERR_INVALID_ARGUMENT for a format not
+ * known, an option the format does not take or one out of its range. */
+static int resolve(const fluxcal_calibration *cal, const fluxcal_export_options *o, export_job *job)
+{
+    int rc = fluxcal_calibration_check(cal);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    if (o == NULL || o->format == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (o->version != FLUXCAL_EXPORT_OPTIONS_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    memset(job, 0, sizeof *job);
+    job->cal = cal;
+    for (job->format = 0; job->format < FORMATS; job->format++)
+        if (strcmp(o->format, format_names[job->format]) == 0)
+            break;
+    if (options_problem(o, job->format, NULL))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    job->instance = o->instance >= 0 ? o->instance : job->format == FORMAT_PX4 ? 0 : 1;
+    job->system_id = o->system_id != -1 ? o->system_id : 1;
+    job->name = o->name != NULL ? o->name : "fluxcal_cal";
+    job->source = o->source != NULL ? o->source : "a fluxcal calibration";
+    job->affine.version = FLUXCAL_AFFINE_VERSION;
+    rc = fluxcal_params_to_affine(&cal->params, &job->affine);
+    /* an offset that overflowed would be written as a number no tool takes */
+    if (rc == FLUXCAL_OK &&
+        !(all_finite(job->affine.offset_nT, 3) && all_finite(job->affine.matrix, 9) &&
+          all_finite(job->affine.symmetric, 9) && isfinite(cal->field_nT)))
+        rc = FLUXCAL_ERR_NONFINITE;
+    return rc;
+}
+
+/* The comment line saying where the numbers come from, after the format's
+ * comment marker ("# ", "% "). */
+static void provenance(text_out *out, const char *marker, const export_job *job)
+{
+    text_out_format(out, "%sfrom ", marker);
+    text_out_comment(out, job->source);
+    text_out_format(out, " (%s calibration, fluxcal %s); turned by %.3g deg from fluxcal's frame\n",
+                    fluxcal_method_name(job->cal->method), fluxcal_version_string(),
+                    angle_deg(job->affine.rotation_rad));
+}
+
+static void write_ardupilot(text_out *out, const export_job *job)
+{
+    static const char axis[3] = {'X', 'Y', 'Z'};
+    const double *s = job->affine.symmetric;
+    const double offdiagonal[3] = {s[1], s[2], s[5]};
+    /* compass 1's names have no number; the instance is 1 to 3 */
+    char suffix[2] = {0, 0};
+    int i;
+    if (job->instance > 1)
+        suffix[0] = (char)('0' + job->instance);
+    text_out_format(out,
+                    "# ArduPilot compass %d: corrected = COMPASS_SCALE%s * [DIA ODI] (raw + "
+                    "COMPASS_OFS%s), milligauss\n",
+                    job->instance, suffix, suffix);
+    provenance(out, "# ", job);
+    for (i = 0; i < 3; i++) {
+        text_out_format(out, "COMPASS_OFS%s_%c,", suffix, axis[i]);
+        text_out_number(out, -job->affine.offset_nT[i] / NT_PER_MILLIGAUSS);
+        text_out_str(out, "\n");
+    }
+    for (i = 0; i < 3; i++) {
+        text_out_format(out, "COMPASS_DIA%s_%c,", suffix, axis[i]);
+        text_out_number(out, s[4 * i]);
+        text_out_str(out, "\n");
+    }
+    for (i = 0; i < 3; i++) {
+        text_out_format(out, "COMPASS_ODI%s_%c,", suffix, axis[i]);
+        text_out_number(out, offdiagonal[i]);
+        text_out_str(out, "\n");
+    }
+    text_out_format(out, "COMPASS_SCALE%s,1\n", suffix);
+}
+
+static void write_px4(text_out *out, const export_job *job)
+{
+    static const char axis[3] = {'X', 'Y', 'Z'};
+    static const char *const kinds[3] = {"OFF", "SCALE", "ODIAG"};
+    const double *s = job->affine.symmetric;
+    const double offdiagonal[3] = {s[1], s[2], s[5]};
+    int kind, i;
+    /* QGroundControl's parameter file: tab-separated vehicle id, component
+     * id, name, value and MAVLink type (9: REAL32); '#' lines are skipped. */
+    text_out_format(out, "# Onboard parameters for Vehicle %d\n", job->system_id);
+    text_out_format(out,
+                    "# PX4 magnetometer %d: corrected = [SCALE ODIAG] (raw - CAL_MAG%d_?OFF), "
+                    "gauss; CAL_MAG%d_ID stays as it is on the vehicle\n",
+                    job->instance, job->instance, job->instance);
+    provenance(out, "# ", job);
+    text_out_str(out, "# Vehicle-Id\tComponent-Id\tName\tValue\tType\n");
+    for (kind = 0; kind < 3; kind++)
+        for (i = 0; i < 3; i++) {
+            double v = kind == 0   ? job->affine.offset_nT[i] / NT_PER_GAUSS
+                       : kind == 1 ? s[4 * i]
+                                   : offdiagonal[i];
+            text_out_format(out, "%d\t1\tCAL_MAG%d_%c%s\t", job->system_id, job->instance, axis[i],
+                            kinds[kind]);
+            text_out_number(out, v);
+            text_out_str(out, "\t9\n");
+        }
+}
+
+static void write_matlab(text_out *out, const export_job *job)
+{
+    const double *s = job->affine.symmetric;
+    int i, j;
+    text_out_str(out,
+                 "% MATLAB magcal form: C = (D - b) * A, one reading per row of D, microtesla\n");
+    provenance(out, "% ", job);
+    text_out_str(out, "A = [");
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            text_out_number(out, s[3 * i + j]);
+            text_out_str(out, j < 2 ? " " : i < 2 ? "; " : "];\n");
+        }
+    text_out_str(out, "b = [");
+    for (i = 0; i < 3; i++) {
+        text_out_number(out, job->affine.offset_nT[i] / NT_PER_MICROTESLA);
+        text_out_str(out, i < 2 ? " " : "];\n");
+    }
+    text_out_str(out, "expmfs = ");
+    text_out_number(out, job->cal->field_nT / NT_PER_MICROTESLA);
+    text_out_str(out, ";\n");
+}
+
+static void write_c_header(text_out *out, const export_job *job)
+{
+    const double *m = job->affine.matrix, *o = job->affine.offset_nT;
+    const char *name = job->name;
+    size_t i, j;
+    text_out_str(out, "/* A fluxcal calibration for firmware: B = M (B2 - o), nT, from ");
+    text_out_c_comment(out, job->source);
+    text_out_format(out, "\n * (%s calibration, fluxcal %s). Generated by fluxcal-cli export. */\n",
+                    fluxcal_method_name(job->cal->method), fluxcal_version_string());
+    text_out_str(out, "#ifndef ");
+    for (i = 0; i < 2; i++) {
+        for (j = 0; name[j] != '\0'; j++) {
+            char c = name[j] >= 'a' && name[j] <= 'z' ? (char)(name[j] - 'a' + 'A') : name[j];
+            text_out_bytes(out, &c, 1);
+        }
+        text_out_str(out, i == 0 ? "_H\n#define " : "_H\n\n");
+    }
+    text_out_format(out,
+                    "/* o: the reading of a zero field (nT) */\nstatic const double "
+                    "%s_offset_nT[3] = {",
+                    name);
+    for (i = 0; i < 3; i++) {
+        text_out_number(out, o[i]);
+        text_out_str(out, i < 2 ? ", " : "};\n");
+    }
+    text_out_format(
+        out, "/* M = (A K)^-1, row by row */\nstatic const double %s_matrix[3][3] = {\n", name);
+    for (i = 0; i < 3; i++) {
+        text_out_str(out, "    {");
+        for (j = 0; j < 3; j++) {
+            text_out_number(out, m[3 * i + j]);
+            text_out_str(out, j < 2 ? ", " : "}");
+        }
+        text_out_str(out, i < 2 ? ",\n" : "};\n\n");
+    }
+    text_out_format(out,
+                    "static inline void %s_correct(const double raw_nT[3], double out_nT[3])\n"
+                    "{\n"
+                    "    double d[3];\n"
+                    "    int i;\n"
+                    "    for (i = 0; i < 3; i++)\n"
+                    "        d[i] = raw_nT[i] - %s_offset_nT[i];\n"
+                    "    for (i = 0; i < 3; i++)\n"
+                    "        out_nT[i] = %s_matrix[i][0] * d[0] + %s_matrix[i][1] * d[1] +\n"
+                    "                    %s_matrix[i][2] * d[2];\n"
+                    "}\n\n#endif\n",
+                    name, name, name, name, name);
+}
+
+static json_t *json_matrix(const double *v)
+{
+    json_t *rows = json_array();
+    int i, j;
+    for (i = 0; i < 3; i++) {
+        json_t *row = json_array();
+        for (j = 0; j < 3; j++)
+            json_array_append_new(row, json_real(v[3 * i + j]));
+        json_array_append_new(rows, row);
+    }
+    return rows;
+}
+
+static int write_json(text_out *out, const export_job *job)
+{
+    json_t *root = json_object(), *offset = json_array();
+    char *dumped;
+    int i;
+    json_object_set_new(root, "format", json_string("fluxcal-affine"));
+    json_object_set_new(root, "version", json_integer(1));
+    json_object_set_new(root, "equation",
+                        json_string("B = matrix (B2 - offset_nT) = rotation symmetric (B2 - "
+                                    "offset_nT)"));
+    for (i = 0; i < 3; i++)
+        json_array_append_new(offset, json_real(job->affine.offset_nT[i]));
+    json_object_set_new(root, "offset_nT", offset);
+    json_object_set_new(root, "matrix", json_matrix(job->affine.matrix));
+    json_object_set_new(root, "symmetric", json_matrix(job->affine.symmetric));
+    json_object_set_new(root, "rotation", json_matrix(job->affine.rotation));
+    json_object_set_new(root, "rotation_deg", json_real(angle_deg(job->affine.rotation_rad)));
+    json_object_set_new(root, "reference",
+                        json_string(fluxcal_reference_name(job->cal->reference)));
+    json_object_set_new(root, "field_nT", json_real(job->cal->field_nT));
+    json_object_set_new(root, "calibration", json_string(job->source));
+    json_object_set_new(root, "fluxcal_version", json_string(fluxcal_version_string()));
+    dumped = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(17));
+    json_decref(root);
+    if (dumped == NULL)
+        return FLUXCAL_ERR_OUT_OF_MEMORY;
+    text_out_str(out, dumped);
+    text_out_str(out, "\n");
+    free(dumped);
+    return FLUXCAL_OK;
+}
+
+int fluxcal_calibration_export(const fluxcal_calibration *cal,
+                               const fluxcal_export_options *options, char *buffer, size_t size,
+                               size_t *needed)
+{
+    export_job job;
+    text_out out;
+    int rc;
+    if (needed == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    rc = resolve(cal, options, &job);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    text_out_init(&out, buffer, size);
+    switch ((enum export_format)job.format) {
+    case FORMAT_ARDUPILOT:
+        write_ardupilot(&out, &job);
+        break;
+    case FORMAT_PX4:
+        write_px4(&out, &job);
+        break;
+    case FORMAT_MATLAB:
+        write_matlab(&out, &job);
+        break;
+    case FORMAT_C_HEADER:
+        write_c_header(&out, &job);
+        break;
+    case FORMAT_JSON:
+        rc = write_json(&out, &job);
+        break;
+    }
+    return rc != FLUXCAL_OK ? rc : file_finish(&out, needed);
+}
+
+/* ---- What the export cannot carry ---- */
+
+static int says_relative(const export_job *job)
+{
+    return job->cal->reference == FLUXCAL_REFERENCE_RELATIVE;
+}
+
+static void say_relative(text_out *out, const export_job *job)
+{
+    text_out_format(out,
+                    "%s is a relative calibration: the overall scale is not calibrated (the "
+                    "corrected field's mean modulus is the data's, %.6g nT)",
+                    job->source, job->cal->field_nT);
+}
+
+static int says_reduced(const export_job *job)
+{
+    return job->cal->held != 0;
+}
+
+static void say_reduced(text_out *out, const export_job *job)
+{
+    text_out_format(out, "%s is the %s model: ", job->source, fluxcal_model_name(job->cal->model));
+    file_say_parameters(out, job->cal->held);
+    text_out_str(out, " were held at their nominal values and not calibrated; the export "
+                      "carries them so");
+}
+
+static int says_thermal(const export_job *job)
+{
+    return job->cal->kind == FLUXCAL_KIND_THERMAL;
+}
+
+static void say_thermal(text_out *out, const export_job *job)
+{
+    text_out_format(out,
+                    "%s has temperature terms, which the export cannot hold: it corrects as at "
+                    "%g degC only",
+                    job->source, job->cal->t0_C);
+}
+
+static int says_vector(const export_job *job)
+{
+    return job->cal->kind == FLUXCAL_KIND_VECTOR;
+}
+
+static void say_vector(text_out *out, const export_job *job)
+{
+    text_out_format(out,
+                    "%s is a vector calibration: the export is the sensor-frame correction, "
+                    "without the rotation to the reference frame (the target's own mounting "
+                    "setting holds that)",
+                    job->source);
+}
+
+static int says_offsets_max(const export_job *job)
+{
+    int i;
+    if (job->format != FORMAT_ARDUPILOT)
+        return 0;
+    for (i = 0; i < 3; i++)
+        if (!(fabs(job->affine.offset_nT[i]) / NT_PER_MILLIGAUSS <= ARDUPILOT_OFFSETS_MAX_MG))
+            return 1;
+    return 0;
+}
+
+static void say_offsets_max(text_out *out, const export_job *job)
+{
+    (void)job;
+    text_out_format(out,
+                    "offsets beyond %.0f mG: ArduPilot's pre-arm check refuses them unless "
+                    "COMPASS_OFFS_MAX is raised",
+                    ARDUPILOT_OFFSETS_MAX_MG);
+}
+
+static const struct export_warning {
+    int (*applies)(const export_job *job);
+    void (*say)(text_out *out, const export_job *job);
+} export_warnings[] = {
+    {says_relative, say_relative}, {says_reduced, say_reduced},         {says_thermal, say_thermal},
+    {says_vector, say_vector},     {says_offsets_max, say_offsets_max},
+};
+#define EXPORT_WARNINGS (sizeof export_warnings / sizeof export_warnings[0])
+
+size_t fluxcal_export_warning_count(const fluxcal_calibration *cal,
+                                    const fluxcal_export_options *options)
+{
+    export_job job;
+    size_t i, count = 0;
+    if (resolve(cal, options, &job) != FLUXCAL_OK)
+        return 0;
+    for (i = 0; i < EXPORT_WARNINGS; i++)
+        count += export_warnings[i].applies(&job) != 0;
+    return count;
+}
+
+int fluxcal_export_warning(const fluxcal_calibration *cal, const fluxcal_export_options *options,
+                           size_t index, char *buffer, size_t size, size_t *needed)
+{
+    export_job job;
+    text_out out;
+    size_t i;
+    int rc = resolve(cal, options, &job);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    if (needed == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    text_out_init(&out, buffer, size);
+    for (i = 0; i < EXPORT_WARNINGS; i++)
+        if (export_warnings[i].applies(&job) && index-- == 0) {
+            export_warnings[i].say(&out, &job);
+            return file_finish(&out, needed);
+        }
+    return FLUXCAL_ERR_INVALID_ARGUMENT;
+}

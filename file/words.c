@@ -1,0 +1,361 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* The words every front end shows: a calibration's warnings, one table in
+ * the order they are shown, and why fluxcal_calibrate() refused. */
+#include "file_internal.h"
+
+typedef void (*word_fn)(text_out *out, const fluxcal_calibration *c);
+
+typedef struct warning_words {
+    unsigned int flag;
+    const char *code; /* in the file's "warning_codes" */
+    word_fn say;
+} warning_words;
+
+/* The parameters of a mask, named: "bz, kz, beta, gamma". */
+void file_say_parameters(text_out *out, unsigned int mask)
+{
+    int i, first = 1;
+    for (i = 0; i < 9; i++)
+        if (mask & FLUXCAL_PARAM_BIT(i)) {
+            text_out_format(out, "%s%s", first ? "" : ", ", fluxcal_param_name(i));
+            first = 0;
+        }
+}
+
+static void say_reference_gaps(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "%zu of the %zu samples lie outside the reference log or inside its gaps "
+                    "longer than %g s; they were not fitted",
+                    c->reference_log.dropped, c->reference_log.dropped + c->samples,
+                    c->reference_log.max_gap_s);
+}
+
+static void say_field_unused(text_out *out, const fluxcal_calibration *c)
+{
+    (void)c;
+    text_out_str(out, "the readings come with a per-sample reference (a ref column or a log), "
+                      "which is used; the constant field given is not");
+}
+
+static void say_reference_unused(text_out *out, const fluxcal_calibration *c)
+{
+    (void)c;
+    text_out_str(out, "the readings come with reference vectors, which make the vector "
+                      "calibration; the per-sample magnitude beside them (ref) is not used");
+}
+
+static void say_temperature_unused(text_out *out, const fluxcal_calibration *c)
+{
+    (void)c;
+    text_out_str(out, "the readings have temperatures, but only the batch fit of the full model "
+                      "has temperature terms; they are not used");
+}
+
+static void say_temperature_undetermined(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "the temperatures span %.3g K, too little to determine the temperature "
+                    "terms (their 1-sigma over it exceeds 1 %% of the field, or under 1 K): the "
+                    "nine-parameter model was fitted",
+                    c->temperature_range_C[1] - c->temperature_range_C[0]);
+}
+
+static void say_temperature_failed(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "the temperature terms could not be fitted (%s): the nine-parameter model "
+                    "was fitted",
+                    fluxcal_strerror(c->temperature_status));
+}
+
+static void say_reduced(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out, "the %s model was fitted: ", fluxcal_model_name(c->model));
+    file_say_parameters(out, c->held);
+    text_out_str(out, " held at nominal values (bias 0, scale 1, angle 0), not calibrated");
+    if (c->model >= FLUXCAL_MODEL_PLANAR_X && c->model <= FLUXCAL_MODEL_PLANAR_Z)
+        text_out_format(out,
+                        "; the in-plane terms take up what the held ones do in this plane, so it "
+                        "corrects readings of the sensor turned about its %c axis, not in other "
+                        "attitudes",
+                        "xyz"[c->model - FLUXCAL_MODEL_PLANAR_X]);
+}
+
+static void say_relative(text_out *out, const fluxcal_calibration *c)
+{
+    (void)c;
+    text_out_str(out, "no field and no reference: relative calibration (|B| taken as the data's "
+                      "mean radius; the overall scale is not calibrated)");
+}
+
+static void say_low_coverage(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "the readings cover only %.0f %% of the sphere; more attitudes would "
+                    "tighten the estimate",
+                    100.0 * c->coverage);
+}
+
+static void say_noise_above_sigma(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "the residual RMS (%.3g nT) is well above the noise given, %.3g nT: the "
+                    "noise, the field or the model is not what was assumed",
+                    c->residual_rms_nT, c->noise_nT);
+}
+
+static void say_refused(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "the filter refused %zu of %zu samples (not finite, out of the model or "
+                    "beyond its innovation gate)",
+                    c->refused, c->samples);
+}
+
+static void say_inconsistent(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "the filter's innovations are %.3g times the variance its covariance "
+                    "predicts (1 is consistent): the noise is not white or not as assumed; the "
+                    "1-sigma values may not hold",
+                    c->consistency);
+}
+
+static void say_repeated(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "%zu readings repeat the one before them exactly (a stale value logged "
+                    "again?); they are not counted as information",
+                    c->repeated);
+}
+
+static void say_outliers(text_out *out, const fluxcal_calibration *c)
+{
+    double share = c->samples > 0 ? 100.0 * (double)c->outliers_count / (double)c->samples : 0;
+    text_out_format(out, "%zu readings (%.2g %%) lie beyond ", c->outliers_count, share);
+    if (c->kind == FLUXCAL_KIND_THERMAL)
+        text_out_str(out, "the residual level of the temperature model and were set aside");
+    else if (c->kind == FLUXCAL_KIND_VECTOR)
+        text_out_str(out, "the vector residual's level and were set aside");
+    else if (c->method == FLUXCAL_METHOD_EKF)
+        text_out_str(out, "the filter's gate under its estimate");
+    else
+        text_out_str(out, "the outlier level and were set aside: spikes or disturbances?");
+    text_out_str(out, " (listed in the calibration file)");
+}
+
+static void say_correlated(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "the estimate moves with the stretch of the recording it is fitted on more "
+                    "than white noise allows (residuals correlated in time, a drifting field or "
+                    "sensor, or attitudes the model fits unevenly): the 1-sigma values were "
+                    "widened up to %.3gx for it",
+                    c->correlation_widening);
+}
+
+static void say_no_handover(text_out *out, const fluxcal_calibration *c)
+{
+    (void)c;
+    text_out_str(out, "the readings never surrounded a well-determined centre, so the paper's "
+                      "filter did not take over: the estimate is the quadric stage's");
+}
+
+/* The order every front end shows them in: what happened to the input
+ * first, then the fit's findings. */
+static const warning_words table[] = {
+    {FLUXCAL_WARN_REFERENCE_GAPS, "reference_gaps", say_reference_gaps},
+    {FLUXCAL_WARN_FIELD_UNUSED, "field_unused", say_field_unused},
+    {FLUXCAL_WARN_REFERENCE_UNUSED, "reference_unused", say_reference_unused},
+    {FLUXCAL_WARN_TEMPERATURE_UNUSED, "temperature_unused", say_temperature_unused},
+    {FLUXCAL_WARN_TEMPERATURE_UNDETERMINED, "temperature_undetermined",
+     say_temperature_undetermined},
+    {FLUXCAL_WARN_TEMPERATURE_FAILED, "temperature_failed", say_temperature_failed},
+    {FLUXCAL_WARN_REDUCED, "reduced", say_reduced},
+    {FLUXCAL_WARN_RELATIVE, "relative", say_relative},
+    {FLUXCAL_WARN_LOW_COVERAGE, "low_coverage", say_low_coverage},
+    {FLUXCAL_WARN_NOISE_ABOVE_SIGMA, "noise_above_sigma", say_noise_above_sigma},
+    {FLUXCAL_WARN_REFUSED, "refused", say_refused},
+    {FLUXCAL_WARN_INCONSISTENT, "inconsistent", say_inconsistent},
+    {FLUXCAL_WARN_REPEATED, "repeated", say_repeated},
+    {FLUXCAL_WARN_OUTLIERS, "outliers", say_outliers},
+    {FLUXCAL_WARN_CORRELATED, "correlated", say_correlated},
+    {FLUXCAL_WARN_NO_HANDOVER, "no_handover", say_no_handover},
+};
+#define WARNINGS (sizeof table / sizeof table[0])
+
+const char *fluxcal_warning_code(unsigned int flag)
+{
+    size_t i;
+    for (i = 0; i < WARNINGS; i++)
+        if (table[i].flag == flag)
+            return table[i].code;
+    return NULL;
+}
+
+unsigned int file_warning_flag(const char *code)
+{
+    size_t i;
+    for (i = 0; i < WARNINGS; i++)
+        if (strcmp(table[i].code, code) == 0)
+            return table[i].flag;
+    return 0;
+}
+
+/* The notes, one per line: where the index-th starts and its length;
+ * the count when index is beyond. */
+static size_t note_at(const char *notes, size_t index, const char **start, size_t *length)
+{
+    size_t count = 0;
+    const char *p = notes;
+    while (*p != '\0') {
+        const char *end = strchr(p, '\n');
+        size_t n = end != NULL ? (size_t)(end - p) : strlen(p);
+        if (count == index) {
+            *start = p;
+            *length = n;
+        }
+        count++;
+        p += n + (end != NULL);
+    }
+    return count;
+}
+
+size_t fluxcal_calibration_warning_count(const fluxcal_calibration *c)
+{
+    const char *start;
+    size_t i, count = 0, length;
+    if (c == NULL || c->version != FLUXCAL_CALIBRATION_VERSION)
+        return 0;
+    for (i = 0; i < WARNINGS; i++)
+        count += (c->warnings & table[i].flag) != 0;
+    return count + note_at(c->notes, SIZE_MAX, &start, &length);
+}
+
+int fluxcal_calibration_warning(const fluxcal_calibration *c, size_t index, unsigned int *flag,
+                                char *buffer, size_t size, size_t *needed)
+{
+    text_out out;
+    const char *start = "";
+    size_t i, length = 0;
+    if (c == NULL || c->version != FLUXCAL_CALIBRATION_VERSION || needed == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    text_out_init(&out, buffer, size);
+    for (i = 0; i < WARNINGS; i++) {
+        if (!(c->warnings & table[i].flag))
+            continue;
+        if (index-- == 0) {
+            if (flag != NULL)
+                *flag = table[i].flag;
+            table[i].say(&out, c);
+            return file_finish(&out, needed);
+        }
+    }
+    if (index >= note_at(c->notes, index, &start, &length))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (flag != NULL)
+        *flag = 0;
+    text_out_bytes(&out, start, length);
+    return file_finish(&out, needed);
+}
+
+/* ---- Refusals ---- */
+
+static void refuse_few(text_out *out, const fluxcal_calibrate_result *r)
+{
+    const fluxcal_reference_log *log = &r->calibration.reference_log;
+    if (!log->used || log->dropped == 0) {
+        text_out_format(out, "too few samples to fit: %zu (at least %d, from many attitudes)",
+                        r->samples, FLUXCAL_FIT_MIN_SAMPLES);
+        return;
+    }
+    text_out_format(out, "%zu of %zu samples lie within the reference log", r->samples,
+                    r->samples + log->dropped);
+    if (log->file[0] != '\0')
+        text_out_format(out, " %s", log->file);
+    text_out_format(out,
+                    " (samples from t = %g to %g s; the log from %g to %g s on their clock, %+g s "
+                    "offset, gaps above %g s left out): too few to fit",
+                    log->first_s, log->last_s, log->log_first_s, log->log_last_s, log->offset_s,
+                    log->max_gap_s);
+}
+
+static void refuse_unobservable(text_out *out, const fluxcal_calibrate_result *r)
+{
+    unsigned int rotation = r->unobservable >> FLUXCAL_NPARAMS;
+    if (r->method == FLUXCAL_METHOD_VECTOR &&
+        (r->unobservable & FLUXCAL_PARAM_ALL) == FLUXCAL_PARAM_ALL) {
+        text_out_str(out, "the reference vectors (ref_x, ref_y, ref_z) do not span space: they "
+                          "lie in a plane or on a line, so the sensor's third direction is not "
+                          "seen");
+        return;
+    }
+    text_out_format(out, "%s (", fluxcal_strerror(FLUXCAL_ERR_UNOBSERVABLE));
+    file_say_parameters(out, r->unobservable & FLUXCAL_PARAM_ALL);
+    if (r->method == FLUXCAL_METHOD_VECTOR) {
+        if (rotation != 0)
+            text_out_str(out,
+                         (r->unobservable & FLUXCAL_PARAM_ALL) ? ", the rotation" : "the rotation");
+        text_out_str(out, "); apply fields in more directions");
+        return;
+    }
+    if (r->method == FLUXCAL_METHOD_EKF)
+        text_out_str(out, ": the filter's uncertainty stays above 1 % of the field");
+    text_out_format(out,
+                    "); the readings cover %.0f %% of the sphere: turn the sensor through more "
+                    "attitudes",
+                    100.0 * r->coverage);
+    if (r->method == FLUXCAL_METHOD_BATCH && r->determinable_model >= 0)
+        text_out_format(out, ", or fit what they determine: the %s model",
+                        fluxcal_model_name(r->determinable_model));
+}
+
+static void refuse_outliers(text_out *out, const fluxcal_calibrate_result *r)
+{
+    text_out_format(out, "%s: %zu of %zu", fluxcal_strerror(FLUXCAL_ERR_OUTLIERS), r->outliers,
+                    r->samples);
+    if (r->method == FLUXCAL_METHOD_VECTOR) {
+        text_out_str(out, " lie beyond the residual level");
+        return;
+    }
+    text_out_format(out,
+                    " (%.0f %%) lie beyond that of the best fit, so no calibration describes the "
+                    "recording as a whole (a disturbed site, a second sensor's readings, a field "
+                    "that changed?); look at the recording, or fit them all, keeping outliers",
+                    r->samples > 0 ? 100.0 * (double)r->outliers / (double)r->samples : 0.0);
+}
+
+int fluxcal_calibrate_refusal(const fluxcal_calibrate_result *r, int status, char *buffer,
+                              size_t size, size_t *needed)
+{
+    text_out out;
+    if (r == NULL || needed == NULL || r->version < 4)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    text_out_init(&out, buffer, size);
+    switch (status) {
+    case FLUXCAL_ERR_TOO_FEW_SAMPLES:
+        refuse_few(&out, r);
+        break;
+    case FLUXCAL_ERR_UNOBSERVABLE:
+        refuse_unobservable(&out, r);
+        break;
+    case FLUXCAL_ERR_OUTLIERS:
+        refuse_outliers(&out, r);
+        break;
+    case FLUXCAL_ERR_BAD_PARAMS:
+        if (r->method == FLUXCAL_METHOD_VECTOR) {
+            text_out_str(&out, "the readings are not a sensor of this model against the "
+                               "reference: a mirror image of it (an axis wired reversed?) or "
+                               "angles beyond 28.6 degrees");
+            break;
+        }
+        /* fall through */
+    default:
+        text_out_str(&out, fluxcal_strerror(status));
+        if (status == FLUXCAL_ERR_NO_FIELD)
+            text_out_str(&out, " (the online filter is not relative)");
+        break;
+    }
+    return file_finish(&out, needed);
+}

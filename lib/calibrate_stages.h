@@ -1,0 +1,69 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* fluxcal_calibrate()'s stages (calibrate.c runs them in order): the
+ * reference log, then the vector calibration or the nine parameters
+ * (batch or filter), then the temperature terms. Each fills the result and
+ * its record as far as it goes. */
+#ifndef FLUXCAL_LIB_CALIBRATE_STAGES_H
+#define FLUXCAL_LIB_CALIBRATE_STAGES_H
+
+#include "sensor_map.h"
+
+/* The readings the stages fit: the caller's, or those a reference log
+ * covers, gathered in the workspace past the fit's part. */
+typedef struct calibrate_job {
+    const fluxcal_calibrate_options *o; /* a current struct, the field resolved */
+    unsigned int caller_version;        /* the caller's options version */
+    size_t given;                       /* readings given */
+    size_t n;                           /* readings fitted */
+    const double *raw, *reference, *temperature, *vectors;
+    const size_t *kept_index; /* each fitted reading's place among those given; NULL: the same */
+    void *ws;                 /* the fit's (or the filter's) workspace */
+    size_t ws_size;
+} calibrate_job;
+
+/* The workspace's first part: the fit's or the filter's, whichever is larger. */
+size_t calibrate_fit_workspace_size(void);
+
+/* With options->log_count: the readings within the log, their |B| from it,
+ * and their temperatures, into the workspace past its first part. */
+int stage_reference_log(calibrate_job *job, fluxcal_calibrate_result *r);
+/* The vector calibration (vector.h), record and all. */
+int stage_vector(const calibrate_job *job, fluxcal_calibrate_result *r);
+/* The nine parameters by the batch fit (with the model's choice) or the
+ * filter, with the figures, the widening and the warnings; the result's
+ * version 3 fields. */
+int stage_nine(const calibrate_job *job, fluxcal_calibrate_result *r);
+/* The filter's part of stage_nine. */
+int calibrate_ekf(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                  const double *reference, void *ws, size_t ws_size, fluxcal_calibrate_result *r);
+/* Temperature terms on the record stage_nine filled. */
+int stage_thermal(const calibrate_job *job, fluxcal_calibrate_result *r);
+
+/* The readings the nine-parameter result r set aside, by its rule
+ * (fluxcal_calibrate_outliers). */
+int calibrate_nine_outliers(const fluxcal_calibrate_result *r, size_t n, const double *raw,
+                            const double *reference, size_t *indices, size_t capacity,
+                            size_t *count);
+/* The first min(count, capacity) indices of the caller's list, from places
+ * among the fitted readings to places among those given. */
+void calibrate_map_outliers(const calibrate_job *job, size_t count);
+
+/* |v| without overflow or underflow on the way; HUGE_VAL beyond the doubles. */
+double calibrate_modulus(const double v[3]);
+/* A reading the figures can take: finite, with a positive reference. */
+int calibrate_usable(const double *raw, const double *reference, size_t k);
+/* fluxcal_evaluate()'s figures over the usable readings (all of them,
+ * unless skip_unusable lets the filter's refusals pass). */
+int calibrate_figures(const fluxcal_params *params, size_t n, const double *raw,
+                      const double *reference, double field, int skip_unusable,
+                      fluxcal_figures *fig);
+/* The readings' mean modulus, over those that have one. */
+double calibrate_raw_radius(size_t n, const double *raw);
+/* The covariance times variance, held to the observability rule again: a
+ * refusal when it then says nothing. */
+int calibrate_widen(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r,
+                    double variance);
+/* Whether a usable reading corrected to u is beyond the outlier limit. */
+int calibrate_outlier_under(const double u[3], double field, double limit);
+
+#endif
