@@ -9,6 +9,11 @@ set(FLUXCAL_SOURCES
   ekf.c
   figures.c
   fit.c
+  fit_kernels.c
+  fit_lm.c
+  fit_start.c
+  jackknife.c
+  outliers.c
   geomag.c
   linalg.c
   median.c

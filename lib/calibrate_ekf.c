@@ -105,94 +105,118 @@ static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, cons
     return calibrate_widen(o, r, ratio * ratio);
 }
 
-int calibrate_ekf(const fluxcal_calibrate_options *o, size_t n, const double *raw,
-                  const double *reference, void *ws, size_t ws_size, fluxcal_calibrate_result *res)
-{
+/* One calibration by the filter, between its stages. */
+typedef struct ekf_job {
+    const fluxcal_calibrate_options *o;
+    size_t n;
+    const double *raw, *reference;
+    void *ws;
+    size_t ws_size;
     fluxcal_ekf_options eo;
-    fluxcal_ekf_stats stats;
-    fluxcal_figures fig;
     fluxcal_ekf *ekf;
-    double x[9], unit = o->field_nT;
-    double level = fluxcal_outlier_level(o->keep_outliers, o->outlier_sigmas, n);
-    size_t *histogram =
-        (size_t *)(void *)((char *)ws + FLUXCAL_ALIGN_UP(fluxcal_ekf_workspace_size()));
-    size_t skipped, k, usable = 0, crowd = 0;
-    skip_rule skip[2];
-    int i, rc, measured, pass;
-    if (reference != NULL) {
-        for (unit = 0.0, k = 0; k < n; k++)
-            if (calibrate_usable(raw, reference, k)) {
-                unit += reference[k];
+    double unit;    /* the field: the constant, or the usable references' mean */
+    double level;   /* the outlier level (fit.h) */
+    size_t skipped; /* readings the last pass left out */
+    size_t crowd;   /* readings beyond the level, when too many for a calibration */
+} ekf_job;
+
+static void start_job(ekf_job *j)
+{
+    size_t k, usable = 0;
+    int i;
+    j->unit = j->o->field_nT;
+    if (j->reference != NULL) {
+        for (j->unit = 0.0, k = 0; k < j->n; k++)
+            if (calibrate_usable(j->raw, j->reference, k)) {
+                j->unit += j->reference[k];
                 usable++;
             }
-        unit = usable > 0 ? unit / (double)usable : 0.0;
+        j->unit = usable > 0 ? j->unit / (double)usable : 0.0;
     }
-    fluxcal_ekf_options_init(&eo, FLUXCAL_EKF_OPTIONS_VERSION);
-    eo.field_nT = reference != NULL ? 0.0 : o->field_nT;
-    eo.reference_noise_nT = o->reference_noise_nT;
-    if (o->noise_nT > 0.0) {
+    j->level = fluxcal_outlier_level(j->o->keep_outliers, j->o->outlier_sigmas, j->n);
+    j->crowd = 0;
+    fluxcal_ekf_options_init(&j->eo, FLUXCAL_EKF_OPTIONS_VERSION);
+    j->eo.field_nT = j->reference != NULL ? 0.0 : j->o->field_nT;
+    j->eo.reference_noise_nT = j->o->reference_noise_nT;
+    if (j->o->noise_nT > 0.0) {
         for (i = 0; i < 3; i++)
-            eo.noise_nT[i] = o->noise_nT;
-        eo.estimate_noise = 0;
+            j->eo.noise_nT[i] = j->o->noise_nT;
+        j->eo.estimate_noise = 0;
     }
-    rc = filter_pass(&eo, n, raw, reference, ws, ws_size, NULL, &skipped, &ekf);
+}
+
+/* Readings the batch fit would set aside under the filter's estimate, taken
+ * in anyway before it had a solve to gate them by, are in its statistics
+ * for good (and may have pulled it so far that they pass its gate): the
+ * readings are here, so it runs again without them, until it took in none. */
+static int run_without_early_outliers(ekf_job *j)
+{
+    size_t *histogram =
+        (size_t *)(void *)((char *)j->ws + FLUXCAL_ALIGN_UP(fluxcal_ekf_workspace_size()));
+    fluxcal_ekf_stats stats;
+    skip_rule skip[2];
+    int pass, rc;
+    rc = filter_pass(&j->eo, j->n, j->raw, j->reference, j->ws, j->ws_size, NULL, &j->skipped,
+                     &j->ekf);
     fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
-    for (pass = 0; rc == FLUXCAL_OK && pass < 4 && level != HUGE_VAL; pass++) {
-        /* Readings the batch fit would set aside under the filter's
-         * estimate, taken in anyway before it had a solve to gate them by,
-         * are in its statistics for good (and may have pulled it so far
-         * that they pass its gate): the readings are here, so run it again
-         * without them, until it took in none. */
+    for (pass = 0; rc == FLUXCAL_OK && pass < 4 && j->level != HUGE_VAL; pass++) {
         skip_rule *now = &skip[pass % 2];
         size_t fresh, total;
-        fluxcal_ekf_get_stats(ekf, &stats);
+        fluxcal_ekf_get_stats(j->ekf, &stats);
         if (!stats.has_estimate)
             break;
-        fluxcal_ekf_estimate(ekf, &now->params);
-        now->field = unit;
-        now->limit = fluxcal_robust_limit(&now->params, n, raw, reference, unit, level, histogram);
+        fluxcal_ekf_estimate(j->ekf, &now->params);
+        now->field = j->unit;
+        now->limit = fluxcal_robust_limit(&now->params, j->n, j->raw, j->reference, j->unit,
+                                          j->level, histogram);
         /* the first estimate may be pulled far enough that whole stretches
          * of good readings lie beyond the run limit: runs only from then on */
-        now->run_limit = pass > 0 ? fluxcal_run_limit(now->limit, level) : now->limit;
-        fresh = newly_set_aside(now, pass > 0 ? &skip[(pass + 1) % 2] : NULL, n, raw, reference,
-                                &total);
-        if (fluxcal_too_many_outliers(total, n)) {
-            crowd = total; /* the batch fit's refusal, on the filter's estimate */
+        now->run_limit = pass > 0 ? fluxcal_run_limit(now->limit, j->level) : now->limit;
+        fresh = newly_set_aside(now, pass > 0 ? &skip[(pass + 1) % 2] : NULL, j->n, j->raw,
+                                j->reference, &total);
+        if (fluxcal_too_many_outliers(total, j->n)) {
+            j->crowd = total; /* the batch fit's refusal, on the filter's estimate */
             break;
         }
         if (fresh == 0)
             break;
-        rc = filter_pass(&eo, n, raw, reference, ws, ws_size, now, &skipped, &ekf);
+        rc = filter_pass(&j->eo, j->n, j->raw, j->reference, j->ws, j->ws_size, now, &j->skipped,
+                         &j->ekf);
     }
-    if (rc != FLUXCAL_OK)
-        return rc;
-    fluxcal_ekf_estimate(ekf, &res->params);
-    fluxcal_ekf_covariance(ekf, res->covariance);
-    fluxcal_ekf_get_stats(ekf, &stats);
-    if (crowd == 0 && fluxcal_too_many_outliers(stats.gated + skipped, n))
-        crowd = stats.gated + skipped; /* its gate and the re-run left out as many */
-    if (crowd == 0 && stats.has_estimate) {
-        /* a compromise between two populations looks like noise to the
-         * filter; the batch fit's concentration, from its estimate, tells */
-        fluxcal_params estimate = res->params;
-        size_t beyond;
-        /* (the filter is done with: its workspace becomes the fit's) */
-        beyond = fluxcal_majority_outliers(&estimate, n, raw, reference, unit, level, ws);
-        if (fluxcal_too_many_outliers(beyond, n))
-            crowd = beyond;
-    }
-    stats.refused += skipped;
-    for (i = 0; i < 9; i++)
-        res->stddev[i] = sqrt(fmax(res->covariance[10 * i], 0.0));
-    res->sigma_nT = stats.sigma_nT;
-    res->noise_dof = stats.dof;
-    res->refused = stats.refused;
-    res->handover = stats.handover;
-    res->consistency = stats.consistency;
-    /* The figures over the readings the filter could look at; the field
-     * among them is the one the observability rule judges by. */
-    measured =
-        calibrate_figures(&res->params, n, raw, reference, o->field_nT, 1, &fig) == FLUXCAL_OK;
+    return rc;
+}
+
+/* Too many readings beyond the level for any calibration: what the gate
+ * and the re-run left out, or, since a compromise between two populations
+ * looks like noise to the filter, what the batch fit's concentration from
+ * its estimate finds. The filter is done with: its workspace becomes the
+ * fit's. */
+static void count_crowd(ekf_job *j, const fluxcal_ekf_stats *stats, const fluxcal_params *estimate)
+{
+    size_t beyond;
+    if (j->crowd == 0 && fluxcal_too_many_outliers(stats->gated + j->skipped, j->n))
+        j->crowd = stats->gated + j->skipped;
+    if (j->crowd != 0 || !stats->has_estimate)
+        return;
+    beyond =
+        fluxcal_majority_outliers(estimate, j->n, j->raw, j->reference, j->unit, j->level, j->ws);
+    if (fluxcal_too_many_outliers(beyond, j->n))
+        j->crowd = beyond;
+}
+
+/* The figures over the readings the filter could look at (the field among
+ * them is the one the observability rule judges by), the verdict and the
+ * filter's warnings. The mean of m normalised squared innovations has a
+ * standard error of sqrt(2 / m) for a consistent filter: a departure must
+ * be both outside the limits and beyond four of those to be called one. */
+static void judge_filter(const ekf_job *j, const fluxcal_ekf_stats *stats,
+                         fluxcal_calibrate_result *res)
+{
+    const fluxcal_calibrate_options *o = j->o;
+    fluxcal_figures fig;
+    double x[9];
+    int measured = calibrate_figures(&res->params, j->n, j->raw, j->reference, o->field_nT, 1,
+                                     &fig) == FLUXCAL_OK;
     if (measured) {
         res->raw_rms_nT = fig.raw_rms_nT;
         res->residual_rms_nT = fig.residual_rms_nT;
@@ -202,25 +226,57 @@ int calibrate_ekf(const fluxcal_calibrate_options *o, size_t n, const double *ra
     }
     fluxcal_params_to_vector(&res->params, x);
     res->unobservable =
-        measured && stats.has_estimate && stats.accepted >= FLUXCAL_FIT_MIN_SAMPLES
+        measured && stats->has_estimate && stats->accepted >= FLUXCAL_FIT_MIN_SAMPLES
             ? fluxcal_unobservable_mask(res->stddev, x, res->field_nT, o->unobservable_limit)
             : FLUXCAL_PARAM_ALL;
-    if (stats.refused > 0)
+    if (stats->refused > 0)
         res->warnings |= FLUXCAL_WARN_REFUSED;
-    if (stats.stage != FLUXCAL_EKF_STAGE_PAPER)
+    if (stats->stage != FLUXCAL_EKF_STAGE_PAPER)
         res->warnings |= FLUXCAL_WARN_NO_HANDOVER;
-    /* The mean of m normalised squared innovations has a standard error of
-     * sqrt(2 / m) for a consistent filter: a departure must be both outside
-     * the limits and beyond four of those to be called one. */
-    if (stats.consistency_samples > 0 &&
-        !(stats.consistency <= o->consistency_limit &&
-          stats.consistency >= 1.0 / o->consistency_limit) &&
-        fabs(stats.consistency - 1.0) > 4.0 * sqrt(2.0 / (double)stats.consistency_samples))
+    if (stats->consistency_samples > 0 &&
+        !(stats->consistency <= o->consistency_limit &&
+          stats->consistency >= 1.0 / o->consistency_limit) &&
+        fabs(stats->consistency - 1.0) > 4.0 * sqrt(2.0 / (double)stats->consistency_samples))
         res->warnings |= FLUXCAL_WARN_INCONSISTENT;
+}
+
+int calibrate_ekf(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                  const double *reference, void *ws, size_t ws_size, fluxcal_calibrate_result *res)
+{
+    ekf_job j;
+    fluxcal_ekf_stats stats;
+    int i, rc;
+    j.o = o;
+    j.n = n;
+    j.raw = raw;
+    j.reference = reference;
+    j.ws = ws;
+    j.ws_size = ws_size;
+    start_job(&j);
+    rc = run_without_early_outliers(&j);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    fluxcal_ekf_estimate(j.ekf, &res->params);
+    fluxcal_ekf_covariance(j.ekf, res->covariance);
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    fluxcal_ekf_get_stats(j.ekf, &stats);
+    {
+        fluxcal_params estimate = res->params;
+        count_crowd(&j, &stats, &estimate);
+    }
+    stats.refused += j.skipped;
+    for (i = 0; i < 9; i++)
+        res->stddev[i] = sqrt(fmax(res->covariance[10 * i], 0.0));
+    res->sigma_nT = stats.sigma_nT;
+    res->noise_dof = stats.dof;
+    res->refused = stats.refused;
+    res->handover = stats.handover;
+    res->consistency = stats.consistency;
+    judge_filter(&j, &stats, res);
     if (res->unobservable != 0)
         return FLUXCAL_ERR_UNOBSERVABLE;
-    if (crowd > 0) {
-        res->outliers = crowd;
+    if (j.crowd > 0) {
+        res->outliers = j.crowd;
         return FLUXCAL_ERR_OUTLIERS;
     }
     return widen_to_residuals(o, n, raw, reference, res);
