@@ -81,6 +81,9 @@ struct fluxcal_ekf {
     double nis_sum;
     double recent_nis; /* paper stage: a running mean over some 32 samples */
     size_t count, refused, gated, gated_run, refused_run, handover, handover_floor, nis_count;
+    /* the per-sample references of the readings taken in, for the record */
+    double reference_sum;
+    size_t reference_count;
 };
 
 static void quadric_reset(struct quadric_stage *q)
@@ -922,6 +925,7 @@ static int paper_stage_update(struct fluxcal_ekf *f, const double raw[3], double
 int fluxcal_ekf_update(fluxcal_ekf *ekf, const double raw_nT[3], const double *reference_nT)
 {
     double field;
+    int rc;
     if (!valid_handle(ekf) || raw_nT == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     if (reference_nT == NULL && !(ekf->field_nT > 0.0))
@@ -937,8 +941,13 @@ int fluxcal_ekf_update(fluxcal_ekf *ekf, const double raw_nT[3], const double *r
     } else {
         field = ekf->field_nT;
     }
-    return ekf->stage == FLUXCAL_EKF_STAGE_QUADRIC ? quadric_update(ekf, raw_nT, field)
-                                                   : paper_stage_update(ekf, raw_nT, field);
+    rc = ekf->stage == FLUXCAL_EKF_STAGE_QUADRIC ? quadric_update(ekf, raw_nT, field)
+                                                 : paper_stage_update(ekf, raw_nT, field);
+    if (rc == FLUXCAL_OK && reference_nT != NULL) {
+        ekf->reference_sum += field;
+        ekf->reference_count++;
+    }
+    return rc;
 }
 
 static int is_refusal(int status)
@@ -1044,5 +1053,43 @@ int fluxcal_ekf_get_stats(const fluxcal_ekf *ekf, fluxcal_ekf_stats *stats)
     stats->dof = ekf->estimate_noise ? fmax(noise_dof(ekf), 0.0) : 0.0;
     stats->consistency = ekf->nis_count > 0 ? ekf->nis_sum / (double)ekf->nis_count : 0.0;
     stats->consistency_samples = ekf->nis_count;
+    return FLUXCAL_OK;
+}
+
+int fluxcal_ekf_calibration(const fluxcal_ekf *ekf, fluxcal_calibration *calibration)
+{
+    fluxcal_ekf_stats stats;
+    fluxcal_calibration *c = calibration;
+    int i, rc;
+    if (!valid_handle(ekf) || c == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    rc = fluxcal_calibration_init(c, c->version);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    fluxcal_ekf_get_stats(ekf, &stats);
+    fluxcal_ekf_estimate(ekf, &c->params);
+    fluxcal_ekf_covariance(ekf, c->covariance);
+    for (i = 0; i < NP; i++)
+        c->stddev[i] = sqrt(fmax(c->covariance[i * NP + i], 0.0));
+    c->method = FLUXCAL_METHOD_EKF;
+    if (ekf->field_nT > 0.0) {
+        c->reference = FLUXCAL_REFERENCE_CONSTANT;
+        c->field_nT = ekf->field_nT;
+    } else {
+        c->reference = FLUXCAL_REFERENCE_PER_SAMPLE;
+        c->field_nT =
+            ekf->reference_count > 0 ? ekf->reference_sum / (double)ekf->reference_count : 0.0;
+    }
+    c->samples = ekf->count;
+    c->sigma_nT = stats.sigma_nT;
+    c->consistency = stats.consistency;
+    c->handover = stats.handover;
+    c->refused = stats.refused;
+    /* the noise it was given, when one number and not estimated; sqrt of a
+     * square is the number again in binary floating point */
+    if (!ekf->estimate_noise && ekf->noise_var[0] == ekf->noise_var[1] &&
+        ekf->noise_var[1] == ekf->noise_var[2])
+        c->noise_nT = sqrt(ekf->noise_var[0]);
     return FLUXCAL_OK;
 }

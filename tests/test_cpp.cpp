@@ -292,6 +292,9 @@ void test_ekf_is_the_c_filter(void **)
     assert_int_equal(filter.count(), fluxcal_ekf_count(c));
     assert_int_equal(filter.stats().accepted, filter.count());
     assert_int_equal(filter.covariance().size(), 81);
+    fluxcal::calibration estimate = filter.calibration();
+    assert_memory_equal(&estimate->params, &want, sizeof want);
+    assert_int_equal(estimate->method, FLUXCAL_METHOD_EKF);
     double bad[3] = {NAN, 0.0, 0.0};
     assert_int_equal(filter.update(bad), FLUXCAL_ERR_NONFINITE);
 }

@@ -617,6 +617,69 @@ static void test_planar_attitudes_are_not_trusted(void **state)
     assert_true(sqrt(cov[5 * 9 + 5]) > 0.01 || sqrt(cov[2 * 9 + 2]) > 500.0);
 }
 
+/* The filter's estimate as a record: its numbers, the field it was given
+ * or the mean of the references it took in, and nothing it cannot know. */
+static void test_estimate_as_a_record(void **state)
+{
+    fluxcal_sim_options so = sim_defaults(12, 300);
+    fluxcal_ekf_options o;
+    fluxcal_ekf_stats stats;
+    fluxcal_calibration c;
+    fluxcal_params p;
+    sim_run run;
+    filter f, g;
+    double cov[81], sum = 0.0;
+    size_t k;
+    int i;
+    (void)state;
+    so.reference_noise_nT = 0.2;
+    so.drift_nT = 500.0;
+    run = sim_run_make(&so);
+    fluxcal_ekf_options_init(&o, FLUXCAL_EKF_OPTIONS_VERSION);
+    o.field_nT = 50000.0;
+    filter_init(&f, &o);
+    fluxcal_ekf_update_n(f.ekf, run.n, run.raw, NULL, NULL);
+    fluxcal_calibration_init(&c, FLUXCAL_CALIBRATION_VERSION);
+    c.samples = 999; /* cleared */
+    assert_status(fluxcal_ekf_calibration(f.ekf, &c), FLUXCAL_OK);
+    fluxcal_ekf_estimate(f.ekf, &p);
+    fluxcal_ekf_covariance(f.ekf, cov);
+    fluxcal_ekf_stats_init(&stats, FLUXCAL_EKF_STATS_VERSION);
+    fluxcal_ekf_get_stats(f.ekf, &stats);
+    assert_memory_equal(&c.params, &p, sizeof p);
+    assert_memory_equal(c.covariance, cov, sizeof cov);
+    for (i = 0; i < 9; i++)
+        assert_true(c.stddev[i] == sqrt(cov[10 * i]));
+    assert_int_equal(c.method, FLUXCAL_METHOD_EKF);
+    assert_int_equal(c.kind, FLUXCAL_KIND_SENSOR);
+    assert_int_equal(c.reference, FLUXCAL_REFERENCE_CONSTANT);
+    assert_true(c.field_nT == 50000.0 && c.samples == run.n && c.sigma_nT == stats.sigma_nT);
+    assert_true(c.handover == stats.handover && c.handover > 0);
+    assert_true(c.noise_nT == 0.0); /* estimated, not given */
+    assert_true(c.raw_rms_nT == 0.0 && c.coverage == 0.0);
+    assert_status(fluxcal_calibration_check(&c), FLUXCAL_OK);
+
+    /* per-sample references: their mean; a noise given is recorded */
+    fluxcal_ekf_options_init(&o, FLUXCAL_EKF_OPTIONS_VERSION);
+    o.estimate_noise = 0;
+    for (i = 0; i < 3; i++)
+        o.noise_nT[i] = 1.5;
+    filter_init(&g, &o);
+    fluxcal_ekf_update_n(g.ekf, run.n, run.raw, run.reference, NULL);
+    assert_status(fluxcal_ekf_calibration(g.ekf, &c), FLUXCAL_OK);
+    for (k = 0; k < run.n; k++)
+        sum += run.reference[k];
+    assert_int_equal(c.reference, FLUXCAL_REFERENCE_PER_SAMPLE);
+    assert_near(c.field_nT, sum / (double)run.n, 1e-9);
+    assert_true(c.noise_nT == 1.5);
+
+    c.version = 99;
+    assert_status(fluxcal_ekf_calibration(g.ekf, &c), FLUXCAL_ERR_VERSION);
+    assert_status(fluxcal_ekf_calibration(NULL, &c), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_ekf_calibration(g.ekf, NULL), FLUXCAL_ERR_INVALID_ARGUMENT);
+    sim_run_free(&run);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -636,6 +699,7 @@ int main(void)
         cmocka_unit_test(test_turntable_with_reference),
         cmocka_unit_test(test_hostile_stream),
         cmocka_unit_test(test_planar_attitudes_are_not_trusted),
+        cmocka_unit_test(test_estimate_as_a_record),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

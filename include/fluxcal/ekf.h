@@ -3,6 +3,7 @@
 #define FLUXCAL_EKF_H
 
 #include <stddef.h>
+#include "calibration.h"
 #include "export.h"
 #include "model.h"
 #include "workspace.h"
@@ -176,6 +177,16 @@ typedef struct fluxcal_ekf_stats {
 
 FLUXCAL_API int fluxcal_ekf_stats_init(fluxcal_ekf_stats *stats, unsigned int version);
 FLUXCAL_API int fluxcal_ekf_get_stats(const fluxcal_ekf *ekf, fluxcal_ekf_stats *stats);
+
+/* The current estimate as a calibration record (calibration.h), into one
+ * fluxcal_calibration_init() made (of any version; it is cleared first):
+ * method EKF, the parameters, covariance and 1-sigma, the readings taken
+ * in, the noise and consistency figures, the handover and the readings
+ * refused; the constant field, or the mean of the references it took in.
+ * The filter keeps no readings: the modulus figures and the coverage are
+ * 0 until fluxcal_evaluate() is run on readings. FLUXCAL_ERR_VERSION for
+ * a record of an unknown version. */
+FLUXCAL_API int fluxcal_ekf_calibration(const fluxcal_ekf *ekf, fluxcal_calibration *calibration);
 
 #ifdef __cplusplus
 }

@@ -687,6 +687,15 @@ class ekf
     {
         return fluxcal_ekf_count(ekf_);
     }
+    // The estimate as a calibration (fluxcal_ekf_calibration); its figures
+    // wait for fluxcal_evaluate() on readings.
+    fluxcal::calibration calibration() const
+    {
+        fluxcal_calibration record;
+        detail::check(fluxcal_calibration_init(&record, FLUXCAL_CALIBRATION_VERSION));
+        detail::check(fluxcal_ekf_calibration(ekf_, &record));
+        return fluxcal::calibration(record);
+    }
 
   private:
     detail::workspace space_;

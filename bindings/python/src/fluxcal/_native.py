@@ -217,6 +217,7 @@ PROTOTYPES = {
     "fluxcal_ekf_covariance": (c_int, [_V, _V]),
     "fluxcal_ekf_count": (c_size_t, [_V]),
     "fluxcal_ekf_stats_init": (c_int, [POINTER(EkfStats), c_uint]),
+    "fluxcal_ekf_calibration": (c_int, [_V, _C]),
     "fluxcal_ekf_get_stats": (c_int, [_V, POINTER(EkfStats)]),
     "fluxcal_calibrate_options_init": (c_int, [POINTER(CalibrateOptions), c_uint]),
     "fluxcal_calibrate_result_init": (c_int, [_R, c_uint]),

@@ -101,8 +101,6 @@ class Ekf:
         self._options = options
         self._field = options.field_nT if options.field_nT > 0.0 else None
         self._lock = threading.Lock()
-        self._reference_sum = 0.0
-        self._reference_count = 0
 
     def update(self, sample: ArrayLike, reference: Optional[float] = None) -> None:
         """Take in one (3,) raw reading, with its reference magnitude when
@@ -118,11 +116,8 @@ class Ekf:
         with self._lock:
             status = _native.lib.fluxcal_ekf_update(self._handle, _arrays.address(raw),
                                                     None if ref is None else ctypes.byref(ref))
-            if status != 0:
-                raise error(status, "Ekf.update")
-            if ref is not None:
-                self._reference_sum += ref.value
-                self._reference_count += 1
+        if status != 0:
+            raise error(status, "Ekf.update")
 
     def update_many(self, samples: ArrayLike, reference: Optional[ArrayLike] = None) -> None:
         """Take in (N, 3) readings in order, with (N,) references when the
@@ -139,10 +134,6 @@ class Ekf:
                                                       _arrays.address(raw),
                                                       _arrays.address(ref),
                                                       ctypes.byref(processed))
-            if ref is not None:
-                usable = np.isfinite(ref[:processed.value]) & (ref[:processed.value] > 0.0)
-                self._reference_sum += float(ref[:processed.value][usable].sum())
-                self._reference_count += int(usable.sum())
         if status != 0:
             failure = error(status, f"Ekf.update_many: sample {processed.value} (0-based)")
             failure.processed = processed.value
@@ -191,28 +182,15 @@ class Ekf:
 
     @property
     def estimate(self) -> Calibration:
-        """The current estimate as a Calibration (method "ekf"). Its modulus
-        figures are None: the filter keeps no readings. ``evaluate`` it on
-        readings to have them (and to save it)."""
-        with self._lock:
-            params = self._estimate()
-            cov = self._covariance_rad()
-            count = _native.lib.fluxcal_ekf_count(self._handle)
-            stats = self._stats()
-            mean_reference = self._reference_sum / self._reference_count \
-                if self._reference_count else None
+        """The current estimate as a Calibration (method "ekf",
+        fluxcal_ekf_calibration). Its modulus figures are None: the filter
+        keeps no readings. ``evaluate`` it on readings to have them (and to
+        save it)."""
         record = _native.fresh(_native.CALIBRATION)
-        record.method = _native.METHOD_EKF
-        record.reference = _native.REFERENCE_CONSTANT if self._field is not None \
-            else _native.REFERENCE_PER_SAMPLE
-        record.field_nT = (self._field if self._field is not None else mean_reference) or 0.0
-        record.params, record.samples, record.sigma_nT = params, count, stats.sigma_nT
-        record.consistency, record.handover = stats.consistency, stats.handover
-        record.refused = stats.refused
-        if not self._options.estimate_noise and len(set(self._options.noise_nT)) == 1:
-            record.noise_nT = self._options.noise_nT[0]  # the noise it was given
-        ctypes.memmove(record.covariance, cov.ctypes.data, cov.nbytes)
-        record.stddev[:] = np.sqrt(np.maximum(np.diagonal(cov), 0.0)).tolist()
+        with self._lock:
+            status = _native.lib.fluxcal_ekf_calibration(self._handle, ctypes.byref(record))
+        if status != 0:
+            raise error(status, "Ekf.estimate")
         return Calibration._from_record(record, _frozen_indices(()), evaluated=False)
 
     def _estimate(self) -> _native.Params:
