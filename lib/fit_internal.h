@@ -59,6 +59,21 @@ typedef struct sample_set {
     int wide; /* the passes take the AVX kernels (fit_wide_kernels()) */
 } sample_set;
 
+/* Every reading of n, in order, with |B_k| from reference or field, on the
+ * baseline kernels (the iterators and the jackknife outside a fit). */
+static inline sample_set fit_every_reading(size_t n, const double *raw, const double *reference,
+                                           double field)
+{
+    sample_set s;
+    s.n = n;
+    s.stride = 1;
+    s.raw = raw;
+    s.wide = 0;
+    s.reference = reference;
+    s.constant = field;
+    return s;
+}
+
 static inline double field_at(const sample_set *s, size_t k)
 {
     return s->reference ? s->reference[k] : s->constant;

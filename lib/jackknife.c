@@ -177,12 +177,7 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
     }
     if (blocks < 2 || blocks > MAX_BLOCKS || n < 2 * blocks)
         return;
-    s.n = n;
-    s.stride = 1;
-    s.raw = raw;
-    s.wide = 0;
-    s.reference = reference;
-    s.constant = field;
+    s = fit_every_reading(n, raw, reference, field);
     outliers.limit = limit > 0.0 ? limit : HUGE_VAL;
     outliers.run_limit = run_limit > 0.0 ? run_limit : HUGE_VAL;
     outliers.beyond_seen = 0;

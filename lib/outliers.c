@@ -202,12 +202,7 @@ size_t fluxcal_next_outlier(const fluxcal_params *params, size_t n, const double
     outlier_rule outliers;
     double x[NP];
     size_t k;
-    s.n = n;
-    s.stride = 1;
-    s.raw = raw;
-    s.wide = 0;
-    s.reference = reference;
-    s.constant = field;
+    s = fit_every_reading(n, raw, reference, field);
     outliers.limit = limit;
     outliers.run_limit = run_limit;
     outliers.beyond_seen = 0;

@@ -104,7 +104,7 @@ static inline void assert_within_sigma(const fluxcal_params *truth, const fluxca
 static inline int calibrate_with(const fluxcal_calibrate_options *o, size_t n, const double *raw,
                                  const double *reference, fluxcal_calibrate_result *r)
 {
-    size_t size = fluxcal_calibrate_workspace_size();
+    size_t size = fluxcal_calibrate_workspace_size_for(o, n);
     void *ws = malloc(size);
     int rc;
     assert_non_null(ws);

@@ -9,19 +9,6 @@
 #include "scenario.h"
 
 /* A workspace for these options and n readings, and the call. */
-static int run(const fluxcal_calibrate_options *o, size_t n, const double *raw,
-               const double *reference, fluxcal_calibrate_result *r)
-{
-    size_t size = fluxcal_calibrate_workspace_size_for(o, n);
-    void *ws = malloc(size);
-    int rc;
-    assert_non_null(ws);
-    fluxcal_calibrate_result_init(r, FLUXCAL_CALIBRATE_RESULT_VERSION);
-    rc = fluxcal_calibrate(o, n, raw, reference, ws, size, r);
-    free(ws);
-    return rc;
-}
-
 static fluxcal_calibrate_options batch(double field)
 {
     fluxcal_calibrate_options o;
@@ -93,11 +80,11 @@ static void test_thermal_stage(void **state)
     int i;
     (void)state;
     scenario_thermal_sweep(600, 11, 10.0, 40.0, raw, t);
-    assert_status(run(&o, 600, raw, NULL, &nine), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, 600, raw, NULL, &nine), FLUXCAL_OK);
     o.temperature_C = t;
     o.outlier_indices = listed;
     o.outlier_capacity = 600;
-    assert_status(run(&o, 600, raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, 600, raw, NULL, &r), FLUXCAL_OK);
     /* the nine-parameter fields are the nine's */
     assert_memory_equal(&r.params, &nine.params, sizeof r.params);
     fluxcal_thermal_options_init(&to, FLUXCAL_THERMAL_OPTIONS_VERSION);
@@ -128,7 +115,7 @@ static void test_thermal_stage(void **state)
                   FLUXCAL_ERR_MISSING_COLUMN);
     /* the field's uncertainty goes into the fifteen as into the nine */
     o.field_sigma_nT = 150.0;
-    assert_status(run(&o, 600, raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, 600, raw, NULL, &r), FLUXCAL_OK);
     assert_true(c->stddev[FLUXCAL_P_KX] > 10.0 * tr.stddev[FLUXCAL_P_KX]);
     assert_near(c->stddev[FLUXCAL_P_KX], 150.0 / 50000.0 * c->params.scale[0],
                 0.01 * c->stddev[FLUXCAL_P_KX]);
@@ -145,7 +132,7 @@ static void test_thermal_stage_declines(void **state)
     (void)state;
     scenario_thermal_sweep(300, 3, 24.8, 25.3, raw, t);
     o.temperature_C = t;
-    assert_status(run(&o, 300, raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, 300, raw, NULL, &r), FLUXCAL_OK);
     assert_int_equal(r.calibration.kind, FLUXCAL_KIND_SENSOR);
     assert_true(r.calibration.warnings & FLUXCAL_WARN_TEMPERATURE_UNDETERMINED);
     assert_int_equal(r.calibration.has_temperature_range, 1);
@@ -153,19 +140,19 @@ static void test_thermal_stage_declines(void **state)
     /* the filter and reduced models fit none, and say so */
     scenario_thermal_sweep(300, 3, 10.0, 40.0, raw, t);
     o.method = FLUXCAL_METHOD_EKF;
-    assert_status(run(&o, 300, raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, 300, raw, NULL, &r), FLUXCAL_OK);
     assert_int_equal(r.calibration.kind, FLUXCAL_KIND_SENSOR);
     assert_true(r.calibration.warnings & FLUXCAL_WARN_TEMPERATURE_UNUSED);
     o.method = FLUXCAL_METHOD_BATCH;
     o.model = FLUXCAL_MODEL_DIAGONAL;
-    assert_status(run(&o, 300, raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, 300, raw, NULL, &r), FLUXCAL_OK);
     assert_true(r.calibration.warnings & FLUXCAL_WARN_TEMPERATURE_UNUSED);
     /* a temperature no sensor has, or none at all, is bad input */
     o.model = FLUXCAL_MODEL_FULL;
     t[17] = -300.0;
-    assert_status(run(&o, 300, raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(calibrate_with(&o, 300, raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
     t[17] = NAN;
-    assert_status(run(&o, 300, raw, NULL, &r), FLUXCAL_ERR_NONFINITE);
+    assert_status(calibrate_with(&o, 300, raw, NULL, &r), FLUXCAL_ERR_NONFINITE);
 }
 
 /* The vector calibration inside the one call: fluxcal_vector_fit's numbers,
@@ -184,7 +171,7 @@ static void test_vector_stage(void **state)
     (void)state;
     scenario_coil(120, 5, 1.0, raw, ref);
     o.reference_vectors_nT = ref;
-    assert_status(run(&o, 120, raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, 120, raw, NULL, &r), FLUXCAL_OK);
     fluxcal_vector_options_init(&vo, FLUXCAL_VECTOR_OPTIONS_VERSION);
     fluxcal_vector_result_init(&vr, FLUXCAL_VECTOR_RESULT_VERSION);
     assert_status(fluxcal_vector_fit(&vo, 120, raw, ref, &vr), FLUXCAL_OK);
@@ -206,23 +193,23 @@ static void test_vector_stage(void **state)
     for (k = 0; k < 120; k++)
         mag[k] = sqrt(ref[3 * k] * ref[3 * k] + ref[3 * k + 1] * ref[3 * k + 1] +
                       ref[3 * k + 2] * ref[3 * k + 2]);
-    assert_status(run(&o, 120, raw, mag, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, 120, raw, mag, &r), FLUXCAL_OK);
     assert_true(c->warnings & FLUXCAL_WARN_REFERENCE_UNUSED);
     assert_memory_equal(&c->params, &vr.params, sizeof c->params);
     /* what it does not take */
     o.field_nT = 50000.0;
-    assert_status(run(&o, 120, raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(calibrate_with(&o, 120, raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
     o.field_nT = 0.0;
     o.method = FLUXCAL_METHOD_EKF;
-    assert_status(run(&o, 120, raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(calibrate_with(&o, 120, raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
     o.method = FLUXCAL_METHOD_BATCH;
     o.model = FLUXCAL_MODEL_OFFSETS;
-    assert_status(run(&o, 120, raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(calibrate_with(&o, 120, raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
     /* vectors in a plane: refused, naming everything */
     o.model = FLUXCAL_MODEL_FULL;
     for (k = 0; k < 120; k++)
         ref[3 * k + 2] = 0.0;
-    assert_status(run(&o, 120, raw, NULL, &r), FLUXCAL_ERR_UNOBSERVABLE);
+    assert_status(calibrate_with(&o, 120, raw, NULL, &r), FLUXCAL_ERR_UNOBSERVABLE);
     assert_int_equal(r.unobservable & FLUXCAL_PARAM_ALL, FLUXCAL_PARAM_ALL);
     assert_int_equal(c->kind, FLUXCAL_KIND_VECTOR);
 }
@@ -240,19 +227,7 @@ static void test_log_stage(void **state)
     double *raw, *ref;
     size_t *index, kept, listed[3000], plain_listed[3000], k;
     (void)state;
-    memset(&s, 0, sizeof s);
-    s.n = 3000;
-    s.rate_hz = 10.0;
-    s.log_hz = 1.0;
-    s.offset_s = 2.5;
-    s.field_nT = 50000.0;
-    s.amplitude_nT = 20.0;
-    s.period_s = 300.0;
-    s.noise_nT = 1.0;
-    s.log_noise_nT = 0.05;
-    s.gap_from_s = 100.0;
-    s.gap_to_s = 110.0;
-    fluxcal_params_paper_table1(&s.truth);
+    log_scenario_survey(&s);
     scenario_rng_seed(&rng, 4);
     assert_int_equal(log_scenario_make(&s, &rng, &lr), 0);
     /* spikes, to have outliers to list */
@@ -267,7 +242,7 @@ static void test_log_stage(void **state)
     assert_status(fluxcal_reference_at(lr.m, lr.log_t, lr.log_nT, s.offset_s, 5.0, lr.n, lr.t,
                                        lr.raw, raw, ref, index, &kept),
                   FLUXCAL_OK);
-    assert_status(run(&o, kept, raw, ref, &plain), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, kept, raw, ref, &plain), FLUXCAL_OK);
     assert_status(fluxcal_calibrate_outliers(&plain, kept, raw, ref, plain_listed, kept, &k),
                   FLUXCAL_OK);
     o.times_s = lr.t;
@@ -281,7 +256,7 @@ static void test_log_stage(void **state)
     /* the workspace grows with n only with a log */
     assert_true(fluxcal_calibrate_workspace_size_for(&o, lr.n) >
                 fluxcal_calibrate_workspace_size() + lr.n * 5 * sizeof(double));
-    assert_status(run(&o, lr.n, lr.raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, lr.n, lr.raw, NULL, &r), FLUXCAL_OK);
     assert_memory_equal(&r.calibration.params, &plain.params, sizeof plain.params);
     assert_memory_equal(r.calibration.covariance, plain.covariance, sizeof plain.covariance);
     assert_int_equal(r.calibration.samples, kept);
@@ -296,7 +271,7 @@ static void test_log_stage(void **state)
         assert_int_equal(listed[k], index[plain_listed[k]]);
     /* a list shorter than the count gets the first of them */
     o.outlier_capacity = 3;
-    assert_status(run(&o, lr.n, lr.raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, lr.n, lr.raw, NULL, &r), FLUXCAL_OK);
     assert_int_equal(r.calibration.outliers_count, plain.outliers);
     for (k = 0; k < 3; k++)
         assert_int_equal(listed[k], index[plain_listed[k]]);
@@ -304,13 +279,13 @@ static void test_log_stage(void **state)
     assert_status(fluxcal_calibrate_outliers(&r, r.samples, lr.raw, NULL, listed, 3000, &k),
                   FLUXCAL_ERR_INVALID_ARGUMENT);
     /* what a log does not go with */
-    assert_status(run(&o, lr.n, lr.raw, lr.field_nT, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(calibrate_with(&o, lr.n, lr.raw, lr.field_nT, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
     o.times_s = NULL;
-    assert_status(run(&o, lr.n, lr.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(calibrate_with(&o, lr.n, lr.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
     /* a log the readings lie outside: too few, with the spans to say so */
     o.times_s = lr.t;
     o.log_offset_s = 1e6;
-    assert_status(run(&o, lr.n, lr.raw, NULL, &r), FLUXCAL_ERR_TOO_FEW_SAMPLES);
+    assert_status(calibrate_with(&o, lr.n, lr.raw, NULL, &r), FLUXCAL_ERR_TOO_FEW_SAMPLES);
     assert_int_equal(r.calibration.reference_log.dropped, lr.n);
     assert_near(r.calibration.reference_log.log_first_s, lr.log_t[0] + 1e6, 0.0);
     assert_near(r.calibration.reference_log.last_s, lr.t[lr.n - 1], 0.0);
@@ -340,10 +315,10 @@ static void test_field_model_stage(void **state)
     o.field_model.decimal_year = 2026.96;
     memcpy(o.field_model.date, "2026-12-16", 11);
     o.field_model.date_source = FLUXCAL_DATE_GIVEN;
-    assert_status(run(&o, sr.n, sr.raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, sr.n, sr.raw, NULL, &r), FLUXCAL_OK);
     given = batch(total);
     given.field_sigma_nT = FLUXCAL_IGRF_TOTAL_SIGMA_NT;
-    assert_status(run(&given, sr.n, sr.raw, NULL, &expect), FLUXCAL_OK);
+    assert_status(calibrate_with(&given, sr.n, sr.raw, NULL, &expect), FLUXCAL_OK);
     assert_near(r.calibration.field_nT, total, 0.0);
     assert_near(r.calibration.field_sigma_nT, FLUXCAL_IGRF_TOTAL_SIGMA_NT, 0.0);
     assert_memory_equal(r.calibration.covariance, expect.covariance, sizeof expect.covariance);
@@ -352,9 +327,9 @@ static void test_field_model_stage(void **state)
     assert_int_equal(expect.calibration.field_model.source, FLUXCAL_FIELD_GIVEN);
     /* a model and a number at once is no choice */
     o.field_nT = 50000.0;
-    assert_status(run(&o, sr.n, sr.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(calibrate_with(&o, sr.n, sr.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
     /* a field beside a per-sample reference: the reference, and a word */
-    assert_status(run(&given, sr.n, sr.raw, sr.reference, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&given, sr.n, sr.raw, sr.reference, &r), FLUXCAL_OK);
     assert_int_equal(r.calibration.reference, FLUXCAL_REFERENCE_PER_SAMPLE);
     assert_true(r.calibration.warnings & FLUXCAL_WARN_FIELD_UNUSED);
     assert_near(r.calibration.field_sigma_nT, 0.0, 0.0);
@@ -376,7 +351,7 @@ static void test_record_of_the_call(void **state)
     o.input_name = "samples.csv";
     o.unit_name = "uT";
     o.unit_nT = 1000.0;
-    assert_status(run(&o, sr.n, sr.raw, NULL, &r), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, sr.n, sr.raw, NULL, &r), FLUXCAL_OK);
     assert_string_equal(c->input, "samples.csv");
     assert_string_equal(c->unit, "uT");
     assert_near(c->unit_nT, 1000.0, 0.0);
@@ -401,11 +376,11 @@ static void test_record_of_the_call(void **state)
             memcpy(name + i, "\xc3\xa9", 2); /* U+00E9 */
         name[i] = '\0';
         o.input_name = name;
-        assert_status(run(&o, sr.n, sr.raw, NULL, &r), FLUXCAL_OK);
+        assert_status(calibrate_with(&o, sr.n, sr.raw, NULL, &r), FLUXCAL_OK);
         assert_int_equal(strlen(c->input), FLUXCAL_NAME_MAX - 2);
     }
     /* a refusal keeps what was tried, without parameters */
-    assert_status(run(&o, 9, sr.raw, NULL, &r), FLUXCAL_ERR_TOO_FEW_SAMPLES);
+    assert_status(calibrate_with(&o, 9, sr.raw, NULL, &r), FLUXCAL_ERR_TOO_FEW_SAMPLES);
     assert_int_equal(c->samples, 9);
     assert_near(c->params.scale[0], 1.0, 0.0);
     sim_run_free(&sr);
@@ -428,7 +403,7 @@ static void test_older_result(void **state)
     sim_run sr = sim_run_make(&so);
     (void)state;
     assert_non_null(ws);
-    assert_status(run(&o, sr.n, sr.raw, NULL, &current), FLUXCAL_OK);
+    assert_status(calibrate_with(&o, sr.n, sr.raw, NULL, &current), FLUXCAL_OK);
     memset(old.bytes, 0xA5, sizeof old.bytes);
     assert_status(fluxcal_calibrate_result_init(&old.r, 3), FLUXCAL_OK);
     assert_status(fluxcal_calibrate(&o, sr.n, sr.raw, NULL, ws, size, &old.r), FLUXCAL_OK);

@@ -143,6 +143,23 @@ static double log_field(const log_scenario *s, double t)
     return s->field_nT + s->amplitude_nT * sin(2.0 * PI * t / s->period_s);
 }
 
+void log_scenario_survey(log_scenario *s)
+{
+    memset(s, 0, sizeof *s);
+    s->n = 3000;
+    s->rate_hz = 10.0;
+    s->log_hz = 1.0;
+    s->offset_s = 2.5;
+    s->field_nT = 50000.0;
+    s->amplitude_nT = 20.0;
+    s->period_s = 300.0;
+    s->noise_nT = 1.0;
+    s->log_noise_nT = 0.05;
+    s->gap_from_s = 100.0;
+    s->gap_to_s = 110.0;
+    fluxcal_params_paper_table1(&s->truth);
+}
+
 int log_scenario_make(const log_scenario *s, scenario_rng *rng, log_run *run)
 {
     double duration = (double)s->n / s->rate_hz;

@@ -95,6 +95,10 @@ typedef struct log_run {
     double *log_t, *log_nT;     /* the log's m entries, on its own clock */
 } log_run;
 
+/* The survey the log tests share: 3000 readings at 10 Hz in a field
+ * wandering by 20 nT over 300 s, a 1 Hz log 2.5 s ahead with a gap from
+ * 100 to 110 s, the paper's sensor (1 nT noise, the log's 0.05 nT). */
+void log_scenario_survey(log_scenario *s);
 int log_scenario_make(const log_scenario *s, scenario_rng *rng, log_run *run);
 void log_run_free(log_run *run);
 
