@@ -58,9 +58,9 @@ def overhead_at_80(rounds=40, calls=300):
     within 10 us (issue 14)."""
     native, byref = fluxcal._native, fluxcal._native.ctypes.byref
     run = fluxcal.simulate(seed=1, count=80)
-    options = native.calibrate_options()
+    options = native.fresh(native.CALIBRATE_OPTIONS)
     options.field_nT = FIELD
-    result = native.calibrate_result()
+    result = native.fresh(native.CALIBRATE_RESULT)
     ws = np.empty(-(-native.CALIBRATE_WORKSPACE_SIZE // 8))
 
     def bare():

@@ -67,9 +67,13 @@ def test_too_little_spread_keeps_the_nine():
 
 
 def test_only_the_full_batch_model():
+    """As fit does for a file with a temp column: the filter and a reduced
+    model fit no temperature terms, and say so (the library's warning)."""
     raw, temps = sweep(count=100)
-    with pytest.raises(ValueError):
-        fluxcal.fit(raw, field=50000, temperature=temps, method="ekf")
+    for kwargs in ({"method": "ekf"}, {"model": "diagonal"}):
+        with pytest.warns(fluxcal.CalibrationWarning, match="temperature"):
+            cal = fluxcal.fit(raw, field=50000, temperature=temps, **kwargs)
+        assert cal.kind == "sensor" and cal.temperature is None
     with pytest.raises(ValueError):
         fluxcal.fit(raw, field=50000, temperature=temps[:10])
 

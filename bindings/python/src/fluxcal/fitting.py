@@ -23,12 +23,14 @@ _NO_OUTLIERS = _frozen_indices(())
 _kept = threading.local()
 
 
-def _buffer(name: str, size: int, dtype) -> np.ndarray:
-    buffer = getattr(_kept, name, None)
-    if buffer is None or buffer.size < size:
+def _buffer(name: str, size: int, dtype) -> Tuple[np.ndarray, int]:
+    """The buffer and its address (which costs a microsecond to ask numpy for)."""
+    kept = getattr(_kept, name, None)
+    if kept is None or kept[0].size < size:
         buffer = np.empty(max(size, 1), dtype=dtype)
-        setattr(_kept, name, buffer)
-    return buffer
+        kept = buffer, buffer.ctypes.data
+        setattr(_kept, name, kept)
+    return kept
 
 
 def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
@@ -67,7 +69,8 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     reference_vectors: (N, 3) the field in a reference frame: the vector
                calibration, with the rotation to the sensor's frame.
     temperature: (N,) each sample's temperature in degC: temperature terms
-               (batch, full model) when the spread determines them.
+               when the spread determines them (the full batch model fits
+               them; the others warn that it did not).
     max_iterations, tolerance: the batch fit's stopping rule.
     keep_outliers: set no reading aside (by default spikes and passing
                disturbances are, and ``Calibration.outliers`` lists them).
@@ -101,8 +104,6 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         raise ValueError("field, reference and reference_log each give |B|: give one, not "
                          "both")
     temps = _arrays.reference(temperature, n, "temperature")
-    if temps is not None and (method != "batch" or model != "full"):
-        raise ValueError("temperature terms are fitted by the full batch model only")
     arrays += [vectors, temps]
     o.reference_vectors_nT, o.temperature_C = _arrays.address(vectors), _arrays.address(temps)
     _set_field(o, field, field_sigma)
@@ -110,13 +111,15 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     _set_stopping(o, sigma, max_iterations, tolerance, keep_outliers)
     names = [None if v is None else str(v).encode("utf-8") for v in (input, reference_log_name)]
     o.input_name, o.reference_log_name = names
-    outliers = _buffer("outliers", n, np.uintp)
-    o.outlier_indices, o.outlier_capacity = outliers.ctypes.data, n
-    size = _native.lib.fluxcal_calibrate_workspace_size_for(ctypes.byref(o), n)
-    workspace = _buffer("workspace", -(-size // 8), np.float64)
+    outliers, o.outlier_indices = _buffer("outliers", n, np.uintp)
+    o.outlier_capacity = n
+    # (without a log, the size for any n: calibrate.h)
+    size = _native.lib.fluxcal_calibrate_workspace_size_for(ctypes.byref(o), n) \
+        if o.log_count else _native.CALIBRATE_WORKSPACE_SIZE
+    workspace_address = _buffer("workspace", -(-size // 8), np.float64)[1]
     result = _native.fresh(_native.CALIBRATE_RESULT)
     status = _native.lib.fluxcal_calibrate(ctypes.byref(o), n, arrays[0].ctypes.data,
-                                           _arrays.address(arrays[1]), workspace.ctypes.data,
+                                           _arrays.address(arrays[1]), workspace_address,
                                            size, ctypes.byref(result))
     if status != 0:
         raise _refusal(result, status)
