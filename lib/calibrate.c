@@ -126,12 +126,10 @@ static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_o
     memcpy(o, in, options_size(in->version));
     if (in->version < 3)
         o->field_sigma_nT = 0.0;
-    if (!isfinite(o->outlier_sigmas))
-        return FLUXCAL_ERR_NONFINITE;
     if (!isfinite(o->field_nT) || !isfinite(o->noise_nT) || !isfinite(o->reference_noise_nT) ||
         !isfinite(o->tolerance) || !isfinite(o->unobservable_limit) ||
         !isfinite(o->coverage_warning) || !isfinite(o->consistency_limit) ||
-        !isfinite(o->field_sigma_nT))
+        !isfinite(o->field_sigma_nT) || !isfinite(o->outlier_sigmas))
         return FLUXCAL_ERR_NONFINITE;
     if (o->method != FLUXCAL_METHOD_BATCH && o->method != FLUXCAL_METHOD_EKF)
         return FLUXCAL_ERR_INVALID_ARGUMENT;

@@ -6,24 +6,30 @@
  * uncertainty and the warnings. */
 #include "calibrate_stages.h"
 
+void calibrate_add_field_share(size_t dim, const double *v, double share, double *covariance,
+                               double *stddev)
+{
+    size_t i, j;
+    for (i = 0; i < dim; i++) {
+        for (j = 0; j < dim; j++)
+            covariance[dim * i + j] += share * share * v[i] * v[j];
+        stddev[i] = hypot(stddev[i], share * v[i]);
+    }
+}
+
 /* The uncertainty of the constant field as |B| at the site, in the
  * covariance: the fit scales the corrected field to the field it is given,
  * so a field off by e moves x along v = (b, -k, 0) by e / |B|. */
 static void add_field_uncertainty(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r)
 {
-    double x[9], v[9], share;
-    int i, j;
+    double x[9], v[9];
+    int i;
     if (!(o->field_sigma_nT > 0.0) || r->reference != FLUXCAL_REFERENCE_CONSTANT)
         return;
-    share = o->field_sigma_nT / r->field_nT;
     fluxcal_params_to_vector(&r->params, x);
     for (i = 0; i < 9; i++)
         v[i] = i < 3 ? x[i] : i < 6 ? -x[i] : 0.0;
-    for (i = 0; i < 9; i++) {
-        for (j = 0; j < 9; j++)
-            r->covariance[9 * i + j] += share * share * v[i] * v[j];
-        r->stddev[i] = hypot(r->stddev[i], share * v[i]);
-    }
+    calibrate_add_field_share(9, v, o->field_sigma_nT / r->field_nT, r->covariance, r->stddev);
 }
 
 int calibrate_widen(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r,
@@ -64,8 +70,6 @@ static size_t repeats(size_t n, const double *raw, const double *reference)
     return count;
 }
 
-/* The widening calibrate.h describes, and the observability rule on the
- * result. */
 /* Readings cut into this many stretches for the correlation's sandwich:
  * enough that its noise stays near 1 / sqrt(CORRELATION_BLOCKS) for white
  * residuals, few enough that a stretch outlasts a hand-turned sensor's

@@ -3,27 +3,28 @@
  * the vector calibration instead of it, the temperature terms after it. */
 #include "calibrate_stages.h"
 
+/* The smallest and the largest of n > 0 values. */
+static void span(size_t n, const double *v, double *low, double *high)
+{
+    size_t k;
+    *low = *high = v[0];
+    for (k = 1; k < n; k++) {
+        *low = fmin(*low, v[k]);
+        *high = fmax(*high, v[k]);
+    }
+}
+
 /* The readings' temperature range. */
 static void temperature_range(const calibrate_job *job, fluxcal_calibration *c)
 {
-    size_t k;
     c->has_temperature_range = 1;
-    c->temperature_range_C[0] = c->temperature_range_C[1] = job->temperature[0];
-    for (k = 1; k < job->n; k++) {
-        c->temperature_range_C[0] = fmin(c->temperature_range_C[0], job->temperature[k]);
-        c->temperature_range_C[1] = fmax(c->temperature_range_C[1], job->temperature[k]);
-    }
+    span(job->n, job->temperature, &c->temperature_range_C[0], &c->temperature_range_C[1]);
 }
 
 /* The span of the readings' times and of the log on their clock. */
 static void log_spans(const fluxcal_calibrate_options *o, size_t n, fluxcal_reference_log *log)
 {
-    size_t k;
-    log->first_s = log->last_s = o->times_s[0];
-    for (k = 1; k < n; k++) {
-        log->first_s = fmin(log->first_s, o->times_s[k]);
-        log->last_s = fmax(log->last_s, o->times_s[k]);
-    }
+    span(n, o->times_s, &log->first_s, &log->last_s);
     log->log_first_s = o->log_t_s[0] + o->log_offset_s;
     log->log_last_s = o->log_t_s[o->log_count - 1] + o->log_offset_s;
 }
@@ -145,11 +146,10 @@ int stage_vector(const calibrate_job *job, fluxcal_calibrate_result *r)
 static void thermal_field_uncertainty(const calibrate_job *job, fluxcal_calibration *c,
                                       double stddev[15])
 {
-    double x[9], v[15], share;
-    int i, j;
+    double x[9], v[15];
+    int i;
     if (!(job->o->field_sigma_nT > 0.0) || c->reference != FLUXCAL_REFERENCE_CONSTANT)
         return;
-    share = job->o->field_sigma_nT / c->field_nT;
     fluxcal_params_to_vector(&c->params, x);
     for (i = 0; i < 15; i++)
         v[i] = i < 3    ? x[i]
@@ -157,11 +157,8 @@ static void thermal_field_uncertainty(const calibrate_job *job, fluxcal_calibrat
                : i < 9  ? 0.0
                : i < 12 ? c->bias_tempco_nT_per_K[i - 9]
                         : 0.0;
-    for (i = 0; i < 15; i++) {
-        for (j = 0; j < 15; j++)
-            c->thermal_covariance[15 * i + j] += share * share * v[i] * v[j];
-        stddev[i] = hypot(stddev[i], share * v[i]);
-    }
+    calibrate_add_field_share(15, v, job->o->field_sigma_nT / c->field_nT, c->thermal_covariance,
+                              stddev);
 }
 
 /* The fifteen's result into the record, which then describes them. */

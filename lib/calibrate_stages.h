@@ -63,6 +63,11 @@ double calibrate_raw_radius(size_t n, const double *raw);
  * refusal when it then says nothing. */
 int calibrate_widen(const fluxcal_calibrate_options *o, fluxcal_calibrate_result *r,
                     double variance);
+/* A constant field's 1-sigma share (its 1-sigma over |B|) along v in a
+ * dim x dim covariance and its 1-sigma values: the rank-one addition that
+ * scaling to a field off by e makes. */
+void calibrate_add_field_share(size_t dim, const double *v, double share, double *covariance,
+                               double *stddev);
 /* Whether a usable reading corrected to u is beyond the outlier limit. */
 int calibrate_outlier_under(const double u[3], double field, double limit);
 
