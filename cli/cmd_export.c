@@ -13,8 +13,6 @@
 #include "outfile.h"
 #include "textout.h"
 
-#define NAME_MAX_LENGTH 63
-
 /* A whole-number option in [low, high]; 1 given, 0 absent, -1 after the
  * usage error. */
 static int whole_option(const cli_command *self, const cli_args *args, const char *name, long low,
@@ -67,11 +65,11 @@ static int read_options(const cli_command *self, const cli_args *args, fluxcal_e
     o->name = cli_get(self, args, "--name");
     if (o->name != NULL && strcmp(format, "c-header") != 0)
         return cli_usage_error(self, "--name applies to c-header only");
-    if (o->name != NULL && !text_is_identifier(o->name, NAME_MAX_LENGTH))
+    if (o->name != NULL && !text_is_identifier(o->name, FLUXCAL_EXPORT_NAME_MAX))
         return cli_usage_error(self,
                                "--name %s: not a C identifier of at most %d characters "
                                "(letters, digits, '_', not starting with a digit)",
-                               o->name, NAME_MAX_LENGTH);
+                               o->name, FLUXCAL_EXPORT_NAME_MAX);
     return CLI_OK;
 }
 

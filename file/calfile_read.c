@@ -586,27 +586,40 @@ static json_t *parse_json(reader *r, const char *text, size_t length)
     return NULL;
 }
 
-int fluxcal_calibration_read(const char *text, size_t length, fluxcal_calibration *c, char *message,
-                             size_t message_size)
+/* The text read into c, its JSON kept in *root for the caller to release
+ * (NULL on a refusal, c then initialised). */
+static int read_text(const char *text, size_t length, fluxcal_calibration *c, char *message,
+                     size_t message_size, json_t **root)
 {
     reader r;
-    json_t *root;
     int rc;
     r.message = message;
     r.size = message != NULL ? message_size : 0;
     if (r.size > 0)
         message[0] = '\0';
+    *root = NULL;
     if (c == NULL || (text == NULL && length > 0))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     fluxcal_calibration_init(c, FLUXCAL_CALIBRATION_VERSION);
     c->fluxcal_version[0] = '\0';
-    root = parse_json(&r, text, length);
-    if (root == NULL)
+    *root = parse_json(&r, text, length);
+    if (*root == NULL)
         return FLUXCAL_ERR_BAD_FILE;
-    rc = read_document(&r, root, c);
-    json_decref(root);
-    if (rc != FLUXCAL_OK)
+    rc = read_document(&r, *root, c);
+    if (rc != FLUXCAL_OK) {
+        json_decref(*root);
+        *root = NULL;
         fluxcal_calibration_init(c, FLUXCAL_CALIBRATION_VERSION);
+    }
+    return rc;
+}
+
+int fluxcal_calibration_read(const char *text, size_t length, fluxcal_calibration *c, char *message,
+                             size_t message_size)
+{
+    json_t *root;
+    int rc = read_text(text, length, c, message, message_size, &root);
+    json_decref(root);
     return rc;
 }
 
@@ -620,10 +633,9 @@ int fluxcal_calibration_read_outliers(const char *text, size_t length, size_t *i
     if (count == NULL || (capacity > 0 && indices == NULL))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     *count = 0;
-    rc = fluxcal_calibration_read(text, length, &c, NULL, 0);
+    rc = read_text(text, length, &c, NULL, 0, &root);
     if (rc != FLUXCAL_OK)
         return rc;
-    root = json_loadb(text, length, JSON_REJECT_DUPLICATES, NULL);
     json_array_foreach(json_object_get(root, "outliers"), i, item)
     {
         if (!json_is_integer(item) || json_integer_value(item) < 0)

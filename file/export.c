@@ -16,7 +16,6 @@
 /* ArduPilot's pre-arm check refuses offsets beyond COMPASS_OFFS_MAX, 1800 mG
  * by default. */
 #define ARDUPILOT_OFFSETS_MAX_MG 1800.0
-#define NAME_MAX_LENGTH 63
 
 enum export_format { FORMAT_ARDUPILOT, FORMAT_PX4, FORMAT_MATLAB, FORMAT_C_HEADER, FORMAT_JSON };
 static const char *const format_names[] = {"ardupilot", "px4", "matlab", "c-header", "json"};
@@ -33,6 +32,16 @@ typedef struct export_job {
 const char *fluxcal_export_format(int index)
 {
     return index >= 0 && index < FORMATS ? format_names[index] : NULL;
+}
+
+/* The format's index, FORMATS for a name that is none. */
+static int format_index(const char *name)
+{
+    int format;
+    for (format = 0; format < FORMATS; format++)
+        if (strcmp(name, format_names[format]) == 0)
+            break;
+    return format;
 }
 
 int fluxcal_export_options_init(fluxcal_export_options *options, unsigned int version)
@@ -85,11 +94,11 @@ static int options_problem(const fluxcal_export_options *o, int format, text_out
         text_out_format(problem, "system_id %d: a vehicle id is from 1 to 255", o->system_id);
     else if (o->name != NULL && format != FORMAT_C_HEADER)
         text_out_str(problem, "name applies to c-header only");
-    else if (o->name != NULL && !text_is_identifier(o->name, NAME_MAX_LENGTH))
+    else if (o->name != NULL && !text_is_identifier(o->name, FLUXCAL_EXPORT_NAME_MAX))
         text_out_format(problem,
                         "name %s: not a C identifier of at most %d characters (letters, digits, "
                         "'_', not starting with a digit)",
-                        o->name, NAME_MAX_LENGTH);
+                        o->name, FLUXCAL_EXPORT_NAME_MAX);
     else
         return 0;
     return 1;
@@ -99,16 +108,12 @@ int fluxcal_export_options_problem(const fluxcal_export_options *o, char *buffer
                                    size_t *needed)
 {
     text_out out;
-    int format;
     if (o == NULL || o->format == NULL || needed == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     if (o->version != FLUXCAL_EXPORT_OPTIONS_VERSION)
         return FLUXCAL_ERR_VERSION;
-    for (format = 0; format < FORMATS; format++)
-        if (strcmp(o->format, format_names[format]) == 0)
-            break;
     text_out_init(&out, buffer, size);
-    options_problem(o, format, &out);
+    options_problem(o, format_index(o->format), &out);
     return file_finish(&out, needed);
 }
 
@@ -125,9 +130,7 @@ static int resolve(const fluxcal_calibration *cal, const fluxcal_export_options 
         return FLUXCAL_ERR_VERSION;
     memset(job, 0, sizeof *job);
     job->cal = cal;
-    for (job->format = 0; job->format < FORMATS; job->format++)
-        if (strcmp(o->format, format_names[job->format]) == 0)
-            break;
+    job->format = format_index(o->format);
     if (options_problem(o, job->format, NULL))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     job->instance = o->instance >= 0 ? o->instance : job->format == FORMAT_PX4 ? 0 : 1;

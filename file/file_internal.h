@@ -24,13 +24,6 @@ void file_say_parameters(text_out *out, unsigned int mask);
 /* The flag of a "warning_codes" entry, 0 for none known. */
 unsigned int file_warning_flag(const char *code);
 
-/* Angles are radians in memory and degrees in the file; parameter i of the
- * x order is an angle from FLUXCAL_P_ALPHA on. */
-static inline int file_is_angle(int i)
-{
-    return i >= FLUXCAL_P_ALPHA;
-}
-
 /* text into a record's fixed buffer, cut at a character when it is longer */
 static inline void file_copy(char *to, size_t size, const char *text)
 {

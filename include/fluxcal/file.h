@@ -106,6 +106,8 @@ FLUXCAL_FILE_API int fluxcal_calibrate_refusal(const fluxcal_calibrate_result *r
 /* ---- Exports for other tools (docs/formats.md) ---- */
 
 #define FLUXCAL_EXPORT_OPTIONS_VERSION 1
+/* The longest c-header name prefix, in characters. */
+#define FLUXCAL_EXPORT_NAME_MAX 63
 
 typedef struct fluxcal_export_options {
     unsigned int version; /* FLUXCAL_EXPORT_OPTIONS_VERSION */
@@ -114,7 +116,7 @@ typedef struct fluxcal_export_options {
                              (default 0); -1: the format's default (init's) */
     int system_id;        /* px4: the vehicle id, 1-255 (default 1); -1: the default */
     const char *name;     /* c-header: the names' prefix, a C identifier of at most
-                             63 characters (NULL: "fluxcal_cal") */
+                             FLUXCAL_EXPORT_NAME_MAX characters (NULL: "fluxcal_cal") */
     const char *source;   /* how the file's comment names the calibration (NULL: "a
                              fluxcal calibration") */
 } fluxcal_export_options;

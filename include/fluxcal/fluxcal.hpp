@@ -224,11 +224,16 @@ class calibration
         detail::checked(fluxcal_calibration_read(text.data(), text.size(), &c.record_, why.text,
                                                  sizeof why.text),
                         why);
-        detail::check(
-            fluxcal_calibration_read_outliers(text.data(), text.size(), nullptr, 0, &count));
+        // as many as the file counts, and again only when it lists more
+        c.outliers_.resize(c.record_.outliers_count);
+        detail::check(fluxcal_calibration_read_outliers(
+            text.data(), text.size(), c.outliers_.data(), c.outliers_.size(), &count));
+        if (count > c.outliers_.size()) {
+            c.outliers_.resize(count);
+            detail::check(fluxcal_calibration_read_outliers(text.data(), text.size(),
+                                                            c.outliers_.data(), count, &count));
+        }
         c.outliers_.resize(count);
-        detail::check(fluxcal_calibration_read_outliers(text.data(), text.size(),
-                                                        c.outliers_.data(), count, &count));
         c.point_at_outliers();
         return c;
     }
@@ -503,12 +508,12 @@ class device
     {
         fluxcal_device_options options;
         fluxcal_device *opened = nullptr;
-        char why[1024] = "";
+        detail::message why;
         fluxcal_device_options_init(&options, FLUXCAL_DEVICE_OPTIONS_VERSION);
         options.count_hint = count_hint;
-        int status = fluxcal_device_open(uri.c_str(), &options, &opened, why, sizeof why);
+        int status = fluxcal_device_open(uri.c_str(), &options, &opened, why.text, sizeof why.text);
         if (status != FLUXCAL_DEVICE_OK)
-            throw device_error(status, why);
+            throw device_error(status, why.str());
         handle_.reset(opened);
     }
 
@@ -520,7 +525,7 @@ class device
     {
         fluxcal_device_columns columns;
         std::size_t got = 0;
-        char why[1024] = "";
+        detail::message why;
         fluxcal_device_columns_init(&columns, FLUXCAL_DEVICE_COLUMNS_VERSION);
         into.t_s.resize(max);
         into.b_nT.resize(3 * max);
@@ -531,13 +536,13 @@ class device
         columns.ref_nT = into.ref_nT.data();
         columns.temperature_C = into.temperature_C.data();
         int status = fluxcal_device_read_columns(handle_.get(), &columns, max, timeout_ms, &got,
-                                                 why, sizeof why);
+                                                 why.text, sizeof why.text);
         into.t_s.resize(got);
         into.b_nT.resize(3 * got);
         into.ref_nT.resize(got);
         into.temperature_C.resize(got);
         if (status < 0)
-            throw device_error(status, why);
+            throw device_error(status, why.str());
         return status;
     }
 
