@@ -143,3 +143,26 @@ int fluxcal_evaluate(const fluxcal_params *params, size_t n, const double *raw_n
     figures->version = version;
     return FLUXCAL_OK;
 }
+
+int fluxcal_calibration_evaluate(fluxcal_calibration *calibration, size_t n, const double *raw_nT,
+                                 const double *reference_nT, double field_nT)
+{
+    fluxcal_figures figures;
+    int rc = fluxcal_calibration_check(calibration);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    fluxcal_figures_init(&figures, FLUXCAL_FIGURES_VERSION);
+    rc = fluxcal_evaluate(&calibration->params, n, raw_nT, reference_nT, field_nT, &figures);
+    if (rc != FLUXCAL_OK)
+        return rc;
+    calibration->samples = n;
+    calibration->raw_rms_nT = figures.raw_rms_nT;
+    calibration->residual_rms_nT = figures.residual_rms_nT;
+    calibration->coverage_raw = figures.coverage_raw;
+    calibration->coverage = figures.coverage;
+    calibration->raw_radius_nT = figures.raw_radius_nT;
+    calibration->reference =
+        reference_nT != NULL ? FLUXCAL_REFERENCE_PER_SAMPLE : FLUXCAL_REFERENCE_CONSTANT;
+    calibration->field_nT = figures.field_nT;
+    return FLUXCAL_OK;
+}

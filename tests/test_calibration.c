@@ -416,6 +416,48 @@ static void test_older_result(void **state)
     sim_run_free(&sr);
 }
 
+/* A record's figures on readings: fluxcal_evaluate()'s with its
+ * parameters, the reference switched to what they were evaluated against,
+ * and nothing changed on a refusal. */
+static void test_evaluate(void **state)
+{
+    fluxcal_sim_options so = sim_defaults(5, 200);
+    sim_run run;
+    fluxcal_calibration c, before;
+    fluxcal_figures f;
+    (void)state;
+    so.reference_noise_nT = 0.1;
+    run = sim_run_make(&so);
+    fluxcal_calibration_init(&c, FLUXCAL_CALIBRATION_VERSION);
+    fluxcal_params_paper_table1(&c.params);
+    c.reference = FLUXCAL_REFERENCE_CONSTANT;
+    c.field_nT = 50000.0;
+    fluxcal_figures_init(&f, FLUXCAL_FIGURES_VERSION);
+    assert_status(fluxcal_evaluate(&c.params, run.n, run.raw, run.reference, 0.0, &f), FLUXCAL_OK);
+    assert_status(fluxcal_calibration_evaluate(&c, run.n, run.raw, run.reference, 0.0), FLUXCAL_OK);
+    assert_int_equal(c.samples, run.n);
+    assert_int_equal(c.reference, FLUXCAL_REFERENCE_PER_SAMPLE);
+    assert_true(c.field_nT == f.field_nT && c.raw_rms_nT == f.raw_rms_nT &&
+                c.residual_rms_nT == f.residual_rms_nT && c.coverage == f.coverage &&
+                c.coverage_raw == f.coverage_raw && c.raw_radius_nT == f.raw_radius_nT);
+    assert_status(fluxcal_calibration_evaluate(&c, run.n, run.raw, NULL, 48000.0), FLUXCAL_OK);
+    assert_int_equal(c.reference, FLUXCAL_REFERENCE_CONSTANT);
+    assert_true(c.field_nT == 48000.0 && c.residual_rms_nT > 100.0);
+    before = c;
+    assert_status(fluxcal_calibration_evaluate(&c, run.n, run.raw, NULL, 0.0),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
+    assert_status(fluxcal_calibration_evaluate(&c, 0, run.raw, NULL, 50000.0),
+                  FLUXCAL_ERR_INVALID_ARGUMENT);
+    run.raw[4] = NAN;
+    assert_status(fluxcal_calibration_evaluate(&c, run.n, run.raw, NULL, 50000.0),
+                  FLUXCAL_ERR_NONFINITE);
+    assert_memory_equal(&c, &before, sizeof c);
+    c.version = 7;
+    assert_status(fluxcal_calibration_evaluate(&c, run.n, run.raw, NULL, 50000.0),
+                  FLUXCAL_ERR_VERSION);
+    sim_run_free(&run);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -427,6 +469,7 @@ int main(void)
         cmocka_unit_test(test_field_model_stage),
         cmocka_unit_test(test_record_of_the_call),
         cmocka_unit_test(test_older_result),
+        cmocka_unit_test(test_evaluate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -295,6 +295,13 @@ void test_ekf_is_the_c_filter(void **)
     fluxcal::calibration estimate = filter.calibration();
     assert_memory_equal(&estimate->params, &want, sizeof want);
     assert_int_equal(estimate->method, FLUXCAL_METHOD_EKF);
+    // evaluated on what it took in, it is a file's calibration
+    fluxcal::calibration evaluated = estimate.evaluated(r.raw, 50000.0);
+    assert_true(evaluated->residual_rms_nT > 0.0 && evaluated->samples == 400);
+    assert_true(estimate->residual_rms_nT == 0.0); // the original is untouched
+    assert_false(evaluated.json().empty());
+    assert_int_equal(status_of([&] { estimate.evaluated(r.raw, std::vector<double>(3)); }),
+                     FLUXCAL_ERR_INVALID_ARGUMENT);
     double bad[3] = {NAN, 0.0, 0.0};
     assert_int_equal(filter.update(bad), FLUXCAL_ERR_NONFINITE);
 }

@@ -273,6 +273,18 @@ FLUXCAL_API int fluxcal_calibration_correct_n(const fluxcal_calibration *calibra
                                               const double *raw_nT, const double *temperature_C,
                                               double *out_nT);
 
+/* The record's figures on these readings, by fluxcal_evaluate() with its
+ * parameters: held-out data, or the readings an online filter took in
+ * (fluxcal_ekf_calibration() has none). samples, raw_rms_nT,
+ * residual_rms_nT, coverage_raw, coverage and raw_radius_nT become these
+ * readings'; with reference_nT (n magnitudes) the reference becomes
+ * per-sample and field_nT their mean, otherwise constant at field_nT
+ * (> 0). The fluxcal_calibration_check() and fluxcal_evaluate() statuses;
+ * on a failure the record is as it was. */
+FLUXCAL_API int fluxcal_calibration_evaluate(fluxcal_calibration *calibration, size_t n,
+                                             const double *raw_nT, const double *reference_nT,
+                                             double field_nT);
+
 /* Names as every front end spells them (and the calibration file): NULL
  * for a value that is none of them. */
 FLUXCAL_API const char *fluxcal_kind_name(int kind);     /* "sensor", "thermal", "vector" */

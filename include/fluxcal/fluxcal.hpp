@@ -348,6 +348,28 @@ class calibration
         return out;
     }
 
+    // This calibration with its figures on these readings
+    // (fluxcal_calibration_evaluate): against the constant field_nT...
+    calibration evaluated(const std::vector<double> &raw_nT, double field_nT) const
+    {
+        calibration out(*this);
+        detail::check(fluxcal_calibration_evaluate(&out.record_, readings_in(raw_nT), raw_nT.data(),
+                                                   nullptr, field_nT));
+        return out;
+    }
+    // ... or each reading's reference magnitude.
+    calibration evaluated(const std::vector<double> &raw_nT,
+                          const std::vector<double> &reference_nT) const
+    {
+        calibration out(*this);
+        std::size_t n = readings_in(raw_nT);
+        if (reference_nT.size() != n)
+            throw error(FLUXCAL_ERR_INVALID_ARGUMENT, "one reference for each reading");
+        detail::check(
+            fluxcal_calibration_evaluate(&out.record_, n, raw_nT.data(), reference_nT.data(), 0.0));
+        return out;
+    }
+
     // FLUXCAL_OK or why the record cannot correct readings, thrown.
     void check() const
     {
@@ -693,7 +715,7 @@ class ekf
         return fluxcal_ekf_count(ekf_);
     }
     // The estimate as a calibration (fluxcal_ekf_calibration); its figures
-    // wait for fluxcal_evaluate() on readings.
+    // wait for calibration::evaluated() on readings.
     fluxcal::calibration calibration() const
     {
         fluxcal_calibration record;

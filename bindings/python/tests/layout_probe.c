@@ -200,14 +200,6 @@ int main(void)
     FIELD(fluxcal_affine, "Affine", symmetric);
     FIELD(fluxcal_affine, "Affine", rotation);
     FIELD(fluxcal_affine, "Affine", rotation_rad);
-    SIZE(fluxcal_figures, "Figures");
-    FIELD(fluxcal_figures, "Figures", version);
-    FIELD(fluxcal_figures, "Figures", raw_rms_nT);
-    FIELD(fluxcal_figures, "Figures", residual_rms_nT);
-    FIELD(fluxcal_figures, "Figures", field_nT);
-    FIELD(fluxcal_figures, "Figures", coverage_raw);
-    FIELD(fluxcal_figures, "Figures", coverage);
-    FIELD(fluxcal_figures, "Figures", raw_radius_nT);
 
     SIZE(fluxcal_sim_options, "SimOptions");
     FIELD(fluxcal_sim_options, "SimOptions", version);
@@ -232,15 +224,15 @@ int main(void)
     FIELD(fluxcal_sim_columns, "SimColumns", true_nT);
     FIELD(fluxcal_sim_columns, "SimColumns", temperature_C);
 
-    printf("constants EKF_OPTIONS_VERSION %d EXPORT_OPTIONS_VERSION %d FIGURES_VERSION %d "
+    printf("constants EKF_OPTIONS_VERSION %d EXPORT_OPTIONS_VERSION %d "
            "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d COVERAGE_CELLS %d "
            "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d CALIBRATE_OPTIONS_VERSION %d "
            "CALIBRATE_RESULT_VERSION %d IGRF_FIRST_YEAR %.17g IGRF_LAST_YEAR %.17g "
            "IGRF_MIN_ALTITUDE_KM %.17g IGRF_TOTAL_SIGMA_NT %.17g CALIBRATION_VERSION %d "
            "NAME_MAX %d NOTES_MAX %d VERSION_NUMBER %d SIM_COLUMNS_VERSION %d\n",
-           FLUXCAL_EKF_OPTIONS_VERSION, FLUXCAL_EXPORT_OPTIONS_VERSION, FLUXCAL_FIGURES_VERSION,
-           FLUXCAL_SIM_OPTIONS_VERSION, FLUXCAL_FIT_MIN_SAMPLES, FLUXCAL_COVERAGE_CELLS,
-           FLUXCAL_WORKSPACE_ALIGNMENT, FLUXCAL_AFFINE_VERSION, FLUXCAL_CALIBRATE_OPTIONS_VERSION,
+           FLUXCAL_EKF_OPTIONS_VERSION, FLUXCAL_EXPORT_OPTIONS_VERSION, FLUXCAL_SIM_OPTIONS_VERSION,
+           FLUXCAL_FIT_MIN_SAMPLES, FLUXCAL_COVERAGE_CELLS, FLUXCAL_WORKSPACE_ALIGNMENT,
+           FLUXCAL_AFFINE_VERSION, FLUXCAL_CALIBRATE_OPTIONS_VERSION,
            FLUXCAL_CALIBRATE_RESULT_VERSION, FLUXCAL_IGRF_FIRST_YEAR, FLUXCAL_IGRF_LAST_YEAR,
            FLUXCAL_IGRF_MIN_ALTITUDE_KM, FLUXCAL_IGRF_TOTAL_SIGMA_NT, FLUXCAL_CALIBRATION_VERSION,
            FLUXCAL_NAME_MAX, FLUXCAL_NOTES_MAX, FLUXCAL_VERSION_NUMBER,

@@ -27,7 +27,7 @@ def test_structs_match_the_compiler():
     layout, _ = probe()
     checked = 0
     for name in ("Params", "EkfOptions", "EkfStats", "SimOptions", "SimColumns", "CalibrateOptions",
-                 "CalibrateResult", "Figures", "Affine", "FieldModel", "ReferenceLog",
+                 "CalibrateResult", "Affine", "FieldModel", "ReferenceLog",
                  "Calibration", "ExportOptions"):
         struct = getattr(_native, name)
         assert _native.ctypes.sizeof(struct) == layout[f"{name} size"], name
@@ -39,7 +39,7 @@ def test_structs_match_the_compiler():
             checked += 1
     # the structs this package reads; 1.5: the record, calibrate's version 4, the exports,
     # the simulator's temperature
-    assert checked == 3 + 12 + 12 + 14 + 6 + 29 + 31 + 7 + 6 + 7 + 10 + 51 + 6
+    assert checked == 3 + 12 + 12 + 14 + 6 + 29 + 31 + 6 + 7 + 10 + 51 + 6
 
 
 def test_constants_match_the_headers():

@@ -41,7 +41,6 @@ CALIBRATE_OPTIONS_VERSION = 4
 CALIBRATE_RESULT_VERSION = 4
 CALIBRATION_VERSION = 1
 EXPORT_OPTIONS_VERSION = 1
-FIGURES_VERSION = 2
 SIM_OPTIONS_VERSION = 2
 SIM_COLUMNS_VERSION = 1
 AFFINE_VERSION = 1
@@ -156,12 +155,6 @@ class CalibrateResult(Structure):
                 ("calibration", Calibration)]
 
 
-class Figures(Structure):
-    _fields_ = [("version", c_uint), ("raw_rms_nT", c_double), ("residual_rms_nT", c_double),
-                ("field_nT", c_double), ("coverage_raw", c_double), ("coverage", c_double),
-                ("raw_radius_nT", c_double)]
-
-
 class Affine(Structure):
     _fields_ = [("version", c_uint), ("offset_nT", c_double * 3), ("matrix", c_double * 9),
                 ("symmetric", c_double * 9), ("rotation", c_double * 9),
@@ -225,8 +218,6 @@ PROTOTYPES = {
     "fluxcal_calibrate_workspace_size_for": (c_size_t, [POINTER(CalibrateOptions), c_size_t]),
     "fluxcal_calibrate": (c_int, [POINTER(CalibrateOptions), c_size_t, _V, _V, _V, c_size_t,
                                   _R]),
-    "fluxcal_figures_init": (c_int, [POINTER(Figures), c_uint]),
-    "fluxcal_evaluate": (c_int, [_P, c_size_t, _V, _V, c_double, POINTER(Figures)]),
     "fluxcal_sim_options_init": (c_int, [POINTER(SimOptions), c_uint]),
     "fluxcal_sim_workspace_size": (c_size_t, []),
     "fluxcal_sim_init": (c_int, [_V, c_size_t, POINTER(SimOptions), POINTER(c_void_p)]),
@@ -236,6 +227,7 @@ PROTOTYPES = {
     "fluxcal_calibration_check": (c_int, [_C]),
     "fluxcal_calibration_needs_temperature": (c_int, [_C]),
     "fluxcal_calibration_correct_n": (c_int, [_C, c_size_t, _V, _V, _V]),
+    "fluxcal_calibration_evaluate": (c_int, [_C, c_size_t, _V, _V, c_double]),
     "fluxcal_kind_name": (c_char_p, [c_int]),
     "fluxcal_method_name": (c_char_p, [c_int]),
     "fluxcal_reference_name": (c_char_p, [c_int]),
@@ -420,7 +412,6 @@ CALIBRATE_OPTIONS = _defaults(CalibrateOptions, lib.fluxcal_calibrate_options_in
 CALIBRATE_RESULT = _defaults(CalibrateResult, lib.fluxcal_calibrate_result_init,
                               CALIBRATE_RESULT_VERSION)
 CALIBRATION = _defaults(Calibration, lib.fluxcal_calibration_init, CALIBRATION_VERSION)
-FIGURES = _defaults(Figures, lib.fluxcal_figures_init, FIGURES_VERSION)
 EXPORT_OPTIONS = _defaults(ExportOptions, file_lib.fluxcal_export_options_init,
                             EXPORT_OPTIONS_VERSION)
 

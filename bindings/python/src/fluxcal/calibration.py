@@ -322,8 +322,9 @@ class Calibration:
                  field: Optional[float] = None) -> "Calibration":
         """This calibration with its figures (modulus error RMS before and
         after, coverage, sample count; the reference mean when a reference is
-        given) computed on these readings by fluxcal_evaluate, e.g. held-out
-        data or what an Ekf took in. The field defaults to this calibration's."""
+        given) computed on these readings by fluxcal_calibration_evaluate,
+        e.g. held-out data or what an Ekf took in. The field defaults to this
+        calibration's."""
         raw = _arrays.samples(samples)
         ref = _arrays.reference(reference, raw.shape[0])
         if raw.shape[0] == 0:
@@ -332,19 +333,11 @@ class Calibration:
             field = self.field_nT if field is None else _arrays.number(field, "field")
             if field is None or not field > 0.0:
                 raise ValueError("give the field (nT) or a reference array to evaluate on")
-        figures = _native.fresh(_native.FIGURES)
-        check(_native.lib.fluxcal_evaluate(ctypes.byref(self._record.params), raw.shape[0],
-                                           _arrays.address(raw), _arrays.address(ref),
-                                           field or 0.0, ctypes.byref(figures)), "samples")
         record = _native.Calibration.from_buffer_copy(self._record)
-        record.samples, record.raw_rms_nT = raw.shape[0], figures.raw_rms_nT
-        record.residual_rms_nT, record.coverage = figures.residual_rms_nT, figures.coverage
-        record.coverage_raw, record.raw_radius_nT = figures.coverage_raw, figures.raw_radius_nT
-        if ref is not None or record.reference != _native.REFERENCE_CONSTANT or \
-                field != record.field_nT:
-            record.reference = _native.REFERENCE_PER_SAMPLE if ref is not None \
-                else _native.REFERENCE_CONSTANT
-            record.field_nT = figures.field_nT if ref is not None else field
+        check(_native.lib.fluxcal_calibration_evaluate(ctypes.byref(record), raw.shape[0],
+                                                       _arrays.address(raw),
+                                                       _arrays.address(ref), field or 0.0),
+              "samples")
         out = Calibration._from_record(record, self._outliers)
         out._stddev_known, out._covariance_known = self._stddev_known, self._covariance_known
         return out
