@@ -130,9 +130,9 @@ def test_prior_options():
     prior = np.diag([4.0] * 3 + [1e-4] * 3 + [0.25] * 3)
     assert np.allclose(fluxcal.Ekf(50000, initial_covariance=prior).covariance, prior,
                        rtol=1e-12)
-    with pytest.raises(ValueError, match="9x9"):
+    with pytest.raises(ValueError, match=r"shape \(9, 9\)"):
         fluxcal.Ekf(50000, initial_covariance=np.eye(3))
-    with pytest.raises(ValueError, match="9 values"):
+    with pytest.raises(ValueError, match=r"shape \(9,\)"):
         fluxcal.Ekf(50000, initial_stddev=[1, 2])
     with pytest.raises(TypeError, match="initial"):
         fluxcal.Ekf(50000, initial=(0, 0, 0))

@@ -127,7 +127,7 @@ def test_calibration_values():
         fluxcal.Calibration(reference="gps")
     with pytest.raises(ValueError, match="field_nT"):
         fluxcal.Calibration(reference="constant")
-    with pytest.raises(ValueError, match="9x9"):
+    with pytest.raises(ValueError, match=r"shape \(9, 9\)"):
         fluxcal.Calibration(covariance=np.eye(8))
     manual = fluxcal.Calibration(bias_nT=(10, 0, 0))
     assert np.array_equal(manual.apply([10.0, 0.0, 0.0]), [0.0, 0.0, 0.0])

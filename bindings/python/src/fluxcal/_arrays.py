@@ -62,11 +62,23 @@ def temperatures(value, n: int, what: str = "temperature") -> np.ndarray:
     return array
 
 
-def triple(value, what: str) -> np.ndarray:
+def shaped(value, shape: tuple, what: str) -> np.ndarray:
     array = _real(value, what)
-    if array.shape != (3,):
-        raise ValueError(f"{what} must be three numbers (x, y, z); got shape {array.shape}")
+    if array.shape != shape:
+        raise ValueError(f"{what} must have shape {shape}; got shape {array.shape}")
     return array
+
+
+def triple(value, what: str) -> np.ndarray:
+    return shaped(value, (3,), f"{what} (three numbers: x, y, z)")
+
+
+def whole(value, what: str, low: int = -2**63, high: int = 2**63 - 1) -> int:
+    """A whole number from low to high."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or \
+            not low <= value <= high:
+        raise ValueError(f"{what} must be a whole number from {low} to {high}, not {value!r}")
+    return int(value)
 
 
 def number(value, what: str) -> float:

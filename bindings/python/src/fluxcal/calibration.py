@@ -29,13 +29,6 @@ def _index(names: Tuple[str, ...], value: str, what: str) -> int:
     return names.index(value)
 
 
-def _put(target, values, what: str, shape) -> None:
-    array = _arrays._real(values, what)
-    if array.shape != shape:
-        raise ValueError(f"{what} must have shape {shape}; got shape {array.shape}")
-    ctypes.memmove(target, array.ctypes.data, array.nbytes)
-
-
 def _text(raw: bytes) -> str:
     return raw.decode("utf-8", "replace")
 
@@ -89,10 +82,8 @@ class Calibration:
                 values = _arrays.triple(stddev[key], f"stddev[{key!r}]")
                 r.stddev[at:at + 3] = (values * _TO_RAD[at:at + 3]).tolist()
         if covariance is not None:
-            cov = _arrays._real(covariance, "covariance")
-            if cov.shape != (9, 9):
-                raise ValueError(f"covariance must be 9x9; got shape {cov.shape}")
-            _put(r.covariance, cov * _TO_RAD[:, None] * _TO_RAD[None, :], "covariance", (9, 9))
+            cov = _arrays.shaped(covariance, (9, 9), "covariance")
+            r.covariance[:] = (cov * _TO_RAD[:, None] * _TO_RAD[None, :]).ravel().tolist()
         r.field_nT, r.samples = float(field_nT or 0.0), int(samples)
         r.sigma_nT = float(sigma_nT or 0.0)
         r.raw_rms_nT, r.residual_rms_nT = float(raw_rms_nT or 0.0), float(residual_rms_nT or 0.0)
@@ -302,8 +293,8 @@ class Calibration:
         o = _native.fresh(_native.EXPORT_OPTIONS)
         _index(_native.EXPORT_FORMATS, format, "format")
         o.format = format.encode("ascii")
-        o.instance = -1 if instance is None else _whole(instance, "instance")
-        o.system_id = -1 if system_id is None else _whole(system_id, "system_id")
+        o.instance = -1 if instance is None else _arrays.whole(instance, "instance")
+        o.system_id = -1 if system_id is None else _arrays.whole(system_id, "system_id")
         o.name = None if name is None else str(name).encode("utf-8")
         o.source = str(source).encode("utf-8")
         lib, r = _native.file_lib, ctypes.byref(self._record)
@@ -416,12 +407,6 @@ def _read_outliers(data: bytes, count: int) -> np.ndarray:
     check(_native.file_lib.fluxcal_calibration_read_outliers(data, len(data), listed.ctypes.data,
                                                              count, ctypes.byref(found)))
     return _frozen_indices(listed[:min(count, found.value)])
-
-
-def _whole(value, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{what} must be a whole number, not {value!r}")
-    return int(value)
 
 
 def _publish(path: PathLike, text: str, overwrite: bool) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 
 from . import _arrays, _native
 from .calibration import Calibration, _frozen_indices
-from .errors import error
+from .errors import check, error
 from .model import _TO_RAD, ArrayLike, Parameters, covariance_to_deg, covariance_to_rad
 
 
@@ -73,16 +73,11 @@ class Ekf:
         if initial is not None or initial_stddev is not None or initial_covariance is not None:
             options.start = _native.EKF_START_INITIAL
         if initial_stddev is not None:
-            sd = _arrays._real(initial_stddev, "initial_stddev")
-            if sd.shape != (9,):
-                raise ValueError(f"initial_stddev must be 9 values in the x order; got shape "
-                                 f"{sd.shape}")
+            sd = _arrays.shaped(initial_stddev, (9,), "initial_stddev")
             options.initial_stddev[:] = (sd * _TO_RAD).tolist()
         self._prior = None
         if initial_covariance is not None:
-            cov = _arrays._real(initial_covariance, "initial_covariance")
-            if cov.shape != (9, 9):
-                raise ValueError(f"initial_covariance must be 9x9; got shape {cov.shape}")
+            cov = _arrays.shaped(initial_covariance, (9, 9), "initial_covariance")
             self._prior = np.ascontiguousarray(covariance_to_rad(cov))
             options.initial_covariance = _arrays.address(self._prior)
         options.reference_noise_nT = _arrays.number(reference_noise, "reference_noise")
@@ -92,11 +87,9 @@ class Ekf:
     def _start(self, options: _native.EkfOptions) -> None:
         self._workspace = np.empty(-(-_native.EKF_WORKSPACE_SIZE // 8), dtype=np.float64)
         handle = ctypes.c_void_p()
-        status = _native.lib.fluxcal_ekf_init(_arrays.address(self._workspace),
-                                              _native.EKF_WORKSPACE_SIZE, ctypes.byref(options),
-                                              ctypes.byref(handle))
-        if status != 0:
-            raise error(status, "Ekf options")
+        check(_native.lib.fluxcal_ekf_init(_arrays.address(self._workspace),
+                                           _native.EKF_WORKSPACE_SIZE, ctypes.byref(options),
+                                           ctypes.byref(handle)), "Ekf options")
         self._handle = handle
         self._options = options
         self._field = options.field_nT if options.field_nT > 0.0 else None
@@ -116,8 +109,7 @@ class Ekf:
         with self._lock:
             status = _native.lib.fluxcal_ekf_update(self._handle, _arrays.address(raw),
                                                     None if ref is None else ctypes.byref(ref))
-        if status != 0:
-            raise error(status, "Ekf.update")
+        check(status, "Ekf.update")
 
     def update_many(self, samples: ArrayLike, reference: Optional[ArrayLike] = None) -> None:
         """Take in (N, 3) readings in order, with (N,) references when the
@@ -154,18 +146,14 @@ class Ekf:
         (mean normalised innovation squared; 1 is consistent)."""
         with self._lock:
             stats = self._stats()
-        return {"accepted": stats.accepted, "refused": stats.refused, "gated": stats.gated,
-                "stage": "paper" if stats.stage == _native.EKF_STAGE_PAPER else "quadric",
-                "handover": stats.handover, "has_estimate": bool(stats.has_estimate),
-                "sigma_nT": stats.sigma_nT, "noise_dof": stats.dof,
-                "consistency": stats.consistency,
-                "consistency_samples": stats.consistency_samples}
+        out = {name: getattr(stats, name) for name, _ in _native.EkfStats._fields_[1:]}
+        out.update(stage="paper" if stats.stage == _native.EKF_STAGE_PAPER else "quadric",
+                   has_estimate=bool(stats.has_estimate), noise_dof=out.pop("dof"))
+        return out
 
     def _stats(self) -> _native.EkfStats:
         stats = _native.fresh(_native.EKF_STATS)
-        status = _native.lib.fluxcal_ekf_get_stats(self._handle, ctypes.byref(stats))
-        if status != 0:
-            raise error(status, "Ekf.stats")
+        check(_native.lib.fluxcal_ekf_get_stats(self._handle, ctypes.byref(stats)), "Ekf.stats")
         return stats
 
     @property
@@ -189,22 +177,18 @@ class Ekf:
         record = _native.fresh(_native.CALIBRATION)
         with self._lock:
             status = _native.lib.fluxcal_ekf_calibration(self._handle, ctypes.byref(record))
-        if status != 0:
-            raise error(status, "Ekf.estimate")
+        check(status, "Ekf.estimate")
         return Calibration._from_record(record, _frozen_indices(()), evaluated=False)
 
     def _estimate(self) -> _native.Params:
         params = _native.Params()
-        status = _native.lib.fluxcal_ekf_estimate(self._handle, ctypes.byref(params))
-        if status != 0:
-            raise error(status, "Ekf.estimate")
+        check(_native.lib.fluxcal_ekf_estimate(self._handle, ctypes.byref(params)), "Ekf.estimate")
         return params
 
     def _covariance_rad(self) -> np.ndarray:
         cov = np.empty((9, 9))
-        status = _native.lib.fluxcal_ekf_covariance(self._handle, _arrays.address(cov))
-        if status != 0:
-            raise error(status, "Ekf.covariance")
+        check(_native.lib.fluxcal_ekf_covariance(self._handle, _arrays.address(cov)),
+              "Ekf.covariance")
         return cov
 
     def __repr__(self) -> str:

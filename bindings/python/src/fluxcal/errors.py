@@ -28,61 +28,32 @@ class Error(Exception):
         return None if self.status is None else _native.status_name(self.status)
 
 
-def _status(name: str, status: int, bases: tuple, doc: str) -> Type[Error]:
+def _status(name: str, status: int, *bases: type) -> Type[Error]:
+    """A class for a status, documented in the library's own words."""
+    doc = f"{_native.status_name(status)}: {_native.message(status)}."
     return type(name, (Error, *bases), {"status": status, "__doc__": doc,
                                         "__module__": __name__})
 
 
-# (name, status, the built-in kind it also is, what it means): one class per status.
-InvalidArgumentError = _status("InvalidArgumentError", -1, (ValueError,),
-                               "FLUXCAL_ERR_INVALID_ARGUMENT: a count was zero or an option "
-                               "out of range.")
-NonFiniteError = _status("NonFiniteError", -2, (ValueError,),
-                         "FLUXCAL_ERR_NONFINITE: a sample, reference, option or parameter was "
-                         "NaN or infinite.")
-BadParamsError = _status("BadParamsError", -3, (ValueError,),
-                         "FLUXCAL_ERR_BAD_PARAMS: the parameters are not an invertible sensor "
-                         "model.")
-WorkspaceTooSmallError = _status("WorkspaceTooSmallError", -4, (),
-                                 "FLUXCAL_ERR_WORKSPACE_TOO_SMALL (only through the raw ctypes "
-                                 "layer: the binding sizes every workspace itself).")
-WorkspaceMisalignedError = _status("WorkspaceMisalignedError", -5, (),
-                                   "FLUXCAL_ERR_WORKSPACE_MISALIGNED (only through the raw "
-                                   "ctypes layer).")
-VersionError = _status("VersionError", -6, (),
-                       "FLUXCAL_ERR_VERSION: a struct version the loaded library does not know.")
-TooFewSamplesError = _status("TooFewSamplesError", -7, (ValueError,),
-                             "FLUXCAL_ERR_TOO_FEW_SAMPLES: fewer than 10 samples to fit.")
-NoConvergenceError = _status("NoConvergenceError", -9, (),
-                             "FLUXCAL_ERR_NO_CONVERGENCE: the iteration limit came first.")
-NotPositiveDefiniteError = _status("NotPositiveDefiniteError", -10, (ValueError,),
-                                   "FLUXCAL_ERR_NOT_POSITIVE_DEFINITE: a given covariance is not "
-                                   "symmetric positive definite.")
-BadReferenceError = _status("BadReferenceError", -11, (ValueError,),
-                            "FLUXCAL_ERR_BAD_REFERENCE: a reference magnitude was zero or "
-                            "negative.")
-NumericalError = _status("NumericalError", -12, (ArithmeticError,),
-                         "FLUXCAL_ERR_NUMERICAL: a step would have left the model; the state is "
-                         "unchanged.")
-GatedError = _status("GatedError", -13, (),
-                     "FLUXCAL_ERR_GATED: the filter refused a sample beyond its innovation "
-                     "gate; the state is unchanged.")
-NoFieldError = _status("NoFieldError", -14, (ValueError,),
-                       "FLUXCAL_ERR_NO_FIELD: the method needs the field's magnitude, a "
-                       "constant or a per-sample reference.")
-MissingColumnError = _status("MissingColumnError", -16, (ValueError,),
-                             "FLUXCAL_ERR_MISSING_COLUMN: the calibration needs a column of the "
-                             "readings that was not given (each reading's temperature).")
-BufferTooSmallError = _status("BufferTooSmallError", -17, (),
-                              "FLUXCAL_ERR_BUFFER_TOO_SMALL (only through the raw ctypes layer: "
-                              "the binding sizes every buffer itself).")
-FileAccessError = _status("FileAccessError", -19, (OSError,),
-                          "FLUXCAL_ERR_IO: the system refused to read or write a file.")
-OutputExistsError = _status("OutputExistsError", -20, (FileExistsError,),
-                            "FLUXCAL_ERR_EXISTS: the file to write exists (pass "
-                            "overwrite=True).")
-OutOfMemoryError = _status("OutOfMemoryError", -21, (MemoryError,),
-                           "FLUXCAL_ERR_OUT_OF_MEMORY: an allocation in libfluxcal-file failed.")
+# One class per status, each also the built-in kind of error it is.
+InvalidArgumentError = _status("InvalidArgumentError", -1, ValueError)
+NonFiniteError = _status("NonFiniteError", -2, ValueError)
+BadParamsError = _status("BadParamsError", -3, ValueError)
+WorkspaceTooSmallError = _status("WorkspaceTooSmallError", -4)  # the binding sizes workspaces
+WorkspaceMisalignedError = _status("WorkspaceMisalignedError", -5)
+VersionError = _status("VersionError", -6)
+TooFewSamplesError = _status("TooFewSamplesError", -7, ValueError)
+NoConvergenceError = _status("NoConvergenceError", -9)
+NotPositiveDefiniteError = _status("NotPositiveDefiniteError", -10, ValueError)
+BadReferenceError = _status("BadReferenceError", -11, ValueError)
+NumericalError = _status("NumericalError", -12, ArithmeticError)
+GatedError = _status("GatedError", -13)
+NoFieldError = _status("NoFieldError", -14, ValueError)
+MissingColumnError = _status("MissingColumnError", -16, ValueError)
+BufferTooSmallError = _status("BufferTooSmallError", -17)  # the binding sizes buffers
+FileAccessError = _status("FileAccessError", -19, OSError)
+OutputExistsError = _status("OutputExistsError", -20, FileExistsError)
+OutOfMemoryError = _status("OutOfMemoryError", -21, MemoryError)
 
 
 class UnobservableError(Error):
@@ -124,20 +95,13 @@ class CalibrationFileError(Error, ValueError):
         self.path = path
 
 
-
 class CalibrationWarning(UserWarning):
     """A calibration was found but something about it deserves a look (it
     is also in ``Calibration.warnings`` and in the file)."""
 
 
-BY_STATUS: Dict[int, Type[Error]] = {
-    cls.status: cls for cls in (
-        InvalidArgumentError, NonFiniteError, BadParamsError, WorkspaceTooSmallError,
-        WorkspaceMisalignedError, VersionError, TooFewSamplesError, UnobservableError,
-        NoConvergenceError, NotPositiveDefiniteError, BadReferenceError, NumericalError,
-        GatedError, NoFieldError, OutliersError, MissingColumnError, BufferTooSmallError,
-        CalibrationFileError, FileAccessError, OutputExistsError, OutOfMemoryError)
-}
+#: Every class above (all direct subclasses of Error), by its status.
+BY_STATUS: Dict[int, Type[Error]] = {cls.status: cls for cls in Error.__subclasses__()}
 
 
 def error(status: int, context: str = "", message: Optional[str] = None) -> Error:

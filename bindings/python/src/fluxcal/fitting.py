@@ -184,11 +184,7 @@ def _set_stopping(o, sigma, max_iterations, tolerance, keep_outliers) -> None:
         if not 0.0 < o.noise_nT < 1e9:
             raise ValueError(f"sigma must be a noise level in nT (> 0), not {sigma!r}")
     if max_iterations is not None:
-        if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or \
-                not 0 < max_iterations < 2**32:
-            raise ValueError(f"max_iterations must be a positive whole number, not "
-                             f"{max_iterations!r}")
-        o.max_iterations = max_iterations
+        o.max_iterations = _arrays.whole(max_iterations, "max_iterations", 1, 2**32 - 1)
     if tolerance is not None:
         o.tolerance = _arrays.number(tolerance, "tolerance")
     if not isinstance(keep_outliers, bool):

@@ -12,8 +12,8 @@ import datetime as _datetime
 import re
 from typing import Optional, Union
 
-from . import _native
-from .errors import error
+from . import _arrays, _native
+from .errors import check, error
 
 DateLike = Union[None, str, float, int, _datetime.date]
 
@@ -51,10 +51,8 @@ class GeomagneticField:
 def decimal_year(date: _datetime.date) -> float:
     """The decimal year of 00:00 UTC on a calendar date (IGRF's convention)."""
     out = ctypes.c_double()
-    status = _native.lib.fluxcal_decimal_year(date.year, date.month, date.day,
-                                              ctypes.byref(out))
-    if status != 0:
-        raise error(status, f"{date!r} is not a date")
+    check(_native.lib.fluxcal_decimal_year(date.year, date.month, date.day, ctypes.byref(out)),
+          f"{date!r} is not a date")
     return out.value
 
 
@@ -96,16 +94,12 @@ def igrf(latitude_deg: float, longitude_deg: float, altitude_km: float = 0.0,
     Raises InvalidArgumentError for a place or date out of range and
     NonFiniteError for NaN or infinite input."""
     year, day, source = _when(date)
-    values = []
-    for name, value in (("latitude_deg", latitude_deg), ("longitude_deg", longitude_deg),
-                        ("altitude_km", altitude_km)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise TypeError(f"{name} must be a number, not {type(value).__name__}")
-        values.append(float(value))
-    if sigma_nT is None:
-        sigma_nT = _native.IGRF_TOTAL_SIGMA_NT
-    elif isinstance(sigma_nT, bool) or not isinstance(sigma_nT, (int, float)) or \
-            not 0.0 <= sigma_nT < 1e9:
+    values = [_arrays.number(value, name) for name, value in (
+        ("latitude_deg", latitude_deg), ("longitude_deg", longitude_deg),
+        ("altitude_km", altitude_km))]
+    sigma_nT = _native.IGRF_TOTAL_SIGMA_NT if sigma_nT is None else \
+        _arrays.number(sigma_nT, "sigma_nT")
+    if not 0.0 <= sigma_nT < 1e9:
         raise ValueError(f"sigma_nT must be a field 1-sigma in nT (>= 0), not {sigma_nT!r}")
     field = (ctypes.c_double * 3)()
     total = ctypes.c_double()

@@ -10,7 +10,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from . import _arrays, _native
-from .errors import error
+from .errors import check
 from .model import ArrayLike, Parameters
 
 
@@ -50,23 +50,20 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
     ``fluxcal-cli acquire --device sim:seed=...,count=...``."""
     options = _native.fresh(_native.SIM_OPTIONS)
     if seed is not None:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or \
-                not 0 <= seed <= 0xFFFFFFFF:
-            raise ValueError(f"seed must be a whole number from 0 to 4294967295, not {seed!r}")
-        options.seed = int(seed)
-    if count is not None:
-        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
-            raise ValueError(f"count must be a whole number of samples >= 1, not {count!r} "
-                             "(the CLI's endless count=0 has no array to return)")
-        options.count = int(count)
+        options.seed = _arrays.whole(seed, "seed", 0, 0xFFFFFFFF)
+    if count is not None:  # (not the CLI's endless count=0: there is no array to return)
+        options.count = _arrays.whole(count, "count", 1, 2**40)
     for name, value, attribute in (("rate", rate, "rate_hz"), ("field", field, "field_nT"),
-                                   ("noise", noise, "noise_nT"), ("drift", drift, "drift_nT")):
+                                   ("noise", noise, "noise_nT"), ("drift", drift, "drift_nT"),
+                                   ("t0", t0, "t0_C")):
         if value is not None:
             setattr(options, attribute, _arrays.number(value, name))
-    if bias is not None:
-        options.truth.bias_nT[:] = _arrays.triple(bias, "bias").tolist()
-    if scale is not None:
-        options.truth.scale[:] = _arrays.triple(scale, "scale").tolist()
+    for name, value, target in (("bias", bias, options.truth.bias_nT),
+                                ("scale", scale, options.truth.scale),
+                                ("bias_tempco", bias_tempco, options.bias_tempco_nT_per_K),
+                                ("scale_tempco", scale_tempco, options.scale_tempco_per_K)):
+        if value is not None:
+            target[:] = _arrays.triple(value, name).tolist()
     if nonorth_deg is not None:
         options.truth.nonorth_rad[:] = [math.radians(a) for a in
                                         _arrays.triple(nonorth_deg, "nonorth_deg").tolist()]
@@ -81,18 +78,11 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
             raise ValueError("temperature is a range (low, high) or one temperature, degC")
         options.temperature_low_C, options.temperature_high_C = float(low_high[0]), \
             float(low_high[-1])
-    if t0 is not None:
-        options.t0_C = _arrays.number(t0, "t0")
-    if bias_tempco is not None:
-        options.bias_tempco_nT_per_K[:] = _arrays.triple(bias_tempco, "bias_tempco").tolist()
-    if scale_tempco is not None:
-        options.scale_tempco_per_K[:] = _arrays.triple(scale_tempco, "scale_tempco").tolist()
     workspace = np.empty(-(-_native.SIM_WORKSPACE_SIZE // 8), dtype=np.float64)
     handle = ctypes.c_void_p()
-    status = _native.lib.fluxcal_sim_init(_arrays.address(workspace), _native.SIM_WORKSPACE_SIZE,
-                                          ctypes.byref(options), ctypes.byref(handle))
-    if status != 0:
-        raise error(status, "simulate options")
+    check(_native.lib.fluxcal_sim_init(_arrays.address(workspace), _native.SIM_WORKSPACE_SIZE,
+                                       ctypes.byref(options), ctypes.byref(handle)),
+          "simulate options")
     n = options.count
     samples = np.empty((n, 3))
     reference = np.empty(n)
@@ -103,10 +93,8 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
     columns.raw_nT, columns.reference_nT, columns.t_s, columns.true_nT, columns.temperature_C = \
         (_arrays.address(a) for a in (samples, reference, t_s, true_nT, temperature_C))
     produced = ctypes.c_size_t(0)
-    status = _native.lib.fluxcal_sim_read_columns(handle, n, ctypes.byref(columns),
-                                                  ctypes.byref(produced))
-    if status != 0:
-        raise error(status, "simulate")
+    check(_native.lib.fluxcal_sim_read_columns(handle, n, ctypes.byref(columns),
+                                               ctypes.byref(produced)), "simulate")
     return Simulation(samples, reference if ref is not None else None, t_s, true_nT,
                       Parameters._from_struct(options.truth),
                       temperature_C if temperature is not None else None)
