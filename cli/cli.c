@@ -169,7 +169,7 @@ int cli_sample_format(const cli_command *cmd, const cli_args *args, sample_forma
     int counts = cli_get_number(cmd, args, "--unit-nT", &per_count);
     sample_format_init(format);
     if (unit_name != NULL)
-        *unit_name = "nT";
+        *unit_name = NULL; /* not said: nT, and the fit may doubt it */
     if (counts < 0)
         return -1;
     if (unit != NULL && counts > 0) {

@@ -317,6 +317,8 @@ static int set_options(fit_job *job)
     return CLI_OK;
 }
 
+static void print_models(FILE *out, const fluxcal_calibration *c);
+
 /* fluxcal_calibrate(), and on a refusal the library's words for it.
  * CLI_OK, or an exit status after saying why. */
 static int calibrate(const cli_command *self, fit_job *job)
@@ -346,6 +348,7 @@ static int calibrate(const cli_command *self, fit_job *job)
                                      "with a ref column");
     fluxcal_calibrate_refusal(&job->result, rc, words, sizeof words, &needed);
     cli_error("%s: %s; no calibration written", sample_display_name(job->a.input), words);
+    print_models(stderr, &job->result.calibration);
     return CLI_FAILURE;
 }
 
@@ -726,6 +729,16 @@ static void print_figures(FILE *out, const fluxcal_calibration *c)
                 c->correlation_widening);
 }
 
+static void print_models(FILE *out, const fluxcal_calibration *c)
+{
+    size_t i, needed;
+    char words[FLUXCAL_NOTES_MAX];
+    for (i = 0; i < c->model_candidates; i++) {
+        fluxcal_model_selection_line(c, i, words, sizeof words, &needed);
+        fprintf(out, "  %-18s %s\n", i == 0 ? "models compared" : "", words);
+    }
+}
+
 static void print_warnings(FILE *out, const fluxcal_calibration *c)
 {
     size_t i, count = fluxcal_calibration_warning_count(c), needed;
@@ -759,6 +772,7 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
     print_table(out, job);
     print_figures(out, c);
     print_outliers(out, c);
+    print_models(out, c);
     print_warnings(out, c);
 }
 

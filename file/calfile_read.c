@@ -509,6 +509,140 @@ static void read_warnings(json_t *root, fluxcal_calibration *c)
     }
 }
 
+/* n counts (whole numbers >= 0) into out; -1 when it is not that. */
+static int counts_of(json_t *a, size_t n, size_t *out)
+{
+    size_t i;
+    if (!json_is_array(a) || json_array_size(a) != n)
+        return -1;
+    for (i = 0; i < n; i++) {
+        json_t *v = json_array_get(a, i);
+        if (!json_is_number(v) || !(json_number_value(v) >= 0.0) || json_number_value(v) > 1e18)
+            return -1;
+        out[i] = (size_t)json_number_value(v);
+    }
+    return 0;
+}
+
+/* The nine in the file's units (angles in degrees) back into the record's. */
+static int nine_of(json_t *a, double out[9])
+{
+    int i;
+    if (numbers_of(a, 9, out, 0) < 0)
+        return -1;
+    for (i = 6; i < 9; i++)
+        out[i] = radians_of(out[i], 0);
+    return 0;
+}
+
+static int parameter_named(const char *name)
+{
+    int i;
+    for (i = 0; i < 9; i++)
+        if (strcmp(fluxcal_param_name(i), name) == 0)
+            return i;
+    return -1;
+}
+
+static int status_named(const char *name)
+{
+    int code;
+    if (strcmp(name, "accepted") == 0)
+        return FLUXCAL_OK;
+    for (code = -1; fluxcal_status_name(code) != NULL; code--)
+        if (strcmp(fluxcal_status_name(code), name) == 0)
+            return code;
+    return FLUXCAL_ERR_UNOBSERVABLE;
+}
+
+static int model_named(const char *name)
+{
+    int m;
+    for (m = 0; fluxcal_model_name(m) != NULL; m++)
+        if (strcmp(fluxcal_model_name(m), name) == 0)
+            return m;
+    return -1;
+}
+
+/* One entry of "model_selection"; 0 when it is not one. */
+static int read_model_score(json_t *o, fluxcal_model_score *m)
+{
+    json_t *model = json_object_get(o, "model"), *status = json_object_get(o, "status");
+    json_t *held = json_object_get(o, "held"), *free = json_object_get(o, "free_parameters");
+    if (!json_is_string(model) || model_named(json_string_value(model)) < 0 ||
+        !json_is_string(status) || !json_is_integer(free) || json_integer_value(free) < 0 ||
+        json_integer_value(free) > 9)
+        return 0;
+    memset(m, 0, sizeof *m);
+    m->model = model_named(json_string_value(model));
+    m->status = status_named(json_string_value(status));
+    m->free_parameters = (unsigned int)json_integer_value(free);
+    m->criterion = m->status == FLUXCAL_OK ? 0.0 : HUGE_VAL;
+    m->held_parameter = m->held_judged_by = -1;
+    if (m->status == FLUXCAL_OK) {
+        json_t *rms = json_object_get(o, "residual_rms_nT"),
+               *crit = json_object_get(o, "criterion");
+        if (json_is_number(rms) && isfinite(json_number_value(rms)))
+            m->residual_rms_nT = json_number_value(rms);
+        if (json_is_number(crit) && isfinite(json_number_value(crit)))
+            m->criterion = json_number_value(crit);
+    }
+    if (json_is_string(held) && parameter_named(json_string_value(held)) >= 0) {
+        json_t *at = json_object_get(o, "held_estimate"), *sd = json_object_get(o, "held_stddev");
+        int angle;
+        json_t *by = json_object_get(o, "held_judged_by");
+        m->held_parameter = parameter_named(json_string_value(held));
+        if (json_is_string(by))
+            m->held_judged_by = model_named(json_string_value(by));
+        angle = m->held_parameter >= 6;
+        if (json_is_number(at))
+            m->held_estimate = angle ? radians_of(json_number_value(at), 0) : json_number_value(at);
+        if (json_is_number(sd))
+            m->held_stddev = angle ? radians_of(json_number_value(sd), 0) : json_number_value(sd);
+    }
+    return 1;
+}
+
+/* What record version 2 holds, each part taken when it has its form (a
+ * file from before 1.6 has none of them). */
+static void read_screening(json_t *root, fluxcal_calibration *c)
+{
+    json_t *sat = json_object_get(root, "saturated"), *halves = json_object_get(root, "halves");
+    json_t *count = json_object_get(sat, "count"), *list = json_object_get(root, "model_selection");
+    json_t *temps = json_object_get(root, "temperature_outliers");
+    json_t *ratio = json_object_get(root, "radius_ratio"), *item;
+    size_t i;
+    if (json_is_integer(count) && json_integer_value(count) > 0 &&
+        counts_of(json_object_get(sat, "per_axis"), 3, c->saturated_axis) == 0 &&
+        numbers_of(json_object_get(sat, "low_nT"), 3, c->saturation_low_nT, 0) == 0 &&
+        numbers_of(json_object_get(sat, "high_nT"), 3, c->saturation_high_nT, 0) == 0) {
+        c->saturated = (size_t)json_integer_value(count);
+    } else {
+        memset(c->saturated_axis, 0, sizeof c->saturated_axis);
+        memset(c->saturation_low_nT, 0, sizeof c->saturation_low_nT);
+        memset(c->saturation_high_nT, 0, sizeof c->saturation_high_nT);
+    }
+    if (json_is_integer(temps) && json_integer_value(temps) > 0)
+        c->temperature_outliers = (size_t)json_integer_value(temps);
+    c->screened_kept = (c->saturated > 0 || c->temperature_outliers > 0) &&
+                       json_is_true(json_object_get(root, "screened_kept"));
+    if (json_is_number(ratio) && json_number_value(ratio) > 0.0 &&
+        isfinite(json_number_value(ratio)))
+        c->radius_ratio = json_number_value(ratio);
+    c->has_halves = nine_of(json_object_get(halves, "difference"), c->halves_difference) == 0 &&
+                    numbers_of(json_object_get(halves, "sigmas"), 9, c->halves_sigmas, 0) == 0;
+    if (!c->has_halves) {
+        memset(c->halves_difference, 0, sizeof c->halves_difference);
+        memset(c->halves_sigmas, 0, sizeof c->halves_sigmas);
+    }
+    json_array_foreach(list, i, item)
+    {
+        if (c->model_candidates < FLUXCAL_MODEL_CANDIDATES &&
+            read_model_score(item, &c->model_selection[c->model_candidates]))
+            c->model_candidates++;
+    }
+}
+
 /* Only what the writer writes back is kept of what was read (an informative
  * value out of its range, a key of a kind that has none), so that a file
  * read and written again reads as the same record. */
@@ -560,6 +694,10 @@ static int read_document(reader *r, json_t *root, fluxcal_calibration *c)
         (rc = read_unit(r, root, c)) != FLUXCAL_OK)
         return rc;
     read_warnings(root, c);
+    if (c->version >= 2)
+        read_screening(root, c);
+    else
+        c->warnings &= FLUXCAL_WARN_V1_FLAGS;
     keep_what_is_written(c);
     if (fluxcal_calibration_check(c) != FLUXCAL_OK)
         return refuse(r, "unusable calibration: its temperature terms are not numbers");
@@ -588,8 +726,8 @@ static json_t *parse_json(reader *r, const char *text, size_t length)
 
 /* The text read into c, its JSON kept in *root for the caller to release
  * (NULL on a refusal, c then initialised). */
-static int read_text(const char *text, size_t length, fluxcal_calibration *c, char *message,
-                     size_t message_size, json_t **root)
+static int read_text(const char *text, size_t length, fluxcal_calibration *c, unsigned int version,
+                     char *message, size_t message_size, json_t **root)
 {
     reader r;
     int rc;
@@ -600,7 +738,7 @@ static int read_text(const char *text, size_t length, fluxcal_calibration *c, ch
     *root = NULL;
     if (c == NULL || (text == NULL && length > 0))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    fluxcal_calibration_init(c, FLUXCAL_CALIBRATION_VERSION);
+    fluxcal_calibration_init(c, version);
     c->fluxcal_version[0] = '\0';
     *root = parse_json(&r, text, length);
     if (*root == NULL)
@@ -609,16 +747,19 @@ static int read_text(const char *text, size_t length, fluxcal_calibration *c, ch
     if (rc != FLUXCAL_OK) {
         json_decref(*root);
         *root = NULL;
-        fluxcal_calibration_init(c, FLUXCAL_CALIBRATION_VERSION);
+        fluxcal_calibration_init(c, version);
     }
     return rc;
 }
 
-int fluxcal_calibration_read(const char *text, size_t length, fluxcal_calibration *c, char *message,
-                             size_t message_size)
+/* Read into a record of the given version: 1 for the programs built
+ * against libfluxcal-file 1.0 (FLUXCAL_FILE_1.0), whose records end before
+ * version 2's fields, the current one for the rest (FLUXCAL_FILE_1.1). */
+static int read_as(unsigned int version, const char *text, size_t length, fluxcal_calibration *c,
+                   char *message, size_t message_size)
 {
     json_t *root;
-    int rc = read_text(text, length, c, message, message_size, &root);
+    int rc = read_text(text, length, c, version, message, message_size, &root);
     json_decref(root);
     return rc;
 }
@@ -633,7 +774,7 @@ int fluxcal_calibration_read_outliers(const char *text, size_t length, size_t *i
     if (count == NULL || (capacity > 0 && indices == NULL))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     *count = 0;
-    rc = read_text(text, length, &c, NULL, 0, &root);
+    rc = read_text(text, length, &c, FLUXCAL_CALIBRATION_VERSION, NULL, 0, &root);
     if (rc != FLUXCAL_OK)
         return rc;
     json_array_foreach(json_object_get(root, "outliers"), i, item)
@@ -692,8 +833,8 @@ static char *slurp(const char *path, size_t *length, char *why, size_t why_size)
     return NULL;
 }
 
-int fluxcal_calibration_load(const char *path, fluxcal_calibration *c, char *message,
-                             size_t message_size)
+static int load_as(unsigned int version, const char *path, fluxcal_calibration *c, char *message,
+                   size_t message_size)
 {
     char why[FLUXCAL_NOTES_MAX];
     size_t length;
@@ -703,7 +844,7 @@ int fluxcal_calibration_load(const char *path, fluxcal_calibration *c, char *mes
     if (path == NULL || c == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     data = slurp(path, &length, why, sizeof why);
-    rc = data != NULL ? fluxcal_calibration_read(data, length, c, why, sizeof why) : FLUXCAL_ERR_IO;
+    rc = data != NULL ? read_as(version, data, length, c, why, sizeof why) : FLUXCAL_ERR_IO;
     free(data);
     if (rc != FLUXCAL_OK && message != NULL && message_size > 0) {
         text_out_init(&out, message, message_size);
@@ -711,6 +852,46 @@ int fluxcal_calibration_load(const char *path, fluxcal_calibration *c, char *mes
         text_out_finish(&out, NULL);
     }
     if (data == NULL)
-        fluxcal_calibration_init(c, FLUXCAL_CALIBRATION_VERSION);
+        fluxcal_calibration_init(c, version);
     return rc;
+}
+
+/* Each under the version node of its record (libfluxcal-file.map). */
+FLUXCAL_FILE_API int fluxcal_calibration_read_1_0(const char *text, size_t length,
+                                                  fluxcal_calibration *c, char *message,
+                                                  size_t message_size);
+FLUXCAL_FILE_API int fluxcal_calibration_load_1_0(const char *path, fluxcal_calibration *c,
+                                                  char *message, size_t message_size);
+FLUXCAL_FILE_API int fluxcal_calibration_read_1_1(const char *text, size_t length,
+                                                  fluxcal_calibration *c, char *message,
+                                                  size_t message_size);
+FLUXCAL_FILE_API int fluxcal_calibration_load_1_1(const char *path, fluxcal_calibration *c,
+                                                  char *message, size_t message_size);
+__asm__(".symver fluxcal_calibration_read_1_0,fluxcal_calibration_read@FLUXCAL_FILE_1.0");
+__asm__(".symver fluxcal_calibration_load_1_0,fluxcal_calibration_load@FLUXCAL_FILE_1.0");
+__asm__(".symver fluxcal_calibration_read_1_1,fluxcal_calibration_read@@FLUXCAL_FILE_1.1");
+__asm__(".symver fluxcal_calibration_load_1_1,fluxcal_calibration_load@@FLUXCAL_FILE_1.1");
+
+int fluxcal_calibration_read_1_0(const char *text, size_t length, fluxcal_calibration *c,
+                                 char *message, size_t message_size)
+{
+    return read_as(1, text, length, c, message, message_size);
+}
+
+int fluxcal_calibration_load_1_0(const char *path, fluxcal_calibration *c, char *message,
+                                 size_t message_size)
+{
+    return load_as(1, path, c, message, message_size);
+}
+
+int fluxcal_calibration_read_1_1(const char *text, size_t length, fluxcal_calibration *c,
+                                 char *message, size_t message_size)
+{
+    return read_as(FLUXCAL_CALIBRATION_VERSION, text, length, c, message, message_size);
+}
+
+int fluxcal_calibration_load_1_1(const char *path, fluxcal_calibration *c, char *message,
+                                 size_t message_size)
+{
+    return load_as(FLUXCAL_CALIBRATION_VERSION, path, c, message, message_size);
 }

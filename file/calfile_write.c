@@ -322,6 +322,82 @@ static void write_outliers(doc *d, const fluxcal_calibration *c)
     set(d, d->root, "outliers", list);
 }
 
+/* The nine in the file's units: angles (the last three) in degrees. */
+static json_t *nine(doc *d, const double v[9])
+{
+    double file_units[9];
+    int i;
+    for (i = 0; i < 9; i++)
+        file_units[i] = i >= 6 ? angle_deg(v[i]) : v[i];
+    return reals(d, file_units, 9, 0);
+}
+
+/* What record version 2 adds: the readings set aside before the fit, the
+ * readings' size against the field, the models compared, the halves. */
+static void write_screening(doc *d, const fluxcal_calibration *c)
+{
+    json_t *o;
+    double per_axis[3];
+    int a;
+    if (c->saturated > 0 && (o = json_object()) != NULL) {
+        for (a = 0; a < 3; a++)
+            per_axis[a] = (double)c->saturated_axis[a];
+        set(d, o, "count", json_integer((json_int_t)c->saturated));
+        set(d, o, "per_axis", reals(d, per_axis, 3, 0));
+        set(d, o, "low_nT", reals(d, c->saturation_low_nT, 3, 0));
+        set(d, o, "high_nT", reals(d, c->saturation_high_nT, 3, 0));
+        set(d, d->root, "saturated", o);
+    }
+    if (c->temperature_outliers > 0)
+        set(d, d->root, "temperature_outliers", json_integer((json_int_t)c->temperature_outliers));
+    if ((c->saturated > 0 || c->temperature_outliers > 0) && c->screened_kept)
+        set(d, d->root, "screened_kept", json_true());
+    if (c->radius_ratio > 0.0)
+        set(d, d->root, "radius_ratio", real(d, c->radius_ratio));
+    if (c->has_halves && (o = json_object()) != NULL) {
+        set(d, o, "difference", nine(d, c->halves_difference));
+        set(d, o, "sigmas", reals(d, c->halves_sigmas, 9, 0));
+        set(d, d->root, "halves", o);
+    }
+}
+
+static json_t *model_score(doc *d, const fluxcal_model_score *m)
+{
+    json_t *o = json_object();
+    const char *status = m->status == FLUXCAL_OK ? "accepted" : fluxcal_status_name(m->status);
+    if (o == NULL) {
+        d->allocated = 0;
+        return NULL;
+    }
+    set(d, o, "model", text(d, fluxcal_model_name(m->model) ? fluxcal_model_name(m->model) : ""));
+    set(d, o, "status", text(d, status != NULL ? status : "refused"));
+    set(d, o, "free_parameters", json_integer(m->free_parameters));
+    if (m->status == FLUXCAL_OK) {
+        set(d, o, "residual_rms_nT", real(d, m->residual_rms_nT));
+        set(d, o, "criterion", real(d, m->criterion));
+    }
+    if (m->held_parameter >= 0 && m->held_parameter < 9) {
+        int angle = m->held_parameter >= 6;
+        set(d, o, "held", text(d, fluxcal_param_name(m->held_parameter)));
+        if (fluxcal_model_name(m->held_judged_by) != NULL)
+            set(d, o, "held_judged_by", text(d, fluxcal_model_name(m->held_judged_by)));
+        set(d, o, "held_estimate", real(d, angle ? angle_deg(m->held_estimate) : m->held_estimate));
+        set(d, o, "held_stddev", real(d, angle ? angle_deg(m->held_stddev) : m->held_stddev));
+    }
+    return o;
+}
+
+static void write_model_selection(doc *d, const fluxcal_calibration *c)
+{
+    json_t *list;
+    size_t i;
+    if (c->model_candidates == 0 || (list = json_array()) == NULL)
+        return;
+    for (i = 0; i < c->model_candidates && i < FLUXCAL_MODEL_CANDIDATES; i++)
+        append(d, list, model_score(d, &c->model_selection[i]));
+    set(d, d->root, "model_selection", list);
+}
+
 /* The warnings in words, then their codes and the notes apart, so that a
  * reader gets the flags back and the words stay for people. */
 static void write_warnings(doc *d, const fluxcal_calibration *c)
@@ -369,6 +445,10 @@ static void write_document(doc *d, const fluxcal_calibration *c)
     if (c->unit_nT > 0.0 && c->unit_nT != 1.0) {
         set(d, d->root, "unit", text(d, c->unit));
         set(d, d->root, "unit_nT", real(d, c->unit_nT));
+    }
+    if (c->version >= 2) {
+        write_screening(d, c);
+        write_model_selection(d, c);
     }
     write_warnings(d, c);
 }

@@ -13,6 +13,9 @@
 #include "angles.h"
 #include "textout.h"
 
+/* The warnings a record of version 1 can hold (FLUXCAL_WARN_* to 0x8000). */
+#define FLUXCAL_WARN_V1_FLAGS 0xFFFFu
+
 /* The status for text that fitted or did not. */
 static inline int file_finish(text_out *out, size_t *needed)
 {

@@ -69,11 +69,31 @@ static void say_temperature_failed(text_out *out, const fluxcal_calibration *c)
                     fluxcal_strerror(c->temperature_status));
 }
 
+/* The accepted model the comparison puts well before the one fitted, if any. */
+static const fluxcal_model_score *better_model(const fluxcal_calibration *c)
+{
+    const fluxcal_model_score *best = NULL;
+    size_t i;
+    for (i = 0; c->version >= 2 && i < c->model_candidates && i < FLUXCAL_MODEL_CANDIDATES; i++) {
+        const fluxcal_model_score *s = &c->model_selection[i];
+        if (s->status == FLUXCAL_OK && s->model != c->model && s->criterion < -10.0 &&
+            (best == NULL || s->criterion < best->criterion))
+            best = s;
+    }
+    return best;
+}
+
 static void say_reduced(text_out *out, const fluxcal_calibration *c)
 {
+    const fluxcal_model_score *better = better_model(c);
     text_out_format(out, "the %s model was fitted: ", fluxcal_model_name(c->model));
     file_say_parameters(out, c->held);
     text_out_str(out, " held at nominal values (bias 0, scale 1, angle 0), not calibrated");
+    if (better != NULL)
+        text_out_format(out,
+                        "; the %s model describes these readings better (its criterion is %.4g "
+                        "lower: the models compared)",
+                        fluxcal_model_name(better->model), -better->criterion);
     if (c->model >= FLUXCAL_MODEL_PLANAR_X && c->model <= FLUXCAL_MODEL_PLANAR_Z)
         text_out_format(out,
                         "; the in-plane terms take up what the held ones do in this plane, so it "
@@ -162,9 +182,107 @@ static void say_no_handover(text_out *out, const fluxcal_calibration *c)
                       "filter did not take over: the estimate is the quadric stage's");
 }
 
+static const char kept_words[] = "they were kept (asked, or no room in the workspace to set them "
+                                 "aside)";
+
+static void say_saturated(text_out *out, const fluxcal_calibration *c)
+{
+    int a, first = 1;
+    if (c->version < 2)
+        return;
+    text_out_format(out, "%zu readings (%.2g %%) saturated", c->saturated,
+                    c->samples + c->saturated > 0
+                        ? 100.0 * (double)c->saturated / (double)(c->samples + c->saturated)
+                        : 0.0);
+    for (a = 0; a < 3; a++) {
+        double low = c->saturation_low_nT[a] / c->unit_nT;
+        double high = c->saturation_high_nT[a] / c->unit_nT;
+        if (c->saturated_axis[a] == 0)
+            continue;
+        text_out_format(out, "%s%zu with b%c stuck at ", first ? ": " : ", ", c->saturated_axis[a],
+                        "xyz"[a]);
+        if (low != 0.0 && high != 0.0)
+            text_out_format(out, "%.6g or %.6g", low, high);
+        else
+            text_out_format(out, "%.6g", low != 0.0 ? low : high);
+        first = 0;
+    }
+    text_out_str(out, first ? " (flagged over range by the device)" : "");
+    text_out_format(out, "; %s", c->screened_kept ? kept_words : "they were set aside");
+}
+
+static void say_temperature_outliers(text_out *out, const fluxcal_calibration *c)
+{
+    if (c->version < 2)
+        return;
+    text_out_format(out,
+                    "%zu readings have a temperature far from their neighbours' (a bad "
+                    "temperature reading?); %s",
+                    c->temperature_outliers, c->screened_kept ? kept_words : "they were set aside");
+}
+
+/* Which unit would make readings ratio times the field's size agree with
+ * it, in words ("" when none fits within a factor 1.5). */
+static void say_unit_for(text_out *out, double ratio)
+{
+    static const struct {
+        double ratio;
+        const char *words;
+    } units[] = {{1e-3, "readings in uT"},     {1e-2, "readings in mG"},
+                 {1e-5, "readings in G"},      {1e-9, "readings in T"},
+                 {1e3, "a field given in uT"}, {1e-6, "readings in uT against a field in mG"}};
+    size_t i;
+    for (i = 0; i < sizeof units / sizeof units[0]; i++)
+        if (ratio > units[i].ratio / 1.5 && ratio < units[i].ratio * 1.5) {
+            text_out_format(out, "%s would explain it", units[i].words);
+            return;
+        }
+    if (ratio > 1.0)
+        text_out_format(out,
+                        "raw counts of %.3g nT, or a field in another unit than nT, would "
+                        "explain it",
+                        1.0 / ratio);
+    else
+        text_out_format(out, "raw counts of %.3g nT would explain it", 1.0 / ratio);
+}
+
+static void say_unit_mismatch(text_out *out, const fluxcal_calibration *c)
+{
+    if (c->version < 2)
+        return;
+    text_out_format(out, "the readings are %.3g times the field's size, though read as %s (",
+                    c->radius_ratio, c->unit);
+    say_unit_for(out, c->radius_ratio);
+    text_out_str(out, "): the scale factors take up the difference");
+}
+
+static void say_drift(text_out *out, const fluxcal_calibration *c)
+{
+    int i, worst = 0;
+    if (c->version < 2)
+        return;
+    for (i = 1; i < 9; i++)
+        if (fabs(c->halves_sigmas[i]) > fabs(c->halves_sigmas[worst]))
+            worst = i;
+    text_out_format(out,
+                    "the recording's first and second halves in time disagree beyond their "
+                    "uncertainty (%s moves by %.3g%s, %.1f sigma): the sensor or the field "
+                    "drifted during it",
+                    fluxcal_param_name(worst),
+                    worst >= 6 ? c->halves_difference[worst] * 180.0 / 3.14159265358979323846
+                               : c->halves_difference[worst],
+                    worst < 3   ? " nT"
+                    : worst < 6 ? ""
+                                : " deg",
+                    c->halves_sigmas[worst]);
+}
+
 /* The order every front end shows them in: what happened to the input
  * first, then the fit's findings. */
 static const warning_words table[] = {
+    {FLUXCAL_WARN_SATURATED, "saturated", say_saturated},
+    {FLUXCAL_WARN_TEMPERATURE_OUTLIERS, "temperature_outliers", say_temperature_outliers},
+    {FLUXCAL_WARN_UNIT_MISMATCH, "unit_mismatch", say_unit_mismatch},
     {FLUXCAL_WARN_REFERENCE_GAPS, "reference_gaps", say_reference_gaps},
     {FLUXCAL_WARN_FIELD_UNUSED, "field_unused", say_field_unused},
     {FLUXCAL_WARN_REFERENCE_UNUSED, "reference_unused", say_reference_unused},
@@ -181,6 +299,7 @@ static const warning_words table[] = {
     {FLUXCAL_WARN_REPEATED, "repeated", say_repeated},
     {FLUXCAL_WARN_OUTLIERS, "outliers", say_outliers},
     {FLUXCAL_WARN_CORRELATED, "correlated", say_correlated},
+    {FLUXCAL_WARN_DRIFT, "drift", say_drift},
     {FLUXCAL_WARN_NO_HANDOVER, "no_handover", say_no_handover},
 };
 #define WARNINGS (sizeof table / sizeof table[0])
@@ -226,7 +345,7 @@ size_t fluxcal_calibration_warning_count(const fluxcal_calibration *c)
 {
     const char *start;
     size_t i, count = 0, length;
-    if (c == NULL || c->version != FLUXCAL_CALIBRATION_VERSION)
+    if (c == NULL || c->version < 1 || c->version > FLUXCAL_CALIBRATION_VERSION)
         return 0;
     for (i = 0; i < WARNINGS; i++)
         count += (c->warnings & table[i].flag) != 0;
@@ -239,7 +358,7 @@ int fluxcal_calibration_warning(const fluxcal_calibration *c, size_t index, unsi
     text_out out;
     const char *start = "";
     size_t i, length = 0;
-    if (c == NULL || c->version != FLUXCAL_CALIBRATION_VERSION || needed == NULL)
+    if (c == NULL || c->version < 1 || c->version > FLUXCAL_CALIBRATION_VERSION || needed == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     text_out_init(&out, buffer, size);
     for (i = 0; i < WARNINGS; i++) {
@@ -257,6 +376,58 @@ int fluxcal_calibration_warning(const fluxcal_calibration *c, size_t index, unsi
     if (flag != NULL)
         *flag = 0;
     text_out_bytes(&out, start, length);
+    return file_finish(&out, needed);
+}
+
+/* ---- The models compared ---- */
+
+/* A parameter's value with its unit, in the file's units. */
+static void say_value(text_out *out, int p, double v)
+{
+    if (p >= 6)
+        text_out_format(out, "%.4g deg", angle_deg(v));
+    else if (p >= 3)
+        text_out_format(out, "%.6g", v);
+    else
+        text_out_format(out, "%.5g nT", v);
+}
+
+int fluxcal_model_selection_line(const fluxcal_calibration *c, size_t index, char *buffer,
+                                 size_t size, size_t *needed)
+{
+    const fluxcal_model_score *s;
+    text_out out;
+    if (c == NULL || needed == NULL || c->version < 2 || index >= c->model_candidates ||
+        index >= FLUXCAL_MODEL_CANDIDATES)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    s = &c->model_selection[index];
+    text_out_init(&out, buffer, size);
+    {
+        const char *name = fluxcal_model_name(s->model) ? fluxcal_model_name(s->model) : "?";
+        size_t length = strlen(name);
+        text_out_str(&out, name);
+        text_out_bytes(&out, "          ", length < 9 ? 10 - length : 1);
+        text_out_format(&out, "%u parameters: ", s->free_parameters);
+    }
+    if (s->status == FLUXCAL_OK) {
+        text_out_format(&out, "modulus residual %.4g nT, criterion %+.4g", s->residual_rms_nT,
+                        s->criterion);
+        if (index == 0 && s->model == c->model)
+            text_out_str(&out, " (fitted)");
+    } else if (s->status == FLUXCAL_ERR_MODEL_MISMATCH && s->held_parameter >= 0 &&
+               s->held_parameter < 9) {
+        text_out_format(&out, "refused: holds %s at ", fluxcal_param_name(s->held_parameter));
+        say_value(&out, s->held_parameter, s->held_parameter >= 3 && s->held_parameter < 6);
+        text_out_format(&out, ", the %s model, which fits better, puts it at ",
+                        fluxcal_model_name(s->held_judged_by)
+                            ? fluxcal_model_name(s->held_judged_by)
+                            : "other");
+        say_value(&out, s->held_parameter, s->held_estimate);
+        text_out_str(&out, " +- ");
+        say_value(&out, s->held_parameter, s->held_stddev);
+    } else {
+        text_out_format(&out, "refused: %s", fluxcal_strerror(s->status));
+    }
     return file_finish(&out, needed);
 }
 
@@ -311,6 +482,51 @@ static void refuse_unobservable(text_out *out, const fluxcal_calibrate_result *r
                         fluxcal_model_name(r->determinable_model));
 }
 
+static void refuse_unit(text_out *out, const fluxcal_calibrate_result *r)
+{
+    const fluxcal_calibration *c = &r->calibration;
+    double ratio = r->version >= 5 ? c->radius_ratio : 0.0;
+    text_out_format(out,
+                    "the readings are %.3g times the size of the field (%.6g nT) they are "
+                    "fitted against (",
+                    ratio, r->field_nT > 0.0 ? r->field_nT : c->field_nT);
+    say_unit_for(out, ratio);
+    text_out_str(out, "); give the readings' unit, or the field in nT");
+}
+
+static void refuse_model_mismatch(text_out *out, const fluxcal_calibrate_result *r)
+{
+    const fluxcal_calibration *c = &r->calibration;
+    const fluxcal_model_score *s = NULL;
+    size_t i;
+    for (i = 0; r->version >= 5 && i < c->model_candidates; i++)
+        if (c->model_selection[i].model == r->model &&
+            c->model_selection[i].status == FLUXCAL_ERR_MODEL_MISMATCH)
+            s = &c->model_selection[i];
+    text_out_format(out, "the %s model holds ", fluxcal_model_name(r->model));
+    if (s == NULL || s->held_parameter < 0) {
+        text_out_str(out, "parameters at values the readings reject");
+        return;
+    }
+    {
+        int p = s->held_parameter, angle = p >= 6;
+        double to = angle ? 180.0 / 3.14159265358979323846 : 1.0;
+        text_out_format(
+            out,
+            "%s at %g%s, but the %s model, which fits the readings better, puts it "
+            "at %.6g +- %.2g%s: fit that model, or auto",
+            fluxcal_param_name(p), p >= 3 && p < 6 ? 1.0 : 0.0,
+            p < 3   ? " nT"
+            : angle ? " deg"
+                    : "",
+            fluxcal_model_name(s->held_judged_by) ? fluxcal_model_name(s->held_judged_by) : "other",
+            s->held_estimate * to, s->held_stddev * to,
+            p < 3   ? " nT"
+            : angle ? " deg"
+                    : "");
+    }
+}
+
 static void refuse_outliers(text_out *out, const fluxcal_calibrate_result *r)
 {
     text_out_format(out, "%s: %zu of %zu", fluxcal_strerror(FLUXCAL_ERR_OUTLIERS), r->outliers,
@@ -342,6 +558,12 @@ int fluxcal_calibrate_refusal(const fluxcal_calibrate_result *r, int status, cha
         break;
     case FLUXCAL_ERR_OUTLIERS:
         refuse_outliers(&out, r);
+        break;
+    case FLUXCAL_ERR_UNIT_MISMATCH:
+        refuse_unit(&out, r);
+        break;
+    case FLUXCAL_ERR_MODEL_MISMATCH:
+        refuse_model_mismatch(&out, r);
         break;
     case FLUXCAL_ERR_BAD_PARAMS:
         if (r->method == FLUXCAL_METHOD_VECTOR) {

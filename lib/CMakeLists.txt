@@ -17,10 +17,12 @@ set(FLUXCAL_SOURCES
   geomag.c
   linalg.c
   median.c
+  models.c
   thermal.c
   model.c
   observability.c
   reference.c
+  screen.c
   sim.c
   status.c
   vector.c

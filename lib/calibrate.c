@@ -9,13 +9,16 @@
 #define OPTIONS_V3_SIZE offsetof(fluxcal_calibrate_options, temperature_C)
 #define RESULT_V1_SIZE offsetof(fluxcal_calibrate_result, outliers)
 #define RESULT_V2_SIZE offsetof(fluxcal_calibrate_result, model)
+#define OPTIONS_V4_SIZE offsetof(fluxcal_calibrate_options, over_range)
 #define RESULT_V3_SIZE offsetof(fluxcal_calibrate_result, calibration)
+#define RESULT_V4_SIZE (RESULT_V3_SIZE + FLUXCAL_CALIBRATION_V1_SIZE)
 
 static size_t options_size(unsigned int version)
 {
     return version == 1   ? OPTIONS_V1_SIZE
            : version == 2 ? OPTIONS_V2_SIZE
            : version == 3 ? OPTIONS_V3_SIZE
+           : version == 4 ? OPTIONS_V4_SIZE
                           : sizeof(fluxcal_calibrate_options);
 }
 
@@ -24,6 +27,7 @@ static size_t result_size(unsigned int version)
     return version == 1   ? RESULT_V1_SIZE
            : version == 2 ? RESULT_V2_SIZE
            : version == 3 ? RESULT_V3_SIZE
+           : version == 4 ? RESULT_V4_SIZE
                           : sizeof(fluxcal_calibrate_result);
 }
 
@@ -65,7 +69,7 @@ int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result, unsigned int
     if (version >= 3)
         result->determinable_model = -1;
     if (version >= 4)
-        fluxcal_calibration_init(&result->calibration, FLUXCAL_CALIBRATION_VERSION);
+        fluxcal_calibration_init(&result->calibration, version == 4 ? 1 : 2);
     return FLUXCAL_OK;
 }
 
@@ -83,13 +87,16 @@ size_t fluxcal_calibrate_workspace_size(void)
     return calibrate_fit_workspace_size();
 }
 
-/* A log's readings, their |B| and temperatures (doubles) and their places
- * (size_t) follow the fit's part. */
+/* The readings a stage keeps (a log's, those not set aside), their |B| and
+ * temperatures (doubles), their places (size_t) and a flag each follow the
+ * fit's part. */
 size_t fluxcal_calibrate_workspace_size_for(const fluxcal_calibrate_options *options, size_t n)
 {
     size_t base = FLUXCAL_ALIGN_UP(calibrate_fit_workspace_size());
-    size_t per_reading = 5 * sizeof(double) + sizeof(size_t);
-    if (options == NULL || options->version < 4 || options->log_count == 0)
+    size_t per_reading = 5 * sizeof(double) + sizeof(size_t) + 1;
+    /* from version 5 any reading may be set aside before the fit */
+    if (options == NULL || options->version < 4 ||
+        (options->version == 4 && options->log_count == 0))
         return calibrate_fit_workspace_size();
     if (n > (SIZE_MAX - base) / per_reading)
         return SIZE_MAX;
@@ -233,6 +240,8 @@ static int calibrate_run(const calibrate_job *given, fluxcal_calibrate_result *r
         rc = FLUXCAL_ERR_TOO_FEW_SAMPLES;
     if (rc == FLUXCAL_OK && o->log_count > 0)
         rc = stage_reference_log(&job, r);
+    if (rc == FLUXCAL_OK && job.caller_version >= 5)
+        rc = stage_screen(&job, r);
     r->reference = job.reference != NULL || o->log_count > 0 ? FLUXCAL_REFERENCE_PER_SAMPLE
                    : o->field_nT > 0.0                       ? FLUXCAL_REFERENCE_CONSTANT
                                                              : FLUXCAL_REFERENCE_RELATIVE;
@@ -301,7 +310,8 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
         rc = resolve_field(&o);
     if (rc == FLUXCAL_OK)
         rc = fluxcal_workspace_claim(workspace, workspace_size,
-                                     fluxcal_calibrate_workspace_size_for(&o, n));
+                                     o.log_count > 0 ? fluxcal_calibrate_workspace_size_for(&o, n)
+                                                     : calibrate_fit_workspace_size());
     memset(&job, 0, sizeof job);
     job.o = &o;
     job.caller_version = options != NULL ? options->version : FLUXCAL_CALIBRATE_OPTIONS_VERSION;
@@ -312,14 +322,19 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     job.vectors = o.reference_vectors_nT;
     job.ws = workspace;
     job.ws_size = calibrate_fit_workspace_size();
+    job.room_to_set_aside =
+        rc == FLUXCAL_OK && workspace_size >= fluxcal_calibrate_workspace_size_for(&o, n);
     if (rc == FLUXCAL_OK)
         rc = calibrate_run(&job, r);
     if (rc == FLUXCAL_ERR_UNOBSERVABLE || rc == FLUXCAL_ERR_OUTLIERS ||
-        rc == FLUXCAL_ERR_TOO_FEW_SAMPLES || rc == FLUXCAL_ERR_BAD_PARAMS)
+        rc == FLUXCAL_ERR_TOO_FEW_SAMPLES || rc == FLUXCAL_ERR_BAD_PARAMS ||
+        rc == FLUXCAL_ERR_UNIT_MISMATCH || rc == FLUXCAL_ERR_MODEL_MISMATCH)
         withhold(r, rc);
     if (r != result) {
         memcpy(result, r, result_size(version));
         result->version = version;
+        if (version == 4)
+            result->calibration.version = 1;
     }
     return rc;
 }

@@ -94,11 +94,13 @@ static void correlation_factors(size_t n, const double *raw, const double *refer
                                 const fluxcal_calibrate_result *r, double factor[9],
                                 double evidence[9])
 {
-    int batch = r->method == FLUXCAL_METHOD_BATCH, i;
+    int i;
     double variance[9];
-    fluxcal_block_jackknife(
-        &r->params, n, raw, reference, r->field_nT, batch ? r->outlier_limit_nT : 0.0,
-        batch ? r->outlier_run_limit_nT : 0.0, r->held, CORRELATION_BLOCKS, variance, evidence);
+    /* the filter's gate is its outlier limit: what it left out, the
+     * stretches' estimates leave out too */
+    fluxcal_block_jackknife(&r->params, n, raw, reference, r->field_nT, r->outlier_limit_nT,
+                            r->outlier_run_limit_nT, r->held, CORRELATION_BLOCKS, variance,
+                            evidence);
     for (i = 0; i < 9; i++) {
         double white = r->covariance[10 * i];
         factor[i] = r->held & FLUXCAL_PARAM_BIT(i)       ? 1.0
@@ -170,89 +172,6 @@ static int widen_for_information(const fluxcal_calibrate_options *o, size_t take
     return FLUXCAL_OK;
 }
 
-/* The batch fit holding `held` (fluxcal_fit_options.held). */
-static int run_batch(const fluxcal_calibrate_options *o, unsigned int held, size_t n,
-                     const double *raw, const double *reference, void *ws, size_t ws_size,
-                     fluxcal_fit_result *fr)
-{
-    fluxcal_fit_options fo;
-    fluxcal_fit_options_init(&fo, FLUXCAL_FIT_OPTIONS_VERSION);
-    fo.field_nT = reference != NULL ? 0.0 : o->field_nT;
-    fo.noise_nT = o->noise_nT;
-    fo.max_iterations = o->max_iterations;
-    fo.tolerance = o->tolerance;
-    fo.unobservable_limit = o->unobservable_limit;
-    fo.keep_outliers = o->keep_outliers;
-    fo.outlier_sigmas = o->outlier_sigmas;
-    fo.held = held;
-    fluxcal_fit_result_init(fr, FLUXCAL_FIT_RESULT_VERSION);
-    return fluxcal_fit(&fo, n, raw, reference, ws, ws_size, fr);
-}
-
-/* A batch fit of `model` into the result. The fit's own figures are the
- * ones calibrate_figures would compute (the same corrections, sums and
- * order), so they are taken as they are. */
-static void take_batch(const fluxcal_fit_result *fr, int model, fluxcal_calibrate_result *res)
-{
-    res->model = model;
-    res->held = fluxcal_model_held(model);
-    res->params = fr->params;
-    memcpy(res->covariance, fr->covariance, sizeof fr->covariance);
-    memcpy(res->stddev, fr->stddev, sizeof fr->stddev);
-    res->raw_rms_nT = fr->raw_rms_nT;
-    res->residual_rms_nT = fr->residual_rms_nT;
-    res->sigma_nT = fr->sigma_nT;
-    res->field_nT = fr->field_nT;
-    res->condition = fr->condition;
-    res->coverage = fr->coverage;
-    res->iterations = fr->iterations;
-    res->stop = fr->stop;
-    res->unobservable = fr->unobservable;
-    res->outliers = fr->outliers;
-    res->outlier_limit_nT = fr->outlier_limit_nT;
-    res->outlier_run_limit_nT = fr->outlier_run_limit_nT;
-}
-
-/* Reduced models, richest first: the attitudes that leave the full model
- * undetermined may still determine one of these. */
-static const int reduced_models[] = {FLUXCAL_MODEL_DIAGONAL, FLUXCAL_MODEL_PLANAR_Z,
-                                     FLUXCAL_MODEL_PLANAR_X, FLUXCAL_MODEL_PLANAR_Y,
-                                     FLUXCAL_MODEL_OFFSETS};
-
-/* The batch fit of the model asked for, or for auto the richest the
- * attitudes determine. When the model asked for is refused as
- * undetermined, the reduced models that hold more are tried for the
- * message's sake (determinable_model), and none of their figures stay. */
-static int run_models(const fluxcal_calibrate_options *o, size_t n, const double *raw,
-                      const double *reference, void *ws, size_t ws_size,
-                      fluxcal_calibrate_result *res)
-{
-    fluxcal_fit_result fr;
-    int model = o->model == FLUXCAL_MODEL_AUTO ? FLUXCAL_MODEL_FULL : o->model, rc;
-    unsigned int held = fluxcal_model_held(model);
-    size_t i;
-    rc = run_batch(o, held, n, raw, reference, ws, ws_size, &fr);
-    take_batch(&fr, model, res);
-    res->determinable_model = rc == FLUXCAL_ERR_UNOBSERVABLE ? -1 : model;
-    if (rc != FLUXCAL_ERR_UNOBSERVABLE)
-        return rc;
-    for (i = 0; i < sizeof reduced_models / sizeof reduced_models[0]; i++) {
-        unsigned int reduced = fluxcal_model_held(reduced_models[i]);
-        int trial_rc;
-        if ((reduced & held) != held || reduced == held)
-            continue; /* not a reduction of the model asked for */
-        trial_rc = run_batch(o, reduced, n, raw, reference, ws, ws_size, &fr);
-        if (trial_rc == FLUXCAL_ERR_UNOBSERVABLE)
-            continue;
-        res->determinable_model = reduced_models[i];
-        if (o->model != FLUXCAL_MODEL_AUTO)
-            return rc;
-        take_batch(&fr, reduced_models[i], res);
-        return trial_rc;
-    }
-    return rc;
-}
-
 /* The batch fit's figures, unless they overflowed (readings of absurd
  * size): then calibrate_figures', which do not. */
 static int batch_figures(const calibrate_job *job, fluxcal_calibrate_result *r)
@@ -316,10 +235,11 @@ int stage_nine(const calibrate_job *job, fluxcal_calibrate_result *r)
     r->model = FLUXCAL_MODEL_FULL;
     rc = o->method == FLUXCAL_METHOD_EKF
              ? calibrate_ekf(o, job->n, job->raw, job->reference, job->ws, job->ws_size, r)
-             : run_models(o, job->n, job->raw, job->reference, job->ws, job->ws_size, r);
+             : calibrate_models(o, job->n, job->raw, job->reference, job->ws, job->ws_size, r);
     if (o->method == FLUXCAL_METHOD_EKF && rc != FLUXCAL_ERR_UNOBSERVABLE)
         r->determinable_model = FLUXCAL_MODEL_FULL;
-    if (rc == FLUXCAL_ERR_UNOBSERVABLE || rc == FLUXCAL_ERR_OUTLIERS) {
+    if (rc == FLUXCAL_ERR_UNOBSERVABLE || rc == FLUXCAL_ERR_OUTLIERS ||
+        rc == FLUXCAL_ERR_MODEL_MISMATCH) {
         fluxcal_params_identity(&identity);
         fluxcal_params_identity(&r->params);
         fluxcal_coverage(&identity, job->n, job->raw, &r->coverage_raw);

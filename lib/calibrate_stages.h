@@ -19,6 +19,7 @@ typedef struct calibrate_job {
     const size_t *kept_index; /* each fitted reading's place among those given; NULL: the same */
     void *ws;                 /* the fit's (or the filter's) workspace */
     size_t ws_size;
+    int room_to_set_aside; /* the workspace has the readings' part past the fit's */
 } calibrate_job;
 
 /* The workspace's first part: the fit's or the filter's, whichever is larger. */
@@ -27,12 +28,23 @@ size_t calibrate_fit_workspace_size(void);
 /* With options->log_count: the readings within the log, their |B| from it,
  * and their temperatures, into the workspace past its first part. */
 int stage_reference_log(calibrate_job *job, fluxcal_calibrate_result *r);
+/* Options version 5 (screen.c): the saturated readings and those with a
+ * stray temperature set aside, into the same part of the workspace, and
+ * the readings' size judged against the field. */
+int stage_screen(calibrate_job *job, fluxcal_calibrate_result *r);
 /* The vector calibration (vector.h), record and all. */
 int stage_vector(const calibrate_job *job, fluxcal_calibrate_result *r);
 /* The nine parameters by the batch fit (with the model's choice) or the
  * filter, with the figures, the widening and the warnings; the result's
  * version 3 fields. */
 int stage_nine(const calibrate_job *job, fluxcal_calibrate_result *r);
+/* The batch fit's part of stage_nine (models.c): the model asked for, or
+ * auto's choice among the candidates by evidence, into the result and the
+ * record's model_selection; FLUXCAL_ERR_MODEL_MISMATCH for a reduced model
+ * whose held value the readings reject. */
+int calibrate_models(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                     const double *reference, void *ws, size_t ws_size,
+                     fluxcal_calibrate_result *r);
 /* The filter's part of stage_nine. */
 int calibrate_ekf(const fluxcal_calibrate_options *o, size_t n, const double *raw,
                   const double *reference, void *ws, size_t ws_size, fluxcal_calibrate_result *r);
@@ -57,6 +69,8 @@ int calibrate_usable(const double *raw, const double *reference, size_t k);
 int calibrate_figures(const fluxcal_params *params, size_t n, const double *raw,
                       const double *reference, double field, int skip_unusable,
                       fluxcal_figures *fig);
+/* The readings' size over the field (screen.c's unit check); 0 without a field. */
+double calibrate_radius_ratio(size_t n, const double *raw, double field);
 /* The readings' mean modulus, over those that have one. */
 double calibrate_raw_radius(size_t n, const double *raw);
 /* The covariance times variance, held to the observability rule again: a

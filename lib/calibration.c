@@ -74,13 +74,18 @@ unsigned int fluxcal_model_held(int model)
     }
 }
 
+size_t fluxcal_calibration_size(unsigned int version)
+{
+    return version == 1 ? FLUXCAL_CALIBRATION_V1_SIZE : sizeof(fluxcal_calibration);
+}
+
 int fluxcal_calibration_init(fluxcal_calibration *calibration, unsigned int version)
 {
     if (calibration == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (version != FLUXCAL_CALIBRATION_VERSION)
+    if (version < 1 || version > FLUXCAL_CALIBRATION_VERSION)
         return FLUXCAL_ERR_VERSION;
-    memset(calibration, 0, sizeof *calibration);
+    memset(calibration, 0, fluxcal_calibration_size(version));
     calibration->version = version;
     calibration->kind = FLUXCAL_KIND_SENSOR;
     calibration->method = FLUXCAL_METHOD_MANUAL;
@@ -128,7 +133,7 @@ int fluxcal_calibration_check(const fluxcal_calibration *c)
     int rc;
     if (c == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
-    if (c->version != FLUXCAL_CALIBRATION_VERSION)
+    if (c->version < 1 || c->version > FLUXCAL_CALIBRATION_VERSION)
         return FLUXCAL_ERR_VERSION;
     if (fluxcal_kind_name(c->kind) == NULL)
         return FLUXCAL_ERR_INVALID_ARGUMENT;

@@ -144,6 +144,42 @@ int fluxcal_evaluate(const fluxcal_params *params, size_t n, const double *raw_n
     return FLUXCAL_OK;
 }
 
+/* The readings' size over the field: their median modulus, and their
+ * spread about their centroid, each over |B|. A hard-iron offset moves the
+ * first, a narrow cap of attitudes shrinks the second; readings in another
+ * unit than the field's move both by the same factor. The one nearer 1 is
+ * the ratio. 0 when there is no field (relative) to compare with. */
+double calibrate_radius_ratio(size_t n, const double *raw, double field)
+{
+    fluxcal_median moduli;
+    double mean[3] = {0.0, 0.0, 0.0}, sum_sq = 0.0, spread, by_modulus, by_spread;
+    size_t k, used = 0;
+    int a;
+    if (!(field > 0.0))
+        return 0.0;
+    fluxcal_median_reset(&moduli);
+    for (k = 0; k < n; k++) {
+        const double *r = raw + 3 * k;
+        double m = calibrate_modulus(r);
+        if (!isfinite(m))
+            continue;
+        fluxcal_median_add(&moduli, m);
+        for (a = 0; a < 3; a++)
+            mean[a] += r[a];
+        sum_sq += m * m;
+        used++;
+    }
+    if (used == 0)
+        return 0.0;
+    for (a = 0; a < 3; a++)
+        mean[a] /= (double)used;
+    spread = sqrt(fmax(
+        sum_sq / (double)used - (mean[0] * mean[0] + mean[1] * mean[1] + mean[2] * mean[2]), 0.0));
+    by_modulus = fluxcal_median_value(&moduli) / field;
+    by_spread = spread / field;
+    return fabs(log(by_modulus)) < fabs(log(by_spread)) ? by_modulus : by_spread;
+}
+
 int fluxcal_calibration_evaluate(fluxcal_calibration *calibration, size_t n, const double *raw_nT,
                                  const double *reference_nT, double field_nT)
 {
@@ -164,5 +200,7 @@ int fluxcal_calibration_evaluate(fluxcal_calibration *calibration, size_t n, con
     calibration->reference =
         reference_nT != NULL ? FLUXCAL_REFERENCE_PER_SAMPLE : FLUXCAL_REFERENCE_CONSTANT;
     calibration->field_nT = figures.field_nT;
+    if (calibration->version >= 2)
+        calibration->radius_ratio = calibrate_radius_ratio(n, raw_nT, figures.field_nT);
     return FLUXCAL_OK;
 }

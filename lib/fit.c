@@ -95,6 +95,52 @@ typedef struct fit_job {
     fit_state st;
 } fit_job;
 
+#define HELD_SCALES (FLUXCAL_PARAM_BIT(3) | FLUXCAL_PARAM_BIT(4) | FLUXCAL_PARAM_BIT(5))
+
+/* How many times the readings' median modulus a reading's modulus may be
+ * before it cannot be a reading of the field at all: far beyond any offset
+ * and scale error a sensor has, and far inside a stuck ADC's full scale or a
+ * 1e8 from a corrupted line. */
+#define GROSS_MODULUS_FACTOR 10.0
+
+/* The centroid and spread of the readings without the gross ones: the
+ * start centres on them, and one reading at 1e8 nT among 600 would move a
+ * plain mean by 1.7e5 nT and make every start fail. The median modulus does
+ * not move for any share of gross readings below a half, so below the
+ * outlier refusal they cannot move the start; the outlier rule then sets
+ * them aside with the rest. Readings with none leave the scan's figures as
+ * they are, to the bit. */
+static void centre_without_gross(fit_job *j, size_t n, const double *raw)
+{
+    fluxcal_median moduli;
+    double limit_sq, sum[3] = {0.0, 0.0, 0.0}, sum_sq = 0.0, mean_sq = 0.0;
+    size_t k, kept = 0;
+    int i;
+    fluxcal_median_reset(&moduli);
+    for (k = 0; k < n; k++)
+        fluxcal_median_add(&moduli, sqrt(raw[3 * k] * raw[3 * k] + raw[3 * k + 1] * raw[3 * k + 1] +
+                                         raw[3 * k + 2] * raw[3 * k + 2]));
+    limit_sq = GROSS_MODULUS_FACTOR * fluxcal_median_value(&moduli);
+    limit_sq *= limit_sq;
+    for (k = 0; k < n; k++) {
+        const double *r = raw + 3 * k;
+        double modulus_sq = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        if (modulus_sq > limit_sq)
+            continue;
+        for (i = 0; i < 3; i++)
+            sum[i] += r[i];
+        sum_sq += modulus_sq;
+        kept++;
+    }
+    if (kept == n || kept < NP)
+        return;
+    for (i = 0; i < 3; i++) {
+        j->mean[i] = sum[i] / (double)kept;
+        mean_sq += j->mean[i] * j->mean[i];
+    }
+    j->spread = sqrt(fmax(sum_sq / (double)kept - mean_sq, 0.0));
+}
+
 /* The readings checked and summed, and the field they are fitted against:
  * the reference, the constant, or their own spread (relative). */
 static int take_readings(fit_job *j, size_t n, const double *raw_nT, const double *reference_nT)
@@ -107,6 +153,7 @@ static int take_readings(fit_job *j, size_t n, const double *raw_nT, const doubl
                           j->mean, &j->spread, &mean_reference, &j->moduli);
     if (rc != FLUXCAL_OK)
         return rc;
+    centre_without_gross(j, n, raw_nT);
     all->n = n;
     all->stride = 1;
     all->raw = raw_nT;
@@ -144,6 +191,24 @@ static void centroid_start(fit_job *j)
         j->st.rule = fit_outliers_beyond(fit_robust_limit(j->ws, &j->work, &j->st), j->st.level);
 }
 
+/* The offsets model determines the offsets of readings in a plane too,
+ * from their circle, where the ellipsoid and the sphere are any surface
+ * through it: that start is taken when it fits the readings better (by
+ * their median residual) than the one found, or when none was. */
+static int plane_offsets_start(fit_job *j, int started)
+{
+    fit_state *st = &j->st, plane = *st;
+    if (fit_plane_offsets_start(j->ws, &j->work, j->mean, j->spread, plane.x) != 0)
+        return started;
+    if (started == 0 &&
+        !(fit_median_residual(j->ws, &j->work, &plane) < fit_median_residual(j->ws, &j->work, st)))
+        return started;
+    *st = plane;
+    if (st->level != HUGE_VAL)
+        st->rule = fit_outliers_beyond(fit_robust_limit(j->ws, &j->work, st), st->level);
+    return 0;
+}
+
 /* The start (fit_start.c) on the working set, with the outlier level and
  * its first limit. */
 static void start(fit_job *j)
@@ -168,6 +233,8 @@ static void start(fit_job *j)
                       ? fit_robust_start(j->ws, &j->work, j->mean, j->spread, st)
                       : fit_algebraic_start(j->ws, &j->all, &rule, j->mean, j->spread, st->x);
     }
+    if ((j->ws->held & HELD_SCALES) == HELD_SCALES)
+        started = plane_offsets_start(j, started);
     if (started != 0)
         centroid_start(j);
     fit_hold_start(j->ws, &j->work, st);

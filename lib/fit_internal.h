@@ -232,6 +232,8 @@ void fit_rescale_to_field(double x[NP], double current_mean, double field);
 int fit_robust_start(struct fit_workspace *ws, const sample_set *s, const double mean[3],
                      double spread, fit_state *st);
 int fit_planar_axis(unsigned int held);
+int fit_plane_offsets_start(struct fit_workspace *ws, const sample_set *s, const double mean[3],
+                            double spread, double x[NP]);
 int fit_planar_start(struct fit_workspace *ws, const sample_set *s, keep_rule *rule, int a,
                      const double mean[3], double spread, double x[NP]);
 void fit_hold_start(struct fit_workspace *ws, const sample_set *s, fit_state *st);

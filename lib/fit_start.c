@@ -247,6 +247,46 @@ int fit_planar_start(struct fit_workspace *ws, const sample_set *s, keep_rule *r
     return fit_valid_state(x) ? 0 : -1;
 }
 
+/* Closed-form start of the offsets model on readings in a plane, where the
+ * ellipsoid and the sphere do not exist: the plane is the one across the
+ * axis the readings spread least along, the in-plane offsets the circle's
+ * centre, and the normal offset where the field's magnitude puts it, the
+ * readings' mean along the axis less the out-of-plane component
+ * sqrt(|B|^2 - r^2) on the side nearer zero (both fit the modulus; the
+ * smaller offset is a sensor's). -1 when they make no circle. */
+int fit_plane_offsets_start(struct fit_workspace *ws, const sample_set *s, const double mean[3],
+                            double spread, double x[NP])
+{
+    keep_rule rule;
+    double second[3] = {0.0, 0.0, 0.0}, circle[NP], out_sq, field = 0.0;
+    size_t k, kept = 0;
+    int a = 0, i;
+    for (k = 0; k < s->n; k += s->stride) {
+        for (i = 0; i < 3; i++) {
+            double d = s->raw[3 * k + i] - mean[i];
+            second[i] += d * d;
+        }
+        field += field_at(s, k);
+        kept++;
+    }
+    for (i = 1; i < 3; i++)
+        if (second[i] < second[a])
+            a = i;
+    fit_keep_all(&rule);
+    if (kept == 0 || fit_planar_start(ws, s, &rule, a, mean, spread, circle) != 0)
+        return -1;
+    field /= (double)kept;
+    for (i = 0; i < NP; i++)
+        x[i] = i >= 3 && i < 6 ? 1.0 : 0.0;
+    x[(a + 1) % 3] = circle[(a + 1) % 3] * circle[3 + (a + 1) % 3];
+    x[(a + 2) % 3] = circle[(a + 2) % 3] * circle[3 + (a + 2) % 3];
+    /* the circle's raw radius is k_in times the in-plane field */
+    out_sq = field * field - (field * field - mean[a] * mean[a]) * circle[3 + (a + 1) % 3] *
+                                 circle[3 + (a + 1) % 3];
+    x[a] = mean[a] - copysign(sqrt(fmax(out_sq, 0.0)), mean[a]);
+    return fit_valid_state(x) ? 0 : -1;
+}
+
 /* A start of a reduced model: the held parameters at their nominal values,
  * and the robust limit judged afresh at them (the model's own misfit is
  * in every residual, and is no reading's fault). */

@@ -10,6 +10,10 @@
 #define FLUXCAL_TAG_EKF 0x464c5845u /* "FLXE" */
 #define FLUXCAL_TAG_SIM 0x464c5853u /* "FLXS" */
 
+/* The part of a record an older caller's struct holds. */
+#define FLUXCAL_CALIBRATION_V1_SIZE offsetof(fluxcal_calibration, screened_kept)
+size_t fluxcal_calibration_size(unsigned int version);
+
 /* A name into a record's fixed buffer of size bytes: NUL-terminated, cut
  * at a UTF-8 character boundary when it is longer; NULL gives "". */
 void fluxcal_copy_name(char *to, size_t size, const char *from);

@@ -38,6 +38,10 @@ static const struct status_text status_texts[] = {
     {FLUXCAL_ERR_IO, "FLUXCAL_ERR_IO", "the file could not be read or written"},
     {FLUXCAL_ERR_EXISTS, "FLUXCAL_ERR_EXISTS", "the file exists"},
     {FLUXCAL_ERR_OUT_OF_MEMORY, "FLUXCAL_ERR_OUT_OF_MEMORY", "out of memory"},
+    {FLUXCAL_ERR_MODEL_MISMATCH, "FLUXCAL_ERR_MODEL_MISMATCH",
+     "the model holds a parameter at a value the readings reject"},
+    {FLUXCAL_ERR_UNIT_MISMATCH, "FLUXCAL_ERR_UNIT_MISMATCH",
+     "the readings and the field differ by more than a factor 3"},
 };
 
 static const struct status_text *find_status(int code)

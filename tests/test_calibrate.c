@@ -463,6 +463,17 @@ static void test_reduced_models_recover_what_they_fit(void **state)
     assert_status(model_calibrate(FLUXCAL_MODEL_OFFSETS, 0.0, run.n, run.raw, &r), FLUXCAL_OK);
     assert_near(r.params.scale[0], r.params.scale[1], 1e-12);
     assert_near(r.params.scale[0], r.params.scale[2], 1e-12);
+    /* by evidence: a sensor with offsets only is the offsets model, which
+     * the full one does not beat by more than its six extra parameters */
+    assert_status(model_calibrate(FLUXCAL_MODEL_AUTO, so.field_nT, run.n, run.raw, &r), FLUXCAL_OK);
+    assert_int_equal(r.model, FLUXCAL_MODEL_OFFSETS);
+    assert_int_equal(r.calibration.model_candidates, FLUXCAL_MODEL_CANDIDATES);
+    assert_int_equal(r.calibration.model_selection[0].model, FLUXCAL_MODEL_OFFSETS);
+    assert_near(r.calibration.model_selection[0].criterion, 0.0, 0.0);
+    sim_run_free(&run);
+    /* and Table 1's sensor, with all nine, the full model */
+    so = sim_defaults(9, 300);
+    run = sim_run_make(&so);
     assert_status(model_calibrate(FLUXCAL_MODEL_AUTO, so.field_nT, run.n, run.raw, &r), FLUXCAL_OK);
     assert_int_equal(r.model, FLUXCAL_MODEL_FULL);
     assert_int_equal(r.held, 0);

@@ -52,7 +52,7 @@ static void test_record_contract(void **state)
     c.kind = FLUXCAL_KIND_SENSOR;
     c.params.scale[1] = 0.0;
     assert_status(fluxcal_calibration_correct_n(&c, 2, raw, NULL, out), FLUXCAL_ERR_BAD_PARAMS);
-    c.version = 2;
+    c.version = FLUXCAL_CALIBRATION_VERSION + 1;
     assert_status(fluxcal_calibration_check(&c), FLUXCAL_ERR_VERSION);
     /* names */
     assert_string_equal(fluxcal_kind_name(FLUXCAL_KIND_THERMAL), "thermal");

@@ -178,8 +178,9 @@ static void test_degenerate_numbers_terminate(void **state)
             co.method = method;
             co.field_nT = method == 0 && set == 1 ? 0.0 : 50000.0;
             fluxcal_calibrate_result_init(&cr, FLUXCAL_CALIBRATE_RESULT_VERSION);
+            /* against a field, numbers this small are first of all not of its size */
             assert_status(fluxcal_calibrate(&co, 51, raw, NULL, ws, size, &cr),
-                          FLUXCAL_ERR_UNOBSERVABLE);
+                          co.field_nT > 0.0 ? FLUXCAL_ERR_UNIT_MISMATCH : FLUXCAL_ERR_UNOBSERVABLE);
         }
     }
     free(ws);

@@ -211,7 +211,10 @@ static void test_filter_against_batch_on_every_recording(void **state)
             compared++;
         } else {
             print_message("%s: refused by both (%s)\n", name, fluxcal_strerror(rc_batch));
-            assert_true(rc_batch == FLUXCAL_ERR_UNOBSERVABLE || rc_batch == FLUXCAL_ERR_OUTLIERS);
+            /* (the files of a phone's own bias estimates are no readings: 417 000 nT
+             * against a 47 000 nT field is refused for its size) */
+            assert_true(rc_batch == FLUXCAL_ERR_UNOBSERVABLE || rc_batch == FLUXCAL_ERR_OUTLIERS ||
+                        rc_batch == FLUXCAL_ERR_UNIT_MISMATCH);
             assert_int_equal(rc_ekf, rc_batch);
         }
         free(even);

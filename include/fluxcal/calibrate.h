@@ -58,8 +58,8 @@ extern "C" {
  * correlation_widening is the largest widening of a 1-sigma, and evidence
  * beyond 7.03 times (its 99.99 % point) is a warning. docs/uncertainty.md. */
 
-#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 4
-#define FLUXCAL_CALIBRATE_RESULT_VERSION 4
+#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 5
+#define FLUXCAL_CALIBRATE_RESULT_VERSION 5
 #define FLUXCAL_FIGURES_VERSION 2
 
 /* The parameters a model holds, as a FLUXCAL_PARAM_BIT mask (0 for full or
@@ -146,6 +146,22 @@ typedef struct fluxcal_calibrate_options {
     const char *reference_log_name;
     const char *unit_name;
     double unit_nT;
+    /* version 5: readings that no calibration describes are found before
+     * the fit and set aside (counted in the record, with a warning):
+     * saturated ones, stuck at an axis's extreme or flagged by the device,
+     * and those whose temperature lies far from their neighbours'. The rest
+     * are gathered in the workspace, which fluxcal_calibrate_workspace_size_for()
+     * sizes for it; in a smaller one (fluxcal_calibrate_workspace_size()) they
+     * are found and warned about but kept. The readings' radius is also
+     * judged against the field: more than a factor 3 apart is
+     * FLUXCAL_ERR_UNIT_MISMATCH unless unit_name or unit_nT says the unit
+     * (a warning then). */
+    const unsigned char *over_range; /* per reading, nonzero where the device
+                                        flagged an axis over its range; NULL
+                                        when it says nothing */
+    int keep_saturated;              /* 1: set no saturated reading aside (they
+                                        are counted and warned about all the
+                                        same); default 0 */
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {
@@ -203,6 +219,8 @@ typedef struct fluxcal_calibrate_result {
      * identity sensor. With reference vectors, unobservable bits 9, 10, 11
      * name roll, pitch and yaw. */
     fluxcal_calibration calibration;
+    /* version 5: the record above is of FLUXCAL_CALIBRATION_VERSION 2
+     * (version 4's is of version 1); nothing is added here. */
 } fluxcal_calibrate_result;
 
 FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options,
@@ -211,7 +229,8 @@ FLUXCAL_API int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result,
                                               unsigned int version);
 
 /* Independent of the number of samples: enough for every call without a
- * reference log. */
+ * reference log (with options of version 5, readings found before the fit
+ * that no calibration describes are then kept, with a warning). */
 FLUXCAL_API size_t fluxcal_calibrate_workspace_size(void);
 /* Enough for these options and n readings: fluxcal_calibrate_workspace_size()
  * but with a reference log (options->log_count > 0), whose readings are

@@ -23,7 +23,7 @@ extern "C" {
  * the end, under a new FLUXCAL_CALIBRATION_VERSION, and
  * fluxcal_calibration_init() says which version the caller's struct is. */
 
-#define FLUXCAL_CALIBRATION_VERSION 1
+#define FLUXCAL_CALIBRATION_VERSION 2
 /* Room for each name the record keeps (input, reference log), with its NUL. */
 #define FLUXCAL_NAME_MAX 512
 /* Room for the notes (below), with their NUL. */
@@ -108,6 +108,43 @@ typedef enum fluxcal_model {
 #define FLUXCAL_WARN_TEMPERATURE_UNDETERMINED 0x4000u
 /* the temperature terms could not be fitted (temperature_status says why): the nine stand */
 #define FLUXCAL_WARN_TEMPERATURE_FAILED 0x8000u
+
+/* readings stuck at an axis's extreme (or flagged over range) were set aside (saturated) */
+#define FLUXCAL_WARN_SATURATED 0x10000u
+/* readings whose temperature lies far from their neighbours' were set aside */
+#define FLUXCAL_WARN_TEMPERATURE_OUTLIERS 0x20000u
+/* the readings' radius and the field differ by more than a factor 3, and a
+ * unit was given all the same (radius_ratio) */
+#define FLUXCAL_WARN_UNIT_MISMATCH 0x40000u
+/* the first and second halves of the recording in time give estimates
+ * further apart than their uncertainty allows (halves_difference) */
+#define FLUXCAL_WARN_DRIFT 0x80000u
+
+/* Models a comparison (FLUXCAL_MODEL_AUTO) weighs at most: all but auto. */
+#define FLUXCAL_MODEL_CANDIDATES 6
+
+/* One model as the comparison saw it (fluxcal_calibration.model_selection). */
+typedef struct fluxcal_model_score {
+    int model;                    /* fluxcal_model */
+    int status;                   /* FLUXCAL_OK when it determined what it
+                                     fits; else why not (FLUXCAL_ERR_UNOBSERVABLE,
+                                     FLUXCAL_ERR_MODEL_MISMATCH, ...) */
+    unsigned int free_parameters; /* the parameters it fits */
+    double residual_rms_nT;       /* of the modulus over the readings every
+                                     model is judged on, clipped at the common
+                                     outlier limit; 0 when refused */
+    double criterion;             /* the information criterion over the best
+                                     accepted one's (0 for it; lower is
+                                     better; docs/models.md); HUGE_VAL when
+                                     refused */
+    /* With FLUXCAL_ERR_MODEL_MISMATCH: the parameter it holds that the
+     * readings reject (x order), the model that fits the readings better
+     * and frees it (fluxcal_model), what that one puts it at and its
+     * 1-sigma (nT, 1 or rad); -1 and 0 otherwise. */
+    int held_parameter;
+    int held_judged_by;
+    double held_estimate, held_stddev;
+} fluxcal_model_score;
 
 /* Where a constant field came from. */
 typedef enum fluxcal_field_source {
@@ -235,6 +272,33 @@ typedef struct fluxcal_calibration {
     /* Provenance: the fluxcal that fitted it and the readings' name. */
     char fluxcal_version[32];
     char input[FLUXCAL_NAME_MAX];
+
+    /* Version 2 (libfluxcal 1.6). */
+    /* The readings found before the fit that no calibration describes
+     * are set aside, unless screened_kept (asked, or no room in the
+     * workspace). Saturated ones: a run of equal values at the extreme of
+     * an axis, or flagged over range by the device; per axis, how many
+     * stuck and the values they stuck at, low and high (0 when none). */
+    int screened_kept;
+    size_t saturated;
+    size_t saturated_axis[3];
+    double saturation_low_nT[3], saturation_high_nT[3];
+    /* Readings whose temperature lies far from their neighbours' (a bad
+     * temperature reading). */
+    size_t temperature_outliers;
+    /* The readings' mean radius about their centre over the field: near 1
+     * when they are in the unit the fit assumes (0 when not judged). */
+    double radius_ratio;
+    /* The models compared (FLUXCAL_MODEL_AUTO), the chosen first, then the
+     * rest in order of the criterion; 0 entries when none was compared. */
+    size_t model_candidates;
+    fluxcal_model_score model_selection[FLUXCAL_MODEL_CANDIDATES];
+    /* The recording's halves in time (batch): the second's estimate less
+     * the first's (x order) and that over its 1-sigma; has_halves 0 when
+     * not judged (too few readings). */
+    int has_halves;
+    double halves_difference[9];
+    double halves_sigmas[9];
 } fluxcal_calibration;
 
 /* The temperatures a reading may have, degC, exclusive: what the fit and

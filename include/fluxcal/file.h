@@ -92,6 +92,16 @@ FLUXCAL_FILE_API int fluxcal_calibration_warning(const fluxcal_calibration *cali
  * NULL for none. */
 FLUXCAL_FILE_API const char *fluxcal_warning_code(unsigned int flag);
 
+/* Entry index of the record's model_selection (calibration.h, record
+ * version 2) as a line for a person: the model, its parameters, and its
+ * modulus residual and criterion, or why it was refused ("planar-x  5
+ * parameters: refused: holds bx at 0 nT, the readings put it at 1512 nT +-
+ * 20.1 nT"). FLUXCAL_ERR_INVALID_ARGUMENT beyond model_candidates. The
+ * two-call buffer rule of the other texts here. */
+FLUXCAL_FILE_API int fluxcal_model_selection_line(const fluxcal_calibration *calibration,
+                                                  size_t index, char *buffer, size_t size,
+                                                  size_t *needed);
+
 /* Why fluxcal_calibrate() refused, for a person: the status's own words
  * with what the result says of the cause (the parameters the attitudes
  * leave undetermined and the model they would determine, how many readings

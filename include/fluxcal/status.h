@@ -64,7 +64,14 @@ typedef enum fluxcal_status {
      * (libfluxcal-file). */
     FLUXCAL_ERR_EXISTS = -20,
     /* An allocation failed (libfluxcal-file; the core never allocates). */
-    FLUXCAL_ERR_OUT_OF_MEMORY = -21
+    FLUXCAL_ERR_OUT_OF_MEMORY = -21,
+    /* The model holds a parameter at its nominal value where the readings
+     * put it far from there (the record's model_selection says which). */
+    FLUXCAL_ERR_MODEL_MISMATCH = -22,
+    /* The readings' radius and the field differ by more than a factor 3:
+     * readings in another unit than the one given (or none given), or the
+     * wrong field. */
+    FLUXCAL_ERR_UNIT_MISMATCH = -23
 } fluxcal_status;
 
 /* A sentence for a person, e.g. "workspace is too small". Never NULL; an

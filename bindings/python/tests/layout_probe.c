@@ -76,6 +76,8 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", reference_log_name);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", unit_name);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", unit_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", over_range);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", keep_saturated);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
@@ -192,6 +194,28 @@ int main(void)
     CAL(notes);
     CAL(fluxcal_version);
     CAL(input);
+    CAL(screened_kept);
+    CAL(saturated);
+    CAL(saturated_axis);
+    CAL(saturation_low_nT);
+    CAL(saturation_high_nT);
+    CAL(temperature_outliers);
+    CAL(radius_ratio);
+    CAL(model_candidates);
+    CAL(model_selection);
+    CAL(has_halves);
+    CAL(halves_difference);
+    CAL(halves_sigmas);
+    SIZE(fluxcal_model_score, "ModelScore");
+    FIELD(fluxcal_model_score, "ModelScore", model);
+    FIELD(fluxcal_model_score, "ModelScore", status);
+    FIELD(fluxcal_model_score, "ModelScore", free_parameters);
+    FIELD(fluxcal_model_score, "ModelScore", residual_rms_nT);
+    FIELD(fluxcal_model_score, "ModelScore", criterion);
+    FIELD(fluxcal_model_score, "ModelScore", held_parameter);
+    FIELD(fluxcal_model_score, "ModelScore", held_judged_by);
+    FIELD(fluxcal_model_score, "ModelScore", held_estimate);
+    FIELD(fluxcal_model_score, "ModelScore", held_stddev);
 
     SIZE(fluxcal_affine, "Affine");
     FIELD(fluxcal_affine, "Affine", version);
@@ -224,18 +248,19 @@ int main(void)
     FIELD(fluxcal_sim_columns, "SimColumns", true_nT);
     FIELD(fluxcal_sim_columns, "SimColumns", temperature_C);
 
-    printf("constants EKF_OPTIONS_VERSION %d EXPORT_OPTIONS_VERSION %d "
-           "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d COVERAGE_CELLS %d "
-           "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d CALIBRATE_OPTIONS_VERSION %d "
-           "CALIBRATE_RESULT_VERSION %d IGRF_FIRST_YEAR %.17g IGRF_LAST_YEAR %.17g "
-           "IGRF_MIN_ALTITUDE_KM %.17g IGRF_TOTAL_SIGMA_NT %.17g CALIBRATION_VERSION %d "
-           "NAME_MAX %d NOTES_MAX %d VERSION_NUMBER %d SIM_COLUMNS_VERSION %d\n",
-           FLUXCAL_EKF_OPTIONS_VERSION, FLUXCAL_EXPORT_OPTIONS_VERSION, FLUXCAL_SIM_OPTIONS_VERSION,
-           FLUXCAL_FIT_MIN_SAMPLES, FLUXCAL_COVERAGE_CELLS, FLUXCAL_WORKSPACE_ALIGNMENT,
-           FLUXCAL_AFFINE_VERSION, FLUXCAL_CALIBRATE_OPTIONS_VERSION,
-           FLUXCAL_CALIBRATE_RESULT_VERSION, FLUXCAL_IGRF_FIRST_YEAR, FLUXCAL_IGRF_LAST_YEAR,
-           FLUXCAL_IGRF_MIN_ALTITUDE_KM, FLUXCAL_IGRF_TOTAL_SIGMA_NT, FLUXCAL_CALIBRATION_VERSION,
-           FLUXCAL_NAME_MAX, FLUXCAL_NOTES_MAX, FLUXCAL_VERSION_NUMBER,
-           FLUXCAL_SIM_COLUMNS_VERSION);
+    printf(
+        "constants EKF_OPTIONS_VERSION %d EXPORT_OPTIONS_VERSION %d "
+        "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d COVERAGE_CELLS %d "
+        "WORKSPACE_ALIGNMENT %d AFFINE_VERSION %d CALIBRATE_OPTIONS_VERSION %d "
+        "CALIBRATE_RESULT_VERSION %d IGRF_FIRST_YEAR %.17g IGRF_LAST_YEAR %.17g "
+        "IGRF_MIN_ALTITUDE_KM %.17g IGRF_TOTAL_SIGMA_NT %.17g CALIBRATION_VERSION %d "
+        "NAME_MAX %d NOTES_MAX %d VERSION_NUMBER %d SIM_COLUMNS_VERSION %d MODEL_CANDIDATES %d\n",
+        FLUXCAL_EKF_OPTIONS_VERSION, FLUXCAL_EXPORT_OPTIONS_VERSION, FLUXCAL_SIM_OPTIONS_VERSION,
+        FLUXCAL_FIT_MIN_SAMPLES, FLUXCAL_COVERAGE_CELLS, FLUXCAL_WORKSPACE_ALIGNMENT,
+        FLUXCAL_AFFINE_VERSION, FLUXCAL_CALIBRATE_OPTIONS_VERSION, FLUXCAL_CALIBRATE_RESULT_VERSION,
+        FLUXCAL_IGRF_FIRST_YEAR, FLUXCAL_IGRF_LAST_YEAR, FLUXCAL_IGRF_MIN_ALTITUDE_KM,
+        FLUXCAL_IGRF_TOTAL_SIGMA_NT, FLUXCAL_CALIBRATION_VERSION, FLUXCAL_NAME_MAX,
+        FLUXCAL_NOTES_MAX, FLUXCAL_VERSION_NUMBER, FLUXCAL_SIM_COLUMNS_VERSION,
+        FLUXCAL_MODEL_CANDIDATES);
     return 0;
 }

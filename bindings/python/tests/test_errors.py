@@ -42,6 +42,18 @@ def gated_filter():
     return ekf
 
 
+def offset_x(n=600):
+    """Turned about x, wobbling 20 degrees, in a field with 30 uT along x, and
+    a 3 uT x offset: the planar-x model, which holds bx at 0, is refused."""
+    psi = np.linspace(0, 4 * np.pi, n)
+    tilt = np.radians(20) * np.sin(7 * psi)
+    level = np.stack([np.full(n, 30000.0), 40000 * np.cos(psi), 40000 * np.sin(psi)], axis=1)
+    tilted = level.copy()
+    tilted[:, 0] = np.cos(tilt) * level[:, 0] + np.sin(tilt) * level[:, 2]
+    tilted[:, 2] = -np.sin(tilt) * level[:, 0] + np.cos(tilt) * level[:, 2]
+    return tilted + [3000.0, 0.0, 0.0] + np.random.default_rng(4).normal(0, 1.0, (n, 3))
+
+
 def half_disturbed():
     """A third of the readings with a 5 uT offset on x: too many to set aside."""
     samples = fluxcal.simulate(seed=5, count=300).samples.copy()
@@ -86,6 +98,8 @@ REACH = {
         "/nonexistent-folder/cal.json"),
     fluxcal.OutputExistsError: lambda: [fluxcal.fit(fluxcal.simulate().samples,
                                                     field=5e4).save(SAVED) for _ in range(2)],
+    fluxcal.UnitMismatchError: lambda: fluxcal.fit(fluxcal.simulate().samples / 1000, field=5e4),
+    fluxcal.ModelMismatchError: lambda: fluxcal.fit(offset_x(), field=5e4, model="planar-x"),
     fluxcal.MissingColumnError: lambda: errors.check(lib.fluxcal_calibration_correct_n(
         ctypes.byref(thermal_record()), 1, np.zeros(3).ctypes.data, None,
         np.zeros(3).ctypes.data)),
@@ -110,7 +124,7 @@ def test_every_status_has_its_class():
     while _native.status_name(code) is not None:
         statuses.append(code)
         code -= 1
-    assert statuses == list(range(-1, -22, -1))
+    assert statuses == list(range(-1, -24, -1))
     assert sorted(errors.BY_STATUS) == sorted(statuses)
     assert set(errors.BY_STATUS.values()) == set(REACH) | UNREACHABLE
     for code, cls in errors.BY_STATUS.items():
@@ -130,7 +144,8 @@ def test_each_class_is_raised_by_the_library(cls):
     assert error.status == cls.status
     assert error.status_name == _native.status_name(cls.status)
     if cls not in (fluxcal.CalibrationFileError, fluxcal.FileAccessError,
-                   fluxcal.OutputExistsError):  # these say libfluxcal-file's own words
+                   fluxcal.OutputExistsError, fluxcal.UnitMismatchError,
+                   fluxcal.ModelMismatchError):  # these say libfluxcal-file's own words
         assert _native.message(cls.status) in str(error)
 
 
@@ -175,5 +190,8 @@ def test_degenerate_numbers_come_back_refused(method):
     # once a sweep in the eigensolver that never ended (libfluxcal 1.0)
     samples = np.zeros((51, 3))
     samples[0] = [1e9, 1e-310, 1.0]
-    with pytest.raises(fluxcal.UnobservableError):
+    # against a field, numbers this small are first of all not of its size
+    with pytest.raises(fluxcal.UnitMismatchError):
         fluxcal.fit(samples, field=50000, method=method)
+    with pytest.raises(fluxcal.UnobservableError):
+        fluxcal.fit(samples, field=50000, method=method, unit="nT")

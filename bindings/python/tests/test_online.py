@@ -74,7 +74,8 @@ def test_a_hostile_stream_is_refused_sample_by_sample():
     run = mems(3, count=600)
     samples = run.samples.copy()
     samples[::50, 0] = np.nan
-    samples[25::50] = [3e7, 0.0, 0.0]
+    # (each its own value: twelve equal ones at the x extreme would be a saturated axis)
+    samples[25::50] = np.outer(3e7 + np.arange(12.0), [1.0, 0.0, 0.0])
     # 24 refused, and perhaps a neighbour of a wild reading whose residual
     # is beyond 2 sigma: the pipeline's re-run leaves out what the batch fit
     # would set aside (calibrate.h)

@@ -27,6 +27,7 @@ from .errors import (
     GatedError,
     InvalidArgumentError,
     MissingColumnError,
+    ModelMismatchError,
     NoConvergenceError,
     NoFieldError,
     NonFiniteError,
@@ -36,6 +37,7 @@ from .errors import (
     OutOfMemoryError,
     OutputExistsError,
     TooFewSamplesError,
+    UnitMismatchError,
     UnobservableError,
     VersionError,
     WorkspaceMisalignedError,
@@ -46,7 +48,7 @@ from .geomag import GeomagneticField, decimal_year, igrf
 from .model import Affine, Parameters
 from .simulation import Simulation, simulate
 
-__version__ = "1.5.0"
+__version__ = "1.6.0"
 #: The libfluxcal in use: its version and the file the loader mapped.
 library_version: str = _native.library_version
 library_path: str = _native.library_path
@@ -60,9 +62,10 @@ __all__ = [
     "Affine", "BadParamsError", "BadReferenceError", "BufferTooSmallError", "Calibration",
     "CalibrationFileError", "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES",
     "FileAccessError", "GatedError", "GeomagneticField", "IGRF_TOTAL_SIGMA_NT",
-    "InvalidArgumentError", "MissingColumnError", "NoConvergenceError", "NoFieldError",
-    "NonFiniteError", "NotPositiveDefiniteError", "NumericalError", "OutOfMemoryError",
-    "OutliersError", "OutputExistsError", "Parameters", "Simulation", "TooFewSamplesError",
-    "UnobservableError", "VersionError", "WorkspaceMisalignedError", "WorkspaceTooSmallError",
-    "decimal_year", "fit", "igrf", "library_path", "library_version", "simulate",
+    "InvalidArgumentError", "MissingColumnError", "ModelMismatchError", "NoConvergenceError",
+    "NoFieldError", "NonFiniteError", "NotPositiveDefiniteError", "NumericalError",
+    "OutOfMemoryError", "OutliersError", "OutputExistsError", "Parameters", "Simulation",
+    "TooFewSamplesError", "UnitMismatchError", "UnobservableError", "VersionError",
+    "WorkspaceMisalignedError", "WorkspaceTooSmallError", "decimal_year", "fit", "igrf",
+    "library_path", "library_version", "simulate",
 ]

@@ -33,19 +33,20 @@ from typing import Callable, List, Optional, Tuple
 SONAME = "libfluxcal.so.1"
 FILE_SONAME = "libfluxcal-file.so.1"
 #: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
-MIN_VERSION_NUMBER = 10500
+MIN_VERSION_NUMBER = 10600
 
 EKF_OPTIONS_VERSION = 2
 EKF_STATS_VERSION = 1
-CALIBRATE_OPTIONS_VERSION = 4
-CALIBRATE_RESULT_VERSION = 4
-CALIBRATION_VERSION = 1
+CALIBRATE_OPTIONS_VERSION = 5
+CALIBRATE_RESULT_VERSION = 5
+CALIBRATION_VERSION = 2
 EXPORT_OPTIONS_VERSION = 1
 SIM_OPTIONS_VERSION = 2
 SIM_COLUMNS_VERSION = 1
 AFFINE_VERSION = 1
 NAME_MAX = 512
 NOTES_MAX = 4096
+MODEL_CANDIDATES = 6
 PARAM_ALL = 0x1FF
 IGRF_NAME = "IGRF-14"
 IGRF_FIRST_YEAR = 1900.0
@@ -100,6 +101,13 @@ class ReferenceLog(Structure):
                 ("log_last_s", c_double)]
 
 
+class ModelScore(Structure):
+    _fields_ = [("model", c_int), ("status", c_int), ("free_parameters", c_uint),
+                ("residual_rms_nT", c_double), ("criterion", c_double),
+                ("held_parameter", c_int), ("held_judged_by", c_int), ("held_estimate", c_double),
+                ("held_stddev", c_double)]
+
+
 class Calibration(Structure):
     """fluxcal_calibration, the record (calibration.h)."""
     _fields_ = [("version", c_uint), ("kind", c_int), ("method", c_int), ("reference", c_int),
@@ -121,7 +129,13 @@ class Calibration(Structure):
                 ("repeated", c_size_t), ("keep_outliers", c_int), ("outliers_count", c_size_t),
                 ("outlier_limit_nT", c_double), ("outlier_run_limit_nT", c_double),
                 ("outliers", c_void_p), ("warnings", c_uint), ("notes", c_char * NOTES_MAX),
-                ("fluxcal_version", c_char * 32), ("input", c_char * NAME_MAX)]
+                ("fluxcal_version", c_char * 32), ("input", c_char * NAME_MAX),
+                ("screened_kept", c_int), ("saturated", c_size_t),
+                ("saturated_axis", c_size_t * 3), ("saturation_low_nT", c_double * 3),
+                ("saturation_high_nT", c_double * 3), ("temperature_outliers", c_size_t),
+                ("radius_ratio", c_double), ("model_candidates", c_size_t),
+                ("model_selection", ModelScore * MODEL_CANDIDATES), ("has_halves", c_int),
+                ("halves_difference", c_double * 9), ("halves_sigmas", c_double * 9)]
 
 
 class CalibrateOptions(Structure):
@@ -137,7 +151,7 @@ class CalibrateOptions(Structure):
                 ("field_model", FieldModel), ("outlier_indices", c_void_p),
                 ("outlier_capacity", c_size_t), ("input_name", c_char_p),
                 ("reference_log_name", c_char_p), ("unit_name", c_char_p),
-                ("unit_nT", c_double)]
+                ("unit_nT", c_double), ("over_range", c_void_p), ("keep_saturated", c_int)]
 
 
 class CalibrateResult(Structure):

@@ -54,6 +54,8 @@ BufferTooSmallError = _status("BufferTooSmallError", -17)  # the binding sizes b
 FileAccessError = _status("FileAccessError", -19, OSError)
 OutputExistsError = _status("OutputExistsError", -20, FileExistsError)
 OutOfMemoryError = _status("OutOfMemoryError", -21, MemoryError)
+ModelMismatchError = _status("ModelMismatchError", -22, ValueError)
+UnitMismatchError = _status("UnitMismatchError", -23, ValueError)
 
 
 class UnobservableError(Error):

@@ -42,7 +42,7 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         reference_vectors: Optional[ArrayLike] = None, temperature: Optional[ArrayLike] = None,
         max_iterations: Optional[int] = None, tolerance: Optional[float] = None,
         keep_outliers: bool = False, input: Optional[str] = None,
-        reference_log_name: Optional[str] = None) -> Calibration:
+        reference_log_name: Optional[str] = None, unit: Optional[str] = None) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
 
     samples:   (N, 3) raw readings in nT, N >= 10.
@@ -76,6 +76,14 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
                disturbances are, and ``Calibration.outliers`` lists them).
     input, reference_log_name: the names of the readings and of the log,
                which the calibration (and its file) records.
+    unit:      the unit the readings were read in, for the record (the arrays
+               are nT whatever it is). Readings more than 3 times larger or
+               smaller than the field are refused (UnitMismatchError names
+               the unit that would explain it) unless it is given.
+
+    Saturated readings (an axis stuck at its extreme) and readings whose
+    temperature lies far from their neighbours' are set aside before the
+    fit, counted in the calibration and warned about.
 
     Warnings come as CalibrationWarning (and in ``Calibration.warnings``).
     Raises TooFewSamplesError, UnobservableError (``parameters`` names the
@@ -109,13 +117,13 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     _set_field(o, field, field_sigma)
     arrays += _set_log(o, n, times, reference_log, reference_offset, reference_max_gap)
     _set_stopping(o, sigma, max_iterations, tolerance, keep_outliers)
-    names = [None if v is None else str(v).encode("utf-8") for v in (input, reference_log_name)]
-    o.input_name, o.reference_log_name = names
+    names = [None if v is None else str(v).encode("utf-8")
+             for v in (input, reference_log_name, unit)]
+    o.input_name, o.reference_log_name, o.unit_name = names
     outliers, o.outlier_indices = _buffer("outliers", n, np.uintp)
     o.outlier_capacity = n
-    # (without a log, the size for any n: calibrate.h)
-    size = _native.lib.fluxcal_calibrate_workspace_size_for(ctypes.byref(o), n) \
-        if o.log_count else _native.CALIBRATE_WORKSPACE_SIZE
+    # (with room to set readings aside before the fit: calibrate.h)
+    size = _native.lib.fluxcal_calibrate_workspace_size_for(ctypes.byref(o), n)
     workspace_address = _buffer("workspace", -(-size // 8), np.float64)[1]
     result = _native.fresh(_native.CALIBRATE_RESULT)
     status = _native.lib.fluxcal_calibrate(ctypes.byref(o), n, arrays[0].ctypes.data,
