@@ -436,9 +436,15 @@ int fluxcal_model_selection_line(const fluxcal_calibration *c, size_t index, cha
 static void refuse_few(text_out *out, const fluxcal_calibrate_result *r)
 {
     const fluxcal_reference_log *log = &r->calibration.reference_log;
+    const fluxcal_calibration *c = &r->calibration;
     if (!log->used || log->dropped == 0) {
         text_out_format(out, "too few samples to fit: %zu (at least %d, from many attitudes)",
                         r->samples, FLUXCAL_FIT_MIN_SAMPLES);
+        if (r->version >= 5 && c->saturated > 0 && !c->screened_kept)
+            text_out_format(out, ", after %zu saturated readings were set aside", c->saturated);
+        if (r->version >= 5 && c->temperature_outliers > 0 && !c->screened_kept)
+            text_out_format(out, ", after %zu with stray temperatures were set aside",
+                            c->temperature_outliers);
         return;
     }
     text_out_format(out, "%zu of %zu samples lie within the reference log", r->samples,
@@ -452,6 +458,10 @@ static void refuse_few(text_out *out, const fluxcal_calibrate_result *r)
                     log->max_gap_s);
 }
 
+/* Readings fewer than this that the nine are refused on are too few to
+ * tell more (each of the jackknife's four stretches then has under ten). */
+#define FEW_FOR_NINE 40
+
 static void refuse_unobservable(text_out *out, const fluxcal_calibrate_result *r)
 {
     unsigned int rotation = r->unobservable >> FLUXCAL_NPARAMS;
@@ -460,6 +470,13 @@ static void refuse_unobservable(text_out *out, const fluxcal_calibrate_result *r
         text_out_str(out, "the reference vectors (ref_x, ref_y, ref_z) do not span space: they "
                           "lie in a plane or on a line, so the sensor's third direction is not "
                           "seen");
+        return;
+    }
+    if (r->method != FLUXCAL_METHOD_VECTOR && r->samples < FEW_FOR_NINE) {
+        /* with few, each stretch of the readings holds what the others lack */
+        text_out_format(out, "too few readings to determine all parameters: %zu (", r->samples);
+        file_say_parameters(out, r->unobservable & FLUXCAL_PARAM_ALL);
+        text_out_str(out, " undetermined); take more, turning the sensor through many attitudes");
         return;
     }
     text_out_format(out, "%s (", fluxcal_strerror(FLUXCAL_ERR_UNOBSERVABLE));

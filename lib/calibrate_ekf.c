@@ -105,6 +105,29 @@ static int widen_to_residuals(const fluxcal_calibrate_options *o, size_t n, cons
     return calibrate_widen(o, r, ratio * ratio);
 }
 
+/* The batch fit's observability rule at the filter's estimate, after its
+ * widening: the information the readings hold at that estimate, with the
+ * noise the residuals show. The filter's own covariance carries its prior
+ * and its forgetting: on attitudes that determine little (a survey
+ * aircraft's 17 % of the sphere) it said a bias 1-sigma of a few nT where
+ * the readings hold 16.9 uT. */
+static int judge_as_batch(const fluxcal_calibrate_options *o, size_t n, const double *raw,
+                          const double *reference, fluxcal_calibrate_result *r)
+{
+    double per_sigma[9], sd[9], x[9];
+    int i;
+    if (fluxcal_information_stddev(&r->params, n, raw, reference, r->field_nT, r->outlier_limit_nT,
+                                   0, per_sigma) != 0) {
+        r->unobservable = FLUXCAL_PARAM_ALL;
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    }
+    for (i = 0; i < 9; i++)
+        sd[i] = per_sigma[i] * r->sigma_nT;
+    fluxcal_params_to_vector(&r->params, x);
+    r->unobservable = fluxcal_unobservable_mask(sd, x, r->field_nT, o->unobservable_limit);
+    return r->unobservable != 0 ? FLUXCAL_ERR_UNOBSERVABLE : FLUXCAL_OK;
+}
+
 /* One calibration by the filter, between its stages. */
 typedef struct ekf_job {
     const fluxcal_calibrate_options *o;
@@ -279,5 +302,6 @@ int calibrate_ekf(const fluxcal_calibrate_options *o, size_t n, const double *ra
         res->outliers = j.crowd;
         return FLUXCAL_ERR_OUTLIERS;
     }
-    return widen_to_residuals(o, n, raw, reference, res);
+    rc = widen_to_residuals(o, n, raw, reference, res);
+    return rc == FLUXCAL_OK ? judge_as_batch(o, n, raw, reference, res) : rc;
 }

@@ -211,8 +211,13 @@ static int judge(const calibrate_job *job, fluxcal_calibrate_result *r)
     if (r->outliers > 0)
         r->warnings |= FLUXCAL_WARN_OUTLIERS;
     correlation_factors(job->n, job->raw, job->reference, r, correlation, evidence);
-    if (widen_for_information(o, job->n - r->refused, dof, correlation, evidence, r) != FLUXCAL_OK)
+    if (widen_for_information(o, job->n - r->refused, dof, correlation, evidence, r) !=
+        FLUXCAL_OK) {
+        /* the model just refused is no suggestion (the others were judged
+         * before this widening, and would fare no better) */
+        r->determinable_model = -1;
         return FLUXCAL_ERR_UNOBSERVABLE;
+    }
     add_field_uncertainty(o, r);
     if (r->held != 0)
         r->warnings |= FLUXCAL_WARN_REDUCED;

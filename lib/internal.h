@@ -124,6 +124,14 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
                              const double *reference, double field, double limit, double run_limit,
                              unsigned int held, size_t blocks, double variance[9], double ratio[9]);
 
+/* The batch fit's 1-sigma per unit noise at params (the information
+ * matrix of the modulus residuals, the readings beyond limit left out, the
+ * held parameters fixed): what the batch fit's observability rule judges,
+ * for an estimate found otherwise (the filter). -1 when it is singular. */
+int fluxcal_information_stddev(const fluxcal_params *params, size_t n, const double *raw,
+                               const double *reference, double field, double limit,
+                               unsigned int held, double stddev[9]);
+
 /* The refusal both estimators share: more than a quarter of the readings
  * beyond the outlier level. */
 int fluxcal_too_many_outliers(size_t outliers, size_t n);

@@ -207,3 +207,36 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
     white_expectation(h_inv, &sums, blocks, a, expect);
     jackknife_ratio(delta, blocks, expect, &sums, variance, ratio);
 }
+
+int fluxcal_information_stddev(const fluxcal_params *params, size_t n, const double *raw,
+                               const double *reference, double field, double limit,
+                               unsigned int held, double stddev[9])
+{
+    sample_set s;
+    keep_rule rule;
+    outlier_rule outliers;
+    stretch_sums sums;
+    double x[NP], h[NP * NP], h_inv[NP * NP], d[NP];
+    size_t i;
+    s = fit_every_reading(n, raw, reference, field);
+    outliers.limit = outliers.run_limit = limit > 0.0 ? limit : HUGE_VAL;
+    outliers.beyond_seen = 0;
+    fluxcal_params_to_vector(params, x);
+    fit_keep_inliers(&rule, x, &outliers);
+    if (!gather_pass(&rule, &s, held, 1, outliers.limit != HUGE_VAL, &sums))
+        gather_pass(&rule, &s, held, 1, 0, &sums);
+    memcpy(h, sums.h[0], sizeof h);
+    fit_hold_normal_equations(held, h, NULL);
+    if (sums.kept <= NP)
+        return -1;
+    for (i = 0; i < NP; i++) {
+        if (!(h[i * NP + i] > 0.0))
+            return -1;
+        d[i] = sqrt(h[i * NP + i]);
+    }
+    if (fit_scaled_inverse(h, d, h_inv) != 0)
+        return -1;
+    for (i = 0; i < NP; i++)
+        stddev[i] = held & FLUXCAL_PARAM_BIT(i) ? 0.0 : sqrt(fmax(h_inv[i * NP + i], 0.0));
+    return 0;
+}

@@ -281,8 +281,12 @@ int calibrate_models(const fluxcal_calibrate_options *o, size_t n, const double 
     if (o->model == FLUXCAL_MODEL_AUTO && best < 0 && mine->rc != FLUXCAL_ERR_UNOBSERVABLE)
         return mine->rc; /* refused for another reason than the attitudes */
     if (mine->rc == FLUXCAL_ERR_UNOBSERVABLE || (o->model == FLUXCAL_MODEL_AUTO && best < 0)) {
-        /* what the readings would determine, by the same evidence */
+        /* what the readings would determine, by the same evidence, and how
+         * much of the sphere they cover as the best of them sees it (the
+         * full model's try when none is accepted): the same whatever model
+         * was asked for */
         res->determinable_model = best >= 0 ? candidates[best] : -1;
+        res->coverage = best >= 0 ? all[best].fr.coverage : all[0].fr.coverage;
         return FLUXCAL_ERR_UNOBSERVABLE;
     }
     res->determinable_model = mine->model;

@@ -221,6 +221,40 @@ static void test_version_4_options_screen_nothing(void **state)
     sim_run_free(&run);
 }
 
+/* Readings on caps of 5 to 90 degrees: the filter is judged by the batch
+ * fit's rule at its own estimate, after its widening, so it never accepts
+ * what the batch fit refuses, and what it accepts holds its 1-sigma. */
+static void test_filter_judged_as_the_batch_fit(void **state)
+{
+    enum { N = 600 };
+    static double raw[3 * N];
+    fluxcal_params truth;
+    int cap;
+    (void)state;
+    fluxcal_params_paper_table1(&truth);
+    for (cap = 5; cap <= 90; cap += 17) {
+        fluxcal_calibrate_result batch, ekf;
+        size_t k;
+        srand((unsigned int)cap);
+        for (k = 0; k < N; k++) {
+            double psi = 14.0 * 3.14159265358979 * (double)k / N;
+            double th = cap * DEG * sqrt((double)(k % 97) / 96.0), b[3];
+            int i;
+            b[0] = 50000.0 * sin(th) * cos(psi);
+            b[1] = 50000.0 * sin(th) * sin(psi);
+            b[2] = 50000.0 * cos(th);
+            for (i = 0; i < 3; i++)
+                b[i] += (double)rand() / RAND_MAX - 0.5;
+            fluxcal_forward(&truth, b, raw + 3 * k);
+        }
+        int rc_batch = calibrate(FLUXCAL_METHOD_BATCH, 50000.0, N, raw, NULL, 0.0, &batch);
+        if (calibrate(FLUXCAL_METHOD_EKF, 50000.0, N, raw, NULL, 0.0, &ekf) == FLUXCAL_OK) {
+            assert_int_equal(rc_batch, FLUXCAL_OK);
+            assert_within_sigma(&truth, &ekf.params, ekf.covariance, 4.5);
+        }
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -230,6 +264,7 @@ int main(void)
         cmocka_unit_test(test_stray_temperature_is_set_aside),
         cmocka_unit_test(test_units_are_judged),
         cmocka_unit_test(test_version_4_options_screen_nothing),
+        cmocka_unit_test(test_filter_judged_as_the_batch_fit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
