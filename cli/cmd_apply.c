@@ -26,12 +26,14 @@ typedef struct apply_job {
     const char *nothing_written; /* " Nothing written", or "" for standard output */
     FILE *out;
     const char *output_name;
+    fluxcal_readings_check seen; /* the rows written so far, in order */
 } apply_job;
 
 /* One chunk's corrected lines, until they are written in order. */
 typedef struct apply_slot {
     char *text;
     size_t length, capacity;
+    fluxcal_readings_check seen; /* its rows' */
 } apply_slot;
 
 static int reserve(apply_slot *slot, size_t more)
@@ -70,6 +72,9 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
     }
     {
         double t = reader->column[COL_TEMP] >= 0 ? item->value[COL_TEMP] : job->temperature;
+        fluxcal_calibration_check_readings(cal, 1, item->value,
+                                           fluxcal_calibration_needs_temperature(cal) ? &t : NULL,
+                                           &slot->seen);
         if (fluxcal_calibration_correct_n(cal, 1, item->value,
                                           fluxcal_calibration_needs_temperature(cal) ? &t : NULL,
                                           u) != FLUXCAL_OK) {
@@ -110,11 +115,13 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
 
 static int write_chunk(void *context, void *slot_memory, unsigned long first_line, char *message)
 {
-    const apply_job *job = context;
+    apply_job *job = context;
     apply_slot *slot = slot_memory;
     size_t length = slot->length;
     (void)first_line;
     slot->length = 0;
+    fluxcal_readings_check_add(&job->seen, &slot->seen);
+    fluxcal_readings_check_init(&slot->seen, FLUXCAL_READINGS_CHECK_VERSION);
     if (length > 0 && fwrite(slot->text, 1, length, job->out) != length) {
         snprintf(message, SAMPLE_ROWS_MESSAGE_MAX, "%s: write error", job->output_name);
         return -1;
@@ -146,6 +153,30 @@ static void write_applied(FILE *out, const char *cal_path, const fluxcal_calibra
 }
 
 /* Say how the input was read when it was not fluxcal's own form. */
+/* The comment write_applied() puts in what apply writes. */
+static int applied_before(const sample_item *item)
+{
+    static const char mark[] = "# fluxcal_applied:";
+    return item->length >= sizeof mark - 1 && memcmp(item->text, mark, sizeof mark - 1) == 0;
+}
+
+/* The library's words on the readings just corrected; 0 when --strict
+ * makes them a refusal. */
+static int readings_fit(const fluxcal_calibration *cal, const fluxcal_readings_check *seen,
+                        int strict, const char *nothing_written)
+{
+    size_t i, count = fluxcal_readings_warning_count(cal, seen), needed;
+    char words[1024];
+    for (i = 0; i < count; i++) {
+        fluxcal_readings_warning(cal, seen, i, words, sizeof words, &needed);
+        if (strict)
+            cli_error("%s (--strict).%s", words, i + 1 == count ? nothing_written : "");
+        else
+            cli_warning("%s", words);
+    }
+    return !(strict && count > 0);
+}
+
 static void note_layout(const sample_reader *reader, char *layout, size_t size)
 {
     sample_reader_describe(reader, layout, size);
@@ -189,6 +220,9 @@ static int run_apply(const cli_command *self, const cli_args *args)
 
     memset(slots, 0, sizeof slots);
     memset(&job, 0, sizeof job);
+    fluxcal_readings_check_init(&job.seen, FLUXCAL_READINGS_CHECK_VERSION);
+    for (i = 0; i < sizeof slots / sizeof slots[0]; i++)
+        fluxcal_readings_check_init(&slots[i].seen, FLUXCAL_READINGS_CHECK_VERSION);
     if (cal_path == NULL)
         return cli_usage_error(self, "--cal FILE is required");
     if ((have_temperature = cli_get_number(self, args, "--temperature", &job.temperature)) < 0 ||
@@ -253,6 +287,14 @@ static int run_apply(const cli_command *self, const cli_args *args)
             cli_error("%s", reader.message);
             goto fail;
         }
+        if (kind == SAMPLE_COMMENT && applied_before(&item) &&
+            cli_get(self, args, "--reapply") == NULL) {
+            cli_error("%s:%lu: these readings were corrected already (%.*s); correcting them "
+                      "again corrupts them. Give the raw readings, or --reapply if this is "
+                      "meant.%s",
+                      reader.name, reader.line, (int)item.length, item.text, job.nothing_written);
+            goto fail;
+        }
         if (kind == SAMPLE_COMMENT || kind == SAMPLE_BLANK) {
             if (write_line(out.fp, item.text, item.length) < 0)
                 goto write_error;
@@ -291,6 +333,9 @@ static int run_apply(const cli_command *self, const cli_args *args)
         cli_error("%s", reader.message);
         goto fail;
     }
+    if (!readings_fit(&cal, &job.seen, cli_get(self, args, "--strict") != NULL,
+                      job.nothing_written))
+        goto fail;
     if ((rc = outfile_commit(&out, message, sizeof message)) < 0) {
         cli_outfile_error(rc, message);
         out.fp = NULL;
@@ -324,6 +369,11 @@ static const cli_option apply_options[] = {
     {"--force", NULL, "replace FILE if it exists (never the input)"},
     CLI_SAMPLE_FORMAT_OPTIONS,
     {"--output-unit", "U", "the unit of the corrected bx, by, bz (default: the input's)"},
+    {"--strict", NULL,
+     "refuse (exit 1, FILE not written) where apply would warn: readings outside the "
+     "temperatures the calibration was fitted over, or not of the size it was fitted on"},
+    {"--reapply", NULL,
+     "correct readings that apply wrote already (they carry # fluxcal_applied:)"},
     {"--temperature", "C",
      "for a calibration with temperature terms: the readings' temperature, degC, when the "
      "file has no temp column"},

@@ -379,6 +379,55 @@ int fluxcal_calibration_warning(const fluxcal_calibration *c, size_t index, unsi
     return file_finish(&out, needed);
 }
 
+/* ---- Readings about to be corrected ---- */
+
+static const unsigned int readings_findings[] = {FLUXCAL_READINGS_OUTSIDE_TEMPERATURE,
+                                                 FLUXCAL_READINGS_OTHER_SIZE};
+#define READINGS_FINDINGS (sizeof readings_findings / sizeof readings_findings[0])
+
+size_t fluxcal_readings_warning_count(const fluxcal_calibration *c,
+                                      const fluxcal_readings_check *check)
+{
+    unsigned int found = fluxcal_readings_findings(c, check, NULL);
+    size_t i, count = 0;
+    for (i = 0; i < READINGS_FINDINGS; i++)
+        count += (found & readings_findings[i]) != 0;
+    return count;
+}
+
+int fluxcal_readings_warning(const fluxcal_calibration *c, const fluxcal_readings_check *check,
+                             size_t index, char *buffer, size_t size, size_t *needed)
+{
+    double ratio;
+    unsigned int found = fluxcal_readings_findings(c, check, &ratio), flag = 0;
+    size_t i;
+    text_out out;
+    if (needed == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    for (i = 0; i < READINGS_FINDINGS; i++)
+        if ((found & readings_findings[i]) && index-- == 0) {
+            flag = readings_findings[i];
+            break;
+        }
+    if (flag == 0)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    text_out_init(&out, buffer, size);
+    if (flag == FLUXCAL_READINGS_OUTSIDE_TEMPERATURE)
+        text_out_format(&out,
+                        "%zu of %zu readings lie outside the temperatures the calibration was "
+                        "fitted over (%.4g to %.4g degC; these span %.4g to %.4g degC): its "
+                        "temperature terms are extrapolated there",
+                        check->outside_temperature, check->readings, c->temperature_range_C[0],
+                        c->temperature_range_C[1], check->temperature_low_C,
+                        check->temperature_high_C);
+    else
+        text_out_format(&out,
+                        "the readings are %.3g times the size of those the calibration was "
+                        "fitted on (read in %s): another unit, or another sensor's calibration?",
+                        ratio, c->unit);
+    return file_finish(&out, needed);
+}
+
 /* ---- The models compared ---- */
 
 /* A parameter's value with its unit, in the file's units. */

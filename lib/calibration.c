@@ -212,3 +212,84 @@ void fluxcal_copy_name(char *to, size_t size, const char *from)
     }
     to[length] = '\0';
 }
+
+int fluxcal_readings_check_init(fluxcal_readings_check *check, unsigned int version)
+{
+    if (check == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (version != FLUXCAL_READINGS_CHECK_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    memset(check, 0, sizeof *check);
+    check->version = version;
+    check->temperature_low_C = HUGE_VAL;
+    check->temperature_high_C = -HUGE_VAL;
+    return FLUXCAL_OK;
+}
+
+int fluxcal_calibration_check_readings(const fluxcal_calibration *c, size_t n, const double *raw_nT,
+                                       const double *temperature_C, fluxcal_readings_check *check)
+{
+    size_t k;
+    if (c == NULL || check == NULL || (n > 0 && raw_nT == NULL))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (check->version != FLUXCAL_READINGS_CHECK_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    for (k = 0; k < n; k++) {
+        const double *r = raw_nT + 3 * k;
+        double m = sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+        if (isfinite(m)) {
+            check->modulus_sum_nT += m;
+            check->moduli++;
+        }
+        if (temperature_C != NULL && isfinite(temperature_C[k])) {
+            double t = temperature_C[k];
+            check->temperature_low_C = fmin(check->temperature_low_C, t);
+            check->temperature_high_C = fmax(check->temperature_high_C, t);
+            if (c->has_temperature_range &&
+                (t < c->temperature_range_C[0] || t > c->temperature_range_C[1]))
+                check->outside_temperature++;
+        }
+    }
+    check->readings += n;
+    return FLUXCAL_OK;
+}
+
+int fluxcal_readings_check_add(fluxcal_readings_check *into, const fluxcal_readings_check *part)
+{
+    if (into == NULL || part == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (into->version != FLUXCAL_READINGS_CHECK_VERSION ||
+        part->version != FLUXCAL_READINGS_CHECK_VERSION)
+        return FLUXCAL_ERR_VERSION;
+    into->readings += part->readings;
+    into->outside_temperature += part->outside_temperature;
+    into->temperature_low_C = fmin(into->temperature_low_C, part->temperature_low_C);
+    into->temperature_high_C = fmax(into->temperature_high_C, part->temperature_high_C);
+    into->moduli += part->moduli;
+    into->modulus_sum_nT += part->modulus_sum_nT;
+    return FLUXCAL_OK;
+}
+
+/* The readings' size may differ from the fitted ones' by this factor (a
+ * field of 25 to 65 uT over the Earth, a hard-iron offset) before the unit
+ * is in doubt. */
+#define READINGS_SIZE_FACTOR 3.0
+
+unsigned int fluxcal_readings_findings(const fluxcal_calibration *c,
+                                       const fluxcal_readings_check *check, double *ratio)
+{
+    unsigned int findings = 0;
+    double r = 0.0;
+    if (c == NULL || check == NULL || check->version != FLUXCAL_READINGS_CHECK_VERSION)
+        return 0;
+    if (check->outside_temperature > 0)
+        findings |= FLUXCAL_READINGS_OUTSIDE_TEMPERATURE;
+    if (check->moduli > 0 && c->raw_radius_nT > 0.0) {
+        r = check->modulus_sum_nT / (double)check->moduli / c->raw_radius_nT;
+        if (r > READINGS_SIZE_FACTOR || r < 1.0 / READINGS_SIZE_FACTOR)
+            findings |= FLUXCAL_READINGS_OTHER_SIZE;
+    }
+    if (ratio != NULL)
+        *ratio = r;
+    return findings;
+}

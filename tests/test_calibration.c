@@ -458,6 +458,46 @@ static void test_evaluate(void **state)
     sim_run_free(&run);
 }
 
+/* Readings judged against a record before they are corrected: counted in
+ * chunks and merged as one stream, temperatures outside the fitted range
+ * and a size a factor 3 off found, nothing found for the readings it was
+ * fitted on. */
+static void test_readings_check(void **state)
+{
+    fluxcal_calibration c;
+    fluxcal_readings_check all, part;
+    double raw[3 * 4] = {50000, 0, 0, 0, 50000, 0, 0, 0, 50000, 30000, 40000, 0};
+    double t[4] = {20.0, 30.0, 45.0, -5.0}, ratio;
+    size_t k;
+    (void)state;
+    fluxcal_calibration_init(&c, FLUXCAL_CALIBRATION_VERSION);
+    c.has_temperature_range = 1;
+    c.temperature_range_C[0] = 10.0;
+    c.temperature_range_C[1] = 40.0;
+    c.raw_radius_nT = 50000.0;
+    assert_status(fluxcal_readings_check_init(&all, 2), FLUXCAL_ERR_VERSION);
+    fluxcal_readings_check_init(&all, FLUXCAL_READINGS_CHECK_VERSION);
+    for (k = 0; k < 4; k += 2) {
+        fluxcal_readings_check_init(&part, FLUXCAL_READINGS_CHECK_VERSION);
+        assert_status(fluxcal_calibration_check_readings(&c, 2, raw + 3 * k, t + k, &part),
+                      FLUXCAL_OK);
+        assert_status(fluxcal_readings_check_add(&all, &part), FLUXCAL_OK);
+    }
+    assert_int_equal(all.readings, 4);
+    assert_int_equal(all.outside_temperature, 2);
+    assert_near(all.temperature_low_C, -5.0, 0.0);
+    assert_near(all.temperature_high_C, 45.0, 0.0);
+    assert_int_equal(fluxcal_readings_findings(&c, &all, &ratio),
+                     FLUXCAL_READINGS_OUTSIDE_TEMPERATURE);
+    assert_near(ratio, 1.0, 1e-12);
+    for (k = 0; k < 12; k++)
+        raw[k] /= 1000.0;
+    fluxcal_readings_check_init(&all, FLUXCAL_READINGS_CHECK_VERSION);
+    fluxcal_calibration_check_readings(&c, 4, raw, NULL, &all);
+    assert_int_equal(fluxcal_readings_findings(&c, &all, &ratio), FLUXCAL_READINGS_OTHER_SIZE);
+    assert_near(ratio, 1e-3, 1e-12);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -470,6 +510,7 @@ int main(void)
         cmocka_unit_test(test_record_of_the_call),
         cmocka_unit_test(test_older_result),
         cmocka_unit_test(test_evaluate),
+        cmocka_unit_test(test_readings_check),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

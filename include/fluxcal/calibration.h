@@ -349,6 +349,42 @@ FLUXCAL_API int fluxcal_calibration_evaluate(fluxcal_calibration *calibration, s
                                              const double *raw_nT, const double *reference_nT,
                                              double field_nT);
 
+/* What correcting readings with a record should know of them, gathered
+ * over one call or many (a stream in chunks, in any order): readings whose
+ * temperature lies outside the range the record was fitted over (its terms
+ * are then extrapolated), and readings whose size is not that of the ones
+ * it was fitted on (another unit, or another sensor). libfluxcal-file's
+ * fluxcal_readings_warning() words them. */
+#define FLUXCAL_READINGS_CHECK_VERSION 1
+/* temperatures outside the record's temperature_range_C */
+#define FLUXCAL_READINGS_OUTSIDE_TEMPERATURE 0x1u
+/* the readings' mean modulus more than a factor 3 from the record's raw_radius_nT */
+#define FLUXCAL_READINGS_OTHER_SIZE 0x2u
+typedef struct fluxcal_readings_check {
+    unsigned int version;                         /* FLUXCAL_READINGS_CHECK_VERSION */
+    size_t readings;                              /* readings looked at */
+    size_t outside_temperature;                   /* with a temperature outside the fitted range */
+    double temperature_low_C, temperature_high_C; /* their temperatures' span */
+    size_t moduli;                                /* readings with a finite modulus, and its sum */
+    double modulus_sum_nT;
+} fluxcal_readings_check;
+
+FLUXCAL_API int fluxcal_readings_check_init(fluxcal_readings_check *check, unsigned int version);
+/* Add n readings (and their temperatures, NULL for none) to check. */
+FLUXCAL_API int fluxcal_calibration_check_readings(const fluxcal_calibration *calibration, size_t n,
+                                                   const double *raw_nT,
+                                                   const double *temperature_C,
+                                                   fluxcal_readings_check *check);
+/* Add what part gathered to into (the chunks of one stream). */
+FLUXCAL_API int fluxcal_readings_check_add(fluxcal_readings_check *into,
+                                           const fluxcal_readings_check *part);
+/* The FLUXCAL_READINGS_* findings of a check under the record; with ratio
+ * (may be NULL) the readings' mean modulus over the record's raw radius (0
+ * when either is unknown). */
+FLUXCAL_API unsigned int fluxcal_readings_findings(const fluxcal_calibration *calibration,
+                                                   const fluxcal_readings_check *check,
+                                                   double *ratio);
+
 /* Names as every front end spells them (and the calibration file): NULL
  * for a value that is none of them. */
 FLUXCAL_API const char *fluxcal_kind_name(int kind);     /* "sensor", "thermal", "vector" */

@@ -102,6 +102,18 @@ FLUXCAL_FILE_API int fluxcal_model_selection_line(const fluxcal_calibration *cal
                                                   size_t index, char *buffer, size_t size,
                                                   size_t *needed);
 
+/* The findings of a readings check (calibration.h) as sentences for a
+ * person, index from 0 to the count less one, each what a front end says
+ * before it corrects them (or refuses, when told to be strict): "12 of 600
+ * readings lie outside the temperatures the calibration was fitted over
+ * ...", "the readings are 0.001 times the size of those the calibration
+ * was fitted on ...". FLUXCAL_ERR_INVALID_ARGUMENT beyond the count. */
+FLUXCAL_FILE_API size_t fluxcal_readings_warning_count(const fluxcal_calibration *calibration,
+                                                       const fluxcal_readings_check *check);
+FLUXCAL_FILE_API int fluxcal_readings_warning(const fluxcal_calibration *calibration,
+                                              const fluxcal_readings_check *check, size_t index,
+                                              char *buffer, size_t size, size_t *needed);
+
 /* Why fluxcal_calibrate() refused, for a person: the status's own words
  * with what the result says of the cause (the parameters the attitudes
  * leave undetermined and the model they would determine, how many readings

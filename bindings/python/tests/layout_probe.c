@@ -217,6 +217,14 @@ int main(void)
     FIELD(fluxcal_model_score, "ModelScore", held_estimate);
     FIELD(fluxcal_model_score, "ModelScore", held_stddev);
 
+    SIZE(fluxcal_readings_check, "ReadingsCheck");
+    FIELD(fluxcal_readings_check, "ReadingsCheck", version);
+    FIELD(fluxcal_readings_check, "ReadingsCheck", readings);
+    FIELD(fluxcal_readings_check, "ReadingsCheck", outside_temperature);
+    FIELD(fluxcal_readings_check, "ReadingsCheck", temperature_low_C);
+    FIELD(fluxcal_readings_check, "ReadingsCheck", temperature_high_C);
+    FIELD(fluxcal_readings_check, "ReadingsCheck", moduli);
+    FIELD(fluxcal_readings_check, "ReadingsCheck", modulus_sum_nT);
     SIZE(fluxcal_affine, "Affine");
     FIELD(fluxcal_affine, "Affine", version);
     FIELD(fluxcal_affine, "Affine", offset_nT);

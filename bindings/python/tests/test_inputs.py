@@ -140,3 +140,17 @@ def test_results_are_read_only():
         CAL.bias_nT[0] = 0.0
     with pytest.raises(ValueError):
         CAL.covariance[0, 0] = 0.0
+
+
+def test_apply_judges_the_readings():
+    run = fluxcal.simulate(seed=3, count=200)
+    cal = fluxcal.fit(run.samples, field=50000)
+    with pytest.warns(fluxcal.CalibrationWarning, match="0.001 times the size"):
+        cal.apply(run.samples / 1000)
+    with pytest.raises(ValueError, match="strict"):
+        cal.apply(run.samples / 1000, strict=True)
+    hot = fluxcal.simulate(seed=4, count=2000, temperature=(10, 40), bias_tempco=(2, -1, 1))
+    thermal = fluxcal.fit(hot.samples, field=50000, temperature=hot.temperature_C)
+    assert thermal.kind == "thermal"
+    with pytest.warns(fluxcal.CalibrationWarning, match="1 of 1 readings lie outside"):
+        thermal.apply(hot.samples[0], temperature=60.0)

@@ -28,7 +28,7 @@ def test_structs_match_the_compiler():
     checked = 0
     for name in ("Params", "EkfOptions", "EkfStats", "SimOptions", "SimColumns", "CalibrateOptions",
                  "CalibrateResult", "Affine", "FieldModel", "ReferenceLog",
-                 "Calibration", "ExportOptions", "ModelScore"):
+                 "Calibration", "ExportOptions", "ModelScore", "ReadingsCheck"):
         struct = getattr(_native, name)
         assert _native.ctypes.sizeof(struct) == layout[f"{name} size"], name
         fields = [f[0] for f in struct._fields_]
@@ -39,7 +39,7 @@ def test_structs_match_the_compiler():
             checked += 1
     # the structs this package reads; 1.5: the record, calibrate's version 4, the exports,
     # the simulator's temperature; 1.6: the record's version 2, calibrate's version 5
-    assert checked == 3 + 12 + 12 + 14 + 6 + 31 + 31 + 6 + 7 + 10 + 63 + 6 + 9
+    assert checked == 3 + 12 + 12 + 14 + 6 + 31 + 31 + 6 + 7 + 10 + 63 + 6 + 9 + 7
 
 
 def test_constants_match_the_headers():

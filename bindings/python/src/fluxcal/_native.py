@@ -44,6 +44,7 @@ EXPORT_OPTIONS_VERSION = 1
 SIM_OPTIONS_VERSION = 2
 SIM_COLUMNS_VERSION = 1
 AFFINE_VERSION = 1
+READINGS_CHECK_VERSION = 1
 NAME_MAX = 512
 NOTES_MAX = 4096
 MODEL_CANDIDATES = 6
@@ -189,6 +190,12 @@ class SimColumns(Structure):
                 ("t_s", c_void_p), ("true_nT", c_void_p), ("temperature_C", c_void_p)]
 
 
+class ReadingsCheck(Structure):
+    _fields_ = [("version", c_uint), ("readings", c_size_t), ("outside_temperature", c_size_t),
+                ("temperature_low_C", c_double), ("temperature_high_C", c_double),
+                ("moduli", c_size_t), ("modulus_sum_nT", c_double)]
+
+
 class ExportOptions(Structure):
     _fields_ = [("version", c_uint), ("format", c_char_p), ("instance", c_int),
                 ("system_id", c_int), ("name", c_char_p), ("source", c_char_p)]
@@ -242,6 +249,8 @@ PROTOTYPES = {
     "fluxcal_calibration_needs_temperature": (c_int, [_C]),
     "fluxcal_calibration_correct_n": (c_int, [_C, c_size_t, _V, _V, _V]),
     "fluxcal_calibration_evaluate": (c_int, [_C, c_size_t, _V, _V, c_double]),
+    "fluxcal_readings_check_init": (c_int, [c_void_p, c_uint]),
+    "fluxcal_calibration_check_readings": (c_int, [_C, c_size_t, _V, _V, _V]),
     "fluxcal_kind_name": (c_char_p, [c_int]),
     "fluxcal_method_name": (c_char_p, [c_int]),
     "fluxcal_reference_name": (c_char_p, [c_int]),
@@ -261,6 +270,8 @@ FILE_PROTOTYPES = {
     "fluxcal_calibration_warning": (c_int, [_C, c_size_t, POINTER(c_uint), _V, c_size_t,
                                             _size_p]),
     "fluxcal_calibrate_refusal": (c_int, [_R, c_int, _V, c_size_t, _size_p]),
+    "fluxcal_readings_warning_count": (c_size_t, [_C, _V]),
+    "fluxcal_readings_warning": (c_int, [_C, _V, c_size_t, _V, c_size_t, _size_p]),
     "fluxcal_export_options_init": (c_int, [_E, c_uint]),
     "fluxcal_export_options_problem": (c_int, [_E, _V, c_size_t, _size_p]),
     "fluxcal_export_format": (c_char_p, [c_int]),
@@ -428,6 +439,7 @@ CALIBRATE_RESULT = _defaults(CalibrateResult, lib.fluxcal_calibrate_result_init,
 CALIBRATION = _defaults(Calibration, lib.fluxcal_calibration_init, CALIBRATION_VERSION)
 EXPORT_OPTIONS = _defaults(ExportOptions, file_lib.fluxcal_export_options_init,
                             EXPORT_OPTIONS_VERSION)
+READINGS_CHECK = _defaults(ReadingsCheck, lib.fluxcal_readings_check_init, READINGS_CHECK_VERSION)
 
 
 def fresh(template: Structure) -> Structure:

@@ -256,16 +256,20 @@ class Calibration:
     # Using it ----------------------------------------------------------------
 
     def apply(self, samples: ArrayLike, out: Optional[np.ndarray] = None,
-              temperature: Optional[ArrayLike] = None) -> np.ndarray:
+              temperature: Optional[ArrayLike] = None, *, strict: bool = False) -> np.ndarray:
         """The corrected field for raw readings (nT): an (N, 3) array, or one
         (3,) reading, by fluxcal_calibration_correct_n, the same doubles as
         ``fluxcal-cli apply``. A calibration with temperature terms needs the
         readings' temperatures in degC: one per reading, or one for all
         (MissingColumnError without); the others take none. A vector
-        calibration gives the field in its reference frame."""
+        calibration gives the field in its reference frame. Readings outside
+        the temperatures it was fitted over, or not of the size of those it
+        was fitted on (another unit?), are a CalibrationWarning, or with
+        ``strict`` a ValueError before anything is written."""
         array = _arrays._real(samples, "samples")
         rows = 1 if array.shape == (3,) else _arrays.samples(array).shape[0]
         temps = None if temperature is None else _arrays.temperatures(temperature, rows)
+        self._check_readings(array, rows, temps, strict)
         what = "samples" if temps is None else "samples and temperatures"
         needs = _native.lib.fluxcal_calibration_needs_temperature(ctypes.byref(self._record))
         if temps is None and needs:
@@ -274,6 +278,20 @@ class Calibration:
             what = "this calibration has no temperature terms: give no temperature"
         return map_rows(lambda n, raw, dst: _native.lib.fluxcal_calibration_correct_n(
             ctypes.byref(self._record), n, raw, _arrays.address(temps), dst), array, out, what)
+
+    def _check_readings(self, array: np.ndarray, rows: int, temps, strict: bool) -> None:
+        seen, r = _native.fresh(_native.READINGS_CHECK), ctypes.byref(self._record)
+        if array.shape[-1:] == (3,) and array.size == 3 * rows:
+            _native.lib.fluxcal_calibration_check_readings(r, rows, _arrays.address(array),
+                                                           _arrays.address(temps),
+                                                           ctypes.byref(seen))
+        lib = _native.file_lib
+        words = [_native.text(lib.fluxcal_readings_warning, r, ctypes.byref(seen), i)[1]
+                 for i in range(lib.fluxcal_readings_warning_count(r, ctypes.byref(seen)))]
+        if strict and words:
+            raise ValueError("; ".join(words) + " (strict)")
+        for sentence in words:
+            _warnings.warn(sentence, CalibrationWarning, stacklevel=3)
 
     def affine(self) -> Affine:
         """The correction as B = matrix @ (B2 - offset_nT), with the matrix's
