@@ -198,12 +198,41 @@ static int batch_figures(const calibrate_job *job, fluxcal_calibrate_result *r)
     return FLUXCAL_OK;
 }
 
+/* A halves' difference beyond this many of its 1-sigma (the two halves'
+ * stated 1-sigma combined) is a drift the uncertainty does not hold. */
+#define HALVES_SIGMAS 3.0
+
+/* The first and second halves of the recording in time against each other
+ * (record version 2), each with the stated 1-sigma the whole one's widening
+ * gives it (white stddev before is the fit's own): a drift the model and
+ * the widening do not hold is warned about, with how far and which. */
+static void judge_halves(const calibrate_job *job, const double white[9],
+                         fluxcal_calibrate_result *r)
+{
+    fluxcal_calibration *c = &r->calibration;
+    double difference[9], per_sigma[9];
+    int i;
+    if (fluxcal_halves(&r->params, job->n, job->raw, job->reference, r->field_nT,
+                       r->outlier_limit_nT, r->outlier_run_limit_nT, r->held, difference,
+                       per_sigma) != 0)
+        return;
+    c->has_halves = 1;
+    for (i = 0; i < 9; i++) {
+        double factor = white[i] > 0.0 ? r->stddev[i] / white[i] : 1.0;
+        double sd = r->sigma_nT * factor * sqrt(per_sigma[i]);
+        c->halves_difference[i] = difference[i];
+        c->halves_sigmas[i] = sd > 0.0 ? difference[i] / sd : 0.0;
+        if (fabs(c->halves_sigmas[i]) > HALVES_SIGMAS)
+            r->warnings |= FLUXCAL_WARN_DRIFT;
+    }
+}
+
 /* The uncertainty for the readings as they are (calibrate.h) and the
  * warnings on the fit. */
 static int judge(const calibrate_job *job, fluxcal_calibrate_result *r)
 {
     const fluxcal_calibrate_options *o = job->o;
-    double correlation[9], evidence[9];
+    double correlation[9], evidence[9], white[9];
     double dof = o->method == FLUXCAL_METHOD_EKF
                      ? r->noise_dof
                      : (double)(job->n - r->outliers) - free_parameters(r->held);
@@ -211,6 +240,7 @@ static int judge(const calibrate_job *job, fluxcal_calibrate_result *r)
     if (r->outliers > 0)
         r->warnings |= FLUXCAL_WARN_OUTLIERS;
     correlation_factors(job->n, job->raw, job->reference, r, correlation, evidence);
+    memcpy(white, r->stddev, sizeof white);
     if (widen_for_information(o, job->n - r->refused, dof, correlation, evidence, r) !=
         FLUXCAL_OK) {
         /* the model just refused is no suggestion (the others were judged
@@ -218,6 +248,7 @@ static int judge(const calibrate_job *job, fluxcal_calibrate_result *r)
         r->determinable_model = -1;
         return FLUXCAL_ERR_UNOBSERVABLE;
     }
+    judge_halves(job, white, r);
     add_field_uncertainty(o, r);
     if (r->held != 0)
         r->warnings |= FLUXCAL_WARN_REDUCED;

@@ -132,6 +132,14 @@ int fluxcal_information_stddev(const fluxcal_params *params, size_t n, const dou
                                const double *reference, double field, double limit,
                                unsigned int held, double stddev[9]);
 
+/* The first and second halves of the readings in time, each fitted alone
+ * one Newton step from params: the second's estimate less the first's, and
+ * its variance per unit noise (the sum of the two halves' white variances),
+ * x order; the held parameters 0. -1 when a half holds too little. */
+int fluxcal_halves(const fluxcal_params *params, size_t n, const double *raw,
+                   const double *reference, double field, double limit, double run_limit,
+                   unsigned int held, double difference[9], double variance_per_sigma[9]);
+
 /* The refusal both estimators share: more than a quarter of the readings
  * beyond the outlier level. */
 int fluxcal_too_many_outliers(size_t outliers, size_t n);

@@ -240,3 +240,49 @@ int fluxcal_information_stddev(const fluxcal_params *params, size_t n, const dou
         stddev[i] = held & FLUXCAL_PARAM_BIT(i) ? 0.0 : sqrt(fmax(h_inv[i * NP + i], 0.0));
     return 0;
 }
+
+int fluxcal_halves(const fluxcal_params *params, size_t n, const double *raw,
+                   const double *reference, double field, double limit, double run_limit,
+                   unsigned int held, double difference[9], double variance_per_sigma[9])
+{
+    sample_set s;
+    keep_rule rule;
+    outlier_rule outliers;
+    stretch_sums sums;
+    double x[NP], step[2][NP], inv[2][NP * NP], d[NP];
+    size_t b, i, j;
+    if (n < 2 * (NP + 1))
+        return -1;
+    s = fit_every_reading(n, raw, reference, field);
+    outliers.limit = limit > 0.0 ? limit : HUGE_VAL;
+    outliers.run_limit = run_limit > 0.0 ? run_limit : HUGE_VAL;
+    outliers.beyond_seen = 0;
+    fluxcal_params_to_vector(params, x);
+    fit_keep_inliers(&rule, x, &outliers);
+    if (!gather_pass(&rule, &s, held, 2, outliers.limit != HUGE_VAL, &sums))
+        gather_pass(&rule, &s, held, 2, 0, &sums);
+    /* each half's own Newton step from the whole estimate: x - H_b^-1 s_b */
+    for (b = 0; b < 2; b++) {
+        fit_hold_normal_equations(held, sums.h[b], NULL);
+        for (i = 0; i < NP; i++) {
+            if (!(sums.h[b][i * NP + i] > 0.0))
+                return -1;
+            d[i] = sqrt(sums.h[b][i * NP + i]);
+        }
+        if (fit_scaled_inverse(sums.h[b], d, inv[b]) != 0)
+            return -1;
+        for (i = 0; i < NP; i++) {
+            step[b][i] = 0.0;
+            if (!(held & FLUXCAL_PARAM_BIT(i)))
+                for (j = 0; j < NP; j++)
+                    if (!(held & FLUXCAL_PARAM_BIT(j)))
+                        step[b][i] += inv[b][i * NP + j] * sums.score[b][j];
+        }
+    }
+    for (i = 0; i < NP; i++) {
+        int fixed = (held & FLUXCAL_PARAM_BIT(i)) != 0;
+        difference[i] = fixed ? 0.0 : step[0][i] - step[1][i];
+        variance_per_sigma[i] = fixed ? 0.0 : inv[0][i * NP + i] + inv[1][i * NP + i];
+    }
+    return 0;
+}

@@ -401,12 +401,53 @@ static void test_halves_agree_within_their_uncertainty(void **state)
     assert_true(sqrt(sum_sq / (double)terms) >= 0.5 && sqrt(sum_sq / (double)terms) <= 2.0);
 }
 
+/* The record's own halves check (record version 2) on every recording the
+ * batch fit accepts: the normalised differences have an RMS between 0.5
+ * and 2 over the recordings, and a recording with one beyond 3 sigma
+ * carries the drift warning. */
+static void test_recorded_halves(void **state)
+{
+    DIR *dir = opendir(FLUXCAL_REALDATA_DIR);
+    const char *name;
+    double sum_sq = 0.0, *raw = NULL;
+    size_t terms = 0, n, drifting = 0;
+    (void)state;
+    if (dir == NULL)
+        skip();
+    while ((name = next_recording(dir, &raw, &n)) != NULL) {
+        fluxcal_calibrate_result r;
+        double field = strncmp(name, "tyrex", 5) == 0 ? TYREX_FIELD_NT : 0.0, worst = 0.0;
+        int i;
+        if (calibrate(FLUXCAL_METHOD_BATCH, field, n, raw, NULL, 0.0, &r) == FLUXCAL_OK &&
+            r.calibration.has_halves) {
+            for (i = 0; i < 9; i++) {
+                double z = r.calibration.halves_sigmas[i];
+                sum_sq += z * z;
+                terms++;
+                worst = fmax(worst, fabs(z));
+            }
+            assert_int_equal(worst > 3.0, (r.warnings & FLUXCAL_WARN_DRIFT) != 0);
+            drifting += worst > 3.0;
+            print_message("%s: halves worst %.2f sigma%s\n", name, worst,
+                          worst > 3.0 ? " (drift warned)" : "");
+        }
+        free(raw);
+    }
+    closedir(dir);
+    if (terms == 0)
+        skip();
+    print_message("RMS over %zu recordings and parameters: %.3f; %zu warned of drift\n", terms / 9,
+                  sqrt(sum_sq / (double)terms), drifting);
+    assert_true(sqrt(sum_sq / (double)terms) >= 0.5 && sqrt(sum_sq / (double)terms) <= 2.0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_nexus5),
         cmocka_unit_test(test_iphone4s),
         cmocka_unit_test(test_filter_against_batch_on_every_recording),
+        cmocka_unit_test(test_recorded_halves),
         cmocka_unit_test(test_injected_spikes_are_set_aside),
         cmocka_unit_test(test_one_wild_reading_in_a_real_recording),
         cmocka_unit_test(test_halves_agree_within_their_uncertainty),

@@ -255,6 +255,34 @@ static void test_filter_judged_as_the_batch_fit(void **state)
     }
 }
 
+/* A field that drifts by 2 uT over a constant-field fit: the stated
+ * uncertainty grows until the halves agree within it, or the drift is
+ * said; without the drift the halves agree and nothing is said. */
+static void test_drift_between_halves(void **state)
+{
+    fluxcal_sim_options so = sim_defaults(11, 600);
+    sim_run run;
+    fluxcal_calibrate_result r;
+    (void)state;
+    run = sim_run_make(&so);
+    assert_status(fit_run(run.n, run.raw, NULL, &r), FLUXCAL_OK);
+    assert_true(r.calibration.has_halves);
+    assert_false(r.warnings & FLUXCAL_WARN_DRIFT);
+    sim_run_free(&run);
+    so.drift_nT = 2000.0;
+    run = sim_run_make(&so);
+    assert_status(fit_run(run.n, run.raw, NULL, &r), FLUXCAL_OK);
+    assert_true(r.correlation_widening > 2.0);
+    {
+        int i, within = 1;
+        for (i = 0; i < 9; i++)
+            within &= fabs(r.calibration.halves_sigmas[i]) <= 3.0;
+        assert_true(within || (r.warnings & FLUXCAL_WARN_DRIFT));
+        assert_int_equal(!within, (r.warnings & FLUXCAL_WARN_DRIFT) != 0);
+    }
+    sim_run_free(&run);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -265,6 +293,7 @@ int main(void)
         cmocka_unit_test(test_units_are_judged),
         cmocka_unit_test(test_version_4_options_screen_nothing),
         cmocka_unit_test(test_filter_judged_as_the_batch_fit),
+        cmocka_unit_test(test_drift_between_halves),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

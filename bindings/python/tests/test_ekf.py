@@ -53,6 +53,8 @@ def same_but_rounding(evaluated, fitted, noise_given=False):
     # the fit says what it found beyond the filter's gate: nothing, here
     assert b.pop("outliers_count") == 0 and b.pop("outliers") == []
     assert b.pop("outlier_limit_nT") > 0 and b.pop("outlier_run_limit_nT") > 0
+    # the halves in time are the fit's judgement of its readings, not a figure on them
+    assert set(b.pop("halves")) == {"difference", "sigmas"}
     assert a == b
 
 
