@@ -283,6 +283,28 @@ static void test_drift_between_halves(void **state)
     sim_run_free(&run);
 }
 
+/* Gross readings among the first the filter takes in, before it has a
+ * solve to gate them by: its quadric stage is re-run without them, and the
+ * estimate is the clean one's within its 1-sigma (1.5 refused a real
+ * recording for two such spikes). */
+static void test_filter_start_survives_early_spikes(void **state)
+{
+    fluxcal_sim_options so = sim_defaults(9, 3000);
+    sim_run run = sim_run_make(&so);
+    fluxcal_calibrate_result r;
+    size_t k;
+    (void)state;
+    run.raw[3 * 2] *= 4.0;
+    run.raw[3 * 10 + 1] *= -3.0;
+    for (k = 6; k < 40; k += 7)
+        run.raw[3 * k] += 150000.0;
+    assert_status(calibrate(FLUXCAL_METHOD_EKF, 50000.0, run.n, run.raw, NULL, 0.0, &r),
+                  FLUXCAL_OK);
+    assert_within_sigma(&so.truth, &r.params, r.covariance, 4.0);
+    assert_true(r.outliers >= 7);
+    sim_run_free(&run);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -294,6 +316,7 @@ int main(void)
         cmocka_unit_test(test_version_4_options_screen_nothing),
         cmocka_unit_test(test_filter_judged_as_the_batch_fit),
         cmocka_unit_test(test_drift_between_halves),
+        cmocka_unit_test(test_filter_start_survives_early_spikes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -83,3 +83,20 @@ def test_the_cli_gives_the_same_file(cli, tmp_path, model):
     cal.input = str(path)
     assert cal.to_json() == cli_text
     assert fluxcal.Calibration.from_json(cli_text).to_json() == cli_text
+
+
+def test_the_comparison_and_the_screening_reach_python():
+    run = fluxcal.simulate(seed=5, count=600)
+    clipped = run.samples.copy()
+    clipped[:, 2] = np.clip(clipped[:, 2], -35000, 35000)
+    with pytest.warns(fluxcal.CalibrationWarning, match="saturated"):
+        cal = fluxcal.fit(clipped, field=50000, model="auto")
+    screened = cal.screened
+    assert screened["saturated"] == screened["saturated_axis"][2] > 100
+    assert screened["saturation_high_nT"][2] == 35000.0 and not screened["kept"]
+    assert cal.model_selection[0]["model"] == cal.model or cal.model is None
+    assert cal.model_selection[0]["criterion"] == 0.0
+    assert len(cal.model_selection) == 6
+    assert set(cal.halves) == {"difference", "sigmas"}
+    again = fluxcal.Calibration.from_json(cal.to_json())
+    assert again.model_selection == cal.model_selection and again.screened == screened

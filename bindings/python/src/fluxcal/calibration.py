@@ -247,6 +247,53 @@ class Calibration:
         return doc
 
     @property
+    def screened(self) -> Dict[str, object]:
+        """What was found before the fit: ``saturated`` readings (with the
+        count per axis and the low and high values they stuck at, nT),
+        ``temperature_outliers``, whether they were ``kept``, and the
+        readings' ``radius_ratio`` to the field (0 when not judged)."""
+        r = self._record
+        return {"saturated": r.saturated, "saturated_axis": list(r.saturated_axis),
+                "saturation_low_nT": list(r.saturation_low_nT),
+                "saturation_high_nT": list(r.saturation_high_nT),
+                "temperature_outliers": r.temperature_outliers, "kept": bool(r.screened_kept),
+                "radius_ratio": r.radius_ratio}
+
+    @property
+    def model_selection(self) -> Tuple[Dict[str, object], ...]:
+        """The models compared, the fitted first: each one's ``model``,
+        ``status`` ("accepted" or the refusal's status name),
+        ``free_parameters``, ``residual_rms_nT`` and ``criterion`` (over the
+        fitted one's), and for a refused one the ``held`` parameter the
+        readings reject, the model that says so and what it puts it at."""
+        out = []
+        for s in self._record.model_selection[:self._record.model_candidates]:
+            entry: Dict[str, object] = {
+                "model": _native.MODEL_NAMES[s.model],
+                "status": "accepted" if s.status == 0 else _native.status_name(s.status),
+                "free_parameters": s.free_parameters}
+            if s.status == 0:
+                entry.update(residual_rms_nT=s.residual_rms_nT, criterion=s.criterion)
+            if s.held_parameter >= 0:
+                to = _TO_DEG[s.held_parameter]
+                entry.update(held=_native.PARAMETER_NAMES[s.held_parameter],
+                             held_judged_by=_native.MODEL_NAMES[s.held_judged_by],
+                             held_estimate=s.held_estimate * to, held_stddev=s.held_stddev * to)
+            out.append(entry)
+        return tuple(out)
+
+    @property
+    def halves(self) -> Optional[Dict[str, np.ndarray]]:
+        """The second half of the recording's estimate less the first's
+        (``difference``, x order, angles in degrees) and that over its
+        1-sigma (``sigmas``); None when not judged."""
+        r = self._record
+        if not r.has_halves:
+            return None
+        return {"difference": _out(r.halves_difference, scale=_TO_DEG),
+                "sigmas": _out(r.halves_sigmas)}
+
+    @property
     def warnings(self) -> Tuple[str, ...]:
         """Each warning in libfluxcal-file's words, as every front end shows it."""
         lib, r = _native.file_lib, ctypes.byref(self._record)
