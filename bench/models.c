@@ -16,8 +16,8 @@
 #include <fluxcal/fluxcal.h>
 
 enum { N = 400, COVERAGES = 4 };
-static const char *const coverage_names[COVERAGES] = {"planar+wobble", "cone 30 deg",
-                                                      "hemisphere", "full sphere"};
+static const char *const coverage_names[COVERAGES] = {"planar+wobble", "cone 30 deg", "hemisphere",
+                                                      "full sphere"};
 
 /* A uniform double in [0, 1) from a 64-bit LCG (seeded per run). */
 static double uniform(unsigned long long *state)
@@ -33,8 +33,8 @@ static double gaussian(unsigned long long *state)
 }
 
 /* n readings of the sensor in attitudes of the coverage, 1 nT noise. */
-static void readings(int coverage, const fluxcal_params *sensor, unsigned long long *rng,
-                     size_t n, double *raw)
+static void readings(int coverage, const fluxcal_params *sensor, unsigned long long *rng, size_t n,
+                     double *raw)
 {
     size_t k;
     for (k = 0; k < n; k++) {
@@ -65,9 +65,9 @@ static double held_out_rms(const fluxcal_params *p, size_t n, const double *raw)
     size_t k;
     fluxcal_correct_n(p, n, raw, u);
     for (k = 0; k < n; k++) {
-        double e = sqrt(u[3 * k] * u[3 * k] + u[3 * k + 1] * u[3 * k + 1] +
-                        u[3 * k + 2] * u[3 * k + 2]) -
-                   50000.0;
+        double e =
+            sqrt(u[3 * k] * u[3 * k] + u[3 * k + 1] * u[3 * k + 1] + u[3 * k + 2] * u[3 * k + 2]) -
+            50000.0;
         sum += e * e;
     }
     free(u);
@@ -122,8 +122,8 @@ int main(int argc, char **argv)
             mine = held_out_rms(&r.params, N, test);
             for (i = 0; i < r.calibration.model_candidates; i++) {
                 const fluxcal_model_score *s = &r.calibration.model_selection[i];
-                if (s->status != FLUXCAL_OK || fit_model(s->model, train, &each, ws, size) !=
-                                                   FLUXCAL_OK)
+                if (s->status != FLUXCAL_OK ||
+                    fit_model(s->model, train, &each, ws, size) != FLUXCAL_OK)
                     continue;
                 best = fmin(best, held_out_rms(&each.params, N, test));
             }

@@ -95,10 +95,11 @@ static void progress_show(progress *p, int final)
 #define BATCH 256
 typedef struct batch {
     double t_s[BATCH], b_nT[3 * BATCH], ref_nT[BATCH], temperature_C[BATCH];
+    unsigned char over_range[BATCH];
 } batch;
 
 typedef struct row_columns {
-    int ref, temperature;
+    int ref, temperature, over_range;
 } row_columns;
 
 /* 1 when a sample file can hold the i-th reading (the reader would refuse
@@ -129,6 +130,10 @@ static int write_row(FILE *fp, const batch *b, size_t i, row_columns with)
         *p++ = ',';
         p += num_format(b->temperature_C[i], p);
     }
+    if (with.over_range) {
+        *p++ = ',';
+        *p++ = b->over_range[i] ? '1' : '0';
+    }
     *p++ = '\n';
     return fwrite(line, 1, (size_t)(p - line), fp) == (size_t)(p - line) ? 0 : -1;
 }
@@ -152,7 +157,8 @@ static void write_preamble(FILE *fp, const fluxcal_device *dev, row_columns with
         cli_write_comment_text(fp, value);
         fputc('\n', fp);
     }
-    fprintf(fp, "t,bx,by,bz%s%s\n", with.ref ? ",ref" : "", with.temperature ? ",temp" : "");
+    fprintf(fp, "t,bx,by,bz%s%s%s\n", with.ref ? ",ref" : "", with.temperature ? ",temp" : "",
+            with.over_range ? ",over_range" : "");
 }
 
 /* What went missing on the way, as "lost 3 samples in 2 gaps, ...", or ""
@@ -238,6 +244,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     }
     with.ref = fluxcal_device_has_reference(dev);
     with.temperature = fluxcal_device_has_temperature(dev);
+    with.over_range = fluxcal_device_has_over_range(dev);
     /* A file: device reads a file, which the output must not replace. */
     if (strncmp(uri, "file:", 5) == 0) {
         size_t len = strcspn(uri + 5, ",");
@@ -268,6 +275,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     columns.b_nT = readings->b_nT;
     columns.ref_nT = readings->ref_nT;
     columns.temperature_C = readings->temperature_C;
+    columns.over_range = readings->over_range;
     prog->stride = 1;
     prog->enabled = !quiet && isatty(STDERR_FILENO);
 

@@ -294,6 +294,7 @@ static int set_options(fit_job *job)
         o->field_model = job->a.field.model;
     }
     o->temperature_C = job->set.has_temp ? job->set.temp : NULL;
+    o->over_range = job->set.has_over ? job->set.over : NULL;
     o->reference_vectors_nT = job->set.has_ref_vector ? job->set.ref_vector : NULL;
     if (a->reference_path != NULL) {
         o->times_s = job->set.t;

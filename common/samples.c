@@ -21,7 +21,8 @@ static const char *const column_names[COL_KNOWN][6] = {{"bx", "x", "mx", "mag_x"
                                                        {"ref_x", NULL},
                                                        {"ref_y", NULL},
                                                        {"ref_z", NULL},
-                                                       {"temp", "temperature", "temp_c", NULL}};
+                                                       {"temp", "temperature", "temp_c", NULL},
+                                                       {"over_range", "overrange", NULL}};
 
 #define known_name(k) (column_names[k][0])
 
@@ -558,7 +559,7 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
                 num_status_reason(st));
             return -1;
         }
-        if (k != COL_T && k != COL_TEMP)
+        if (k != COL_T && k != COL_TEMP && k != COL_OVER)
             v *= r->format.unit_nT;
         if (!sample_value_ok(k, v)) {
             const char *unit = r->format.unit_nT == 1.0 ? " nT" : "";
@@ -570,6 +571,8 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
                     "column 'temp': %.*s is not a temperature in degC (above -273.15, below "
                     "1000)",
                     (int)len, s);
+            else if (k == COL_OVER)
+                say(reason, "column 'over_range': %.*s is not 0 or 1", (int)len, s);
             else
                 say(reason, "column '%s': %.*s%s is out of range (|value| > 1e9 nT)", known_name(k),
                     (int)len, s, unit);
@@ -802,10 +805,14 @@ static int grow_array(double **array, size_t count)
 static int grow(sample_set *set)
 {
     size_t capacity = set->capacity ? set->capacity * 2 : 4096;
+    unsigned char *over;
     if (grow_array(&set->raw, 3 * capacity) < 0 || grow_array(&set->ref, capacity) < 0 ||
         grow_array(&set->t, capacity) < 0 || grow_array(&set->ref_vector, 3 * capacity) < 0 ||
         grow_array(&set->temp, capacity) < 0)
         return -1;
+    if ((over = realloc(set->over, capacity)) == NULL)
+        return -1;
+    set->over = over;
     set->capacity = capacity;
     return 0;
 }
@@ -872,6 +879,7 @@ static int add_row(sample_set *set, const double value[COL_KNOWN])
     set->t[set->count] = value[COL_T];
     memcpy(set->ref_vector + 3 * set->count, value + COL_REF_X, 3 * sizeof(double));
     set->temp[set->count] = value[COL_TEMP];
+    set->over[set->count] = value[COL_OVER] == 1.0;
     set->count++;
     return 0;
 }
@@ -936,6 +944,7 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     set->has_ref = r.column[COL_REF] >= 0;
     set->has_t = r.column[COL_T] >= 0;
     set->has_temp = r.column[COL_TEMP] >= 0;
+    set->has_over = r.column[COL_OVER] >= 0;
     set->has_ref_vector =
         r.column[COL_REF_X] >= 0 && r.column[COL_REF_Y] >= 0 && r.column[COL_REF_Z] >= 0;
     if (!set->has_ref_vector &&
@@ -990,6 +999,7 @@ void sample_set_free(sample_set *set)
     free(set->t);
     free(set->ref_vector);
     free(set->temp);
+    free(set->over);
     memset(set, 0, sizeof *set);
 }
 
@@ -1010,5 +1020,7 @@ int sample_value_ok(int column, double v)
         return v > 0.0 && v <= SAMPLE_LIMIT_NT;
     if (column == COL_TEMP)
         return v > -273.15 && v < 1000.0;
+    if (column == COL_OVER)
+        return v == 0.0 || v == 1.0;
     return isfinite(v);
 }

@@ -22,6 +22,7 @@ enum sample_column {
     COL_REF_Y,
     COL_REF_Z,
     COL_TEMP, /* the sensor's temperature, degC (fit's temperature terms) */
+    COL_OVER, /* 1 where the instrument flagged the reading over its range, else 0 */
     COL_KNOWN
 };
 
@@ -140,6 +141,8 @@ typedef struct sample_set {
     int has_ref_vector;
     double *temp; /* per sample when has_temp, degC */
     int has_temp;
+    unsigned char *over; /* per sample: 1 where flagged over range (0 without the column) */
+    int has_over;
     /* "# key: value" comment lines, for the simulator's truth */
     char **meta_key, **meta_value;
     size_t meta_count;

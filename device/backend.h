@@ -31,6 +31,11 @@ typedef struct device_backend {
 /* For back-ends. */
 void device_set_reference(fluxcal_device *dev, int has_reference);
 void device_set_temperature(fluxcal_device *dev, int has_temperature);
+/* A back-end whose instrument flags readings over range says so once
+ * (device_set_over_range), and in each read sets the flag of reading k of
+ * out, when device_over_range() gives room for them (else NULL). */
+void device_set_over_range(fluxcal_device *dev, int has_over_range);
+unsigned char *device_over_range(fluxcal_device *dev);
 void device_add_metadata(fluxcal_device *dev, const char *key, const char *value);
 void device_count(fluxcal_device *dev, int counter, unsigned long long n);
 /* Seconds of CLOCK_MONOTONIC since start. */

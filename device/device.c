@@ -18,7 +18,8 @@ static const device_backend *const backends[] = {&device_backend_hid, &device_ba
 struct fluxcal_device {
     const device_backend *backend;
     void *priv;
-    int has_reference, has_temperature;
+    int has_reference, has_temperature, has_over_range;
+    unsigned char *over_range_now; /* the read in progress's flags, or NULL */
     /* fluxcal_device_read_columns() reads through this, grown as asked */
     fluxcal_reading *scratch;
     size_t scratch_size;
@@ -119,11 +120,15 @@ int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
 
 /* The back-end's read, for both front doors. */
 static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *temperature_C,
-                        size_t max, int timeout_ms, size_t *got, char *message, size_t size)
+                        unsigned char *over_range, size_t max, int timeout_ms, size_t *got,
+                        char *message, size_t size)
 {
     int status;
     if (timeout_ms < 0)
         timeout_ms = 0;
+    if (over_range != NULL)
+        memset(over_range, 0, max);
+    dev->over_range_now = over_range;
     status = dev->backend->read(dev, dev->priv, out, dev->has_temperature ? temperature_C : NULL,
                                 max, timeout_ms, got, message, size);
     if (temperature_C != NULL && !dev->has_temperature) {
@@ -131,6 +136,7 @@ static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *tempe
         for (k = 0; k < *got; k++)
             temperature_C[k] = NAN;
     }
+    dev->over_range_now = NULL;
     dev->counters[FLUXCAL_DEVICE_READINGS] += *got;
     return status;
 }
@@ -153,14 +159,17 @@ int fluxcal_device_read(fluxcal_device *dev, fluxcal_reading *out, size_t max, i
     }
     if (max == 0)
         return FLUXCAL_DEVICE_OK;
-    return read_backend(dev, out, NULL, max, timeout_ms, got, message, size);
+    return read_backend(dev, out, NULL, NULL, max, timeout_ms, got, message, size);
 }
+
+/* The part of the columns a version 1 caller's struct holds. */
+#define COLUMNS_V1_SIZE offsetof(fluxcal_device_columns, over_range)
 
 int fluxcal_device_columns_init(fluxcal_device_columns *columns, unsigned int version)
 {
-    if (columns == NULL || version != FLUXCAL_DEVICE_COLUMNS_VERSION)
+    if (columns == NULL || version < 1 || version > FLUXCAL_DEVICE_COLUMNS_VERSION)
         return FLUXCAL_DEVICE_ERR_USAGE;
-    memset(columns, 0, sizeof *columns);
+    memset(columns, 0, version == 1 ? COLUMNS_V1_SIZE : sizeof *columns);
     columns->version = version;
     return FLUXCAL_DEVICE_OK;
 }
@@ -178,7 +187,8 @@ int fluxcal_device_read_columns(fluxcal_device *dev, const fluxcal_device_column
         message = scratch;
         size = sizeof scratch;
     }
-    if (columns == NULL || columns->version != FLUXCAL_DEVICE_COLUMNS_VERSION) {
+    if (columns == NULL || columns->version < 1 ||
+        columns->version > FLUXCAL_DEVICE_COLUMNS_VERSION) {
         say(message, size, "device columns: no columns, or a version this library does not know");
         return FLUXCAL_DEVICE_ERR_USAGE;
     }
@@ -198,8 +208,9 @@ int fluxcal_device_read_columns(fluxcal_device *dev, const fluxcal_device_column
         dev->scratch = grown;
         dev->scratch_size = max;
     }
-    status = read_backend(dev, dev->scratch, columns->temperature_C, max, timeout_ms, got, message,
-                          size);
+    status = read_backend(dev, dev->scratch, columns->temperature_C,
+                          columns->version >= 2 ? columns->over_range : NULL, max, timeout_ms, got,
+                          message, size);
     for (k = 0; k < *got; k++) {
         const fluxcal_reading *r = &dev->scratch[k];
         if (columns->t_s != NULL)
@@ -302,6 +313,21 @@ void device_set_reference(fluxcal_device *dev, int has_reference)
 void device_set_temperature(fluxcal_device *dev, int has_temperature)
 {
     dev->has_temperature = has_temperature;
+}
+
+void device_set_over_range(fluxcal_device *dev, int has_over_range)
+{
+    dev->has_over_range = has_over_range;
+}
+
+unsigned char *device_over_range(fluxcal_device *dev)
+{
+    return dev->over_range_now;
+}
+
+int fluxcal_device_has_over_range(const fluxcal_device *dev)
+{
+    return dev != NULL && dev->has_over_range;
 }
 
 void device_add_metadata(fluxcal_device *dev, const char *key, const char *value)

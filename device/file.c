@@ -26,6 +26,7 @@ typedef struct file_device {
     struct timespec start;
     fluxcal_reading pending; /* read, not yet due (realtime) */
     double pending_temperature_C;
+    int pending_over_range;
     int has_pending;
 } file_device;
 
@@ -45,6 +46,7 @@ static void hold_row(file_device *f, const sample_item *item)
     f->pending.b_nT[2] = item->value[COL_BZ];
     f->pending.ref_nT = item->value[COL_REF];
     f->pending_temperature_C = item->value[COL_TEMP];
+    f->pending_over_range = item->value[COL_OVER] == 1.0;
     f->rows++;
     f->has_pending = 1;
 }
@@ -159,6 +161,7 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
     }
     device_set_reference(dev, f->reader.column[COL_REF] >= 0);
     device_set_temperature(dev, f->reader.column[COL_TEMP] >= 0);
+    device_set_over_range(dev, f->reader.column[COL_OVER] >= 0);
     device_add_metadata(dev, "file.source", f->path);
     clock_gettime(CLOCK_MONOTONIC, &f->start);
     f->first_t = NAN;
@@ -194,6 +197,8 @@ static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doub
             return *got > 0 ? FLUXCAL_DEVICE_OK : FLUXCAL_DEVICE_TIMEOUT;
         if (temperature_C != NULL)
             temperature_C[*got] = f->pending_temperature_C;
+        if (device_over_range(dev) != NULL)
+            device_over_range(dev)[*got] = (unsigned char)f->pending_over_range;
         out[(*got)++] = f->pending;
         f->has_pending = 0;
     }

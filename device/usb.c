@@ -269,6 +269,7 @@ static int usb_open(fluxcal_device *dev, void *priv, const char *options, size_t
                                "usb:%04x:%04x: cannot start the bulk transfers", m.vid, m.pid);
         }
     device_set_reference(dev, info[1] & 1);
+    device_set_over_range(dev, 1); /* every frame has the flag (docs/usb-protocol.md) */
     device_add_identity(dev, "usb", m.vid, m.pid, serial, product);
     if (rate == 0.0)
         rate = (double)((unsigned long)info[4] | (unsigned long)info[5] << 8 |
@@ -288,6 +289,8 @@ static void drain(usb_device *u, fluxcal_reading *out, size_t max, size_t *got)
         size_t used;
         unsigned long long corrupt = u->decoder.corrupt, lost = u->decoder.lost,
                            gaps = u->decoder.gaps;
+        unsigned char *flags = device_over_range(u->dev);
+        u->decoder.over_range = flags != NULL ? flags + *got : NULL;
         *got += usb_frame_decode(&u->decoder, t->buffer + u->ready_offset,
                                  (size_t)t->actual_length - u->ready_offset, out + *got, max - *got,
                                  &used);

@@ -74,6 +74,7 @@ static int decode_one(usb_frame_decoder *d, const unsigned char *f, fluxcal_read
     r->b_nT[1] = (double)i32_at(f + 20) * scale;
     r->b_nT[2] = (double)i32_at(f + 24) * scale;
     r->ref_nT = (flags & USB_FRAME_FLAG_REFERENCE) ? (double)u32_at(f + 32) / 1e3 : NAN;
+    d->last_over_range = (flags & USB_FRAME_FLAG_OVER_RANGE) != 0;
     return 1;
 }
 
@@ -136,6 +137,8 @@ size_t usb_frame_decode(usb_frame_decoder *d, const unsigned char *data, size_t 
     if (d->carry_len > 0 && len > 0 && max > 0) {
         int decoded;
         i = finish_carry(d, data, len, &out[n], &decoded);
+        if (decoded && d->over_range != NULL)
+            d->over_range[n] = (unsigned char)d->last_over_range;
         n += (size_t)decoded;
     }
     while (i < len && n < max && d->carry_len == 0) {
@@ -150,6 +153,8 @@ size_t usb_frame_decode(usb_frame_decoder *d, const unsigned char *data, size_t 
             break;
         }
         if (decode_one(d, data + i, &out[n])) {
+            if (d->over_range != NULL)
+                d->over_range[n] = (unsigned char)d->last_over_range;
             n++;
             i += USB_FRAME_SIZE;
             d->dead_until = d->position + i;

@@ -12,6 +12,7 @@
 #define USB_FRAME_SIZE 40
 #define USB_FRAME_VERSION 1
 #define USB_FRAME_FLAG_REFERENCE 0x01u
+#define USB_FRAME_FLAG_OVER_RANGE 0x02u
 #define USB_FRAME_FLAG_FAULT 0x04u
 
 typedef struct usb_frame_decoder {
@@ -27,6 +28,11 @@ typedef struct usb_frame_decoder {
      * the end of the last frame counted corrupt (a false sync word inside
      * it, in this transfer or the next, is not another corrupt frame). */
     unsigned long long position, dead_until;
+    /* When not NULL, each call's readings' over-range flags (1 where the
+     * instrument flagged an axis beyond its range), in the order of out;
+     * the caller points it at the room for them before each call. */
+    unsigned char *over_range;
+    int last_over_range; /* the last frame decoded's flag */
 } usb_frame_decoder;
 
 void usb_frame_decoder_init(usb_frame_decoder *d);

@@ -186,7 +186,7 @@ if(TARGET fluxcal-cli)
   if(NOT FLUXCAL_SYSTEM_PYTHON)
     set(FLUXCAL_SYSTEM_PYTHON ${Python3_EXECUTABLE})
   endif()
-  foreach(mode usb-stream usb-faults usb-resync usb-stall usb-unplug usb-timeout usb-absent
+  foreach(mode usb-stream usb-over-range usb-faults usb-resync usb-stall usb-unplug usb-timeout usb-absent
           hid-hidraw-a hid-hidraw-b hid-hidraw-c hid-libusb-a hid-libusb-b hid-bad-reports hid-unplug
           hid-fit-apply
           enumerate serial serial-hangup serial-bad-options file)

@@ -341,6 +341,36 @@ static void test_usb_gaps_wrap_and_corruption(void **state)
     assert_int_equal(used, 80);
 }
 
+/* The over-range flag (bit 1) of each frame reaches the decoder's flags
+ * in the order of the readings, a frame split across two calls included. */
+static void test_usb_over_range_flag(void **state)
+{
+    unsigned char s[40 * 4], flags[4];
+    fluxcal_reading r[4];
+    usb_frame_decoder d;
+    size_t used, n;
+    int k;
+    (void)state;
+    for (k = 0; k < 4; k++) {
+        frame(s + 40 * k, (uint32_t)k, k);
+        if (k == 1 || k == 2) {
+            s[40 * k + 3] |= 0x02;
+            put32(s + 40 * k + 36, (uint32_t)crc32(0L, s + 40 * k, 36));
+        }
+    }
+    usb_frame_decoder_init(&d);
+    memset(flags, 9, sizeof flags);
+    d.over_range = flags;
+    n = usb_frame_decode(&d, s, 100, r, 4, &used);
+    d.over_range = flags + n;
+    n += usb_frame_decode(&d, s + used, sizeof s - used, r + n, 4 - n, &used);
+    assert_int_equal(n, 4);
+    assert_int_equal(flags[0], 0);
+    assert_int_equal(flags[1], 1);
+    assert_int_equal(flags[2], 1);
+    assert_int_equal(flags[3], 0);
+}
+
 static void test_usb_garbage_between_frames(void **state)
 {
     unsigned char s[3 * USB_FRAME_SIZE + 7];
@@ -428,6 +458,7 @@ int main(void)
         cmocka_unit_test(test_hid_fields_at_odd_bits),
         cmocka_unit_test(test_hid_malformed),
         cmocka_unit_test(test_usb_frames_split_anywhere),
+        cmocka_unit_test(test_usb_over_range_flag),
         cmocka_unit_test(test_usb_resync_after_a_corrupt_frame),
         cmocka_unit_test(test_usb_one_damaged_byte_costs_one_frame),
         cmocka_unit_test(test_usb_gaps_wrap_and_corruption),

@@ -146,6 +146,43 @@ static void test_a_file_replays_its_temperature(void **state)
     unlink(path);
 }
 
+/* A version 1 caller's columns end before over_range: they read as before,
+ * and a file's over_range column reaches a version 2 caller's. */
+static void test_over_range_columns(void **state)
+{
+    FILE *fp = fopen("over_range_columns.csv", "w");
+    fluxcal_device *dev;
+    fluxcal_device_columns v1, v2;
+    double b[3 * 4];
+    unsigned char flags[4];
+    char message[128] = "";
+    size_t got = 0;
+    (void)state;
+    assert_non_null(fp);
+    fputs("bx,by,bz,over_range\n1,2,3,0\n4,5,6,1\n7,8,9,0\n", fp);
+    fclose(fp);
+    dev = open_device("file:over_range_columns.csv");
+    assert_true(fluxcal_device_has_over_range(dev));
+    assert_int_equal(fluxcal_device_columns_init(&v1, 1), FLUXCAL_DEVICE_OK);
+    v1.b_nT = b;
+    assert_int_equal(fluxcal_device_read_columns(dev, &v1, 1, 0, &got, message, sizeof message),
+                     FLUXCAL_DEVICE_OK);
+    assert_int_equal(got, 1);
+    fluxcal_device_columns_init(&v2, FLUXCAL_DEVICE_COLUMNS_VERSION);
+    v2.b_nT = b;
+    v2.over_range = flags;
+    assert_int_equal(fluxcal_device_read_columns(dev, &v2, 4, 0, &got, message, sizeof message),
+                     FLUXCAL_DEVICE_OK);
+    assert_int_equal(got, 2);
+    assert_int_equal(flags[0], 1);
+    assert_int_equal(flags[1], 0);
+    fluxcal_device_close(dev);
+    remove("over_range_columns.csv");
+    dev = open_device("sim:count=5");
+    assert_false(fluxcal_device_has_over_range(dev));
+    fluxcal_device_close(dev);
+}
+
 static void test_bad_columns(void **state)
 {
     fluxcal_device *dev = open_device("sim:count=5");
@@ -153,7 +190,8 @@ static void test_bad_columns(void **state)
     char message[128] = "";
     size_t got = 9;
     (void)state;
-    assert_int_equal(fluxcal_device_columns_init(&columns, 2), FLUXCAL_DEVICE_ERR_USAGE);
+    assert_int_equal(fluxcal_device_columns_init(&columns, FLUXCAL_DEVICE_COLUMNS_VERSION + 1),
+                     FLUXCAL_DEVICE_ERR_USAGE);
     assert_int_equal(fluxcal_device_columns_init(NULL, 1), FLUXCAL_DEVICE_ERR_USAGE);
     fluxcal_device_columns_init(&columns, FLUXCAL_DEVICE_COLUMNS_VERSION);
     assert_int_equal(
@@ -196,6 +234,7 @@ int main(void)
         cmocka_unit_test(test_a_device_without_temperature_gives_nan),
         cmocka_unit_test(test_a_file_replays_its_temperature),
         cmocka_unit_test(test_bad_columns),
+        cmocka_unit_test(test_over_range_columns),
         cmocka_unit_test(test_sim_temperature_options_are_checked),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -85,7 +85,7 @@ FLUXCAL_DEVICE_API int fluxcal_device_has_reference(const fluxcal_device *device
 /* Readings with everything the device measures, in columns: where
  * fluxcal_device_read_columns() puts each, NULL for one not wanted but
  * b_nT. Later versions add columns at the end. */
-#define FLUXCAL_DEVICE_COLUMNS_VERSION 1
+#define FLUXCAL_DEVICE_COLUMNS_VERSION 2
 
 typedef struct fluxcal_device_columns {
     unsigned int version;  /* FLUXCAL_DEVICE_COLUMNS_VERSION */
@@ -93,6 +93,10 @@ typedef struct fluxcal_device_columns {
     double *b_nT;          /* (max,3), required: the raw three-axis readings, nT */
     double *ref_nT;        /* max: the scalar reference's magnitude; NaN without one */
     double *temperature_C; /* max: the sensor's temperature, degC; NaN without one */
+    /* version 2 (1.6) */
+    unsigned char *over_range; /* max: 1 where the instrument flagged an axis beyond
+                                  its range, else 0 (all 0 for a device that never
+                                  flags: fluxcal_device_has_over_range) */
 } fluxcal_device_columns;
 
 /* Every column NULL. */
@@ -105,6 +109,10 @@ FLUXCAL_DEVICE_API int fluxcal_device_read_columns(fluxcal_device *device,
                                                    const fluxcal_device_columns *columns,
                                                    size_t max, int timeout_ms, size_t *got,
                                                    char *message, size_t message_size);
+
+/* 1 when the device flags readings over range (usb: the protocol's flag;
+ * file: a sample file's over_range column). */
+FLUXCAL_DEVICE_API int fluxcal_device_has_over_range(const fluxcal_device *device);
 
 /* 1 when readings carry the sensor's temperature (sim:temperature=..., a
  * sample file's temperature column). */

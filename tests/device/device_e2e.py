@@ -80,7 +80,7 @@ def test_usb_stream(tmp):
             "--count", str(n), "--output", out, wrap=fakedev("usb", "--frames", str(n), log=log))
     ok(r, "acquire")
     header, table, comments = rows(out)
-    check(header == ["t", "bx", "by", "bz", "ref"], header)
+    check(header == ["t", "bx", "by", "bz", "ref", "over_range"], header)
     check(len(table) == n, f"{len(table)} rows")
     usb_rows_exact(table)
     check(not any(c.startswith("# device.losses") for c in comments), comments)
@@ -91,6 +91,23 @@ def test_usb_stream(tmp):
           f"SET_RATE 100 kHz: {control}")
     check("# usb.rate_hz: 100000" in comments, comments)
     print(f"usb: {n} frames, {facts['max_in_flight']} transfers in flight, every value exact")
+
+
+def test_usb_over_range(tmp):
+    """The protocol's over-range flag reaches the sample file's over_range
+    column, and fit sets those readings aside as saturated."""
+    out = os.path.join(tmp, "s.csv")
+    flagged = {5, 6, 7, 40}
+    r = run("acquire", "--device", "usb:1209:0001", "--count", "100", "--output", out,
+            wrap=fakedev("usb", "--frames", "100", "--over-range",
+                         ",".join(map(str, sorted(flagged)))))
+    ok(r, "acquire")
+    header, table, _ = rows(out)
+    check(header[-1] == "over_range", header)
+    import fixtures
+    for k, row in enumerate(table):
+        check(tuple(row) == fixtures.usb_row(k, k in flagged), f"frame {k}: {row}")
+    print(f"usb: frames {sorted(flagged)} flagged over range, the rest not, in the file")
 
 
 def test_usb_faults(tmp):

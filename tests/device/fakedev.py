@@ -209,7 +209,9 @@ class Streamer(UsbFs):
             out.append(fixtures.usb_frame(self.sequence, self.k,
                                           corrupt=a.corrupt is not None and self.k in a.corrupt,
                                           sync_tail=a.sync_tail is not None and
-                                          self.k in a.sync_tail))
+                                          self.k in a.sync_tail,
+                                          over_range=a.over_range is not None and
+                                          self.k in a.over_range))
             self.sequence += 1
             self.k += 1
         self.log["frames_sent"] = self.k
@@ -343,6 +345,8 @@ def main():
     p.add_argument("--sync-tail", type=lambda s: {int(v) for v in s.split(",")},
                    help="K,...: frames damaged so that their last byte is the first sync byte")
     p.add_argument("--per-transfer", type=int, help="frames per bulk transfer, at most")
+    p.add_argument("--over-range", type=lambda s: {int(v) for v in s.split(",")},
+                   help="frames K,... flagged over range")
     p.add_argument("--stall", type=int)
     p.add_argument("--unplug", type=int)
     p.add_argument("--silent", action="store_true", help="never send a frame")

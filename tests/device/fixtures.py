@@ -107,9 +107,9 @@ def usb_counts(k):
     return 1000 + k, -2000 - 3 * k, 300000 - 7 * k
 
 
-def usb_frame(sequence, k, with_reference=True, corrupt=False, sync_tail=False):
+def usb_frame(sequence, k, with_reference=True, corrupt=False, sync_tail=False, over_range=False):
     x, y, z = usb_counts(k)
-    flags = 1 if with_reference else 0
+    flags = (1 if with_reference else 0) | (2 if over_range else 0)
     reference = 50_000_000 + k if with_reference else 0
     body = struct.pack("<2sBBIQiiifI", b"FX", 1, flags, sequence & 0xFFFFFFFF, 100 * k, x, y, z,
                        USB_SCALE, reference)
@@ -121,9 +121,11 @@ def usb_frame(sequence, k, with_reference=True, corrupt=False, sync_tail=False):
     return body + struct.pack("<I", crc)
 
 
-def usb_row(k):
+def usb_row(k, over_range=0):
+    """The row acquire writes for frame k: t, bx, by, bz, ref, over_range."""
     x, y, z = usb_counts(k)
-    return (100 * k / 1e6, x * USB_SCALE, y * USB_SCALE, z * USB_SCALE, (50_000_000 + k) / 1e3)
+    return (100 * k / 1e6, x * USB_SCALE, y * USB_SCALE, z * USB_SCALE, (50_000_000 + k) / 1e3,
+            float(over_range))
 
 
 # --- the HID Sensor magnetometer --------------------------------------------
