@@ -10,6 +10,8 @@
 #define RESULT_V1_SIZE offsetof(fluxcal_calibrate_result, outliers)
 #define RESULT_V2_SIZE offsetof(fluxcal_calibrate_result, model)
 #define OPTIONS_V4_SIZE offsetof(fluxcal_calibrate_options, over_range)
+/* FLUXCAL_WARN_* up to 0x8000: the results of version 4 and before */
+#define WARNINGS_BEFORE_1_6 0xFFFFu
 #define RESULT_V3_SIZE offsetof(fluxcal_calibrate_result, calibration)
 #define RESULT_V4_SIZE (RESULT_V3_SIZE + FLUXCAL_CALIBRATION_V1_SIZE)
 
@@ -333,8 +335,12 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     if (r != result) {
         memcpy(result, r, result_size(version));
         result->version = version;
-        if (version == 4)
+        /* an older caller knows the warnings of its time only */
+        result->warnings &= WARNINGS_BEFORE_1_6;
+        if (version == 4) {
             result->calibration.version = 1;
+            result->calibration.warnings &= WARNINGS_BEFORE_1_6;
+        }
     }
     return rc;
 }

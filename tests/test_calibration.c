@@ -412,6 +412,19 @@ static void test_older_result(void **state)
                         (const char *)&current + sizeof(unsigned int), v3 - sizeof(unsigned int));
     for (i = v3; i < sizeof old.bytes; i++)
         assert_int_equal(old.bytes[i], 0xA5);
+    /* version 4 (1.5): its record is of version 1, which ends before
+     * screened_kept, and it hears of no warning 1.5 did not know */
+    memset(old.bytes, 0xA5, sizeof old.bytes);
+    assert_status(fluxcal_calibrate_result_init(&old.r, 4), FLUXCAL_OK);
+    assert_int_equal(old.r.calibration.version, 1);
+    o.version = 4;
+    assert_status(fluxcal_calibrate(&o, sr.n, sr.raw, NULL, ws, size, &old.r), FLUXCAL_OK);
+    assert_int_equal(old.r.version, 4);
+    assert_int_equal(old.r.calibration.version, 1);
+    assert_int_equal(old.r.warnings & ~0xFFFFu, 0);
+    assert_near(old.r.params.bias_nT[0], current.params.bias_nT[0], 0.0);
+    for (i = v3 + offsetof(fluxcal_calibration, screened_kept); i < sizeof old.bytes; i++)
+        assert_int_equal(old.bytes[i], 0xA5);
     free(ws);
     sim_run_free(&sr);
 }
