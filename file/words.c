@@ -464,6 +464,13 @@ int fluxcal_model_selection_line(const fluxcal_calibration *c, size_t index, cha
         if (index == 0 && s->model == c->model)
             text_out_str(&out, " (fitted)");
     } else if (s->status == FLUXCAL_ERR_MODEL_MISMATCH && s->held_parameter >= 0 &&
+               s->held_parameter < 3 && s->held_judged_by == s->model) {
+        text_out_format(&out,
+                        "refused: holds %s at 0 nT, but the readings along %c lie beyond "
+                        "the field: it is at least ",
+                        fluxcal_param_name(s->held_parameter), "xyz"[s->held_parameter]);
+        say_value(&out, s->held_parameter, s->held_estimate);
+    } else if (s->status == FLUXCAL_ERR_MODEL_MISMATCH && s->held_parameter >= 0 &&
                s->held_parameter < 9) {
         text_out_format(&out, "refused: holds %s at ", fluxcal_param_name(s->held_parameter));
         say_value(&out, s->held_parameter, s->held_parameter >= 3 && s->held_parameter < 6);
@@ -572,6 +579,18 @@ static void refuse_model_mismatch(text_out *out, const fluxcal_calibrate_result 
     text_out_format(out, "the %s model holds ", fluxcal_model_name(r->model));
     if (s == NULL || s->held_parameter < 0) {
         text_out_str(out, "parameters at values the readings reject");
+        return;
+    }
+    if (s->held_judged_by == s->model && s->held_parameter < 3) {
+        text_out_format(out,
+                        "%s at 0 nT, but the readings along %c lie beyond the field (a planar "
+                        "turn cannot determine that offset): it is at least %.6g nT; ",
+                        fluxcal_param_name(s->held_parameter), "xyz"[s->held_parameter],
+                        s -> held_estimate);
+        if (r->determinable_model >= 0)
+            text_out_format(out, "fit the %s model, which these readings determine, or ",
+                            fluxcal_model_name(r->determinable_model));
+        text_out_str(out, "turn the sensor out of the plane as well");
         return;
     }
     {

@@ -131,6 +131,38 @@ static void judge_held(trial *t, const trial *all, size_t count, const fluxcal_c
     }
 }
 
+/* A planar model holds its axis' bias at 0 and scale factor at 1, so the
+ * readings along that axis must not exceed the field: when their mean does
+ * (by more than the observability rule's share), the bias is at least the
+ * excess, whatever the fit made of it (a MEMS sensor's 52 uT hard iron
+ * along z of a turn about z), and the model is refused for it, as the one
+ * that says so. */
+static void judge_normal_offset(trial *t, size_t n, const double *raw, const double *reference,
+                                const fluxcal_calibrate_options *o)
+{
+    int a = t->model - FLUXCAL_MODEL_PLANAR_X;
+    double sum = 0.0, field = 0.0, along;
+    size_t k, used = 0;
+    if (a < 0 || a > 2 || t->mismatch >= 0)
+        return;
+    for (k = 0; k < n; k++)
+        if (calibrate_usable(raw, reference, k)) {
+            sum += raw[3 * k + a];
+            field += reference != NULL ? reference[k] : o->field_nT;
+            used++;
+        }
+    if (used == 0 || !(field > 0.0))
+        return;
+    along = sum / (double)used;
+    field /= (double)used;
+    if (fabs(along) > field * (1.0 + o->unobservable_limit)) {
+        t->mismatch = a;
+        t->judged_by = t->model;
+        t->estimate = along - copysign(field, along);
+        t->sd = 0.0;
+    }
+}
+
 /* The readings' modulus residuals under the trial, each squared and clipped
  * at limit: what a robust likelihood makes of them (Huber's skipped mean). */
 static double clipped_squares(const trial *t, size_t n, const double *raw, const double *reference,
@@ -215,9 +247,7 @@ static void record_selection(const trial *all, size_t count, int chosen, fluxcal
         const trial *t = &all[order[i]];
         fluxcal_model_score *s = &c->model_selection[i];
         s->model = t->model;
-        s->status = t->rc != FLUXCAL_OK ? t->rc
-                    : t->mismatch >= 0  ? FLUXCAL_ERR_MODEL_MISMATCH
-                                        : FLUXCAL_OK;
+        s->status = t->mismatch >= 0 ? FLUXCAL_ERR_MODEL_MISMATCH : t->rc;
         s->free_parameters = free_count(t->held);
         s->residual_rms_nT = accepted(t) ? t->clipped_rms : 0.0;
         s->criterion = accepted(t) ? t->criterion - base : HUGE_VAL;
@@ -242,9 +272,11 @@ static int compare_all(const fluxcal_calibrate_options *o, size_t n, const doubl
         all[j].rc = run_batch(o, all[j].held, n, raw, reference, ws, ws_size, &all[j].fr);
     }
     score(all, FLUXCAL_MODEL_CANDIDATES, n, raw, reference);
-    for (j = 1; j < FLUXCAL_MODEL_CANDIDATES; j++)
+    for (j = 1; j < FLUXCAL_MODEL_CANDIDATES; j++) {
+        judge_normal_offset(&all[j], n, raw, reference, o);
         if (all[j].rc == FLUXCAL_OK)
             judge_held(&all[j], all, FLUXCAL_MODEL_CANDIDATES, o, relative);
+    }
     return best_of(all, FLUXCAL_MODEL_CANDIDATES);
 }
 
@@ -278,6 +310,10 @@ int calibrate_models(const fluxcal_calibrate_options *o, size_t n, const double 
                                                     : (accepted(mine) ? (int)(mine - all) : -1),
                      &res->calibration);
     take_batch(&mine->fr, mine->model, res);
+    if (o->model != FLUXCAL_MODEL_AUTO && mine->mismatch >= 0) {
+        res->determinable_model = best >= 0 ? candidates[best] : -1;
+        return FLUXCAL_ERR_MODEL_MISMATCH;
+    }
     if (o->model == FLUXCAL_MODEL_AUTO && best < 0 && mine->rc != FLUXCAL_ERR_UNOBSERVABLE)
         return mine->rc; /* refused for another reason than the attitudes */
     if (mine->rc == FLUXCAL_ERR_UNOBSERVABLE || (o->model == FLUXCAL_MODEL_AUTO && best < 0)) {
@@ -290,7 +326,5 @@ int calibrate_models(const fluxcal_calibrate_options *o, size_t n, const double 
         return FLUXCAL_ERR_UNOBSERVABLE;
     }
     res->determinable_model = mine->model;
-    if (mine->rc == FLUXCAL_OK && mine->mismatch >= 0)
-        return FLUXCAL_ERR_MODEL_MISMATCH;
     return mine->rc;
 }

@@ -65,6 +65,31 @@ static void test_held_value_the_readings_reject(void **state)
     assert_status(fit_model(FLUXCAL_MODEL_PLANAR_X, 600, raw, &r), FLUXCAL_OK);
 }
 
+/* A turn about z with 52 uT of hard iron along z: the readings along z
+ * (92 uT) exceed the field, so planar-z, which holds bz at 0, is refused,
+ * saying bz is at least 42 uT (1.5 fitted it, holding bz at 0, and called
+ * the in-plane offsets undetermined). */
+static void test_normal_offset_beyond_the_field(void **state)
+{
+    static double raw[3 * 400];
+    fluxcal_calibrate_result r;
+    const fluxcal_model_score *s;
+    size_t k;
+    (void)state;
+    for (k = 0; k < 400; k++) {
+        double psi = 6.0 * 3.14159265358979 * (double)k / 400.0;
+        raw[3 * k] = 30000.0 * cos(psi) + 800.0 + sin(13.0 * (double)k);
+        raw[3 * k + 1] = 30000.0 * sin(psi) - 400.0 + cos(7.0 * (double)k);
+        raw[3 * k + 2] = 40000.0 + 52000.0 + 0.8 * sin(5.0 * (double)k);
+    }
+    assert_status(fit_model(FLUXCAL_MODEL_PLANAR_Z, 400, raw, &r), FLUXCAL_ERR_MODEL_MISMATCH);
+    s = score_of(&r.calibration, FLUXCAL_MODEL_PLANAR_Z);
+    assert_non_null(s);
+    assert_int_equal(s->held_parameter, FLUXCAL_P_BZ);
+    assert_int_equal(s->held_judged_by, FLUXCAL_MODEL_PLANAR_Z);
+    assert_near(s->held_estimate, 42000.0, 1.0);
+}
+
 /* Over seeds of Table 1's sensor, auto is the full model, and the model it
  * returns has the lowest criterion of the accepted ones, the table sorted
  * that way. */
@@ -129,6 +154,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_held_value_the_readings_reject),
+        cmocka_unit_test(test_normal_offset_beyond_the_field),
         cmocka_unit_test(test_auto_takes_the_lowest_criterion),
         cmocka_unit_test(test_full_model_compares_nothing),
         cmocka_unit_test(test_refusal_suggests_only_accepted_models),
