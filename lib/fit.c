@@ -197,11 +197,13 @@ static void centroid_start(fit_job *j)
  * their median residual) than the one found, or when none was. */
 static int plane_offsets_start(fit_job *j, int started)
 {
-    fit_state *st = &j->st, plane = *st;
+    fit_state *st = &j->st, plane = *st, found = *st;
     if (fit_plane_offsets_start(j->ws, &j->work, j->mean, j->spread, plane.x) != 0)
         return started;
-    if (started == 0 &&
-        !(fit_median_residual(j->ws, &j->work, &plane) < fit_median_residual(j->ws, &j->work, st)))
+    /* the start found, as the model will hold it */
+    fit_hold_start(j->ws, &j->work, &found);
+    if (started == 0 && !(fit_median_residual(j->ws, &j->work, &plane) <
+                          fit_median_residual(j->ws, &j->work, &found)))
         return started;
     *st = plane;
     if (st->level != HUGE_VAL)

@@ -200,19 +200,20 @@ int fit_planar_axis(unsigned int held)
     return -1;
 }
 
-/* Closed-form start of a planar model (the sensor turned about axis a): a
- * circle through the in-plane components, p^2 + q^2 = 2 c_p p + 2 c_q q + d
- * by least squares, whose radius is the in-plane part of |B| once the
- * out-of-plane component (the axis' reading, its bias and scale held at 0
- * and 1) is taken out; one scale factor for both in-plane axes, angles 0.
- * Neither the ellipsoid nor the sphere of algebraic_start exists for
- * readings on a circle. -1 when the readings do not make one. */
-int fit_planar_start(struct fit_workspace *ws, const sample_set *s, keep_rule *rule, int a,
-                     const double mean[3], double spread, double x[NP])
+/* The circle through the readings' components across axis a, p^2 + q^2 =
+ * 2 c_p p + 2 c_q q + d by least squares over those the rule keeps: its
+ * centre and squared radius (raw units), and the mean square of the axis'
+ * own readings and of the field. -1 when the readings make none. */
+typedef struct circle_fit {
+    double centre[2], r_sq, axis_sq, field_sq;
+} circle_fit;
+
+static int fit_circle(struct fit_workspace *ws, const sample_set *s, keep_rule *rule, int a,
+                      const double mean[3], double spread, circle_fit *c)
 {
     int p = (a + 1) % 3, q = (a + 2) % 3;
     double *ata = ws->sphere_ata, *atb = ws->sphere_atb, theta[3], sum_field_sq = 0.0;
-    double sum_axis_sq = 0.0, r_sq, target_sq, k_in;
+    double sum_axis_sq = 0.0;
     size_t k, i, j, kept = 0;
     memset(ata, 0, sizeof ws->sphere_ata);
     memset(atb, 0, sizeof ws->sphere_atb);
@@ -234,16 +235,38 @@ int fit_planar_start(struct fit_workspace *ws, const sample_set *s, keep_rule *r
     }
     if (kept < 3 || fit_solve_normal_equations(ws, 3, ata, atb, theta) != 0)
         return -1;
-    r_sq = (theta[2] + theta[0] * theta[0] + theta[1] * theta[1]) * spread * spread;
-    target_sq = (sum_field_sq - sum_axis_sq) / (double)kept;
-    if (!(r_sq > 0.0) || !(target_sq > 0.0))
+    c->r_sq = (theta[2] + theta[0] * theta[0] + theta[1] * theta[1]) * spread * spread;
+    c->centre[0] = mean[p] + theta[0] * spread;
+    c->centre[1] = mean[q] + theta[1] * spread;
+    c->axis_sq = sum_axis_sq / (double)kept;
+    c->field_sq = sum_field_sq / (double)kept;
+    return c->r_sq > 0.0 ? 0 : -1;
+}
+
+/* Closed-form start of a planar model (the sensor turned about axis a):
+ * the circle, whose radius is the in-plane part of |B| once the
+ * out-of-plane component (the axis' reading, its bias and scale held at 0
+ * and 1) is taken out; one scale factor for both in-plane axes, angles 0.
+ * Neither the ellipsoid nor the sphere of algebraic_start exists for
+ * readings on a circle. -1 when the readings do not make one. */
+int fit_planar_start(struct fit_workspace *ws, const sample_set *s, keep_rule *rule, int a,
+                     const double mean[3], double spread, double x[NP])
+{
+    int p = (a + 1) % 3, q = (a + 2) % 3;
+    circle_fit c;
+    double target_sq, k_in;
+    size_t i;
+    if (fit_circle(ws, s, rule, a, mean, spread, &c) != 0)
         return -1;
-    k_in = sqrt(r_sq / target_sq);
+    target_sq = c.field_sq - c.axis_sq;
+    if (!(target_sq > 0.0))
+        return -1;
+    k_in = sqrt(c.r_sq / target_sq);
     for (i = 0; i < NP; i++)
         x[i] = i >= 3 && i < 6 ? 1.0 : 0.0;
     x[3 + p] = x[3 + q] = k_in;
-    x[p] = (mean[p] + theta[0] * spread) / k_in;
-    x[q] = (mean[q] + theta[1] * spread) / k_in;
+    x[p] = c.centre[0] / k_in;
+    x[q] = c.centre[1] / k_in;
     return fit_valid_state(x) ? 0 : -1;
 }
 
@@ -258,32 +281,26 @@ int fit_plane_offsets_start(struct fit_workspace *ws, const sample_set *s, const
                             double spread, double x[NP])
 {
     keep_rule rule;
-    double second[3] = {0.0, 0.0, 0.0}, circle[NP], out_sq, field = 0.0;
-    size_t k, kept = 0;
+    circle_fit c;
+    double second[3] = {0.0, 0.0, 0.0};
+    size_t k;
     int a = 0, i;
-    for (k = 0; k < s->n; k += s->stride) {
+    for (k = 0; k < s->n; k += s->stride)
         for (i = 0; i < 3; i++) {
             double d = s->raw[3 * k + i] - mean[i];
             second[i] += d * d;
         }
-        field += field_at(s, k);
-        kept++;
-    }
     for (i = 1; i < 3; i++)
         if (second[i] < second[a])
             a = i;
     fit_keep_all(&rule);
-    if (kept == 0 || fit_planar_start(ws, s, &rule, a, mean, spread, circle) != 0)
+    if (fit_circle(ws, s, &rule, a, mean, spread, &c) != 0)
         return -1;
-    field /= (double)kept;
     for (i = 0; i < NP; i++)
         x[i] = i >= 3 && i < 6 ? 1.0 : 0.0;
-    x[(a + 1) % 3] = circle[(a + 1) % 3] * circle[3 + (a + 1) % 3];
-    x[(a + 2) % 3] = circle[(a + 2) % 3] * circle[3 + (a + 2) % 3];
-    /* the circle's raw radius is k_in times the in-plane field */
-    out_sq = field * field - (field * field - mean[a] * mean[a]) * circle[3 + (a + 1) % 3] *
-                                 circle[3 + (a + 1) % 3];
-    x[a] = mean[a] - copysign(sqrt(fmax(out_sq, 0.0)), mean[a]);
+    x[(a + 1) % 3] = c.centre[0];
+    x[(a + 2) % 3] = c.centre[1];
+    x[a] = mean[a] - copysign(sqrt(fmax(c.field_sq - c.r_sq, 0.0)), mean[a]);
     return fit_valid_state(x) ? 0 : -1;
 }
 

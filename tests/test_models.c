@@ -88,6 +88,18 @@ static void test_normal_offset_beyond_the_field(void **state)
     assert_int_equal(s->held_parameter, FLUXCAL_P_BZ);
     assert_int_equal(s->held_judged_by, FLUXCAL_MODEL_PLANAR_Z);
     assert_near(s->held_estimate, 42000.0, 1.0);
+    /* on a circle (scale factors near 1) the offsets model determines the
+     * in-plane offsets and, from the field, the normal one: auto fits it */
+    for (k = 0; k < 400; k++) {
+        double psi = 6.0 * 3.14159265358979 * (double)k / 400.0;
+        raw[3 * k] = 30000.0 * cos(psi) + 800.0 + sin(13.0 * (double)k);
+        raw[3 * k + 1] = 30000.0 * sin(psi) - 400.0 + cos(7.0 * (double)k);
+    }
+    assert_status(fit_model(FLUXCAL_MODEL_AUTO, 400, raw, &r), FLUXCAL_OK);
+    assert_int_equal(r.model, FLUXCAL_MODEL_OFFSETS);
+    assert_near(r.params.bias_nT[0], 800.0, 4.0 * r.stddev[0] + 0.5);
+    assert_near(r.params.bias_nT[1], -400.0, 4.0 * r.stddev[1] + 0.5);
+    assert_near(r.params.bias_nT[2], 52000.0, 4.0 * r.stddev[2] + 0.5);
 }
 
 /* Over seeds of Table 1's sensor, auto is the full model, and the model it
