@@ -209,9 +209,14 @@ static double field_of(const calibrate_job *job)
 int stage_screen(calibrate_job *job, fluxcal_calibrate_result *r)
 {
     fluxcal_calibration *c = &r->calibration;
-    unsigned char *aside = job->room_to_set_aside ? aside_flags(job) : NULL;
     size_t set_aside;
     double ratio;
+    unsigned char *aside;
+    /* the workspace's part holds no reference vectors: with them, what is
+     * found is kept (and said) */
+    if (job->vectors != NULL)
+        job->room_to_set_aside = 0;
+    aside = job->room_to_set_aside ? aside_flags(job) : NULL;
     if (aside != NULL)
         memset(aside, 0, job->n);
     set_aside = mark_saturated(job, aside, c);

@@ -102,7 +102,16 @@ static void test_over_range_flag_and_kept(void **state)
     assert_int_equal(r.calibration.saturated, 3);
     assert_true(r.calibration.screened_kept);
     assert_int_equal(r.samples, run.n);
+    /* with reference vectors, which the workspace's part does not hold */
     o.keep_saturated = 0;
+    o.field_nT = 0.0;
+    o.reference_vectors_nT = run.truth;
+    assert_status(calibrate_with(&o, run.n, run.raw, NULL, &r), FLUXCAL_OK);
+    assert_int_equal(r.calibration.saturated, 3);
+    assert_true(r.calibration.screened_kept);
+    assert_int_equal(r.samples, run.n);
+    o.reference_vectors_nT = NULL;
+    o.field_nT = 50000.0;
     fluxcal_calibrate_result_init(&r, FLUXCAL_CALIBRATE_RESULT_VERSION);
     assert_status(fluxcal_calibrate(&o, run.n, run.raw, NULL, ws, small, &r), FLUXCAL_OK);
     assert_true(r.calibration.screened_kept && (r.warnings & FLUXCAL_WARN_SATURATED));
