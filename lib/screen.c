@@ -227,6 +227,9 @@ int stage_screen(calibrate_job *job, fluxcal_calibrate_result *r)
         r->warnings |= FLUXCAL_WARN_TEMPERATURE_OUTLIERS;
     if (set_aside > 0 && aside != NULL)
         keep_only(job, aside);
+    /* kept or set aside, said only of what was found */
+    if (c->saturated == 0 && c->temperature_outliers == 0)
+        c->screened_kept = 0;
     r->samples = job->n;
     if (job->n < FLUXCAL_FIT_MIN_SAMPLES)
         return FLUXCAL_ERR_TOO_FEW_SAMPLES;
