@@ -116,6 +116,13 @@ static void centre_without_gross(fit_job *j, size_t n, const double *raw)
     double limit_sq, sum[3] = {0.0, 0.0, 0.0}, sum_sq = 0.0, mean_sq = 0.0;
     size_t k, kept = 0;
     int i;
+    /* The scan's extremes settle it for nearly every recording, with no
+     * pass of its own: the median read off the histogram is within 4.5 %
+     * of the true one, so at least the least modulus over 1.045, and no
+     * modulus is gross while the largest is within 9 of the least. */
+    if (j->moduli.most_sq <=
+        (GROSS_MODULUS_FACTOR - 1.0) * (GROSS_MODULUS_FACTOR - 1.0) * j->moduli.least_sq)
+        return;
     fluxcal_median_reset(&moduli);
     for (k = 0; k < n; k++)
         fluxcal_median_add(&moduli, sqrt(raw[3 * k] * raw[3 * k] + raw[3 * k + 1] * raw[3 * k + 1] +

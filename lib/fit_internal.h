@@ -175,6 +175,7 @@ static inline void fill_add(histogram_fill *f, double t)
  * conditioned), or, with a reference, about it directly. */
 typedef struct raw_moduli {
     double shift, sum, sum_sq;
+    double least_sq, most_sq; /* the smallest and largest |B2_k|^2 */
 } raw_moduli;
 
 /* What one pass gathers at x: the robust cost sum min(r_k^2, limit^2), the

@@ -108,7 +108,7 @@ FIT_KERNEL int scan_samples_body(size_t n, const double *raw, const double *refe
                                  raw_moduli *moduli)
 {
     double sum0 = 0.0, sum1 = 0.0, sum2 = 0.0, sum_sq = 0.0, sum_ref = 0.0, mean_sq;
-    double e_sum = 0.0, e_sum_sq = 0.0, shift;
+    double e_sum = 0.0, e_sum_sq = 0.0, shift, least_sq = HUGE_VAL, most_sq = 0.0;
     size_t k;
     int i, valid = 1;
     shift = field > 0.0 ? field
@@ -129,6 +129,8 @@ FIT_KERNEL int scan_samples_body(size_t n, const double *raw, const double *refe
         sum2 += r[2];
         modulus_sq = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
         sum_sq += modulus_sq;
+        least_sq = fmin(least_sq, modulus_sq);
+        most_sq = fmax(most_sq, modulus_sq);
         e = sqrt(modulus_sq) - target;
         e_sum += e;
         e_sum_sq += e * e;
@@ -136,12 +138,14 @@ FIT_KERNEL int scan_samples_body(size_t n, const double *raw, const double *refe
     if (!valid) {
         /* nothing the caller reads, but every output set */
         mean[0] = mean[1] = mean[2] = *spread = *mean_reference = 0.0;
-        moduli->shift = moduli->sum = moduli->sum_sq = 0.0;
+        moduli->shift = moduli->sum = moduli->sum_sq = moduli->least_sq = moduli->most_sq = 0.0;
         return first_invalid(n, raw, reference);
     }
     moduli->shift = shift;
     moduli->sum = e_sum;
     moduli->sum_sq = e_sum_sq;
+    moduli->least_sq = least_sq;
+    moduli->most_sq = most_sq;
     mean[0] = sum0 / (double)n;
     mean[1] = sum1 / (double)n;
     mean[2] = sum2 / (double)n;
