@@ -92,7 +92,7 @@ static double free_parameters(unsigned int held)
  * white residuals (evidence). */
 static void correlation_factors(size_t n, const double *raw, const double *reference,
                                 const fluxcal_calibrate_result *r, double factor[9],
-                                double evidence[9])
+                                double evidence[9], fluxcal_halves *halves)
 {
     int i;
     double variance[9];
@@ -100,7 +100,7 @@ static void correlation_factors(size_t n, const double *raw, const double *refer
      * stretches' estimates leave out too */
     fluxcal_block_jackknife(&r->params, n, raw, reference, r->field_nT, r->outlier_limit_nT,
                             r->outlier_run_limit_nT, r->held, CORRELATION_BLOCKS, variance,
-                            evidence);
+                            evidence, halves);
     for (i = 0; i < 9; i++) {
         double white = r->covariance[10 * i];
         factor[i] = r->held & FLUXCAL_PARAM_BIT(i)       ? 1.0
@@ -206,22 +206,19 @@ static int batch_figures(const calibrate_job *job, fluxcal_calibrate_result *r)
  * (record version 2), each with the stated 1-sigma the whole one's widening
  * gives it (white stddev before is the fit's own): a drift the model and
  * the widening do not hold is warned about, with how far and which. */
-static void judge_halves(const calibrate_job *job, const double white[9],
+static void judge_halves(const fluxcal_halves *halves, const double white[9],
                          fluxcal_calibrate_result *r)
 {
     fluxcal_calibration *c = &r->calibration;
-    double difference[9], per_sigma[9];
     int i;
-    if (fluxcal_halves(&r->params, job->n, job->raw, job->reference, r->field_nT,
-                       r->outlier_limit_nT, r->outlier_run_limit_nT, r->held, difference,
-                       per_sigma) != 0)
+    if (!halves->has)
         return;
     c->has_halves = 1;
     for (i = 0; i < 9; i++) {
         double factor = white[i] > 0.0 ? r->stddev[i] / white[i] : 1.0;
-        double sd = r->sigma_nT * factor * sqrt(per_sigma[i]);
-        c->halves_difference[i] = difference[i];
-        c->halves_sigmas[i] = sd > 0.0 ? difference[i] / sd : 0.0;
+        double sd = r->sigma_nT * factor * sqrt(halves->variance_per_sigma[i]);
+        c->halves_difference[i] = halves->difference[i];
+        c->halves_sigmas[i] = sd > 0.0 ? halves->difference[i] / sd : 0.0;
         if (fabs(c->halves_sigmas[i]) > HALVES_SIGMAS)
             r->warnings |= FLUXCAL_WARN_DRIFT;
     }
@@ -233,13 +230,14 @@ static int judge(const calibrate_job *job, fluxcal_calibrate_result *r)
 {
     const fluxcal_calibrate_options *o = job->o;
     double correlation[9], evidence[9], white[9];
+    fluxcal_halves halves;
     double dof = o->method == FLUXCAL_METHOD_EKF
                      ? r->noise_dof
                      : (double)(job->n - r->outliers) - free_parameters(r->held);
     r->repeated = repeats(job->n, job->raw, job->reference);
     if (r->outliers > 0)
         r->warnings |= FLUXCAL_WARN_OUTLIERS;
-    correlation_factors(job->n, job->raw, job->reference, r, correlation, evidence);
+    correlation_factors(job->n, job->raw, job->reference, r, correlation, evidence, &halves);
     memcpy(white, r->stddev, sizeof white);
     if (widen_for_information(o, job->n - r->refused, dof, correlation, evidence, r) !=
         FLUXCAL_OK) {
@@ -248,7 +246,7 @@ static int judge(const calibrate_job *job, fluxcal_calibrate_result *r)
         r->determinable_model = -1;
         return FLUXCAL_ERR_UNOBSERVABLE;
     }
-    judge_halves(job, white, r);
+    judge_halves(&halves, white, r);
     add_field_uncertainty(o, r);
     if (r->held != 0)
         r->warnings |= FLUXCAL_WARN_REDUCED;

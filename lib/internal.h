@@ -106,6 +106,17 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
                                  const double *reference, double field, double level,
                                  void *workspace);
 
+/* What fluxcal_block_jackknife() also gives, from the same pass, for an
+ * even number of stretches (halves not NULL): the first and second halves of the readings in
+ * time, each fitted alone one Newton step from params, the second's
+ * estimate less the first's and its variance per unit noise (the sum of
+ * the halves' white variances), x order, the held parameters 0; has 0
+ * when a half holds too little. */
+typedef struct fluxcal_halves {
+    int has;
+    double difference[9], variance_per_sigma[9];
+} fluxcal_halves;
+
 /* How much the estimate rests on which stretch of the readings: the
  * readings are cut into `blocks` (at most 8) stretches of consecutive ones,
  * and the delete-a-stretch jackknife (each estimate without a stretch one
@@ -122,7 +133,8 @@ size_t fluxcal_majority_outliers(const fluxcal_params *start, size_t n, const do
  * fluxcal_fit_options.held) stay where they are: variance 0, ratio 1. */
 void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const double *raw,
                              const double *reference, double field, double limit, double run_limit,
-                             unsigned int held, size_t blocks, double variance[9], double ratio[9]);
+                             unsigned int held, size_t blocks, double variance[9], double ratio[9],
+                             fluxcal_halves *halves);
 
 /* The batch fit's 1-sigma per unit noise at params (the information
  * matrix of the modulus residuals, the readings beyond limit left out, the
@@ -131,14 +143,6 @@ void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const doubl
 int fluxcal_information_stddev(const fluxcal_params *params, size_t n, const double *raw,
                                const double *reference, double field, double limit,
                                unsigned int held, double stddev[9]);
-
-/* The first and second halves of the readings in time, each fitted alone
- * one Newton step from params: the second's estimate less the first's, and
- * its variance per unit noise (the sum of the two halves' white variances),
- * x order; the held parameters 0. -1 when a half holds too little. */
-int fluxcal_halves(const fluxcal_params *params, size_t n, const double *raw,
-                   const double *reference, double field, double limit, double run_limit,
-                   unsigned int held, double difference[9], double variance_per_sigma[9]);
 
 /* The refusal both estimators share: more than a quarter of the readings
  * beyond the outlier level. */

@@ -80,6 +80,25 @@ static int gather_pass(keep_rule *rule, const sample_set *s, unsigned int held, 
     return 1;
 }
 
+/* The stretches' sums at params, the readings beyond the limits left out
+ * (0: none): one pass, or two when the hopeful one meets such a reading. */
+static void gather_at(const fluxcal_params *params, size_t n, const double *raw,
+                      const double *reference, double field, double limit, double run_limit,
+                      unsigned int held, size_t blocks, stretch_sums *sums)
+{
+    sample_set s = fit_every_reading(n, raw, reference, field);
+    keep_rule rule;
+    outlier_rule outliers;
+    double x[NP];
+    outliers.limit = limit > 0.0 ? limit : HUGE_VAL;
+    outliers.run_limit = run_limit > 0.0 ? run_limit : HUGE_VAL;
+    outliers.beyond_seen = 0;
+    fluxcal_params_to_vector(params, x);
+    fit_keep_inliers(&rule, x, &outliers);
+    if (!gather_pass(&rule, &s, held, blocks, outliers.limit != HUGE_VAL, sums))
+        gather_pass(&rule, &s, held, blocks, 0, sums);
+}
+
 /* The estimate without stretch b, one Newton step away: x - A_b s_b with
  * A_b = (H - H_b)^-1 (into a[b]); delta[b] = A_b s_b. -1 when one stretch
  * holds all there is on some direction: the estimate rests on it alone. */
@@ -160,31 +179,68 @@ static void jackknife_ratio(double delta[][NP], size_t blocks, const double expe
     }
 }
 
+/* The first and second halves (stretches 0 .. blocks/2 - 1 and the rest,
+ * the same readings a two-stretch pass would split) each one Newton step
+ * from the whole estimate, x - H_h^-1 s_h: their difference and its
+ * variance per unit noise. -1 when a half holds too little. */
+static int halves_of(const stretch_sums *sums, size_t blocks, unsigned int held,
+                     fluxcal_halves *halves)
+{
+    double h[NP * NP], score[NP], step[2][NP], inv[2][NP * NP], d[NP];
+    size_t half, b, i, j;
+    for (half = 0; half < 2; half++) {
+        memset(h, 0, sizeof h);
+        memset(score, 0, sizeof score);
+        for (b = half * blocks / 2; b < (half + 1) * blocks / 2; b++) {
+            for (i = 0; i < NP * NP; i++)
+                h[i] += sums->h[b][i];
+            for (i = 0; i < NP; i++)
+                score[i] += sums->score[b][i];
+        }
+        fit_hold_normal_equations(held, h, NULL);
+        for (i = 0; i < NP; i++) {
+            if (!(h[i * NP + i] > 0.0))
+                return -1;
+            d[i] = sqrt(h[i * NP + i]);
+        }
+        if (fit_scaled_inverse(h, d, inv[half]) != 0)
+            return -1;
+        for (i = 0; i < NP; i++) {
+            step[half][i] = 0.0;
+            if (!(held & FLUXCAL_PARAM_BIT(i)))
+                for (j = 0; j < NP; j++)
+                    if (!(held & FLUXCAL_PARAM_BIT(j)))
+                        step[half][i] += inv[half][i * NP + j] * score[j];
+        }
+    }
+    for (i = 0; i < NP; i++) {
+        int fixed = (held & FLUXCAL_PARAM_BIT(i)) != 0;
+        halves->difference[i] = fixed ? 0.0 : step[0][i] - step[1][i];
+        halves->variance_per_sigma[i] = fixed ? 0.0 : inv[0][i * NP + i] + inv[1][i * NP + i];
+    }
+    return 0;
+}
+
 void fluxcal_block_jackknife(const fluxcal_params *params, size_t n, const double *raw,
                              const double *reference, double field, double limit, double run_limit,
-                             unsigned int held, size_t blocks, double variance[9], double ratio[9])
+                             unsigned int held, size_t blocks, double variance[9], double ratio[9],
+                             fluxcal_halves *halves)
 {
-    sample_set s;
-    keep_rule rule;
-    outlier_rule outliers;
     stretch_sums sums;
-    double x[NP], h[NP * NP], h_inv[NP * NP], d[NP], expect[NP];
+    double h[NP * NP], h_inv[NP * NP], d[NP], expect[NP];
     double a[MAX_BLOCKS][NP * NP], delta[MAX_BLOCKS][NP];
     size_t b, i;
     for (i = 0; i < NP; i++) {
         ratio[i] = 1.0;
         variance[i] = 0.0;
     }
+    if (halves != NULL)
+        halves->has = 0;
     if (blocks < 2 || blocks > MAX_BLOCKS || n < 2 * blocks)
         return;
-    s = fit_every_reading(n, raw, reference, field);
-    outliers.limit = limit > 0.0 ? limit : HUGE_VAL;
-    outliers.run_limit = run_limit > 0.0 ? run_limit : HUGE_VAL;
-    outliers.beyond_seen = 0;
-    fluxcal_params_to_vector(params, x);
-    fit_keep_inliers(&rule, x, &outliers);
-    if (!gather_pass(&rule, &s, held, blocks, outliers.limit != HUGE_VAL, &sums))
-        gather_pass(&rule, &s, held, blocks, 0, &sums);
+    gather_at(params, n, raw, reference, field, limit, run_limit, held, blocks, &sums);
+    if (halves != NULL && blocks % 2 == 0 && n >= 2 * (NP + 1))
+        halves->has = halves_of(&sums, blocks, held, halves) == 0;
     memset(h, 0, sizeof h);
     for (b = 0; b < blocks; b++)
         for (i = 0; i < NP * NP; i++)
@@ -212,19 +268,10 @@ int fluxcal_information_stddev(const fluxcal_params *params, size_t n, const dou
                                const double *reference, double field, double limit,
                                unsigned int held, double stddev[9])
 {
-    sample_set s;
-    keep_rule rule;
-    outlier_rule outliers;
     stretch_sums sums;
-    double x[NP], h[NP * NP], h_inv[NP * NP], d[NP];
+    double h[NP * NP], h_inv[NP * NP], d[NP];
     size_t i;
-    s = fit_every_reading(n, raw, reference, field);
-    outliers.limit = outliers.run_limit = limit > 0.0 ? limit : HUGE_VAL;
-    outliers.beyond_seen = 0;
-    fluxcal_params_to_vector(params, x);
-    fit_keep_inliers(&rule, x, &outliers);
-    if (!gather_pass(&rule, &s, held, 1, outliers.limit != HUGE_VAL, &sums))
-        gather_pass(&rule, &s, held, 1, 0, &sums);
+    gather_at(params, n, raw, reference, field, limit, limit, held, 1, &sums);
     memcpy(h, sums.h[0], sizeof h);
     fit_hold_normal_equations(held, h, NULL);
     if (sums.kept <= NP)
@@ -238,51 +285,5 @@ int fluxcal_information_stddev(const fluxcal_params *params, size_t n, const dou
         return -1;
     for (i = 0; i < NP; i++)
         stddev[i] = held & FLUXCAL_PARAM_BIT(i) ? 0.0 : sqrt(fmax(h_inv[i * NP + i], 0.0));
-    return 0;
-}
-
-int fluxcal_halves(const fluxcal_params *params, size_t n, const double *raw,
-                   const double *reference, double field, double limit, double run_limit,
-                   unsigned int held, double difference[9], double variance_per_sigma[9])
-{
-    sample_set s;
-    keep_rule rule;
-    outlier_rule outliers;
-    stretch_sums sums;
-    double x[NP], step[2][NP], inv[2][NP * NP], d[NP];
-    size_t b, i, j;
-    if (n < 2 * (NP + 1))
-        return -1;
-    s = fit_every_reading(n, raw, reference, field);
-    outliers.limit = limit > 0.0 ? limit : HUGE_VAL;
-    outliers.run_limit = run_limit > 0.0 ? run_limit : HUGE_VAL;
-    outliers.beyond_seen = 0;
-    fluxcal_params_to_vector(params, x);
-    fit_keep_inliers(&rule, x, &outliers);
-    if (!gather_pass(&rule, &s, held, 2, outliers.limit != HUGE_VAL, &sums))
-        gather_pass(&rule, &s, held, 2, 0, &sums);
-    /* each half's own Newton step from the whole estimate: x - H_b^-1 s_b */
-    for (b = 0; b < 2; b++) {
-        fit_hold_normal_equations(held, sums.h[b], NULL);
-        for (i = 0; i < NP; i++) {
-            if (!(sums.h[b][i * NP + i] > 0.0))
-                return -1;
-            d[i] = sqrt(sums.h[b][i * NP + i]);
-        }
-        if (fit_scaled_inverse(sums.h[b], d, inv[b]) != 0)
-            return -1;
-        for (i = 0; i < NP; i++) {
-            step[b][i] = 0.0;
-            if (!(held & FLUXCAL_PARAM_BIT(i)))
-                for (j = 0; j < NP; j++)
-                    if (!(held & FLUXCAL_PARAM_BIT(j)))
-                        step[b][i] += inv[b][i * NP + j] * sums.score[b][j];
-        }
-    }
-    for (i = 0; i < NP; i++) {
-        int fixed = (held & FLUXCAL_PARAM_BIT(i)) != 0;
-        difference[i] = fixed ? 0.0 : step[0][i] - step[1][i];
-        variance_per_sigma[i] = fixed ? 0.0 : inv[0][i * NP + i] + inv[1][i * NP + i];
-    }
     return 0;
 }

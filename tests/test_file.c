@@ -79,7 +79,8 @@ static void assert_same_record(const fluxcal_calibration *a, const fluxcal_calib
     double *pairs[][2] = {{x.params.nonorth_rad, y.params.nonorth_rad},
                           {x.stddev + 6, y.stddev + 6},
                           {x.rotation_rad, y.rotation_rad},
-                          {x.rotation_stddev_rad, y.rotation_stddev_rad}};
+                          {x.rotation_stddev_rad, y.rotation_stddev_rad},
+                          {x.halves_difference + 6, y.halves_difference + 6}};
     size_t i, j, k;
     for (i = 0; i < sizeof pairs / sizeof pairs[0]; i++)
         for (k = 0; k < 3; k++) {
