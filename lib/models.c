@@ -258,10 +258,12 @@ static void record_selection(const trial *all, size_t count, int chosen, fluxcal
     }
 }
 
-/* Every candidate fitted and judged: the fits, the held values, the
- * criterion. Returns the best accepted one's index, or -1. */
+/* Every candidate fitted and judged: the fits (all[0] holds the full
+ * model's already when full_fitted), the held values, the criterion.
+ * Returns the best accepted one's index, or -1. */
 static int compare_all(const fluxcal_calibrate_options *o, size_t n, const double *raw,
-                       const double *reference, void *ws, size_t ws_size, trial *all)
+                       const double *reference, void *ws, size_t ws_size, int full_fitted,
+                       trial *all)
 {
     size_t j;
     int relative = reference == NULL && !(o->field_nT > 0.0);
@@ -269,7 +271,8 @@ static int compare_all(const fluxcal_calibrate_options *o, size_t n, const doubl
         all[j].model = candidates[j];
         all[j].held = fluxcal_model_held(candidates[j]);
         all[j].mismatch = -1;
-        all[j].rc = run_batch(o, all[j].held, n, raw, reference, ws, ws_size, &all[j].fr);
+        if (j > 0 || !full_fitted) /* (the full model's fit may be there already) */
+            all[j].rc = run_batch(o, all[j].held, n, raw, reference, ws, ws_size, &all[j].fr);
     }
     score(all, FLUXCAL_MODEL_CANDIDATES, n, raw, reference);
     for (j = 1; j < FLUXCAL_MODEL_CANDIDATES; j++) {
@@ -303,7 +306,7 @@ int calibrate_models(const fluxcal_calibrate_options *o, size_t n, const double 
         if (all[0].rc != FLUXCAL_ERR_UNOBSERVABLE)
             return all[0].rc;
     }
-    best = compare_all(o, n, raw, reference, ws, ws_size, all);
+    best = compare_all(o, n, raw, reference, ws, ws_size, o->model == FLUXCAL_MODEL_FULL, all);
     mine = &all[index_of(o->model == FLUXCAL_MODEL_AUTO && best >= 0 ? candidates[best] : asked)];
     record_selection(all, FLUXCAL_MODEL_CANDIDATES,
                      o->model == FLUXCAL_MODEL_AUTO ? best
