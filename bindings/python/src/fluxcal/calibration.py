@@ -328,10 +328,8 @@ class Calibration:
 
     def _check_readings(self, array: np.ndarray, rows: int, temps, strict: bool) -> None:
         seen, r = _native.fresh(_native.READINGS_CHECK), ctypes.byref(self._record)
-        if array.shape[-1:] == (3,) and array.size == 3 * rows:
-            _native.lib.fluxcal_calibration_check_readings(r, rows, _arrays.address(array),
-                                                           _arrays.address(temps),
-                                                           ctypes.byref(seen))
+        _native.lib.fluxcal_calibration_check_readings(r, rows, _arrays.address(array),
+                                                       _arrays.address(temps), ctypes.byref(seen))
         lib = _native.file_lib
         words = [_native.text(lib.fluxcal_readings_warning, r, ctypes.byref(seen), i)[1]
                  for i in range(lib.fluxcal_readings_warning_count(r, ctypes.byref(seen)))]
