@@ -8,7 +8,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.10)
 
 set(FLUXCAL_FILE_SOVERSION 1)
-set(FLUXCAL_FILE_ABI_VERSION 1.1.0)
+set(FLUXCAL_FILE_ABI_VERSION 1.2.0)
 set(FLUXCAL_FILE_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/file.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/file_export.h)
@@ -16,7 +16,7 @@ set(FLUXCAL_FILE_PUBLIC_HEADERS ${FLUXCAL_FILE_PUBLIC_HEADERS} PARENT_SCOPE)
 
 set(FLUXCAL_FILE_MAP ${CMAKE_CURRENT_SOURCE_DIR}/libfluxcal-file.map)
 add_library(fluxcal-file SHARED
-  calfile_read.c calfile_write.c export.c publish.c version.c words.c)
+  calfile_read.c calfile_write.c export.c layout.c publish.c version.c words.c)
 set_target_properties(fluxcal-file PROPERTIES
   VERSION ${FLUXCAL_FILE_ABI_VERSION}
   SOVERSION ${FLUXCAL_FILE_SOVERSION}

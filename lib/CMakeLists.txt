@@ -12,6 +12,7 @@ set(FLUXCAL_SOURCES
   fit_kernels.c
   fit_lm.c
   fit_start.c
+  layout.c
   jackknife.c
   outliers.c
   geomag.c
@@ -45,7 +46,8 @@ set(FLUXCAL_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/geomag.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/reference.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/vector.h
-  ${PROJECT_SOURCE_DIR}/include/fluxcal/thermal.h)
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/thermal.h
+  ${PROJECT_SOURCE_DIR}/include/fluxcal/layout.h)
 # C++17 over the C libraries, installed with the core's headers; it takes in
 # file.h and device.h when they are installed beside it.
 set(FLUXCAL_CXX_HEADER ${PROJECT_SOURCE_DIR}/include/fluxcal/fluxcal.hpp)

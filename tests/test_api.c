@@ -167,6 +167,98 @@ static void test_foreign_handles_refused(void **state)
     assert_int_equal(got, 0);
 }
 
+static size_t element_size(const fluxcal_member *m)
+{
+    size_t size = 0, count;
+    switch (m->type) {
+    case FLUXCAL_MEMBER_DOUBLE:
+        return sizeof(double);
+    case FLUXCAL_MEMBER_INT:
+        return sizeof(int);
+    case FLUXCAL_MEMBER_UINT:
+        return sizeof(unsigned int);
+    case FLUXCAL_MEMBER_SIZE:
+        return sizeof(size_t);
+    case FLUXCAL_MEMBER_ULONG:
+        return sizeof(unsigned long);
+    case FLUXCAL_MEMBER_CHAR:
+        return 1;
+    case FLUXCAL_MEMBER_POINTER:
+        return sizeof(void *);
+    case FLUXCAL_MEMBER_TEXT:
+        return sizeof(const char *);
+    case FLUXCAL_MEMBER_STRUCT:
+        assert_non_null(fluxcal_struct_layout(m->struct_name, &count, &size));
+        return size;
+    default:
+        fail_msg("member %s: unknown type %c", m->name, m->type);
+    }
+    return 0;
+}
+
+/* Each table accounts for its struct: the C sizes, members in order with
+ * no gap wider than alignment padding, and the offsets of members the
+ * test names itself. The Python tests hold every offset to a probe. */
+static void test_struct_layouts(void **state)
+{
+    static const struct {
+        const char *name;
+        size_t size;
+    } structs[] = {
+        {"fluxcal_params", sizeof(fluxcal_params)},
+        {"fluxcal_affine", sizeof(fluxcal_affine)},
+        {"fluxcal_model_score", sizeof(fluxcal_model_score)},
+        {"fluxcal_field_model", sizeof(fluxcal_field_model)},
+        {"fluxcal_reference_log", sizeof(fluxcal_reference_log)},
+        {"fluxcal_calibration", sizeof(fluxcal_calibration)},
+        {"fluxcal_readings_check", sizeof(fluxcal_readings_check)},
+        {"fluxcal_calibrate_options", sizeof(fluxcal_calibrate_options)},
+        {"fluxcal_calibrate_result", sizeof(fluxcal_calibrate_result)},
+        {"fluxcal_figures", sizeof(fluxcal_figures)},
+        {"fluxcal_ekf_options", sizeof(fluxcal_ekf_options)},
+        {"fluxcal_ekf_stats", sizeof(fluxcal_ekf_stats)},
+        {"fluxcal_fit_options", sizeof(fluxcal_fit_options)},
+        {"fluxcal_fit_result", sizeof(fluxcal_fit_result)},
+        {"fluxcal_sim_options", sizeof(fluxcal_sim_options)},
+        {"fluxcal_sim_columns", sizeof(fluxcal_sim_columns)},
+        {"fluxcal_thermal_params", sizeof(fluxcal_thermal_params)},
+        {"fluxcal_thermal_options", sizeof(fluxcal_thermal_options)},
+        {"fluxcal_thermal_result", sizeof(fluxcal_thermal_result)},
+        {"fluxcal_vector_options", sizeof(fluxcal_vector_options)},
+        {"fluxcal_vector_result", sizeof(fluxcal_vector_result)},
+    };
+    size_t s, i, count = 99, size = 99;
+    const fluxcal_member *m;
+    (void)state;
+    for (s = 0; s < sizeof structs / sizeof structs[0]; s++) {
+        size_t end = 0;
+        m = fluxcal_struct_layout(structs[s].name, &count, &size);
+        assert_non_null(m);
+        assert_int_equal(size, structs[s].size);
+        for (i = 0; i < count; i++) {
+            size_t width = element_size(&m[i]);
+            assert_true(m[i].count >= 1);
+            assert_true(m[i].offset >= end);
+            assert_true(m[i].offset - end < (width < 8 ? width : 8));
+            end = m[i].offset + width * m[i].count;
+        }
+        assert_true(end <= size && size - end < 8);
+    }
+    m = fluxcal_struct_layout("fluxcal_calibration", &count, NULL);
+    assert_string_equal(m[count - 1].name, "halves_sigmas");
+    assert_int_equal(m[count - 1].offset, offsetof(fluxcal_calibration, halves_sigmas));
+    assert_int_equal(m[count - 1].count, 9);
+    for (i = 0; strcmp(m[i].name, "model_selection") != 0; i++)
+        ;
+    assert_int_equal(m[i].type, FLUXCAL_MEMBER_STRUCT);
+    assert_string_equal(m[i].struct_name, "fluxcal_model_score");
+    assert_int_equal(m[i].count, FLUXCAL_MODEL_CANDIDATES);
+    assert_null(fluxcal_struct_layout("fluxcal_ekf", &count, &size));
+    assert_int_equal(count, 0);
+    assert_int_equal(size, 0);
+    assert_null(fluxcal_struct_layout(NULL, NULL, NULL));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -179,6 +271,7 @@ int main(void)
         cmocka_unit_test(test_fit_workspace_contract),
         cmocka_unit_test(test_sim_workspace_contract),
         cmocka_unit_test(test_foreign_handles_refused),
+        cmocka_unit_test(test_struct_layouts),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -550,6 +550,22 @@ static void test_publish(void **state)
     assert_int_equal(rmdir(dir), 0); /* nothing else was left behind */
 }
 
+static void test_export_options_layout(void **state)
+{
+    size_t count = 0, size = 0;
+    const fluxcal_member *m = fluxcal_file_struct_layout("fluxcal_export_options", &count, &size);
+    (void)state;
+    assert_non_null(m);
+    assert_int_equal(size, sizeof(fluxcal_export_options));
+    assert_int_equal(count, 6);
+    assert_string_equal(m[5].name, "source");
+    assert_int_equal(m[5].type, FLUXCAL_MEMBER_TEXT);
+    assert_int_equal(m[5].offset, offsetof(fluxcal_export_options, source));
+    assert_int_equal(m[3].offset, offsetof(fluxcal_export_options, system_id));
+    assert_null(fluxcal_file_struct_layout("fluxcal_calibration", &count, &size));
+    assert_int_equal(count + size, 0);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -561,6 +577,7 @@ int main(void)
         cmocka_unit_test(test_refusals_in_words),
         cmocka_unit_test(test_export_contract),
         cmocka_unit_test(test_publish),
+        cmocka_unit_test(test_export_options_layout),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -26,6 +26,7 @@
 #include "calibrate.h"
 #include "calibration.h"
 #include "file_export.h"
+#include "layout.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -145,6 +146,11 @@ typedef struct fluxcal_export_options {
 
 FLUXCAL_FILE_API int fluxcal_export_options_init(fluxcal_export_options *options,
                                                  unsigned int version);
+
+/* fluxcal_struct_layout() (layout.h) for this library's structs
+ * ("fluxcal_export_options"). */
+FLUXCAL_FILE_API const fluxcal_member *fluxcal_file_struct_layout(const char *struct_name,
+                                                                  size_t *members, size_t *size);
 
 /* The index-th format's name ("ardupilot", ...), NULL past the last. */
 FLUXCAL_FILE_API const char *fluxcal_export_format(int index);

@@ -19,5 +19,6 @@
 #include "reference.h"
 #include "vector.h"
 #include "thermal.h"
+#include "layout.h"
 
 #endif

@@ -59,3 +59,27 @@ def test_every_function_called_has_its_prototype():
             function = getattr(lib, name)
             assert function.argtypes is not None, name
             assert function.restype == prototypes[name][0], name
+
+
+def test_a_layout_ctypes_cannot_follow_is_refused():
+    """The mirrors come from the library's own description (layout.h): one
+    that puts a member where ctypes would not (or gives another size) is
+    refused at import, never read at the wrong offset."""
+    import ctypes
+
+    import pytest
+
+    members = (_native.Member * 2)((b"version", b"u", 1, 0, None), (b"value", b"d", 1, 4, None))
+
+    def describe(size):
+        def layout(name, count, total):  # fluxcal_struct_layout's way, by reference
+            count._obj.value, total._obj.value = 2, size
+            return members
+        return layout
+
+    with pytest.raises(ImportError, match="cannot lay out fluxcal_odd_options"):
+        _native._lay_out(type("OddOptions", (ctypes.Structure,), {}), describe(12))
+    members[1].offset = 8
+    good = type("OddOptions", (ctypes.Structure,), {})
+    _native._lay_out(good, describe(16))
+    assert good.value.offset == 8 and ctypes.sizeof(good) == 16

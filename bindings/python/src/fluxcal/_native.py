@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import re
 from ctypes import (
     POINTER,
     Structure,
@@ -33,7 +34,7 @@ from typing import Callable, List, Optional, Tuple
 SONAME = "libfluxcal.so.1"
 FILE_SONAME = "libfluxcal-file.so.1"
 #: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
-MIN_VERSION_NUMBER = 10600
+MIN_VERSION_NUMBER = 10700
 
 EKF_OPTIONS_VERSION = 2
 EKF_STATS_VERSION = 1
@@ -46,17 +47,12 @@ SIM_COLUMNS_VERSION = 1
 AFFINE_VERSION = 1
 READINGS_CHECK_VERSION = 1
 NAME_MAX = 512
-NOTES_MAX = 4096
-MODEL_CANDIDATES = 6
-PARAM_ALL = 0x1FF
 IGRF_NAME = "IGRF-14"
 IGRF_FIRST_YEAR = 1900.0
 IGRF_LAST_YEAR = 2030.0
 IGRF_MIN_ALTITUDE_KM = -1000.0
 IGRF_TOTAL_SIGMA_NT = 150.0
 FIT_MIN_SAMPLES = 10
-COVERAGE_CELLS = 48
-WORKSPACE_ALIGNMENT = 8
 
 METHOD_BATCH, METHOD_EKF, METHOD_VECTOR, METHOD_MANUAL = 0, 1, 2, 3
 KIND_SENSOR, KIND_THERMAL, KIND_VECTOR = 0, 1, 2
@@ -68,138 +64,44 @@ EKF_START_GLOBAL, EKF_START_INITIAL = 0, 1
 EKF_STAGE_QUADRIC, EKF_STAGE_PAPER = 0, 1
 
 
-class Params(Structure):
-    _fields_ = [("bias_nT", c_double * 3), ("scale", c_double * 3),
-                ("nonorth_rad", c_double * 3)]
+class Member(Structure):
+    """fluxcal_member (layout.h): one member of a public struct, as the
+    library was compiled."""
+    _fields_ = [("name", c_char_p), ("type", c_char), ("count", c_size_t), ("offset", c_size_t),
+                ("struct_name", c_char_p)]
 
 
-class EkfOptions(Structure):
-    _fields_ = [("version", c_uint), ("initial", Params), ("initial_stddev", c_double * 9),
-                ("initial_covariance", c_void_p), ("noise_nT", c_double * 3),
-                ("field_nT", c_double), ("reference_noise_nT", c_double),
-                ("forgetting", c_double), ("start", c_int), ("estimate_noise", c_int),
-                ("skip_refused", c_int), ("gate", c_double)]
+# The library's structs this package uses, laid out from the library's own
+# description once it is loaded (_lay_out): declared here, without members,
+# so that the prototypes below can point to them.
+(Params, EkfOptions, EkfStats, FieldModel, ReferenceLog, ModelScore, Calibration,
+ CalibrateOptions, CalibrateResult, Affine, SimOptions, SimColumns, ReadingsCheck,
+ ExportOptions) = (type(name, (Structure,), {}) for name in (
+     "Params", "EkfOptions", "EkfStats", "FieldModel", "ReferenceLog", "ModelScore",
+     "Calibration", "CalibrateOptions", "CalibrateResult", "Affine", "SimOptions",
+     "SimColumns", "ReadingsCheck", "ExportOptions"))
+_STRUCTS: dict = {}  # the mirrors laid out, by C name (a struct member's struct_name)
+_ELEMENTS = {b"d": c_double, b"i": c_int, b"u": c_uint, b"z": c_size_t, b"l": c_ulong,
+             b"c": c_char, b"p": c_void_p, b"s": c_char_p}
 
 
-class EkfStats(Structure):
-    _fields_ = [("version", c_uint), ("accepted", c_size_t), ("refused", c_size_t),
-                ("gated", c_size_t), ("stage", c_int), ("handover", c_size_t),
-                ("has_estimate", c_int), ("noise_factor", c_double), ("sigma_nT", c_double),
-                ("dof", c_double), ("consistency", c_double),
-                ("consistency_samples", c_size_t)]
-
-
-class FieldModel(Structure):
-    _fields_ = [("source", c_int), ("latitude_deg", c_double), ("longitude_deg", c_double),
-                ("altitude_km", c_double), ("decimal_year", c_double), ("date", c_char * 16),
-                ("date_source", c_int)]
-
-
-class ReferenceLog(Structure):
-    _fields_ = [("used", c_int), ("file", c_char * NAME_MAX), ("entries", c_size_t),
-                ("dropped", c_size_t), ("offset_s", c_double), ("max_gap_s", c_double),
-                ("first_s", c_double), ("last_s", c_double), ("log_first_s", c_double),
-                ("log_last_s", c_double)]
-
-
-class ModelScore(Structure):
-    _fields_ = [("model", c_int), ("status", c_int), ("free_parameters", c_uint),
-                ("residual_rms_nT", c_double), ("criterion", c_double),
-                ("held_parameter", c_int), ("held_judged_by", c_int), ("held_estimate", c_double),
-                ("held_stddev", c_double)]
-
-
-class Calibration(Structure):
-    """fluxcal_calibration, the record (calibration.h)."""
-    _fields_ = [("version", c_uint), ("kind", c_int), ("method", c_int), ("reference", c_int),
-                ("model", c_int), ("held", c_uint), ("params", Params),
-                ("covariance", c_double * 81), ("stddev", c_double * 9), ("t0_C", c_double),
-                ("bias_tempco_nT_per_K", c_double * 3), ("scale_tempco_per_K", c_double * 3),
-                ("thermal_covariance", c_double * 225), ("thermal_stddev", c_double * 6),
-                ("has_temperature_range", c_int), ("temperature_range_C", c_double * 2),
-                ("temperature_status", c_int), ("rotation", c_double * 9),
-                ("rotation_rad", c_double * 3), ("rotation_stddev_rad", c_double * 3),
-                ("field_nT", c_double), ("field_sigma_nT", c_double),
-                ("field_model", FieldModel), ("reference_log", ReferenceLog),
-                ("unit_nT", c_double), ("unit", c_char * 16), ("raw_radius_nT", c_double),
-                ("samples", c_size_t), ("raw_rms_nT", c_double), ("residual_rms_nT", c_double),
-                ("coverage_raw", c_double), ("coverage", c_double), ("sigma_nT", c_double),
-                ("noise_nT", c_double), ("iterations", c_uint), ("stop", c_int),
-                ("condition", c_double), ("correlation_widening", c_double),
-                ("refused", c_size_t), ("handover", c_size_t), ("consistency", c_double),
-                ("repeated", c_size_t), ("keep_outliers", c_int), ("outliers_count", c_size_t),
-                ("outlier_limit_nT", c_double), ("outlier_run_limit_nT", c_double),
-                ("outliers", c_void_p), ("warnings", c_uint), ("notes", c_char * NOTES_MAX),
-                ("fluxcal_version", c_char * 32), ("input", c_char * NAME_MAX),
-                ("screened_kept", c_int), ("saturated", c_size_t),
-                ("saturated_axis", c_size_t * 3), ("saturation_low_nT", c_double * 3),
-                ("saturation_high_nT", c_double * 3), ("temperature_outliers", c_size_t),
-                ("radius_ratio", c_double), ("model_candidates", c_size_t),
-                ("model_selection", ModelScore * MODEL_CANDIDATES), ("has_halves", c_int),
-                ("halves_difference", c_double * 9), ("halves_sigmas", c_double * 9)]
-
-
-class CalibrateOptions(Structure):
-    _fields_ = [("version", c_uint), ("method", c_int), ("field_nT", c_double),
-                ("noise_nT", c_double), ("reference_noise_nT", c_double),
-                ("max_iterations", c_uint), ("tolerance", c_double),
-                ("unobservable_limit", c_double), ("coverage_warning", c_double),
-                ("consistency_limit", c_double), ("keep_outliers", c_int),
-                ("outlier_sigmas", c_double), ("field_sigma_nT", c_double), ("model", c_int),
-                ("temperature_C", c_void_p), ("reference_vectors_nT", c_void_p),
-                ("times_s", c_void_p), ("log_count", c_size_t), ("log_t_s", c_void_p),
-                ("log_nT", c_void_p), ("log_offset_s", c_double), ("log_max_gap_s", c_double),
-                ("field_model", FieldModel), ("outlier_indices", c_void_p),
-                ("outlier_capacity", c_size_t), ("input_name", c_char_p),
-                ("reference_log_name", c_char_p), ("unit_name", c_char_p),
-                ("unit_nT", c_double), ("over_range", c_void_p), ("keep_saturated", c_int)]
-
-
-class CalibrateResult(Structure):
-    _fields_ = [("version", c_uint), ("method", c_int), ("reference", c_int),
-                ("params", Params), ("covariance", c_double * 81), ("stddev", c_double * 9),
-                ("raw_rms_nT", c_double), ("residual_rms_nT", c_double),
-                ("sigma_nT", c_double), ("field_nT", c_double), ("coverage_raw", c_double),
-                ("coverage", c_double), ("condition", c_double), ("iterations", c_uint),
-                ("stop", c_int), ("unobservable", c_uint), ("warnings", c_uint),
-                ("samples", c_size_t), ("refused", c_size_t), ("handover", c_size_t),
-                ("consistency", c_double), ("repeated", c_size_t), ("noise_dof", c_double),
-                ("outliers", c_size_t), ("outlier_limit_nT", c_double),
-                ("outlier_run_limit_nT", c_double), ("correlation_widening", c_double),
-                ("model", c_int), ("held", c_uint), ("determinable_model", c_int),
-                ("calibration", Calibration)]
-
-
-class Affine(Structure):
-    _fields_ = [("version", c_uint), ("offset_nT", c_double * 3), ("matrix", c_double * 9),
-                ("symmetric", c_double * 9), ("rotation", c_double * 9),
-                ("rotation_rad", c_double)]
-
-
-class SimOptions(Structure):
-    _fields_ = [("version", c_uint), ("seed", c_ulong), ("count", c_size_t),
-                ("rate_hz", c_double), ("field_nT", c_double), ("drift_nT", c_double),
-                ("noise_nT", c_double), ("truth", Params), ("reference_noise_nT", c_double),
-                ("temperature_low_C", c_double), ("temperature_high_C", c_double),
-                ("t0_C", c_double), ("bias_tempco_nT_per_K", c_double * 3),
-                ("scale_tempco_per_K", c_double * 3)]
-
-
-class SimColumns(Structure):
-    _fields_ = [("version", c_uint), ("raw_nT", c_void_p), ("reference_nT", c_void_p),
-                ("t_s", c_void_p), ("true_nT", c_void_p), ("temperature_C", c_void_p)]
-
-
-class ReadingsCheck(Structure):
-    _fields_ = [("version", c_uint), ("readings", c_size_t), ("outside_temperature", c_size_t),
-                ("temperature_low_C", c_double), ("temperature_high_C", c_double),
-                ("moduli", c_size_t), ("modulus_sum_nT", c_double)]
-
-
-class ExportOptions(Structure):
-    _fields_ = [("version", c_uint), ("format", c_char_p), ("instance", c_int),
-                ("system_id", c_int), ("name", c_char_p), ("source", c_char_p)]
-
+def _lay_out(mirror, layout) -> None:
+    """Give mirror (CalibrateOptions: fluxcal_calibrate_options) the members
+    layout() describes, and refuse the library unless ctypes then puts
+    each at the library's offset and the whole at its size."""
+    c_name = "fluxcal" + re.sub(r"([A-Z])", r"_\1", mirror.__name__).lower()
+    count, size = c_size_t(), c_size_t()
+    members = layout(c_name.encode("ascii"), ctypes.byref(count), ctypes.byref(size))
+    members = members[:count.value] if members else []
+    fields = []
+    for m in members:
+        element = _STRUCTS[m.struct_name] if m.type == b"S" else _ELEMENTS[m.type]
+        fields.append((m.name.decode("ascii"), element if m.count == 1 else element * m.count))
+    mirror._fields_ = fields
+    if not members or ctypes.sizeof(mirror) != size.value or any(
+            getattr(mirror, name).offset != m.offset for (name, _), m in zip(fields, members)):
+        raise ImportError(f"fluxcal: ctypes cannot lay out {c_name} as the library does")
+    _STRUCTS[c_name.encode("ascii")] = mirror
 
 _size_p = POINTER(c_size_t)
 _double_p = POINTER(c_double)
@@ -256,6 +158,7 @@ PROTOTYPES = {
     "fluxcal_reference_name": (c_char_p, [c_int]),
     "fluxcal_stop_name": (c_char_p, [c_int]),
     "fluxcal_param_name": (c_char_p, [c_int]),
+    "fluxcal_struct_layout": (POINTER(Member), [c_char_p, _size_p, _size_p]),
 }
 
 _E = POINTER(ExportOptions)
@@ -280,6 +183,7 @@ FILE_PROTOTYPES = {
     "fluxcal_export_warning": (c_int, [_C, _E, c_size_t, _V, c_size_t, _size_p]),
     "fluxcal_file_publish": (c_int, [c_char_p, _V, c_size_t, c_int, POINTER(c_char_p), _V,
                                      c_size_t]),
+    "fluxcal_file_struct_layout": (POINTER(Member), [c_char_p, _size_p, _size_p]),
 }
 
 
@@ -386,6 +290,10 @@ library_version: str = lib.fluxcal_version_string().decode("ascii")
 file_lib, file_library_path = _find("FLUXCAL_FILE_LIBRARY", FILE_SONAME, FILE_PROTOTYPES,
                                     _file_version,
                                     library_path if os.environ.get("FLUXCAL_LIBRARY") else None)
+for _mirror in (Params, EkfOptions, EkfStats, FieldModel, ReferenceLog, ModelScore, Calibration,
+                CalibrateOptions, CalibrateResult, Affine, SimOptions, SimColumns, ReadingsCheck):
+    _lay_out(_mirror, lib.fluxcal_struct_layout)
+_lay_out(ExportOptions, file_lib.fluxcal_file_struct_layout)
 
 
 def _names(function, count: int) -> Tuple[str, ...]:
