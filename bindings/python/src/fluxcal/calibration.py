@@ -430,7 +430,7 @@ class Calibration:
         status = _native.file_lib.fluxcal_calibration_read(data, len(data), ctypes.byref(record),
                                                            buffer, len(buffer))
         if status != 0:
-            raise CalibrationFileError(f"{path}: {_text(buffer.value)}", status, path)
+            raise CalibrationFileError(f"{path}: {_text(buffer.value)}", status, path=path)
         return cls._from_record(record, _read_outliers(data, record.outliers_count))
 
     @classmethod
@@ -442,7 +442,7 @@ class Calibration:
         status = _native.file_lib.fluxcal_calibration_load(os.fsencode(name), ctypes.byref(record),
                                                            buffer, len(buffer))
         if status != 0:
-            raise CalibrationFileError(_text(buffer.value), status, name)
+            raise CalibrationFileError(_text(buffer.value), status, path=name)
         outliers = np.empty(0, dtype=np.int64)
         if record.outliers_count:
             with open(name, "rb") as f:

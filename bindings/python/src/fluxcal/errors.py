@@ -6,7 +6,7 @@ that guards a call with ``except ValueError`` keeps working.
 """
 from __future__ import annotations
 
-from typing import Dict, Optional, Tuple, Type
+from typing import Dict, Optional, Type
 
 from . import _native
 
@@ -14,25 +14,28 @@ from . import _native
 class Error(Exception):
     """A libfluxcal call failed. ``status`` is the library's code (see
     fluxcal/status.h), ``status_name`` its enumerator; ``str()`` holds the
-    library's message with what the binding knows of the context."""
+    library's message with what the binding knows of the context. Keyword
+    details (a class's documented attributes) become attributes."""
 
     status: Optional[int] = None
 
-    def __init__(self, message: str, status: Optional[int] = None):
+    def __init__(self, message: str, status: Optional[int] = None, **details):
         super().__init__(message)
         if status is not None:
             self.status = status
+        self.__dict__.update(details)
 
     @property
     def status_name(self) -> Optional[str]:
         return None if self.status is None else _native.status_name(self.status)
 
 
-def _status(name: str, status: int, *bases: type) -> Type[Error]:
-    """A class for a status, documented in the library's own words."""
-    doc = f"{_native.status_name(status)}: {_native.message(status)}."
-    return type(name, (Error, *bases), {"status": status, "__doc__": doc,
-                                        "__module__": __name__})
+def _status(name: str, status: int, *bases: type, doc: str = "", **details) -> Type[Error]:
+    """A class for a status, documented in the library's own words (and
+    doc, for the details it carries, whose defaults are details)."""
+    text = f"{_native.status_name(status)}: {_native.message(status)}. {doc}".strip()
+    return type(name, (Error, *bases), {"status": status, "__doc__": text,
+                                        "__module__": __name__, **details})
 
 
 # One class per status, each also the built-in kind of error it is.
@@ -43,58 +46,31 @@ WorkspaceTooSmallError = _status("WorkspaceTooSmallError", -4)  # the binding si
 WorkspaceMisalignedError = _status("WorkspaceMisalignedError", -5)
 VersionError = _status("VersionError", -6)
 TooFewSamplesError = _status("TooFewSamplesError", -7, ValueError)
+UnobservableError = _status(
+    "UnobservableError", -8, doc="``parameters`` names the parameters the attitudes do not "
+    "determine (bx ... gamma), ``coverage`` is the fraction of the sphere the readings cover, "
+    "and ``determinable`` the reduced model they would determine (fit's model=), or None.",
+    parameters=(), coverage=None, determinable=None)
 NoConvergenceError = _status("NoConvergenceError", -9)
 NotPositiveDefiniteError = _status("NotPositiveDefiniteError", -10, ValueError)
 BadReferenceError = _status("BadReferenceError", -11, ValueError)
 NumericalError = _status("NumericalError", -12, ArithmeticError)
 GatedError = _status("GatedError", -13)
 NoFieldError = _status("NoFieldError", -14, ValueError)
+OutliersError = _status(
+    "OutliersError", -15, doc="No calibration describes the recording as a whole: "
+    "``outliers`` of its ``samples`` lie beyond the robust fit's outlier level.",
+    outliers=0, samples=0)
 MissingColumnError = _status("MissingColumnError", -16, ValueError)
 BufferTooSmallError = _status("BufferTooSmallError", -17)  # the binding sizes buffers
+CalibrationFileError = _status(
+    "CalibrationFileError", -18, ValueError, doc="``path`` names the file and the message, "
+    "libfluxcal-file's, says what is wrong.", path="")
 FileAccessError = _status("FileAccessError", -19, OSError)
 OutputExistsError = _status("OutputExistsError", -20, FileExistsError)
 OutOfMemoryError = _status("OutOfMemoryError", -21, MemoryError)
 ModelMismatchError = _status("ModelMismatchError", -22, ValueError)
 UnitMismatchError = _status("UnitMismatchError", -23, ValueError)
-
-
-class UnobservableError(Error):
-    """FLUXCAL_ERR_UNOBSERVABLE: the attitudes do not determine some
-    parameters. ``parameters`` names them (bx ... gamma), ``coverage``
-    is the fraction of the sphere the readings cover, and ``determinable``
-    the reduced model they would determine (fit's model=), or None."""
-    status = -8
-
-    def __init__(self, message: str, status: Optional[int] = None,
-                 parameters: Tuple[str, ...] = (), coverage: Optional[float] = None,
-                 determinable: Optional[str] = None):
-        super().__init__(message, status)
-        self.parameters = parameters
-        self.coverage = coverage
-        self.determinable = determinable
-
-
-class OutliersError(Error):
-    """FLUXCAL_ERR_OUTLIERS: more than a quarter of the readings lie beyond
-    the robust fit's outlier level; no calibration describes the recording
-    as a whole. ``outliers`` and ``samples`` say how many of how many."""
-    status = -15
-
-    def __init__(self, message: str, status: Optional[int] = None, outliers: int = 0,
-                 samples: int = 0):
-        super().__init__(message, status)
-        self.outliers = outliers
-        self.samples = samples
-
-
-class CalibrationFileError(Error, ValueError):
-    """FLUXCAL_ERR_BAD_FILE: a calibration file that cannot be read;
-    ``path`` names it and the message, libfluxcal-file's, says what is wrong."""
-    status = -18
-
-    def __init__(self, message: str, status: Optional[int] = None, path: str = ""):
-        super().__init__(message, status)
-        self.path = path
 
 
 class CalibrationWarning(UserWarning):
