@@ -255,9 +255,6 @@ void cli_close_input(FILE *fp)
 /* The one piece of mutable state a signal handler may touch. */
 volatile sig_atomic_t cli_stop_signal;
 
-static const int caught_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT};
-static struct sigaction saved_actions[sizeof caught_signals / sizeof caught_signals[0]];
-
 static void on_stop_signal(int signo)
 {
     cli_stop_signal = signo;
@@ -265,22 +262,24 @@ static void on_stop_signal(int signo)
 
 void cli_catch_signals(void)
 {
-    struct sigaction action;
+    static const int caught[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT};
+    struct sigaction action, inherited;
+    sigset_t unblock;
     size_t i;
     memset(&action, 0, sizeof action);
     action.sa_handler = on_stop_signal;
     sigemptyset(&action.sa_mask);
-    cli_stop_signal = 0;
-    for (i = 0; i < sizeof caught_signals / sizeof caught_signals[0]; i++)
-        sigaction(caught_signals[i], &action, &saved_actions[i]);
+    sigemptyset(&unblock);
+    for (i = 0; i < sizeof caught / sizeof caught[0]; i++) {
+        /* an ignored signal stays ignored: nohup's SIGHUP ends nothing */
+        if (sigaction(caught[i], NULL, &inherited) == 0 && inherited.sa_handler == SIG_IGN)
+            continue;
+        sigaction(caught[i], &action, NULL);
+        sigaddset(&unblock, caught[i]);
+    }
+    /* one that arrived before this, held blocked, is taken now */
+    sigprocmask(SIG_UNBLOCK, &unblock, NULL);
     signal(SIGXFSZ, SIG_IGN);
-}
-
-void cli_release_signals(void)
-{
-    size_t i;
-    for (i = 0; i < sizeof caught_signals / sizeof caught_signals[0]; i++)
-        sigaction(caught_signals[i], &saved_actions[i], NULL);
 }
 
 const char *cli_signal_name(int signo)

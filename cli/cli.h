@@ -137,13 +137,14 @@ int cli_load_calibration(const char *path, struct fluxcal_calibration *calibrati
 int cli_is_directory(FILE *fp);
 
 /* The signals that end a command the way Ctrl-C does: SIGINT, SIGTERM,
- * SIGHUP and SIGQUIT. While caught, cli_stop_signal holds the last one
- * (0 for none) and blocking reads return early; restored by
- * cli_release_signals. A file size limit (SIGXFSZ) is ignored, so that it
- * is a write error the command reports. */
+ * SIGHUP and SIGQUIT, caught by main before any command runs and for the
+ * whole run, so that no moment of a command is left to the default action
+ * (which would leave a partial file). cli_stop_signal holds the last one
+ * (0 for none) and blocking reads return early. A signal the caller
+ * ignores stays ignored. A file size limit (SIGXFSZ) is ignored, so that
+ * it is a write error the command reports. */
 extern volatile sig_atomic_t cli_stop_signal;
 void cli_catch_signals(void);
-void cli_release_signals(void);
 const char *cli_signal_name(int signo);
 
 #endif

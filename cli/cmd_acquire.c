@@ -279,8 +279,6 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     prog->stride = 1;
     prog->enabled = !quiet && isatty(STDERR_FILENO);
 
-    cli_catch_signals();
-
     write_preamble(out.fp, dev, with, acquired);
     fflush(out.fp);
     started = prog->started = now_s();
@@ -325,7 +323,6 @@ static int run_acquire(const cli_command *self, const cli_args *args)
             break;
     }
     progress_show(prog, 1);
-    cli_release_signals();
     describe_losses(dev, losses, sizeof losses);
     if (out_of_range > 0) {
         size_t used = strlen(losses);

@@ -276,7 +276,6 @@ static int run_apply(const cli_command *self, const cli_args *args)
     job.out = out.fp;
     job.output_name = out.to_stdout ? "<stdout>" : output;
     setvbuf(out.fp, NULL, _IOFBF, 1u << 16);
-    cli_catch_signals();
     /* Up to the header, or a header-less file's first row, in order: the
      * comment naming the calibration goes before either. */
     while (!reader.header_seen) {
@@ -353,7 +352,6 @@ write_error:
 fail:
     outfile_abort(&out);
 cleanup:
-    cli_release_signals();
     for (i = 0; i < sizeof slots / sizeof slots[0]; i++)
         free(slots[i].text);
     sample_reader_free(&reader);

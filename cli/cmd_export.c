@@ -129,6 +129,11 @@ static int run_export(const cli_command *self, const cli_args *args)
         outfile_abort(&out);
         return CLI_FAILURE;
     }
+    if (cli_stop_signal) {
+        cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
+        outfile_abort(&out);
+        return CLI_FAILURE;
+    }
     if ((rc = outfile_commit(&out, message, sizeof message)) < 0)
         return cli_outfile_error(rc, message);
     return CLI_OK;

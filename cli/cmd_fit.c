@@ -813,7 +813,6 @@ static int run_fit(const cli_command *self, const cli_args *args)
     }
     /* Every signal that ends a command ends this one as Ctrl-C does: no
      * calibration, no report, no partial file. */
-    cli_catch_signals();
     job->rows.threads = job->a.threads;
     job->rows.stop = &cli_stop_signal;
     status = read_set(job, job->a.input, &job->a.format, &job->set, 1);
@@ -839,7 +838,6 @@ static int run_fit(const cli_command *self, const cli_args *args)
     } else if (status == CLI_OK) {
         print_summary(stdout, job, reference_text);
     }
-    cli_release_signals();
     free(text);
     free_job(job);
     return status; /* main checks that standard output took it */

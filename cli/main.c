@@ -96,7 +96,9 @@ static int dispatch(int argc, char **argv)
 
 int main(int argc, char **argv)
 {
-    int status = dispatch(argc, argv);
+    int status;
+    cli_catch_signals();
+    status = dispatch(argc, argv);
     /* a failure has said why already; a success must have been written */
     return status == CLI_OK ? finish(status) : (fflush(stdout), status);
 }

@@ -967,7 +967,7 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     case SAMPLE_ROWS_DONE:
         break;
     case SAMPLE_ROWS_STOPPED:
-        snprintf(message, size, "%s: reading stopped (options->stop)", r.name);
+        snprintf(message, size, "%s: reading stopped: interrupted", r.name);
         goto done;
     case SAMPLE_ROWS_FAILED:
         snprintf(message, size, "%s", r.message);

@@ -144,8 +144,44 @@ def signals(tmp):
         report = os.path.join(tmp, f"fit{int(sig)}.svg")
         interrupted(["fit", "-", "--field", "50000", "--output", cal_out, "--report", report],
                     sig, [cal_out, report])
+
+    def at_once(sig):
+        """The child starts with sig pending (blocked, raised, kept across
+        exec): it arrives at the first moment the command can take it."""
+        def pending():
+            signal.pthread_sigmask(signal.SIG_BLOCK, {sig})
+            os.kill(os.getpid(), sig)
+        return pending
+
+    # a signal at any moment, the first included, leaves no partial file
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT):
+        target = os.path.join(tmp, f"early{int(sig)}.out")
+        for args in (["apply", "--cal", cal, out, "--output", target],
+                     ["acquire", "--device", "sim:count=100", "--output", target],
+                     ["export", "--cal", cal, "--format", "px4", "--output", target],
+                     ["fit", out, "--field", "50000", "--output", target]):
+            p = subprocess.run([CLI, *args], capture_output=True, preexec_fn=at_once(sig),
+                               timeout=20)
+            err = p.stderr.decode()
+            assert p.returncode == 1 and "interrupted" in err and "nothing written" in err, \
+                (args[0], sig, p.returncode, err)
+            assert not os.path.exists(target), args
+            assert not [f for f in os.listdir(tmp) if ".partial-" in f], args
+    # a signal its caller ignores (nohup's SIGHUP) ends nothing
+    kept = os.path.join(tmp, "nohup.csv")
+    p = subprocess.Popen([CLI, "acquire", "--device", "sim:count=0,realtime=1,rate=400",
+                          "--output", kept], stderr=subprocess.PIPE,
+                         preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN))
+    time.sleep(0.5)
+    p.send_signal(signal.SIGHUP)
+    time.sleep(0.3)
+    assert p.poll() is None, "an ignored SIGHUP ended acquire"
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=10)
+    assert p.returncode == 0 and "interrupted (SIGINT)" in err.decode(), err
     print("signals: SIGINT, SIGTERM, SIGHUP and SIGQUIT leave complete files from acquire "
-          "and none from apply or fit")
+          "and none from apply, fit or export, from the first moment on; an ignored SIGHUP "
+          "stays ignored")
 
 
 def progress(tmp):
