@@ -140,17 +140,32 @@ static int write_row(FILE *fp, const batch *b, size_t i, row_columns with)
 
 static void write_preamble(FILE *fp, const fluxcal_device *dev, row_columns with, time_t when)
 {
-    const char *key, *value;
+    const char *key, *value, *taken = NULL;
     struct tm utc;
     char stamp[32];
     size_t i;
     gmtime_r(&when, &utc);
     strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", &utc);
-    fprintf(fp,
-            "# fluxcal sample file (docs/formats.md)\n# fluxcal_version: %s\n"
-            "# acquired: %s\n",
-            fluxcal_version_string(), stamp);
+    fprintf(fp, "# fluxcal sample file (docs/formats.md)\n# fluxcal_version: %s\n",
+            fluxcal_version_string());
+    /* A replay's readings were taken when its source says (or at an unknown
+     * time), not now: the field model's date comes from this line. */
+    for (i = 0; fluxcal_device_metadata(dev, i, &key, &value); i++)
+        if (strcmp(key, "acquired") == 0)
+            taken = value;
+    if (taken == NULL) {
+        fprintf(fp, "# acquired: %s\n", stamp);
+    } else {
+        if (taken[0] != '\0') {
+            fputs("# acquired: ", fp);
+            cli_write_comment_text(fp, taken);
+            fputc('\n', fp);
+        }
+        fprintf(fp, "# replayed: %s\n", stamp);
+    }
     for (i = 0; fluxcal_device_metadata(dev, i, &key, &value); i++) {
+        if (strcmp(key, "acquired") == 0)
+            continue;
         fputs("# ", fp);
         cli_write_comment_text(fp, key);
         fputs(": ", fp);

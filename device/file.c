@@ -20,6 +20,7 @@ typedef struct file_device {
     char columns[SAMPLE_MAX_COLUMN_LETTERS + 1];
     sample_reader reader; /* common/'s: the same rules as fit's and apply's */
     char path[256];
+    char acquired[64]; /* the replayed file's "# acquired:", "" without one */
     size_t rows;
     int realtime;
     double rate_hz, first_t;
@@ -51,6 +52,29 @@ static void hold_row(file_device *f, const sample_item *item)
     f->has_pending = 1;
 }
 
+/* "# acquired: VALUE" into f->acquired (the first such line). */
+static void note_acquired(file_device *f, const sample_item *item)
+{
+    static const char key[] = "# acquired:";
+    const char *value = item->text + sizeof key - 1;
+    size_t length;
+    if (f->acquired[0] != '\0' || item->length < sizeof key - 1 ||
+        memcmp(item->text, key, sizeof key - 1) != 0)
+        return;
+    length = item->length - (sizeof key - 1);
+    while (length > 0 && (*value == ' ' || *value == '\t')) {
+        value++;
+        length--;
+    }
+    while (length > 0 &&
+           (value[length - 1] == ' ' || value[length - 1] == '\t' || value[length - 1] == '\r'))
+        length--;
+    if (length < sizeof f->acquired) {
+        memcpy(f->acquired, value, length);
+        f->acquired[length] = '\0';
+    }
+}
+
 /* Up to and including the header line, or, in a file without one, the
  * first row (held). */
 static int read_header(file_device *f, char *message, size_t size)
@@ -62,6 +86,8 @@ static int read_header(file_device *f, char *message, size_t size)
             return reader_fail(f, message, size);
         if (kind == SAMPLE_HEADER)
             return FLUXCAL_DEVICE_OK;
+        if (kind == SAMPLE_COMMENT)
+            note_acquired(f, &item);
         if (kind == SAMPLE_ROW) {
             hold_row(f, &item);
             return FLUXCAL_DEVICE_OK;
@@ -162,6 +188,7 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
     device_set_reference(dev, f->reader.column[COL_REF] >= 0);
     device_set_temperature(dev, f->reader.column[COL_TEMP] >= 0);
     device_set_over_range(dev, f->reader.column[COL_OVER] >= 0);
+    device_add_metadata(dev, "acquired", f->acquired);
     device_add_metadata(dev, "file.source", f->path);
     clock_gettime(CLOCK_MONOTONIC, &f->start);
     f->first_t = NAN;

@@ -118,7 +118,10 @@ FLUXCAL_DEVICE_API int fluxcal_device_has_over_range(const fluxcal_device *devic
  * sample file's temperature column). */
 FLUXCAL_DEVICE_API int fluxcal_device_has_temperature(const fluxcal_device *device);
 
-/* "key: value" facts about the device and its run, index 0 up; 0 past the end. */
+/* "key: value" facts about the device and its run, index 0 up; 0 past the end.
+ * A device that replays readings taken before (file:) gives "acquired":
+ * when they were taken, as its source says (ISO 8601), or "" when it does
+ * not say; the readings were not taken now. */
 FLUXCAL_DEVICE_API int fluxcal_device_metadata(const fluxcal_device *device, size_t index,
                                                const char **key, const char **value);
 
