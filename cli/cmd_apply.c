@@ -64,6 +64,8 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
         return -1;
     }
     p = slot->text + slot->length;
+    if (item->kind == SAMPLE_CUT) /* not a reading: not corrected, not written */
+        return 0;
     if (item->kind != SAMPLE_ROW) {
         memcpy(p, item->text, item->length);
         p[item->length] = '\n';
@@ -282,6 +284,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
         sample_kind kind = sample_reader_next(&reader, &item);
         if (cli_stop_signal)
             goto interrupted;
+        if (kind == SAMPLE_CUT) /* a header-less file's only row: no samples */
+            kind = sample_reader_end(&reader);
         if (kind == SAMPLE_ERROR) {
             cli_error("%s", reader.message);
             goto fail;
@@ -335,6 +339,10 @@ static int run_apply(const cli_command *self, const cli_args *args)
     if (!readings_fit(&cal, &job.seen, cli_get(self, args, "--strict") != NULL,
                       job.nothing_written))
         goto fail;
+    if (reader.cut_line > 0) {
+        sample_say_cut(reader.name, reader.cut_line, reader.cut_text, message, sizeof message);
+        cli_warning("%s", message);
+    }
     if ((rc = outfile_commit(&out, message, sizeof message)) < 0) {
         cli_outfile_error(rc, message);
         out.fp = NULL;
@@ -369,7 +377,8 @@ static const cli_option apply_options[] = {
     {"--output-unit", "U", "the unit of the corrected bx, by, bz (default: the input's)"},
     {"--strict", NULL,
      "refuse (exit 1, FILE not written) where apply would warn: readings outside the "
-     "temperatures the calibration was fitted over, or not of the size it was fitted on"},
+     "temperatures the calibration was fitted over, or not of the size it was fitted on, "
+     "a last line without a line end"},
     {"--reapply", NULL,
      "correct readings that apply wrote already (they carry # fluxcal_applied:)"},
     {"--temperature", "C",

@@ -212,6 +212,11 @@ static int read_set(fit_job *job, const char *path, const sample_format *format,
         cli_error("%s", message);
     else if (say_layout)
         cli_note_layout(sample_display_name(path), layout);
+    if (rc == 0 && set->cut_line > 0) {
+        sample_say_cut(sample_display_name(path), set->cut_line, set->cut_text, message,
+                       sizeof message);
+        cli_warning("%s", message);
+    }
     return rc < 0 ? CLI_FAILURE : CLI_OK;
 }
 
@@ -878,6 +883,9 @@ static const cli_option fit_options[] = {
     {"--json", NULL, "print the calibration as JSON instead of the summary"},
     {"--force", NULL, "replace output files that exist"},
     CLI_SAMPLE_FORMAT_OPTIONS,
+    {"--strict", NULL,
+     "refuse a file whose last line has no line end (it may be cut off) instead of setting "
+     "that line aside"},
     CLI_THREADS_OPTION,
     {NULL, NULL, NULL}};
 

@@ -25,6 +25,8 @@ typedef struct chunk {
     /* the worker's account */
     unsigned long lines, rows; /* read without fault */
     int failed;                /* line lines + 1 is bad, for reason */
+    int cut;                   /* its last line was set aside (SAMPLE_CUT), with cut_text */
+    char cut_text[48];
     char reason[SAMPLE_REASON_MAX];
     int state;
 } chunk;
@@ -141,6 +143,7 @@ static int fill(pipeline *p, chunk *c)
     c->length = 0;
     c->lines = c->rows = 0;
     c->failed = 0;
+    c->cut = 0;
     if (reserve(&c->text, &c->capacity, p->carry_length + p->chunk_size + 1) < 0) {
         errno = ENOMEM;
         return -1;
@@ -216,6 +219,11 @@ static void read_lines(const pipeline *p, chunk *c, sample_field *fields)
             length--;
         start[length] = '\0';
         kind = sample_parse_line(p->reader, fields, start, length, unterminated, &item, c->reason);
+        if (kind == SAMPLE_CUT) {
+            unsigned long line;
+            sample_note_cut(0, start, length, &line, c->cut_text);
+            c->cut = 1;
+        }
         if (kind == SAMPLE_ERROR ||
             p->consumer->line(p->consumer->context, c->slot, &item, c->reason) < 0) {
             c->failed = 1;
@@ -262,6 +270,10 @@ static sample_rows_status deliver(pipeline *p, chunk *c)
     int rc = p->consumer->chunk_done(p->consumer->context, c->slot, r->line + 1, message);
     r->line += c->lines;
     r->rows += c->rows;
+    if (c->cut) {
+        r->cut_line = r->line;
+        memcpy(r->cut_text, c->cut_text, sizeof r->cut_text);
+    }
     if (c->capacity > 2 * p->chunk_size + SAMPLE_MAX_LINE / 16) {
         /* a long line grew it: memory stays constant */
         char *smaller = realloc(c->text, p->chunk_size + 1);

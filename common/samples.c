@@ -604,8 +604,10 @@ sample_kind sample_parse_line(const sample_reader *r, sample_field *fields, cons
         return item->kind = SAMPLE_BLANK;
     if (unterminated) {
         /* a writer stopped in the middle of it, as likely as not */
+        if (!r->format.strict_end)
+            return item->kind = SAMPLE_CUT;
         say(reason, "the last line has no line end (was the file cut off?); end it with a "
-                    "newline to use it");
+                    "newline to use it, or leave out --strict to read the file without it");
         return item->kind = SAMPLE_ERROR;
     }
     if (parse_row(r, fields, line, length, item->value, reason) < 0)
@@ -659,7 +661,13 @@ sample_kind sample_reader_end(sample_reader *r)
         return SAMPLE_ERROR;
     }
     if (r->rows == 0) {
-        fail(r, "no samples (only a header)");
+        if (r->cut_line > 0)
+            fail(r,
+                 "no samples: the only row, line %lu, has no line end (was the file cut "
+                 "off?); end it with a newline to use it",
+                 r->cut_line);
+        else
+            fail(r, "no samples (only a header)");
         return SAMPLE_ERROR;
     }
     return SAMPLE_END;
@@ -689,9 +697,34 @@ sample_kind sample_reader_next(sample_reader *r, sample_item *item)
     kind = sample_parse_line(r, r->fields, line, length, r->lines.unterminated, item, reason);
     if (kind == SAMPLE_ERROR)
         fail(r, "%s", reason);
+    else if (kind == SAMPLE_CUT)
+        sample_note_cut(r->line, line, length, &r->cut_line, r->cut_text);
     else if (kind == SAMPLE_ROW)
         r->rows++;
     return kind;
+}
+
+void sample_note_cut(unsigned long line, const char *text, size_t length, unsigned long *cut_line,
+                     char cut_text[48])
+{
+    size_t n = length < 40 ? length : 40, i;
+    *cut_line = line;
+    for (i = 0; i < n; i++) /* checked for binary data only if it had been read */
+        cut_text[i] = (unsigned char)text[i] < 0x20 || text[i] == 0x7f ? '?' : text[i];
+    memcpy(cut_text + n, length > n ? "..." : "", length > n ? 4 : 1);
+}
+
+void sample_say_cut(const char *name, unsigned long line, const char *beginning, char *text,
+                    size_t size)
+{
+    if (size == 0)
+        return;
+    text[0] = '\0';
+    if (line > 0)
+        snprintf(text, size,
+                 "%s:%lu: the last line has no line end (was the file cut off?); set aside, "
+                 "not read: '%s' (--strict refuses such a file)",
+                 name, line, beginning);
 }
 
 /* text += piece, as far as size allows (always NUL-terminated). */
@@ -975,6 +1008,8 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     }
     if (layout_size > 0)
         sample_reader_describe(&r, layout, layout_size);
+    set->cut_line = r.cut_line;
+    memcpy(set->cut_text, r.cut_text, sizeof set->cut_text);
     status = 0;
 done:
     for (i = 0; i < n_slots; i++)

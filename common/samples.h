@@ -45,6 +45,8 @@ typedef struct sample_format {
     int no_header;       /* the first line is data */
     int reference_log;   /* a scalar magnetometer's log (fit --reference): t and ref
                             required, bx, by, bz not; t strictly increasing */
+    int strict_end;      /* refuse a last line without a line end (--strict) instead of
+                            setting it aside */
 } sample_format;
 void sample_format_init(sample_format *format);
 /* nT per unit for "nT", "uT" (or "µT"), "mG", "G" or "T"; 0 for another name. */
@@ -62,7 +64,9 @@ typedef enum sample_kind {
     SAMPLE_HEADER, /* once, before any row */
     SAMPLE_ROW,
     SAMPLE_END,
-    SAMPLE_ERROR /* reader.message says where and why */
+    SAMPLE_ERROR, /* reader.message says where and why */
+    SAMPLE_CUT    /* the input's last line has no line end: a writer may have stopped in
+                     the middle of it, so it is set aside, not read (reader.cut_line) */
 } sample_kind;
 
 typedef struct sample_field {
@@ -91,8 +95,10 @@ typedef struct sample_reader {
     char separator;                /* ',', ';', '\t', or ' ' for runs of blanks */
     unsigned char byte_class[256]; /* what each byte is to the field splitter */
     char columns_letters[SAMPLE_MAX_COLUMN_LETTERS + 1];
-    int aliased;          /* a known column was found under another name (x, mx, mag_x...) */
-    sample_field *fields; /* 'columns' + 1 of them */
+    int aliased;            /* a known column was found under another name (x, mx, mag_x...) */
+    sample_field *fields;   /* 'columns' + 1 of them */
+    unsigned long cut_line; /* the line set aside as SAMPLE_CUT, 0 for none */
+    char cut_text[48];      /* its beginning, for the warning */
     char message[800];
 } sample_reader;
 
@@ -126,6 +132,14 @@ sample_kind sample_parse_line(const sample_reader *reader, sample_field *fields,
  * there was no header or no row. */
 sample_kind sample_reader_end(sample_reader *reader);
 
+/* The warning for a line set aside as SAMPLE_CUT (name, line and its
+ * beginning), into text; "" when none was. */
+void sample_say_cut(const char *name, unsigned long line, const char *beginning, char *text,
+                    size_t size);
+/* Note line (text, length) as the one set aside. */
+void sample_note_cut(unsigned long line, const char *text, size_t length, unsigned long *cut_line,
+                     char cut_text[48]);
+
 /* Field i of a row or header, as it was written. */
 const char *sample_field_text(const sample_item *item, size_t i, size_t *length);
 
@@ -143,6 +157,8 @@ typedef struct sample_set {
     int has_temp;
     unsigned char *over; /* per sample: 1 where flagged over range (0 without the column) */
     int has_over;
+    unsigned long cut_line; /* the reader's, with the beginning of the line */
+    char cut_text[48];
     /* "# key: value" comment lines, for the simulator's truth */
     char **meta_key, **meta_value;
     size_t meta_count;

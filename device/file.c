@@ -207,7 +207,6 @@ static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doub
                      size_t max, int timeout_ms, size_t *got, char *message, size_t size)
 {
     file_device *f = priv;
-    (void)dev;
     while (*got < max) {
         if (!f->has_pending) {
             sample_item item;
@@ -216,6 +215,8 @@ static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doub
                 return *got > 0 ? FLUXCAL_DEVICE_OK : FLUXCAL_DEVICE_END;
             if (kind == SAMPLE_ERROR)
                 return reader_fail(f, message, size);
+            if (kind == SAMPLE_CUT) /* said among the losses */
+                device_count(dev, FLUXCAL_DEVICE_SKIPPED, 1);
             if (kind != SAMPLE_ROW)
                 continue;
             hold_row(f, &item);

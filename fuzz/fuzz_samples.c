@@ -104,6 +104,7 @@ static void read_in_order(const uint8_t *data, size_t size, digest *d, char *mes
     }
     if (rows != r.rows)
         abort();
+    sprintf(message + strlen(message), "|cut %lu %s", r.cut_line, r.cut_text);
     sample_reader_free(&r);
     fclose(fp);
 }
@@ -138,6 +139,7 @@ static void read_in_chunks(const uint8_t *data, size_t size, digest *d, char *me
     if (sample_rows_run(&r, &consumer) != SAMPLE_ROWS_DONE)
         strcpy(message, r.message);
 done:
+    sprintf(message + strlen(message), "|cut %lu %s", r.cut_line, r.cut_text);
     for (i = 0; i < 4; i++)
         free(slots[i].bytes);
     sample_reader_free(&r);
@@ -147,7 +149,7 @@ done:
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     digest in_order = {NULL, 0, 0}, in_chunks = {NULL, 0, 0};
-    char message_in_order[800], message_in_chunks[800];
+    char message_in_order[900], message_in_chunks[900];
     if (size == 0)
         return 0;
     read_in_order(data, size, &in_order, message_in_order);

@@ -75,7 +75,8 @@ static void free_list(record_list *list)
 typedef struct reading {
     record_list lines;
     char message[800];
-    unsigned long line, rows;
+    unsigned long line, rows, cut_line;
+    char cut_text[48];
 } reading;
 
 static void free_reading(reading *r)
@@ -104,6 +105,8 @@ static void read_in_order(const char *text, size_t length, const sample_format *
     }
     out->line = r.line;
     out->rows = r.rows;
+    out->cut_line = r.cut_line;
+    memcpy(out->cut_text, r.cut_text, sizeof out->cut_text);
     sample_reader_free(&r);
     fclose(fp);
 }
@@ -181,6 +184,8 @@ static sample_rows_status read_in_chunks(const char *text, size_t length,
 done:
     out->line = r.line;
     out->rows = r.rows;
+    out->cut_line = r.cut_line;
+    memcpy(out->cut_text, r.cut_text, sizeof out->cut_text);
     for (i = 0; i < sizeof slots / sizeof slots[0]; i++)
         free_list(&slots[i]);
     sample_reader_free(&r);
@@ -203,6 +208,9 @@ static void assert_same_reading(const reading *a, const reading *b)
     assert_int_equal(a->lines.count, b->lines.count);
     assert_string_equal(a->message, b->message);
     assert_int_equal(a->rows, b->rows);
+    assert_int_equal(a->cut_line, b->cut_line);
+    if (a->cut_line > 0)
+        assert_string_equal(a->cut_text, b->cut_text);
     if (a->message[0] != '\0')
         assert_int_equal(a->line, b->line);
 }

@@ -262,10 +262,36 @@ static long read_text(const char *text, size_t length, double first[COL_KNOWN], 
             rows = -(long)r.line;
             break;
         }
-        if (k == SAMPLE_END)
+        if (k == SAMPLE_END) {
+            if (r.cut_line > 0)
+                sample_say_cut(r.name, r.cut_line, r.cut_text, message, 800);
             break;
+        }
         if (k == SAMPLE_ROW && rows++ == 0 && first != NULL)
             memcpy(first, item.value, sizeof item.value);
+    }
+    sample_reader_free(&r);
+    fclose(fp);
+    return rows;
+}
+
+static long read_text_strict(const char *text, size_t length, char *message)
+{
+    FILE *fp = fmemopen((void *)text, length, "rb");
+    sample_format format;
+    sample_reader r;
+    sample_item item;
+    long rows = 0;
+    sample_kind k;
+    assert_non_null(fp);
+    sample_format_init(&format);
+    format.strict_end = 1;
+    assert_int_equal(sample_reader_init_format(&r, fp, "mem.csv", &format), 0);
+    while ((k = sample_reader_next(&r, &item)) != SAMPLE_END && k != SAMPLE_ERROR)
+        rows += k == SAMPLE_ROW;
+    if (k == SAMPLE_ERROR) {
+        strcpy(message, r.message);
+        rows = -(long)r.line;
     }
     sample_reader_free(&r);
     fclose(fp);
@@ -320,9 +346,16 @@ static void test_reader_forms(void **state)
     assert_int_equal(read_text(dos, sizeof dos - 1, v, message), 2);
     assert_true(v[COL_BX] == 1000.0 && v[COL_BY] == -2.0 && v[COL_BZ] == 3.5);
     assert_true(v[COL_T] == 0.25 && v[COL_REF] == 50000.0);
-    /* a last row without its line end is taken for a torn one */
-    assert_int_equal(read_text(cut, sizeof cut - 1, v, message), -3);
-    assert_non_null(strstr(message, "no line end"));
+    /* a last row without its line end is taken for a torn one: set aside, named */
+    message[0] = '\0';
+    assert_int_equal(read_text(cut, sizeof cut - 1, v, message), 1);
+    assert_non_null(strstr(message, "mem.csv:3: the last line has no line end"));
+    assert_non_null(strstr(message, "set aside, not read: '4,5,6'"));
+    /* and refused under --strict; a file whose only row it is has no samples */
+    assert_int_equal(read_text_strict(cut, sizeof cut - 1, message), -3);
+    assert_non_null(strstr(message, "no line end") && strstr(message, "--strict"));
+    assert_int_equal(read_text("bx,by,bz\n1,2,3", 14, v, message), -2);
+    assert_non_null(strstr(message, "no samples: the only row, line 2, has no line end"));
 }
 
 static void test_reader_errors_name_the_line(void **state)
