@@ -203,6 +203,7 @@ int cli_sample_format(const cli_command *cmd, const cli_args *args, sample_forma
         format->columns = columns;
     }
     format->no_header = cli_get(cmd, args, "--no-header") != NULL;
+    format->unit_given = unit != NULL || counts > 0;
     format->strict_end = cli_get(cmd, args, "--strict") != NULL;
     return unit != NULL || counts > 0 || columns != NULL || format->no_header;
 }

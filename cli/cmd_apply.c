@@ -103,7 +103,12 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
             if (reader->column[k] == (int)i)
                 break;
         if (k <= COL_BZ) {
-            p += num_format(job->out_unit_nT == 1.0 ? u[k] : u[k] / job->out_unit_nT, p);
+            size_t written =
+                num_format(job->out_unit_nT == 1.0 ? u[k] : u[k] / job->out_unit_nT, p);
+            char *point = item->flags & SAMPLE_DECIMAL_COMMA ? memchr(p, '.', written) : NULL;
+            if (point != NULL) /* the row's own way of writing numbers */
+                *point = ',';
+            p += written;
         } else {
             const char *field = sample_field_text(item, i, &n);
             memcpy(p, field, n);
@@ -306,6 +311,11 @@ static int run_apply(const cli_command *self, const cli_args *args)
         if (!temperature_known(&cal, cal_path, &reader, have_temperature))
             goto fail;
         note_layout(&reader, layout, sizeof layout);
+        if (output_unit == NULL && sample_reader_unit_name(&reader) != NULL) {
+            /* written back in the unit the names say, as they still say it */
+            job.out_unit_nT = reader.format.unit_nT;
+            out_unit_name = sample_reader_unit_name(&reader);
+        }
         write_applied(out.fp, cal_path, &cal, job.out_unit_nT, out_unit_name);
         if (kind == SAMPLE_HEADER) {
             if (write_line(out.fp, item.text, item.length) < 0)

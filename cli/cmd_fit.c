@@ -204,6 +204,8 @@ static int read_set(fit_job *job, const char *path, const sample_format *format,
         return CLI_FAILURE;
     rc = sample_set_read(set, fp, path, format, &job->rows, layout, sizeof layout, message,
                          sizeof message);
+    if (rc == 0)
+        sample_describe_flags(set->flags, layout, sizeof layout);
     cli_close_input(fp);
     if (rc < 0 && cli_stop_signal)
         cli_error("interrupted (%s) while reading %s; nothing written",
@@ -273,7 +275,7 @@ static int set_options(fit_job *job)
 {
     fluxcal_calibrate_options *o = &job->options;
     const fit_args *a = &job->a;
-    char message[768];
+    char message[768], taken[32];
     time_t now;
     fluxcal_calibrate_options_init(o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
     o->method = a->method;
@@ -291,8 +293,8 @@ static int set_options(fit_job *job)
                       getenv("SOURCE_DATE_EPOCH"));
             return CLI_FAILURE;
         }
-        if (field_resolve(&job->a.field, sample_set_meta(&job->set, "acquired"), now, message,
-                          sizeof message) < 0) {
+        if (field_resolve(&job->a.field, sample_set_acquired(&job->set, taken, sizeof taken), now,
+                          message, sizeof message) < 0) {
             cli_error("%s: %s", sample_display_name(a->input), message);
             return CLI_FAILURE;
         }
@@ -311,8 +313,9 @@ static int set_options(fit_job *job)
         o->reference_log_name = sample_display_name(a->reference_path);
     }
     o->input_name = sample_display_name(a->input);
-    o->unit_name = a->unit_name;
-    o->unit_nT = a->format.unit_nT;
+    /* a unit the header's names gave is the file's own word for it */
+    o->unit_name = a->unit_name != NULL ? a->unit_name : job->set.unit_name;
+    o->unit_nT = job->set.unit_name != NULL ? job->set.unit_nT : a->format.unit_nT;
     job->outliers = malloc((job->set.count > 0 ? job->set.count : 1) * sizeof *job->outliers);
     if (job->outliers == NULL) {
         cli_error("out of memory");

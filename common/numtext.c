@@ -166,3 +166,95 @@ const char *num_status_reason(num_status status)
     }
     return "not a number";
 }
+
+static int digits(const char *s, size_t n, int *value)
+{
+    size_t i;
+    *value = 0;
+    for (i = 0; i < n; i++) {
+        if (s[i] < '0' || s[i] > '9')
+            return -1;
+        *value = *value * 10 + (s[i] - '0');
+    }
+    return 0;
+}
+
+/* Days from 1970-01-01 to y-m-d in the proleptic Gregorian calendar (H.
+ * Hinnant's days_from_civil). */
+static long days_from_civil(long y, int m, int d)
+{
+    long era, yoe, doy, doe;
+    y -= m <= 2;
+    era = (y >= 0 ? y : y - 399) / 400;
+    yoe = y - era * 400;
+    doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
+    doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    return era * 146097 + doe - 719468;
+}
+
+int num_parse_time(const char *text, size_t len, double *seconds, int *zoned)
+{
+    static const int month_days[12] = {31, 29, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+    int year, month, day, hour = 0, minute = 0, second = 0, zone_h = 0, zone_m = 0;
+    double fraction = 0.0, scale = 0.1;
+    size_t i;
+    while (len > 0 && (*text == ' ' || *text == '\t')) {
+        text++;
+        len--;
+    }
+    while (len > 0 && (text[len - 1] == ' ' || text[len - 1] == '\t'))
+        len--;
+    *zoned = 0;
+    if (len < 10 || digits(text, 4, &year) < 0 || text[4] != '-' ||
+        digits(text + 5, 2, &month) < 0 || text[7] != '-' || digits(text + 8, 2, &day) < 0 ||
+        month < 1 || month > 12 || day < 1 || day > month_days[month - 1] ||
+        (month == 2 && day == 29 && !(year % 4 == 0 && (year % 100 != 0 || year % 400 == 0))))
+        return -1;
+    i = 10;
+    if (i < len) {
+        if ((text[i] != 'T' && text[i] != 't' && text[i] != ' ') || len < i + 6 ||
+            digits(text + i + 1, 2, &hour) < 0 || text[i + 3] != ':' ||
+            digits(text + i + 4, 2, &minute) < 0 || hour > 23 || minute > 59)
+            return -1;
+        i += 6;
+        if (i < len && text[i] == ':') {
+            if (len < i + 3 || digits(text + i + 1, 2, &second) < 0 || second > 60)
+                return -1;
+            i += 3;
+            if (i < len && (text[i] == '.' || text[i] == ',')) {
+                if (++i >= len || text[i] < '0' || text[i] > '9')
+                    return -1;
+                for (; i < len && text[i] >= '0' && text[i] <= '9'; i++, scale /= 10.0)
+                    fraction += (text[i] - '0') * scale;
+            }
+        }
+        if (i < len && (text[i] == 'Z' || text[i] == 'z')) {
+            *zoned = 1;
+            i++;
+        } else if (i < len && (text[i] == '+' || text[i] == '-')) {
+            int sign = text[i] == '-' ? -1 : 1;
+            size_t rest = len - i - 1;
+            if (rest < 2 || digits(text + i + 1, 2, &zone_h) < 0)
+                return -1;
+            if (rest == 5 && text[i + 3] == ':' && digits(text + i + 4, 2, &zone_m) == 0)
+                i += 6;
+            else if (rest == 4 && digits(text + i + 3, 2, &zone_m) == 0)
+                i += 5;
+            else if (rest == 2)
+                i += 3;
+            else
+                return -1;
+            if (zone_h > 23 || zone_m > 59)
+                return -1;
+            zone_h *= sign;
+            zone_m *= sign;
+            *zoned = 1;
+        }
+        if (i != len)
+            return -1;
+    }
+    *seconds = (double)days_from_civil(year, month, day) * 86400.0 +
+               (double)(hour * 3600 + minute * 60 + second) - (zone_h * 3600.0 + zone_m * 60.0) +
+               fraction;
+    return 0;
+}

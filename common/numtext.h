@@ -24,6 +24,14 @@ num_status num_parse(const char *text, size_t len, double *value);
  * the fast path to. */
 num_status num_parse_scan(const char *text, size_t len, double *value);
 
+/* An ISO 8601 / RFC 3339 date and time, text[0..len) (blanks around it
+ * allowed): YYYY-MM-DD, then 'T' or a blank and hh:mm[:ss[.fraction]],
+ * then 'Z', +hh:mm, +hhmm, +hh (or '-'), or nothing. *seconds is the time
+ * since 1970-01-01T00:00:00Z; *zoned says whether a zone was given (UTC is
+ * assumed when not). 0, or -1 for text that is not one (or not a real
+ * date and time: 2026-02-30, 25:00). */
+int num_parse_time(const char *text, size_t len, double *seconds, int *zoned);
+
 /* A sentence for a failed parse of 'text', for messages. */
 const char *num_status_reason(num_status status);
 

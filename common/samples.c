@@ -7,22 +7,27 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "numtext.h"
 #include "rows.h"
 
 /* Each known column's names, its own first (the one messages use), then the
- * others other tools and phones write; case is ignored. */
-static const char *const column_names[COL_KNOWN][6] = {{"bx", "x", "mx", "mag_x", "magx", NULL},
-                                                       {"by", "y", "my", "mag_y", "magy", NULL},
-                                                       {"bz", "z", "mz", "mag_z", "magz", NULL},
-                                                       {"t", "time", "timestamp", NULL},
-                                                       {"ref", NULL},
-                                                       {"ref_x", NULL},
-                                                       {"ref_y", NULL},
-                                                       {"ref_z", NULL},
-                                                       {"temp", "temperature", "temp_c", NULL},
-                                                       {"over_range", "overrange", NULL}};
+ * others other tools and phones write (phyphox's "Magnetic Field x", iOS
+ * SensorLog's "magnetometerX"). Names are compared as keys: lower case,
+ * without blanks, '_', '-' or '.', and without a unit ("x (uT)", "Bx [nT]",
+ * "mag_x_uT"), which is then the column's unit (header_key). */
+static const char *const column_names[COL_KNOWN][9] = {
+    {"bx", "x", "mx", "mag_x", "magx", "magneticfieldx", "magnetometerx", "magfieldx", NULL},
+    {"by", "y", "my", "mag_y", "magy", "magneticfieldy", "magnetometery", "magfieldy", NULL},
+    {"bz", "z", "mz", "mag_z", "magz", "magneticfieldz", "magnetometerz", "magfieldz", NULL},
+    {"t", "time", "timestamp", NULL},
+    {"ref", NULL},
+    {"ref_x", NULL},
+    {"ref_y", NULL},
+    {"ref_z", NULL},
+    {"temp", "temperature", "temp_c", NULL},
+    {"over_range", "overrange", NULL}};
 
 #define known_name(k) (column_names[k][0])
 
@@ -99,6 +104,8 @@ int sample_reader_init_format(sample_reader *r, FILE *fp, const char *name,
         r->columns_letters[n] = '\0';
         r->format.columns = r->columns_letters;
     }
+    r->name_unit = -1;
+    r->t_scale = 1.0;
     r->fp = fp;
     snprintf(r->name, sizeof r->name, "%s", sample_display_name(name));
     if (line_reader_init(&r->lines, line_source_stdio, fp, SAMPLE_MAX_LINE) < 0) {
@@ -382,17 +389,240 @@ static int find_duplicate(sample_reader *r, const char *line, const sample_field
     return found ? -1 : 0;
 }
 
-static int same_name(const char *a, size_t length, const char *name)
+/* A header name as a key: lower case, without blanks, '_', '-' or '.'. */
+static size_t name_key(const char *name, size_t length, char *key, size_t size)
 {
-    size_t i;
-    if (strlen(name) != length)
-        return 0;
+    size_t i, n = 0;
     for (i = 0; i < length; i++) {
-        char c = a[i] >= 'A' && a[i] <= 'Z' ? (char)(a[i] - 'A' + 'a') : a[i];
-        if (c != name[i])
+        char c = name[i];
+        if (c == ' ' || c == '\t' || c == '_' || c == '-' || c == '.')
+            continue;
+        if (n + 1 >= size)
             return 0;
+        key[n++] = c >= 'A' && c <= 'Z' ? (char)(c - 'A' + 'a') : c;
     }
-    return 1;
+    key[n] = '\0';
+    return n;
+}
+
+/* The units a column's name may carry, as keys, with nT per unit for the
+ * field and seconds per unit for the time. */
+static const struct {
+    const char *key, *shown;
+    double nT, s;
+} name_units[] = {{"nt", "nT", 1.0, 0.0},
+                  {"ut", "uT", 1e3, 0.0},
+                  {"\xc2\xb5t", "uT", 1e3, 0.0},
+                  {"\xce\xbct", "uT", 1e3, 0.0},
+                  {"mg", "mG", 100.0, 0.0},
+                  {"g", "G", 1e5, 0.0},
+                  {"gauss", "G", 1e5, 0.0},
+                  {"t", "T", 1e9, 0.0},
+                  {"s", "s", 0.0, 1.0},
+                  {"ms", "ms", 0.0, 1e-3},
+                  {"us", "us", 0.0, 1e-6},
+                  {"\xc2\xb5s", "us", 0.0, 1e-6},
+                  {"\xce\xbcs", "us", 0.0, 1e-6},
+                  {"ns", "ns", 0.0, 1e-9},
+                  {"c", "degC", 0.0, 0.0},
+                  {"\xc2\xb0"
+                   "c",
+                   "degC", 0.0, 0.0},
+                  {"degc", "degC", 0.0, 0.0},
+                  {"k", "K", 0.0, 0.0},
+                  {"\xc2\xb0"
+                   "f",
+                   "degF", 0.0, 0.0}};
+
+static int unit_of(const char *key, size_t length)
+{
+    size_t u;
+    for (u = 0; u < sizeof name_units / sizeof name_units[0]; u++)
+        if (strlen(name_units[u].key) == length && memcmp(name_units[u].key, key, length) == 0)
+            return (int)u;
+    return -1;
+}
+
+/* name as a key (header_key.key) and the unit it carries: in parentheses or
+ * brackets at its end ("x (uT)", "Bx [nT]", "Time (s)") or after a last '_'
+ * ("mag_x_uT"; field units only, so that "temp_c" stays a name). unit is
+ * -1 for none; 0 when the name is too long to be one of ours. */
+static size_t header_key(const char *name, size_t length, char *key, size_t size, int *unit)
+{
+    char tail[16];
+    size_t n;
+    *unit = -1;
+    if (length > 2 && (name[length - 1] == ')' || name[length - 1] == ']')) {
+        char open = name[length - 1] == ')' ? '(' : '[';
+        size_t at = length - 1;
+        while (at > 0 && name[at - 1] != open)
+            at--;
+        if (at > 0 && (n = name_key(name + at, length - 1 - at, tail, sizeof tail)) > 0 &&
+            (*unit = unit_of(tail, n)) >= 0)
+            length = at - 1;
+    } else {
+        size_t at = length;
+        while (at > 0 && name[at - 1] != '_')
+            at--;
+        if (at > 1 && (n = name_key(name + at, length - at, tail, sizeof tail)) > 0 &&
+            (*unit = unit_of(tail, n)) >= 0 && name_units[*unit].nT > 0.0)
+            length = at - 1;
+        else
+            *unit = -1;
+    }
+    return name_key(name, length, key, size);
+}
+
+static int same_key(const char *key, size_t length, const char *name)
+{
+    char other[32];
+    size_t n = name_key(name, strlen(name), other, sizeof other);
+    return n == length && memcmp(key, other, n) == 0;
+}
+
+/* --columns against a header that names bx, by or bz in another column:
+ * the letters are taken (they were asked for), and the difference is said. */
+static void note_columns_conflict(sample_reader *r, const char *line, const sample_field *fields,
+                                  size_t n, const char *given)
+{
+    static const char axis_letters[] = "xyz";
+    size_t i, a;
+    int k;
+    for (k = COL_BX; k <= COL_BZ && r->columns_conflict[0] == '\0'; k++) {
+        const char *at = strchr(given, axis_letters[k]);
+        for (i = 0; i < n && r->columns_conflict[0] == '\0'; i++) {
+            const char *name = line + fields[i].start;
+            size_t len = fields[i].length, key_len;
+            char key[64];
+            int unit;
+            trim(&name, &len);
+            key_len = header_key(name, len, key, sizeof key, &unit);
+            for (a = 0; key_len > 0 && column_names[k][a] != NULL; a++)
+                if (same_key(key, key_len, column_names[k][a]) &&
+                    (at == NULL || (size_t)(at - given) != i)) {
+                    snprintf(r->columns_conflict, sizeof r->columns_conflict,
+                             "--columns %s reads %s from column %d, though the header names "
+                             "column %zu '%.*s'",
+                             given, known_name(k), at == NULL ? 0 : (int)(at - given) + 1, i + 1,
+                             (int)(len > 40 ? 40 : len), name);
+                    break;
+                }
+        }
+    }
+}
+
+/* A unit a name carried, for its column k: the field's (one for bx, by, bz
+ * and ref), the time's, a temperature's (degC only). -1 with the message
+ * set when they disagree or do not fit the column. */
+static int take_name_unit(sample_reader *r, int k, int unit, const char *name, size_t len)
+{
+    if (unit < 0)
+        return 0;
+    if (k == COL_T && name_units[unit].s > 0.0) {
+        r->t_scale = name_units[unit].s;
+        return 0;
+    }
+    if (k == COL_TEMP && strcmp(name_units[unit].shown, "degC") == 0)
+        return 0;
+    if (k != COL_T && k != COL_TEMP && k != COL_OVER && name_units[unit].nT > 0.0) {
+        if (r->name_unit >= 0 && name_units[r->name_unit].nT != name_units[unit].nT) {
+            fail(r,
+                 "column '%.*s' is in another unit than the other field columns; give them "
+                 "one unit",
+                 (int)len, name);
+            return -1;
+        }
+        r->name_unit = unit;
+        return 0;
+    }
+    fail(r, "column '%.*s': that unit does not fit a %s column", (int)len, name,
+         k == COL_T      ? "time"
+         : k == COL_TEMP ? "temperature (degC)"
+                         : "field");
+    return -1;
+}
+
+/* Layouts whose names do not say everything: Sensor Logger (Android, iOS)
+ * writes seconds_elapsed beside an epoch "time" in ns, in uT; PX4's
+ * ulog2csv writes sensor_mag with a timestamp in us and gauss. */
+static void known_layout(sample_reader *r, const char *line, const sample_field *fields, size_t n)
+{
+    char key[32];
+    size_t i, elapsed = n, device_id = n;
+    int unit;
+    for (i = 0; i < n; i++) {
+        const char *name = line + fields[i].start;
+        size_t len = fields[i].length;
+        trim(&name, &len);
+        header_key(name, len, key, sizeof key, &unit);
+        if (strcmp(key, "secondselapsed") == 0)
+            elapsed = i;
+        if (strcmp(key, "deviceid") == 0)
+            device_id = i;
+    }
+    if (elapsed < n && r->column[COL_BX] >= 0) {
+        r->column[COL_T] = (int)elapsed;
+        r->t_scale = 1.0;
+        if (r->name_unit < 0) {
+            r->name_unit = unit_of("ut", 2);
+            r->unit_from_layout = 1;
+        }
+        r->layout_name = "Sensor Logger";
+    } else if (device_id < n && r->column[COL_T] >= 0 && r->column[COL_BX] >= 0 &&
+               r->t_scale == 1.0) {
+        r->t_scale = 1e-6;
+        if (r->name_unit < 0) {
+            r->name_unit = unit_of("gauss", 5);
+            r->unit_from_layout = 1;
+        }
+        r->layout_name = "PX4 sensor_mag";
+    }
+}
+
+/* The known columns by the header's names (their keys), with the units the
+ * names carry. -1 with the message set. */
+static int name_columns(sample_reader *r, const char *line, const sample_field *fields, size_t n)
+{
+    size_t i, a;
+    int k;
+    for (i = 0; i < n; i++) {
+        const char *name = line + fields[i].start;
+        size_t len = fields[i].length, key_len;
+        char key[64];
+        int unit;
+        trim(&name, &len);
+        key_len = header_key(name, len, key, sizeof key, &unit);
+        if (key_len == 0)
+            continue;
+        for (k = 0; k < COL_KNOWN; k++)
+            for (a = 0; column_names[k][a] != NULL; a++)
+                if (same_key(key, key_len, column_names[k][a])) {
+                    if (r->column[k] >= 0 && r->column[k] != (int)i) {
+                        fail(r, "columns %d and %zu both name %s (rename one, or give --columns)",
+                             r->column[k] + 1, i + 1, known_name(k));
+                        return -1;
+                    }
+                    r->column[k] = (int)i;
+                    r->aliased |= a > 0 || unit >= 0 || len != strlen(known_name(k)) ||
+                                  memcmp(name, known_name(k), len) != 0;
+                    if (take_name_unit(r, k, unit, name, len) < 0)
+                        return -1;
+                    break;
+                }
+    }
+    known_layout(r, line, fields, n);
+    if (r->name_unit >= 0) {
+        double per_unit = name_units[r->name_unit].nT;
+        if (r->format.unit_given && r->format.unit_nT != per_unit) {
+            fail(r,
+                 "the header's names give the field in %s, but the unit given is %g nT per "
+                 "unit: leave out --unit, or rename the columns",
+                 name_units[r->name_unit].shown, r->format.unit_nT);
+            return -1;
+        }
+        r->format.unit_nT = per_unit;
+    }
+    return 0;
 }
 
 /* The known columns' places: from the format's letters when given, else
@@ -415,6 +645,8 @@ static int assign_columns(sample_reader *r, const char *line, const sample_field
         }
         given = "xyz";
     }
+    if (given != NULL && fields != NULL)
+        note_columns_conflict(r, line, fields, n, given);
     if (given != NULL) {
         for (i = 0; given[i] != '\0'; i++)
             for (k = 0; k < COL_KNOWN; k++)
@@ -426,22 +658,8 @@ static int assign_columns(sample_reader *r, const char *line, const sample_field
         }
         return 0;
     }
-    for (i = 0; i < n; i++) {
-        const char *name = line + fields[i].start;
-        size_t len = fields[i].length, a;
-        trim(&name, &len);
-        for (k = 0; k < COL_KNOWN; k++)
-            for (a = 0; column_names[k][a] != NULL; a++)
-                if (same_name(name, len, column_names[k][a])) {
-                    if (r->column[k] >= 0 && r->column[k] != (int)i) {
-                        fail(r, "columns %d and %zu both name %s (rename one, or give --columns)",
-                             r->column[k] + 1, i + 1, known_name(k));
-                        return -1;
-                    }
-                    r->column[k] = (int)i;
-                    r->aliased |= a > 0 || memcmp(name, known_name(k), len) != 0;
-                }
-    }
+    if (name_columns(r, line, fields, n) < 0)
+        return -1;
     if (r->format.reference_log) {
         if (r->column[COL_T] < 0 || r->column[COL_REF] < 0) {
             fail(r, "missing column '%s' (a reference log needs t, in seconds, and ref, |B| in nT)",
@@ -487,10 +705,15 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
     }
     if (all_numbers(line, fields, n)) {
         if (r->format.reference_log)
-            fail(r, "no header: the first line is data; name the columns first (t,ref)");
+            fail(r,
+                 "no header, and %zu fields: a log without one has two, t and ref; name the "
+                 "columns first (t,ref)",
+                 n);
         else
-            fail(r, "no header: the first line is data; name the columns first (bx,by,bz), or "
-                    "give --no-header");
+            fail(r,
+                 "no header, and %zu fields: say which is which with --columns (letters x y "
+                 "z r t _), or name the columns first (bx,by,bz)",
+                 n);
         goto fail;
     }
     r->fields = malloc((n + 1) * sizeof *r->fields);
@@ -523,8 +746,20 @@ fail:
     return -1;
 }
 
+/* A number written with a decimal comma ("1,5"), as a ';' file may hold. */
+static num_status parse_decimal_comma(const char *s, size_t len, double *v)
+{
+    char copy[64];
+    size_t i;
+    if (len >= sizeof copy)
+        return NUM_SYNTAX;
+    for (i = 0; i < len; i++)
+        copy[i] = s[i] == ',' ? '.' : s[i];
+    return num_parse(copy, len, v);
+}
+
 static int parse_row(const sample_reader *r, sample_field *fields, const char *line, size_t length,
-                     double value[COL_KNOWN], char *reason)
+                     double value[COL_KNOWN], unsigned *flags, char *reason)
 {
     size_t n = split(r, line, length, fields, r->columns, reason), k;
     if (n == 0)
@@ -550,6 +785,18 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
         len = fields[r->column[k]].length;
         trim(&s, &len);
         st = num_parse(s, len, &v);
+        if (st == NUM_DECIMAL_COMMA && r->separator == ';' &&
+            (st = parse_decimal_comma(s, len, &v)) == NUM_OK)
+            *flags |= SAMPLE_DECIMAL_COMMA;
+        if (k == COL_T && st == NUM_OK)
+            v *= r->t_scale;
+        else if (k == COL_T && st == NUM_SYNTAX) {
+            int zoned;
+            if (num_parse_time(s, len, &v, &zoned) == 0) {
+                st = NUM_OK;
+                *flags |= SAMPLE_TIME_ISO | (zoned ? 0u : SAMPLE_TIME_NO_ZONE);
+            }
+        }
         if (st == NUM_EMPTY) {
             say(reason, "column '%s' is empty", known_name(k));
             return -1;
@@ -610,9 +857,54 @@ sample_kind sample_parse_line(const sample_reader *r, sample_field *fields, cons
                     "newline to use it, or leave out --strict to read the file without it");
         return item->kind = SAMPLE_ERROR;
     }
-    if (parse_row(r, fields, line, length, item->value, reason) < 0)
+    item->flags = 0;
+    if (parse_row(r, fields, line, length, item->value, &item->flags, reason) < 0)
         return item->kind = SAMPLE_ERROR;
     return item->kind = SAMPLE_ROW;
+}
+
+/* A first line of numbers is data, as if --no-header had been given, when
+ * its layout is plain: --columns says it, or a log's two fields are t,ref,
+ * or a file's three are x,y,z and four are t,x,y,z (x,y,z,ref when the
+ * fourth is the modulus of the three, within 5 %). 1 when taken so. */
+static int take_headerless(sample_reader *r, const char *line, size_t length)
+{
+    sample_field f[5];
+    char reason[SAMPLE_REASON_MAX];
+    const char *letters = NULL;
+    double v[4];
+    size_t n = split(r, line, length, f, 4, reason), i;
+    if (r->format.columns != NULL) {
+        sample_field probe[SAMPLE_MAX_COLUMN_LETTERS];
+        n = split(r, line, length, probe, SAMPLE_MAX_COLUMN_LETTERS, reason);
+        if (n == 0 || n > SAMPLE_MAX_COLUMN_LETTERS || !all_numbers(line, probe, n))
+            return 0;
+        r->format.no_header = r->auto_header = 1;
+        return 1;
+    }
+    if (n == 0 || n > 4 || !all_numbers(line, f, n))
+        return 0;
+    for (i = 0; i < n; i++) {
+        const char *s = line + f[i].start;
+        size_t len = f[i].length;
+        trim(&s, &len);
+        num_parse(s, len, &v[i]);
+    }
+    if (r->format.reference_log)
+        letters = n == 2 ? "tr" : NULL;
+    else if (n == 3)
+        letters = "xyz";
+    else if (n == 4)
+        letters =
+            v[3] > 0.0 && fabs(v[3] - sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])) <= 0.05 * v[3]
+                ? "xyzr"
+                : "txyz";
+    if (letters == NULL)
+        return 0;
+    memcpy(r->columns_letters, letters, strlen(letters) + 1);
+    r->format.columns = r->columns_letters;
+    r->format.no_header = r->auto_header = 1;
+    return 1;
 }
 
 /* The header, or in a file without one the layout its first row gives. 0,
@@ -620,7 +912,7 @@ sample_kind sample_parse_line(const sample_reader *r, sample_field *fields, cons
 static int read_layout(sample_reader *r, const char *line, size_t length, sample_kind *kind)
 {
     set_separator(r, detect_separator(line, length));
-    if (r->format.no_header) {
+    if (r->format.no_header || take_headerless(r, line, length)) {
         /* the first row says how many fields a row has */
         sample_field probe[SAMPLE_MAX_COLUMN_LETTERS];
         char reason[SAMPLE_REASON_MAX];
@@ -739,6 +1031,11 @@ static void append(char *text, size_t size, const char *piece)
     text[used + n] = '\0';
 }
 
+const char *sample_reader_unit_name(const sample_reader *r)
+{
+    return r->name_unit >= 0 ? name_units[r->name_unit].shown : NULL;
+}
+
 void sample_reader_describe(const sample_reader *r, char *text, size_t size)
 {
     char piece[64];
@@ -752,7 +1049,13 @@ void sample_reader_describe(const sample_reader *r, char *text, size_t size)
         append(text, size, "tab-separated; ");
     else if (r->separator == ' ')
         append(text, size, "separated by blanks; ");
-    if (r->format.no_header)
+    if (r->layout_name != NULL) {
+        append(text, size, r->layout_name);
+        append(text, size, "'s layout; ");
+    }
+    if (r->auto_header)
+        append(text, size, "no header (the first line is data); ");
+    else if (r->format.no_header)
         append(text, size, "no header; ");
     if (r->format.columns != NULL) {
         append(text, size, "columns ");
@@ -769,9 +1072,23 @@ void sample_reader_describe(const sample_reader *r, char *text, size_t size)
             }
         append(text, size, "; ");
     }
-    if (r->format.unit_nT != 1.0) {
+    if (r->name_unit >= 0) {
+        snprintf(piece, sizeof piece, "the field in %s, as the %s says; ",
+                 name_units[r->name_unit].shown, r->unit_from_layout ? "layout" : "header");
+        append(text, size, piece);
+    } else if (r->format.unit_nT != 1.0) {
         snprintf(piece, sizeof piece, "%g nT per unit; ", r->format.unit_nT);
         append(text, size, piece);
+    }
+    if (r->t_scale != 1.0) {
+        snprintf(piece, sizeof piece, "t in units of %g s; ", r->t_scale);
+        append(text, size, piece);
+    }
+    if (r->separator == ';')
+        append(text, size, "a decimal comma is read as a point; ");
+    if (r->columns_conflict[0] != '\0') {
+        append(text, size, r->columns_conflict);
+        append(text, size, "; ");
     }
     if (strlen(text) >= 2) /* the last "; " */
         text[strlen(text) - 2] = '\0';
@@ -857,6 +1174,7 @@ typedef struct set_slot {
     size_t count, capacity;
     unsigned long lines;          /* seen in this chunk */
     unsigned long first_row_line; /* of the chunk's first row, counted from 0 */
+    unsigned flags;               /* its rows' sample_item.flags, together */
 } set_slot;
 
 typedef struct set_reading {
@@ -898,6 +1216,7 @@ static int take_row(void *context, void *slot_memory, const sample_item *item, c
             slot->first_row_line = slot->lines;
         memcpy(slot->values + slot->count * COL_KNOWN, item->value, sizeof item->value);
         slot->count++;
+        slot->flags |= item->flags;
     }
     slot->lines++;
     return 0;
@@ -938,6 +1257,8 @@ static int take_chunk(void *context, void *slot_memory, unsigned long first_line
                      reading->reader->name, first_line);
             status = -1;
         }
+    set->flags |= slot->flags;
+    slot->flags = 0;
     slot->count = 0;
     slot->lines = 0;
     return status;
@@ -987,6 +1308,8 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
                  r.line);
         goto done;
     }
+    if (item.kind == SAMPLE_ROW)
+        set->flags |= item.flags;
     if (item.kind == SAMPLE_ROW && add_row(set, item.value) < 0) {
         snprintf(message, size, "%s:%lu: out of memory", r.name, r.line);
         goto done;
@@ -1008,6 +1331,8 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     }
     if (layout_size > 0)
         sample_reader_describe(&r, layout, layout_size);
+    set->unit_name = sample_reader_unit_name(&r);
+    set->unit_nT = r.format.unit_nT;
     set->cut_line = r.cut_line;
     memcpy(set->cut_text, r.cut_text, sizeof set->cut_text);
     status = 0;
@@ -1036,6 +1361,32 @@ void sample_set_free(sample_set *set)
     free(set->temp);
     free(set->over);
     memset(set, 0, sizeof *set);
+}
+
+const char *sample_set_acquired(const sample_set *set, char *text, size_t size)
+{
+    const char *acquired = sample_set_meta(set, "acquired");
+    time_t first;
+    struct tm utc;
+    if (acquired != NULL || !(set->flags & SAMPLE_TIME_ISO) || !set->has_t || set->count == 0 ||
+        !(set->t[0] > -6e10 && set->t[0] < 2.5e11))
+        return acquired;
+    first = (time_t)floor(set->t[0]);
+    if (gmtime_r(&first, &utc) == NULL || strftime(text, size, "%Y-%m-%dT%H:%M:%SZ", &utc) == 0)
+        return NULL;
+    return text;
+}
+
+void sample_describe_flags(unsigned flags, char *text, size_t size)
+{
+    if (!(flags & SAMPLE_TIME_ISO) || size == 0)
+        return;
+    if (text[0] != '\0')
+        append(text, size, "; ");
+    append(text, size,
+           flags & SAMPLE_TIME_NO_ZONE
+               ? "t from ISO 8601 dates and times, without a zone: read as UTC"
+               : "t from ISO 8601 dates and times");
 }
 
 const char *sample_set_meta(const sample_set *set, const char *key)

@@ -47,6 +47,8 @@ typedef struct sample_format {
                             required, bx, by, bz not; t strictly increasing */
     int strict_end;      /* refuse a last line without a line end (--strict) instead of
                             setting it aside */
+    int unit_given;      /* unit_nT is the user's (--unit): a unit in the header's names
+                            that differs is refused, not taken */
 } sample_format;
 void sample_format_init(sample_format *format);
 /* nT per unit for "nT", "uT" (or "µT"), "mG", "G" or "T"; 0 for another name. */
@@ -69,6 +71,11 @@ typedef enum sample_kind {
                      the middle of it, so it is set aside, not read (reader.cut_line) */
 } sample_kind;
 
+/* How a row's values were written (sample_item.flags). */
+#define SAMPLE_TIME_ISO 1u      /* t was an ISO 8601 date and time (seconds since 1970) */
+#define SAMPLE_TIME_NO_ZONE 2u  /* ... without a zone, read as UTC */
+#define SAMPLE_DECIMAL_COMMA 4u /* a field was read with a decimal comma (';' files) */
+
 typedef struct sample_field {
     size_t start, length; /* in the line, quotes included */
 } sample_field;
@@ -79,6 +86,7 @@ typedef struct sample_item {
                          until the next call */
     size_t length;
     double value[COL_KNOWN];    /* SAMPLE_ROW: known columns; NaN when absent */
+    unsigned flags;             /* SAMPLE_ROW: SAMPLE_TIME_* and SAMPLE_DECIMAL_COMMA */
     const sample_field *fields; /* SAMPLE_ROW, SAMPLE_HEADER: where each field is in text */
 } sample_item;
 
@@ -95,10 +103,16 @@ typedef struct sample_reader {
     char separator;                /* ',', ';', '\t', or ' ' for runs of blanks */
     unsigned char byte_class[256]; /* what each byte is to the field splitter */
     char columns_letters[SAMPLE_MAX_COLUMN_LETTERS + 1];
-    int aliased;            /* a known column was found under another name (x, mx, mag_x...) */
-    sample_field *fields;   /* 'columns' + 1 of them */
-    unsigned long cut_line; /* the line set aside as SAMPLE_CUT, 0 for none */
-    char cut_text[48];      /* its beginning, for the warning */
+    int aliased;                /* a known column was found under another name (x, mx, mag_x...) */
+    int name_unit;              /* the field's unit as the header's names give it, -1 for none */
+    double t_scale;             /* seconds per unit of t: 1, or as its name or layout says */
+    const char *layout_name;    /* a tool's layout recognised by its names, or NULL */
+    int unit_from_layout;       /* name_unit is the layout's, not written in the names */
+    int auto_header;            /* a first line of numbers was taken as data (no --no-header) */
+    char columns_conflict[160]; /* --columns against the header's names, "" when they agree */
+    sample_field *fields;       /* 'columns' + 1 of them */
+    unsigned long cut_line;     /* the line set aside as SAMPLE_CUT, 0 for none */
+    char cut_text[48];          /* its beginning, for the warning */
     char message[800];
 } sample_reader;
 
@@ -112,6 +126,8 @@ int sample_reader_init_format(sample_reader *reader, FILE *fp, const char *name,
  * fluxcal's own form, as a phrase ("semicolon-separated; columns mx, my, mz
  * as bx, by, bz; in uT"), or "" when nothing was. */
 void sample_reader_describe(const sample_reader *reader, char *text, size_t size);
+/* The field's unit as the header's names gave it ("uT"), or NULL. */
+const char *sample_reader_unit_name(const sample_reader *reader);
 void sample_reader_free(sample_reader *reader);
 sample_kind sample_reader_next(sample_reader *reader, sample_item *item);
 
@@ -157,6 +173,9 @@ typedef struct sample_set {
     int has_temp;
     unsigned char *over; /* per sample: 1 where flagged over range (0 without the column) */
     int has_over;
+    const char *unit_name;  /* the field's unit as the names gave it, or NULL */
+    double unit_nT;         /* nT per unit the values were read in */
+    unsigned flags;         /* every row's sample_item.flags, together */
     unsigned long cut_line; /* the reader's, with the beginning of the line */
     char cut_text[48];
     /* "# key: value" comment lines, for the simulator's truth */
@@ -173,6 +192,13 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
                     char *message, size_t size);
 void sample_set_free(sample_set *set);
 const char *sample_set_meta(const sample_set *set, const char *key);
+/* When the readings were taken: the file's "# acquired:" line, else the
+ * first reading's time when the times are dates (ISO 8601), as
+ * YYYY-MM-DDThh:mm:ssZ in text[size]; NULL when neither says. */
+const char *sample_set_acquired(const sample_set *set, char *text, size_t size);
+/* What flags (sample_item.flags of the rows) say of how the file was
+ * written, as phrases appended to text ("" adds nothing). */
+void sample_describe_flags(unsigned flags, char *text, size_t size);
 
 /* The display name of an input path. */
 const char *sample_display_name(const char *path);

@@ -47,9 +47,13 @@ static void say_reference_unused(text_out *out, const fluxcal_calibration *c)
 
 static void say_temperature_unused(text_out *out, const fluxcal_calibration *c)
 {
-    (void)c;
-    text_out_str(out, "the readings have temperatures, but only the batch fit of the full model "
-                      "has temperature terms; they are not used");
+    if (c->kind == FLUXCAL_KIND_VECTOR)
+        text_out_str(out, "the readings have temperatures, but the vector calibration has no "
+                          "temperature terms; they are not used");
+    else
+        text_out_str(out, "the readings have temperatures, but only the batch fit of the full "
+                          "model against the field's magnitude has temperature terms; they are "
+                          "not used");
 }
 
 static void say_temperature_undetermined(text_out *out, const fluxcal_calibration *c)

@@ -6,6 +6,7 @@
  * bit, and one significant digit fewer would not. */
 #include <stdint.h>
 #include <stdio.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -30,12 +31,41 @@ static size_t significant_digits(const char *text)
     return first == 0 ? 0 : last - first + 1;
 }
 
+/* A time column's text: a time is finite, within the years 0000-9999, and
+ * with "Z" after it a zone-less time (hh:mm at least) is the same instant,
+ * zoned. */
+static void check_time(const char *text, size_t size)
+{
+    double t, again;
+    int zoned, zoned_again;
+    char *with_zone;
+    if (num_parse_time(text, size, &t, &zoned) != 0)
+        return;
+    if (!isfinite(t) || t < -62167219200.0 - 86400.0 || t > 253402300800.0 + 86400.0 ||
+        (zoned != 0 && zoned != 1))
+        abort();
+    if (zoned || memchr(text, ':', size) == NULL) /* a date alone takes no zone */
+        return;
+    with_zone = malloc(size + 1);
+    if (with_zone == NULL)
+        abort();
+    memcpy(with_zone, text, size);
+    while (size > 0 && (with_zone[size - 1] == ' ' || with_zone[size - 1] == '\t'))
+        size--;
+    with_zone[size] = 'Z';
+    if (num_parse_time(with_zone, size + 1, &again, &zoned_again) != 0 || again != t ||
+        zoned_again != 1)
+        abort();
+    free(with_zone);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     char text[NUM_TEXT_MAX], shorter[64], *copy;
     double v, scanned, back, reference;
     size_t n, digits;
     num_status status = num_parse((const char *)data, size, &v);
+    check_time((const char *)data, size);
     if (num_parse_scan((const char *)data, size, &scanned) != status)
         abort();
     if (status != NUM_OK)

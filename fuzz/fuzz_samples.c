@@ -45,8 +45,10 @@ static void add_item(digest *d, const sample_item *item)
     add_bytes(d, &kind, 1);
     add_bytes(d, &item->length, sizeof item->length);
     add_bytes(d, item->text, item->length);
-    if (item->kind == SAMPLE_ROW)
+    if (item->kind == SAMPLE_ROW) {
         add_bytes(d, item->value, sizeof item->value);
+        add_bytes(d, &item->flags, sizeof item->flags);
+    }
 }
 
 static int digest_line(void *context, void *slot, const sample_item *item, char *reason)

@@ -5,6 +5,7 @@
  * outputs that appear whole, the line reader and the streaming sample-file
  * reader. */
 #include <locale.h>
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -367,7 +368,7 @@ static void test_reader_errors_name_the_line(void **state)
     } bad[] = {
         {"", 0, "empty file"},
         {"bx,by,bz\n", -1, "no samples"},
-        {"1,2,3\n", -1, "no header"},
+        {"1,2,3,4,5\n", -1, "no header, and 5 fields"},
         {"bx,by\n1,2\n", -1, "missing column 'bz'"},
         {"bx,by,bz,bx\n", -1, "duplicate column 'bx'"},
         {"bx,by,bz\n1,2,3\n4,5\n", -3, "2 fields"},
@@ -692,6 +693,138 @@ static void test_lines_at_the_length_limit(void **state)
     free(text);
 }
 
+/* ISO 8601 / RFC 3339 times: seconds since 1970 UTC, zones applied, UTC
+ * assumed (and said) without one; dates and times that are not real are
+ * refused, not wrapped. */
+static void test_iso_times(void **state)
+{
+    static const struct {
+        const char *text;
+        double seconds;
+        int zoned;
+    } good[] = {{"1970-01-01", 0.0, 0},
+                {"1970-01-01T00:00:00Z", 0.0, 1},
+                {"2019-05-03T12:00:01.25", 1556884801.25, 0},
+                {"2019-05-03 12:00:01.25Z", 1556884801.25, 1},
+                {"2019-05-03T14:00:01+02:00", 1556884801.0, 1},
+                {"2019-05-03T10:30:01-0130", 1556884801.0, 1},
+                {"2019-05-03T07:00:01-05", 1556884801.0, 1},
+                {" 2000-02-29T23:59 ", 951868740.0, 0},
+                {"1969-12-31T23:59:59Z", -1.0, 1},
+                {"2016-12-31T23:59:60Z", 1483228800.0, 1}};
+    static const char *const bad[] = {
+        "2026-02-30",       "2023-02-29",           "2019-13-01",
+        "2019-05-03T25:00", "2019-05-03T12:60",     "2019-05-03T12:00:00+2",
+        "2019-05-03T",      "2019-05-03T12:00:00.", "2019-5-3",
+        "12:00:00",         "2019-05-03T12:00:00Q", "1.5e3"};
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof good / sizeof good[0]; i++) {
+        double s = NAN;
+        int zoned = -1;
+        assert_int_equal(num_parse_time(good[i].text, strlen(good[i].text), &s, &zoned), 0);
+        assert_near(s, good[i].seconds, 1e-6);
+        assert_int_equal(zoned, good[i].zoned);
+    }
+    for (i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        double s;
+        int zoned;
+        if (num_parse_time(bad[i], strlen(bad[i]), &s, &zoned) != -1)
+            fail_msg("'%s' was read as a time", bad[i]);
+    }
+}
+
+/* The layouts other tools write: units in the names (and their conflicts
+ * with --unit), a spreadsheet's decimal commas, ISO times flagged per row,
+ * a header-less first line taken as data only when its layout is plain. */
+static void test_reader_layouts(void **state)
+{
+    static const struct {
+        const char *text;
+        int unit_given;
+        double unit_nT, bx, t;
+        unsigned flags;
+        const char *described;
+    } cases[] = {
+        {"x (\xc2\xb5T),y (\xc2\xb5T),z (\xc2\xb5T)\n1.5,2,3\n", 0, 1e3, 1500.0, NAN, 0, "in uT"},
+        {"Bx [nT];By [nT];Bz [nT];t\n1,5;2;3;0,25\n", 0, 1.0, 1.5, 0.25, SAMPLE_DECIMAL_COMMA,
+         "decimal comma"},
+        {"mag_x_uT,mag_y_uT,mag_z_uT\n1,2,3\n", 0, 1e3, 1000.0, NAN, 0, "in uT"},
+        {"Time (ms),magnetometerX(G),magnetometerY(G),magnetometerZ(G)\n1500,1,0,0\n", 0, 1e5, 1e5,
+         1.5, 0, "in G"},
+        {"time,bx,by,bz\n1970-01-01T00:00:10+00:00,1,2,3\n", 0, 1.0, 1.0, 10.0, SAMPLE_TIME_ISO,
+         ""},
+        {"time,bx,by,bz\n1970-01-01T00:00:10,1,2,3\n", 0, 1.0, 1.0, 10.0,
+         SAMPLE_TIME_ISO | SAMPLE_TIME_NO_ZONE, ""},
+        {"7,1,2,3\n", 0, 1.0, 1.0, 7.0, 0, "no header (the first line is data); columns txyz"},
+        {"3,4,12,13\n", 0, 1.0, 3.0, NAN, 0, "columns xyzr"},
+    };
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        FILE *fp = fmemopen((void *)cases[i].text, strlen(cases[i].text), "rb");
+        sample_format format;
+        sample_reader r;
+        sample_item item;
+        char described[400];
+        sample_kind k;
+        sample_format_init(&format);
+        format.unit_given = cases[i].unit_given;
+        assert_int_equal(sample_reader_init_format(&r, fp, "mem.csv", &format), 0);
+        while ((k = sample_reader_next(&r, &item)) != SAMPLE_ROW)
+            if (k == SAMPLE_ERROR || k == SAMPLE_END)
+                fail_msg("case %zu: %s", i, r.message);
+        assert_near(r.format.unit_nT, cases[i].unit_nT, 0.0);
+        assert_near(item.value[COL_BX], cases[i].bx, 1e-9);
+        if (isnan(cases[i].t))
+            assert_true(isnan(item.value[COL_T]));
+        else
+            assert_near(item.value[COL_T], cases[i].t, 1e-9);
+        assert_int_equal(item.flags, cases[i].flags);
+        sample_reader_describe(&r, described, sizeof described);
+        if (strstr(described, cases[i].described) == NULL)
+            fail_msg("case %zu described as '%s'", i, described);
+        sample_reader_free(&r);
+        fclose(fp);
+    }
+}
+
+static void test_reader_layout_refusals(void **state)
+{
+    static const struct {
+        const char *text;
+        int unit_given;
+        const char *why;
+    } cases[] = {{"x (uT),y (nT),z (uT)\n1,2,3\n", 0, "another unit"},
+                 {"x (uT),y (uT),z (uT)\n1,2,3\n", 1, "the header's names give the field in uT"},
+                 {"bx,by,bz,temperature (K)\n1,2,3,4\n", 0, "does not fit a temperature"},
+                 {"time (G),bx,by,bz\n1,2,3,4\n", 0, "does not fit a time"},
+                 {"bx,by,bz,t\n1,2,3,2019-02-30T00:00\n", 0, "column 't'"},
+                 {"1,2\n", 0, "no header, and 2 fields"},
+                 {"bx,by,bz\n1,2,3\n1,5,2,3\n", 0, "more fields"}};
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        FILE *fp = fmemopen((void *)cases[i].text, strlen(cases[i].text), "rb");
+        sample_format format;
+        sample_reader r;
+        sample_item item;
+        sample_kind k;
+        sample_format_init(&format);
+        format.unit_given = cases[i].unit_given;
+        if (cases[i].unit_given)
+            format.unit_nT = 1.0;
+        assert_int_equal(sample_reader_init_format(&r, fp, "mem.csv", &format), 0);
+        while ((k = sample_reader_next(&r, &item)) != SAMPLE_ERROR)
+            if (k == SAMPLE_END)
+                fail_msg("case %zu was read", i);
+        if (strstr(r.message, cases[i].why) == NULL)
+            fail_msg("case %zu: '%s'", i, r.message);
+        sample_reader_free(&r);
+        fclose(fp);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -709,6 +842,9 @@ int main(void)
         cmocka_unit_test(test_lines_from_a_descriptor),
         cmocka_unit_test(test_lines_at_the_length_limit),
         cmocka_unit_test(test_reader_forms),
+        cmocka_unit_test(test_iso_times),
+        cmocka_unit_test(test_reader_layouts),
+        cmocka_unit_test(test_reader_layout_refusals),
         cmocka_unit_test(test_reader_bytes_in_long_fields),
         cmocka_unit_test(test_reader_errors_name_the_line),
         cmocka_unit_test(test_reader_long_line),
