@@ -62,15 +62,19 @@ def temperatures(value, n: int, what: str = "temperature") -> np.ndarray:
     return array
 
 
-def shaped(value, shape: tuple, what: str) -> np.ndarray:
+def shaped(value, shape: tuple, what: str, finite: bool = False) -> np.ndarray:
+    """An array of this shape; with finite, of finite numbers only (what
+    the library would take as a parameter rather than a reading)."""
     array = _real(value, what)
     if array.shape != shape:
         raise ValueError(f"{what} must have shape {shape}; got shape {array.shape}")
+    if finite and not np.isfinite(array).all():
+        raise ValueError(f"{what} must be finite numbers")
     return array
 
 
-def triple(value, what: str) -> np.ndarray:
-    return shaped(value, (3,), f"{what} (three numbers: x, y, z)")
+def triple(value, what: str, finite: bool = False) -> np.ndarray:
+    return shaped(value, (3,), f"{what} (three numbers: x, y, z)", finite)
 
 
 def whole(value, what: str, low: int = -2**63, high: int = 2**63 - 1) -> int:

@@ -79,10 +79,10 @@ class Calibration:
             raise ValueError("a constant reference needs field_nT > 0")
         if stddev is not None:
             for key, at in (("bias_nT", 0), ("scale", 3), ("nonorthogonality_deg", 6)):
-                values = _arrays.triple(stddev[key], f"stddev[{key!r}]")
+                values = _arrays.triple(stddev[key], f"stddev[{key!r}]", finite=True)
                 r.stddev[at:at + 3] = (values * _TO_RAD[at:at + 3]).tolist()
         if covariance is not None:
-            cov = _arrays.shaped(covariance, (9, 9), "covariance")
+            cov = _arrays.shaped(covariance, (9, 9), "covariance", finite=True)
             r.covariance[:] = (cov * _TO_RAD[:, None] * _TO_RAD[None, :]).ravel().tolist()
         r.field_nT, r.samples = float(field_nT or 0.0), int(samples)
         r.sigma_nT = float(sigma_nT or 0.0)
@@ -316,15 +316,19 @@ class Calibration:
         array = _arrays._real(samples, "samples")
         rows = 1 if array.shape == (3,) else _arrays.samples(array).shape[0]
         temps = None if temperature is None else _arrays.temperatures(temperature, rows)
-        self._check_readings(array, rows, temps, strict)
+        if strict:  # before anything is written
+            self._check_readings(array, rows, temps, strict)
         what = "samples" if temps is None else "samples and temperatures"
         needs = _native.lib.fluxcal_calibration_needs_temperature(ctypes.byref(self._record))
         if temps is None and needs:
             what = f"temperature terms (around {self._record.t0_C:g} degC): give temperature="
         elif temps is not None and not needs:
             what = "this calibration has no temperature terms: give no temperature"
-        return map_rows(lambda n, raw, dst: _native.lib.fluxcal_calibration_correct_n(
+        corrected = map_rows(lambda n, raw, dst: _native.lib.fluxcal_calibration_correct_n(
             ctypes.byref(self._record), n, raw, _arrays.address(temps), dst), array, out, what)
+        if not strict:  # after the library refused what no sensor reads (-300 degC)
+            self._check_readings(array, rows, temps, strict)
+        return corrected
 
     def _check_readings(self, array: np.ndarray, rows: int, temps, strict: bool) -> None:
         seen, r = _native.fresh(_native.READINGS_CHECK), ctypes.byref(self._record)

@@ -73,11 +73,11 @@ class Ekf:
         if initial is not None or initial_stddev is not None or initial_covariance is not None:
             options.start = _native.EKF_START_INITIAL
         if initial_stddev is not None:
-            sd = _arrays.shaped(initial_stddev, (9,), "initial_stddev")
+            sd = _arrays.shaped(initial_stddev, (9,), "initial_stddev", finite=True)
             options.initial_stddev[:] = (sd * _TO_RAD).tolist()
         self._prior = None
         if initial_covariance is not None:
-            cov = _arrays.shaped(initial_covariance, (9, 9), "initial_covariance")
+            cov = _arrays.shaped(initial_covariance, (9, 9), "initial_covariance", finite=True)
             self._prior = np.ascontiguousarray(covariance_to_rad(cov))
             options.initial_covariance = _arrays.address(self._prior)
         options.reference_noise_nT = _arrays.number(reference_noise, "reference_noise")

@@ -73,7 +73,7 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
             raise ValueError(f"ref is the reference channel's noise in nT (>= 0), not {ref!r}")
         options.reference_noise_nT = ref
     if temperature is not None:
-        low_high = np.atleast_1d(np.asarray(temperature, dtype=np.float64))
+        low_high = np.atleast_1d(_arrays._real(temperature, "temperature"))
         if low_high.shape not in ((1,), (2,)):
             raise ValueError("temperature is a range (low, high) or one temperature, degC")
         options.temperature_low_C, options.temperature_high_C = float(low_high[0]), \
