@@ -11,6 +11,11 @@
  * most four at an extreme; a clipped axis has a run at each side it clips. */
 #define SATURATION_MIN 5
 #define SATURATION_SHARE 0.005
+/* ...and this many times as many as at the next value inward: a clipped
+ * axis piles up at its limit what would have lain beyond, while a coarsely
+ * quantised axis that is not clipped has its extreme level about as full
+ * as the next (at most 1 + sqrt 2 times, for the arcsine spread of a turn). */
+#define SATURATION_PILE_UP 4.0
 /* A temperature is its neighbours' median give or take this many times
  * the recording's typical such departure, and never less than the floor. */
 #define TEMPERATURE_NEIGHBOURS 4
@@ -26,14 +31,46 @@ typedef struct stuck_axes {
     int stuck_high[3], stuck_low[3];
 } stuck_axes;
 
+/* The extreme value seen so far on one side (sign +1 high, -1 low), the
+ * next one inward, and how many readings hold each. */
+typedef struct extreme {
+    double value, inner;
+    size_t at_value, at_inner;
+} extreme;
+
+static void extreme_add(extreme *e, double v, double sign)
+{
+    if (sign * v > sign * e->value) {
+        e->inner = e->value;
+        e->at_inner = e->at_value;
+        e->value = v;
+        e->at_value = 1;
+    } else if (v == e->value) {
+        e->at_value++;
+    } else if (sign * v > sign * e->inner) {
+        e->inner = v;
+        e->at_inner = 1;
+    } else if (v == e->inner) {
+        e->at_inner++;
+    }
+}
+
+static int piled_up(const extreme *e, double need)
+{
+    return (double)e->at_value >= need &&
+           (double)e->at_value >= SATURATION_PILE_UP * (double)e->at_inner;
+}
+
 static void find_stuck_axes(size_t n, const double *raw, stuck_axes *s)
 {
-    size_t k, at_high[3] = {0, 0, 0}, at_low[3] = {0, 0, 0};
+    extreme high[3], low[3];
     double need = fmax((double)SATURATION_MIN, SATURATION_SHARE * (double)n);
+    size_t k;
     int a;
     for (a = 0; a < 3; a++) {
-        s->high[a] = -HUGE_VAL;
-        s->low[a] = HUGE_VAL;
+        high[a].value = high[a].inner = -HUGE_VAL;
+        low[a].value = low[a].inner = HUGE_VAL;
+        high[a].at_value = high[a].at_inner = low[a].at_value = low[a].at_inner = 0;
     }
     for (k = 0; k < n; k++)
         for (a = 0; a < 3; a++) {
@@ -43,20 +80,14 @@ static void find_stuck_axes(size_t n, const double *raw, stuck_axes *s)
             if (!isfinite(v) ||
                 (k > 0 && memcmp(raw + 3 * k, raw + 3 * k - 3, 3 * sizeof *raw) == 0))
                 continue;
-            if (v > s->high[a]) {
-                s->high[a] = v;
-                at_high[a] = 0;
-            }
-            if (v < s->low[a]) {
-                s->low[a] = v;
-                at_low[a] = 0;
-            }
-            at_high[a] += v == s->high[a];
-            at_low[a] += v == s->low[a];
+            extreme_add(&high[a], v, 1.0);
+            extreme_add(&low[a], v, -1.0);
         }
     for (a = 0; a < 3; a++) {
-        s->stuck_high[a] = (double)at_high[a] >= need && s->high[a] > s->low[a];
-        s->stuck_low[a] = (double)at_low[a] >= need && s->high[a] > s->low[a];
+        s->high[a] = high[a].value;
+        s->low[a] = low[a].value;
+        s->stuck_high[a] = piled_up(&high[a], need) && s->high[a] > s->low[a];
+        s->stuck_low[a] = piled_up(&low[a], need) && s->high[a] > s->low[a];
     }
 }
 

@@ -314,11 +314,67 @@ static void test_filter_start_survives_early_spikes(void **state)
     sim_run_free(&run);
 }
 
+/* A phone's coarse steps (150 nT) leave many readings at each axis's
+ * extreme level without any clipping: no saturation is called, and the fit
+ * is within its 1-sigma. The same readings clipped at 40000 nT on by are
+ * still found. */
+static void test_coarse_steps_are_not_saturation(void **state)
+{
+    fluxcal_sim_options so = sim_defaults(9, 2000);
+    sim_run run;
+    fluxcal_calibrate_result r;
+    size_t k, clipped = 0;
+    (void)state;
+    so.noise_nT = 45.0; /* 150 nT steps: the quantisation's own 1-sigma, 150 / sqrt(12) */
+    run = sim_run_make(&so);
+    for (k = 0; k < 3 * run.n; k++)
+        run.raw[k] = 150.0 * floor(run.raw[k] / 150.0 + 0.5);
+    assert_status(fit_run(run.n, run.raw, NULL, &r), FLUXCAL_OK);
+    assert_int_equal(r.calibration.saturated, 0);
+    assert_false(r.warnings & FLUXCAL_WARN_SATURATED);
+    assert_within_sigma(&so.truth, &r.params, r.covariance, 4.0);
+    for (k = 0; k < run.n; k++)
+        if (fabs(run.raw[3 * k + 1]) > 40000.0) {
+            run.raw[3 * k + 1] = copysign(40000.0, run.raw[3 * k + 1]);
+            clipped++;
+        }
+    assert_status(fit_run(run.n, run.raw, NULL, &r), FLUXCAL_OK);
+    assert_int_equal(r.calibration.saturated_axis[1], clipped);
+    assert_true(r.warnings & FLUXCAL_WARN_SATURATED);
+    sim_run_free(&run);
+}
+
+/* A turn in the plane: z holds a handful of levels, each as full as the
+ * next. Not saturation (before the pile-up rule, 115 of the 400 readings,
+ * those at z's two extreme levels, were set aside as saturated). */
+static void test_few_levels_are_not_saturation(void **state)
+{
+    double raw[3 * 400];
+    fluxcal_calibrate_result r;
+    fluxcal_calibrate_options o;
+    size_t k;
+    (void)state;
+    for (k = 0; k < 400; k++) {
+        double a = 2.0 * 3.14159265358979 * (double)k / 400.0;
+        raw[3 * k] = 50500.0 * cos(a) + 300.0;
+        raw[3 * k + 1] = 49500.0 * sin(a) - 200.0;
+        raw[3 * k + 2] = 40.0 + 0.5 * ((double)(k % 7) - 3.0);
+    }
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.field_nT = 50000.0;
+    o.model = FLUXCAL_MODEL_PLANAR_Z;
+    assert_status(calibrate_with(&o, 400, raw, NULL, &r), FLUXCAL_OK);
+    assert_int_equal(r.calibration.saturated, 0);
+    assert_int_equal(r.samples, 400);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_one_gross_reading_moves_nothing),
         cmocka_unit_test(test_saturated_axis_is_set_aside),
+        cmocka_unit_test(test_coarse_steps_are_not_saturation),
+        cmocka_unit_test(test_few_levels_are_not_saturation),
         cmocka_unit_test(test_over_range_flag_and_kept),
         cmocka_unit_test(test_stray_temperature_is_set_aside),
         cmocka_unit_test(test_units_are_judged),
