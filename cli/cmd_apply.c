@@ -95,6 +95,8 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
                      u[0], u[1], u[2], job->cal_path, job->nothing_written);
             return -1;
         }
+    if (reader->iaga_hdz) /* H and D again, as the header names them */
+        sample_xy_to_hd(&u[0], &u[1]);
     for (i = 0; i < reader->columns; i++) {
         int k;
         if (i > 0)

@@ -205,7 +205,7 @@ static int read_set(fit_job *job, const char *path, const sample_format *format,
     rc = sample_set_read(set, fp, path, format, &job->rows, layout, sizeof layout, message,
                          sizeof message);
     if (rc == 0)
-        sample_describe_flags(set->flags, layout, sizeof layout);
+        sample_describe_flags(set->iaga ? 0u : set->flags, layout, sizeof layout);
     cli_close_input(fp);
     if (rc < 0 && cli_stop_signal)
         cli_error("interrupted (%s) while reading %s; nothing written",
@@ -214,6 +214,10 @@ static int read_set(fit_job *job, const char *path, const sample_format *format,
         cli_error("%s", message);
     else if (say_layout)
         cli_note_layout(sample_display_name(path), layout);
+    if (rc == 0 && set->missing > 0) {
+        sample_say_missing(sample_display_name(path), set->missing, message, sizeof message);
+        cli_warning("%s", message);
+    }
     if (rc == 0 && set->cut_line > 0) {
         sample_say_cut(sample_display_name(path), set->cut_line, set->cut_text, message,
                        sizeof message);

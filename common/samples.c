@@ -106,6 +106,7 @@ int sample_reader_init_format(sample_reader *r, FILE *fp, const char *name,
     }
     r->name_unit = -1;
     r->t_scale = 1.0;
+    r->iaga_time = -1;
     r->fp = fp;
     snprintf(r->name, sizeof r->name, "%s", sample_display_name(name));
     if (line_reader_init(&r->lines, line_source_stdio, fp, SAMPLE_MAX_LINE) < 0) {
@@ -579,12 +580,91 @@ static void known_layout(sample_reader *r, const char *line, const sample_field 
     }
 }
 
+/* IAGA-2002 (the observatories' exchange format): twelve or more header
+ * records, each ending in '|' in column 70, the first " Format  IAGA-2002",
+ * then "DATE TIME DOY IAGX IAGY IAGZ IAGF |", then rows. 1 when line is
+ * one of its header records (a comment to fluxcal). */
+static int iaga_header_record(sample_reader *r, const char *line, size_t length)
+{
+    while (length > 0 && (line[length - 1] == ' ' || line[length - 1] == '\t'))
+        length--;
+    if (!r->iaga) {
+        static const char format[] = " Format";
+        size_t i;
+        if (length < sizeof format || memcmp(line, format, sizeof format - 1) != 0)
+            return 0;
+        for (i = 0; i + 9 <= length; i++)
+            if (memcmp(line + i, "IAGA-2002", 9) == 0)
+                return r->iaga = 1;
+        return 0;
+    }
+    return length > 0 && line[length - 1] == '|' && !(length >= 4 && memcmp(line, "DATE", 4) == 0);
+}
+
+/* The data header's DATE, TIME and the three components (the station's
+ * code and X, Y, Z or H, D, Z); F is carried along, not read (it may be
+ * computed from the others rather than measured). -1 with the message set. */
+static int iaga_columns(sample_reader *r, const char *line, const sample_field *fields, size_t n)
+{
+    static const char xyz[] = "XYZ", hdz[] = "HDZ";
+    size_t i;
+    int k, hdz_seen = 0, xyz_seen = 0;
+    for (i = 0; i < n; i++) {
+        const char *name = line + fields[i].start;
+        size_t len = fields[i].length;
+        trim(&name, &len);
+        if (len == 4 && memcmp(name, "DATE", 4) == 0)
+            r->column[COL_T] = (int)i;
+        else if (len == 4 && memcmp(name, "TIME", 4) == 0)
+            r->iaga_time = (int)i;
+        else if (len == 4 && i >= 3)
+            for (k = 0; k < 3; k++) {
+                if (name[3] == xyz[k]) {
+                    r->column[COL_BX + k] = (int)i;
+                    xyz_seen |= 1 << k;
+                }
+                if (name[3] == hdz[k] && k < 2) {
+                    r->column[COL_BX + k] = (int)i;
+                    hdz_seen |= 1 << k;
+                }
+            }
+    }
+    r->iaga_hdz = hdz_seen == 3;
+    if (r->column[COL_T] < 0 || r->iaga_time < 0 || r->column[COL_BX] < 0 ||
+        r->column[COL_BY] < 0 || r->column[COL_BZ] < 0 || (hdz_seen && xyz_seen & 3)) {
+        fail(r, "an IAGA-2002 data header fluxcal cannot read: it needs DATE, TIME and the "
+                "components X, Y, Z or H, D, Z");
+        return -1;
+    }
+    r->aliased = 1;
+    r->layout_name = r->iaga_hdz ? "IAGA-2002 (H, D, Z: bx = H cos D, by = H sin D, D in "
+                                   "minutes of arc)"
+                                 : "IAGA-2002 (X, Y, Z)";
+    return 0;
+}
+
+void sample_hd_to_xy(double *first, double *second)
+{
+    double h = *first, d = *second * (3.14159265358979323846 / (180.0 * 60.0));
+    *first = h * cos(d);
+    *second = h * sin(d);
+}
+
+void sample_xy_to_hd(double *first, double *second)
+{
+    double x = *first, y = *second;
+    *first = sqrt(x * x + y * y);
+    *second = atan2(y, x) * (180.0 * 60.0 / 3.14159265358979323846);
+}
+
 /* The known columns by the header's names (their keys), with the units the
  * names carry. -1 with the message set. */
 static int name_columns(sample_reader *r, const char *line, const sample_field *fields, size_t n)
 {
     size_t i, a;
     int k;
+    if (r->iaga)
+        return iaga_columns(r, line, fields, n);
     for (i = 0; i < n; i++) {
         const char *name = line + fields[i].start;
         size_t len = fields[i].length, key_len;
@@ -686,6 +766,10 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
     size_t n = 0, i, cap = 64;
     sample_field *fields = probe;
     char reason[SAMPLE_REASON_MAX];
+    if (r->iaga) { /* the data header ends in its record's '|' */
+        while (length > 0 && (line[length - 1] == ' ' || line[length - 1] == '|'))
+            length--;
+    }
     for (;;) {
         n = split(r, line, length, fields, cap, reason);
         if (n == 0) {
@@ -792,6 +876,20 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
             v *= r->t_scale;
         else if (k == COL_T && st == NUM_SYNTAX) {
             int zoned;
+            char joined[64];
+            if (r->iaga_time >= 0) { /* DATE and TIME, UT */
+                const char *time_text = line + fields[r->iaga_time].start;
+                size_t time_len = fields[r->iaga_time].length;
+                trim(&time_text, &time_len);
+                if (len + time_len + 2 <= sizeof joined) {
+                    memcpy(joined, s, len);
+                    joined[len] = 'T';
+                    memcpy(joined + len + 1, time_text, time_len);
+                    joined[len + 1 + time_len] = 'Z';
+                    s = joined;
+                    len += time_len + 2;
+                }
+            }
             if (num_parse_time(s, len, &v, &zoned) == 0) {
                 st = NUM_OK;
                 *flags |= SAMPLE_TIME_ISO | (zoned ? 0u : SAMPLE_TIME_NO_ZONE);
@@ -826,7 +924,13 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
             return -1;
         }
         value[k] = v;
+        if (r->iaga && k <= COL_BZ && fabs(v) >= 88888.0) {
+            *flags |= SAMPLE_MISSING; /* 99999: missing, 88888: not recorded */
+            return 1;
+        }
     }
+    if (r->iaga_hdz)
+        sample_hd_to_xy(&value[COL_BX], &value[COL_BY]);
     return 0;
 }
 
@@ -858,8 +962,14 @@ sample_kind sample_parse_line(const sample_reader *r, sample_field *fields, cons
         return item->kind = SAMPLE_ERROR;
     }
     item->flags = 0;
-    if (parse_row(r, fields, line, length, item->value, &item->flags, reason) < 0)
+    switch (parse_row(r, fields, line, length, item->value, &item->flags, reason)) {
+    case -1:
         return item->kind = SAMPLE_ERROR;
+    case 1:
+        return item->kind = SAMPLE_BLANK;
+    default:
+        break;
+    }
     return item->kind = SAMPLE_ROW;
 }
 
@@ -978,6 +1088,14 @@ sample_kind sample_reader_next(sample_reader *r, sample_item *item)
         return item->kind = SAMPLE_ERROR;
     if (got == 0)
         return item->kind = sample_reader_end(r);
+    if (!r->header_seen && iaga_header_record(r, line, length)) {
+        item->flags = 0;
+        if (check_bytes(line, length, reason) < 0) {
+            fail(r, "%s", reason);
+            return item->kind = SAMPLE_ERROR;
+        }
+        return item->kind = SAMPLE_COMMENT;
+    }
     if (!r->header_seen && !(length > 0 && line[0] == '#') && !is_blank_line(line, length)) {
         if (read_layout(r, line, length, &kind) < 0)
             return item->kind = SAMPLE_ERROR;
@@ -1004,6 +1122,16 @@ void sample_note_cut(unsigned long line, const char *text, size_t length, unsign
     for (i = 0; i < n; i++) /* checked for binary data only if it had been read */
         cut_text[i] = (unsigned char)text[i] < 0x20 || text[i] == 0x7f ? '?' : text[i];
     memcpy(cut_text + n, length > n ? "..." : "", length > n ? 4 : 1);
+}
+
+void sample_say_missing(const char *name, size_t count, char *text, size_t size)
+{
+    if (size == 0)
+        return;
+    text[0] = '\0';
+    if (count > 0)
+        snprintf(text, size, "%s: %zu %s with a missing value (99999 or 88888) %s left out", name,
+                 count, count == 1 ? "row" : "rows", count == 1 ? "was" : "were");
 }
 
 void sample_say_cut(const char *name, unsigned long line, const char *beginning, char *text,
@@ -1043,6 +1171,11 @@ void sample_reader_describe(const sample_reader *r, char *text, size_t size)
     if (size == 0)
         return;
     text[0] = '\0';
+    if (r->iaga) {
+        append(text, size, r->layout_name);
+        append(text, size, "; t from DATE and TIME (UT); F carried along, not read");
+        return;
+    }
     if (r->separator == ';')
         append(text, size, "semicolon-separated; ");
     else if (r->separator == '\t')
@@ -1175,6 +1308,7 @@ typedef struct set_slot {
     unsigned long lines;          /* seen in this chunk */
     unsigned long first_row_line; /* of the chunk's first row, counted from 0 */
     unsigned flags;               /* its rows' sample_item.flags, together */
+    size_t missing;               /* rows with a missing value (SAMPLE_MISSING) */
 } set_slot;
 
 typedef struct set_reading {
@@ -1218,6 +1352,7 @@ static int take_row(void *context, void *slot_memory, const sample_item *item, c
         slot->count++;
         slot->flags |= item->flags;
     }
+    slot->missing += (item->flags & SAMPLE_MISSING) != 0 && item->kind == SAMPLE_BLANK;
     slot->lines++;
     return 0;
 }
@@ -1258,7 +1393,9 @@ static int take_chunk(void *context, void *slot_memory, unsigned long first_line
             status = -1;
         }
     set->flags |= slot->flags;
+    set->missing += slot->missing;
     slot->flags = 0;
+    slot->missing = 0;
     slot->count = 0;
     slot->lines = 0;
     return status;
@@ -1332,6 +1469,7 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     if (layout_size > 0)
         sample_reader_describe(&r, layout, layout_size);
     set->unit_name = sample_reader_unit_name(&r);
+    set->iaga = r.iaga;
     set->unit_nT = r.format.unit_nT;
     set->cut_line = r.cut_line;
     memcpy(set->cut_text, r.cut_text, sizeof set->cut_text);

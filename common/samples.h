@@ -75,6 +75,9 @@ typedef enum sample_kind {
 #define SAMPLE_TIME_ISO 1u      /* t was an ISO 8601 date and time (seconds since 1970) */
 #define SAMPLE_TIME_NO_ZONE 2u  /* ... without a zone, read as UTC */
 #define SAMPLE_DECIMAL_COMMA 4u /* a field was read with a decimal comma (';' files) */
+#define SAMPLE_MISSING                                                                             \
+    8u /* SAMPLE_BLANK: an IAGA-2002 row with a missing value                                      \
+          (99999 or 88888), carried as text, not a reading */
 
 typedef struct sample_field {
     size_t start, length; /* in the line, quotes included */
@@ -108,6 +111,9 @@ typedef struct sample_reader {
     double t_scale;             /* seconds per unit of t: 1, or as its name or layout says */
     const char *layout_name;    /* a tool's layout recognised by its names, or NULL */
     int unit_from_layout;       /* name_unit is the layout's, not written in the names */
+    int iaga;                   /* an IAGA-2002 file: its header records are comments */
+    int iaga_hdz;               /* ... reporting H, D (minutes of arc), Z: bx, by hold H, D */
+    int iaga_time;              /* ... the TIME column, joined to DATE for t (-1: none) */
     int auto_header;            /* a first line of numbers was taken as data (no --no-header) */
     char columns_conflict[160]; /* --columns against the header's names, "" when they agree */
     sample_field *fields;       /* 'columns' + 1 of them */
@@ -152,6 +158,12 @@ sample_kind sample_reader_end(sample_reader *reader);
  * beginning), into text; "" when none was. */
 void sample_say_cut(const char *name, unsigned long line, const char *beginning, char *text,
                     size_t size);
+/* The warning for rows left out for a missing value, into text. */
+void sample_say_missing(const char *name, size_t count, char *text, size_t size);
+/* An IAGA-2002 file's H and D (minutes of arc) as x = H cos D, y = H sin D,
+ * and back. */
+void sample_hd_to_xy(double *first, double *second);
+void sample_xy_to_hd(double *first, double *second);
 /* Note line (text, length) as the one set aside. */
 void sample_note_cut(unsigned long line, const char *text, size_t length, unsigned long *cut_line,
                      char cut_text[48]);
@@ -176,6 +188,8 @@ typedef struct sample_set {
     const char *unit_name;  /* the field's unit as the names gave it, or NULL */
     double unit_nT;         /* nT per unit the values were read in */
     unsigned flags;         /* every row's sample_item.flags, together */
+    size_t missing;         /* rows left out for a missing value (SAMPLE_MISSING) */
+    int iaga;               /* read as IAGA-2002 (whose times the layout says) */
     unsigned long cut_line; /* the reader's, with the beginning of the line */
     char cut_text[48];
     /* "# key: value" comment lines, for the simulator's truth */

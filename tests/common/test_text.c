@@ -825,6 +825,57 @@ static void test_reader_layout_refusals(void **state)
     }
 }
 
+/* IAGA-2002: its header records are comments, t comes from DATE and TIME,
+ * H and D (minutes of arc) become x and y, and a row with a missing value
+ * is carried as text, not read. */
+static void test_reader_iaga_2002(void **state)
+{
+    static const char text[] =
+        " Format                 IAGA-2002                                    |\n"
+        " IAGA CODE              TST                                          |\n"
+        " Reported               HDZF                                         |\n"
+        "DATE       TIME         DOY     TSTH      TSTD      TSTZ      TSTF   |\n"
+        "2021-03-04 00:00:01.500 063   20000.000    600.000  40000.000  99999.00\n"
+        "2021-03-04 00:00:02.500 063   99999.000    600.000  40000.000  99999.00\n";
+    FILE *fp = fmemopen((void *)text, sizeof text - 1, "rb");
+    sample_reader r;
+    sample_item item;
+    sample_kind kinds[8];
+    size_t n = 0;
+    double row[COL_KNOWN];
+    unsigned missing_flags = 0;
+    (void)state;
+    assert_int_equal(sample_reader_init(&r, fp, "obs.min"), 0);
+    for (;;) {
+        sample_kind k = sample_reader_next(&r, &item);
+        if (k == SAMPLE_END || k == SAMPLE_ERROR)
+            break;
+        kinds[n++] = k;
+        if (k == SAMPLE_ROW)
+            memcpy(row, item.value, sizeof row);
+        if (k == SAMPLE_BLANK)
+            missing_flags = item.flags;
+    }
+    assert_string_equal(r.message, "");
+    assert_int_equal(n, 6);
+    assert_true(kinds[0] == SAMPLE_COMMENT && kinds[2] == SAMPLE_COMMENT);
+    assert_int_equal(kinds[3], SAMPLE_HEADER);
+    assert_int_equal(kinds[4], SAMPLE_ROW);
+    assert_int_equal(kinds[5], SAMPLE_BLANK);
+    assert_true(missing_flags & SAMPLE_MISSING);
+    assert_true(r.iaga_hdz);
+    /* D = 600 minutes = 10 degrees */
+    assert_near(row[COL_BX], 20000.0 * cos(10.0 * 3.14159265358979323846 / 180.0), 1e-9);
+    assert_near(row[COL_BY], 20000.0 * sin(10.0 * 3.14159265358979323846 / 180.0), 1e-9);
+    assert_near(row[COL_BZ], 40000.0, 0.0);
+    assert_near(row[COL_T], 1614816001.5, 1e-6);
+    sample_xy_to_hd(&row[COL_BX], &row[COL_BY]);
+    assert_near(row[COL_BX], 20000.0, 1e-9);
+    assert_near(row[COL_BY], 600.0, 1e-9);
+    sample_reader_free(&r);
+    fclose(fp);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -845,6 +896,7 @@ int main(void)
         cmocka_unit_test(test_iso_times),
         cmocka_unit_test(test_reader_layouts),
         cmocka_unit_test(test_reader_layout_refusals),
+        cmocka_unit_test(test_reader_iaga_2002),
         cmocka_unit_test(test_reader_bytes_in_long_fields),
         cmocka_unit_test(test_reader_errors_name_the_line),
         cmocka_unit_test(test_reader_long_line),
