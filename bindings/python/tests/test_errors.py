@@ -195,3 +195,12 @@ def test_degenerate_numbers_come_back_refused(method):
         fluxcal.fit(samples, field=50000, method=method)
     with pytest.raises(fluxcal.UnobservableError):
         fluxcal.fit(samples, field=50000, method=method, unit="nT")
+
+
+def test_every_error_class_is_exported():
+    """errors.__all__ is written out for type checkers; it must hold them all."""
+    from fluxcal import errors
+    classes = {"Error", "CalibrationWarning"} | {c.__name__ for c in errors.BY_STATUS.values()}
+    assert set(errors.__all__) == classes
+    assert all(getattr(fluxcal, name) is getattr(errors, name) for name in classes)
+    assert set(errors.__all__) <= set(fluxcal.__all__)

@@ -13,36 +13,10 @@ B2 = A K (B + b), from readings taken in many attitudes, through libfluxcal
 
 Angles are in degrees throughout this package, as in the calibration file.
 """
-from . import _native
+from . import _native, errors
 from .calibration import Calibration
 from .ekf import Ekf
-from .errors import (
-    BadParamsError,
-    BadReferenceError,
-    BufferTooSmallError,
-    CalibrationFileError,
-    CalibrationWarning,
-    Error,
-    FileAccessError,
-    GatedError,
-    InvalidArgumentError,
-    MissingColumnError,
-    ModelMismatchError,
-    NoConvergenceError,
-    NoFieldError,
-    NonFiniteError,
-    NotPositiveDefiniteError,
-    NumericalError,
-    OutliersError,
-    OutOfMemoryError,
-    OutputExistsError,
-    TooFewSamplesError,
-    UnitMismatchError,
-    UnobservableError,
-    VersionError,
-    WorkspaceMisalignedError,
-    WorkspaceTooSmallError,
-)
+from .errors import *  # noqa: F403 (errors.__all__: Error and a class per status)
 from .fitting import fit
 from .geomag import GeomagneticField, decimal_year, igrf
 from .model import Affine, Parameters
@@ -59,13 +33,8 @@ FIT_MIN_SAMPLES = _native.FIT_MIN_SAMPLES
 IGRF_TOTAL_SIGMA_NT = _native.IGRF_TOTAL_SIGMA_NT
 
 __all__ = [
-    "Affine", "BadParamsError", "BadReferenceError", "BufferTooSmallError", "Calibration",
-    "CalibrationFileError", "CalibrationWarning", "Ekf", "Error", "FIT_MIN_SAMPLES",
-    "FileAccessError", "GatedError", "GeomagneticField", "IGRF_TOTAL_SIGMA_NT",
-    "InvalidArgumentError", "MissingColumnError", "ModelMismatchError", "NoConvergenceError",
-    "NoFieldError", "NonFiniteError", "NotPositiveDefiniteError", "NumericalError",
-    "OutOfMemoryError", "OutliersError", "OutputExistsError", "Parameters", "Simulation",
-    "TooFewSamplesError", "UnitMismatchError", "UnobservableError", "VersionError",
-    "WorkspaceMisalignedError", "WorkspaceTooSmallError", "decimal_year", "fit", "igrf",
-    "library_path", "library_version", "simulate",
+    "Affine", "Calibration", "Ekf", "FIT_MIN_SAMPLES", "GeomagneticField", "IGRF_TOTAL_SIGMA_NT",
+    "Parameters", "Simulation", "decimal_year", "fit", "igrf", "library_path", "library_version",
+    "simulate",
 ]
+__all__ += errors.__all__

@@ -111,10 +111,15 @@ _V = c_void_p
 #: name: (restype, argtypes) of every function of libfluxcal (FLUXCAL_1.0 ... 1.5) this
 #: package calls; a library without one of them is not one it can use.
 PROTOTYPES = {
+    # the names of status codes and enums, and the workspaces' sizes
+    **dict.fromkeys(("fluxcal_strerror", "fluxcal_status_name", "fluxcal_model_name",
+                     "fluxcal_kind_name", "fluxcal_method_name", "fluxcal_reference_name",
+                     "fluxcal_stop_name", "fluxcal_param_name"), (c_char_p, [c_int])),
+    **dict.fromkeys(("fluxcal_fit_workspace_size", "fluxcal_ekf_workspace_size",
+                     "fluxcal_calibrate_workspace_size", "fluxcal_sim_workspace_size"),
+                    (c_size_t, [])),
     "fluxcal_version_number": (c_uint, []),
     "fluxcal_version_string": (c_char_p, []),
-    "fluxcal_strerror": (c_char_p, [c_int]),
-    "fluxcal_status_name": (c_char_p, [c_int]),
     "fluxcal_params_check": (c_int, [_P]),
     "fluxcal_params_paper_table1": (None, [_P]),
     "fluxcal_forward_n": (c_int, [_P, c_size_t, _V, _V]),
@@ -122,10 +127,7 @@ PROTOTYPES = {
     "fluxcal_params_to_affine": (c_int, [_P, POINTER(Affine)]),
     "fluxcal_igrf": (c_int, [c_double, c_double, c_double, c_double, _double_p, _double_p]),
     "fluxcal_decimal_year": (c_int, [c_int, c_int, c_int, _double_p]),
-    "fluxcal_model_name": (c_char_p, [c_int]),
-    "fluxcal_fit_workspace_size": (c_size_t, []),
     "fluxcal_ekf_options_init": (c_int, [POINTER(EkfOptions), c_uint]),
-    "fluxcal_ekf_workspace_size": (c_size_t, []),
     "fluxcal_ekf_init": (c_int, [_V, c_size_t, POINTER(EkfOptions), POINTER(c_void_p)]),
     "fluxcal_ekf_update": (c_int, [_V, _V, _V]),
     "fluxcal_ekf_update_n": (c_int, [_V, c_size_t, _V, _V, _size_p]),
@@ -137,12 +139,10 @@ PROTOTYPES = {
     "fluxcal_ekf_get_stats": (c_int, [_V, POINTER(EkfStats)]),
     "fluxcal_calibrate_options_init": (c_int, [POINTER(CalibrateOptions), c_uint]),
     "fluxcal_calibrate_result_init": (c_int, [_R, c_uint]),
-    "fluxcal_calibrate_workspace_size": (c_size_t, []),
     "fluxcal_calibrate_workspace_size_for": (c_size_t, [POINTER(CalibrateOptions), c_size_t]),
     "fluxcal_calibrate": (c_int, [POINTER(CalibrateOptions), c_size_t, _V, _V, _V, c_size_t,
                                   _R]),
     "fluxcal_sim_options_init": (c_int, [POINTER(SimOptions), c_uint]),
-    "fluxcal_sim_workspace_size": (c_size_t, []),
     "fluxcal_sim_init": (c_int, [_V, c_size_t, POINTER(SimOptions), POINTER(c_void_p)]),
     "fluxcal_sim_columns_init": (c_int, [POINTER(SimColumns), c_uint]),
     "fluxcal_sim_read_columns": (c_int, [_V, c_size_t, POINTER(SimColumns), _size_p]),
@@ -153,11 +153,6 @@ PROTOTYPES = {
     "fluxcal_calibration_evaluate": (c_int, [_C, c_size_t, _V, _V, c_double]),
     "fluxcal_readings_check_init": (c_int, [c_void_p, c_uint]),
     "fluxcal_calibration_check_readings": (c_int, [_C, c_size_t, _V, _V, _V]),
-    "fluxcal_kind_name": (c_char_p, [c_int]),
-    "fluxcal_method_name": (c_char_p, [c_int]),
-    "fluxcal_reference_name": (c_char_p, [c_int]),
-    "fluxcal_stop_name": (c_char_p, [c_int]),
-    "fluxcal_param_name": (c_char_p, [c_int]),
     "fluxcal_struct_layout": (POINTER(Member), [c_char_p, _size_p, _size_p]),
 }
 

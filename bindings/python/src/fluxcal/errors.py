@@ -10,6 +10,16 @@ from typing import Dict, Optional, Type
 
 from . import _native
 
+# Literal, for type checkers: the package re-exports these (fluxcal.__init__).
+__all__ = [
+    "BadParamsError", "BadReferenceError", "BufferTooSmallError", "CalibrationFileError",
+    "CalibrationWarning", "Error", "FileAccessError", "GatedError", "InvalidArgumentError",
+    "MissingColumnError", "ModelMismatchError", "NoConvergenceError", "NoFieldError",
+    "NonFiniteError", "NotPositiveDefiniteError", "NumericalError", "OutliersError",
+    "OutOfMemoryError", "OutputExistsError", "TooFewSamplesError", "UnitMismatchError",
+    "UnobservableError", "VersionError", "WorkspaceMisalignedError", "WorkspaceTooSmallError",
+]
+
 
 class Error(Exception):
     """A libfluxcal call failed. ``status`` is the library's code (see
