@@ -144,6 +144,18 @@ def signals(tmp):
         report = os.path.join(tmp, f"fit{int(sig)}.svg")
         interrupted(["fit", "-", "--field", "50000", "--output", cal_out, "--report", report],
                     sig, [cal_out, report])
+        # and while it reads a reference log on a pipe: said as such, no internal words
+        log_out = os.path.join(tmp, f"log{int(sig)}.json")
+        p = subprocess.Popen([CLI, "fit", out, "--reference", "-", "--output", log_out],
+                             stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        p.stdin.write(b"t,ref\n0,50000\n")
+        p.stdin.flush()
+        time.sleep(0.5)
+        p.send_signal(sig)
+        _, err = p.communicate(timeout=10)
+        assert p.returncode == 1 and "while reading <stdin>; nothing written" in err.decode() \
+            and "options->" not in err.decode(), err
+        assert not os.path.exists(log_out)
 
     def at_once(sig):
         """The child starts with sig pending (blocked, raised, kept across
