@@ -26,8 +26,8 @@
 typedef struct fit_args {
     const char *input, *output, *report, *reference_path;
     int json, force, method, model, threads, keep_outliers;
-    double sigma, field_sigma, reference_offset, reference_max_gap;
-    int have_sigma, have_field, have_field_sigma, have_offset, have_gap;
+    double sigma, field_sigma, reference_offset, reference_max_gap, field_ned[3];
+    int have_sigma, have_field, have_field_sigma, have_offset, have_gap, have_field_ned;
     field_choice field;
     sample_format format;
     const char *unit_name;
@@ -74,8 +74,10 @@ static int check_choices(const cli_command *self, fit_args *a)
                                      "--reference FILE: give it");
     if (a->have_gap && !(a->reference_max_gap > 0.0))
         return cli_usage_error(self, "--reference-max-gap must be a time in seconds (> 0)");
-    if (a->have_field_sigma && !a->have_field)
+    if (a->have_field_sigma && !a->have_field && !a->have_field_ned)
         return cli_usage_error(self, "--field-sigma is the uncertainty of --field: give --field");
+    if (a->have_field_ned && a->have_field)
+        return cli_usage_error(self, "--field and --field-ned each give the field: give one");
     if (a->have_field_sigma && !(a->field_sigma >= 0.0 && a->field_sigma < 1e9))
         return cli_usage_error(self, "--field-sigma must be a field 1-sigma in nT (>= 0)");
     if (a->have_sigma && !(a->sigma > 0.0 && a->sigma < 1e9))
@@ -102,6 +104,22 @@ static int parse_args(const cli_command *self, const cli_args *args, fit_args *a
     a->keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
     a->input = args->n_positional > 0 ? args->positional[0] : "-";
     a->reference_max_gap = 5.0;
+    if (cli_get(self, args, "--field-ned") != NULL) {
+        const char *text = cli_get(self, args, "--field-ned");
+        size_t i, at = 0;
+        for (i = 0; i < 3; i++) {
+            size_t len = strcspn(text + at, ",");
+            if (num_parse(text + at, len, &a->field_ned[i]) != NUM_OK ||
+                !(fabs(a->field_ned[i]) <= 1e9) || (i < 2 && text[at + len] != ',') ||
+                (i == 2 && text[at + len] != '\0'))
+                return cli_usage_error(self,
+                                       "--field-ned is the field in NED, N,E,D in nT, not "
+                                       "'%s'",
+                                       text);
+            at += len + 1;
+        }
+        a->have_field_ned = 1;
+    }
     if ((a->have_sigma = cli_get_number(self, args, "--sigma", &a->sigma)) < 0 ||
         (a->have_field_sigma = cli_get_number(self, args, "--field-sigma", &a->field_sigma)) < 0 ||
         (a->have_offset = cli_get_number(self, args, "--reference-offset", &a->reference_offset)) <
@@ -260,6 +278,19 @@ static int read_log(const cli_command *self, fit_job *job)
 static int check_vector_file(const cli_command *self, const fit_job *job)
 {
     const fit_args *a = &job->a;
+    if (job->set.has_ref_vector && job->set.has_attitude)
+        return cli_usage_error(self,
+                               "%s has both a vector reference (ref_x, ref_y, ref_z) and an "
+                               "attitude: give one",
+                               sample_display_name(a->input));
+    if (job->set.has_attitude &&
+        (a->method == FLUXCAL_METHOD_EKF || a->model != FLUXCAL_MODEL_FULL ||
+         a->reference_path != NULL || job->set.has_ref))
+        return cli_usage_error(self,
+                               "%s has an attitude: the fit is the attitude-aided vector "
+                               "calibration, which takes none of --method ekf, --model, "
+                               "--reference or a ref column",
+                               sample_display_name(a->input));
     if (!job->set.has_ref_vector)
         return CLI_OK;
     if (a->have_field || a->reference_path != NULL || a->method == FLUXCAL_METHOD_EKF ||
@@ -273,6 +304,41 @@ static int check_vector_file(const cli_command *self, const fit_job *job)
 }
 
 /* ---- The one call ---- */
+
+/* An attitude's options: the quaternions (Euler angles become them, in
+ * place), and the field's vector in NED from the file, --field-ned, or the
+ * model. CLI_OK, or CLI_FAILURE after saying why. */
+static int attitude_options(fit_job *job)
+{
+    fluxcal_calibrate_options *o = &job->options;
+    const fit_args *a = &job->a;
+    size_t k;
+    if (job->set.has_attitude == 3)
+        for (k = 0; k < job->set.count; k++) {
+            double q[4];
+            if (fluxcal_quaternions_from_euler_deg(1, job->set.attitude + 4 * k, q) != FLUXCAL_OK) {
+                cli_error("%s: sample %zu: roll, pitch, yaw are not an attitude",
+                          sample_display_name(a->input), k + 1);
+                return CLI_FAILURE;
+            }
+            memcpy(job->set.attitude + 4 * k, q, sizeof q);
+        }
+    o->attitude_q = job->set.attitude;
+    if (job->set.has_field_ned)
+        o->field_ned_per_reading_nT = job->set.field_ned;
+    else if (a->have_field_ned)
+        memcpy(o->field_ned_nT, a->field_ned, sizeof o->field_ned_nT);
+    else if (!(a->have_field && a->field.from_model)) {
+        cli_error("%s has an attitude: the fit needs the field's vector in NED, from "
+                  "--field-ned N,E,D, --field igrf:LAT,LON,ALT_KM[,DATE] or the columns "
+                  "field_n, field_e, field_d",
+                  sample_display_name(a->input));
+        return CLI_FAILURE;
+    }
+    if (a->have_field && !a->field.from_model)
+        o->field_nT = 0.0; /* the vector's length stands for it */
+    return CLI_OK;
+}
 
 /* The options for the core from the command line and the file. */
 static int set_options(fit_job *job)
@@ -304,6 +370,8 @@ static int set_options(fit_job *job)
         }
         o->field_model = job->a.field.model;
     }
+    if (job->set.has_attitude && attitude_options(job) != CLI_OK)
+        return CLI_FAILURE;
     o->temperature_C = job->set.has_temp ? job->set.temp : NULL;
     o->over_range = job->set.has_over ? job->set.over : NULL;
     o->reference_vectors_nT = job->set.has_ref_vector ? job->set.ref_vector : NULL;
@@ -403,6 +471,23 @@ static void describe_reference(const fit_job *job, char *text, size_t size)
                  log->file, log->entries, log->offset_s, log->max_gap_s, c->field_nT);
     else if (c->reference == FLUXCAL_REFERENCE_PER_SAMPLE)
         snprintf(text, size, "the file's ref column (mean %.6g nT)", c->field_nT);
+    else if (c->reference == FLUXCAL_REFERENCE_ATTITUDE &&
+             c->field_model.source == FLUXCAL_FIELD_IGRF) {
+        field_describe(&c->field_model, described, sizeof described);
+        snprintf(text, size,
+                 "the attitude and the field's vector in NED, |B| = %.1f nT +- %g per component "
+                 "(%s); the corrected field is given in the body frame",
+                 c->field_nT, c->field_sigma_nT, described);
+    } else if (c->reference == FLUXCAL_REFERENCE_ATTITUDE && c->field_sigma_nT > 0.0)
+        snprintf(text, size,
+                 "the attitude and the field's vector in NED, |B| = %.6g nT +- %g per component; "
+                 "the corrected field is given in the body frame",
+                 c->field_nT, c->field_sigma_nT);
+    else if (c->reference == FLUXCAL_REFERENCE_ATTITUDE)
+        snprintf(text, size,
+                 "the attitude and the field's vector in NED (taken as exact), |B| = %.6g nT; the "
+                 "corrected field is given in the body frame",
+                 c->field_nT);
     else if (c->reference == FLUXCAL_REFERENCE_VECTOR)
         snprintf(text, size,
                  "the vector reference ref_x, ref_y, ref_z (mean |B| %.6g nT); the corrected "
@@ -778,10 +863,18 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
     if (c->kind == FLUXCAL_KIND_VECTOR)
         fprintf(out,
                 "  rotation    roll %.5f +- %.5f, pitch %.5f +- %.5f, yaw %.5f +- %.5f deg "
-                "(the sensor's frame from the reference's)\n",
+                "(the sensor's frame from the %s)\n",
                 angle_deg(c->rotation_rad[0]), angle_deg(c->rotation_stddev_rad[0]),
                 angle_deg(c->rotation_rad[1]), angle_deg(c->rotation_stddev_rad[1]),
-                angle_deg(c->rotation_rad[2]), angle_deg(c->rotation_stddev_rad[2]));
+                angle_deg(c->rotation_rad[2]), angle_deg(c->rotation_stddev_rad[2]),
+                c->reference == FLUXCAL_REFERENCE_ATTITUDE ? "body's: the mounting"
+                                                           : "reference's");
+    if (c->reference == FLUXCAL_REFERENCE_ATTITUDE) {
+        double q[4];
+        if (fluxcal_quaternion_from_rotation(c->rotation, q) == FLUXCAL_OK)
+            fprintf(out, "              quaternion qw %.9f, qx %.9f, qy %.9f, qz %.9f\n", q[0],
+                    q[1], q[2], q[3]);
+    }
     print_table(out, job);
     print_figures(out, c);
     print_outliers(out, c);
@@ -864,7 +957,11 @@ static const cli_option fit_options[] = {
     {"--field-sigma", "NT",
      "how far --field may lie from |B| at the site, 1-sigma: it goes into the scale factors' "
      "uncertainty (default 0 for a number, 150 nT for igrf:, the crust's field it cannot "
-     "hold)"},
+     "hold); with an attitude, each NED component's"},
+    {"--field-ned", "N,E,D",
+     "the field's vector in NED (nT), for readings with an attitude (qw,qx,qy,qz or "
+     "roll,pitch,yaw in degrees, body to NED): the attitude-aided vector calibration, which "
+     "finds the sensor's mounting in the body frame (--field igrf: gives IGRF-14's vector)"},
     {"--reference", "FILE",
      "|B| at each sample from a scalar magnetometer's log (a t,ref file on its own clock and "
      "rate), interpolated linearly to the samples' t; samples outside it or in its gaps are "

@@ -27,9 +27,27 @@ static const char *const column_names[COL_KNOWN][9] = {
     {"ref_y", NULL},
     {"ref_z", NULL},
     {"temp", "temperature", "temp_c", NULL},
-    {"over_range", "overrange", NULL}};
+    {"over_range", "overrange", NULL},
+    {"qw", NULL},
+    {"qx", NULL},
+    {"qy", NULL},
+    {"qz", NULL},
+    {"roll", NULL},
+    {"pitch", NULL},
+    {"yaw", "heading", NULL},
+    {"field_n", NULL},
+    {"field_e", NULL},
+    {"field_d", NULL}};
 
 #define known_name(k) (column_names[k][0])
+
+/* The columns that hold a field, in the file's unit: bx by bz, ref, the
+ * vector reference, the field in NED. */
+static int field_column(int k)
+{
+    return k <= COL_BZ || k == COL_REF || (k >= COL_REF_X && k <= COL_REF_Z) ||
+           (k >= COL_FIELD_N && k <= COL_FIELD_D);
+}
 
 const char *sample_display_name(const char *path)
 {
@@ -433,7 +451,10 @@ static const struct {
                   {"k", "K", 0.0, 0.0},
                   {"\xc2\xb0"
                    "f",
-                   "degF", 0.0, 0.0}};
+                   "degF", 0.0, 0.0},
+                  {"deg", "deg", 0.0, 0.0},
+                  {"\xc2\xb0", "deg", 0.0, 0.0},
+                  {"rad", "rad", 0.0, 0.0}};
 
 static int unit_of(const char *key, size_t length)
 {
@@ -525,7 +546,9 @@ static int take_name_unit(sample_reader *r, int k, int unit, const char *name, s
     }
     if (k == COL_TEMP && strcmp(name_units[unit].shown, "degC") == 0)
         return 0;
-    if (k != COL_T && k != COL_TEMP && k != COL_OVER && name_units[unit].nT > 0.0) {
+    if (k >= COL_ROLL && k <= COL_YAW && strcmp(name_units[unit].shown, "deg") == 0)
+        return 0;
+    if (field_column(k) && name_units[unit].nT > 0.0) {
         if (r->name_unit >= 0 && name_units[r->name_unit].nT != name_units[unit].nT) {
             fail(r,
                  "column '%.*s' is in another unit than the other field columns; give them "
@@ -537,9 +560,12 @@ static int take_name_unit(sample_reader *r, int k, int unit, const char *name, s
         return 0;
     }
     fail(r, "column '%.*s': that unit does not fit a %s column", (int)len, name,
-         k == COL_T      ? "time"
-         : k == COL_TEMP ? "temperature (degC)"
-                         : "field");
+         k == COL_T                      ? "time"
+         : k == COL_TEMP                 ? "temperature (degC)"
+         : k >= COL_ROLL && k <= COL_YAW ? "angle (degrees)"
+         : k >= COL_QW && k <= COL_QZ    ? "quaternion (no unit)"
+         : k == COL_OVER                 ? "flag (no unit)"
+                                         : "field");
     return -1;
 }
 
@@ -904,7 +930,7 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
                 num_status_reason(st));
             return -1;
         }
-        if (k != COL_T && k != COL_TEMP && k != COL_OVER)
+        if (field_column(k))
             v *= r->format.unit_nT;
         if (!sample_value_ok(k, v)) {
             const char *unit = r->format.unit_nT == 1.0 ? " nT" : "";
@@ -918,6 +944,14 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
                     (int)len, s);
             else if (k == COL_OVER)
                 say(reason, "column 'over_range': %.*s is not 0 or 1", (int)len, s);
+            else if (k >= COL_QW && k <= COL_QZ)
+                say(reason, "column '%s': %.*s is not a unit quaternion's component (-1 to 1)",
+                    known_name(k), (int)len, s);
+            else if (k >= COL_ROLL && k <= COL_YAW)
+                say(reason,
+                    "column '%s': %.*s degrees is out of range (roll -180 to 180, pitch "
+                    "-90 to 90, yaw -360 to 360)",
+                    known_name(k), (int)len, s);
             else
                 say(reason, "column '%s': %.*s%s is out of range (|value| > 1e9 nT)", known_name(k),
                     (int)len, s, unit);
@@ -931,6 +965,15 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
     }
     if (r->iaga_hdz)
         sample_hd_to_xy(&value[COL_BX], &value[COL_BY]);
+    if (r->column[COL_QW] >= 0 && r->column[COL_QX] >= 0 && r->column[COL_QY] >= 0 &&
+        r->column[COL_QZ] >= 0) {
+        double norm = sqrt(value[COL_QW] * value[COL_QW] + value[COL_QX] * value[COL_QX] +
+                           value[COL_QY] * value[COL_QY] + value[COL_QZ] * value[COL_QZ]);
+        if (!(fabs(norm - 1.0) <= 1e-6)) {
+            say(reason, "the attitude quaternion qw, qx, qy, qz has the length %.9g, not 1", norm);
+            return -1;
+        }
+    }
     return 0;
 }
 
@@ -1291,7 +1334,8 @@ static int grow(sample_set *set)
     unsigned char *over;
     if (grow_array(&set->raw, 3 * capacity) < 0 || grow_array(&set->ref, capacity) < 0 ||
         grow_array(&set->t, capacity) < 0 || grow_array(&set->ref_vector, 3 * capacity) < 0 ||
-        grow_array(&set->temp, capacity) < 0)
+        grow_array(&set->temp, capacity) < 0 || grow_array(&set->attitude, 4 * capacity) < 0 ||
+        grow_array(&set->field_ned, 3 * capacity) < 0)
         return -1;
     if ((over = realloc(set->over, capacity)) == NULL)
         return -1;
@@ -1367,6 +1411,11 @@ static int add_row(sample_set *set, const double value[COL_KNOWN])
     memcpy(set->ref_vector + 3 * set->count, value + COL_REF_X, 3 * sizeof(double));
     set->temp[set->count] = value[COL_TEMP];
     set->over[set->count] = value[COL_OVER] == 1.0;
+    if (set->has_attitude == 4)
+        memcpy(set->attitude + 4 * set->count, value + COL_QW, 4 * sizeof(double));
+    else
+        memcpy(set->attitude + 4 * set->count, value + COL_ROLL, 3 * sizeof(double));
+    memcpy(set->field_ned + 3 * set->count, value + COL_FIELD_N, 3 * sizeof(double));
     set->count++;
     return 0;
 }
@@ -1438,6 +1487,32 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     set->has_over = r.column[COL_OVER] >= 0;
     set->has_ref_vector =
         r.column[COL_REF_X] >= 0 && r.column[COL_REF_Y] >= 0 && r.column[COL_REF_Z] >= 0;
+    set->has_attitude =
+        r.column[COL_QW] >= 0 && r.column[COL_QX] >= 0 && r.column[COL_QY] >= 0 &&
+                r.column[COL_QZ] >= 0
+            ? 4
+        : r.column[COL_ROLL] >= 0 && r.column[COL_PITCH] >= 0 && r.column[COL_YAW] >= 0 ? 3
+                                                                                        : 0;
+    set->has_field_ned =
+        r.column[COL_FIELD_N] >= 0 && r.column[COL_FIELD_E] >= 0 && r.column[COL_FIELD_D] >= 0;
+    if ((set->has_attitude != 4 && (r.column[COL_QW] >= 0 || r.column[COL_QX] >= 0 ||
+                                    r.column[COL_QY] >= 0 || r.column[COL_QZ] >= 0)) ||
+        (set->has_attitude != 3 &&
+         (r.column[COL_ROLL] >= 0 || r.column[COL_PITCH] >= 0 || r.column[COL_YAW] >= 0))) {
+        snprintf(message, size,
+                 "%s:%lu: an attitude needs all of qw, qx, qy, qz, or all of roll, pitch, yaw "
+                 "(one of the two)",
+                 r.name, r.line);
+        goto done;
+    }
+    if (!set->has_field_ned &&
+        (r.column[COL_FIELD_N] >= 0 || r.column[COL_FIELD_E] >= 0 || r.column[COL_FIELD_D] >= 0)) {
+        snprintf(message, size,
+                 "%s:%lu: the field in NED needs all three of field_n, field_e "
+                 "and field_d",
+                 r.name, r.line);
+        goto done;
+    }
     if (!set->has_ref_vector &&
         (r.column[COL_REF_X] >= 0 || r.column[COL_REF_Y] >= 0 || r.column[COL_REF_Z] >= 0)) {
         snprintf(message, size,
@@ -1498,6 +1573,8 @@ void sample_set_free(sample_set *set)
     free(set->ref_vector);
     free(set->temp);
     free(set->over);
+    free(set->attitude);
+    free(set->field_ned);
     memset(set, 0, sizeof *set);
 }
 
@@ -1538,8 +1615,17 @@ const char *sample_set_meta(const sample_set *set, const char *key)
 
 int sample_value_ok(int column, double v)
 {
-    if ((column >= COL_BX && column <= COL_BZ) || (column >= COL_REF_X && column <= COL_REF_Z))
+    if ((column >= COL_BX && column <= COL_BZ) || (column >= COL_REF_X && column <= COL_REF_Z) ||
+        (column >= COL_FIELD_N && column <= COL_FIELD_D))
         return fabs(v) <= SAMPLE_LIMIT_NT;
+    if (column >= COL_QW && column <= COL_QZ)
+        return fabs(v) <= 1.0 + 1e-6;
+    if (column == COL_ROLL)
+        return fabs(v) <= 180.0;
+    if (column == COL_PITCH)
+        return fabs(v) <= 90.0;
+    if (column == COL_YAW)
+        return fabs(v) <= 360.0;
     if (column == COL_REF)
         return v > 0.0 && v <= SAMPLE_LIMIT_NT;
     if (column == COL_TEMP)

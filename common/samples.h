@@ -23,6 +23,16 @@ enum sample_column {
     COL_REF_Z,
     COL_TEMP, /* the sensor's temperature, degC (fit's temperature terms) */
     COL_OVER, /* 1 where the instrument flagged the reading over its range, else 0 */
+    COL_QW,   /* the vehicle's attitude, body to NED: a unit quaternion, scalar first */
+    COL_QX,
+    COL_QY,
+    COL_QZ,
+    COL_ROLL, /* ... or aerospace Euler angles (Z-Y-X), degrees */
+    COL_PITCH,
+    COL_YAW,
+    COL_FIELD_N, /* the field's vector in NED at the reading, nT */
+    COL_FIELD_E,
+    COL_FIELD_D,
     COL_KNOWN
 };
 
@@ -185,6 +195,11 @@ typedef struct sample_set {
     int has_temp;
     unsigned char *over; /* per sample: 1 where flagged over range (0 without the column) */
     int has_over;
+    double *attitude;  /* per sample when has_attitude: qw qx qy qz (4), or roll pitch yaw
+                          in degrees (3) */
+    int has_attitude;  /* 0, 3 (Euler angles) or 4 (a quaternion) */
+    double *field_ned; /* 3 per sample when has_field_ned (field_n, field_e, field_d) */
+    int has_field_ned;
     const char *unit_name;  /* the field's unit as the names gave it, or NULL */
     double unit_nT;         /* nT per unit the values were read in */
     unsigned flags;         /* every row's sample_item.flags, together */

@@ -338,14 +338,15 @@ static int read_reference(reader *r, json_t *root, fluxcal_calibration *c)
             break;
     if (fluxcal_reference_name(c->reference) == NULL)
         return refuse(r,
-                      "\"reference\" must be \"constant\", \"column\", \"relative\" or "
-                      "\"vector\", not \"%.40s\"",
+                      "\"reference\" must be \"constant\", \"column\", \"relative\", "
+                      "\"vector\" or \"attitude\", not \"%.40s\"",
                       s);
-    if (c->reference == FLUXCAL_REFERENCE_VECTOR && (rc = read_rotation(r, root, c)) != FLUXCAL_OK)
+    if ((c->reference == FLUXCAL_REFERENCE_VECTOR || c->reference == FLUXCAL_REFERENCE_ATTITUDE) &&
+        (rc = read_rotation(r, root, c)) != FLUXCAL_OK)
         return rc;
-    if (c->reference == FLUXCAL_REFERENCE_VECTOR)
+    if (c->reference == FLUXCAL_REFERENCE_VECTOR || c->reference == FLUXCAL_REFERENCE_ATTITUDE)
         read_rotation_angles(root, c);
-    if (c->reference != FLUXCAL_REFERENCE_CONSTANT) {
+    if (c->reference != FLUXCAL_REFERENCE_CONSTANT && c->reference != FLUXCAL_REFERENCE_ATTITUDE) {
         if (json_is_number(json_object_get(root, "mean_field_nT")))
             c->field_nT = json_number_value(json_object_get(root, "mean_field_nT"));
         log = json_object_get(root, "reference_log");
@@ -666,7 +667,9 @@ static void keep_what_is_written(fluxcal_calibration *c)
     }
     if (!(c->outlier_run_limit_nT > 0.0))
         c->outlier_run_limit_nT = 0.0;
-    if (c->reference != FLUXCAL_REFERENCE_CONSTANT || !(c->field_sigma_nT > 0.0))
+    if ((c->reference != FLUXCAL_REFERENCE_CONSTANT &&
+         c->reference != FLUXCAL_REFERENCE_ATTITUDE) ||
+        !(c->field_sigma_nT > 0.0))
         c->field_sigma_nT = 0.0;
     if (!(c->warnings & FLUXCAL_WARN_TEMPERATURE_FAILED))
         c->temperature_status = 0;

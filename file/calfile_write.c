@@ -193,15 +193,15 @@ static void write_reference(doc *d, const fluxcal_calibration *c)
     json_t *rows;
     size_t i;
     set(d, d->root, "reference", text(d, fluxcal_reference_name(c->reference)));
-    if (c->reference == FLUXCAL_REFERENCE_CONSTANT) {
+    if (c->reference == FLUXCAL_REFERENCE_CONSTANT || c->reference == FLUXCAL_REFERENCE_ATTITUDE) {
         set(d, d->root, "field_nT", real(d, c->field_nT));
         if (c->field_sigma_nT > 0.0)
             set(d, d->root, "field_sigma_nT", real(d, c->field_sigma_nT));
         if (c->field_model.source == FLUXCAL_FIELD_IGRF)
             write_field_model(d, &c->field_model);
-        return;
+    } else {
+        set(d, d->root, "mean_field_nT", real(d, c->field_nT));
     }
-    set(d, d->root, "mean_field_nT", real(d, c->field_nT));
     if (c->kind == FLUXCAL_KIND_VECTOR) {
         rows = json_array();
         for (i = 0; rows != NULL && i < 3; i++)
@@ -209,6 +209,11 @@ static void write_reference(doc *d, const fluxcal_calibration *c)
         set(d, d->root, "rotation", rows);
         set(d, d->root, "rotation_deg", reals(d, c->rotation_rad, 3, 1));
         set(d, d->root, "rotation_stddev_deg", reals(d, c->rotation_stddev_rad, 3, 1));
+        if (c->reference == FLUXCAL_REFERENCE_ATTITUDE) {
+            double q[4];
+            if (fluxcal_quaternion_from_rotation(c->rotation, q) == FLUXCAL_OK)
+                set(d, d->root, "rotation_quaternion", reals(d, q, 4, 0));
+        }
     }
     if (c->reference == FLUXCAL_REFERENCE_PER_SAMPLE && c->reference_log.used)
         write_reference_log(d, &c->reference_log);

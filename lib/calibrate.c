@@ -10,6 +10,7 @@
 #define RESULT_V1_SIZE offsetof(fluxcal_calibrate_result, outliers)
 #define RESULT_V2_SIZE offsetof(fluxcal_calibrate_result, model)
 #define OPTIONS_V4_SIZE offsetof(fluxcal_calibrate_options, over_range)
+#define OPTIONS_V5_SIZE offsetof(fluxcal_calibrate_options, attitude_q)
 /* FLUXCAL_WARN_* up to 0x8000: the results of version 4 and before */
 #define WARNINGS_BEFORE_1_6 0xFFFFu
 #define RESULT_V3_SIZE offsetof(fluxcal_calibrate_result, calibration)
@@ -21,6 +22,7 @@ static size_t options_size(unsigned int version)
            : version == 2 ? OPTIONS_V2_SIZE
            : version == 3 ? OPTIONS_V3_SIZE
            : version == 4 ? OPTIONS_V4_SIZE
+           : version == 5 ? OPTIONS_V5_SIZE
                           : sizeof(fluxcal_calibrate_options);
 }
 
@@ -124,11 +126,27 @@ static int check_version_4(const fluxcal_calibrate_options *o)
     return FLUXCAL_OK;
 }
 
+/* Version 6's attitude goes with none of the other references. */
+static int check_version_6(const fluxcal_calibrate_options *o)
+{
+    int k;
+    for (k = 0; k < 3; k++)
+        if (!isfinite(o->field_ned_nT[k]))
+            return FLUXCAL_ERR_NONFINITE;
+    if (o->attitude_q == NULL)
+        return o->field_ned_per_reading_nT != NULL ? FLUXCAL_ERR_INVALID_ARGUMENT : FLUXCAL_OK;
+    if (o->reference_vectors_nT != NULL || o->log_count > 0 || o->method != FLUXCAL_METHOD_BATCH ||
+        o->model != FLUXCAL_MODEL_FULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    return FLUXCAL_OK;
+}
+
 /* The caller's options as a current struct: an older version's struct is
  * read only up to its size, with the later versions' defaults after it
  * (and an exact field, as they had). */
 static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_options *o)
 {
+    int rc;
     if (in->version < 1 || in->version > FLUXCAL_CALIBRATE_OPTIONS_VERSION)
         return FLUXCAL_ERR_VERSION;
     fluxcal_calibrate_options_init(o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
@@ -153,7 +171,8 @@ static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_o
     o->version = FLUXCAL_CALIBRATE_OPTIONS_VERSION;
     /* max_iterations, tolerance, unobservable_limit, keep_outliers and
      * outlier_sigmas: fluxcal_fit's checks */
-    return check_version_4(o);
+    rc = check_version_4(o);
+    return rc != FLUXCAL_OK ? rc : check_version_6(o);
 }
 
 /* A model's field: IGRF-14's |B| at the place and date. And the constant's
@@ -161,12 +180,26 @@ static int read_options(const fluxcal_calibrate_options *in, fluxcal_calibrate_o
 static int resolve_field(fluxcal_calibrate_options *o)
 {
     int from_model = o->field_model.source == FLUXCAL_FIELD_IGRF;
+    int ned_given = o->field_ned_nT[0] != 0.0 || o->field_ned_nT[1] != 0.0 ||
+                    o->field_ned_nT[2] != 0.0 || o->field_ned_per_reading_nT != NULL;
     if (from_model) {
+        double ned[3];
         int rc = fluxcal_igrf(o->field_model.latitude_deg, o->field_model.longitude_deg,
-                              o->field_model.altitude_km, o->field_model.decimal_year, NULL,
+                              o->field_model.altitude_km, o->field_model.decimal_year, ned,
                               &o->field_nT);
         if (rc != FLUXCAL_OK)
             return rc;
+        if (o->attitude_q != NULL && !ned_given)
+            memcpy(o->field_ned_nT, ned, sizeof ned);
+    }
+    if (o->attitude_q != NULL) {
+        /* the field is the vector's: the record's |B| is its length */
+        if (!from_model && !ned_given)
+            return FLUXCAL_ERR_NO_FIELD;
+        if (o->field_ned_per_reading_nT == NULL)
+            o->field_nT = sqrt(o->field_ned_nT[0] * o->field_ned_nT[0] +
+                               o->field_ned_nT[1] * o->field_ned_nT[1] +
+                               o->field_ned_nT[2] * o->field_ned_nT[2]);
     }
     if (o->field_sigma_nT < 0.0)
         o->field_sigma_nT = from_model ? FLUXCAL_IGRF_TOTAL_SIGMA_NT : 0.0;
@@ -187,7 +220,7 @@ static void record_from_result(const calibrate_job *job, fluxcal_calibrate_resul
     memcpy(c->covariance, r->covariance, sizeof c->covariance);
     memcpy(c->stddev, r->stddev, sizeof c->stddev);
     c->field_nT = r->field_nT;
-    if (r->reference == FLUXCAL_REFERENCE_CONSTANT) {
+    if (r->reference == FLUXCAL_REFERENCE_CONSTANT || r->reference == FLUXCAL_REFERENCE_ATTITUDE) {
         c->field_sigma_nT = o->field_sigma_nT;
         c->field_model = o->field_model;
     }
@@ -322,6 +355,18 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     job.reference = reference_nT;
     job.temperature = o.temperature_C;
     job.vectors = o.reference_vectors_nT;
+    if (rc == FLUXCAL_OK && o.attitude_q != NULL) {
+        /* the body-frame references go where a log's or the screen's readings
+         * would (neither is taken with an attitude) */
+        if (workspace_size < fluxcal_calibrate_workspace_size_for(&o, n))
+            rc = FLUXCAL_ERR_WORKSPACE_TOO_SMALL;
+        else {
+            job.body =
+                (double *)((char *)workspace + FLUXCAL_ALIGN_UP(calibrate_fit_workspace_size()));
+            rc = calibrate_body_references(&o, n, o.field_ned_nT, job.body);
+            job.vectors = job.body;
+        }
+    }
     job.ws = workspace;
     job.ws_size = calibrate_fit_workspace_size();
     job.room_to_set_aside =

@@ -102,15 +102,211 @@ static void take_vector(const calibrate_job *job, const fluxcal_vector_result *v
     memcpy(c->rotation_stddev_rad, v->stddev + 9, sizeof c->rotation_stddev_rad);
 }
 
+/* The body-frame field C^T f for one attitude q (body to NED). */
+static void body_field(const double q[4], const double f[3], double out[3])
+{
+    double w = q[0], x = q[1], y = q[2], z = q[3], c[9];
+    int i;
+    c[0] = 1.0 - 2.0 * (y * y + z * z);
+    c[1] = 2.0 * (x * y - w * z);
+    c[2] = 2.0 * (x * z + w * y);
+    c[3] = 2.0 * (x * y + w * z);
+    c[4] = 1.0 - 2.0 * (x * x + z * z);
+    c[5] = 2.0 * (y * z - w * x);
+    c[6] = 2.0 * (x * z - w * y);
+    c[7] = 2.0 * (y * z + w * x);
+    c[8] = 1.0 - 2.0 * (x * x + y * y);
+    for (i = 0; i < 3; i++)
+        out[i] = c[i] * f[0] + c[3 + i] * f[1] + c[6 + i] * f[2];
+}
+
+int calibrate_body_references(const fluxcal_calibrate_options *o, size_t n, const double ned[3],
+                              double *body)
+{
+    size_t k;
+    for (k = 0; k < n; k++) {
+        const double *q = o->attitude_q + 4 * k;
+        const double *f =
+            o->field_ned_per_reading_nT != NULL ? o->field_ned_per_reading_nT + 3 * k : ned;
+        double norm = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+        if (!isfinite(norm) || !isfinite(f[0]) || !isfinite(f[1]) || !isfinite(f[2]))
+            return FLUXCAL_ERR_NONFINITE;
+        if (fabs(norm - 1.0) > 2e-6)
+            return FLUXCAL_ERR_INVALID_ARGUMENT;
+        body_field(q, f, body + 3 * k);
+    }
+    return FLUXCAL_OK;
+}
+
+/* Reading k's residual under a fit against the field f: the corrected
+ * field less R C^T f. */
+static void attitude_residual(const calibrate_job *job, const fluxcal_vector_result *v,
+                              const double f[3], size_t k, double out[3])
+{
+    double u[3], b[3];
+    int i;
+    fluxcal_correct(&v->params, job->raw + 3 * k, u);
+    body_field(job->o->attitude_q + 4 * k, f, b);
+    for (i = 0; i < 3; i++)
+        out[i] = u[i] - (v->rotation[3 * i] * b[0] + v->rotation[3 * i + 1] * b[1] +
+                         v->rotation[3 * i + 2] * b[2]);
+}
+
+static int fit_against(const calibrate_job *job, const fluxcal_vector_options *vo,
+                       const double f[3], fluxcal_vector_result *v)
+{
+    int rc = calibrate_body_references(job->o, job->n, f, job->body);
+    fluxcal_vector_result_init(v, FLUXCAL_VECTOR_RESULT_VERSION);
+    return rc != FLUXCAL_OK ? rc : fluxcal_vector_fit(vo, job->n, job->raw, job->body, v);
+}
+
+static void twelve_of(const fluxcal_vector_result *v, double x[12])
+{
+    fluxcal_params_to_vector(&v->params, x);
+    memcpy(x + 9, v->rotation_rad, sizeof v->rotation_rad);
+}
+
+#define FIELD_ITERATIONS 4
+
+/* The field moved from the one given by a along the directions d. */
+static void moved_field(const double given[3], double d[3][3], const double a[3], double f[3])
+{
+    int i;
+    for (i = 0; i < 3; i++)
+        f[i] = given[i] + a[0] * d[0][i] + a[1] * d[1][i] + a[2] * d[2][i];
+}
+
+/* A NED field known only to field_sigma_nT per component is one error
+ * shared by every reading: the fit's noise cannot hold it, and taken as
+ * noise it both biases the estimate and inflates its 1-sigma. Its length
+ * the readings cannot tell from the scale factors (the modulus fit's case:
+ * it goes into the covariance as the field's share). Its two components
+ * across the field they can, with varied attitudes: those are estimated
+ * with the fit under a prior of field_sigma_nT, by Gauss-Newton over the
+ * fit's profile (each step the fit again at the field moved a little
+ * along each, the residuals' change per nT from it), and the fit is then
+ * the one at the field found. The twelve's covariance is widened by
+ * J P J^T, J their change per nT of field, P the three components'
+ * covariance (their posterior across the field, the prior along it). *v
+ * becomes that final fit; extra the widening (12 x 12). */
+static int attitude_field_solve(const calibrate_job *job, const fluxcal_vector_options *vo,
+                                fluxcal_vector_result *v, double extra[144])
+{
+    const fluxcal_calibrate_options *o = job->o;
+    const double *given = o->field_ned_nT;
+    double sigma_f = o->field_sigma_nT, length = o->field_nT, step = fmax(1.0, 1e-4 * length);
+    double dir[3][3], across[3] = {0.0, 0.0, 0.0}, posterior[4] = {0.0, 0.0, 0.0, 0.0};
+    double jac[12][3], x0[12];
+    int iteration, a, i, j, rc;
+    memset(extra, 0, 144 * sizeof *extra);
+    if (!(sigma_f > 0.0) || o->field_ned_per_reading_nT != NULL || !(length > 0.0))
+        return FLUXCAL_OK;
+    /* along the field, and two directions across it */
+    for (i = 0; i < 3; i++)
+        dir[0][i] = given[i] / length;
+    {
+        int least = fabs(dir[0][0]) < fabs(dir[0][1]) ? (fabs(dir[0][0]) < fabs(dir[0][2]) ? 0 : 2)
+                                                      : (fabs(dir[0][1]) < fabs(dir[0][2]) ? 1 : 2);
+        double e[3] = {0.0, 0.0, 0.0}, norm;
+        e[least] = 1.0;
+        dir[1][0] = dir[0][1] * e[2] - dir[0][2] * e[1];
+        dir[1][1] = dir[0][2] * e[0] - dir[0][0] * e[2];
+        dir[1][2] = dir[0][0] * e[1] - dir[0][1] * e[0];
+        norm = sqrt(dir[1][0] * dir[1][0] + dir[1][1] * dir[1][1] + dir[1][2] * dir[1][2]);
+        for (i = 0; i < 3; i++)
+            dir[1][i] /= norm;
+        dir[2][0] = dir[0][1] * dir[1][2] - dir[0][2] * dir[1][1];
+        dir[2][1] = dir[0][2] * dir[1][0] - dir[0][0] * dir[1][2];
+        dir[2][2] = dir[0][0] * dir[1][1] - dir[0][1] * dir[1][0];
+    }
+    for (iteration = 0; iteration <= FIELD_ITERATIONS; iteration++) {
+        fluxcal_vector_result moved[3]; /* [0] unused: along the field is exact */
+        double f[3], normal[4], gradient[2], det, noise = fmax(v->sigma_nT, 1e-9);
+        double limit = v->outlier_limit_nT;
+        size_t k;
+        moved_field(given, dir, across, f);
+        for (a = 1; a < 3; a++) {
+            double shift[3], g[3];
+            memcpy(shift, across, sizeof shift);
+            shift[a] += step;
+            moved_field(given, dir, shift, g);
+            if ((rc = fit_against(job, vo, g, &moved[a])) != FLUXCAL_OK)
+                return rc;
+        }
+        twelve_of(v, x0);
+        for (a = 1; a < 3; a++) {
+            double x[12];
+            twelve_of(&moved[a], x);
+            for (i = 0; i < 12; i++)
+                jac[i][a] = (x[i] - x0[i]) / step;
+        }
+        /* along the field exactly (a refit's own rounding, times the prior,
+         * would pass for an effect): a field longer by e is the same
+         * readings with the scale factors larger by 1 + e / |B| and the
+         * offsets smaller by it, nothing else */
+        for (i = 0; i < 12; i++)
+            jac[i][0] = i < 3 ? -x0[i] / length : i < 6 ? x0[i] / length : 0.0;
+        if (iteration == FIELD_ITERATIONS)
+            break;
+        /* the two across: the readings' normal equations and the prior's */
+        normal[0] = normal[3] = 1.0 / (sigma_f * sigma_f);
+        normal[1] = normal[2] = 0.0;
+        gradient[0] = across[1] / (sigma_f * sigma_f);
+        gradient[1] = across[2] / (sigma_f * sigma_f);
+        for (k = 0; k < job->n; k++) {
+            double r0[3], d[2][3];
+            attitude_residual(job, v, f, k, r0);
+            if (limit > 0.0 && sqrt(r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]) > limit)
+                continue; /* the fit set it aside */
+            for (a = 0; a < 2; a++) {
+                double shift[3], g[3], r1[3];
+                memcpy(shift, across, sizeof shift);
+                shift[a + 1] += step;
+                moved_field(given, dir, shift, g);
+                attitude_residual(job, &moved[a + 1], g, k, r1);
+                for (i = 0; i < 3; i++)
+                    d[a][i] = (r1[i] - r0[i]) / step;
+            }
+            for (i = 0; i < 2; i++) {
+                for (j = 0; j < 2; j++)
+                    normal[2 * i + j] +=
+                        (d[i][0] * d[j][0] + d[i][1] * d[j][1] + d[i][2] * d[j][2]) /
+                        (noise * noise);
+                gradient[i] +=
+                    (d[i][0] * r0[0] + d[i][1] * r0[1] + d[i][2] * r0[2]) / (noise * noise);
+            }
+        }
+        det = normal[0] * normal[3] - normal[1] * normal[2];
+        if (!(det > 0.0))
+            break;
+        posterior[0] = normal[3] / det;
+        posterior[1] = posterior[2] = -normal[1] / det;
+        posterior[3] = normal[0] / det;
+        across[1] -= posterior[0] * gradient[0] + posterior[1] * gradient[1];
+        across[2] -= posterior[2] * gradient[0] + posterior[3] * gradient[1];
+        moved_field(given, dir, across, f);
+        if ((rc = fit_against(job, vo, f, v)) != FLUXCAL_OK)
+            return rc;
+    }
+    /* the covariance of the three: the prior along, the posterior across */
+    for (i = 0; i < 12; i++)
+        for (j = 0; j < 12; j++)
+            extra[12 * i + j] = jac[i][0] * jac[j][0] * sigma_f * sigma_f +
+                                jac[i][1] * (posterior[0] * jac[j][1] + posterior[1] * jac[j][2]) +
+                                jac[i][2] * (posterior[2] * jac[j][1] + posterior[3] * jac[j][2]);
+    return FLUXCAL_OK;
+}
+
 int stage_vector(const calibrate_job *job, fluxcal_calibrate_result *r)
 {
     const fluxcal_calibrate_options *o = job->o;
     fluxcal_vector_options vo;
     fluxcal_vector_result v;
+    double extra[144];
     size_t listed;
     int rc;
     r->method = FLUXCAL_METHOD_VECTOR;
-    r->reference = FLUXCAL_REFERENCE_VECTOR;
+    r->reference = job->body != NULL ? FLUXCAL_REFERENCE_ATTITUDE : FLUXCAL_REFERENCE_VECTOR;
     r->calibration.kind = FLUXCAL_KIND_VECTOR;
     if (job->reference != NULL)
         r->warnings |= FLUXCAL_WARN_REFERENCE_UNUSED;
@@ -128,7 +324,22 @@ int stage_vector(const calibrate_job *job, fluxcal_calibrate_result *r)
     r->outlier_limit_nT = v.outlier_limit_nT;
     if (rc != FLUXCAL_OK)
         return rc;
+    if (job->body != NULL && (rc = attitude_field_solve(job, &vo, &v, extra)) != FLUXCAL_OK)
+        return rc;
     take_vector(job, &v, r);
+    if (job->body != NULL) {
+        fluxcal_calibration *c = &r->calibration;
+        int i, j;
+        r->field_nT = o->field_nT;
+        for (i = 0; i < 9; i++) {
+            for (j = 0; j < 9; j++)
+                r->covariance[9 * i + j] += extra[12 * i + j];
+            r->stddev[i] = sqrt(r->covariance[10 * i]);
+        }
+        for (i = 0; i < 3; i++)
+            c->rotation_stddev_rad[i] =
+                sqrt(c->rotation_stddev_rad[i] * c->rotation_stddev_rad[i] + extra[13 * (9 + i)]);
+    }
     if (v.outliers > 0) {
         r->warnings |= FLUXCAL_WARN_OUTLIERS;
         if (o->outlier_indices != NULL &&

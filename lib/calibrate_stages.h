@@ -16,6 +16,7 @@ typedef struct calibrate_job {
     size_t given;                       /* readings given */
     size_t n;                           /* readings fitted */
     const double *raw, *reference, *temperature, *vectors;
+    double *body; /* with an attitude: the field in the body frame, n x 3 (the vectors) */
     const size_t *kept_index; /* each fitted reading's place among those given; NULL: the same */
     void *ws;                 /* the fit's (or the filter's) workspace */
     size_t ws_size;
@@ -32,6 +33,11 @@ int stage_reference_log(calibrate_job *job, fluxcal_calibrate_result *r);
  * stray temperature set aside, into the same part of the workspace, and
  * the readings' size judged against the field. */
 int stage_screen(calibrate_job *job, fluxcal_calibrate_result *r);
+/* The field in the body frame for each reading, from options' attitude and
+ * its NED field (per reading, or ned, n x 3 into body). FLUXCAL_ERR_INVALID_ARGUMENT
+ * for an attitude that is not a unit quaternion (to 1e-6), _NONFINITE. */
+int calibrate_body_references(const fluxcal_calibrate_options *o, size_t n, const double ned[3],
+                              double *body);
 /* The vector calibration (vector.h), record and all. */
 int stage_vector(const calibrate_job *job, fluxcal_calibrate_result *r);
 /* The nine parameters by the batch fit (with the model's choice) or the

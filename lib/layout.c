@@ -176,6 +176,9 @@ static const fluxcal_member calibrate_options[] = {
     DOUBLE(fluxcal_calibrate_options, unit_nT),
     POINTER(fluxcal_calibrate_options, over_range),
     INT(fluxcal_calibrate_options, keep_saturated),
+    POINTER(fluxcal_calibrate_options, attitude_q),
+    DOUBLE(fluxcal_calibrate_options, field_ned_nT),
+    POINTER(fluxcal_calibrate_options, field_ned_per_reading_nT),
 };
 
 static const fluxcal_member calibrate_result[] = {

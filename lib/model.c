@@ -246,3 +246,90 @@ int fluxcal_params_to_affine(const fluxcal_params *params, fluxcal_affine *affin
     *affine = out;
     return FLUXCAL_OK;
 }
+
+int fluxcal_quaternion_from_euler(double roll_rad, double pitch_rad, double yaw_rad, double q[4])
+{
+    double cr, sr, cp, sp, cy, sy;
+    if (q == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (!isfinite(roll_rad) || !isfinite(pitch_rad) || !isfinite(yaw_rad))
+        return FLUXCAL_ERR_NONFINITE;
+    cr = cos(0.5 * roll_rad);
+    sr = sin(0.5 * roll_rad);
+    cp = cos(0.5 * pitch_rad);
+    sp = sin(0.5 * pitch_rad);
+    cy = cos(0.5 * yaw_rad);
+    sy = sin(0.5 * yaw_rad);
+    q[0] = cr * cp * cy + sr * sp * sy;
+    q[1] = sr * cp * cy - cr * sp * sy;
+    q[2] = cr * sp * cy + sr * cp * sy;
+    q[3] = cr * cp * sy - sr * sp * cy;
+    return FLUXCAL_OK;
+}
+
+/* the same pi as common/angles.h: degrees become the radians the CLI and
+ * Python would make of them */
+#define PI_FOR_ANGLES 3.14159265358979323846
+
+int fluxcal_quaternions_from_euler_deg(size_t n, const double *roll_pitch_yaw_deg, double *q)
+{
+    size_t k;
+    if (n > 0 && (roll_pitch_yaw_deg == NULL || q == NULL))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    for (k = 0; k < n; k++) {
+        const double *a = roll_pitch_yaw_deg + 3 * k;
+        int rc;
+        if (!(isfinite(a[0]) && isfinite(a[1]) && isfinite(a[2])))
+            return FLUXCAL_ERR_NONFINITE;
+        if (fabs(a[0]) > 180.0 || fabs(a[1]) > 90.0 || fabs(a[2]) > 360.0)
+            return FLUXCAL_ERR_INVALID_ARGUMENT;
+        rc = fluxcal_quaternion_from_euler(a[0] * (PI_FOR_ANGLES / 180.0),
+                                           a[1] * (PI_FOR_ANGLES / 180.0),
+                                           a[2] * (PI_FOR_ANGLES / 180.0), q + 4 * k);
+        if (rc != FLUXCAL_OK)
+            return rc;
+    }
+    return FLUXCAL_OK;
+}
+
+int fluxcal_quaternion_from_rotation(const double r[9], double q[4])
+{
+    double trace, s;
+    int i;
+    if (r == NULL || q == NULL)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    for (i = 0; i < 9; i++)
+        if (!isfinite(r[i]))
+            return FLUXCAL_ERR_NONFINITE;
+    /* Shepperd's choice of the largest of the four, for accuracy */
+    trace = r[0] + r[4] + r[8];
+    if (trace > r[0] && trace > r[4] && trace > r[8]) {
+        s = 2.0 * sqrt(1.0 + trace);
+        q[0] = 0.25 * s;
+        q[1] = (r[7] - r[5]) / s;
+        q[2] = (r[2] - r[6]) / s;
+        q[3] = (r[3] - r[1]) / s;
+    } else if (r[0] > r[4] && r[0] > r[8]) {
+        s = 2.0 * sqrt(1.0 + r[0] - r[4] - r[8]);
+        q[0] = (r[7] - r[5]) / s;
+        q[1] = 0.25 * s;
+        q[2] = (r[1] + r[3]) / s;
+        q[3] = (r[2] + r[6]) / s;
+    } else if (r[4] > r[8]) {
+        s = 2.0 * sqrt(1.0 + r[4] - r[0] - r[8]);
+        q[0] = (r[2] - r[6]) / s;
+        q[1] = (r[1] + r[3]) / s;
+        q[2] = 0.25 * s;
+        q[3] = (r[5] + r[7]) / s;
+    } else {
+        s = 2.0 * sqrt(1.0 + r[8] - r[0] - r[4]);
+        q[0] = (r[3] - r[1]) / s;
+        q[1] = (r[2] + r[6]) / s;
+        q[2] = (r[5] + r[7]) / s;
+        q[3] = 0.25 * s;
+    }
+    if (q[0] < 0.0)
+        for (i = 0; i < 4; i++)
+            q[i] = -q[i];
+    return FLUXCAL_OK;
+}

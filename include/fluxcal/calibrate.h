@@ -58,7 +58,7 @@ extern "C" {
  * correlation_widening is the largest widening of a 1-sigma, and evidence
  * beyond 7.03 times (its 99.99 % point) is a warning. docs/uncertainty.md. */
 
-#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 5
+#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 6
 #define FLUXCAL_CALIBRATE_RESULT_VERSION 5
 #define FLUXCAL_FIGURES_VERSION 2
 
@@ -162,6 +162,23 @@ typedef struct fluxcal_calibrate_options {
     int keep_saturated;              /* 1: set no saturated reading aside (they
                                         are counted and warned about all the
                                         same); default 0 */
+    /* version 6: the vehicle's attitude per reading, which with the field's
+     * vector in NED makes a vector reference in the body frame: the vector
+     * calibration (vector.h) then finds the nine parameters and R, the
+     * mounting rotation (the sensor's frame from the body's), and the record
+     * says FLUXCAL_REFERENCE_ATTITUDE. attitude_q: n x 4, qw qx qy qz, the
+     * rotation from the body frame to NED (unit, scalar first;
+     * fluxcal_quaternion_from_euler() from roll, pitch, yaw). The field:
+     * field_ned_per_reading_nT (n x 3), else field_ned_nT when not all 0,
+     * else IGRF-14's vector at field_model (FLUXCAL_ERR_NO_FIELD without
+     * any). field_sigma_nT is then the NED field's 1-sigma per component,
+     * carried into the covariance (default: IGRF's for the model, 0 for a
+     * field given). Not with reference vectors, a log, the filter or a
+     * reduced model (FLUXCAL_ERR_INVALID_ARGUMENT); the workspace must be
+     * fluxcal_calibrate_workspace_size_for()'s. */
+    const double *attitude_q;
+    double field_ned_nT[3];
+    const double *field_ned_per_reading_nT;
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {

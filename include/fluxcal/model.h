@@ -109,6 +109,24 @@ typedef struct fluxcal_affine {
  * *affine as it was. */
 FLUXCAL_API int fluxcal_params_to_affine(const fluxcal_params *params, fluxcal_affine *affine);
 
+/* The unit quaternion (qw qx qy qz, scalar first) of the rotation from the
+ * body frame to NED for aerospace Euler angles in radians: yaw about down,
+ * then pitch about the new east, then roll about the new north (Z-Y-X).
+ * FLUXCAL_ERR_NONFINITE for a non-finite angle. */
+FLUXCAL_API int fluxcal_quaternion_from_euler(double roll_rad, double pitch_rad, double yaw_rad,
+                                              double q[4]);
+/* The unit quaternion (qw >= 0) of a rotation matrix (row-major, rows
+ * orthonormal): a vector calibration's rotation as autopilots take it.
+ * FLUXCAL_ERR_NONFINITE, or _INVALID_ARGUMENT for NULL. */
+FLUXCAL_API int fluxcal_quaternion_from_rotation(const double rotation[9], double q[4]);
+
+/* The same for n attitudes: roll, pitch, yaw in degrees (3 each, as files
+ * hold them) into q (4 each). FLUXCAL_ERR_NONFINITE at the first angle
+ * that is not finite, FLUXCAL_ERR_INVALID_ARGUMENT for a roll beyond
+ * +-180, a pitch beyond +-90 or a yaw beyond +-360 degrees. */
+FLUXCAL_API int fluxcal_quaternions_from_euler_deg(size_t n, const double *roll_pitch_yaw_deg,
+                                                   double *q);
+
 #ifdef __cplusplus
 }
 #endif

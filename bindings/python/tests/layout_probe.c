@@ -78,6 +78,9 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", unit_nT);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", over_range);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", keep_saturated);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_q);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", field_ned_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", field_ned_per_reading_nT);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);

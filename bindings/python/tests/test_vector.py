@@ -87,3 +87,58 @@ def test_the_cli_gives_the_same_file(cli, tmp_path):
     run_cli(cli, "apply", str(path), "--cal", str(tmp_path / "c.json"), "--output",
             str(tmp_path / "out.csv"))
     assert np.array_equal(read_samples(tmp_path / "out.csv")[0], cal.apply(raw))
+
+
+def _attitude_run(seed, n=400):
+    """Readings of Table 1's sensor mounted at roll 2, pitch -1.5, yaw 3 deg in
+    an aircraft (roll +-30, pitch -5..10 deg, all headings), 1 nT noise."""
+    rng = np.random.default_rng(seed)
+    rpy = np.column_stack([rng.uniform(-30, 30, n), rng.uniform(-5, 10, n), rng.uniform(0, 360, n)])
+    ned = np.array([17000.0, 1200.0, 46000.0])
+
+    def rot(r, p, y):
+        r, p, y = np.radians([r, p, y])
+        cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+        return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                         [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                         [-sp, cp * sr, cp * cr]])
+    mount = rot(2.0, -1.5, 3.0)
+    body = np.array([rot(*a).T @ ned for a in rpy])
+    truth = fluxcal.Parameters.paper_table1()
+    raw = truth.forward(body @ mount.T + rng.normal(0, 1, (n, 3)))
+    return raw, rpy, ned, truth
+
+
+def test_attitude_aided_fit_finds_the_mounting():
+    """fit(attitude=, field_ned=): the library's attitude-aided vector
+    calibration, the same from Euler angles as from their quaternions."""
+    raw, rpy, ned, truth = _attitude_run(4)
+    cal = fluxcal.fit(raw, attitude=rpy, field_ned=ned)
+    assert cal.reference == "attitude" and cal.kind == "vector"
+    assert np.all(np.abs(cal.rotation_deg - [2.0, -1.5, 3.0]) < 4 * cal.rotation_stddev_deg)
+    assert np.all(np.abs(cal.bias_nT - truth.bias_nT) < 4 * cal.stddev["bias_nT"])
+    q = np.empty((len(rpy), 4))
+    assert fluxcal._native.lib.fluxcal_quaternions_from_euler_deg(
+        len(rpy), fluxcal._arrays.address(np.ascontiguousarray(rpy)),
+        fluxcal._arrays.address(q)) == 0
+    again = fluxcal.fit(raw, attitude=q, field_ned=ned)
+    assert np.array_equal(again.rotation, cal.rotation)
+    # the file keeps it
+    back = fluxcal.Calibration.from_json(cal.to_json())
+    assert back.reference == "attitude" and np.array_equal(back.rotation, cal.rotation)
+
+
+def test_attitude_refusals():
+    raw, rpy, ned, _ = _attitude_run(5, 100)
+    with pytest.raises(ValueError, match="field's vector in NED"):
+        fluxcal.fit(raw, attitude=rpy)
+    with pytest.raises(ValueError, match="give one"):
+        fluxcal.fit(raw, attitude=rpy, field_ned=ned, field=50000)
+    with pytest.raises(ValueError, match="shape"):
+        fluxcal.fit(raw, attitude=rpy[:, :2], field_ned=ned)
+    bad = rpy.copy()
+    bad[3, 1] = 95.0
+    with pytest.raises(ValueError, match="roll, pitch, yaw"):
+        fluxcal.fit(raw, attitude=bad, field_ned=ned)
+    with pytest.raises(ValueError, match="give attitude"):
+        fluxcal.fit(raw, field=50000, field_ned=ned)

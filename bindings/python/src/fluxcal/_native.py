@@ -38,7 +38,7 @@ MIN_VERSION_NUMBER = 10700
 
 EKF_OPTIONS_VERSION = 2
 EKF_STATS_VERSION = 1
-CALIBRATE_OPTIONS_VERSION = 5
+CALIBRATE_OPTIONS_VERSION = 6
 CALIBRATE_RESULT_VERSION = 5
 CALIBRATION_VERSION = 2
 EXPORT_OPTIONS_VERSION = 1
@@ -57,6 +57,7 @@ FIT_MIN_SAMPLES = 10
 METHOD_BATCH, METHOD_EKF, METHOD_VECTOR, METHOD_MANUAL = 0, 1, 2, 3
 KIND_SENSOR, KIND_THERMAL, KIND_VECTOR = 0, 1, 2
 REFERENCE_CONSTANT, REFERENCE_PER_SAMPLE, REFERENCE_RELATIVE, REFERENCE_VECTOR = 0, 1, 2, 3
+REFERENCE_ATTITUDE = 4
 FIELD_GIVEN, FIELD_IGRF = 0, 1
 DATE_NONE, DATE_GIVEN, DATE_ACQUIRED, DATE_TODAY = 0, 1, 2, 3
 MODEL_FULL, MODEL_AUTO = 0, 6
@@ -154,6 +155,7 @@ PROTOTYPES = {
     "fluxcal_readings_check_init": (c_int, [c_void_p, c_uint]),
     "fluxcal_calibration_check_readings": (c_int, [_C, c_size_t, _V, _V, _V]),
     "fluxcal_struct_layout": (POINTER(Member), [c_char_p, _size_p, _size_p]),
+    "fluxcal_quaternions_from_euler_deg": (c_int, [c_size_t, _V, _V]),
 }
 
 _E = POINTER(ExportOptions)
@@ -298,7 +300,7 @@ def _names(function, count: int) -> Tuple[str, ...]:
 #: The library's names for its enums, in enum order.
 MODEL_NAMES = _names(lib.fluxcal_model_name, MODEL_AUTO + 1)
 METHOD_NAMES = _names(lib.fluxcal_method_name, METHOD_MANUAL + 1)
-REFERENCE_NAMES = _names(lib.fluxcal_reference_name, REFERENCE_VECTOR + 1)
+REFERENCE_NAMES = _names(lib.fluxcal_reference_name, REFERENCE_ATTITUDE + 1)
 STOP_NAMES = _names(lib.fluxcal_stop_name, 4)
 PARAMETER_NAMES = _names(lib.fluxcal_param_name, 9)
 EXPORT_FORMATS = _names(file_lib.fluxcal_export_format, 5)

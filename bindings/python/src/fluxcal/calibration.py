@@ -54,7 +54,9 @@ class Calibration:
     ``reference`` says where |B| came from: "constant" (``field_nT``),
     "column" (a per-sample reference; ``field_nT`` is its mean), "relative"
     (the data's mean radius: the overall scale is not calibrated) or
-    "vector". ``raw_rms_nT``, ``residual_rms_nT`` and ``coverage`` are None
+    "vector", or "attitude" (the attitude and the field's vector in NED: a
+    vector calibration whose ``rotation`` is the sensor's mounting in the
+    body frame). ``raw_rms_nT``, ``residual_rms_nT`` and ``coverage`` are None
     for an estimate not evaluated on readings (``Ekf.estimate``; see
     ``evaluate``). Made by ``fluxcal.fit``, ``load``, ``from_json`` or by
     hand with the keywords below (the file's names).
@@ -225,7 +227,7 @@ class Calibration:
     def field_model(self) -> Optional[Dict[str, object]]:
         """Where a model put the constant field: the file's "field_model"."""
         f = self._record.field_model
-        if f.source != _native.FIELD_IGRF or self.reference != "constant":
+        if f.source != _native.FIELD_IGRF or self.reference not in ("constant", "attitude"):
             return None
         doc: Dict[str, object] = {"model": _native.IGRF_NAME, "latitude_deg": f.latitude_deg,
                                   "longitude_deg": f.longitude_deg,

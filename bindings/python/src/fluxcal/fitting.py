@@ -13,7 +13,14 @@ import numpy as np
 
 from . import _arrays, _native
 from .calibration import Calibration, _frozen_indices, _index
-from .errors import CalibrationWarning, NoFieldError, OutliersError, UnobservableError, error
+from .errors import (
+    CalibrationWarning,
+    NoFieldError,
+    OutliersError,
+    UnobservableError,
+    check,
+    error,
+)
 from .geomag import GeomagneticField
 from .model import ArrayLike
 
@@ -42,7 +49,9 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         reference_vectors: Optional[ArrayLike] = None, temperature: Optional[ArrayLike] = None,
         max_iterations: Optional[int] = None, tolerance: Optional[float] = None,
         keep_outliers: bool = False, input: Optional[str] = None,
-        reference_log_name: Optional[str] = None, unit: Optional[str] = None) -> Calibration:
+        reference_log_name: Optional[str] = None, unit: Optional[str] = None,
+        attitude: Optional[ArrayLike] = None,
+        field_ned: Optional[ArrayLike] = None) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
 
     samples:   (N, 3) raw readings in nT, N >= 10.
@@ -76,6 +85,14 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
                disturbances are, and ``Calibration.outliers`` lists them).
     input, reference_log_name: the names of the readings and of the log,
                which the calibration (and its file) records.
+    attitude:  the vehicle's attitude per reading, body to NED: (N, 4) unit
+               quaternions qw qx qy qz, or (N, 3) roll, pitch, yaw in degrees
+               (aerospace Z-Y-X). With the field's vector in NED, ``field_ned``
+               ((3,) or (N, 3), nT) or ``field=fluxcal.igrf(...)``'s, it makes the
+               attitude-aided vector calibration: ``rotation`` is then the
+               sensor's mounting in the body frame, ``apply`` gives the field in
+               the body frame, and ``field_sigma`` is each NED component's
+               1-sigma (the field's direction is estimated with the fit).
     unit:      the unit the readings were read in, for the record (the arrays
                are nT whatever it is). Readings more than 3 times larger or
                smaller than the field are refused (UnitMismatchError names
@@ -112,9 +129,9 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         raise ValueError("field, reference and reference_log each give |B|: give one, not "
                          "both")
     temps = _arrays.reference(temperature, n, "temperature")
-    arrays += [vectors, temps]
+    arrays += [vectors, temps] + _set_attitude(o, n, attitude, field_ned, field)
     o.reference_vectors_nT, o.temperature_C = _arrays.address(vectors), _arrays.address(temps)
-    _set_field(o, field, field_sigma)
+    _set_field(o, field, field_sigma, field_ned is not None)
     arrays += _set_log(o, n, times, reference_log, reference_offset, reference_max_gap)
     _set_stopping(o, sigma, max_iterations, tolerance, keep_outliers)
     names = [None if v is None else str(v).encode("utf-8")
@@ -142,7 +159,41 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     return cal
 
 
-def _set_field(o, field, field_sigma) -> None:
+def _set_attitude(o, n: int, attitude, field_ned, field) -> list:
+    """The attitude's arrays into the options (kept alive by the caller)."""
+    if attitude is None:
+        if field_ned is not None:
+            raise ValueError("field_ned is the field's vector for an attitude: give attitude=")
+        return []
+    q = _arrays._real(attitude, "attitude")
+    if q.shape == (n, 3):
+        rpy, q = q, np.empty((n, 4))
+        check(_native.lib.fluxcal_quaternions_from_euler_deg(n, _arrays.address(rpy),
+                                                             _arrays.address(q)),
+              "attitude (roll, pitch, yaw in degrees: -180 to 180, -90 to 90, -360 to 360)")
+    elif q.shape != (n, 4):
+        raise ValueError(f"attitude must have shape ({n}, 4), qw qx qy qz, or ({n}, 3), roll "
+                         f"pitch yaw in degrees; got shape {q.shape}")
+    o.attitude_q = _arrays.address(q)
+    kept = [q]
+    if field_ned is not None:
+        if field is not None:
+            raise ValueError("field and field_ned each give the field: give one")
+        ned = _arrays._real(field_ned, "field_ned")
+        if ned.shape == (3,):
+            o.field_ned_nT[:] = ned.tolist()
+        elif ned.shape == (n, 3):
+            o.field_ned_per_reading_nT = _arrays.address(ned)
+            kept.append(ned)
+        else:
+            raise ValueError(f"field_ned must have shape (3,) or ({n}, 3); got {ned.shape}")
+    elif not isinstance(field, GeomagneticField):
+        raise ValueError("an attitude needs the field's vector in NED: give field_ned= or "
+                         "field=fluxcal.igrf(...)")
+    return kept
+
+
+def _set_field(o, field, field_sigma, ned_given: bool) -> None:
     if isinstance(field, GeomagneticField):
         o.field_model = field._model()
         if field_sigma is None:
@@ -156,7 +207,7 @@ def _set_field(o, field, field_sigma) -> None:
         if not 0.0 <= o.field_sigma_nT < 1e9:
             raise ValueError(f"field_sigma must be a field 1-sigma in nT (>= 0), not "
                              f"{field_sigma!r}")
-        if field is None:
+        if field is None and not ned_given:
             raise ValueError("field_sigma is the uncertainty of a constant field: give field=")
 
 

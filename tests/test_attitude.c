@@ -1,0 +1,305 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* The attitude-aided vector calibration (calibrate.h, options version 6):
+ * the vehicle's attitude per reading and the field in NED make a vector
+ * reference in the body frame; the fit finds the nine parameters and the
+ * mounting rotation. Simulated vehicles whose truth is known: full
+ * coverage and an aircraft's (pitch -5..10 deg, roll +-30 deg, every
+ * heading), the NED field exact or known only to its 1-sigma. */
+#include "support.h"
+
+#define PI 3.14159265358979323846
+/* A mounting: the sensor's frame from the body's, R = Rz(yaw) Ry(pitch) Rx(roll). */
+static const double MOUNT_RAD[3] = {2.0 * DEG, -1.5 * DEG, 3.0 * DEG};
+static const double NED_NT[3] = {17000.0, 1200.0, 46000.0};
+
+typedef struct vehicle {
+    size_t n;
+    double *q, *raw;
+} vehicle;
+
+/* A small generator of our own: the test's draws must not move with GSL. */
+static double uniform(unsigned long *state)
+{
+    *state = *state * 6364136223846793005ul + 1442695040888963407ul;
+    return (double)(*state >> 11) / 9007199254740992.0;
+}
+
+static double gaussian(unsigned long *state)
+{
+    double u = uniform(state), v = uniform(state);
+    return sqrt(-2.0 * log(u > 0.0 ? u : 1e-300)) * cos(2.0 * PI * v);
+}
+
+static void rotation_rpy(const double rpy[3], double r[9])
+{
+    double cr = cos(rpy[0]), sr = sin(rpy[0]), cp = cos(rpy[1]), sp = sin(rpy[1]);
+    double cy = cos(rpy[2]), sy = sin(rpy[2]);
+    r[0] = cy * cp;
+    r[1] = cy * sp * sr - sy * cr;
+    r[2] = cy * sp * cr + sy * sr;
+    r[3] = sy * cp;
+    r[4] = sy * sp * sr + cy * cr;
+    r[5] = sy * sp * cr - cy * sr;
+    r[6] = -sp;
+    r[7] = cp * sr;
+    r[8] = cp * cr;
+}
+
+/* n readings of Table 1's sensor, mounted by MOUNT_RAD, noise 1 nT per
+ * axis, in a field whose NED vector is true_ned; aircraft: an aircraft's
+ * attitudes, else any. */
+static vehicle fly(unsigned long seed, size_t n, int aircraft, const double true_ned[3])
+{
+    vehicle v;
+    fluxcal_params truth;
+    double mount[9], *u;
+    size_t k;
+    int i;
+    v.n = n;
+    v.q = malloc(4 * n * sizeof *v.q);
+    v.raw = malloc(3 * n * sizeof *v.raw);
+    u = malloc(3 * n * sizeof *u);
+    assert_true(v.q != NULL && v.raw != NULL && u != NULL);
+    fluxcal_params_paper_table1(&truth);
+    rotation_rpy(MOUNT_RAD, mount);
+    for (k = 0; k < n; k++) {
+        double roll, pitch, yaw, c[9], body[3];
+        if (aircraft) {
+            roll = (uniform(&seed) * 60.0 - 30.0) * DEG;
+            pitch = (uniform(&seed) * 15.0 - 5.0) * DEG;
+            yaw = uniform(&seed) * 2.0 * PI;
+        } else {
+            roll = (uniform(&seed) * 2.0 - 1.0) * PI;
+            pitch = asin(uniform(&seed) * 2.0 - 1.0);
+            yaw = uniform(&seed) * 2.0 * PI;
+        }
+        assert_status(fluxcal_quaternion_from_euler(roll, pitch, yaw, v.q + 4 * k), FLUXCAL_OK);
+        /* the body-frame field C^T f, C = Rz(yaw) Ry(pitch) Rx(roll) */
+        {
+            const double rpy[3] = {roll, pitch, yaw};
+            rotation_rpy(rpy, c);
+        }
+        for (i = 0; i < 3; i++)
+            body[i] = c[i] * true_ned[0] + c[3 + i] * true_ned[1] + c[6 + i] * true_ned[2];
+        for (i = 0; i < 3; i++)
+            u[3 * k + i] = mount[3 * i] * body[0] + mount[3 * i + 1] * body[1] +
+                           mount[3 * i + 2] * body[2] + gaussian(&seed);
+    }
+    assert_status(fluxcal_forward_n(&truth, n, u, v.raw), FLUXCAL_OK);
+    free(u);
+    return v;
+}
+
+static void land(vehicle *v)
+{
+    free(v->q);
+    free(v->raw);
+}
+
+static int fit_vehicle(const vehicle *v, const double ned[3], double field_sigma,
+                       fluxcal_calibrate_result *r)
+{
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.attitude_q = v->q;
+    memcpy(o.field_ned_nT, ned, sizeof o.field_ned_nT);
+    o.field_sigma_nT = field_sigma;
+    return calibrate_with(&o, v->n, v->raw, NULL, r);
+}
+
+/* Full coverage: the mounting and the nine within 4 sigma; the record says
+ * where its reference came from, and corrects into the body frame. */
+static void test_mounting_recovered(void **state)
+{
+    vehicle v = fly(1, 400, 0, NED_NT);
+    fluxcal_calibrate_result r;
+    fluxcal_params truth;
+    double out[3];
+    int i;
+    (void)state;
+    fluxcal_params_paper_table1(&truth);
+    assert_status(fit_vehicle(&v, NED_NT, 0.0, &r), FLUXCAL_OK);
+    assert_int_equal(r.reference, FLUXCAL_REFERENCE_ATTITUDE);
+    assert_int_equal(r.calibration.reference, FLUXCAL_REFERENCE_ATTITUDE);
+    assert_int_equal(r.calibration.kind, FLUXCAL_KIND_VECTOR);
+    assert_string_equal(fluxcal_reference_name(FLUXCAL_REFERENCE_ATTITUDE), "attitude");
+    assert_near(r.calibration.field_nT,
+                sqrt(17000.0 * 17000.0 + 1200.0 * 1200.0 + 46000.0 * 46000.0), 1e-6);
+    assert_within_sigma(&truth, &r.params, r.covariance, 4.0);
+    for (i = 0; i < 3; i++)
+        assert_near(r.calibration.rotation_rad[i], MOUNT_RAD[i],
+                    4.0 * r.calibration.rotation_stddev_rad[i]);
+    /* the correction gives the field in the body frame */
+    assert_status(fluxcal_calibration_correct_n(&r.calibration, 1, v.raw, NULL, out), FLUXCAL_OK);
+    {
+        double c[9], rpy[3], body[3];
+        const double *q = v.q;
+        /* roll, pitch, yaw of the first attitude, back from its quaternion */
+        rpy[0] = atan2(2.0 * (q[0] * q[1] + q[2] * q[3]), 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
+        rpy[1] = asin(2.0 * (q[0] * q[2] - q[3] * q[1]));
+        rpy[2] = atan2(2.0 * (q[0] * q[3] + q[1] * q[2]), 1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]));
+        rotation_rpy(rpy, c);
+        for (i = 0; i < 3; i++)
+            body[i] = c[i] * NED_NT[0] + c[3 + i] * NED_NT[1] + c[6 + i] * NED_NT[2];
+        for (i = 0; i < 3; i++)
+            assert_near(out[i], body[i], 6.0);
+    }
+    land(&v);
+}
+
+/* The 1-sigma holds on the data it came from: over 200 seeds each of the
+ * twelve's errors over its 1-sigma has an RMS of 0.8 to 1.25, for an exact
+ * field and for one known only to 150 nT per component (each seed's true
+ * field drawn about the one given: its length goes into the scale factors
+ * and offsets, its direction is estimated with the fit), full coverage
+ * and an aircraft's. (Taken as noise, the field's error left the scale
+ * factors 5 to 7 sigma off; added on top of that, it over-covered 1.7
+ * times.) */
+static void test_mounting_sigma_holds(void **state)
+{
+    int aircraft, uncertain;
+    fluxcal_params truth;
+    double t[9];
+    (void)state;
+    fluxcal_params_paper_table1(&truth);
+    fluxcal_params_to_vector(&truth, t);
+    for (aircraft = 0; aircraft < 2; aircraft++)
+        for (uncertain = 0; uncertain < 2; uncertain++) {
+            double sum[12] = {0.0};
+            unsigned long seed;
+            int i;
+            for (seed = 1; seed <= 200; seed++) {
+                unsigned long draw = 1000 + seed;
+                double true_ned[3], e[9];
+                vehicle v;
+                fluxcal_calibrate_result r;
+                for (i = 0; i < 3; i++)
+                    true_ned[i] = NED_NT[i] + (uncertain ? 150.0 * gaussian(&draw) : 0.0);
+                v = fly(seed, 300, aircraft, true_ned);
+                assert_status(fit_vehicle(&v, NED_NT, uncertain ? 150.0 : 0.0, &r), FLUXCAL_OK);
+                fluxcal_params_to_vector(&r.params, e);
+                for (i = 0; i < 9; i++)
+                    sum[i] += (e[i] - t[i]) * (e[i] - t[i]) / r.covariance[10 * i];
+                for (i = 0; i < 3; i++) {
+                    double z = (r.calibration.rotation_rad[i] - MOUNT_RAD[i]) /
+                               r.calibration.rotation_stddev_rad[i];
+                    sum[9 + i] += z * z;
+                }
+                land(&v);
+            }
+            for (i = 0; i < 12; i++) {
+                double rms = sqrt(sum[i] / 200.0);
+                if (!(rms >= 0.8 && rms <= 1.25))
+                    fail_msg("aircraft %d, field uncertain %d: RMS z of %s %.3f", aircraft,
+                             uncertain, i < 9 ? fluxcal_param_name(i) : "a mounting angle", rms);
+            }
+        }
+}
+
+/* What cannot be had is refused, and named by the status. */
+static void test_attitude_refusals(void **state)
+{
+    vehicle v = fly(3, 100, 0, NED_NT);
+    fluxcal_calibrate_result r;
+    fluxcal_calibrate_options o;
+    const double none[3] = {0.0, 0.0, 0.0};
+    double ws_small[64];
+    (void)state;
+    /* no field to rotate */
+    assert_status(fit_vehicle(&v, none, 0.0, &r), FLUXCAL_ERR_NO_FIELD);
+    /* a quaternion that is not a rotation */
+    v.q[4 * 17] *= 1.01;
+    assert_status(fit_vehicle(&v, NED_NT, 0.0, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    v.q[4 * 17] /= 1.01;
+    v.q[4 * 18 + 2] = NAN;
+    assert_status(fit_vehicle(&v, NED_NT, 0.0, &r), FLUXCAL_ERR_NONFINITE);
+    v.q[4 * 18 + 2] = 0.0;
+    /* with another reference, the filter or a reduced model */
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.attitude_q = v.q;
+    memcpy(o.field_ned_nT, NED_NT, sizeof o.field_ned_nT);
+    o.method = FLUXCAL_METHOD_EKF;
+    assert_status(calibrate_with(&o, v.n, v.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o.method = FLUXCAL_METHOD_BATCH;
+    o.model = FLUXCAL_MODEL_DIAGONAL;
+    assert_status(calibrate_with(&o, v.n, v.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o.model = FLUXCAL_MODEL_FULL;
+    o.reference_vectors_nT = v.raw;
+    assert_status(calibrate_with(&o, v.n, v.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o.reference_vectors_nT = NULL;
+    /* a per-reading NED field without an attitude is no reference */
+    o.attitude_q = NULL;
+    o.field_ned_per_reading_nT = v.raw;
+    assert_status(calibrate_with(&o, v.n, v.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    /* the body-frame references need the workspace's readings part */
+    o.attitude_q = v.q;
+    o.field_ned_per_reading_nT = NULL;
+    fluxcal_calibrate_result_init(&r, FLUXCAL_CALIBRATE_RESULT_VERSION);
+    assert_status(fluxcal_calibrate(&o, v.n, v.raw, NULL, ws_small, sizeof ws_small, &r),
+                  FLUXCAL_ERR_WORKSPACE_TOO_SMALL);
+    land(&v);
+}
+
+/* Euler angles to quaternions: the identity, a quarter turn about each
+ * axis, and the Z-Y-X order (yaw then pitch then roll). */
+static void test_quaternion_from_euler(void **state)
+{
+    double q[4];
+    const double h = sqrt(0.5);
+    (void)state;
+    assert_status(fluxcal_quaternion_from_euler(0.0, 0.0, 0.0, q), FLUXCAL_OK);
+    assert_near(q[0], 1.0, 1e-15);
+    assert_status(fluxcal_quaternion_from_euler(PI / 2, 0.0, 0.0, q), FLUXCAL_OK);
+    assert_near(q[0], h, 1e-15);
+    assert_near(q[1], h, 1e-15);
+    assert_status(fluxcal_quaternion_from_euler(0.0, PI / 2, 0.0, q), FLUXCAL_OK);
+    assert_near(q[2], h, 1e-15);
+    assert_status(fluxcal_quaternion_from_euler(0.0, 0.0, PI / 2, q), FLUXCAL_OK);
+    assert_near(q[3], h, 1e-15);
+    /* yaw 90 then pitch 90: q = qz(90) qy(90) */
+    assert_status(fluxcal_quaternion_from_euler(0.0, PI / 2, PI / 2, q), FLUXCAL_OK);
+    assert_near(q[0], 0.5, 1e-15);
+    assert_near(q[1], -0.5, 1e-15);
+    assert_near(q[2], 0.5, 1e-15);
+    assert_near(q[3], 0.5, 1e-15);
+    assert_status(fluxcal_quaternion_from_euler(NAN, 0.0, 0.0, q), FLUXCAL_ERR_NONFINITE);
+    /* and back from the rotation matrix, for attitudes all round */
+    {
+        double rpy[3], r[9], back[4], deg[3] = {170.0, -80.0, 350.0};
+        int i, k;
+        for (k = 0; k < 50; k++) {
+            rpy[0] = (-180.0 + 7.3 * k) * DEG;
+            rpy[1] = (-89.0 + 3.6 * k) * DEG;
+            rpy[2] = (5.0 + 7.1 * k) * DEG;
+            rotation_rpy(rpy, r);
+            assert_status(fluxcal_quaternion_from_euler(rpy[0], rpy[1], rpy[2], q), FLUXCAL_OK);
+            assert_status(fluxcal_quaternion_from_rotation(r, back), FLUXCAL_OK);
+            if (q[0] < 0.0)
+                for (i = 0; i < 4; i++)
+                    q[i] = -q[i];
+            for (i = 0; i < 4; i++)
+                assert_near(back[i], q[i], 1e-12);
+        }
+        assert_status(fluxcal_quaternions_from_euler_deg(1, deg, q), FLUXCAL_OK);
+        assert_status(fluxcal_quaternion_from_euler(170.0 * DEG, -80.0 * DEG, 350.0 * DEG, back),
+                      FLUXCAL_OK);
+        for (i = 0; i < 4; i++)
+            assert_near(q[i], back[i], 1e-15);
+        deg[1] = 91.0;
+        assert_status(fluxcal_quaternions_from_euler_deg(1, deg, q), FLUXCAL_ERR_INVALID_ARGUMENT);
+        deg[1] = NAN;
+        assert_status(fluxcal_quaternions_from_euler_deg(1, deg, q), FLUXCAL_ERR_NONFINITE);
+    }
+    assert_status(fluxcal_quaternion_from_euler(0.0, 0.0, 0.0, NULL), FLUXCAL_ERR_INVALID_ARGUMENT);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_quaternion_from_euler),
+        cmocka_unit_test(test_mounting_recovered),
+        cmocka_unit_test(test_mounting_sigma_holds),
+        cmocka_unit_test(test_attitude_refusals),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
