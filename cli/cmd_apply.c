@@ -27,6 +27,7 @@ typedef struct apply_job {
     FILE *out;
     const char *output_name;
     fluxcal_readings_check seen; /* the rows written so far, in order */
+    int ned;                     /* --ned: bn, be, bd after the row, from its attitude */
 } apply_job;
 
 /* One chunk's corrected lines, until they are written in order. */
@@ -56,10 +57,10 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
     const sample_reader *reader = job->reader;
     const fluxcal_calibration *cal = job->cal;
     apply_slot *slot = slot_memory;
-    double u[3];
+    double u[3], body[3];
     size_t i, n;
     char *p;
-    if (reserve(slot, item->length + 3 * NUM_TEXT_MAX + 3) < 0) {
+    if (reserve(slot, item->length + 6 * NUM_TEXT_MAX + 6) < 0) {
         snprintf(reason, SAMPLE_REASON_MAX, "out of memory");
         return -1;
     }
@@ -95,6 +96,7 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
                      u[0], u[1], u[2], job->cal_path, job->nothing_written);
             return -1;
         }
+    memcpy(body, u, sizeof body);
     if (reader->iaga_hdz) /* H and D again, as the header names them */
         sample_xy_to_hd(&u[0], &u[1]);
     for (i = 0; i < reader->columns; i++) {
@@ -115,6 +117,21 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
             const char *field = sample_field_text(item, i, &n);
             memcpy(p, field, n);
             p += n;
+        }
+    }
+    if (job->ned) {
+        double q[4], n_e_d[3];
+        if (reader->column[COL_QW] >= 0)
+            memcpy(q, item->value + COL_QW, sizeof q);
+        else
+            fluxcal_quaternions_from_euler_deg(1, item->value + COL_ROLL, q);
+        if (fluxcal_rotate_by_quaternions(1, q, body, n_e_d) != FLUXCAL_OK) {
+            snprintf(reason, SAMPLE_REASON_MAX, "the attitude is not a rotation");
+            return -1;
+        }
+        for (i = 0; i < 3; i++) {
+            *p++ = reader->separator;
+            p += num_format(job->out_unit_nT == 1.0 ? n_e_d[i] : n_e_d[i] / job->out_unit_nT, p);
         }
     }
     *p++ = '\n';
@@ -154,6 +171,10 @@ static void write_applied(FILE *out, const char *cal_path, const fluxcal_calibra
     cli_write_comment_text(out, cal_path);
     fprintf(out, " (%s calibration, fluxcal %s", fluxcal_method_name(cal->method),
             fluxcal_version_string());
+    if (cal->kind == FLUXCAL_KIND_VECTOR)
+        fputs(cal->reference == FLUXCAL_REFERENCE_ATTITUDE ? "; bx, by, bz in the body frame"
+                                                           : "; bx, by, bz in the reference frame",
+              out);
     if (unit_nT != 1.0) {
         fputs("; bx, by, bz in ", out);
         cli_write_comment_text(out, unit);
@@ -167,6 +188,29 @@ static int applied_before(const sample_item *item)
 {
     static const char mark[] = "# fluxcal_applied:";
     return item->length >= sizeof mark - 1 && memcmp(item->text, mark, sizeof mark - 1) == 0;
+}
+
+/* --ned needs a calibration against the attitude and readings that carry
+ * theirs; 1, or 0 after saying why. */
+static int ned_possible(const fluxcal_calibration *cal, const char *cal_path,
+                        const sample_reader *reader)
+{
+    if (cal->reference != FLUXCAL_REFERENCE_ATTITUDE) {
+        cli_error("--ned: %s is not an attitude-aided calibration (its corrected field is not in "
+                  "a body frame to turn into NED)",
+                  cal_path);
+        return 0;
+    }
+    if (!(reader->column[COL_QW] >= 0 && reader->column[COL_QX] >= 0 &&
+          reader->column[COL_QY] >= 0 && reader->column[COL_QZ] >= 0) &&
+        !(reader->column[COL_ROLL] >= 0 && reader->column[COL_PITCH] >= 0 &&
+          reader->column[COL_YAW] >= 0)) {
+        cli_error("--ned: %s has no attitude (qw, qx, qy, qz or roll, pitch, yaw) to turn the "
+                  "field into NED with",
+                  reader->name);
+        return 0;
+    }
+    return 1;
 }
 
 /* The library's words on the readings just corrected; 0 when --strict
@@ -278,6 +322,7 @@ static int run_apply(const cli_command *self, const cli_args *args)
         cli_close_input(fp);
         return CLI_FAILURE;
     }
+    job.ned = cli_get(self, args, "--ned") != NULL;
     job.cal = &cal;
     job.cal_path = cal_path;
     job.reader = &reader;
@@ -318,9 +363,15 @@ static int run_apply(const cli_command *self, const cli_args *args)
             job.out_unit_nT = reader.format.unit_nT;
             out_unit_name = sample_reader_unit_name(&reader);
         }
+        if (job.ned && !ned_possible(&cal, cal_path, &reader))
+            goto fail;
         write_applied(out.fp, cal_path, &cal, job.out_unit_nT, out_unit_name);
         if (kind == SAMPLE_HEADER) {
-            if (write_line(out.fp, item.text, item.length) < 0)
+            const char names[] = {reader.separator, 'b', 'n', reader.separator, 'b', 'e',
+                                  reader.separator, 'b', 'd'};
+            if (fwrite(item.text, 1, item.length, out.fp) != item.length ||
+                (job.ned && fwrite(names, 1, sizeof names, out.fp) != sizeof names) ||
+                putc('\n', out.fp) == EOF)
                 goto write_error;
         } else {
             char reason[SAMPLE_REASON_MAX];
@@ -391,6 +442,9 @@ static const cli_option apply_options[] = {
      "refuse (exit 1, FILE not written) where apply would warn: readings outside the "
      "temperatures the calibration was fitted over, or not of the size it was fitted on, "
      "a last line without a line end"},
+    {"--ned", NULL,
+     "for an attitude-aided calibration: also write the field in NED (columns bn, be, bd "
+     "after the row's), turned by each row's attitude"},
     {"--reapply", NULL,
      "correct readings that apply wrote already (they carry # fluxcal_applied:)"},
     {"--temperature", "C",

@@ -333,3 +333,29 @@ int fluxcal_quaternion_from_rotation(const double r[9], double q[4])
             q[i] = -q[i];
     return FLUXCAL_OK;
 }
+
+int fluxcal_rotate_by_quaternions(size_t n, const double *q, const double *v, double *out)
+{
+    size_t k;
+    if (n > 0 && (q == NULL || v == NULL || out == NULL))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    for (k = 0; k < n; k++) {
+        const double *p = q + 4 * k, *x = v + 3 * k;
+        double w = p[0], a = p[1], b = p[2], c = p[3], norm = w * w + a * a + b * b + c * c;
+        double y0, y1, y2;
+        if (!isfinite(norm))
+            return FLUXCAL_ERR_NONFINITE;
+        if (fabs(sqrt(norm) - 1.0) > 1e-6)
+            return FLUXCAL_ERR_INVALID_ARGUMENT;
+        y0 = (1.0 - 2.0 * (b * b + c * c)) * x[0] + 2.0 * (a * b - w * c) * x[1] +
+             2.0 * (a * c + w * b) * x[2];
+        y1 = 2.0 * (a * b + w * c) * x[0] + (1.0 - 2.0 * (a * a + c * c)) * x[1] +
+             2.0 * (b * c - w * a) * x[2];
+        y2 = 2.0 * (a * c - w * b) * x[0] + 2.0 * (b * c + w * a) * x[1] +
+             (1.0 - 2.0 * (a * a + b * b)) * x[2];
+        out[3 * k] = y0;
+        out[3 * k + 1] = y1;
+        out[3 * k + 2] = y2;
+    }
+    return FLUXCAL_OK;
+}

@@ -285,6 +285,20 @@ static void test_quaternion_from_euler(void **state)
                       FLUXCAL_OK);
         for (i = 0; i < 4; i++)
             assert_near(q[i], back[i], 1e-15);
+        /* turning by a quaternion is its matrix's product */
+        {
+            double v[3] = {17000.0, -1200.0, 46000.0}, turned[3];
+            const double rpy2[3] = {0.3, -0.2, 2.5};
+            rotation_rpy(rpy2, r);
+            assert_status(fluxcal_quaternion_from_euler(rpy2[0], rpy2[1], rpy2[2], q), FLUXCAL_OK);
+            assert_status(fluxcal_rotate_by_quaternions(1, q, v, turned), FLUXCAL_OK);
+            for (i = 0; i < 3; i++)
+                assert_near(turned[i], r[3 * i] * v[0] + r[3 * i + 1] * v[1] + r[3 * i + 2] * v[2],
+                            1e-9);
+            q[0] *= 1.001;
+            assert_status(fluxcal_rotate_by_quaternions(1, q, v, turned),
+                          FLUXCAL_ERR_INVALID_ARGUMENT);
+        }
         deg[1] = 91.0;
         assert_status(fluxcal_quaternions_from_euler_deg(1, deg, q), FLUXCAL_ERR_INVALID_ARGUMENT);
         deg[1] = NAN;

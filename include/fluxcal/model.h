@@ -120,6 +120,13 @@ FLUXCAL_API int fluxcal_quaternion_from_euler(double roll_rad, double pitch_rad,
  * FLUXCAL_ERR_NONFINITE, or _INVALID_ARGUMENT for NULL. */
 FLUXCAL_API int fluxcal_quaternion_from_rotation(const double rotation[9], double q[4]);
 
+/* n vectors (3 each) turned by n unit quaternions (4 each, scalar first):
+ * out = C(q) v, e.g. the body-frame field into NED with the body-to-NED
+ * attitude. out may be v. FLUXCAL_ERR_NONFINITE for a non-finite
+ * quaternion, _INVALID_ARGUMENT for one whose length is not 1 to 1e-6. */
+FLUXCAL_API int fluxcal_rotate_by_quaternions(size_t n, const double *q, const double *v,
+                                              double *out);
+
 /* The same for n attitudes: roll, pitch, yaw in degrees (3 each, as files
  * hold them) into q (4 each). FLUXCAL_ERR_NONFINITE at the first angle
  * that is not finite, FLUXCAL_ERR_INVALID_ARGUMENT for a roll beyond

@@ -17,4 +17,4 @@ awk 'BEGIN { d = 3.14159265358979 / 180; n = 17000; e = 1200; dn = 46000;
     uy = s3 * c2 * bx + (s3 * s2 * s1 + c3 * c1) * by + (s3 * s2 * c1 - c3 * s1) * bz - 20 + sin(i * 78.233);
     uz = -s2 * bx + c2 * s1 * by + c2 * c1 * bz + 80 + sin(i * 37.719);
     printf "%.1f,%.4f,%.4f,%.4f,%.6f,%.6f,%.6f\n", i * 0.1, 1.002 * ux, 0.999 * uy, 1.001 * uz, r, p, y } }' > att.csv
-fluxcal-cli fit att.csv --field-ned 17000,1200,46000 --output cal.json; fluxcal-cli apply --cal cal.json att.csv | sed -n 3p
+fluxcal-cli fit att.csv --field-ned 17000,1200,46000 --output cal.json; fluxcal-cli apply --cal cal.json att.csv --ned | sed -n "1,3p"; fluxcal-cli apply --cal cal.json att.csv --ned | awk -F, 'NR > 2 { n += ($8 - 17000) ^ 2 + ($9 - 1200) ^ 2 + ($10 - 46000) ^ 2; k++ } END { printf "NED error RMS %.2f nT over %d rows\n", sqrt(n / k), k }'
