@@ -288,6 +288,14 @@ static int attitude_field_solve(const calibrate_job *job, const fluxcal_vector_o
         if ((rc = fit_against(job, vo, f, v)) != FLUXCAL_OK)
             return rc;
     }
+    /* the references back at the field found (the steps moved them), for
+     * the outliers' list */
+    {
+        double f[3];
+        moved_field(given, dir, across, f);
+        if ((rc = calibrate_body_references(o, job->n, f, job->body)) != FLUXCAL_OK)
+            return rc;
+    }
     /* the covariance of the three: the prior along, the posterior across */
     for (i = 0; i < 12; i++)
         for (j = 0; j < 12; j++)

@@ -307,13 +307,44 @@ static void test_quaternion_from_euler(void **state)
     assert_status(fluxcal_quaternion_from_euler(0.0, 0.0, 0.0, NULL), FLUXCAL_ERR_INVALID_ARGUMENT);
 }
 
+/* Spikes are set aside and listed by their place, the field known only to
+ * its 1-sigma too (its steps must not leave the references moved). */
+static void test_spikes_listed(void **state)
+{
+    double ned[3];
+    vehicle v;
+    fluxcal_calibrate_result r;
+    fluxcal_calibrate_options o;
+    size_t listed[16], k;
+    const size_t spikes[3] = {17, 140, 333};
+    (void)state;
+    memcpy(ned, NED_NT, sizeof ned);
+    ned[1] += 120.0; /* the truth off the field given, across it */
+    v = fly(8, 400, 1, ned);
+    for (k = 0; k < 3; k++)
+        v.raw[3 * spikes[k] + k] += 800.0;
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.attitude_q = v.q;
+    memcpy(o.field_ned_nT, NED_NT, sizeof o.field_ned_nT);
+    o.field_sigma_nT = 150.0;
+    o.outlier_indices = listed;
+    o.outlier_capacity = 16;
+    assert_status(calibrate_with(&o, v.n, v.raw, NULL, &r), FLUXCAL_OK);
+    assert_int_equal(r.calibration.outliers_count, 3);
+    for (k = 0; k < 3; k++)
+        assert_int_equal(listed[k], spikes[k]);
+    for (k = 0; k < 3; k++)
+        assert_near(r.calibration.rotation_rad[k], MOUNT_RAD[k],
+                    4.0 * r.calibration.rotation_stddev_rad[k]);
+    land(&v);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_quaternion_from_euler),
-        cmocka_unit_test(test_mounting_recovered),
-        cmocka_unit_test(test_mounting_sigma_holds),
-        cmocka_unit_test(test_attitude_refusals),
+        cmocka_unit_test(test_quaternion_from_euler), cmocka_unit_test(test_mounting_recovered),
+        cmocka_unit_test(test_mounting_sigma_holds),  cmocka_unit_test(test_attitude_refusals),
+        cmocka_unit_test(test_spikes_listed),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
