@@ -166,7 +166,7 @@ static void twelve_of(const fluxcal_vector_result *v, double x[12])
     memcpy(x + 9, v->rotation_rad, sizeof v->rotation_rad);
 }
 
-#define FIELD_ITERATIONS 4
+#define FIELD_ITERATIONS 8
 
 /* The field moved from the one given by a along the directions d. */
 static void moved_field(const double given[3], double d[3][3], const double a[3], double f[3])
@@ -282,8 +282,15 @@ static int attitude_field_solve(const calibrate_job *job, const fluxcal_vector_o
         posterior[0] = normal[3] / det;
         posterior[1] = posterior[2] = -normal[1] / det;
         posterior[3] = normal[0] / det;
-        across[1] -= posterior[0] * gradient[0] + posterior[1] * gradient[1];
-        across[2] -= posterior[2] * gradient[0] + posterior[3] * gradient[1];
+        {
+            double move1 = posterior[0] * gradient[0] + posterior[1] * gradient[1];
+            double move2 = posterior[2] * gradient[0] + posterior[3] * gradient[1];
+            across[1] -= move1;
+            across[2] -= move2;
+            /* converged: one more pass for the change per nT at the field found */
+            if (fabs(move1) < 1e-3 && fabs(move2) < 1e-3)
+                iteration = FIELD_ITERATIONS - 1;
+        }
         moved_field(given, dir, across, f);
         if ((rc = fit_against(job, vo, f, v)) != FLUXCAL_OK)
             return rc;
