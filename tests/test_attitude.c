@@ -7,6 +7,8 @@
  * heading), the NED field exact or known only to its 1-sigma. */
 #include "support.h"
 
+#include "scenario.h"
+
 #define PI 3.14159265358979323846
 /* A mounting: the sensor's frame from the body's, R = Rz(yaw) Ry(pitch) Rx(roll). */
 static const double MOUNT_RAD[3] = {2.0 * DEG, -1.5 * DEG, 3.0 * DEG};
@@ -17,73 +19,47 @@ typedef struct vehicle {
     double *q, *raw;
 } vehicle;
 
-/* A small generator of our own: the test's draws must not move with GSL. */
-static double uniform(unsigned long *state)
-{
-    *state = *state * 6364136223846793005ul + 1442695040888963407ul;
-    return (double)(*state >> 11) / 9007199254740992.0;
-}
-
-static double gaussian(unsigned long *state)
-{
-    double u = uniform(state), v = uniform(state);
-    return sqrt(-2.0 * log(u > 0.0 ? u : 1e-300)) * cos(2.0 * PI * v);
-}
-
-static void rotation_rpy(const double rpy[3], double r[9])
-{
-    double cr = cos(rpy[0]), sr = sin(rpy[0]), cp = cos(rpy[1]), sp = sin(rpy[1]);
-    double cy = cos(rpy[2]), sy = sin(rpy[2]);
-    r[0] = cy * cp;
-    r[1] = cy * sp * sr - sy * cr;
-    r[2] = cy * sp * cr + sy * sr;
-    r[3] = sy * cp;
-    r[4] = sy * sp * sr + cy * cr;
-    r[5] = sy * sp * cr - cy * sr;
-    r[6] = -sp;
-    r[7] = cp * sr;
-    r[8] = cp * cr;
-}
-
 /* n readings of Table 1's sensor, mounted by MOUNT_RAD, noise 1 nT per
  * axis, in a field whose NED vector is true_ned; aircraft: an aircraft's
  * attitudes, else any. */
 static vehicle fly(unsigned long seed, size_t n, int aircraft, const double true_ned[3])
 {
+    scenario_rng rng;
     vehicle v;
     fluxcal_params truth;
     double mount[9], *u;
     size_t k;
     int i;
+    scenario_rng_seed(&rng, seed);
     v.n = n;
     v.q = malloc(4 * n * sizeof *v.q);
     v.raw = malloc(3 * n * sizeof *v.raw);
     u = malloc(3 * n * sizeof *u);
     assert_true(v.q != NULL && v.raw != NULL && u != NULL);
     fluxcal_params_paper_table1(&truth);
-    rotation_rpy(MOUNT_RAD, mount);
+    scenario_rotation(MOUNT_RAD, mount);
     for (k = 0; k < n; k++) {
         double roll, pitch, yaw, c[9], body[3];
         if (aircraft) {
-            roll = (uniform(&seed) * 60.0 - 30.0) * DEG;
-            pitch = (uniform(&seed) * 15.0 - 5.0) * DEG;
-            yaw = uniform(&seed) * 2.0 * PI;
+            roll = (scenario_uniform(&rng) * 60.0 - 30.0) * DEG;
+            pitch = (scenario_uniform(&rng) * 15.0 - 5.0) * DEG;
+            yaw = scenario_uniform(&rng) * 2.0 * PI;
         } else {
-            roll = (uniform(&seed) * 2.0 - 1.0) * PI;
-            pitch = asin(uniform(&seed) * 2.0 - 1.0);
-            yaw = uniform(&seed) * 2.0 * PI;
+            roll = (scenario_uniform(&rng) * 2.0 - 1.0) * PI;
+            pitch = asin(scenario_uniform(&rng) * 2.0 - 1.0);
+            yaw = scenario_uniform(&rng) * 2.0 * PI;
         }
         assert_status(fluxcal_quaternion_from_euler(roll, pitch, yaw, v.q + 4 * k), FLUXCAL_OK);
         /* the body-frame field C^T f, C = Rz(yaw) Ry(pitch) Rx(roll) */
         {
             const double rpy[3] = {roll, pitch, yaw};
-            rotation_rpy(rpy, c);
+            scenario_rotation(rpy, c);
         }
         for (i = 0; i < 3; i++)
             body[i] = c[i] * true_ned[0] + c[3 + i] * true_ned[1] + c[6 + i] * true_ned[2];
         for (i = 0; i < 3; i++)
             u[3 * k + i] = mount[3 * i] * body[0] + mount[3 * i + 1] * body[1] +
-                           mount[3 * i + 2] * body[2] + gaussian(&seed);
+                           mount[3 * i + 2] * body[2] + scenario_gaussian(&rng);
     }
     assert_status(fluxcal_forward_n(&truth, n, u, v.raw), FLUXCAL_OK);
     free(u);
@@ -138,7 +114,7 @@ static void test_mounting_recovered(void **state)
         rpy[0] = atan2(2.0 * (q[0] * q[1] + q[2] * q[3]), 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
         rpy[1] = asin(2.0 * (q[0] * q[2] - q[3] * q[1]));
         rpy[2] = atan2(2.0 * (q[0] * q[3] + q[1] * q[2]), 1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]));
-        rotation_rpy(rpy, c);
+        scenario_rotation(rpy, c);
         for (i = 0; i < 3; i++)
             body[i] = c[i] * NED_NT[0] + c[3 + i] * NED_NT[1] + c[6 + i] * NED_NT[2];
         for (i = 0; i < 3; i++)
@@ -169,12 +145,13 @@ static void test_mounting_sigma_holds(void **state)
             unsigned long seed;
             int i;
             for (seed = 1; seed <= 200; seed++) {
-                unsigned long draw = 1000 + seed;
+                scenario_rng draw;
                 double true_ned[3], e[9];
                 vehicle v;
                 fluxcal_calibrate_result r;
+                scenario_rng_seed(&draw, 1000 + seed);
                 for (i = 0; i < 3; i++)
-                    true_ned[i] = NED_NT[i] + (uncertain ? 150.0 * gaussian(&draw) : 0.0);
+                    true_ned[i] = NED_NT[i] + (uncertain ? 150.0 * scenario_gaussian(&draw) : 0.0);
                 v = fly(seed, 300, aircraft, true_ned);
                 assert_status(fit_vehicle(&v, NED_NT, uncertain ? 150.0 : 0.0, &r), FLUXCAL_OK);
                 fluxcal_params_to_vector(&r.params, e);
@@ -271,7 +248,7 @@ static void test_quaternion_from_euler(void **state)
             rpy[0] = (-180.0 + 7.3 * k) * DEG;
             rpy[1] = (-89.0 + 3.6 * k) * DEG;
             rpy[2] = (5.0 + 7.1 * k) * DEG;
-            rotation_rpy(rpy, r);
+            scenario_rotation(rpy, r);
             assert_status(fluxcal_quaternion_from_euler(rpy[0], rpy[1], rpy[2], q), FLUXCAL_OK);
             assert_status(fluxcal_quaternion_from_rotation(r, back), FLUXCAL_OK);
             if (q[0] < 0.0)
@@ -289,7 +266,7 @@ static void test_quaternion_from_euler(void **state)
         {
             double v[3] = {17000.0, -1200.0, 46000.0}, turned[3];
             const double rpy2[3] = {0.3, -0.2, 2.5};
-            rotation_rpy(rpy2, r);
+            scenario_rotation(rpy2, r);
             assert_status(fluxcal_quaternion_from_euler(rpy2[0], rpy2[1], rpy2[2], q), FLUXCAL_OK);
             assert_status(fluxcal_rotate_by_quaternions(1, q, v, turned), FLUXCAL_OK);
             for (i = 0; i < 3; i++)

@@ -7,17 +7,24 @@
 
 #define PI 3.14159265358979323846
 
+static uint64_t mix(uint64_t z)
+{
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+/* The seed is mixed before it starts the sequence: a state of seed times
+ * the step would make seed s + 1's draws seed s's shifted by one, and runs
+ * of consecutive seeds nearly the same data. */
 void scenario_rng_seed(scenario_rng *rng, uint64_t seed)
 {
-    rng->state = seed * 0x9E3779B97F4A7C15ull + 0x1234567ull;
+    rng->state = mix(seed + 0x1234567ull);
 }
 
 static uint64_t next(scenario_rng *rng)
 {
-    uint64_t z = (rng->state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
+    return mix(rng->state += 0x9E3779B97F4A7C15ull);
 }
 
 double scenario_uniform(scenario_rng *rng)
