@@ -105,17 +105,9 @@ static void take_vector(const calibrate_job *job, const fluxcal_vector_result *v
 /* The body-frame field C^T f for one attitude q (body to NED). */
 static void body_field(const double q[4], const double f[3], double out[3])
 {
-    double w = q[0], x = q[1], y = q[2], z = q[3], c[9];
+    double c[9];
     int i;
-    c[0] = 1.0 - 2.0 * (y * y + z * z);
-    c[1] = 2.0 * (x * y - w * z);
-    c[2] = 2.0 * (x * z + w * y);
-    c[3] = 2.0 * (x * y + w * z);
-    c[4] = 1.0 - 2.0 * (x * x + z * z);
-    c[5] = 2.0 * (y * z - w * x);
-    c[6] = 2.0 * (x * z - w * y);
-    c[7] = 2.0 * (y * z + w * x);
-    c[8] = 1.0 - 2.0 * (x * x + y * y);
+    fluxcal_quaternion_matrix(q, c);
     for (i = 0; i < 3; i++)
         out[i] = c[i] * f[0] + c[3 + i] * f[1] + c[6 + i] * f[2];
 }
@@ -128,11 +120,11 @@ int calibrate_body_references(const fluxcal_calibrate_options *o, size_t n, cons
         const double *q = o->attitude_q + 4 * k;
         const double *f =
             o->field_ned_per_reading_nT != NULL ? o->field_ned_per_reading_nT + 3 * k : ned;
-        double norm = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
-        if (!isfinite(norm) || !isfinite(f[0]) || !isfinite(f[1]) || !isfinite(f[2]))
-            return FLUXCAL_ERR_NONFINITE;
-        if (fabs(norm - 1.0) > 2e-6)
-            return FLUXCAL_ERR_INVALID_ARGUMENT;
+        int rc = fluxcal_quaternion_check(q);
+        if (rc == FLUXCAL_OK && !(isfinite(f[0]) && isfinite(f[1]) && isfinite(f[2])))
+            rc = FLUXCAL_ERR_NONFINITE;
+        if (rc != FLUXCAL_OK)
+            return rc;
         body_field(q, f, body + 3 * k);
     }
     return FLUXCAL_OK;

@@ -23,6 +23,11 @@ int fluxcal_check_temperatures(size_t n, const double *t_C);
 /* 1 when r (row-major) is a rotation: finite, rows orthonormal to 1e-9,
  * determinant +1. */
 int fluxcal_is_rotation(const double r[9]);
+/* A quaternion (qw qx qy qz) as an attitude: FLUXCAL_OK for unit length to
+ * 1e-6, _NONFINITE, _INVALID_ARGUMENT otherwise; and its rotation matrix
+ * (row-major), the one fluxcal_rotate_by_quaternions() applies. */
+int fluxcal_quaternion_check(const double q[4]);
+void fluxcal_quaternion_matrix(const double q[4], double c[9]);
 
 /* Validate a caller buffer for an object of need bytes and zero it. */
 int fluxcal_workspace_claim(void *workspace, size_t have, size_t need);

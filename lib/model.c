@@ -334,28 +334,43 @@ int fluxcal_quaternion_from_rotation(const double r[9], double q[4])
     return FLUXCAL_OK;
 }
 
+int fluxcal_quaternion_check(const double q[4])
+{
+    double norm = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+    if (!isfinite(norm))
+        return FLUXCAL_ERR_NONFINITE;
+    return fabs(sqrt(norm) - 1.0) <= 1e-6 ? FLUXCAL_OK : FLUXCAL_ERR_INVALID_ARGUMENT;
+}
+
+void fluxcal_quaternion_matrix(const double q[4], double c[9])
+{
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    c[0] = 1.0 - 2.0 * (y * y + z * z);
+    c[1] = 2.0 * (x * y - w * z);
+    c[2] = 2.0 * (x * z + w * y);
+    c[3] = 2.0 * (x * y + w * z);
+    c[4] = 1.0 - 2.0 * (x * x + z * z);
+    c[5] = 2.0 * (y * z - w * x);
+    c[6] = 2.0 * (x * z - w * y);
+    c[7] = 2.0 * (y * z + w * x);
+    c[8] = 1.0 - 2.0 * (x * x + y * y);
+}
+
 int fluxcal_rotate_by_quaternions(size_t n, const double *q, const double *v, double *out)
 {
     size_t k;
     if (n > 0 && (q == NULL || v == NULL || out == NULL))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     for (k = 0; k < n; k++) {
-        const double *p = q + 4 * k, *x = v + 3 * k;
-        double w = p[0], a = p[1], b = p[2], c = p[3], norm = w * w + a * a + b * b + c * c;
-        double y0, y1, y2;
-        if (!isfinite(norm))
-            return FLUXCAL_ERR_NONFINITE;
-        if (fabs(sqrt(norm) - 1.0) > 1e-6)
-            return FLUXCAL_ERR_INVALID_ARGUMENT;
-        y0 = (1.0 - 2.0 * (b * b + c * c)) * x[0] + 2.0 * (a * b - w * c) * x[1] +
-             2.0 * (a * c + w * b) * x[2];
-        y1 = 2.0 * (a * b + w * c) * x[0] + (1.0 - 2.0 * (a * a + c * c)) * x[1] +
-             2.0 * (b * c - w * a) * x[2];
-        y2 = 2.0 * (a * c - w * b) * x[0] + 2.0 * (b * c + w * a) * x[1] +
-             (1.0 - 2.0 * (a * a + b * b)) * x[2];
-        out[3 * k] = y0;
-        out[3 * k + 1] = y1;
-        out[3 * k + 2] = y2;
+        const double *x = v + 3 * k;
+        double c[9], y[3];
+        int i, rc = fluxcal_quaternion_check(q + 4 * k);
+        if (rc != FLUXCAL_OK)
+            return rc;
+        fluxcal_quaternion_matrix(q + 4 * k, c);
+        for (i = 0; i < 3; i++)
+            y[i] = c[3 * i] * x[0] + c[3 * i + 1] * x[1] + c[3 * i + 2] * x[2];
+        memcpy(out + 3 * k, y, sizeof y);
     }
     return FLUXCAL_OK;
 }
