@@ -121,7 +121,7 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
     }
     if (job->ned) {
         double q[4], n_e_d[3];
-        if (reader->column[COL_QW] >= 0)
+        if (sample_reader_attitude(reader) == 4)
             memcpy(q, item->value + COL_QW, sizeof q);
         else
             fluxcal_quaternions_from_euler_deg(1, item->value + COL_ROLL, q);
@@ -201,10 +201,7 @@ static int ned_possible(const fluxcal_calibration *cal, const char *cal_path,
                   cal_path);
         return 0;
     }
-    if (!(reader->column[COL_QW] >= 0 && reader->column[COL_QX] >= 0 &&
-          reader->column[COL_QY] >= 0 && reader->column[COL_QZ] >= 0) &&
-        !(reader->column[COL_ROLL] >= 0 && reader->column[COL_PITCH] >= 0 &&
-          reader->column[COL_YAW] >= 0)) {
+    if (sample_reader_attitude(reader) == 0) {
         cli_error("--ned: %s has no attitude (qw, qx, qy, qz or roll, pitch, yaw) to turn the "
                   "field into NED with",
                   reader->name);

@@ -41,6 +41,15 @@ static const char *const column_names[COL_KNOWN][9] = {
 
 #define known_name(k) (column_names[k][0])
 
+/* How many of the count known columns from first the file has. */
+static int columns_present(const sample_reader *r, int first, int count)
+{
+    int k, present = 0;
+    for (k = first; k < first + count; k++)
+        present += r->column[k] >= 0;
+    return present;
+}
+
 /* The columns that hold a field, in the file's unit: bx by bz, ref, the
  * vector reference, the field in NED. */
 static int field_column(int k)
@@ -965,8 +974,7 @@ static int parse_row(const sample_reader *r, sample_field *fields, const char *l
     }
     if (r->iaga_hdz)
         sample_hd_to_xy(&value[COL_BX], &value[COL_BY]);
-    if (r->column[COL_QW] >= 0 && r->column[COL_QX] >= 0 && r->column[COL_QY] >= 0 &&
-        r->column[COL_QZ] >= 0) {
+    if (columns_present(r, COL_QW, 4) == 4) {
         double norm = sqrt(value[COL_QW] * value[COL_QW] + value[COL_QX] * value[COL_QX] +
                            value[COL_QY] * value[COL_QY] + value[COL_QZ] * value[COL_QZ]);
         if (!(fabs(norm - 1.0) <= 1e-6)) {
@@ -1200,6 +1208,11 @@ static void append(char *text, size_t size, const char *piece)
         n = size - used - 1;
     memcpy(text + used, piece, n);
     text[used + n] = '\0';
+}
+
+int sample_reader_attitude(const sample_reader *r)
+{
+    return columns_present(r, COL_QW, 4) == 4 ? 4 : columns_present(r, COL_ROLL, 3) == 3 ? 3 : 0;
 }
 
 const char *sample_reader_unit_name(const sample_reader *r)
@@ -1485,36 +1498,25 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     set->has_t = r.column[COL_T] >= 0;
     set->has_temp = r.column[COL_TEMP] >= 0;
     set->has_over = r.column[COL_OVER] >= 0;
-    set->has_ref_vector =
-        r.column[COL_REF_X] >= 0 && r.column[COL_REF_Y] >= 0 && r.column[COL_REF_Z] >= 0;
-    set->has_attitude =
-        r.column[COL_QW] >= 0 && r.column[COL_QX] >= 0 && r.column[COL_QY] >= 0 &&
-                r.column[COL_QZ] >= 0
-            ? 4
-        : r.column[COL_ROLL] >= 0 && r.column[COL_PITCH] >= 0 && r.column[COL_YAW] >= 0 ? 3
-                                                                                        : 0;
-    set->has_field_ned =
-        r.column[COL_FIELD_N] >= 0 && r.column[COL_FIELD_E] >= 0 && r.column[COL_FIELD_D] >= 0;
-    if ((set->has_attitude != 4 && (r.column[COL_QW] >= 0 || r.column[COL_QX] >= 0 ||
-                                    r.column[COL_QY] >= 0 || r.column[COL_QZ] >= 0)) ||
-        (set->has_attitude != 3 &&
-         (r.column[COL_ROLL] >= 0 || r.column[COL_PITCH] >= 0 || r.column[COL_YAW] >= 0))) {
+    set->has_ref_vector = columns_present(&r, COL_REF_X, 3) == 3;
+    set->has_attitude = sample_reader_attitude(&r);
+    set->has_field_ned = columns_present(&r, COL_FIELD_N, 3) == 3;
+    if ((set->has_attitude != 4 && columns_present(&r, COL_QW, 4) > 0) ||
+        (set->has_attitude != 3 && columns_present(&r, COL_ROLL, 3) > 0)) {
         snprintf(message, size,
                  "%s:%lu: an attitude needs all of qw, qx, qy, qz, or all of roll, pitch, yaw "
                  "(one of the two)",
                  r.name, r.line);
         goto done;
     }
-    if (!set->has_field_ned &&
-        (r.column[COL_FIELD_N] >= 0 || r.column[COL_FIELD_E] >= 0 || r.column[COL_FIELD_D] >= 0)) {
+    if (!set->has_field_ned && columns_present(&r, COL_FIELD_N, 3) > 0) {
         snprintf(message, size,
                  "%s:%lu: the field in NED needs all three of field_n, field_e "
                  "and field_d",
                  r.name, r.line);
         goto done;
     }
-    if (!set->has_ref_vector &&
-        (r.column[COL_REF_X] >= 0 || r.column[COL_REF_Y] >= 0 || r.column[COL_REF_Z] >= 0)) {
+    if (!set->has_ref_vector && columns_present(&r, COL_REF_X, 3) > 0) {
         snprintf(message, size,
                  "%s:%lu: a vector reference needs all three of ref_x, ref_y and ref_z", r.name,
                  r.line);

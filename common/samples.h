@@ -142,6 +142,9 @@ int sample_reader_init_format(sample_reader *reader, FILE *fp, const char *name,
  * fluxcal's own form, as a phrase ("semicolon-separated; columns mx, my, mz
  * as bx, by, bz; in uT"), or "" when nothing was. */
 void sample_reader_describe(const sample_reader *reader, char *text, size_t size);
+/* The attitude the file gives each reading: 4 (qw, qx, qy, qz), 3 (roll,
+ * pitch, yaw) or 0 (none, or not all of either). */
+int sample_reader_attitude(const sample_reader *reader);
 /* The field's unit as the header's names gave it ("uT"), or NULL. */
 const char *sample_reader_unit_name(const sample_reader *reader);
 void sample_reader_free(sample_reader *reader);
