@@ -276,18 +276,31 @@ static long read_text(const char *text, size_t length, double first[COL_KNOWN], 
     return rows;
 }
 
+/* A reader over text (NUL-terminated) with the format's unit_given and
+ * strict_end; the stream to close after sample_reader_free. */
+static FILE *open_reader(const char *text, int unit_given, int strict_end, sample_reader *r)
+{
+    FILE *fp = fmemopen((void *)text, strlen(text), "rb");
+    sample_format format;
+    assert_non_null(fp);
+    sample_format_init(&format);
+    format.unit_given = unit_given;
+    if (unit_given)
+        format.unit_nT = 1.0;
+    format.strict_end = strict_end;
+    assert_int_equal(sample_reader_init_format(r, fp, "mem.csv", &format), 0);
+    return fp;
+}
+
 static long read_text_strict(const char *text, size_t length, char *message)
 {
-    FILE *fp = fmemopen((void *)text, length, "rb");
-    sample_format format;
     sample_reader r;
     sample_item item;
     long rows = 0;
     sample_kind k;
-    assert_non_null(fp);
-    sample_format_init(&format);
-    format.strict_end = 1;
-    assert_int_equal(sample_reader_init_format(&r, fp, "mem.csv", &format), 0);
+    FILE *fp;
+    (void)length; /* the text is NUL-terminated */
+    fp = open_reader(text, 0, 1, &r);
     while ((k = sample_reader_next(&r, &item)) != SAMPLE_END && k != SAMPLE_ERROR)
         rows += k == SAMPLE_ROW;
     if (k == SAMPLE_ERROR) {
@@ -762,15 +775,11 @@ static void test_reader_layouts(void **state)
     size_t i;
     (void)state;
     for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-        FILE *fp = fmemopen((void *)cases[i].text, strlen(cases[i].text), "rb");
-        sample_format format;
         sample_reader r;
         sample_item item;
         char described[400];
         sample_kind k;
-        sample_format_init(&format);
-        format.unit_given = cases[i].unit_given;
-        assert_int_equal(sample_reader_init_format(&r, fp, "mem.csv", &format), 0);
+        FILE *fp = open_reader(cases[i].text, cases[i].unit_given, 0, &r);
         while ((k = sample_reader_next(&r, &item)) != SAMPLE_ROW)
             if (k == SAMPLE_ERROR || k == SAMPLE_END)
                 fail_msg("case %zu: %s", i, r.message);
@@ -805,16 +814,10 @@ static void test_reader_layout_refusals(void **state)
     size_t i;
     (void)state;
     for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
-        FILE *fp = fmemopen((void *)cases[i].text, strlen(cases[i].text), "rb");
-        sample_format format;
         sample_reader r;
         sample_item item;
         sample_kind k;
-        sample_format_init(&format);
-        format.unit_given = cases[i].unit_given;
-        if (cases[i].unit_given)
-            format.unit_nT = 1.0;
-        assert_int_equal(sample_reader_init_format(&r, fp, "mem.csv", &format), 0);
+        FILE *fp = open_reader(cases[i].text, cases[i].unit_given, 0, &r);
         while ((k = sample_reader_next(&r, &item)) != SAMPLE_ERROR)
             if (k == SAMPLE_END)
                 fail_msg("case %zu was read", i);
