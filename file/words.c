@@ -696,7 +696,10 @@ static const char *const option_problems[] = {
     "a lag is taken over the readings' times: give them",
     "another sensor is its calibration and its raw readings: give both",
     "another sensor's field is the reference: it takes no field, other reference, reference "
-    "log, attitude, reduced model or ekf method"};
+    "log, attitude, reduced model or ekf method",
+    "a gyro's rates turn the field over the readings' times: give them",
+    "a gyro's kinematics are the reference: they take no other reference, reference log, "
+    "attitude, other sensor, lag, reduced model or ekf method"};
 
 int fluxcal_calibrate_options_words(const fluxcal_calibrate_options *options, int with_reference,
                                     char *buffer, size_t size, size_t *needed)

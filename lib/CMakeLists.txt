@@ -3,6 +3,7 @@ set(FLUXCAL_SOURCES
   calibrate.c
   calibrate_ekf.c
   calibrate_accel.c
+  calibrate_gyro.c
   calibrate_lag.c
   calibrate_nine.c
   calibrate_stages.c

@@ -12,6 +12,7 @@
 #define OPTIONS_V4_SIZE offsetof(fluxcal_calibrate_options, over_range)
 #define OPTIONS_V5_SIZE offsetof(fluxcal_calibrate_options, attitude_q)
 #define OPTIONS_V6_SIZE offsetof(fluxcal_calibrate_options, estimate_lag)
+#define OPTIONS_V7_SIZE offsetof(fluxcal_calibrate_options, gyro_rad_s)
 /* FLUXCAL_WARN_* up to 0x8000: the results of version 4 and before */
 #define WARNINGS_BEFORE_1_6 0xFFFFu
 /* and up to 0x80000: version 5's */
@@ -19,6 +20,7 @@
 #define RESULT_V3_SIZE offsetof(fluxcal_calibrate_result, calibration)
 #define RESULT_V4_SIZE (RESULT_V3_SIZE + FLUXCAL_CALIBRATION_V1_SIZE)
 #define RESULT_V5_SIZE (RESULT_V3_SIZE + FLUXCAL_CALIBRATION_V2_SIZE)
+#define RESULT_V6_SIZE offsetof(fluxcal_calibrate_result, gyro_bias_rad_s)
 
 static size_t options_size(unsigned int version)
 {
@@ -28,6 +30,7 @@ static size_t options_size(unsigned int version)
            : version == 4 ? OPTIONS_V4_SIZE
            : version == 5 ? OPTIONS_V5_SIZE
            : version == 6 ? OPTIONS_V6_SIZE
+           : version == 7 ? OPTIONS_V7_SIZE
                           : sizeof(fluxcal_calibrate_options);
 }
 
@@ -38,6 +41,7 @@ static size_t result_size(unsigned int version)
            : version == 3 ? RESULT_V3_SIZE
            : version == 4 ? RESULT_V4_SIZE
            : version == 5 ? RESULT_V5_SIZE
+           : version == 6 ? RESULT_V6_SIZE
                           : sizeof(fluxcal_calibrate_result);
 }
 
@@ -244,11 +248,17 @@ static int options_problem(const fluxcal_calibrate_options *o, unsigned int call
         (o->field_nT > 0.0 || from_model || scalar_reference || o->reference_vectors_nT != NULL ||
          o->attitude_q != NULL || is_ekf || reduced))
         return FLUXCAL_OPTIONS_AGAINST_ALONE;
+    if (o->gyro_rad_s != NULL && o->times_s == NULL)
+        return FLUXCAL_OPTIONS_GYRO_WITHOUT_TIMES;
+    if (o->gyro_rad_s != NULL &&
+        (scalar_reference || o->reference_vectors_nT != NULL || o->attitude_q != NULL ||
+         o->against != NULL || is_ekf || reduced || lagged))
+        return FLUXCAL_OPTIONS_GYRO_ALONE;
     if (lagged && o->attitude_q == NULL)
         return FLUXCAL_OPTIONS_LAG_WITHOUT_ATTITUDE;
     if (lagged && o->times_s == NULL)
         return FLUXCAL_OPTIONS_LAG_WITHOUT_TIMES;
-    if (o->log_count == 0 && o->times_s != NULL && o->attitude_q == NULL)
+    if (o->log_count == 0 && o->times_s != NULL && o->attitude_q == NULL && o->gyro_rad_s == NULL)
         return FLUXCAL_OPTIONS_TIMES_WITHOUT_LOG;
     if (o->reference_vectors_nT != NULL && o->attitude_q != NULL)
         return FLUXCAL_OPTIONS_VECTOR_TWICE;
@@ -387,7 +397,8 @@ static int calibrate_run(const calibrate_job *given, fluxcal_calibrate_result *r
         job.temperature != NULL ? fluxcal_check_temperatures(job.n, job.temperature) : FLUXCAL_OK;
     r->method = o->method;
     r->samples = job.n;
-    r->calibration.kind = job.vectors != NULL ? FLUXCAL_KIND_VECTOR : FLUXCAL_KIND_SENSOR;
+    r->calibration.kind =
+        job.vectors != NULL || o->gyro_rad_s != NULL ? FLUXCAL_KIND_VECTOR : FLUXCAL_KIND_SENSOR;
     if (rc == FLUXCAL_OK && job.n < FLUXCAL_FIT_MIN_SAMPLES)
         rc = FLUXCAL_ERR_TOO_FEW_SAMPLES;
     if (rc == FLUXCAL_OK && o->log_count > 0)
@@ -402,17 +413,19 @@ static int calibrate_run(const calibrate_job *given, fluxcal_calibrate_result *r
         job.caller_version >= 4 && job.vectors == NULL)
         r->warnings |= FLUXCAL_WARN_FIELD_UNUSED;
     if (rc == FLUXCAL_OK)
-        rc = job.vectors != NULL ? stage_vector(&job, r) : stage_nine(&job, r);
+        rc = o->gyro_rad_s != NULL ? stage_gyro(&job, r)
+             : job.vectors != NULL ? stage_vector(&job, r)
+                                   : stage_nine(&job, r);
     if (rc == FLUXCAL_ERR_TOO_FEW_SAMPLES)
         r->unobservable = FLUXCAL_PARAM_ALL;
-    if (job.vectors != NULL && job.temperature != NULL)
+    if ((job.vectors != NULL || o->gyro_rad_s != NULL) && job.temperature != NULL)
         r->warnings |= FLUXCAL_WARN_TEMPERATURE_UNUSED;
-    if (rc == FLUXCAL_OK && job.vectors == NULL)
+    if (rc == FLUXCAL_OK && job.vectors == NULL && o->gyro_rad_s == NULL)
         list_nine_outliers(&job, r);
     if (rc == FLUXCAL_OK && o->accel != NULL)
         rc = stage_accel(&job, r);
     record_from_result(&job, r);
-    if (rc == FLUXCAL_OK && job.temperature != NULL && job.vectors == NULL)
+    if (rc == FLUXCAL_OK && job.temperature != NULL && job.vectors == NULL && o->gyro_rad_s == NULL)
         rc = stage_thermal(&job, r);
     if (r->calibration.outliers_count > 0 && o->outlier_indices != NULL)
         r->calibration.outliers = o->outlier_indices;

@@ -30,24 +30,12 @@ static void turn(const double r[9], const double v[3], double out[3])
         out[i] = r[3 * i] * v[0] + r[3 * i + 1] * v[1] + r[3 * i + 2] * v[2];
 }
 
-/* r exp([t]x), by Rodrigues */
+/* r exp([t]x) */
 static void turn_by(const double r[9], const double t[3], double out[9])
 {
-    double angle = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]), e[9], k[3] = {0.0, 0.0, 0.0};
-    double s = sin(angle), c = 1.0 - cos(angle);
+    double e[9];
     int i, j, m;
-    if (angle > 0.0)
-        for (i = 0; i < 3; i++)
-            k[i] = t[i] / angle;
-    e[0] = 1.0 - c * (k[1] * k[1] + k[2] * k[2]);
-    e[1] = -s * k[2] + c * k[0] * k[1];
-    e[2] = s * k[1] + c * k[0] * k[2];
-    e[3] = s * k[2] + c * k[0] * k[1];
-    e[4] = 1.0 - c * (k[0] * k[0] + k[2] * k[2]);
-    e[5] = -s * k[0] + c * k[1] * k[2];
-    e[6] = -s * k[1] + c * k[0] * k[2];
-    e[7] = s * k[0] + c * k[1] * k[2];
-    e[8] = 1.0 - c * (k[0] * k[0] + k[1] * k[1]);
+    fluxcal_rotation_exp(t, e);
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++) {
             out[3 * i + j] = 0.0;

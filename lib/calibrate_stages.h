@@ -60,6 +60,9 @@ size_t calibrate_accel_space_per_reading(void);
  * job->accel_space. FLUXCAL_ERR_UNOBSERVABLE when gravity was seen in too
  * few directions. */
 int stage_accel(const calibrate_job *job, fluxcal_calibrate_result *r);
+/* Gyro-aided calibration (options' gyro_rad_s, calibrate_gyro.c), record
+ * and all. */
+int stage_gyro(const calibrate_job *job, fluxcal_calibrate_result *r);
 /* The vector calibration (vector.h), record and all. */
 int stage_vector(const calibrate_job *job, fluxcal_calibrate_result *r);
 /* The nine parameters by the batch fit (with the model's choice) or the

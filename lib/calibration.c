@@ -25,7 +25,7 @@ const char *fluxcal_kind_name(int kind)
 
 const char *fluxcal_method_name(int method)
 {
-    static const char *const names[] = {"batch", "ekf", "vector", "manual"};
+    static const char *const names[] = {"batch", "ekf", "vector", "manual", "gyro"};
     return NAME_OF(names, method);
 }
 

@@ -55,6 +55,11 @@ int fluxcal_scaled_spd(size_t n, const double *a, double lambda, const double *b
 
 /* Roll, pitch, yaw of a rotation r = Rz(yaw) Ry(pitch) Rx(roll). */
 void fluxcal_euler_of_rotation(const double r[9], double rpy[3]);
+/* exp([t]x), the turn by |t| about t (Rodrigues), row-major. */
+void fluxcal_rotation_exp(const double t[3], double out[9]);
+/* The parameters whose K^-1 A^-1 is the upper-triangular w (row-major,
+ * positive diagonal), with bias b: A K = w^-1. */
+void fluxcal_params_from_upper(const double w[9], const double b[3], fluxcal_params *p);
 
 /* The rotation nearest h (Kabsch, vector.c): 0, or -1 when h has no
  * definite nearest one. */

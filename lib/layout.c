@@ -201,6 +201,7 @@ static const fluxcal_member calibrate_options[] = {
     POINTER(fluxcal_calibrate_options, accel),
     POINTER(fluxcal_calibrate_options, against),
     POINTER(fluxcal_calibrate_options, against_raw_nT),
+    POINTER(fluxcal_calibrate_options, gyro_rad_s),
 };
 
 static const fluxcal_member calibrate_result[] = {
@@ -235,6 +236,8 @@ static const fluxcal_member calibrate_result[] = {
     UINT(fluxcal_calibrate_result, held),
     INT(fluxcal_calibrate_result, determinable_model),
     NESTED(fluxcal_calibrate_result, calibration, fluxcal_calibration),
+    DOUBLE(fluxcal_calibrate_result, gyro_bias_rad_s),
+    DOUBLE(fluxcal_calibrate_result, gyro_bias_stddev_rad_s),
 };
 
 static const fluxcal_member figures[] = {

@@ -462,3 +462,39 @@ void fluxcal_euler_of_rotation(const double r[9], double rpy[3])
     rpy[1] = -asin(fmax(-1.0, fmin(1.0, r[6])));
     rpy[2] = atan2(r[3], r[0]);
 }
+
+void fluxcal_rotation_exp(const double t[3], double out[9])
+{
+    double angle = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]), k[3] = {0.0, 0.0, 0.0};
+    double s = sin(angle), c = 1.0 - cos(angle);
+    int i;
+    if (angle > 0.0)
+        for (i = 0; i < 3; i++)
+            k[i] = t[i] / angle;
+    out[0] = 1.0 - c * (k[1] * k[1] + k[2] * k[2]);
+    out[1] = -s * k[2] + c * k[0] * k[1];
+    out[2] = s * k[1] + c * k[0] * k[2];
+    out[3] = s * k[2] + c * k[0] * k[1];
+    out[4] = 1.0 - c * (k[0] * k[0] + k[2] * k[2]);
+    out[5] = -s * k[0] + c * k[1] * k[2];
+    out[6] = -s * k[1] + c * k[0] * k[2];
+    out[7] = s * k[0] + c * k[1] * k[2];
+    out[8] = 1.0 - c * (k[0] * k[0] + k[1] * k[1]);
+}
+
+void fluxcal_params_from_upper(const double w[9], const double b[3], fluxcal_params *p)
+{
+    double u01, u02, u12, kx = 1.0 / w[0], ky = 1.0 / w[4], kz = 1.0 / w[8];
+    u01 = -w[1] * kx * ky;
+    u12 = -w[5] * ky * kz;
+    u02 = -(w[1] * u12 + w[2] * kz) * kx;
+    p->bias_nT[0] = b[0];
+    p->bias_nT[1] = b[1];
+    p->bias_nT[2] = b[2];
+    p->scale[0] = kx;
+    p->scale[1] = ky;
+    p->scale[2] = kz;
+    p->nonorth_rad[0] = u01 / ky;
+    p->nonorth_rad[1] = u02 / kz;
+    p->nonorth_rad[2] = u12 / kz;
+}

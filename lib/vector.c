@@ -258,19 +258,7 @@ static double median_length(size_t n, const double *raw, const double *ref, cons
 /* The parameters of the state: A K = W^-1, and roll, pitch, yaw of R. */
 static void state_to_q(const vector_state *s, double q[NV], fluxcal_params *p)
 {
-    double u01, u02, u12, kx = 1.0 / s->w[0], ky = 1.0 / s->w[4], kz = 1.0 / s->w[8];
-    u01 = -s->w[1] * kx * ky;
-    u12 = -s->w[5] * ky * kz;
-    u02 = -(s->w[1] * u12 + s->w[2] * kz) * kx;
-    p->bias_nT[0] = s->b[0];
-    p->bias_nT[1] = s->b[1];
-    p->bias_nT[2] = s->b[2];
-    p->scale[0] = kx;
-    p->scale[1] = ky;
-    p->scale[2] = kz;
-    p->nonorth_rad[0] = u01 / ky;
-    p->nonorth_rad[1] = u02 / kz;
-    p->nonorth_rad[2] = u12 / kz;
+    fluxcal_params_from_upper(s->w, s->b, p);
     fluxcal_params_to_vector(p, q);
     fluxcal_euler_of_rotation(s->r, q + 9);
 }
@@ -280,35 +268,14 @@ static void state_to_q(const vector_state *s, double q[NV], fluxcal_params *p)
 static void move_state(const vector_state *s, const double delta[NV], vector_state *out)
 {
     static const int w_index[6] = {0, 1, 2, 4, 5, 8};
-    double th = length3(delta + 9), k[3], kx[9], rot[9];
+    double rot[9];
     int i, j, m;
     *out = *s;
     for (i = 0; i < 6; i++)
         out->w[w_index[i]] += delta[i];
     for (i = 0; i < 3; i++)
         out->b[i] += delta[6 + i];
-    for (i = 0; i < 9; i++)
-        rot[i] = i % 4 == 0 ? 1.0 : 0.0;
-    if (th > 0.0) {
-        for (i = 0; i < 3; i++)
-            k[i] = delta[9 + i] / th;
-        kx[0] = 0.0;
-        kx[1] = -k[2];
-        kx[2] = k[1];
-        kx[3] = k[2];
-        kx[4] = 0.0;
-        kx[5] = -k[0];
-        kx[6] = -k[1];
-        kx[7] = k[0];
-        kx[8] = 0.0;
-        for (i = 0; i < 3; i++)
-            for (j = 0; j < 3; j++) {
-                double kk = 0.0;
-                for (m = 0; m < 3; m++)
-                    kk += kx[3 * i + m] * kx[3 * m + j];
-                rot[3 * i + j] += sin(th) * kx[3 * i + j] + (1.0 - cos(th)) * kk;
-            }
-    }
+    fluxcal_rotation_exp(delta + 9, rot);
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++) {
             out->r[3 * i + j] = 0.0;

@@ -6,7 +6,7 @@ pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 # One cmocka executable per area, each a ctest test.
 set(FLUXCAL_TEST_AREAS api model fit calibrate calibration outliers ekf observability sim paper realdata
   screen models
-  geomag vector thermal attitude)
+  geomag vector thermal attitude gyro)
 if(NOT FLUXCAL_SANITIZE)
   # It replaces malloc for the whole process, which the sanitizers own.
   list(APPEND FLUXCAL_TEST_AREAS noalloc)

@@ -35,7 +35,9 @@ static const int options_problem_expected[][2] = {
     {FLUXCAL_OPTIONS_LAG_WITHOUT_TIMES, FLUXCAL_ERR_INVALID_ARGUMENT},
     {FLUXCAL_OPTIONS_NEGATIVE, FLUXCAL_ERR_INVALID_ARGUMENT},
     {FLUXCAL_OPTIONS_AGAINST_INCOMPLETE, FLUXCAL_ERR_INVALID_ARGUMENT},
-    {FLUXCAL_OPTIONS_AGAINST_ALONE, FLUXCAL_ERR_INVALID_ARGUMENT}};
+    {FLUXCAL_OPTIONS_AGAINST_ALONE, FLUXCAL_ERR_INVALID_ARGUMENT},
+    {FLUXCAL_OPTIONS_GYRO_WITHOUT_TIMES, FLUXCAL_ERR_INVALID_ARGUMENT},
+    {FLUXCAL_OPTIONS_GYRO_ALONE, FLUXCAL_ERR_INVALID_ARGUMENT}};
 
 #define OPTIONS_PROBLEM_CASES (sizeof options_problem_expected / sizeof options_problem_expected[0])
 
@@ -122,6 +124,12 @@ static inline void set_options_problem(int k, fluxcal_calibrate_options *o, doub
     case 25: /* (a record's address stands for one: the check looks at no byte of it) */
         o->against = (const fluxcal_calibration *)(const void *)arrays, o->against_raw_nT = arrays;
         o->field_nT = 5e4;
+        break;
+    case 26:
+        o->gyro_rad_s = arrays;
+        break;
+    case 27:
+        o->gyro_rad_s = o->times_s = arrays, o->method = FLUXCAL_METHOD_EKF, o->field_nT = 5e4;
         break;
     default:
         break;

@@ -58,8 +58,8 @@ extern "C" {
  * correlation_widening is the largest widening of a 1-sigma, and evidence
  * beyond 7.03 times (its 99.99 % point) is a warning. docs/uncertainty.md. */
 
-#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 7
-#define FLUXCAL_CALIBRATE_RESULT_VERSION 6
+#define FLUXCAL_CALIBRATE_OPTIONS_VERSION 8
+#define FLUXCAL_CALIBRATE_RESULT_VERSION 7
 #define FLUXCAL_FIGURES_VERSION 2
 
 /* The parameters a model holds, as a FLUXCAL_PARAM_BIT mask (0 for full or
@@ -210,6 +210,22 @@ typedef struct fluxcal_calibrate_options {
      * another reference, a log, the filter or a reduced model. */
     const fluxcal_calibration *against;
     const double *against_raw_nT;
+    /* version 8: a gyro's rates beside the readings (n x 3, rad/s, in the
+     * gyro's frame), with times_s (n, strictly increasing): gyro-aided
+     * calibration, for when no field model and no attitude is trusted.
+     * The field is fixed in space, so in the gyro's frame it turns against
+     * the rates, dB/dt = -w x B: over each interval between two readings
+     * that fixes the nine parameters but their common scale, the rotation
+     * R from the gyro's frame (the record's kind VECTOR, method GYRO) and
+     * the gyro's bias (the result's, not the record's: it changes at each
+     * power-up), from rotations of any size about at least two axes.
+     * The scale comes from field_nT or a field model (reference CONSTANT,
+     * with field_sigma_nT), else from the readings' spread (RELATIVE, a
+     * warning). Not with another reference, a log, an attitude, the
+     * filter, a reduced model or a lag (FLUXCAL_OPTIONS_GYRO_ALONE).
+     * Readings set aside before the fit break the intervals they sit in.
+     * docs/attitude.md. */
+    const double *gyro_rad_s;
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {
@@ -270,6 +286,10 @@ typedef struct fluxcal_calibrate_result {
     /* version 5: the record above is of FLUXCAL_CALIBRATION_VERSION 2
      * (version 4's is of version 1); version 6's of version 3; nothing is
      * added here. */
+    /* version 7: a gyro-aided fit's estimate of the gyro's bias (rad/s, its
+     * frame; what it reads at rest) and its 1-sigma; 0 otherwise. */
+    double gyro_bias_rad_s[3];
+    double gyro_bias_stddev_rad_s[3];
 } fluxcal_calibrate_result;
 
 FLUXCAL_API int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options,
@@ -316,7 +336,10 @@ enum {
     FLUXCAL_OPTIONS_LAG_WITHOUT_ATTITUDE = 21, /* a lag with no attitude to lag behind */
     FLUXCAL_OPTIONS_LAG_WITHOUT_TIMES = 22,    /* a lag with no times to take it over */
     FLUXCAL_OPTIONS_AGAINST_INCOMPLETE = 23,   /* another sensor's calibration or readings alone */
-    FLUXCAL_OPTIONS_AGAINST_ALONE = 24         /* another sensor with another reference */
+    FLUXCAL_OPTIONS_AGAINST_ALONE = 24,        /* another sensor with another reference */
+    FLUXCAL_OPTIONS_GYRO_WITHOUT_TIMES = 25,   /* a gyro's rates with no times to turn over */
+    FLUXCAL_OPTIONS_GYRO_ALONE = 26            /* a gyro with another reference, a log,
+                                                  an attitude, ekf, a model or a lag */
 };
 
 /* The first problem fluxcal_calibrate() would find in options (NULL: the

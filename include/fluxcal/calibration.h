@@ -46,7 +46,9 @@ typedef enum fluxcal_method {
     FLUXCAL_METHOD_BATCH = 0,  /* fluxcal_fit(): closed-form start, Levenberg-Marquardt */
     FLUXCAL_METHOD_EKF = 1,    /* the online filter (ekf.h), one pass, in sample order */
     FLUXCAL_METHOD_VECTOR = 2, /* fluxcal_vector_fit(), against reference vectors */
-    FLUXCAL_METHOD_MANUAL = 3  /* given, not fitted (a record filled by hand) */
+    FLUXCAL_METHOD_MANUAL = 3, /* given, not fitted (a record filled by hand) */
+    FLUXCAL_METHOD_GYRO = 4    /* the gyro's kinematics (calibrate.h's gyro_rad_s): kind
+                                  VECTOR into the gyro's frame */
 } fluxcal_method;
 
 /* Which parameters a batch fit determines (MATLAB magcal's sym, diag and
@@ -434,7 +436,8 @@ FLUXCAL_API unsigned int fluxcal_readings_findings(const fluxcal_calibration *ca
 /* Names as every front end spells them (and the calibration file): NULL
  * for a value that is none of them. */
 FLUXCAL_API const char *fluxcal_kind_name(int kind);     /* "sensor", "thermal", "vector" */
-FLUXCAL_API const char *fluxcal_method_name(int method); /* "batch", "ekf", "vector", "manual" */
+FLUXCAL_API const char *fluxcal_method_name(int method); /* "batch", "ekf", "vector", "manual",
+                                                            "gyro" */
 FLUXCAL_API const char *fluxcal_reference_name(int reference); /* "constant", "column",
                                                                   "relative", "vector" */
 FLUXCAL_API const char *fluxcal_stop_name(int stop);           /* "none", "small step",

@@ -8,7 +8,7 @@
  * The ABI has its own number (the SONAME, libfluxcal.so.1), which changes only
  * on an incompatible change; releases of 1.x only ever add. */
 #define FLUXCAL_VERSION_MAJOR 1
-#define FLUXCAL_VERSION_MINOR 8
+#define FLUXCAL_VERSION_MINOR 9
 #define FLUXCAL_VERSION_PATCH 0
 
 #define FLUXCAL_VERSION_NUMBER                                                                     \

@@ -87,6 +87,7 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", accel);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", against);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", against_raw_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", gyro_rad_s);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
@@ -120,6 +121,8 @@ int main(void)
     FIELD(fluxcal_calibrate_result, "CalibrateResult", held);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", determinable_model);
     FIELD(fluxcal_calibrate_result, "CalibrateResult", calibration);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", gyro_bias_rad_s);
+    FIELD(fluxcal_calibrate_result, "CalibrateResult", gyro_bias_stddev_rad_s);
 
     SIZE(fluxcal_field_model, "FieldModel");
     FIELD(fluxcal_field_model, "FieldModel", source);

@@ -222,3 +222,20 @@ def test_two_magnetometers_into_one_frame():
         fluxcal.fit(disturbed, against=(first, run.samples))
     with pytest.raises(ValueError, match="another sensor's field is the reference"):
         fluxcal.fit(raw2, field=50000, against=(first, run.samples))
+
+
+def test_a_gyro_calibrates_without_a_field_model():
+    run = fluxcal.simulate(vehicle="tumble", mount_deg=(1.7, -1.1, 2.9), count=1200, seed=4)
+    bias = np.array([0.01, -0.005, 0.002])
+    rates = run.gyro_rad_s + bias
+    cal = fluxcal.fit(run.samples, field=50000, times=run.t_s, gyro=rates)
+    assert cal.method == "gyro" and cal.kind == "vector"
+    z = (np.array(cal.rotation_deg) - (1.7, -1.1, 2.9)) / np.array(cal.rotation_stddev_deg)
+    assert np.all(np.abs(z) < 4), z
+    zb = (np.array(cal.gyro_bias["rad_s"]) - bias) / np.array(cal.gyro_bias["stddev_rad_s"])
+    assert np.all(np.abs(zb) < 4), zb
+    assert fluxcal.Calibration.from_json(cal.to_json()).method == "gyro"
+    with pytest.raises(ValueError, match="give them"):
+        fluxcal.fit(run.samples, field=50000, gyro=rates)
+    with pytest.raises(ValueError, match="gyro must have"):
+        fluxcal.fit(run.samples, field=50000, times=run.t_s, gyro=rates[:10])

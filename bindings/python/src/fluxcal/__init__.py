@@ -22,7 +22,7 @@ from .geomag import GeomagneticField, decimal_year, igrf
 from .model import Affine, Parameters
 from .simulation import Simulation, simulate
 
-__version__ = "1.8.0"
+__version__ = "1.9.0"
 #: The libfluxcal in use: its version and the file the loader mapped.
 library_version: str = _native.library_version
 library_path: str = _native.library_path

@@ -34,12 +34,12 @@ from typing import Callable, List, Optional, Tuple
 SONAME = "libfluxcal.so.1"
 FILE_SONAME = "libfluxcal-file.so.1"
 #: The oldest 1.x whose interface this package uses (FLUXCAL_VERSION_NUMBER form).
-MIN_VERSION_NUMBER = 10800
+MIN_VERSION_NUMBER = 10900
 
 EKF_OPTIONS_VERSION = 2
 EKF_STATS_VERSION = 1
-CALIBRATE_OPTIONS_VERSION = 7
-CALIBRATE_RESULT_VERSION = 6
+CALIBRATE_OPTIONS_VERSION = 8
+CALIBRATE_RESULT_VERSION = 7
 CALIBRATION_VERSION = 3
 EXPORT_OPTIONS_VERSION = 1
 SIM_OPTIONS_VERSION = 3
@@ -54,7 +54,7 @@ IGRF_MIN_ALTITUDE_KM = -1000.0
 IGRF_TOTAL_SIGMA_NT = 150.0
 FIT_MIN_SAMPLES = 10
 
-METHOD_BATCH, METHOD_EKF, METHOD_VECTOR, METHOD_MANUAL = 0, 1, 2, 3
+METHOD_BATCH, METHOD_EKF, METHOD_VECTOR, METHOD_MANUAL, METHOD_GYRO = 0, 1, 2, 3, 4
 KIND_SENSOR, KIND_THERMAL, KIND_VECTOR = 0, 1, 2
 REFERENCE_CONSTANT, REFERENCE_PER_SAMPLE, REFERENCE_RELATIVE, REFERENCE_VECTOR = 0, 1, 2, 3
 REFERENCE_ATTITUDE, REFERENCE_SENSOR = 4, 5
@@ -301,7 +301,7 @@ def _names(function, count: int) -> Tuple[str, ...]:
 
 #: The library's names for its enums, in enum order.
 MODEL_NAMES = _names(lib.fluxcal_model_name, MODEL_AUTO + 1)
-METHOD_NAMES = _names(lib.fluxcal_method_name, METHOD_MANUAL + 1)
+METHOD_NAMES = _names(lib.fluxcal_method_name, METHOD_GYRO + 1)
 REFERENCE_NAMES = _names(lib.fluxcal_reference_name, REFERENCE_SENSOR + 1)
 STOP_NAMES = _names(lib.fluxcal_stop_name, 4)
 PARAMETER_NAMES = _names(lib.fluxcal_param_name, 9)

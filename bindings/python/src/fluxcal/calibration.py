@@ -68,6 +68,10 @@ class Calibration:
     hand with the keywords below (the file's names).
     """
 
+    #: a gyro-aided fit's estimate of the gyro's bias ("rad_s", "stddev_rad_s"); the file
+    #: does not keep it (a gyro's bias changes at each power-up)
+    gyro_bias: Optional[dict] = None
+
     def __init__(self, bias_nT: ArrayLike = (0.0, 0.0, 0.0), scale: ArrayLike = (1.0, 1.0, 1.0),
                  nonorthogonality_deg: ArrayLike = (0.0, 0.0, 0.0), *,
                  stddev: Optional[Dict[str, ArrayLike]] = None,

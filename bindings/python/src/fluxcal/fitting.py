@@ -46,7 +46,8 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         attitude: Optional[ArrayLike] = None, field_ned: Optional[ArrayLike] = None,
         lag: Optional[float] = None, estimate_lag: bool = False,
         max_lag: Optional[float] = None, accel: Optional[ArrayLike] = None,
-        against: Optional[Tuple[Calibration, ArrayLike]] = None) -> Calibration:
+        against: Optional[Tuple[Calibration, ArrayLike]] = None,
+        gyro: Optional[ArrayLike] = None) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
 
     samples:   (N, 3) raw readings in nT, N >= 10.
@@ -101,6 +102,11 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
                raw (N, 3) readings taken with these: its corrected field is the
                reference, so this sensor is calibrated into its frame, and
                ``Calibration.consistency`` says how well the two agree.
+    gyro:      (N, 3) a gyro's rates beside the readings (rad/s, its frame), with
+               ``times``: gyro-aided calibration, no field model or attitude
+               needed (the field's size, when given, sets the scale); the
+               calibration is into the gyro's frame, and ``gyro_bias`` holds
+               the gyro's bias and its 1-sigma (rad/s).
     unit:      the unit the readings were read in, for the record (the arrays
                are nT whatever it is). Readings more than 3 times larger or
                smaller than the field are refused (UnitMismatchError names
@@ -134,6 +140,11 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         raise ValueError(f"accel must have the samples' shape {raw.shape}; got {acc.shape}")
     o.accel = _arrays.address(acc)
     arrays.append(acc)
+    rates = None if gyro is None else _arrays.samples(gyro, "gyro")
+    if rates is not None and rates.shape != raw.shape:
+        raise ValueError(f"gyro must have the samples' shape {raw.shape}; got {rates.shape}")
+    o.gyro_rad_s = _arrays.address(rates)
+    arrays.append(rates)
     if against is not None:
         try:
             other, other_raw = against
@@ -179,6 +190,9 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     listed = _NO_OUTLIERS if record.outliers_count == 0 else \
         _frozen_indices(outliers[:record.outliers_count])
     cal = Calibration._from_record(record, listed)
+    if gyro is not None:
+        cal.gyro_bias = {"rad_s": tuple(result.gyro_bias_rad_s),
+                         "stddev_rad_s": tuple(result.gyro_bias_stddev_rad_s)}
     if record.warnings or record.notes:
         for note in cal.warnings:
             _warnings.warn(note, CalibrationWarning, stacklevel=2)
