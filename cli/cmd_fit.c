@@ -24,11 +24,13 @@
 
 /* The command line, checked. */
 typedef struct fit_args {
-    const char *input, *output, *report, *reference_path;
+    const char *input, *output, *report, *reference_path, *attitude_path;
     int json, force, method, model, threads, keep_outliers;
     double sigma, field_sigma, reference_offset, reference_max_gap, field_ned[3], lag, max_lag;
     int have_sigma, have_field, have_field_sigma, have_offset, have_gap, have_field_ned;
-    int estimate_lag, have_lag, have_max_lag, sensor;
+    int estimate_lag, have_lag, have_max_lag, sensor, gyro;
+    double attitude_offset, attitude_max_gap;
+    int have_attitude_offset, have_attitude_gap;
     const char *against_path;
     field_choice field;
     sample_format format;
@@ -39,7 +41,7 @@ typedef struct fit_args {
 typedef struct fit_job {
     fit_args a;
     sample_rows_options rows;
-    sample_set set, log;
+    sample_set set, log, attitude_log;
     fluxcal_calibrate_options options;
     fluxcal_calibrate_result result;
     size_t *outliers;            /* the record lists them here */
@@ -77,6 +79,11 @@ static int check_choices(const cli_command *self, fit_args *a)
                                      "--reference FILE: give it");
     if (a->have_gap && !(a->reference_max_gap > 0.0))
         return cli_usage_error(self, "--reference-max-gap must be a time in seconds (> 0)");
+    if ((a->have_attitude_offset || a->have_attitude_gap) && a->attitude_path == NULL)
+        return cli_usage_error(self, "--attitude-offset and --attitude-max-gap apply to "
+                                     "--attitude FILE: give it");
+    if (a->have_attitude_gap && !(a->attitude_max_gap > 0.0))
+        return cli_usage_error(self, "--attitude-max-gap must be a time in seconds (> 0)");
     if (a->have_field_sigma && !a->have_field && !a->have_field_ned)
         return cli_usage_error(self, "--field-sigma is the uncertainty of --field: give --field");
     if (a->have_field_ned && a->have_field)
@@ -102,6 +109,8 @@ static int parse_args(const cli_command *self, const cli_args *args, fit_args *a
     a->output = cli_get(self, args, "--output");
     a->report = cli_get(self, args, "--report");
     a->reference_path = cli_get(self, args, "--reference");
+    a->attitude_path = cli_get(self, args, "--attitude");
+    a->attitude_max_gap = 1.0;
     a->json = cli_get(self, args, "--json") != NULL;
     a->force = cli_get(self, args, "--force") != NULL;
     a->keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
@@ -131,10 +140,15 @@ static int parse_args(const cli_command *self, const cli_args *args, fit_args *a
             0 ||
         cli_sample_format(self, args, &a->format, &a->unit_name) < 0 ||
         (a->have_lag = cli_get_number(self, args, "--lag", &a->lag)) < 0 ||
+        (a->have_attitude_offset =
+             cli_get_number(self, args, "--attitude-offset", &a->attitude_offset)) < 0 ||
+        (a->have_attitude_gap =
+             cli_get_number(self, args, "--attitude-max-gap", &a->attitude_max_gap)) < 0 ||
         (a->have_max_lag = cli_get_number(self, args, "--max-lag", &a->max_lag)) < 0 ||
         (a->threads = cli_threads(self, args)) < 0)
         return CLI_USAGE;
     a->estimate_lag = cli_get(self, args, "--estimate-lag") != NULL;
+    a->gyro = cli_get(self, args, "--gyro") != NULL;
     a->against_path = cli_get(self, args, "--against");
     a->sensor = 1;
     if (cli_get(self, args, "--sensor") != NULL) {
@@ -290,6 +304,50 @@ static int read_log(const cli_command *self, fit_job *job)
     return CLI_OK;
 }
 
+/* --attitude: the vehicle's attitude log, its Euler angles as quaternions.
+ * CLI_OK, or after saying why. */
+static int read_attitude_log(const cli_command *self, fit_job *job)
+{
+    const fit_args *a = &job->a;
+    sample_format format;
+    size_t k;
+    if (!job->set.has_t)
+        return cli_usage_error(self,
+                               "%s has no t column: --attitude joins the log to each sample "
+                               "by its time",
+                               sample_display_name(a->input));
+    if (job->set.has_attitude)
+        return cli_usage_error(self,
+                               "%s has an attitude of its own; --attitude would replace it: "
+                               "give one of the two",
+                               sample_display_name(a->input));
+    if (strcmp(a->attitude_path, "-") == 0 &&
+        (strcmp(a->input, "-") == 0 ||
+         (a->reference_path != NULL && strcmp(a->reference_path, "-") == 0)))
+        return cli_usage_error(self, "only one of the files can be standard input");
+    sample_format_init(&format);
+    format.attitude_log = 1;
+    if (read_set(job, a->attitude_path, &format, &job->attitude_log, 0) != CLI_OK)
+        return CLI_FAILURE;
+    if (job->attitude_log.count < 2) {
+        cli_error("%s: one entry: an attitude log needs two at least to interpolate between",
+                  sample_display_name(a->attitude_path));
+        return CLI_FAILURE;
+    }
+    if (job->attitude_log.has_attitude == 3)
+        for (k = 0; k < job->attitude_log.count; k++) {
+            double q[4];
+            if (fluxcal_quaternions_from_euler_deg(1, job->attitude_log.attitude + 4 * k, q) !=
+                FLUXCAL_OK) {
+                cli_error("%s: entry %zu: roll, pitch, yaw are not an attitude",
+                          sample_display_name(a->attitude_path), k + 1);
+                return CLI_FAILURE;
+            }
+            memcpy(job->attitude_log.attitude + 4 * k, q, sizeof q);
+        }
+    return CLI_OK;
+}
+
 /* A vector reference takes none of the scalar ones. */
 static int check_vector_file(const cli_command *self, const fit_job *job)
 {
@@ -321,6 +379,24 @@ static int check_vector_file(const cli_command *self, const fit_job *job)
 
 /* ---- The one call ---- */
 
+/* With an attitude, the field's vector in NED: from the file, --field-ned
+ * or the model. CLI_OK, or CLI_FAILURE after saying why. */
+static int field_ned_options(fit_job *job)
+{
+    const fit_args *a = &job->a;
+    if (!job->set.has_field_ned && !a->have_field_ned && !(a->have_field && a->field.from_model)) {
+        cli_error("%s has an attitude: the fit needs the field's vector in NED, from "
+                  "--field-ned N,E,D, --field igrf:LAT,LON,ALT_KM[,DATE] or the columns "
+                  "field_n, field_e, field_d",
+                  a->attitude_path != NULL ? sample_display_name(a->attitude_path)
+                                           : sample_display_name(a->input));
+        return CLI_FAILURE;
+    }
+    if (a->have_field && !a->field.from_model)
+        job->options.field_nT = 0.0; /* the vector's length stands for it */
+    return CLI_OK;
+}
+
 /* An attitude's options: the quaternions (Euler angles become them, in
  * place), and the field's vector in NED from the file, --field-ned, or the
  * model. CLI_OK, or CLI_FAILURE after saying why. */
@@ -342,16 +418,7 @@ static int attitude_options(fit_job *job)
     o->attitude_q = job->set.attitude;
     /* the readings' times, for a lag (asked for, or only looked for) */
     o->times_s = job->set.has_t ? job->set.t : NULL;
-    if (!job->set.has_field_ned && !a->have_field_ned && !(a->have_field && a->field.from_model)) {
-        cli_error("%s has an attitude: the fit needs the field's vector in NED, from "
-                  "--field-ned N,E,D, --field igrf:LAT,LON,ALT_KM[,DATE] or the columns "
-                  "field_n, field_e, field_d",
-                  sample_display_name(a->input));
-        return CLI_FAILURE;
-    }
-    if (a->have_field && !a->field.from_model)
-        o->field_nT = 0.0; /* the vector's length stands for it */
-    return CLI_OK;
+    return field_ned_options(job);
 }
 
 /* The options for the core from the command line and the file. */
@@ -394,10 +461,32 @@ static int set_options(fit_job *job)
         o->field_ned_per_reading_nT = job->set.field_ned;
     else if (a->have_field_ned)
         memcpy(o->field_ned_nT, a->field_ned, sizeof o->field_ned_nT);
-    if (job->set.has_attitude && attitude_options(job) != CLI_OK)
+    /* --gyro is the reference chosen: an attitude beside it is not one */
+    if (job->set.has_attitude && !a->gyro && attitude_options(job) != CLI_OK)
         return CLI_FAILURE;
     o->temperature_C = job->set.has_temp ? job->set.temp : NULL;
     o->accel = job->set.has_accel ? job->set.accel : NULL;
+    if (a->gyro) {
+        if (!job->set.has_gyro) {
+            cli_error("%s: --gyro needs the gyro's rates in columns gx, gy, gz (rad/s)",
+                      sample_display_name(a->input));
+            return CLI_FAILURE;
+        }
+        /* (without times the library refuses, in words) */
+        o->gyro_rad_s = job->set.gyro;
+        o->times_s = job->set.has_t ? job->set.t : NULL;
+    }
+    if (a->attitude_path != NULL) {
+        o->attitude_log_count = job->attitude_log.count;
+        o->attitude_log_t_s = job->attitude_log.t;
+        o->attitude_log_q = job->attitude_log.attitude;
+        o->attitude_log_offset_s = a->attitude_offset;
+        o->attitude_log_max_gap_s = a->attitude_max_gap;
+        o->attitude_log_name = sample_display_name(a->attitude_path);
+        o->times_s = job->set.t;
+        if (field_ned_options(job) != CLI_OK)
+            return CLI_FAILURE;
+    }
     if (a->against_path != NULL) {
         o->against = &job->against;
         o->against_raw_nT = job->set.raw2;
@@ -655,11 +744,17 @@ static int write_report(FILE *out, const fit_job *job, const char *reference_tex
 static int publish(const fit_job *job, const char *text, const char *reference_text)
 {
     const fit_args *a = &job->a;
-    const char *inputs[3] = {a->input, a->reference_path, NULL};
+    const char *inputs[4] = {NULL, NULL, NULL, NULL};
     outfile cal_out, report_out, *outputs[2];
     char message[768];
-    size_t count = 0;
+    size_t count = 0, read = 0;
     int rc;
+    /* the files read, which no output may replace */
+    inputs[read++] = a->input;
+    if (a->reference_path != NULL)
+        inputs[read++] = a->reference_path;
+    if (a->attitude_path != NULL)
+        inputs[read++] = a->attitude_path;
     if (cli_stop_signal) {
         cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
         return CLI_FAILURE;
@@ -726,7 +821,12 @@ static void print_method(FILE *out, const fit_job *job)
 {
     const fluxcal_calibration *c = &job->result.calibration;
     static const char *const stops[] = {"none", "small step", "no improvement", "iteration limit"};
-    if (c->kind == FLUXCAL_KIND_VECTOR)
+    if (c->method == FLUXCAL_METHOD_GYRO)
+        fprintf(out,
+                "  method      gyro-aided: the field's turn against the rates (total "
+                "least-squares start + %u Levenberg-Marquardt steps)\n",
+                c->iterations);
+    else if (c->kind == FLUXCAL_KIND_VECTOR)
         fprintf(out,
                 "  method      vector maximum likelihood (linear least-squares start + %u "
                 "alternating refinements)\n",
@@ -837,14 +937,19 @@ static void print_figures(FILE *out, const fluxcal_calibration *c)
 {
     int cells = (int)floor(c->coverage * FLUXCAL_COVERAGE_CELLS + 0.5);
     fprintf(out,
-            c->kind == FLUXCAL_KIND_VECTOR
+            c->method == FLUXCAL_METHOD_GYRO
+                ? "\n  turn error RMS     %.4g nT before, %.4g nT after correction (the field "
+                  "from one reading to the next against the rates)\n"
+            : c->kind == FLUXCAL_KIND_VECTOR
                 ? "\n  vector error RMS   %.4g nT before, %.4g nT after correction\n"
                 : "\n  modulus error RMS  %.4g nT before, %.4g nT after correction\n",
             c->raw_rms_nT, c->residual_rms_nT);
     fprintf(out, "  noise sigma        %.4g nT (%s)\n", c->sigma_nT,
-            c->noise_nT > 0.0                ? "--sigma; the covariance assumes it"
-            : c->kind == FLUXCAL_KIND_VECTOR ? "per axis, of the vector residual; the covariance "
-                                               "assumes it"
+            c->noise_nT > 0.0                  ? "--sigma; the covariance assumes it"
+            : c->method == FLUXCAL_METHOD_GYRO ? "per axis, from the residuals along the field; "
+                                                 "the covariance holds it and the rates' noise"
+            : c->kind == FLUXCAL_KIND_VECTOR   ? "per axis, of the vector residual; the covariance "
+                                                 "assumes it"
             : c->method == FLUXCAL_METHOD_BATCH
                 ? "of the modulus residual; the covariance assumes it"
                 : "per axis, from the innovations; the covariance assumes it");
@@ -906,13 +1011,27 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
                 angle_deg(c->rotation_rad[2]), angle_deg(c->rotation_stddev_rad[2]),
                 c->reference == FLUXCAL_REFERENCE_ATTITUDE ? "body's: the mounting"
                 : c->reference == FLUXCAL_REFERENCE_SENSOR ? "other magnetometer's"
+                : c->method == FLUXCAL_METHOD_GYRO         ? "gyro's"
                                                            : "reference's");
+    if (c->method == FLUXCAL_METHOD_GYRO) {
+        const double *g = job->result.gyro_bias_rad_s, *s = job->result.gyro_bias_stddev_rad_s;
+        fprintf(out,
+                "  gyro bias   %.6f +- %.6f, %.6f +- %.6f, %.6f +- %.6f rad/s (the rates read "
+                "at rest; not kept in the file)\n",
+                g[0], s[0], g[1], s[1], g[2], s[2]);
+    }
     if (c->reference == FLUXCAL_REFERENCE_SENSOR)
         fprintf(out,
                 "  consistency the two apart by %.3f deg RMS, %.3f at most (%.3f in x-y, %.1f nT): "
                 "ArduPilot arms up to 90 (60 in x-y, 200 mG), PX4 up to 60\n",
                 angle_deg(c->consistency_angle_rms_rad), angle_deg(c->consistency_angle_max_rad),
                 angle_deg(c->consistency_xy_angle_max_rad), c->consistency_xy_length_max_nT);
+    if (c->attitude_log.used)
+        fprintf(out,
+                "  attitude    the log %s, interpolated to the samples' times (%zu entries, "
+                "%+g s offset, gaps above %g s left out)\n",
+                c->attitude_log.file, c->attitude_log.entries, c->attitude_log.offset_s,
+                c->attitude_log.max_gap_s);
     if (c->reference == FLUXCAL_REFERENCE_ATTITUDE) {
         double q[4];
         if (fluxcal_quaternion_from_rotation(c->rotation, q) == FLUXCAL_OK)
@@ -957,6 +1076,7 @@ static void free_job(fit_job *job)
 {
     sample_set_free(&job->set);
     sample_set_free(&job->log);
+    sample_set_free(&job->attitude_log);
     free(job->outliers);
     free(job);
 }
@@ -1007,6 +1127,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
         read_truth(job);
     if (status == CLI_OK && job->a.reference_path != NULL)
         status = read_log(self, job);
+    if (status == CLI_OK && job->a.attitude_path != NULL)
+        status = read_attitude_log(self, job);
     if (status == CLI_OK)
         status = check_vector_file(self, job);
     if (status == CLI_OK)
@@ -1049,6 +1171,18 @@ static const cli_option fit_options[] = {
      "attitude at t - lag, interpolated between rows), within --max-lag of --lag, with its "
      "1-sigma; without it a lag the readings show is warned about"},
     {"--lag", "SEC", "with an attitude: the readings' lag behind it, known (default 0)"},
+    {"--attitude", "FILE",
+     "the vehicle's attitude from a log of its own (t and qw,qx,qy,qz or roll,pitch,yaw in "
+     "degrees, on its own clock and rate), interpolated to the samples' t: the "
+     "attitude-aided fit; samples outside it or in its gaps are left out and counted"},
+    {"--attitude-offset", "SEC", "the attitude log's clock plus SEC is the samples' (default 0)"},
+    {"--attitude-max-gap", "SEC",
+     "samples between two attitude entries further apart than this are left out (default 1)"},
+    {"--gyro", NULL,
+     "gyro-aided calibration from the rates in columns gx, gy, gz (rad/s) and the times t: "
+     "the field turns against the body, which fixes the nine (the scale from --field, else "
+     "relative), the rotation into the gyro's frame and the gyro's bias; no field model or "
+     "attitude needed"},
     {"--sensor", "N",
      "the magnetometer fitted: 1 (bx, by, bz; default) or 2 (bx2, by2, bz2, a second one "
      "beside the first)"},
@@ -1094,6 +1228,8 @@ const cli_command cli_cmd_fit = {
     "                   [--reference FILE [--reference-offset SEC] [--reference-max-gap SEC]]\n"
     "                   [--model full|diagonal|offsets|planar-x|planar-y|planar-z|auto]\n"
     "                   [--field-ned N,E,D [--estimate-lag] [--lag SEC] [--max-lag SEC]]\n"
+    "                   [--attitude FILE [--attitude-offset SEC] [--attitude-max-gap SEC]]\n"
+    "                   [--gyro] [--sensor 1|2] [--against CAL]\n"
     "                   [--method batch|ekf] [--sigma NT] [--output FILE]\n"
     "                   [--report FILE.svg] [--keep-outliers] [--json] [--unit U]\n"
     "                   [--columns LETTERS] [--no-header]",

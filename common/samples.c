@@ -43,7 +43,10 @@ static const char *const column_names[COL_KNOWN][9] = {
     {"bz2", NULL},
     {"ax", "accel_x", NULL},
     {"ay", "accel_y", NULL},
-    {"az", "accel_z", NULL}};
+    {"az", "accel_z", NULL},
+    {"gx", "gyro_x", NULL},
+    {"gy", "gyro_y", NULL},
+    {"gz", "gyro_z", NULL}};
 
 #define known_name(k) (column_names[k][0])
 
@@ -781,6 +784,16 @@ static int assign_columns(sample_reader *r, const char *line, const sample_field
     }
     if (name_columns(r, line, fields, n) < 0)
         return -1;
+    if (r->format.attitude_log) {
+        if (r->column[COL_T] < 0 || sample_reader_attitude(r) == 0) {
+            fail(r,
+                 "missing column '%s' (an attitude log needs t, in seconds, and qw, qx, qy, qz "
+                 "or roll, pitch, yaw in degrees)",
+                 r->column[COL_T] < 0 ? "t" : "qw");
+            return -1;
+        }
+        return 0;
+    }
     if (r->format.reference_log) {
         if (r->column[COL_T] < 0 || r->column[COL_REF] < 0) {
             fail(r, "missing column '%s' (a reference log needs t, in seconds, and ref, |B| in nT)",
@@ -829,7 +842,9 @@ static int parse_header(sample_reader *r, const char *line, size_t length)
         }
     }
     if (all_numbers(line, fields, n)) {
-        if (r->format.reference_log)
+        if (r->format.attitude_log)
+            fail(r, "no header: name the columns first (t,qw,qx,qy,qz or t,roll,pitch,yaw)");
+        else if (r->format.reference_log)
             fail(r,
                  "no header, and %zu fields: a log without one has two, t and ref; name the "
                  "columns first (t,ref)",
@@ -1057,7 +1072,9 @@ static int take_headerless(sample_reader *r, const char *line, size_t length)
         trim(&s, &len);
         num_parse(s, len, &v[i]);
     }
-    if (r->format.reference_log)
+    if (r->format.attitude_log)
+        letters = NULL;
+    else if (r->format.reference_log)
         letters = n == 2 ? "tr" : NULL;
     else if (n == 3)
         letters = "xyz";
@@ -1367,7 +1384,8 @@ static int grow(sample_set *set)
         grow_array(&set->t, capacity) < 0 || grow_array(&set->ref_vector, 3 * capacity) < 0 ||
         grow_array(&set->temp, capacity) < 0 || grow_array(&set->attitude, 4 * capacity) < 0 ||
         grow_array(&set->field_ned, 3 * capacity) < 0 ||
-        grow_array(&set->accel, 3 * capacity) < 0 || grow_array(&set->raw2, 3 * capacity) < 0)
+        grow_array(&set->accel, 3 * capacity) < 0 || grow_array(&set->raw2, 3 * capacity) < 0 ||
+        grow_array(&set->gyro, 3 * capacity) < 0)
         return -1;
     if ((over = realloc(set->over, capacity)) == NULL)
         return -1;
@@ -1450,6 +1468,7 @@ static int add_row(sample_set *set, const double value[COL_KNOWN])
     memcpy(set->field_ned + 3 * set->count, value + COL_FIELD_N, 3 * sizeof(double));
     memcpy(set->accel + 3 * set->count, value + COL_AX, 3 * sizeof(double));
     memcpy(set->raw2 + 3 * set->count, value + COL_BX2, 3 * sizeof(double));
+    memcpy(set->gyro + 3 * set->count, value + COL_GX, 3 * sizeof(double));
     set->count++;
     return 0;
 }
@@ -1524,8 +1543,10 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     set->has_field_ned = columns_present(&r, COL_FIELD_N, 3) == 3;
     set->has_accel = columns_present(&r, COL_AX, 3) == 3;
     set->has_raw2 = columns_present(&r, COL_BX2, 3) == 3;
+    set->has_gyro = columns_present(&r, COL_GX, 3) == 3;
     if (partial_triple(&r, COL_BX2, "a second magnetometer", message, size) ||
-        partial_triple(&r, COL_AX, "an accelerometer", message, size))
+        partial_triple(&r, COL_AX, "an accelerometer", message, size) ||
+        partial_triple(&r, COL_GX, "a gyro", message, size))
         goto done;
     if ((set->has_attitude != 4 && columns_present(&r, COL_QW, 4) > 0) ||
         (set->has_attitude != 3 && columns_present(&r, COL_ROLL, 3) > 0)) {
@@ -1546,7 +1567,7 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     }
     reading.set = set;
     reading.reader = &r;
-    reading.time_ordered = format != NULL && format->reference_log;
+    reading.time_ordered = format != NULL && (format->reference_log || format->attitude_log);
     sample_rows_consumer_init(&consumer, &reading, take_row, take_chunk, slots, sizeof slots[0],
                               options);
     switch (sample_rows_run(&r, &consumer)) {
@@ -1595,6 +1616,7 @@ void sample_set_free(sample_set *set)
     free(set->field_ned);
     free(set->accel);
     free(set->raw2);
+    free(set->gyro);
     memset(set, 0, sizeof *set);
 }
 
@@ -1653,5 +1675,8 @@ int sample_value_ok(int column, double v)
         return v > -273.15 && v < 1000.0;
     if (column == COL_OVER)
         return v == 0.0 || v == 1.0;
+    /* beyond 100 rad/s (16 turns a second) a rate is in another unit */
+    if (column >= COL_GX && column <= COL_GZ)
+        return fabs(v) <= 100.0;
     return isfinite(v);
 }

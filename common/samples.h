@@ -39,6 +39,9 @@ enum sample_column {
     COL_AX, /* an accelerometer beside the sensor, any unit (fit's alignment) */
     COL_AY,
     COL_AZ,
+    COL_GX, /* a gyro beside the sensor, rad/s in its frame (fit --gyro) */
+    COL_GY,
+    COL_GZ,
     COL_KNOWN
 };
 
@@ -61,6 +64,9 @@ typedef struct sample_format {
     int no_header;       /* the first line is data */
     int reference_log;   /* a scalar magnetometer's log (fit --reference): t and ref
                             required, bx, by, bz not; t strictly increasing */
+    int attitude_log;    /* a vehicle's attitude log (fit --attitude): t and an attitude
+                            (qw, qx, qy, qz or roll, pitch, yaw) required, bx, by, bz
+                            not; t strictly increasing */
     int strict_end;      /* refuse a last line without a line end (--strict) instead of
                             setting it aside */
     int unit_given;      /* unit_nT is the user's (--unit): a unit in the header's names
@@ -213,6 +219,8 @@ typedef struct sample_set {
     int has_accel;
     double *raw2; /* 3 per sample when has_raw2 (bx2, by2, bz2): a second magnetometer */
     int has_raw2;
+    double *gyro; /* 3 per sample when has_gyro (gx, gy, gz), rad/s */
+    int has_gyro;
     const char *unit_name;  /* the field's unit as the names gave it, or NULL */
     double unit_nT;         /* nT per unit the values were read in */
     unsigned flags;         /* every row's sample_item.flags, together */

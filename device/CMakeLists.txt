@@ -10,7 +10,7 @@ pkg_check_modules(HIDAPI REQUIRED hidapi-hidraw>=0.10)
 find_package(ZLIB REQUIRED)
 
 set(FLUXCAL_DEVICE_SOVERSION 1)
-set(FLUXCAL_DEVICE_ABI_VERSION 1.3.0)
+set(FLUXCAL_DEVICE_ABI_VERSION 1.4.0)
 set(FLUXCAL_DEVICE_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/device.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/device_export.h)

@@ -18,10 +18,11 @@ static const device_backend *const backends[] = {&device_backend_hid, &device_ba
 struct fluxcal_device {
     const device_backend *backend;
     void *priv;
-    int has_reference, has_temperature, has_over_range, has_attitude, has_accel;
+    int has_reference, has_temperature, has_over_range, has_attitude, has_accel, has_gyro;
     unsigned char *over_range_now; /* the read in progress's flags, or NULL */
     double *attitude_now;          /* the read in progress's attitudes, or NULL */
     double *accel_now;             /* and accelerations */
+    double *gyro_now;              /* and rates */
     /* fluxcal_device_read_columns() reads through this, grown as asked */
     fluxcal_reading *scratch;
     size_t scratch_size;
@@ -122,8 +123,8 @@ int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
 
 /* The back-end's read, for both front doors. */
 static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *temperature_C,
-                        unsigned char *over_range, double *attitude_q, double *accel, size_t max,
-                        int timeout_ms, size_t *got, char *message, size_t size)
+                        unsigned char *over_range, double *attitude_q, double *accel, double *gyro,
+                        size_t max, int timeout_ms, size_t *got, char *message, size_t size)
 {
     int status;
     if (timeout_ms < 0)
@@ -133,6 +134,7 @@ static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *tempe
     dev->over_range_now = over_range;
     dev->attitude_now = dev->has_attitude ? attitude_q : NULL;
     dev->accel_now = dev->has_accel ? accel : NULL;
+    dev->gyro_now = dev->has_gyro ? gyro : NULL;
     status = dev->backend->read(dev, dev->priv, out, dev->has_temperature ? temperature_C : NULL,
                                 max, timeout_ms, got, message, size);
     if (attitude_q != NULL && !dev->has_attitude) {
@@ -145,8 +147,14 @@ static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *tempe
         for (k = 0; k < 3 * *got; k++)
             accel[k] = NAN;
     }
+    if (gyro != NULL && !dev->has_gyro) {
+        size_t k;
+        for (k = 0; k < 3 * *got; k++)
+            gyro[k] = NAN;
+    }
     dev->attitude_now = NULL;
     dev->accel_now = NULL;
+    dev->gyro_now = NULL;
     if (temperature_C != NULL && !dev->has_temperature) {
         size_t k;
         for (k = 0; k < *got; k++)
@@ -175,12 +183,14 @@ int fluxcal_device_read(fluxcal_device *dev, fluxcal_reading *out, size_t max, i
     }
     if (max == 0)
         return FLUXCAL_DEVICE_OK;
-    return read_backend(dev, out, NULL, NULL, NULL, NULL, max, timeout_ms, got, message, size);
+    return read_backend(dev, out, NULL, NULL, NULL, NULL, NULL, max, timeout_ms, got, message,
+                        size);
 }
 
 /* The part of the columns an older caller's struct holds. */
 #define COLUMNS_V1_SIZE offsetof(fluxcal_device_columns, over_range)
 #define COLUMNS_V2_SIZE offsetof(fluxcal_device_columns, attitude_q)
+#define COLUMNS_V3_SIZE offsetof(fluxcal_device_columns, gyro_rad_s)
 
 int fluxcal_device_columns_init(fluxcal_device_columns *columns, unsigned int version)
 {
@@ -189,6 +199,7 @@ int fluxcal_device_columns_init(fluxcal_device_columns *columns, unsigned int ve
     memset(columns, 0,
            version == 1   ? COLUMNS_V1_SIZE
            : version == 2 ? COLUMNS_V2_SIZE
+           : version == 3 ? COLUMNS_V3_SIZE
                           : sizeof *columns);
     columns->version = version;
     return FLUXCAL_DEVICE_OK;
@@ -231,7 +242,8 @@ int fluxcal_device_read_columns(fluxcal_device *dev, const fluxcal_device_column
     status = read_backend(dev, dev->scratch, columns->temperature_C,
                           columns->version >= 2 ? columns->over_range : NULL,
                           columns->version >= 3 ? columns->attitude_q : NULL,
-                          columns->version >= 3 ? columns->accel : NULL, max, timeout_ms, got,
+                          columns->version >= 3 ? columns->accel : NULL,
+                          columns->version >= 4 ? columns->gyro_rad_s : NULL, max, timeout_ms, got,
                           message, size);
     for (k = 0; k < *got; k++) {
         const fluxcal_reading *r = &dev->scratch[k];
@@ -267,6 +279,21 @@ void device_set_accel(fluxcal_device *dev, int has_accel)
 double *device_accel(fluxcal_device *dev)
 {
     return dev->accel_now;
+}
+
+int fluxcal_device_has_gyro(const fluxcal_device *dev)
+{
+    return dev != NULL && dev->has_gyro;
+}
+
+void device_set_gyro(fluxcal_device *dev, int has_gyro)
+{
+    dev->has_gyro = has_gyro;
+}
+
+double *device_gyro(fluxcal_device *dev)
+{
+    return dev->gyro_now;
 }
 
 void device_set_attitude(fluxcal_device *dev, int has_attitude)

@@ -29,6 +29,7 @@ typedef struct file_device {
     struct timespec start;
     fluxcal_reading pending; /* read, not yet due (realtime) */
     double pending_temperature_C, pending_attitude_q[4], pending_accel[3];
+    double pending_gyro[3];
     int pending_over_range, attitude; /* attitude: sample_reader_attitude()'s */
     int has_pending;
 } file_device;
@@ -51,6 +52,7 @@ static void hold_row(file_device *f, const sample_item *item)
     f->pending_temperature_C = item->value[COL_TEMP];
     f->pending_over_range = item->value[COL_OVER] == 1.0;
     memcpy(f->pending_accel, item->value + COL_AX, sizeof f->pending_accel);
+    memcpy(f->pending_gyro, item->value + COL_GX, sizeof f->pending_gyro);
     if (f->attitude == 4)
         memcpy(f->pending_attitude_q, item->value + COL_QW, sizeof f->pending_attitude_q);
     else if (f->attitude == 3) /* the reader has checked the angles' ranges */
@@ -199,6 +201,8 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
     device_set_attitude(dev, f->attitude != 0);
     device_set_accel(dev, f->reader.column[COL_AX] >= 0 && f->reader.column[COL_AY] >= 0 &&
                               f->reader.column[COL_AZ] >= 0);
+    device_set_gyro(dev, f->reader.column[COL_GX] >= 0 && f->reader.column[COL_GY] >= 0 &&
+                             f->reader.column[COL_GZ] >= 0);
     device_add_metadata(dev, "acquired", f->acquired);
     device_add_metadata(dev, "file.source", f->path);
     clock_gettime(CLOCK_MONOTONIC, &f->start);
@@ -240,6 +244,8 @@ static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doub
             device_over_range(dev)[*got] = (unsigned char)f->pending_over_range;
         if (device_accel(dev) != NULL)
             memcpy(device_accel(dev) + 3 * *got, f->pending_accel, sizeof f->pending_accel);
+        if (device_gyro(dev) != NULL)
+            memcpy(device_gyro(dev) + 3 * *got, f->pending_gyro, sizeof f->pending_gyro);
         if (device_attitude(dev) != NULL)
             memcpy(device_attitude(dev) + 4 * *got, f->pending_attitude_q,
                    sizeof f->pending_attitude_q);

@@ -13,8 +13,9 @@
  * (nT; default field at 60 deg inclination), mounted at mount=R/P/Y (deg:
  * u = Rz(yaw) Ry(pitch) Rx(roll) b), its readings lagging the attitude by
  * lag=S seconds; the vehicle reports its attitude (qw qx qy qz) with
- * attitude_noise=DEG per angle, and its accelerometer, at accel_mount=R/P/Y
- * (deg) from the body, reads gravity (m/s^2). */
+ * attitude_noise=DEG per angle, its accelerometer, at accel_mount=R/P/Y
+ * (deg) from the body, reads gravity (m/s^2), and its gyro, in the body
+ * frame, the body's rates (rad/s) with gyro_noise=RAD_S. */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -41,7 +42,7 @@ typedef struct sim_device {
 static const char sim_keys[] =
     "seed, count, rate, field, noise, bias, scale, nonorth_deg, ref, drift, realtime, "
     "temperature, t0, bias_tempco, scale_tempco, vehicle, field_ned, mount, lag, attitude_noise, "
-    "accel_mount";
+    "accel_mount, gyro_noise";
 
 static int parse_numbers(const char *text, size_t len, double *out, size_t n)
 {
@@ -182,6 +183,10 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
                 if (!(v[0] >= 0.0))
                     return bad(message, size, key, len, "the attitude noise must be >= 0 deg");
                 o.attitude_noise_rad = angle_rad(v[0]);
+            } else if (KEY("gyro_noise")) {
+                if (!(v[0] >= 0.0))
+                    return bad(message, size, key, len, "the gyro noise must be >= 0 rad/s");
+                o.gyro_noise_rad_s = v[0];
             } else {
                 return device_fail(message, size, FLUXCAL_DEVICE_ERR_USAGE,
                                    "sim: unknown option '%.*s' (options: %s)", (int)key_len, key,
@@ -227,6 +232,7 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
     device_set_temperature(dev, s->has_temperature);
     device_set_attitude(dev, s->has_attitude);
     device_set_accel(dev, s->has_attitude); /* a vehicle's accelerometer */
+    device_set_gyro(dev, s->has_attitude);  /* and gyro */
     {
         char text[32];
         snprintf(text, sizeof text, "%lu", o.seed);
@@ -257,6 +263,7 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
         meta_triple(dev, "sim.true_mount_deg", o.mount_rad, 1);
         meta_number(dev, "sim.true_lag_s", o.lag_s);
         meta_number(dev, "sim.attitude_noise_deg", angle_deg(o.attitude_noise_rad));
+        meta_number(dev, "sim.gyro_noise_rad_s", o.gyro_noise_rad_s);
     }
     if (s->has_temperature) {
         double range[3] = {o.temperature_low_C, o.temperature_high_C, o.t0_C};
@@ -272,6 +279,7 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doubl
 {
     sim_device *s = priv;
     double raw[3 * 64], ref[64], t[64], temperature[64], attitude[4 * 64], accel[3 * 64];
+    double gyro[3 * 64], *gyro_out = device_gyro(dev);
     double *attitude_out = device_attitude(dev), *accel_out = device_accel(dev);
     size_t want = max < 64 ? max : 64, produced = 0, k;
     fluxcal_sim_columns columns;
@@ -293,6 +301,7 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doubl
     columns.temperature_C = temperature;
     columns.attitude_q = attitude;
     columns.accel_m_s2 = accel;
+    columns.gyro_rad_s = gyro;
     status = fluxcal_sim_read_columns(s->sim, want, &columns, &produced);
     if (status != FLUXCAL_OK) {
         snprintf(message, size, "sim: %s", fluxcal_strerror(status));
@@ -310,6 +319,8 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doubl
             memcpy(attitude_out + 4 * k, attitude + 4 * k, 4 * sizeof(double));
         if (accel_out != NULL)
             memcpy(accel_out + 3 * k, accel + 3 * k, 3 * sizeof(double));
+        if (gyro_out != NULL)
+            memcpy(gyro_out + 3 * k, gyro + 3 * k, 3 * sizeof(double));
     }
     s->produced += produced;
     *got = produced;

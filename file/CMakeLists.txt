@@ -8,7 +8,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.10)
 
 set(FLUXCAL_FILE_SOVERSION 1)
-set(FLUXCAL_FILE_ABI_VERSION 1.3.0)
+set(FLUXCAL_FILE_ABI_VERSION 1.4.0)
 set(FLUXCAL_FILE_PUBLIC_HEADERS
   ${PROJECT_SOURCE_DIR}/include/fluxcal/file.h
   ${PROJECT_SOURCE_DIR}/include/fluxcal/file_export.h)

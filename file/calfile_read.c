@@ -341,9 +341,12 @@ static int read_reference(reader *r, json_t *root, fluxcal_calibration *c)
                       "\"reference\" must be \"constant\", \"column\", \"relative\", "
                       "\"vector\", \"attitude\" or \"sensor\", not \"%.40s\"",
                       s);
-    if (c->reference >= FLUXCAL_REFERENCE_VECTOR && (rc = read_rotation(r, root, c)) != FLUXCAL_OK)
+    /* (a gyro-aided calibration's reference is its field's: its rotation
+     * is the gyro's frame) */
+    if ((c->reference >= FLUXCAL_REFERENCE_VECTOR || json_object_get(root, "rotation") != NULL) &&
+        (rc = read_rotation(r, root, c)) != FLUXCAL_OK)
         return rc;
-    if (c->reference >= FLUXCAL_REFERENCE_VECTOR)
+    if (c->reference >= FLUXCAL_REFERENCE_VECTOR || c->kind == FLUXCAL_KIND_VECTOR)
         read_rotation_angles(root, c);
     if (c->reference != FLUXCAL_REFERENCE_CONSTANT && c->reference != FLUXCAL_REFERENCE_ATTITUDE) {
         if (json_is_number(json_object_get(root, "mean_field_nT")))
@@ -762,6 +765,8 @@ static int read_document(reader *r, json_t *root, fluxcal_calibration *c)
         size_t i;
         read_lag(root, c);
         read_accelerometer(root, c);
+        if (c->version >= 4 && json_is_object(json_object_get(root, "attitude_log")))
+            read_reference_log(json_object_get(root, "attitude_log"), &c->attitude_log);
         for (i = 0; c->reference == FLUXCAL_REFERENCE_SENSOR && i < 4; i++) {
             json_t *v = json_object_get(o, figures[i].key);
             if (json_is_number(v) && json_number_value(v) >= 0.0 && isfinite(json_number_value(v)))
@@ -826,8 +831,8 @@ static int read_text(const char *text, size_t length, fluxcal_calibration *c, un
 
 /* Read into a record of the given version: 1 for the programs built
  * against libfluxcal-file 1.0 (FLUXCAL_FILE_1.0), whose records end before
- * version 2's fields, 2 for those built against 1.1 and 1.2, the current
- * one for the rest (FLUXCAL_FILE_1.3). */
+ * version 2's fields, 2 for those built against 1.1 and 1.2, 3 for 1.3,
+ * the current one for the rest (FLUXCAL_FILE_1.4). */
 static int read_as(unsigned int version, const char *text, size_t length, fluxcal_calibration *c,
                    char *message, size_t message_size)
 {
@@ -945,12 +950,19 @@ FLUXCAL_FILE_API int fluxcal_calibration_read_1_3(const char *text, size_t lengt
                                                   size_t message_size);
 FLUXCAL_FILE_API int fluxcal_calibration_load_1_3(const char *path, fluxcal_calibration *c,
                                                   char *message, size_t message_size);
+FLUXCAL_FILE_API int fluxcal_calibration_read_1_4(const char *text, size_t length,
+                                                  fluxcal_calibration *c, char *message,
+                                                  size_t message_size);
+FLUXCAL_FILE_API int fluxcal_calibration_load_1_4(const char *path, fluxcal_calibration *c,
+                                                  char *message, size_t message_size);
 __asm__(".symver fluxcal_calibration_read_1_0,fluxcal_calibration_read@FLUXCAL_FILE_1.0");
 __asm__(".symver fluxcal_calibration_load_1_0,fluxcal_calibration_load@FLUXCAL_FILE_1.0");
 __asm__(".symver fluxcal_calibration_read_1_1,fluxcal_calibration_read@FLUXCAL_FILE_1.1");
 __asm__(".symver fluxcal_calibration_load_1_1,fluxcal_calibration_load@FLUXCAL_FILE_1.1");
-__asm__(".symver fluxcal_calibration_read_1_3,fluxcal_calibration_read@@FLUXCAL_FILE_1.3");
-__asm__(".symver fluxcal_calibration_load_1_3,fluxcal_calibration_load@@FLUXCAL_FILE_1.3");
+__asm__(".symver fluxcal_calibration_read_1_3,fluxcal_calibration_read@FLUXCAL_FILE_1.3");
+__asm__(".symver fluxcal_calibration_load_1_3,fluxcal_calibration_load@FLUXCAL_FILE_1.3");
+__asm__(".symver fluxcal_calibration_read_1_4,fluxcal_calibration_read@@FLUXCAL_FILE_1.4");
+__asm__(".symver fluxcal_calibration_load_1_4,fluxcal_calibration_load@@FLUXCAL_FILE_1.4");
 
 int fluxcal_calibration_read_1_0(const char *text, size_t length, fluxcal_calibration *c,
                                  char *message, size_t message_size)
@@ -979,10 +991,22 @@ int fluxcal_calibration_load_1_1(const char *path, fluxcal_calibration *c, char 
 int fluxcal_calibration_read_1_3(const char *text, size_t length, fluxcal_calibration *c,
                                  char *message, size_t message_size)
 {
-    return read_as(FLUXCAL_CALIBRATION_VERSION, text, length, c, message, message_size);
+    return read_as(3, text, length, c, message, message_size);
 }
 
 int fluxcal_calibration_load_1_3(const char *path, fluxcal_calibration *c, char *message,
+                                 size_t message_size)
+{
+    return load_as(3, path, c, message, message_size);
+}
+
+int fluxcal_calibration_read_1_4(const char *text, size_t length, fluxcal_calibration *c,
+                                 char *message, size_t message_size)
+{
+    return read_as(FLUXCAL_CALIBRATION_VERSION, text, length, c, message, message_size);
+}
+
+int fluxcal_calibration_load_1_4(const char *path, fluxcal_calibration *c, char *message,
                                  size_t message_size)
 {
     return load_as(FLUXCAL_CALIBRATION_VERSION, path, c, message, message_size);

@@ -171,7 +171,7 @@ static void write_field_model(doc *d, const fluxcal_field_model *f)
     set(d, d->root, "field_model", m);
 }
 
-static void write_reference_log(doc *d, const fluxcal_reference_log *log)
+static void write_reference_log(doc *d, const char *key, const fluxcal_reference_log *log)
 {
     json_t *o = json_object();
     if (o == NULL) {
@@ -183,7 +183,7 @@ static void write_reference_log(doc *d, const fluxcal_reference_log *log)
     set(d, o, "offset_s", real(d, log->offset_s));
     set(d, o, "max_gap_s", real(d, log->max_gap_s));
     set(d, o, "dropped", json_integer((json_int_t)log->dropped));
-    set(d, d->root, "reference_log", o);
+    set(d, d->root, key, o);
 }
 
 /* How |B| was known: the constant and where it came from, or the mean of
@@ -216,7 +216,9 @@ static void write_reference(doc *d, const fluxcal_calibration *c)
         }
     }
     if (c->reference == FLUXCAL_REFERENCE_PER_SAMPLE && c->reference_log.used)
-        write_reference_log(d, &c->reference_log);
+        write_reference_log(d, "reference_log", &c->reference_log);
+    if (c->version >= 4 && c->attitude_log.used)
+        write_reference_log(d, "attitude_log", &c->attitude_log);
 }
 
 static void write_parameters(doc *d, const fluxcal_calibration *c)

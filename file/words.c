@@ -31,6 +31,15 @@ static void say_reference_gaps(text_out *out, const fluxcal_calibration *c)
                     c->reference_log.max_gap_s);
 }
 
+static void say_attitude_gaps(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "%zu of the %zu samples lie outside the attitude log or inside its gaps "
+                    "longer than %g s; they were not fitted",
+                    c->attitude_log.dropped, c->attitude_log.dropped + c->samples,
+                    c->attitude_log.max_gap_s);
+}
+
 static void say_field_unused(text_out *out, const fluxcal_calibration *c)
 {
     (void)c;
@@ -329,6 +338,7 @@ static const warning_words table[] = {
     {FLUXCAL_WARN_DRIFT, "drift", say_drift},
     {FLUXCAL_WARN_LAG, "lag", say_lag},
     {FLUXCAL_WARN_SENSORS_DISAGREE, "sensors_disagree", say_sensors_disagree},
+    {FLUXCAL_WARN_ATTITUDE_GAPS, "attitude_gaps", say_attitude_gaps},
     {FLUXCAL_WARN_INCONSISTENT, "inconsistent", say_inconsistent},
     {FLUXCAL_WARN_NO_HANDOVER, "no_handover", say_no_handover},
 };
@@ -521,8 +531,9 @@ int fluxcal_model_selection_line(const fluxcal_calibration *c, size_t index, cha
 
 static void refuse_few(text_out *out, const fluxcal_calibrate_result *r)
 {
-    const fluxcal_reference_log *log = &r->calibration.reference_log;
     const fluxcal_calibration *c = &r->calibration;
+    int attitude = r->version >= 7 && c->attitude_log.used && c->attitude_log.dropped > 0;
+    const fluxcal_reference_log *log = attitude ? &c->attitude_log : &c->reference_log;
     if (!log->used || log->dropped == 0) {
         text_out_format(out, "too few samples to fit: %zu (at least %d, from many attitudes)",
                         r->samples, FLUXCAL_FIT_MIN_SAMPLES);
@@ -533,8 +544,8 @@ static void refuse_few(text_out *out, const fluxcal_calibrate_result *r)
                             c->temperature_outliers);
         return;
     }
-    text_out_format(out, "%zu of %zu samples lie within the reference log", r->samples,
-                    r->samples + log->dropped);
+    text_out_format(out, "%zu of %zu samples lie within the %s log", r->samples,
+                    r->samples + log->dropped, attitude ? "attitude" : "reference");
     if (log->file[0] != '\0')
         text_out_format(out, " %s", log->file);
     text_out_format(out,
@@ -699,7 +710,9 @@ static const char *const option_problems[] = {
     "log, attitude, reduced model or ekf method",
     "a gyro's rates turn the field over the readings' times: give them",
     "a gyro's kinematics are the reference: they take no other reference, reference log, "
-    "attitude, other sensor, lag, reduced model or ekf method"};
+    "attitude, other sensor, lag, reduced model or ekf method",
+    "the attitude comes per reading or from a log, not both",
+    "an attitude log is joined to the readings by their times: give them"};
 
 int fluxcal_calibrate_options_words(const fluxcal_calibrate_options *options, int with_reference,
                                     char *buffer, size_t size, size_t *needed)

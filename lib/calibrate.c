@@ -17,10 +17,12 @@
 #define WARNINGS_BEFORE_1_6 0xFFFFu
 /* and up to 0x80000: version 5's */
 #define WARNINGS_BEFORE_1_8 0xFFFFFu
+/* and up to 0x200000: version 6's */
+#define WARNINGS_BEFORE_1_9 0x3FFFFFu
 #define RESULT_V3_SIZE offsetof(fluxcal_calibrate_result, calibration)
 #define RESULT_V4_SIZE (RESULT_V3_SIZE + FLUXCAL_CALIBRATION_V1_SIZE)
 #define RESULT_V5_SIZE (RESULT_V3_SIZE + FLUXCAL_CALIBRATION_V2_SIZE)
-#define RESULT_V6_SIZE offsetof(fluxcal_calibrate_result, gyro_bias_rad_s)
+#define RESULT_V6_SIZE (RESULT_V3_SIZE + FLUXCAL_CALIBRATION_V3_SIZE)
 
 static size_t options_size(unsigned int version)
 {
@@ -68,6 +70,8 @@ int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options, unsigned 
     }
     if (version >= 7)
         options->max_lag_s = 2.0;
+    if (version >= 8)
+        options->attitude_log_max_gap_s = 1.0;
     return FLUXCAL_OK;
 }
 
@@ -85,7 +89,10 @@ int fluxcal_calibrate_result_init(fluxcal_calibrate_result *result, unsigned int
     if (version >= 3)
         result->determinable_model = -1;
     if (version >= 4)
-        fluxcal_calibration_init(&result->calibration, version == 4 ? 1 : version == 5 ? 2 : 3);
+        fluxcal_calibration_init(&result->calibration, version == 4   ? 1
+                                                       : version == 5 ? 2
+                                                       : version == 6 ? 3
+                                                                      : 4);
     return FLUXCAL_OK;
 }
 
@@ -109,7 +116,8 @@ static size_t accel_offset(const fluxcal_calibrate_options *options, size_t n)
 {
     size_t base = FLUXCAL_ALIGN_UP(calibrate_fit_workspace_size());
     size_t per_reading = 5 * sizeof(double) + sizeof(size_t) + 1;
-    if (options->version >= 7 && options->attitude_q != NULL && options->times_s != NULL)
+    if (options->version >= 7 && options->times_s != NULL &&
+        (options->attitude_q != NULL || (options->version >= 8 && options->attitude_log_count > 0)))
         per_reading += calibrate_lag_space_per_reading();
     if (n > (SIZE_MAX - base - 8) / per_reading)
         return SIZE_MAX;
@@ -149,6 +157,12 @@ static int upgrade_options(const fluxcal_calibrate_options *in, fluxcal_calibrat
     return FLUXCAL_OK;
 }
 
+/* The vehicle's attitude, per reading or from a log of its own. */
+static int has_attitude(const fluxcal_calibrate_options *o)
+{
+    return o->attitude_q != NULL || o->attitude_log_count > 0;
+}
+
 static int field_ned_given(const fluxcal_calibrate_options *o)
 {
     return o->field_ned_nT[0] != 0.0 || o->field_ned_nT[1] != 0.0 || o->field_ned_nT[2] != 0.0 ||
@@ -175,15 +189,16 @@ static int first_not_finite(const fluxcal_calibrate_options *o, const char **mem
                    {"field_ned_nT", o->field_ned_nT[1]},
                    {"field_ned_nT", o->field_ned_nT[2]},
                    {"lag_s", o->lag_s},
-                   {"max_lag_s", o->max_lag_s}};
+                   {"max_lag_s", o->max_lag_s},
+                   {"attitude_log_offset_s", o->attitude_log_offset_s}};
     size_t i;
     for (i = 0; i < sizeof numbers / sizeof numbers[0]; i++)
         if (!isfinite(numbers[i].value)) {
             *member = numbers[i].name;
             return 1;
         }
-    if (isnan(o->log_max_gap_s)) {
-        *member = "log_max_gap_s";
+    if (isnan(o->log_max_gap_s) || isnan(o->attitude_log_max_gap_s)) {
+        *member = isnan(o->log_max_gap_s) ? "log_max_gap_s" : "attitude_log_max_gap_s";
         return 1;
     }
     return 0;
@@ -198,6 +213,7 @@ static int first_negative(const fluxcal_calibrate_options *o, unsigned int calle
               : o->coverage_warning < 0.0                     ? "coverage_warning"
               : o->unit_nT < 0.0                              ? "unit_nT"
               : o->max_lag_s < 0.0                            ? "max_lag_s"
+              : o->attitude_log_max_gap_s < 0.0               ? "attitude_log_max_gap_s"
               : o->field_sigma_nT < 0.0 && caller_version < 4 ? "field_sigma_nT"
                                                               : NULL;
     return *member != NULL;
@@ -235,8 +251,8 @@ static int options_problem(const fluxcal_calibrate_options *o, unsigned int call
         return FLUXCAL_OPTIONS_OUTLIER_LIST;
     if (o->field_model.source != FLUXCAL_FIELD_GIVEN && !from_model)
         return FLUXCAL_OPTIONS_FIELD_MODEL;
-    if ((o->field_nT > 0.0 && (from_model || (o->attitude_q != NULL && ned_given))) ||
-        (from_model && o->attitude_q != NULL && ned_given))
+    if ((o->field_nT > 0.0 && (from_model || (has_attitude(o) && ned_given))) ||
+        (from_model && has_attitude(o) && ned_given))
         return FLUXCAL_OPTIONS_FIELD_TWICE;
     if (with_reference && o->log_count > 0)
         return FLUXCAL_OPTIONS_REFERENCE_TWICE;
@@ -246,30 +262,34 @@ static int options_problem(const fluxcal_calibrate_options *o, unsigned int call
         return FLUXCAL_OPTIONS_AGAINST_INCOMPLETE;
     if (o->against != NULL &&
         (o->field_nT > 0.0 || from_model || scalar_reference || o->reference_vectors_nT != NULL ||
-         o->attitude_q != NULL || is_ekf || reduced))
+         has_attitude(o) || is_ekf || reduced))
         return FLUXCAL_OPTIONS_AGAINST_ALONE;
+    if (o->attitude_q != NULL && o->attitude_log_count > 0)
+        return FLUXCAL_OPTIONS_ATTITUDE_TWICE;
+    if (o->attitude_log_count > 0 && o->times_s == NULL)
+        return FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES;
     if (o->gyro_rad_s != NULL && o->times_s == NULL)
         return FLUXCAL_OPTIONS_GYRO_WITHOUT_TIMES;
     if (o->gyro_rad_s != NULL &&
-        (scalar_reference || o->reference_vectors_nT != NULL || o->attitude_q != NULL ||
+        (scalar_reference || o->reference_vectors_nT != NULL || has_attitude(o) ||
          o->against != NULL || is_ekf || reduced || lagged))
         return FLUXCAL_OPTIONS_GYRO_ALONE;
-    if (lagged && o->attitude_q == NULL)
+    if (lagged && !has_attitude(o))
         return FLUXCAL_OPTIONS_LAG_WITHOUT_ATTITUDE;
     if (lagged && o->times_s == NULL)
         return FLUXCAL_OPTIONS_LAG_WITHOUT_TIMES;
-    if (o->log_count == 0 && o->times_s != NULL && o->attitude_q == NULL && o->gyro_rad_s == NULL)
+    if (o->log_count == 0 && o->times_s != NULL && !has_attitude(o) && o->gyro_rad_s == NULL)
         return FLUXCAL_OPTIONS_TIMES_WITHOUT_LOG;
-    if (o->reference_vectors_nT != NULL && o->attitude_q != NULL)
+    if (o->reference_vectors_nT != NULL && has_attitude(o))
         return FLUXCAL_OPTIONS_VECTOR_TWICE;
     if (o->reference_vectors_nT != NULL &&
         (o->field_nT > 0.0 || from_model || o->log_count > 0 || is_ekf || reduced))
         return FLUXCAL_OPTIONS_VECTOR_ALONE;
-    if (o->attitude_q != NULL && (o->log_count > 0 || is_ekf || reduced))
+    if (has_attitude(o) && (o->log_count > 0 || is_ekf || reduced))
         return FLUXCAL_OPTIONS_ATTITUDE_ALONE;
-    if (o->attitude_q == NULL && ned_given)
+    if (!has_attitude(o) && ned_given)
         return FLUXCAL_OPTIONS_NED_WITHOUT_ATTITUDE;
-    if (o->attitude_q != NULL && !from_model && !ned_given)
+    if (has_attitude(o) && !from_model && !ned_given)
         return FLUXCAL_OPTIONS_ATTITUDE_NO_FIELD;
     if (caller_version >= 4 && o->field_sigma_nT >= 0.0 && !(o->field_nT > 0.0) && !from_model &&
         !ned_given)
@@ -318,10 +338,10 @@ static int resolve_field(fluxcal_calibrate_options *o)
                               &o->field_nT);
         if (rc != FLUXCAL_OK)
             return rc;
-        if (o->attitude_q != NULL && !ned_given)
+        if (has_attitude(o) && !ned_given)
             memcpy(o->field_ned_nT, ned, sizeof ned);
     }
-    if (o->attitude_q != NULL) {
+    if (has_attitude(o)) {
         /* the field is the vector's: the record's |B| is its length */
         if (o->field_ned_per_reading_nT == NULL)
             o->field_nT = sqrt(o->field_ned_nT[0] * o->field_ned_nT[0] +
@@ -496,7 +516,7 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
     job.reference = reference_nT;
     job.temperature = o.temperature_C;
     job.vectors = o.reference_vectors_nT;
-    if (rc == FLUXCAL_OK && o.attitude_q != NULL) {
+    if (rc == FLUXCAL_OK && has_attitude(&o)) {
         /* the body-frame references go where a log's or the screen's readings
          * would (neither is taken with an attitude) */
         if (workspace_size < fluxcal_calibrate_workspace_size_for(&o, n))
@@ -542,10 +562,16 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
         memcpy(result, r, result_size(version));
         result->version = version;
         /* an older caller knows the warnings of its time only */
-        result->warnings &= version >= 5 ? WARNINGS_BEFORE_1_8 : WARNINGS_BEFORE_1_6;
+        result->warnings &= version >= 6   ? WARNINGS_BEFORE_1_9
+                            : version == 5 ? WARNINGS_BEFORE_1_8
+                                           : WARNINGS_BEFORE_1_6;
         if (version == 4) {
             result->calibration.version = 1;
             result->calibration.warnings &= WARNINGS_BEFORE_1_6;
+        }
+        if (version == 6) {
+            result->calibration.version = 3;
+            result->calibration.warnings &= WARNINGS_BEFORE_1_9;
         }
         if (version == 5) {
             result->calibration.version = 2;

@@ -1,26 +1,29 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* Gyro-aided calibration: the field is fixed in space, so in the gyro's
  * frame it turns against the body, dB/dt = -w x B. Over one interval of
- * the readings, B(t1) = exp(-[w dt]x) B(t0) with w the gyro's mean rate
- * less its bias. With u = C B2 - e the corrected field in the gyro's frame
- * (C = R^T K^-1 A^-1, e = R^T b) the residual of an interval,
+ * the readings, B(t1) = exp(-[phi]x) B(t0) with phi the body's turn, the
+ * rates less the gyro's bias integrated over it. With u = C B2 - e the
+ * corrected field in the gyro's frame (C = R^T K^-1 A^-1, e = R^T b) the
+ * residual of an interval,
  *
- *     r = u1 - exp(-[(w - bias) dt]x) u0,
+ *     r = u1 - exp(-[phi]x) u0,
  *
  * is linear in C and e and leaves their common scale free: the kinematics
  * see the field's direction turn, not its size. That is the constraint of
  * MAGYC (S. Rodriguez-Martinez and G. Troni, IEEE J. Ocean. Eng. 2024; the
  * magyc project's MAGYC-LS and -NLS), here with the nine parameters, the
  * rotation into the gyro's frame and the gyro's bias together, |C|_F = 1
- * holding the scale (the sensor noise's share of the cost is then the same
- * for every C: the total least-squares start is unbiased by it), and the
+ * holding the scale (the readings' noise then adds the same to the cost
+ * for every C: the total least-squares start is not biased by it), and the
  * scale taken from the field (or, relative, from the readings' spread).
  *
- * The covariance is the sandwich over the intervals' scores with their
- * neighbours' (each reading and each rate sits in two intervals), widened
- * to a delete-a-stretch jackknife's where the residuals are correlated in
- * time beyond chance: it holds on the residuals the data show, not on a
- * noise model. docs/attitude.md has the argument. */
+ * The fit is least squares, unweighted: weights from the noise follow the
+ * estimate and bias it where the field's directions are few. The
+ * covariance is the sandwich with each interval's noise and its
+ * neighbour's (a reading and a rate each sit in two intervals), the two
+ * noises estimated from the residuals, widened to a delete-a-stretch
+ * jackknife's where the residuals are correlated in time beyond chance.
+ * docs/attitude.md has the argument and the figures. */
 #include "calibrate_stages.h"
 
 #define NP 15 /* C (9, row-major), e (3), the gyro's bias (3) */
@@ -51,7 +54,7 @@ typedef struct gyro_fit {
     double limit; /* an interval whose residual is longer is set aside; HUGE_VAL: none */
     size_t skip_from, skip_to; /* intervals left out (a jackknife's stretch) */
     double theta[NT], bias[3];
-    unsigned int steps; /* Gauss-Newton steps taken */
+    unsigned int steps; /* Levenberg-Marquardt steps taken */
     /* The noise the residuals show (the fit's units): a reading's variance
      * per axis and a rate's per axis, (rad/s)^2. */
     double reading_variance, rate_variance;
@@ -318,7 +321,7 @@ static void add_moments(const gyro_fit *f, const noise_parts *p, const double r[
                         noise_moments *mo)
 {
     const double *c = f->theta;
-    double size = length3(p->ahead), along = 0.0, cct_along = 0.0, turned_sq = 0.0, pc[3];
+    double size = length3(p->ahead), along = 0.0, cct_along = 0.0, turned_sq = 0.0;
     double trace = 0.0;
     int i, m;
     if (!(size > 0.0))
@@ -330,7 +333,6 @@ static void add_moments(const gyro_fit *f, const noise_parts *p, const double r[
         double ca = 0.0, cpa = 0.0;
         for (i = 0; i < 3; i++) {
             ca += c[3 * i + m] * p->ahead[i] / size;
-            pc[i] = 0.0;
         }
         for (i = 0; i < 3; i++) {
             int j;
@@ -345,7 +347,6 @@ static void add_moments(const gyro_fit *f, const noise_parts *p, const double r[
         turned_sq += p->turned[i] * p->turned[i];
         trace += c[i] * c[i];
     }
-    (void)pc;
     mo->along_sq += along * along;
     mo->along_per_reading += cct_along;
     mo->square += r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
@@ -379,7 +380,7 @@ static size_t accumulate(const gyro_fit *f, double normal[NP * NP], double gradi
         if (moments != NULL)
             add_moments(f, &parts, r, moments);
         if (meat != NULL) {
-            double own[9], cross[9], sj[3 * NP];
+            double own[9], cross[9];
             noise_blocks(f, &parts, after_last ? &previous : &parts, own, cross);
             for (i = 0; i < NP; i++)
                 for (j = 0; j < NP; j++) {
@@ -395,7 +396,6 @@ static size_t accumulate(const gyro_fit *f, double normal[NP * NP], double gradi
                         }
                     meat[NP * i + j] += acc;
                 }
-            (void)sj;
             memcpy(previous_jac, jac, sizeof jac);
             previous = parts;
         }
@@ -778,7 +778,7 @@ static int robust_rounds(gyro_fit *f, double level)
     return rc;
 }
 
-/* The delete-a-stretch jackknife of the twelve (a few Gauss-Newton steps
+/* The delete-a-stretch jackknife of the twelve (a few Levenberg-Marquardt steps
  * from the whole fit without each stretch), and the covariance widened to
  * it where it exceeds the sandwich beyond chance; the largest widening of
  * a 1-sigma (1 when none). */

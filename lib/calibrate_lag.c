@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* An attitude-aided calibration's readings lagging the attitude: each
- * reading's attitude interpolated at its time less the lag, and the lag
+ * reading's attitude interpolated at its time less the lag, from the
+ * readings' own attitudes or a log of them on its own clock, and the lag
  * itself, when asked, from the vector fit's profile over it. */
 #include "calibrate_stages.h"
 
@@ -14,9 +15,19 @@ typedef struct lag_space {
     size_t *index;
 } lag_space;
 
+/* Where the attitudes come from: the readings' own, at their times, or a
+ * log's, whose clock plus offset is the readings'; readings in a gap of
+ * it longer than max_gap have none. */
+typedef struct attitude_source {
+    size_t n;
+    const double *t, *q;
+    double offset, max_gap;
+} attitude_source;
+
 /* One lag tried: the readings kept at it and the vector fit's cost. */
 typedef struct lag_trial {
     const calibrate_job *job;
+    attitude_source source;
     fluxcal_calibrate_options *lagged;
     const lag_space *space;
     size_t first, count;           /* the stretch of the kept readings fitted */
@@ -57,10 +68,10 @@ static int gather(const lag_trial *t, double lag, size_t *m)
         memcpy(s->raw + 3 * kept, job->raw + 3 * at, 3 * sizeof(double));
         if (o->field_ned_per_reading_nT != NULL)
             memcpy(s->ned + 3 * kept, o->field_ned_per_reading_nT + 3 * at, 3 * sizeof(double));
-        s->at[kept] = o->times_s[at] - lag;
+        s->at[kept] = o->times_s[at] - lag - t->source.offset;
         kept++;
     }
-    rc = fluxcal_attitudes_at(job->given, o->times_s, o->attitude_q, kept, s->at, s->q);
+    rc = fluxcal_attitudes_at(t->source.n, t->source.t, t->source.q, kept, s->at, s->q);
     t->lagged->attitude_q = s->q;
     t->lagged->field_ned_per_reading_nT = o->field_ned_per_reading_nT != NULL ? s->ned : NULL;
     if (rc == FLUXCAL_OK)
@@ -190,17 +201,41 @@ static int estimate(lag_trial *t, double center, double reach, double interval, 
     return FLUXCAL_OK;
 }
 
-/* The readings whose attitude the recording holds at every lag within
- * reach of lag, into the space's index; their count. */
-static size_t within_reach(const calibrate_job *job, const lag_space *space, double lag,
-                           double reach)
+/* The last entry of the source at or before time x (its clock), by
+ * bisection; x within its span. */
+static size_t entry_before(const attitude_source *src, double x)
+{
+    size_t low = 0, high = src->n - 1;
+    while (high - low > 1) {
+        size_t mid = low + (high - low) / 2;
+        if (src->t[mid] <= x)
+            low = mid;
+        else
+            high = mid;
+    }
+    return low;
+}
+
+/* The readings whose attitude the source holds at every lag within reach
+ * of lag, outside its gaps, into the space's index; their count. */
+static size_t within_reach(const calibrate_job *job, const lag_space *space,
+                           const attitude_source *src, double lag, double reach)
 {
     const double *t = job->o->times_s;
-    double low = t[0] + lag + reach, high = t[job->given - 1] + lag - reach;
     size_t k, kept = 0;
-    for (k = 0; k < job->given; k++)
-        if (t[k] >= low && t[k] <= high)
+    for (k = 0; k < job->given; k++) {
+        double low = t[k] - lag - reach - src->offset, high = t[k] - lag + reach - src->offset;
+        size_t i;
+        int inside = low >= src->t[0] && high <= src->t[src->n - 1];
+        if (inside && src->max_gap < HUGE_VAL)
+            for (i = entry_before(src, low); i + 1 < src->n && src->t[i] < high; i++)
+                if (src->t[i + 1] - src->t[i] > src->max_gap) {
+                    inside = 0;
+                    break;
+                }
+        if (inside)
             space->index[kept++] = k;
+    }
     return kept;
 }
 
@@ -210,7 +245,7 @@ static int suspect_lag(lag_trial *t, double interval, fluxcal_calibrate_result *
 {
     double h = 0.25 * interval, c0, cp, cm, slope, curvature, noise, lag, sigma;
     int rc;
-    t->count = within_reach(t->job, t->space, 0.0, h);
+    t->count = within_reach(t->job, t->space, &t->source, 0.0, h);
     if (t->count < FLUXCAL_FIT_MIN_SAMPLES)
         return FLUXCAL_OK;
     if ((rc = try_lag(t, 0.0, &c0, NULL)) != FLUXCAL_OK ||
@@ -232,6 +267,35 @@ static int suspect_lag(lag_trial *t, double interval, fluxcal_calibrate_result *
     return FLUXCAL_OK;
 }
 
+/* The options' attitude source, a log's checked: finite, times rising,
+ * unit quaternions (to 1e-6). */
+static int source_of(const fluxcal_calibrate_options *o, size_t given, attitude_source *src)
+{
+    size_t k;
+    if (o->attitude_log_count == 0) {
+        src->n = given;
+        src->t = o->times_s;
+        src->q = o->attitude_q;
+        src->offset = 0.0;
+        src->max_gap = HUGE_VAL;
+        return FLUXCAL_OK;
+    }
+    src->n = o->attitude_log_count;
+    src->t = o->attitude_log_t_s;
+    src->q = o->attitude_log_q;
+    src->offset = o->attitude_log_offset_s;
+    src->max_gap = o->attitude_log_max_gap_s;
+    if (src->t == NULL || src->q == NULL || src->n < 2)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (!fluxcal_all_finite(src->t, src->n) || !fluxcal_all_finite(src->q, 4 * src->n))
+        return FLUXCAL_ERR_NONFINITE;
+    for (k = 0; k < src->n; k++)
+        if ((k > 0 && !(src->t[k] > src->t[k - 1])) ||
+            fluxcal_quaternion_check(src->q + 4 * k) != FLUXCAL_OK)
+            return FLUXCAL_ERR_INVALID_ARGUMENT;
+    return FLUXCAL_OK;
+}
+
 int calibrate_lag(calibrate_job *job, fluxcal_calibrate_options *lagged,
                   fluxcal_calibrate_result *r)
 {
@@ -249,13 +313,15 @@ int calibrate_lag(calibrate_job *job, fluxcal_calibrate_options *lagged,
         if (!(o->times_s[k] > o->times_s[k - 1])) {
             /* times that do not rise cannot take a lag; without one asked
              * for, the readings are fitted as they are */
-            if (!o->estimate_lag && o->lag_s == 0.0)
+            if (!o->estimate_lag && o->lag_s == 0.0 && o->attitude_log_count == 0)
                 return calibrate_body_references(o, job->given, o->field_ned_nT, job->body);
             r->calibration.has_lag = -1;
             return isfinite(o->times_s[k]) && isfinite(o->times_s[k - 1])
                        ? FLUXCAL_ERR_INVALID_ARGUMENT
                        : FLUXCAL_ERR_NONFINITE;
         }
+    if ((rc = source_of(o, job->given, &trial.source)) != FLUXCAL_OK)
+        return rc;
     interval = typical_interval(job->given, o->times_s);
     *lagged = *o;
     trial.job = job;
@@ -265,7 +331,22 @@ int calibrate_lag(calibrate_job *job, fluxcal_calibrate_options *lagged,
     if (!o->estimate_lag && o->lag_s == 0.0 &&
         (rc = suspect_lag(&trial, interval, r)) != FLUXCAL_OK)
         return rc;
-    trial.count = within_reach(job, &space, lag, reach);
+    trial.count = within_reach(job, &space, &trial.source, lag, reach);
+    if (o->attitude_log_count > 0) {
+        fluxcal_reference_log *log = &c->attitude_log;
+        log->used = 1;
+        fluxcal_copy_name(log->file, sizeof log->file, o->attitude_log_name);
+        log->entries = o->attitude_log_count;
+        log->dropped = job->given - trial.count;
+        log->offset_s = o->attitude_log_offset_s;
+        log->max_gap_s = o->attitude_log_max_gap_s;
+        log->first_s = o->times_s[0];
+        log->last_s = o->times_s[job->given - 1];
+        log->log_first_s = o->attitude_log_t_s[0] + o->attitude_log_offset_s;
+        log->log_last_s = o->attitude_log_t_s[o->attitude_log_count - 1] + o->attitude_log_offset_s;
+        if (log->dropped > 0)
+            r->warnings |= FLUXCAL_WARN_ATTITUDE_GAPS;
+    }
     if (trial.count < FLUXCAL_FIT_MIN_SAMPLES)
         return FLUXCAL_ERR_TOO_FEW_SAMPLES;
     if (o->estimate_lag) {

@@ -79,6 +79,7 @@ size_t fluxcal_calibration_size(unsigned int version)
 {
     return version == 1   ? FLUXCAL_CALIBRATION_V1_SIZE
            : version == 2 ? FLUXCAL_CALIBRATION_V2_SIZE
+           : version == 3 ? FLUXCAL_CALIBRATION_V3_SIZE
                           : sizeof(fluxcal_calibration);
 }
 

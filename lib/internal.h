@@ -13,6 +13,7 @@
 /* The part of a record an older caller's struct holds. */
 #define FLUXCAL_CALIBRATION_V1_SIZE offsetof(fluxcal_calibration, screened_kept)
 #define FLUXCAL_CALIBRATION_V2_SIZE offsetof(fluxcal_calibration, has_lag)
+#define FLUXCAL_CALIBRATION_V3_SIZE offsetof(fluxcal_calibration, attitude_log)
 size_t fluxcal_calibration_size(unsigned int version);
 
 /* A name into a record's fixed buffer of size bytes: NUL-terminated, cut

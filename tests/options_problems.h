@@ -37,7 +37,9 @@ static const int options_problem_expected[][2] = {
     {FLUXCAL_OPTIONS_AGAINST_INCOMPLETE, FLUXCAL_ERR_INVALID_ARGUMENT},
     {FLUXCAL_OPTIONS_AGAINST_ALONE, FLUXCAL_ERR_INVALID_ARGUMENT},
     {FLUXCAL_OPTIONS_GYRO_WITHOUT_TIMES, FLUXCAL_ERR_INVALID_ARGUMENT},
-    {FLUXCAL_OPTIONS_GYRO_ALONE, FLUXCAL_ERR_INVALID_ARGUMENT}};
+    {FLUXCAL_OPTIONS_GYRO_ALONE, FLUXCAL_ERR_INVALID_ARGUMENT},
+    {FLUXCAL_OPTIONS_ATTITUDE_TWICE, FLUXCAL_ERR_INVALID_ARGUMENT},
+    {FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES, FLUXCAL_ERR_INVALID_ARGUMENT}};
 
 #define OPTIONS_PROBLEM_CASES (sizeof options_problem_expected / sizeof options_problem_expected[0])
 
@@ -130,6 +132,13 @@ static inline void set_options_problem(int k, fluxcal_calibrate_options *o, doub
         break;
     case 27:
         o->gyro_rad_s = o->times_s = arrays, o->method = FLUXCAL_METHOD_EKF, o->field_nT = 5e4;
+        break;
+    case 28:
+        o->attitude_q = o->attitude_log_t_s = o->attitude_log_q = arrays;
+        o->attitude_log_count = 2;
+        break;
+    case 29:
+        o->attitude_log_t_s = o->attitude_log_q = arrays, o->attitude_log_count = 2;
         break;
     default:
         break;

@@ -408,6 +408,93 @@ static void test_attitudes_between_samples(void **state)
     land_flight(&half);
 }
 
+/* The attitude from a log of its own: an INS logging at half the readings'
+ * rate on a clock 1000 s ahead, over the middle of the flight only, and
+ * with a gap. The readings outside it or in the gap are left out and
+ * said; the mounting is the one the readings' own attitudes give; a log
+ * that does not overlap the readings is refused with both spans in the
+ * record (test_file words it); bad logs are refused. */
+static void test_attitude_log(void **state)
+{
+    flight f = fly_sim(11, 2000, 0.0);
+    const size_t first = 100, entries = 900; /* readings 100, 102, ... 1898 */
+    double *log_t = malloc(entries * sizeof(double)), *log_q = malloc(4 * entries * sizeof(double));
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_result r, own;
+    size_t k, dropped;
+    int i;
+    (void)state;
+    assert_true(log_t && log_q);
+    for (k = 0; k < entries; k++) {
+        /* a gap of 3 s (readings 1000 to 1030) */
+        size_t at = first + 2 * k + (k >= 450 ? 30 : 0);
+        if (at >= f.n)
+            at = f.n - 1;
+        log_t[k] = f.t[at] + 1000.0;
+        memcpy(log_q + 4 * k, f.q + 4 * at, 4 * sizeof(double));
+    }
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.times_s = f.t;
+    memcpy(o.field_ned_nT, f.ned, sizeof o.field_ned_nT);
+    o.attitude_log_count = entries;
+    o.attitude_log_t_s = log_t;
+    o.attitude_log_q = log_q;
+    o.attitude_log_offset_s = -1000.0;
+    o.attitude_log_name = "ins.csv";
+    assert_status(calibrate_with(&o, f.n, f.raw, NULL, &r), FLUXCAL_OK);
+    assert_int_equal(r.calibration.reference, FLUXCAL_REFERENCE_ATTITUDE);
+    assert_true(r.calibration.attitude_log.used);
+    assert_string_equal(r.calibration.attitude_log.file, "ins.csv");
+    assert_int_equal(r.calibration.attitude_log.entries, entries);
+    dropped = r.calibration.attitude_log.dropped;
+    /* outside (about 100 before, 100 after) and in the gap (about 30) */
+    assert_true(dropped > 200 && dropped < 260);
+    assert_int_equal(r.samples + dropped, f.n);
+    assert_true(r.warnings & FLUXCAL_WARN_ATTITUDE_GAPS);
+    assert_near(r.calibration.attitude_log.log_first_s, f.t[first], 1e-9);
+    /* the same mounting as from the readings' own attitudes, within both 1-sigmas */
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.attitude_q = f.q;
+    memcpy(o.field_ned_nT, f.ned, sizeof o.field_ned_nT);
+    assert_status(calibrate_with(&o, f.n, f.raw, NULL, &own), FLUXCAL_OK);
+    assert_false(own.calibration.attitude_log.used);
+    for (i = 0; i < 3; i++) {
+        assert_near(r.calibration.rotation_rad[i], MOUNT_RAD[i],
+                    4.0 * r.calibration.rotation_stddev_rad[i]);
+        assert_near(r.calibration.rotation_rad[i], own.calibration.rotation_rad[i],
+                    4.0 * r.calibration.rotation_stddev_rad[i]);
+    }
+    /* no overlap: refused, both spans named */
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.times_s = f.t;
+    memcpy(o.field_ned_nT, f.ned, sizeof o.field_ned_nT);
+    o.attitude_log_count = entries;
+    o.attitude_log_t_s = log_t;
+    o.attitude_log_q = log_q;
+    assert_status(calibrate_with(&o, f.n, f.raw, NULL, &r), FLUXCAL_ERR_TOO_FEW_SAMPLES);
+    assert_int_equal(r.calibration.attitude_log.dropped, f.n);
+    assert_true(r.calibration.attitude_log.log_first_s > r.calibration.attitude_log.last_s);
+    /* bad logs */
+    o.attitude_log_offset_s = -1000.0;
+    log_q[4 * 10] = 0.5;
+    assert_status(calibrate_with(&o, f.n, f.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    memcpy(log_q + 40, f.q + 4 * (first + 20), 4 * sizeof(double));
+    log_t[11] = log_t[10];
+    assert_status(calibrate_with(&o, f.n, f.raw, NULL, &r), FLUXCAL_ERR_INVALID_ARGUMENT);
+    log_t[11] = NAN;
+    assert_status(calibrate_with(&o, f.n, f.raw, NULL, &r), FLUXCAL_ERR_NONFINITE);
+    o.attitude_q = f.q;
+    assert_int_equal(fluxcal_calibrate_options_problem(&o, 0, NULL),
+                     FLUXCAL_OPTIONS_ATTITUDE_TWICE);
+    o.attitude_q = NULL;
+    o.times_s = NULL;
+    assert_int_equal(fluxcal_calibrate_options_problem(&o, 0, NULL),
+                     FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES);
+    free(log_t);
+    free(log_q);
+    land_flight(&f);
+}
+
 /* The lag estimated over 20 flights of 1500 readings (10 Hz): to a tenth of
  * a reading's interval every time, its 1-sigma holding (RMS z of the lag and
  * of the mounting's yaw, which a lag is most like), and the record keeps
@@ -561,6 +648,7 @@ int main(void)
         cmocka_unit_test(test_attitude_refusals),
         cmocka_unit_test(test_spikes_listed),
         cmocka_unit_test(test_attitudes_between_samples),
+        cmocka_unit_test(test_attitude_log),
         cmocka_unit_test(test_lag_recovered),
         cmocka_unit_test(test_unfitted_lag_warned),
         cmocka_unit_test(test_accelerometer_alignment),

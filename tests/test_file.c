@@ -435,6 +435,21 @@ static void test_refusals_in_words(void **state)
         fluxcal_calibrate_refusal(&r, FLUXCAL_ERR_TOO_FEW_SAMPLES, words, sizeof words, &needed),
         FLUXCAL_OK);
     assert_string_equal(words, "too few samples to fit: 7 (at least 10, from many attitudes)");
+    /* an attitude log that the readings' times do not overlap */
+    r.samples = 0;
+    r.calibration.attitude_log.used = 1;
+    r.calibration.attitude_log.dropped = 2000;
+    r.calibration.attitude_log.first_s = 0.0;
+    r.calibration.attitude_log.last_s = 199.9;
+    r.calibration.attitude_log.log_first_s = 1010.0;
+    r.calibration.attitude_log.log_last_s = 1189.8;
+    r.calibration.attitude_log.max_gap_s = 1.0;
+    assert_status(
+        fluxcal_calibrate_refusal(&r, FLUXCAL_ERR_TOO_FEW_SAMPLES, words, sizeof words, &needed),
+        FLUXCAL_OK);
+    assert_string_equal(words, "0 of 2000 samples lie within the attitude log (samples from t = 0 "
+                               "to 199.9 s; the log from 1010 to 1189.8 s on their clock, +0 s "
+                               "offset, gaps above 1 s left out): too few to fit");
     for (k = 0; k < 200; k += 3) /* a third of them 5 uT off */
         raw[3 * k] += 5000.0;
     for (k = 0; k < 200; k++)
@@ -457,7 +472,7 @@ static void test_refusals_in_words(void **state)
 static void test_options_problems_in_words(void **state)
 {
     fluxcal_calibrate_options o;
-    char words[FLUXCAL_OPTIONS_GYRO_ALONE + 1][512];
+    char words[FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES + 1][512];
     size_t needed, k;
     int p, q;
     (void)state;
@@ -495,14 +510,14 @@ static void test_options_problems_in_words(void **state)
             FLUXCAL_OK);
         assert_true(strlen(words[p]) > 10);
     }
-    for (p = 2; p <= FLUXCAL_OPTIONS_GYRO_ALONE; p++)
+    for (p = 2; p <= FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES; p++)
         for (q = 2; q < p; q++)
             assert_string_not_equal(words[p], words[q]);
 }
 
 /* Programs built against libfluxcal-file 1.0, and 1.1 or 1.2, hold records
  * of version 1 and 2: read fills them to their end and not a byte past it,
- * and the current one gets version 3 with its lag. */
+ * 1.3's version 3 with its lag, and the current one version 4. */
 static void test_read_fills_each_programs_record(void **state)
 {
     typedef int read_fn(const char *, size_t, fluxcal_calibration *, char *, size_t);
@@ -512,7 +527,8 @@ static void test_read_fills_each_programs_record(void **state)
         size_t size;
     } programs[] = {{"FLUXCAL_FILE_1.0", 1, offsetof(fluxcal_calibration, screened_kept)},
                     {"FLUXCAL_FILE_1.1", 2, offsetof(fluxcal_calibration, has_lag)},
-                    {"FLUXCAL_FILE_1.3", 3, sizeof(fluxcal_calibration)}};
+                    {"FLUXCAL_FILE_1.3", 3, offsetof(fluxcal_calibration, attitude_log)},
+                    {"FLUXCAL_FILE_1.4", 4, sizeof(fluxcal_calibration)}};
     fluxcal_calibration c;
     char *text, message[256];
     unsigned char *record = malloc(sizeof(fluxcal_calibration) + 64);

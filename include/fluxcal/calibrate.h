@@ -226,6 +226,21 @@ typedef struct fluxcal_calibrate_options {
      * Readings set aside before the fit break the intervals they sit in.
      * docs/attitude.md. */
     const double *gyro_rad_s;
+    /* version 8 too: the attitude from a log of its own instead of
+     * attitude_q: attitude_log_count attitudes (attitude_log_q, 4 each, as
+     * attitude_q's) at attitude_log_t_s (strictly increasing) on the log's
+     * clock, which plus attitude_log_offset_s is the readings' (times_s,
+     * required). Each reading's attitude is the log's at its time (less a
+     * lag), interpolated as fluxcal_attitudes_at() does; readings outside
+     * the log or in its gaps longer than attitude_log_max_gap_s (default
+     * 1 s: a vehicle turns) are left out, and the record's attitude_log
+     * says how many (FLUXCAL_WARN_ATTITUDE_GAPS). Not with attitude_q
+     * (FLUXCAL_OPTIONS_ATTITUDE_TWICE). attitude_log_name is for the record. */
+    size_t attitude_log_count;
+    const double *attitude_log_t_s, *attitude_log_q;
+    double attitude_log_offset_s;
+    double attitude_log_max_gap_s;
+    const char *attitude_log_name;
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {
@@ -338,8 +353,10 @@ enum {
     FLUXCAL_OPTIONS_AGAINST_INCOMPLETE = 23,   /* another sensor's calibration or readings alone */
     FLUXCAL_OPTIONS_AGAINST_ALONE = 24,        /* another sensor with another reference */
     FLUXCAL_OPTIONS_GYRO_WITHOUT_TIMES = 25,   /* a gyro's rates with no times to turn over */
-    FLUXCAL_OPTIONS_GYRO_ALONE = 26            /* a gyro with another reference, a log,
+    FLUXCAL_OPTIONS_GYRO_ALONE = 26,           /* a gyro with another reference, a log,
                                                   an attitude, ekf, a model or a lag */
+    FLUXCAL_OPTIONS_ATTITUDE_TWICE = 27,       /* attitude_q and an attitude log */
+    FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES = 28    /* an attitude log without the readings' times */
 };
 
 /* The first problem fluxcal_calibrate() would find in options (NULL: the

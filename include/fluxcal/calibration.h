@@ -23,7 +23,7 @@ extern "C" {
  * the end, under a new FLUXCAL_CALIBRATION_VERSION, and
  * fluxcal_calibration_init() says which version the caller's struct is. */
 
-#define FLUXCAL_CALIBRATION_VERSION 3
+#define FLUXCAL_CALIBRATION_VERSION 4
 /* Room for each name the record keeps (input, reference log), with its NUL. */
 #define FLUXCAL_NAME_MAX 512
 /* Room for the notes (below), with their NUL. */
@@ -130,6 +130,8 @@ typedef enum fluxcal_model {
  * beyond what ArduPilot (90 deg, 60 deg in x-y, 200 mG in x-y) or PX4
  * (COM_ARM_MAG_ANG, 60 deg) arm with (consistency_*) */
 #define FLUXCAL_WARN_SENSORS_DISAGREE 0x200000u
+/* readings outside the attitude log or in its gaps were left out (attitude_log.dropped) */
+#define FLUXCAL_WARN_ATTITUDE_GAPS 0x400000u
 
 /* Models a comparison (FLUXCAL_MODEL_AUTO) weighs at most: all but auto. */
 #define FLUXCAL_MODEL_CANDIDATES 6
@@ -347,6 +349,12 @@ typedef struct fluxcal_calibration {
     double consistency_angle_max_rad;
     double consistency_xy_angle_max_rad;
     double consistency_xy_length_max_nT;
+
+    /* Version 4 (libfluxcal 1.9). The log the attitude came from (options'
+     * attitude_log_*), as reference_log is for a scalar one: its name,
+     * entries, the readings outside it or in its gaps left out, the clock
+     * offset, the largest gap bridged and the spans; used 0 without one. */
+    fluxcal_reference_log attitude_log;
 } fluxcal_calibration;
 
 /* The temperatures a reading may have, degC, exclusive: what the fit and

@@ -85,7 +85,7 @@ FLUXCAL_DEVICE_API int fluxcal_device_has_reference(const fluxcal_device *device
 /* Readings with everything the device measures, in columns: where
  * fluxcal_device_read_columns() puts each, NULL for one not wanted but
  * b_nT. Later versions add columns at the end. */
-#define FLUXCAL_DEVICE_COLUMNS_VERSION 3
+#define FLUXCAL_DEVICE_COLUMNS_VERSION 4
 
 typedef struct fluxcal_device_columns {
     unsigned int version;  /* FLUXCAL_DEVICE_COLUMNS_VERSION */
@@ -102,6 +102,9 @@ typedef struct fluxcal_device_columns {
                            NaN without one (fluxcal_device_has_attitude) */
     double *accel;      /* (max,3): an accelerometer beside the sensor, its own unit
                            and frame; NaN without one (fluxcal_device_has_accel) */
+    /* version 4 (1.9) */
+    double *gyro_rad_s; /* (max,3): a gyro beside the sensor, rad/s in its frame; NaN
+                           without one (fluxcal_device_has_gyro) */
 } fluxcal_device_columns;
 
 /* Every column NULL. */
@@ -125,6 +128,9 @@ FLUXCAL_DEVICE_API int fluxcal_device_has_attitude(const fluxcal_device *device)
 /* 1 when readings carry an accelerometer's (sim:vehicle=..., a sample
  * file's ax, ay, az). Since libfluxcal-device 1.3. */
 FLUXCAL_DEVICE_API int fluxcal_device_has_accel(const fluxcal_device *device);
+/* 1 when readings carry a gyro's rates (sim:vehicle=..., a sample file's
+ * gx, gy, gz). Since libfluxcal-device 1.4. */
+FLUXCAL_DEVICE_API int fluxcal_device_has_gyro(const fluxcal_device *device);
 
 /* 1 when readings carry the sensor's temperature (sim:temperature=..., a
  * sample file's temperature column). */

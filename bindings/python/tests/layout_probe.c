@@ -88,6 +88,12 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", against);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", against_raw_nT);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", gyro_rad_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_count);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_t_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_q);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_offset_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_max_gap_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_name);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
@@ -234,6 +240,7 @@ int main(void)
     CAL(consistency_angle_max_rad);
     CAL(consistency_xy_angle_max_rad);
     CAL(consistency_xy_length_max_nT);
+    CAL(attitude_log);
     SIZE(fluxcal_model_score, "ModelScore");
     FIELD(fluxcal_model_score, "ModelScore", model);
     FIELD(fluxcal_model_score, "ModelScore", status);

@@ -239,3 +239,20 @@ def test_a_gyro_calibrates_without_a_field_model():
         fluxcal.fit(run.samples, field=50000, gyro=rates)
     with pytest.raises(ValueError, match="gyro must have"):
         fluxcal.fit(run.samples, field=50000, times=run.t_s, gyro=rates[:10])
+
+
+def test_an_attitude_log_is_joined_by_time():
+    run = fluxcal.simulate(vehicle="aircraft", mount_deg=(2.0, -1.5, 3.0), count=1500, seed=6)
+    ned = run.field_ned_nT[0]
+    inside = slice(100, 1400)
+    log = (run.t_s[inside] + 250.0, run.attitude[inside])
+    cal = fluxcal.fit(run.samples, times=run.t_s, field_ned=ned, attitude_log=log,
+                      attitude_offset=-250.0, attitude_log_name="ins.csv")
+    z = (np.array(cal.rotation_deg) - (2.0, -1.5, 3.0)) / np.array(cal.rotation_stddev_deg)
+    assert np.all(np.abs(z) < 4), z
+    assert cal.attitude_log["file"] == "ins.csv" and cal.attitude_log["dropped"] == 200
+    with pytest.raises(fluxcal.TooFewSamplesError, match="lie within the attitude log"):
+        fluxcal.fit(run.samples, times=run.t_s, field_ned=ned, attitude_log=log)
+    with pytest.raises(ValueError, match="not both"):
+        fluxcal.fit(run.samples, times=run.t_s, field_ned=ned, attitude_log=log,
+                    attitude=run.attitude, attitude_offset=-250.0)

@@ -182,6 +182,9 @@ class Calibration:
     reference_log = property(lambda self: self._document().get("reference_log"), doc="""The
         separate log the per-sample reference came from: the file's "reference_log" object
         (file, entries, offset_s, max_gap_s, dropped).""")
+    attitude_log = property(lambda self: self._document().get("attitude_log"), doc="""The
+        log the attitude came from: the file's "attitude_log" object (file, entries,
+        offset_s, max_gap_s, dropped); None otherwise.""")
     consistency = property(lambda self: self._document().get("consistency"), doc="""Two
         magnetometers calibrated together (fit's against): the file's "consistency" object
         (angle_rms_deg, angle_max_deg, xy_angle_max_deg, xy_length_max_nT); None otherwise.""")

@@ -47,7 +47,10 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         lag: Optional[float] = None, estimate_lag: bool = False,
         max_lag: Optional[float] = None, accel: Optional[ArrayLike] = None,
         against: Optional[Tuple[Calibration, ArrayLike]] = None,
-        gyro: Optional[ArrayLike] = None) -> Calibration:
+        gyro: Optional[ArrayLike] = None,
+        attitude_log: Optional[Tuple[ArrayLike, ArrayLike]] = None,
+        attitude_offset: float = 0.0, attitude_max_gap: float = 1.0,
+        attitude_log_name: Optional[str] = None) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
 
     samples:   (N, 3) raw readings in nT, N >= 10.
@@ -102,6 +105,12 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
                raw (N, 3) readings taken with these: its corrected field is the
                reference, so this sensor is calibrated into its frame, and
                ``Calibration.consistency`` says how well the two agree.
+    attitude_log: the vehicle's attitude from a log of its own, a pair
+               (log_times_s, attitudes (M, 4) or (M, 3) as ``attitude``'s): the
+               attitude at each sample's ``times`` interpolated from it, the log's
+               clock plus ``attitude_offset`` being theirs; samples outside it or
+               between entries more than ``attitude_max_gap`` s apart are left out
+               (``Calibration.attitude_log["dropped"]``).
     gyro:      (N, 3) a gyro's rates beside the readings (rad/s, its frame), with
                ``times``: gyro-aided calibration, no field model or attitude
                needed (the field's size, when given, sets the scale); the
@@ -163,6 +172,7 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     o.reference_vectors_nT, o.temperature_C = _arrays.address(vectors), _arrays.address(temps)
     _set_field(o, field, field_sigma)
     arrays += _set_log(o, n, times, reference_log, reference_offset, reference_max_gap)
+    arrays += _set_attitude_log(o, attitude_log, attitude_offset, attitude_max_gap)
     _set_stopping(o, sigma, max_iterations, tolerance, keep_outliers)
     if not isinstance(estimate_lag, bool):
         raise TypeError(f"estimate_lag must be True or False, not {estimate_lag!r}")
@@ -172,8 +182,8 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     if max_lag is not None:
         o.max_lag_s = _arrays.number(max_lag, "max_lag")
     names = [None if v is None else str(v).encode("utf-8")
-             for v in (input, reference_log_name, unit)]
-    o.input_name, o.reference_log_name, o.unit_name = names
+             for v in (input, reference_log_name, unit, attitude_log_name)]
+    o.input_name, o.reference_log_name, o.unit_name, o.attitude_log_name = names
     outliers, o.outlier_indices = _buffer("outliers", n, np.uintp)
     o.outlier_capacity = n
     # (with room to set readings aside before the fit: calibrate.h)
@@ -266,6 +276,25 @@ def _set_log(o, n: int, times, log, offset, max_gap) -> list:
     o.log_offset_s = _arrays.number(offset, "reference_offset")
     o.log_max_gap_s = _arrays.number(max_gap, "reference_max_gap")
     return [t, log_t, log_nT]
+
+
+def _set_attitude_log(o, log, offset, max_gap) -> list:
+    """An attitude log's arrays into the options (kept alive by the caller)."""
+    if log is None:
+        return []
+    try:
+        log_t, log_q = log
+    except (TypeError, ValueError):
+        raise TypeError("attitude_log must be a pair (log_times_s, attitudes)") from None
+    log_t = _arrays._real(log_t, "attitude_log times")
+    if log_t.ndim != 1:
+        raise ValueError(f"attitude_log's times must be one array (M,); got {log_t.shape}")
+    log_q = _quaternions(log_t.shape[0], log_q)
+    o.attitude_log_count = log_t.shape[0]
+    o.attitude_log_t_s, o.attitude_log_q = log_t.ctypes.data, log_q.ctypes.data
+    o.attitude_log_offset_s = _arrays.number(offset, "attitude_offset")
+    o.attitude_log_max_gap_s = _arrays.number(max_gap, "attitude_max_gap")
+    return [log_t, log_q]
 
 
 def _set_stopping(o, sigma, max_iterations, tolerance, keep_outliers) -> None:
