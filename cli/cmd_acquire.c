@@ -95,12 +95,12 @@ static void progress_show(progress *p, int final)
 #define BATCH 256
 typedef struct batch {
     double t_s[BATCH], b_nT[3 * BATCH], ref_nT[BATCH], temperature_C[BATCH];
-    double attitude_q[4 * BATCH], accel[3 * BATCH], gyro[3 * BATCH];
+    double attitude_q[4 * BATCH], accel[3 * BATCH], gyro[3 * BATCH], b2_nT[3 * BATCH];
     unsigned char over_range[BATCH];
 } batch;
 
 typedef struct row_columns {
-    int ref, temperature, over_range, attitude, accel, gyro;
+    int ref, temperature, over_range, attitude, accel, gyro, second;
 } row_columns;
 
 /* 1 when a sample file can hold the i-th reading (the reader would refuse
@@ -118,6 +118,9 @@ static int row_fits(const batch *b, size_t i, row_columns with)
                                sample_value_ok(COL_QZ, b->attitude_q[4 * i + 3]))) &&
            (!with.accel || (isfinite(b->accel[3 * i]) && isfinite(b->accel[3 * i + 1]) &&
                             isfinite(b->accel[3 * i + 2]))) &&
+           (!with.second || (sample_value_ok(COL_BX2, b->b2_nT[3 * i]) &&
+                             sample_value_ok(COL_BY2, b->b2_nT[3 * i + 1]) &&
+                             sample_value_ok(COL_BZ2, b->b2_nT[3 * i + 2]))) &&
            (!with.gyro || (sample_value_ok(COL_GX, b->gyro[3 * i]) &&
                            sample_value_ok(COL_GY, b->gyro[3 * i + 1]) &&
                            sample_value_ok(COL_GZ, b->gyro[3 * i + 2])));
@@ -125,7 +128,7 @@ static int row_fits(const batch *b, size_t i, row_columns with)
 
 static int write_row(FILE *fp, const batch *b, size_t i, row_columns with)
 {
-    char line[16 * NUM_TEXT_MAX + 16], *p = line;
+    char line[19 * NUM_TEXT_MAX + 16], *p = line;
     int k;
     p += num_format(b->t_s[i], p);
     for (k = 0; k < 3; k++) {
@@ -155,6 +158,10 @@ static int write_row(FILE *fp, const batch *b, size_t i, row_columns with)
     for (k = 0; with.gyro && k < 3; k++) {
         *p++ = ',';
         p += num_format(b->gyro[3 * i + k], p);
+    }
+    for (k = 0; with.second && k < 3; k++) {
+        *p++ = ',';
+        p += num_format(b->b2_nT[3 * i + k], p);
     }
     *p++ = '\n';
     return fwrite(line, 1, (size_t)(p - line), fp) == (size_t)(p - line) ? 0 : -1;
@@ -194,9 +201,10 @@ static void write_preamble(FILE *fp, const fluxcal_device *dev, row_columns with
         cli_write_comment_text(fp, value);
         fputc('\n', fp);
     }
-    fprintf(fp, "t,bx,by,bz%s%s%s%s%s%s\n", with.ref ? ",ref" : "", with.temperature ? ",temp" : "",
-            with.over_range ? ",over_range" : "", with.attitude ? ",qw,qx,qy,qz" : "",
-            with.accel ? ",ax,ay,az" : "", with.gyro ? ",gx,gy,gz" : "");
+    fprintf(fp, "t,bx,by,bz%s%s%s%s%s%s%s\n", with.ref ? ",ref" : "",
+            with.temperature ? ",temp" : "", with.over_range ? ",over_range" : "",
+            with.attitude ? ",qw,qx,qy,qz" : "", with.accel ? ",ax,ay,az" : "",
+            with.gyro ? ",gx,gy,gz" : "", with.second ? ",bx2,by2,bz2" : "");
 }
 
 /* What went missing on the way, as "lost 3 samples in 2 gaps, ...", or ""
@@ -286,6 +294,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     with.attitude = fluxcal_device_has_attitude(dev);
     with.accel = fluxcal_device_has_accel(dev);
     with.gyro = fluxcal_device_has_gyro(dev);
+    with.second = fluxcal_device_has_second_sensor(dev);
     /* A file: device reads a file, which the output must not replace. */
     if (strncmp(uri, "file:", 5) == 0) {
         size_t len = strcspn(uri + 5, ",");
@@ -320,6 +329,7 @@ static int run_acquire(const cli_command *self, const cli_args *args)
     columns.attitude_q = readings->attitude_q;
     columns.accel = readings->accel;
     columns.gyro_rad_s = readings->gyro;
+    columns.b2_nT = readings->b2_nT;
     prog->stride = 1;
     prog->enabled = !quiet && isatty(STDERR_FILENO);
 

@@ -28,7 +28,7 @@ typedef struct apply_job {
     const char *output_name;
     fluxcal_readings_check seen; /* the rows written so far, in order */
     int ned;                     /* --ned: bn, be, bd after the row, from its attitude */
-    int first;                   /* the corrected magnetometer's bx column: COL_BX, COL_BX2 */
+    int first; /* the corrected magnetometer's bx column: COL_BX, COL_BX2, COL_BX3 */
     /* --ned with a lag: every row's time and attitude, read before; the
      * attitude at a row's time less the lag lies between rows */
     size_t track_n;
@@ -429,13 +429,15 @@ static int run_apply(const cli_command *self, const cli_args *args)
     job.first = COL_BX;
     if (cli_get(self, args, "--sensor") != NULL) {
         const char *which = cli_get(self, args, "--sensor");
-        if (strcmp(which, "1") != 0 && strcmp(which, "2") != 0) {
-            cli_usage_error(self, "--sensor is 1 (bx, by, bz) or 2 (bx2, by2, bz2), not '%s'",
+        if (strcmp(which, "1") != 0 && strcmp(which, "2") != 0 && strcmp(which, "3") != 0) {
+            cli_usage_error(self,
+                            "--sensor is 1 (bx, by, bz), 2 (bx2, by2, bz2) or 3 (bx3, by3, bz3), "
+                            "not '%s'",
                             which);
             status = CLI_USAGE;
             goto fail;
         }
-        job.first = which[0] == '2' ? COL_BX2 : COL_BX;
+        job.first = which[0] == '2' ? COL_BX2 : which[0] == '3' ? COL_BX3 : COL_BX;
     }
     job.cal = &cal;
     job.cal_path = cal_path;
@@ -479,9 +481,13 @@ static int run_apply(const cli_command *self, const cli_args *args)
         }
         if (job.ned && !ned_possible(&cal, cal_path, &reader))
             goto fail;
-        if (job.first == COL_BX2 && (reader.column[COL_BX2] < 0 || reader.column[COL_BY2] < 0 ||
-                                     reader.column[COL_BZ2] < 0)) {
-            cli_error("--sensor 2: %s has no second magnetometer (bx2, by2, bz2)", reader.name);
+        if (job.first != COL_BX &&
+            (reader.column[job.first] < 0 || reader.column[job.first + 1] < 0 ||
+             reader.column[job.first + 2] < 0)) {
+            cli_error("--sensor %s: %s has no %s magnetometer (%s)",
+                      job.first == COL_BX2 ? "2" : "3", reader.name,
+                      job.first == COL_BX2 ? "second" : "third",
+                      job.first == COL_BX2 ? "bx2, by2, bz2" : "bx3, by3, bz3");
             goto fail;
         }
         if (job.ned && cal.has_lag && cal.lag_s != 0.0 && read_track(&job, input, &format) < 0)
@@ -566,8 +572,8 @@ static const cli_option apply_options[] = {
      "temperatures the calibration was fitted over, or not of the size it was fitted on, "
      "a last line without a line end"},
     {"--sensor", "N",
-     "the magnetometer corrected: 1 (bx, by, bz; default) or 2 (bx2, by2, bz2); the other's "
-     "columns are copied as they are"},
+     "the magnetometer corrected: 1 (bx, by, bz; default), 2 (bx2, by2, bz2) or 3 (bx3, by3, "
+     "bz3); the others' columns are copied as they are"},
     {"--ned", NULL,
      "for an attitude-aided calibration: also write the field in NED (columns bn, be, bd "
      "after the row's), turned by each row's attitude"},

@@ -153,9 +153,11 @@ static int parse_args(const cli_command *self, const cli_args *args, fit_args *a
     a->sensor = 1;
     if (cli_get(self, args, "--sensor") != NULL) {
         const char *which = cli_get(self, args, "--sensor");
-        if (strcmp(which, "1") != 0 && strcmp(which, "2") != 0)
-            return cli_usage_error(
-                self, "--sensor is 1 (bx, by, bz) or 2 (bx2, by2, bz2), not '%s'", which);
+        if (strcmp(which, "1") != 0 && strcmp(which, "2") != 0 && strcmp(which, "3") != 0)
+            return cli_usage_error(self,
+                                   "--sensor is 1 (bx, by, bz), 2 (bx2, by2, bz2) or 3 (bx3, "
+                                   "by3, bz3), not '%s'",
+                                   which);
         a->sensor = which[0] - '0';
     }
     a->have_field = field != NULL;
@@ -461,8 +463,9 @@ static int set_options(fit_job *job)
         o->field_ned_per_reading_nT = job->set.field_ned;
     else if (a->have_field_ned)
         memcpy(o->field_ned_nT, a->field_ned, sizeof o->field_ned_nT);
-    /* --gyro is the reference chosen: an attitude beside it is not one */
-    if (job->set.has_attitude && !a->gyro && attitude_options(job) != CLI_OK)
+    /* --gyro and --against are the reference chosen: an attitude beside them is not one */
+    if (job->set.has_attitude && !a->gyro && a->against_path == NULL &&
+        attitude_options(job) != CLI_OK)
         return CLI_FAILURE;
     o->temperature_C = job->set.has_temp ? job->set.temp : NULL;
     o->accel = job->set.has_accel ? job->set.accel : NULL;
@@ -1087,15 +1090,26 @@ static void free_job(fit_job *job)
 static int choose_sensor(fit_job *job)
 {
     const fit_args *a = &job->a;
-    if ((a->sensor == 2 || a->against_path != NULL) && !job->set.has_raw2) {
+    if (a->sensor == 3 && !job->set.has_raw3) {
+        cli_error("%s has no third magnetometer (bx3, by3, bz3) for --sensor 3",
+                  sample_display_name(a->input));
+        return CLI_FAILURE;
+    }
+    if ((a->sensor == 2 || (a->sensor == 1 && a->against_path != NULL)) && !job->set.has_raw2) {
         cli_error("%s has no second magnetometer (bx2, by2, bz2) for %s",
                   sample_display_name(a->input), a->sensor == 2 ? "--sensor 2" : "--against");
         return CLI_FAILURE;
     }
+    /* the sensor fitted becomes the first; the first is the other's (--against) */
     if (a->sensor == 2) {
         double *first = job->set.raw;
         job->set.raw = job->set.raw2;
         job->set.raw2 = first;
+    } else if (a->sensor == 3) { /* (each array still held once, for sample_set_free) */
+        double *first = job->set.raw, *second = job->set.raw2;
+        job->set.raw = job->set.raw3;
+        job->set.raw2 = first;
+        job->set.raw3 = second;
     }
     if (a->against_path != NULL && cli_load_calibration(a->against_path, &job->against) != CLI_OK)
         return CLI_FAILURE;
@@ -1184,11 +1198,12 @@ static const cli_option fit_options[] = {
      "relative), the rotation into the gyro's frame and the gyro's bias; no field model or "
      "attitude needed"},
     {"--sensor", "N",
-     "the magnetometer fitted: 1 (bx, by, bz; default) or 2 (bx2, by2, bz2, a second one "
-     "beside the first)"},
+     "the magnetometer fitted: 1 (bx, by, bz; default), 2 (bx2, by2, bz2, a second one "
+     "beside the first) or 3 (bx3, by3, bz3)"},
     {"--against", "CAL",
      "the other magnetometer's calibration: its corrected field is the reference, so the fit "
-     "turns this one into its frame and says how consistent the two are"},
+     "turns this one into its frame and says how consistent the two are (the other is the "
+     "first, bx, by, bz; with --sensor 1, the second)"},
     {"--max-lag", "SEC", "--estimate-lag looks this far either side of --lag (default 2)"},
     {"--reference", "FILE",
      "|B| at each sample from a scalar magnetometer's log (a t,ref file on its own clock and "
@@ -1229,7 +1244,7 @@ const cli_command cli_cmd_fit = {
     "                   [--model full|diagonal|offsets|planar-x|planar-y|planar-z|auto]\n"
     "                   [--field-ned N,E,D [--estimate-lag] [--lag SEC] [--max-lag SEC]]\n"
     "                   [--attitude FILE [--attitude-offset SEC] [--attitude-max-gap SEC]]\n"
-    "                   [--gyro] [--sensor 1|2] [--against CAL]\n"
+    "                   [--gyro] [--sensor 1|2|3] [--against CAL]\n"
     "                   [--method batch|ekf] [--sigma NT] [--output FILE]\n"
     "                   [--report FILE.svg] [--keep-outliers] [--json] [--unit U]\n"
     "                   [--columns LETTERS] [--no-header]",

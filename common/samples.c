@@ -46,7 +46,10 @@ static const char *const column_names[COL_KNOWN][9] = {
     {"az", "accel_z", NULL},
     {"gx", "gyro_x", NULL},
     {"gy", "gyro_y", NULL},
-    {"gz", "gyro_z", NULL}};
+    {"gz", "gyro_z", NULL},
+    {"bx3", NULL},
+    {"by3", NULL},
+    {"bz3", NULL}};
 
 #define known_name(k) (column_names[k][0])
 
@@ -64,7 +67,8 @@ static int columns_present(const sample_reader *r, int first, int count)
 static int field_column(int k)
 {
     return k <= COL_BZ || k == COL_REF || (k >= COL_REF_X && k <= COL_REF_Z) ||
-           (k >= COL_FIELD_N && k <= COL_FIELD_D) || (k >= COL_BX2 && k <= COL_BZ2);
+           (k >= COL_FIELD_N && k <= COL_FIELD_D) || (k >= COL_BX2 && k <= COL_BZ2) ||
+           (k >= COL_BX3 && k <= COL_BZ3);
 }
 
 const char *sample_display_name(const char *path)
@@ -1385,7 +1389,7 @@ static int grow(sample_set *set)
         grow_array(&set->temp, capacity) < 0 || grow_array(&set->attitude, 4 * capacity) < 0 ||
         grow_array(&set->field_ned, 3 * capacity) < 0 ||
         grow_array(&set->accel, 3 * capacity) < 0 || grow_array(&set->raw2, 3 * capacity) < 0 ||
-        grow_array(&set->gyro, 3 * capacity) < 0)
+        grow_array(&set->gyro, 3 * capacity) < 0 || grow_array(&set->raw3, 3 * capacity) < 0)
         return -1;
     if ((over = realloc(set->over, capacity)) == NULL)
         return -1;
@@ -1469,6 +1473,7 @@ static int add_row(sample_set *set, const double value[COL_KNOWN])
     memcpy(set->accel + 3 * set->count, value + COL_AX, 3 * sizeof(double));
     memcpy(set->raw2 + 3 * set->count, value + COL_BX2, 3 * sizeof(double));
     memcpy(set->gyro + 3 * set->count, value + COL_GX, 3 * sizeof(double));
+    memcpy(set->raw3 + 3 * set->count, value + COL_BX3, 3 * sizeof(double));
     set->count++;
     return 0;
 }
@@ -1544,9 +1549,11 @@ int sample_set_read(sample_set *set, FILE *fp, const char *name, const sample_fo
     set->has_accel = columns_present(&r, COL_AX, 3) == 3;
     set->has_raw2 = columns_present(&r, COL_BX2, 3) == 3;
     set->has_gyro = columns_present(&r, COL_GX, 3) == 3;
+    set->has_raw3 = columns_present(&r, COL_BX3, 3) == 3;
     if (partial_triple(&r, COL_BX2, "a second magnetometer", message, size) ||
         partial_triple(&r, COL_AX, "an accelerometer", message, size) ||
-        partial_triple(&r, COL_GX, "a gyro", message, size))
+        partial_triple(&r, COL_GX, "a gyro", message, size) ||
+        partial_triple(&r, COL_BX3, "a third magnetometer", message, size))
         goto done;
     if ((set->has_attitude != 4 && columns_present(&r, COL_QW, 4) > 0) ||
         (set->has_attitude != 3 && columns_present(&r, COL_ROLL, 3) > 0)) {
@@ -1617,6 +1624,7 @@ void sample_set_free(sample_set *set)
     free(set->accel);
     free(set->raw2);
     free(set->gyro);
+    free(set->raw3);
     memset(set, 0, sizeof *set);
 }
 
@@ -1658,7 +1666,7 @@ const char *sample_set_meta(const sample_set *set, const char *key)
 int sample_value_ok(int column, double v)
 {
     if ((column >= COL_BX && column <= COL_BZ) || (column >= COL_REF_X && column <= COL_REF_Z) ||
-        (column >= COL_BX2 && column <= COL_BZ2) ||
+        (column >= COL_BX2 && column <= COL_BZ2) || (column >= COL_BX3 && column <= COL_BZ3) ||
         (column >= COL_FIELD_N && column <= COL_FIELD_D))
         return fabs(v) <= SAMPLE_LIMIT_NT;
     if (column >= COL_QW && column <= COL_QZ)

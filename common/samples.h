@@ -42,6 +42,9 @@ enum sample_column {
     COL_GX, /* a gyro beside the sensor, rad/s in its frame (fit --gyro) */
     COL_GY,
     COL_GZ,
+    COL_BX3, /* a third magnetometer, in the file's unit */
+    COL_BY3,
+    COL_BZ3,
     COL_KNOWN
 };
 
@@ -221,6 +224,8 @@ typedef struct sample_set {
     int has_raw2;
     double *gyro; /* 3 per sample when has_gyro (gx, gy, gz), rad/s */
     int has_gyro;
+    double *raw3; /* 3 per sample when has_raw3 (bx3, by3, bz3): a third magnetometer */
+    int has_raw3;
     const char *unit_name;  /* the field's unit as the names gave it, or NULL */
     double unit_nT;         /* nT per unit the values were read in */
     unsigned flags;         /* every row's sample_item.flags, together */

@@ -46,6 +46,9 @@ double *device_accel(fluxcal_device *dev);
 /* And a gyro, 3 rates a reading (rad/s). */
 void device_set_gyro(fluxcal_device *dev, int has_gyro);
 double *device_gyro(fluxcal_device *dev);
+/* And a second magnetometer, 3 readings (nT) a reading. */
+void device_set_second(fluxcal_device *dev, int has_second);
+double *device_second(fluxcal_device *dev);
 unsigned char *device_over_range(fluxcal_device *dev);
 void device_add_metadata(fluxcal_device *dev, const char *key, const char *value);
 void device_count(fluxcal_device *dev, int counter, unsigned long long n);

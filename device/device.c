@@ -19,10 +19,12 @@ struct fluxcal_device {
     const device_backend *backend;
     void *priv;
     int has_reference, has_temperature, has_over_range, has_attitude, has_accel, has_gyro;
+    int has_second;
     unsigned char *over_range_now; /* the read in progress's flags, or NULL */
     double *attitude_now;          /* the read in progress's attitudes, or NULL */
     double *accel_now;             /* and accelerations */
     double *gyro_now;              /* and rates */
+    double *second_now;            /* and a second magnetometer's readings */
     /* fluxcal_device_read_columns() reads through this, grown as asked */
     fluxcal_reading *scratch;
     size_t scratch_size;
@@ -124,7 +126,8 @@ int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
 /* The back-end's read, for both front doors. */
 static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *temperature_C,
                         unsigned char *over_range, double *attitude_q, double *accel, double *gyro,
-                        size_t max, int timeout_ms, size_t *got, char *message, size_t size)
+                        double *second, size_t max, int timeout_ms, size_t *got, char *message,
+                        size_t size)
 {
     int status;
     if (timeout_ms < 0)
@@ -135,6 +138,7 @@ static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *tempe
     dev->attitude_now = dev->has_attitude ? attitude_q : NULL;
     dev->accel_now = dev->has_accel ? accel : NULL;
     dev->gyro_now = dev->has_gyro ? gyro : NULL;
+    dev->second_now = dev->has_second ? second : NULL;
     status = dev->backend->read(dev, dev->priv, out, dev->has_temperature ? temperature_C : NULL,
                                 max, timeout_ms, got, message, size);
     if (attitude_q != NULL && !dev->has_attitude) {
@@ -152,9 +156,15 @@ static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *tempe
         for (k = 0; k < 3 * *got; k++)
             gyro[k] = NAN;
     }
+    if (second != NULL && !dev->has_second) {
+        size_t k;
+        for (k = 0; k < 3 * *got; k++)
+            second[k] = NAN;
+    }
     dev->attitude_now = NULL;
     dev->accel_now = NULL;
     dev->gyro_now = NULL;
+    dev->second_now = NULL;
     if (temperature_C != NULL && !dev->has_temperature) {
         size_t k;
         for (k = 0; k < *got; k++)
@@ -183,7 +193,7 @@ int fluxcal_device_read(fluxcal_device *dev, fluxcal_reading *out, size_t max, i
     }
     if (max == 0)
         return FLUXCAL_DEVICE_OK;
-    return read_backend(dev, out, NULL, NULL, NULL, NULL, NULL, max, timeout_ms, got, message,
+    return read_backend(dev, out, NULL, NULL, NULL, NULL, NULL, NULL, max, timeout_ms, got, message,
                         size);
 }
 
@@ -243,7 +253,8 @@ int fluxcal_device_read_columns(fluxcal_device *dev, const fluxcal_device_column
                           columns->version >= 2 ? columns->over_range : NULL,
                           columns->version >= 3 ? columns->attitude_q : NULL,
                           columns->version >= 3 ? columns->accel : NULL,
-                          columns->version >= 4 ? columns->gyro_rad_s : NULL, max, timeout_ms, got,
+                          columns->version >= 4 ? columns->gyro_rad_s : NULL,
+                          columns->version >= 4 ? columns->b2_nT : NULL, max, timeout_ms, got,
                           message, size);
     for (k = 0; k < *got; k++) {
         const fluxcal_reading *r = &dev->scratch[k];
@@ -294,6 +305,21 @@ void device_set_gyro(fluxcal_device *dev, int has_gyro)
 double *device_gyro(fluxcal_device *dev)
 {
     return dev->gyro_now;
+}
+
+int fluxcal_device_has_second_sensor(const fluxcal_device *dev)
+{
+    return dev != NULL && dev->has_second;
+}
+
+void device_set_second(fluxcal_device *dev, int has_second)
+{
+    dev->has_second = has_second;
+}
+
+double *device_second(fluxcal_device *dev)
+{
+    return dev->second_now;
 }
 
 void device_set_attitude(fluxcal_device *dev, int has_attitude)

@@ -29,7 +29,7 @@ typedef struct file_device {
     struct timespec start;
     fluxcal_reading pending; /* read, not yet due (realtime) */
     double pending_temperature_C, pending_attitude_q[4], pending_accel[3];
-    double pending_gyro[3];
+    double pending_gyro[3], pending_second[3];
     int pending_over_range, attitude; /* attitude: sample_reader_attitude()'s */
     int has_pending;
 } file_device;
@@ -53,6 +53,7 @@ static void hold_row(file_device *f, const sample_item *item)
     f->pending_over_range = item->value[COL_OVER] == 1.0;
     memcpy(f->pending_accel, item->value + COL_AX, sizeof f->pending_accel);
     memcpy(f->pending_gyro, item->value + COL_GX, sizeof f->pending_gyro);
+    memcpy(f->pending_second, item->value + COL_BX2, sizeof f->pending_second);
     if (f->attitude == 4)
         memcpy(f->pending_attitude_q, item->value + COL_QW, sizeof f->pending_attitude_q);
     else if (f->attitude == 3) /* the reader has checked the angles' ranges */
@@ -203,6 +204,8 @@ static int file_open(fluxcal_device *dev, void *priv, const char *options, size_
                               f->reader.column[COL_AZ] >= 0);
     device_set_gyro(dev, f->reader.column[COL_GX] >= 0 && f->reader.column[COL_GY] >= 0 &&
                              f->reader.column[COL_GZ] >= 0);
+    device_set_second(dev, f->reader.column[COL_BX2] >= 0 && f->reader.column[COL_BY2] >= 0 &&
+                               f->reader.column[COL_BZ2] >= 0);
     device_add_metadata(dev, "acquired", f->acquired);
     device_add_metadata(dev, "file.source", f->path);
     clock_gettime(CLOCK_MONOTONIC, &f->start);
@@ -246,6 +249,8 @@ static int file_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doub
             memcpy(device_accel(dev) + 3 * *got, f->pending_accel, sizeof f->pending_accel);
         if (device_gyro(dev) != NULL)
             memcpy(device_gyro(dev) + 3 * *got, f->pending_gyro, sizeof f->pending_gyro);
+        if (device_second(dev) != NULL)
+            memcpy(device_second(dev) + 3 * *got, f->pending_second, sizeof f->pending_second);
         if (device_attitude(dev) != NULL)
             memcpy(device_attitude(dev) + 4 * *got, f->pending_attitude_q,
                    sizeof f->pending_attitude_q);

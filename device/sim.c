@@ -42,7 +42,7 @@ typedef struct sim_device {
 static const char sim_keys[] =
     "seed, count, rate, field, noise, bias, scale, nonorth_deg, ref, drift, realtime, "
     "temperature, t0, bias_tempco, scale_tempco, vehicle, field_ned, mount, lag, attitude_noise, "
-    "accel_mount, gyro_noise";
+    "accel_mount, gyro_noise, second, second_mount, second_noise";
 
 static int parse_numbers(const char *text, size_t len, double *out, size_t n)
 {
@@ -107,7 +107,11 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
             else
                 return bad(message, size, key, len, "expected aircraft or tumble");
             s->has_attitude = 1;
-        } else if (KEY("field_ned") || KEY("mount") || KEY("accel_mount")) {
+        } else if (KEY("second")) {
+            if (!(value_len == 1 && (value[0] == '0' || value[0] == '1')))
+                return bad(message, size, key, len, "expected 1 (a second magnetometer) or 0");
+            o.second = value[0] == '1';
+        } else if (KEY("field_ned") || KEY("mount") || KEY("accel_mount") || KEY("second_mount")) {
             int k;
             if (parse_numbers(value, value_len, v, 3) < 0)
                 return bad(message, size, key, len,
@@ -118,6 +122,8 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
                     o.mount_rad[k] = angle_rad(v[k]);
                 else if (KEY("accel_mount"))
                     o.accel_mount_rad[k] = angle_rad(v[k]);
+                else if (KEY("second_mount"))
+                    o.second_mount_rad[k] = angle_rad(v[k]);
                 else
                     o.field_ned_nT[k] = v[k];
             }
@@ -183,6 +189,10 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
                 if (!(v[0] >= 0.0))
                     return bad(message, size, key, len, "the attitude noise must be >= 0 deg");
                 o.attitude_noise_rad = angle_rad(v[0]);
+            } else if (KEY("second_noise")) {
+                if (!(v[0] >= 0.0))
+                    return bad(message, size, key, len, "the noise must be >= 0 nT");
+                o.second_noise_nT = v[0];
             } else if (KEY("gyro_noise")) {
                 if (!(v[0] >= 0.0))
                     return bad(message, size, key, len, "the gyro noise must be >= 0 rad/s");
@@ -217,11 +227,11 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
         s->workspace = NULL;
         snprintf(message, size, "sim: %s%s", fluxcal_strerror(status),
                  o.vehicle == FLUXCAL_SIM_NO_VEHICLE &&
-                         (o.lag_s != 0.0 || o.attitude_noise_rad != 0.0 || o.mount_rad[0] != 0.0 ||
-                          o.mount_rad[1] != 0.0 || o.mount_rad[2] != 0.0 ||
+                         (o.second || o.lag_s != 0.0 || o.attitude_noise_rad != 0.0 ||
+                          o.mount_rad[0] != 0.0 || o.mount_rad[1] != 0.0 || o.mount_rad[2] != 0.0 ||
                           o.field_ned_nT[0] != 0.0 || o.field_ned_nT[1] != 0.0 ||
                           o.field_ned_nT[2] != 0.0)
-                     ? " (field_ned, mount, lag and attitude_noise are a vehicle's: give "
+                     ? " (field_ned, mount, lag, attitude_noise and second are a vehicle's: give "
                        "vehicle=aircraft or vehicle=tumble)"
                      : "");
         return FLUXCAL_DEVICE_ERR_USAGE;
@@ -233,6 +243,7 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
     device_set_attitude(dev, s->has_attitude);
     device_set_accel(dev, s->has_attitude); /* a vehicle's accelerometer */
     device_set_gyro(dev, s->has_attitude);  /* and gyro */
+    device_set_second(dev, o.second);
     {
         char text[32];
         snprintf(text, sizeof text, "%lu", o.seed);
@@ -265,6 +276,13 @@ static int sim_open(fluxcal_device *dev, void *priv, const char *options, size_t
         meta_number(dev, "sim.attitude_noise_deg", angle_deg(o.attitude_noise_rad));
         meta_number(dev, "sim.gyro_noise_rad_s", o.gyro_noise_rad_s);
     }
+    if (o.second) {
+        meta_triple(dev, "sim.second_true_bias_nT", o.second_truth.bias_nT, 0);
+        meta_triple(dev, "sim.second_true_scale", o.second_truth.scale, 0);
+        meta_triple(dev, "sim.second_true_nonorthogonality_deg", o.second_truth.nonorth_rad, 1);
+        meta_triple(dev, "sim.second_true_mount_deg", o.second_mount_rad, 1);
+        meta_number(dev, "sim.second_noise_nT", o.second_noise_nT);
+    }
     if (s->has_temperature) {
         double range[3] = {o.temperature_low_C, o.temperature_high_C, o.t0_C};
         meta_triple(dev, "sim.temperature_low_high_t0_C", range, 0);
@@ -279,7 +297,7 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doubl
 {
     sim_device *s = priv;
     double raw[3 * 64], ref[64], t[64], temperature[64], attitude[4 * 64], accel[3 * 64];
-    double gyro[3 * 64], *gyro_out = device_gyro(dev);
+    double gyro[3 * 64], *gyro_out = device_gyro(dev), raw2[3 * 64], *raw2_out = device_second(dev);
     double *attitude_out = device_attitude(dev), *accel_out = device_accel(dev);
     size_t want = max < 64 ? max : 64, produced = 0, k;
     fluxcal_sim_columns columns;
@@ -302,6 +320,7 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doubl
     columns.attitude_q = attitude;
     columns.accel_m_s2 = accel;
     columns.gyro_rad_s = gyro;
+    columns.raw2_nT = raw2;
     status = fluxcal_sim_read_columns(s->sim, want, &columns, &produced);
     if (status != FLUXCAL_OK) {
         snprintf(message, size, "sim: %s", fluxcal_strerror(status));
@@ -321,6 +340,8 @@ static int sim_read(fluxcal_device *dev, void *priv, fluxcal_reading *out, doubl
             memcpy(accel_out + 3 * k, accel + 3 * k, 3 * sizeof(double));
         if (gyro_out != NULL)
             memcpy(gyro_out + 3 * k, gyro + 3 * k, 3 * sizeof(double));
+        if (raw2_out != NULL)
+            memcpy(raw2_out + 3 * k, raw2 + 3 * k, 3 * sizeof(double));
     }
     s->produced += produced;
     *got = produced;

@@ -330,6 +330,10 @@ static const fluxcal_member sim_options[] = {
     DOUBLE(fluxcal_sim_options, accel_mount_rad),
     DOUBLE(fluxcal_sim_options, accel_noise_m_s2),
     DOUBLE(fluxcal_sim_options, gyro_noise_rad_s),
+    INT(fluxcal_sim_options, second),
+    NESTED(fluxcal_sim_options, second_truth, fluxcal_params),
+    DOUBLE(fluxcal_sim_options, second_mount_rad),
+    DOUBLE(fluxcal_sim_options, second_noise_nT),
 };
 
 static const fluxcal_member sim_columns[] = {
@@ -338,6 +342,7 @@ static const fluxcal_member sim_columns[] = {
     POINTER(fluxcal_sim_columns, true_nT),      POINTER(fluxcal_sim_columns, temperature_C),
     POINTER(fluxcal_sim_columns, attitude_q),   POINTER(fluxcal_sim_columns, accel_m_s2),
     POINTER(fluxcal_sim_columns, gyro_rad_s),   POINTER(fluxcal_sim_columns, field_ned_nT),
+    POINTER(fluxcal_sim_columns, raw2_nT),
 };
 
 static const fluxcal_member thermal_params[] = {

@@ -7,9 +7,11 @@
 #define DEG (3.14159265358979323846 / 180.0)
 #define SIM_OPTIONS_V1_SIZE offsetof(fluxcal_sim_options, temperature_low_C)
 #define SIM_OPTIONS_V2_SIZE offsetof(fluxcal_sim_options, vehicle)
+#define SIM_OPTIONS_V3_SIZE offsetof(fluxcal_sim_options, second)
 #define STANDARD_GRAVITY_M_S2 9.80665
 #define TWO_PI (2.0 * 3.14159265358979323846)
 #define SIM_COLUMNS_V1_SIZE offsetof(fluxcal_sim_columns, attitude_q)
+#define SIM_COLUMNS_V2_SIZE offsetof(fluxcal_sim_columns, raw2_nT)
 
 struct fluxcal_sim {
     uint32_t tag;
@@ -20,6 +22,11 @@ struct fluxcal_sim {
      * the struct; the state pointer is re-derived on every call so the
      * handle never holds a pointer of its own. */
     gsl_rng rng;
+    /* The second magnetometer's noise comes from a generator of its own so
+     * that the first's readings do not change with it; a second MT19937
+     * would double the workspace that callers have sized, so it is a
+     * SplitMix64 (Steele, Lea and Flood 2014) in the struct. */
+    uint64_t second_state;
 };
 
 static size_t sim_header_size(void)
@@ -31,6 +38,7 @@ static size_t options_size(unsigned int version)
 {
     return version == 1   ? SIM_OPTIONS_V1_SIZE
            : version == 2 ? SIM_OPTIONS_V2_SIZE
+           : version == 3 ? SIM_OPTIONS_V3_SIZE
                           : sizeof(fluxcal_sim_options);
 }
 
@@ -73,6 +81,12 @@ int fluxcal_sim_options_init(fluxcal_sim_options *options, unsigned int version)
     if (version >= 3) {
         options->accel_noise_m_s2 = 0.01;
         options->gyro_noise_rad_s = 0.001;
+    }
+    if (version >= 4) {
+        static const fluxcal_params second = {
+            {-40.0, 60.0, 25.0}, {0.998, 1.003, 1.001}, {-0.1 * DEG, 0.05 * DEG, 0.12 * DEG}};
+        options->second_truth = second;
+        options->second_noise_nT = 1.0;
     }
     return FLUXCAL_OK;
 }
@@ -171,6 +185,13 @@ static int check_options(const fluxcal_sim_options *o)
     if (fluxcal_thermal_at(&thermal, o->temperature_low_C, &at) != FLUXCAL_OK ||
         fluxcal_thermal_at(&thermal, o->temperature_high_C, &at) != FLUXCAL_OK)
         return FLUXCAL_ERR_BAD_PARAMS;
+    /* a second magnetometer rides a vehicle */
+    if ((o->second != 0 && o->second != 1) || (o->second && o->vehicle == FLUXCAL_SIM_NO_VEHICLE) ||
+        !isfinite(o->second_mount_rad[0] + o->second_mount_rad[1] + o->second_mount_rad[2]) ||
+        !(o->second_noise_nT >= 0.0) || !isfinite(o->second_noise_nT))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (o->second && fluxcal_params_check(&o->second_truth) != FLUXCAL_OK)
+        return FLUXCAL_ERR_BAD_PARAMS;
     return fluxcal_params_check(&o->truth);
 }
 
@@ -179,6 +200,26 @@ static gsl_rng *sim_rng(fluxcal_sim *sim)
     sim->rng.type = gsl_rng_mt19937;
     sim->rng.state = (char *)sim + sim_header_size();
     return &sim->rng;
+}
+
+/* A uniform draw in (0, 1) from the second magnetometer's generator. */
+static double second_uniform(fluxcal_sim *sim)
+{
+    uint64_t z = (sim->second_state += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    return ((double)(z >> 11) + 0.5) / 9007199254740992.0;
+}
+
+/* Three standard normal draws from it (Box-Muller, the fourth unused). */
+static void second_gaussians(fluxcal_sim *sim, double out[3])
+{
+    double r1 = sqrt(-2.0 * log(second_uniform(sim))), a1 = TWO_PI * second_uniform(sim);
+    double r2 = sqrt(-2.0 * log(second_uniform(sim))), a2 = TWO_PI * second_uniform(sim);
+    out[0] = r1 * cos(a1);
+    out[1] = r1 * sin(a1);
+    out[2] = r2 * cos(a2);
 }
 
 int fluxcal_sim_init(void *workspace, size_t workspace_size, const fluxcal_sim_options *options,
@@ -202,6 +243,7 @@ int fluxcal_sim_init(void *workspace, size_t workspace_size, const fluxcal_sim_o
     s->options = own;
     s->produced = 0;
     gsl_rng_set(sim_rng(s), options->seed);
+    s->second_state = (uint64_t)options->seed ^ 0x5EC0D5EC0DULL;
     if (own.vehicle != FLUXCAL_SIM_NO_VEHICLE) {
         int i;
         for (i = 0; i < 3; i++)
@@ -218,7 +260,10 @@ int fluxcal_sim_columns_init(fluxcal_sim_columns *columns, unsigned int version)
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     if (version < 1 || version > FLUXCAL_SIM_COLUMNS_VERSION)
         return FLUXCAL_ERR_VERSION;
-    memset(columns, 0, version == 1 ? SIM_COLUMNS_V1_SIZE : sizeof *columns);
+    memset(columns, 0,
+           version == 1   ? SIM_COLUMNS_V1_SIZE
+           : version == 2 ? SIM_COLUMNS_V2_SIZE
+                          : sizeof *columns);
     columns->version = version;
     return FLUXCAL_OK;
 }
@@ -257,7 +302,7 @@ static void vehicle_attitude(const struct fluxcal_sim *sim, double t, double eul
 /* One vehicle reading: the field the sensor sees (b, sensor frame), and
  * what the vehicle's own instruments say. 9 draws, after the sensor's 4. */
 static void vehicle_reading(struct fluxcal_sim *sim, size_t index, double scale, double b[3],
-                            double attitude_q[4], double accel[3], double gyro[3],
+                            double b2[3], double attitude_q[4], double accel[3], double gyro[3],
                             double field_ned[3])
 {
     const fluxcal_sim_options *o = &sim->options;
@@ -280,6 +325,9 @@ static void vehicle_reading(struct fluxcal_sim *sim, size_t index, double scale,
     fluxcal_rotate_by_quaternions(1, q, field_ned, body);
     fluxcal_quaternion_from_euler(o->mount_rad[0], o->mount_rad[1], o->mount_rad[2], mount);
     fluxcal_rotate_by_quaternions(1, mount, body, b);
+    fluxcal_quaternion_from_euler(o->second_mount_rad[0], o->second_mount_rad[1],
+                                  o->second_mount_rad[2], mount);
+    fluxcal_rotate_by_quaternions(1, mount, body, b2);
     /* what the vehicle reports at the reading's time */
     vehicle_attitude(sim, t, euler, rate);
     for (i = 0; i < 3; i++)
@@ -325,7 +373,10 @@ int fluxcal_sim_read_columns(fluxcal_sim *sim, size_t n, const fluxcal_sim_colum
     if (given->version < 1 || given->version > FLUXCAL_SIM_COLUMNS_VERSION)
         return FLUXCAL_ERR_VERSION;
     fluxcal_sim_columns_init(&own, FLUXCAL_SIM_COLUMNS_VERSION);
-    memcpy(&own, given, given->version == 1 ? SIM_COLUMNS_V1_SIZE : sizeof own);
+    memcpy(&own, given,
+           given->version == 1   ? SIM_COLUMNS_V1_SIZE
+           : given->version == 2 ? SIM_COLUMNS_V2_SIZE
+                                 : sizeof own);
     if (sim == NULL || sim->tag != FLUXCAL_TAG_SIM || (n > 0 && columns->raw_nT == NULL))
         return FLUXCAL_ERR_INVALID_ARGUMENT;
     o = &sim->options;
@@ -339,7 +390,7 @@ int fluxcal_sim_read_columns(fluxcal_sim *sim, size_t n, const fluxcal_sim_colum
         double progress = o->count > 1 ? (double)index / (double)(o->count - 1) : 0.0;
         double field = o->field_nT + o->drift_nT * progress;
         double temperature = sim_temperature(o, index);
-        double dir[3], b[3], noisy[3], ref_noise, q[4], accel[3], gyro[3], ned[3];
+        double dir[3], b[3], b2[3], noisy[3], ref_noise, q[4], accel[3], gyro[3], ned[3];
         fluxcal_params at;
         int i;
         /* A fixed number of draws per sample, whatever the caller asks
@@ -354,7 +405,7 @@ int fluxcal_sim_read_columns(fluxcal_sim *sim, size_t n, const fluxcal_sim_colum
             noisy[i] = gsl_ran_gaussian(rng, 1.0) * o->noise_nT;
         ref_noise = gsl_ran_gaussian(rng, 1.0) * o->reference_noise_nT;
         if (o->vehicle != FLUXCAL_SIM_NO_VEHICLE) {
-            vehicle_reading(sim, index, field / o->field_nT, b, q, accel, gyro, ned);
+            vehicle_reading(sim, index, field / o->field_nT, b, b2, q, accel, gyro, ned);
             field = sqrt(ned[0] * ned[0] + ned[1] * ned[1] + ned[2] * ned[2]);
         }
         for (i = 0; i < 3; i++)
@@ -371,6 +422,15 @@ int fluxcal_sim_read_columns(fluxcal_sim *sim, size_t n, const fluxcal_sim_colum
                 columns->true_nT[3 * k + i] = b[i];
         if (columns->temperature_C)
             columns->temperature_C[k] = temperature;
+        if (o->second) {
+            double draw[3];
+            second_gaussians(sim, draw);
+            for (i = 0; i < 3; i++)
+                b2[i] += draw[i] * o->second_noise_nT;
+            if (columns->raw2_nT)
+                fluxcal_forward(&o->second_truth, b2, columns->raw2_nT + 3 * k);
+        } else
+            put_nan(columns->raw2_nT, k, 3);
         if (o->vehicle == FLUXCAL_SIM_NO_VEHICLE) {
             put_nan(columns->attitude_q, k, 4);
             put_nan(columns->accel_m_s2, k, 3);

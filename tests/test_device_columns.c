@@ -162,19 +162,23 @@ static void test_attitude_columns(void **state)
     fluxcal_sim *sim;
     double b[3 * 20], q[4 * 20], raw[3 * 20], expect[4 * 20], rpy[3] = {10.0, -5.0, 200.0};
     double accel[3 * 20], accel_expect[3 * 20], gyro[3 * 20], gyro_expect[3 * 20];
+    double b2[3 * 20], b2_expect[3 * 20];
     size_t got = 0, k, size = fluxcal_sim_workspace_size();
     void *ws = malloc(size);
     (void)state;
     assert_non_null(ws);
-    dev = open_device("sim:vehicle=tumble,mount=1/2/3,lag=0.05,count=20,seed=9,gyro_noise=0.002");
+    dev = open_device(
+        "sim:vehicle=tumble,mount=1/2/3,lag=0.05,count=20,seed=9,gyro_noise=0.002,second=1");
     assert_true(fluxcal_device_has_attitude(dev));
     assert_true(fluxcal_device_has_accel(dev));
     assert_true(fluxcal_device_has_gyro(dev));
+    assert_true(fluxcal_device_has_second_sensor(dev));
     fluxcal_device_columns_init(&columns, FLUXCAL_DEVICE_COLUMNS_VERSION);
     columns.b_nT = b;
     columns.attitude_q = q;
     columns.accel = accel;
     columns.gyro_rad_s = gyro;
+    columns.b2_nT = b2;
     assert_int_equal(fluxcal_device_read_columns(dev, &columns, 20, 100, &got, NULL, 0),
                      FLUXCAL_DEVICE_OK);
     assert_int_equal(got, 20);
@@ -185,6 +189,7 @@ static void test_attitude_columns(void **state)
     o.seed = 9;
     o.lag_s = 0.05;
     o.gyro_noise_rad_s = 0.002;
+    o.second = 1;
     for (k = 0; k < 3; k++)
         o.mount_rad[k] = (double)(k + 1) * 3.14159265358979323846 / 180.0;
     assert_int_equal(fluxcal_sim_init(ws, size, &o, &sim), FLUXCAL_OK);
@@ -193,10 +198,12 @@ static void test_attitude_columns(void **state)
     sc.attitude_q = expect;
     sc.accel_m_s2 = accel_expect;
     sc.gyro_rad_s = gyro_expect;
+    sc.raw2_nT = b2_expect;
     assert_int_equal(fluxcal_sim_read_columns(sim, 20, &sc, &got), FLUXCAL_OK);
     assert_memory_equal(q, expect, sizeof q);
     assert_memory_equal(accel, accel_expect, sizeof accel);
     assert_memory_equal(gyro, gyro_expect, sizeof gyro);
+    assert_memory_equal(b2, b2_expect, sizeof b2);
     for (k = 0; k < 3 * 20; k++) /* (the mounting in degrees, as parsed, to the last bit) */
         assert_true(fabs(b[k] - raw[k]) < 1e-6);
     free(ws);
@@ -225,6 +232,8 @@ static void test_attitude_columns(void **state)
     assert_true(isnan(accel[0]) && isnan(accel[5]));
     assert_false(fluxcal_device_has_gyro(dev));
     assert_true(isnan(gyro[0]) && isnan(gyro[5]));
+    assert_false(fluxcal_device_has_second_sensor(dev));
+    assert_true(isnan(b2[0]) && isnan(b2[5]));
     fluxcal_device_close(dev);
     assert_int_equal(fluxcal_device_open("sim:mount=0/0/90", NULL, &dev, message, sizeof message),
                      FLUXCAL_DEVICE_ERR_USAGE);

@@ -318,7 +318,7 @@ static void test_bad_temperature_options(void **state)
 /* A vehicle run's columns. */
 typedef struct vehicle_run {
     size_t n;
-    double *raw, *t, *truth, *q, *accel, *gyro, *ned;
+    double *raw, *t, *truth, *q, *accel, *gyro, *ned, *raw2;
 } vehicle_run;
 
 static vehicle_run vehicle_make(const fluxcal_sim_options *o)
@@ -336,7 +336,8 @@ static vehicle_run vehicle_make(const fluxcal_sim_options *o)
     v.accel = malloc(3 * v.n * sizeof(double));
     v.gyro = malloc(3 * v.n * sizeof(double));
     v.ned = malloc(3 * v.n * sizeof(double));
-    assert_true(ws && v.raw && v.t && v.truth && v.q && v.accel && v.gyro && v.ned);
+    v.raw2 = malloc(3 * v.n * sizeof(double));
+    assert_true(ws && v.raw && v.t && v.truth && v.q && v.accel && v.gyro && v.ned && v.raw2);
     assert_status(fluxcal_sim_init(ws, size, o, &sim), FLUXCAL_OK);
     fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
     c.raw_nT = v.raw;
@@ -346,6 +347,7 @@ static vehicle_run vehicle_make(const fluxcal_sim_options *o)
     c.accel_m_s2 = v.accel;
     c.gyro_rad_s = v.gyro;
     c.field_ned_nT = v.ned;
+    c.raw2_nT = v.raw2;
     assert_status(fluxcal_sim_read_columns(sim, v.n, &c, &got), FLUXCAL_OK);
     assert_int_equal(got, v.n);
     free(ws);
@@ -361,6 +363,7 @@ static void vehicle_free(vehicle_run *v)
     free(v->accel);
     free(v->gyro);
     free(v->ned);
+    free(v->raw2);
 }
 
 /* x turned by q's inverse (NED into the body frame). */
@@ -492,6 +495,56 @@ static void test_vehicle_options(void **state)
     free(ws);
 }
 
+/* A second magnetometer: its readings are its own errors on the body field
+ * through its mounting, the first sensor's readings are the same with or
+ * without it, it needs a vehicle, and without it the column is NaN. */
+static void test_second_magnetometer(void **state)
+{
+    fluxcal_sim_options o;
+    vehicle_run one, two;
+    double mount2[4];
+    size_t k, n = 500, size = fluxcal_sim_workspace_size();
+    void *ws = malloc(size);
+    fluxcal_sim *sim;
+    double noise2 = 0.0;
+    int i;
+    (void)state;
+    assert_non_null(ws);
+    fluxcal_sim_options_init(&o, FLUXCAL_SIM_OPTIONS_VERSION);
+    o.vehicle = FLUXCAL_SIM_TUMBLE;
+    o.count = n;
+    o.mount_rad[2] = 10.0 * DEG;
+    one = vehicle_make(&o);
+    for (k = 0; k < 3 * n; k++)
+        assert_true(isnan(one.raw2[k]));
+    o.second = 1;
+    o.second_mount_rad[0] = 180.0 * DEG;
+    o.second_mount_rad[2] = -90.0 * DEG;
+    two = vehicle_make(&o);
+    assert_memory_equal(one.raw, two.raw, 3 * n * sizeof(double));
+    fluxcal_quaternion_from_euler(o.second_mount_rad[0], 0.0, o.second_mount_rad[2], mount2);
+    for (k = 0; k < n; k++) {
+        double body[3], sensor[3], corrected[3];
+        to_body(two.q + 4 * k, two.ned + 3 * k, body);
+        fluxcal_rotate_by_quaternions(1, mount2, body, sensor);
+        fluxcal_correct(&o.second_truth, two.raw2 + 3 * k, corrected);
+        for (i = 0; i < 3; i++)
+            noise2 += (corrected[i] - sensor[i]) * (corrected[i] - sensor[i]);
+    }
+    /* its noise is 1 nT per axis */
+    assert_near(sqrt(noise2 / (3.0 * (double)n)), 1.0, 0.06);
+    o.vehicle = FLUXCAL_SIM_NO_VEHICLE;
+    o.second_mount_rad[0] = o.second_mount_rad[2] = 0.0;
+    o.mount_rad[2] = 0.0;
+    assert_status(fluxcal_sim_init(ws, size, &o, &sim), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o.vehicle = FLUXCAL_SIM_TUMBLE;
+    o.second_truth.scale[1] = -1.0;
+    assert_status(fluxcal_sim_init(ws, size, &o, &sim), FLUXCAL_ERR_BAD_PARAMS);
+    vehicle_free(&one);
+    vehicle_free(&two);
+    free(ws);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -508,6 +561,7 @@ int main(void)
         cmocka_unit_test(test_bad_temperature_options),
         cmocka_unit_test(test_vehicle_run_is_the_model),
         cmocka_unit_test(test_vehicle_options),
+        cmocka_unit_test(test_second_magnetometer),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -105,6 +105,8 @@ typedef struct fluxcal_device_columns {
     /* version 4 (1.9) */
     double *gyro_rad_s; /* (max,3): a gyro beside the sensor, rad/s in its frame; NaN
                            without one (fluxcal_device_has_gyro) */
+    double *b2_nT;      /* (max,3): a second magnetometer's raw readings, nT; NaN without
+                           one (fluxcal_device_has_second_sensor) */
 } fluxcal_device_columns;
 
 /* Every column NULL. */
@@ -131,6 +133,9 @@ FLUXCAL_DEVICE_API int fluxcal_device_has_accel(const fluxcal_device *device);
 /* 1 when readings carry a gyro's rates (sim:vehicle=..., a sample file's
  * gx, gy, gz). Since libfluxcal-device 1.4. */
 FLUXCAL_DEVICE_API int fluxcal_device_has_gyro(const fluxcal_device *device);
+/* 1 when readings carry a second magnetometer's (sim:second=1, a sample
+ * file's bx2, by2, bz2). Since libfluxcal-device 1.4. */
+FLUXCAL_DEVICE_API int fluxcal_device_has_second_sensor(const fluxcal_device *device);
 
 /* 1 when readings carry the sensor's temperature (sim:temperature=..., a
  * sample file's temperature column). */

@@ -19,7 +19,7 @@ extern "C" {
 
 typedef struct fluxcal_sim fluxcal_sim;
 
-#define FLUXCAL_SIM_OPTIONS_VERSION 3
+#define FLUXCAL_SIM_OPTIONS_VERSION 4
 
 /* What carries the sensor (options version 3). The values are fixed. */
 enum {
@@ -74,9 +74,20 @@ typedef struct fluxcal_sim_options {
     double accel_mount_rad[3];
     double accel_noise_m_s2;
     double gyro_noise_rad_s;
+    /* version 4: a second magnetometer on the vehicle (second 1; a vehicle
+     * needed), seeing the same field through its own errors second_truth
+     * (default: biases -40, 60, 25 nT, scale factors 0.998, 1.003, 1.001,
+     * angles -0.1, 0.05, 0.12 deg) from its mounting second_mount_rad (as
+     * mount_rad) with second_noise_nT per axis (default 1), lagging as the
+     * first. Its noise has a generator of its own: the first sensor's
+     * readings are the same with or without it. */
+    int second;
+    fluxcal_params second_truth;
+    double second_mount_rad[3];
+    double second_noise_nT;
 } fluxcal_sim_options;
 
-/* Defaults for that version (1 to 3); an older struct is written only up
+/* Defaults for that version (1 to 4); an older struct is written only up
  * to its own size. */
 FLUXCAL_API int fluxcal_sim_options_init(fluxcal_sim_options *options, unsigned int version);
 /* The Table 1 presets. */
@@ -93,7 +104,7 @@ FLUXCAL_API int fluxcal_sim_init(void *workspace, size_t workspace_size,
 FLUXCAL_API int fluxcal_sim_read(fluxcal_sim *sim, size_t n, double *raw_nT, double *reference_nT,
                                  double *t_s, double *true_nT, size_t *produced);
 
-#define FLUXCAL_SIM_COLUMNS_VERSION 2
+#define FLUXCAL_SIM_COLUMNS_VERSION 3
 
 /* Where fluxcal_sim_read_columns() puts each column; NULL for one not
  * wanted but raw_nT. Later versions add columns at the end. */
@@ -109,9 +120,11 @@ typedef struct fluxcal_sim_columns {
     double *accel_m_s2;   /* (n,3): the accelerometer, in its own frame */
     double *gyro_rad_s;   /* (n,3): the gyro, in the body frame */
     double *field_ned_nT; /* (n,3): the field's vector in NED */
+    /* version 3 */
+    double *raw2_nT; /* (n,3): the second magnetometer's readings (NaN without one) */
 } fluxcal_sim_columns;
 
-/* Every column NULL (version 1 or 2). */
+/* Every column NULL (version 1 to 3). */
 FLUXCAL_API int fluxcal_sim_columns_init(fluxcal_sim_columns *columns, unsigned int version);
 
 /* fluxcal_sim_read() with the columns named: the same readings, and the

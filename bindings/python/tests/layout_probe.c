@@ -291,6 +291,10 @@ int main(void)
     FIELD(fluxcal_sim_options, "SimOptions", accel_mount_rad);
     FIELD(fluxcal_sim_options, "SimOptions", accel_noise_m_s2);
     FIELD(fluxcal_sim_options, "SimOptions", gyro_noise_rad_s);
+    FIELD(fluxcal_sim_options, "SimOptions", second);
+    FIELD(fluxcal_sim_options, "SimOptions", second_truth);
+    FIELD(fluxcal_sim_options, "SimOptions", second_mount_rad);
+    FIELD(fluxcal_sim_options, "SimOptions", second_noise_nT);
     SIZE(fluxcal_sim_columns, "SimColumns");
     FIELD(fluxcal_sim_columns, "SimColumns", version);
     FIELD(fluxcal_sim_columns, "SimColumns", raw_nT);
@@ -302,6 +306,7 @@ int main(void)
     FIELD(fluxcal_sim_columns, "SimColumns", accel_m_s2);
     FIELD(fluxcal_sim_columns, "SimColumns", gyro_rad_s);
     FIELD(fluxcal_sim_columns, "SimColumns", field_ned_nT);
+    FIELD(fluxcal_sim_columns, "SimColumns", raw2_nT);
 
     printf("constants EKF_OPTIONS_VERSION %d EXPORT_OPTIONS_VERSION %d "
            "SIM_OPTIONS_VERSION %d FIT_MIN_SAMPLES %d AFFINE_VERSION %d "

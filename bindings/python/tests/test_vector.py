@@ -256,3 +256,20 @@ def test_an_attitude_log_is_joined_by_time():
     with pytest.raises(ValueError, match="not both"):
         fluxcal.fit(run.samples, times=run.t_s, field_ned=ned, attitude_log=log,
                     attitude=run.attitude, attitude_offset=-250.0)
+
+
+def test_the_simulator_carries_a_second_magnetometer():
+    run = fluxcal.simulate(vehicle="aircraft", mount_deg=(2.0, -1.5, 3.0), count=1500, seed=3,
+                           second=True, second_mount_deg=(180.0, 0.0, -90.0))
+    alone = fluxcal.simulate(vehicle="aircraft", mount_deg=(2.0, -1.5, 3.0), count=1500, seed=3)
+    assert np.array_equal(run.samples, alone.samples) and alone.samples2 is None
+    first = fluxcal.fit(run.samples, attitude=run.attitude, field_ned=run.field_ned_nT[0])
+    second = fluxcal.fit(run.samples2, against=(first, run.samples))
+    z = (np.array(second.rotation_deg) - (180.0, 0.0, -90.0)) / np.array(
+        second.rotation_stddev_deg)
+    z[0] = (second.rotation_deg[0] % 360 - 180.0) / second.rotation_stddev_deg[0]
+    assert np.all(np.abs(z) < 4), z
+    truth = np.array(run.truth2.bias_nT)
+    assert np.all(np.abs(second.bias_nT - truth) < 4 * second.stddev["bias_nT"])
+    with pytest.raises(TypeError, match="second"):
+        fluxcal.simulate(vehicle="tumble", second="yes")

@@ -23,7 +23,9 @@ class Simulation(NamedTuple):
     when no temperature was asked for. A vehicle's run adds what it
     reports: ``attitude`` (N, 4) qw qx qy qz body to NED, ``accel_m_s2``
     (N, 3) in the accelerometer's frame, ``gyro_rad_s`` (N, 3) in the body
-    frame and ``field_ned_nT`` (N, 3) the field's vector (None without)."""
+    frame and ``field_ned_nT`` (N, 3) the field's vector (None without);
+    with ``second``, ``samples2`` (N, 3) the second magnetometer's readings
+    and ``truth2`` its errors."""
     samples: np.ndarray
     reference: Optional[np.ndarray]
     t_s: np.ndarray
@@ -34,6 +36,8 @@ class Simulation(NamedTuple):
     accel_m_s2: Optional[np.ndarray] = None
     gyro_rad_s: Optional[np.ndarray] = None
     field_ned_nT: Optional[np.ndarray] = None
+    samples2: Optional[np.ndarray] = None
+    truth2: Optional[Parameters] = None
 
 
 def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
@@ -47,7 +51,9 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
              field_ned: Optional[ArrayLike] = None, mount_deg: Optional[ArrayLike] = None,
              lag: Optional[float] = None, attitude_noise_deg: Optional[float] = None,
              accel_mount_deg: Optional[ArrayLike] = None, accel_noise: Optional[float] = None,
-             gyro_noise: Optional[float] = None) -> Simulation:
+             gyro_noise: Optional[float] = None, second: bool = False,
+             second_mount_deg: Optional[ArrayLike] = None,
+             second_noise: Optional[float] = None) -> Simulation:
     """The paper's simulation: random attitudes of a sensor with known
     errors in a field of known magnitude. Every option left out takes the
     library's default, which is also the CLI's: seed 1, count 80 samples,
@@ -67,7 +73,10 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
     readings lagging the attitude by ``lag`` s; the vehicle reports its
     attitude (``attitude_noise_deg`` per angle), an accelerometer at
     ``accel_mount_deg`` reads gravity (``accel_noise`` m/s^2, default 0.01)
-    and a gyro its rate (``gyro_noise`` rad/s, default 0.001): sim.h."""
+    and a gyro its rate (``gyro_noise`` rad/s, default 0.001). ``second``
+    adds a second magnetometer on the vehicle with errors of its own,
+    mounted at ``second_mount_deg``, with ``second_noise`` nT (default 1):
+    sim.h."""
     options = _native.fresh(_native.SIM_OPTIONS)
     if seed is not None:
         options.seed = _arrays.whole(seed, "seed", 0, 0xFFFFFFFF)
@@ -101,6 +110,14 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
                                        ("gyro_noise", gyro_noise, "gyro_noise_rad_s", 1.0)):
         if value is not None:
             setattr(options, attribute, _arrays.number(value, name) * to)
+    if not isinstance(second, bool):
+        raise TypeError(f"second must be True or False, not {second!r}")
+    options.second = int(second)
+    if second_mount_deg is not None:
+        options.second_mount_rad[:] = (_arrays.triple(second_mount_deg, "second_mount_deg") *
+                                       (math.pi / 180)).tolist()
+    if second_noise is not None:
+        options.second_noise_nT = _arrays.number(second_noise, "second_noise")
     if nonorth_deg is not None:
         options.truth.nonorth_rad[:] = [math.radians(a) for a in
                                         _arrays.triple(nonorth_deg, "nonorth_deg").tolist()]
@@ -132,10 +149,14 @@ def simulate(*, seed: Optional[int] = None, count: Optional[int] = None,
         (_arrays.address(a) for a in (samples, reference, t_s, true_nT, temperature_C))
     columns.attitude_q, columns.accel_m_s2, columns.gyro_rad_s, columns.field_ned_nT = \
         (_arrays.address(a) for a in carried)
+    samples2 = np.empty((n, 3))
+    columns.raw2_nT = _arrays.address(samples2)
     produced = ctypes.c_size_t(0)
     check(_native.lib.fluxcal_sim_read_columns(handle, n, ctypes.byref(columns),
                                                ctypes.byref(produced)), "simulate")
     return Simulation(samples, reference if ref is not None else None, t_s, true_nT,
                       Parameters._from_struct(options.truth),
                       temperature_C if temperature is not None else None,
-                      *(carried if vehicle is not None else [None] * 4))
+                      *(carried if vehicle is not None else [None] * 4),
+                      samples2 if second else None,
+                      Parameters._from_struct(options.second_truth) if second else None)
