@@ -24,13 +24,13 @@
 
 /* The command line, checked. */
 typedef struct fit_args {
-    const char *input, *output, *report, *reference_path, *attitude_path;
+    const char *input, *output, *report, *reference_path, *attitude_path, *against_readings;
     int json, force, method, model, threads, keep_outliers;
     double sigma, field_sigma, reference_offset, reference_max_gap, field_ned[3], lag, max_lag;
     int have_sigma, have_field, have_field_sigma, have_offset, have_gap, have_field_ned;
     int estimate_lag, have_lag, have_max_lag, sensor, gyro;
-    double attitude_offset, attitude_max_gap;
-    int have_attitude_offset, have_attitude_gap;
+    double attitude_offset, attitude_max_gap, against_offset, against_max_gap;
+    int have_attitude_offset, have_attitude_gap, have_against_offset, have_against_gap;
     const char *against_path;
     field_choice field;
     sample_format format;
@@ -41,7 +41,7 @@ typedef struct fit_args {
 typedef struct fit_job {
     fit_args a;
     sample_rows_options rows;
-    sample_set set, log, attitude_log;
+    sample_set set, log, attitude_log, other;
     fluxcal_calibrate_options options;
     fluxcal_calibrate_result result;
     size_t *outliers;            /* the record lists them here */
@@ -84,6 +84,11 @@ static int check_choices(const cli_command *self, fit_args *a)
                                      "--attitude FILE: give it");
     if (a->have_attitude_gap && !(a->attitude_max_gap > 0.0))
         return cli_usage_error(self, "--attitude-max-gap must be a time in seconds (> 0)");
+    if ((a->have_against_offset || a->have_against_gap) && a->against_readings == NULL)
+        return cli_usage_error(self, "--against-offset and --against-max-gap apply to "
+                                     "--against-readings FILE: give it");
+    if (a->have_against_gap && !(a->against_max_gap > 0.0))
+        return cli_usage_error(self, "--against-max-gap must be a time in seconds (> 0)");
     if (a->have_field_sigma && !a->have_field && !a->have_field_ned)
         return cli_usage_error(self, "--field-sigma is the uncertainty of --field: give --field");
     if (a->have_field_ned && a->have_field)
@@ -111,6 +116,8 @@ static int parse_args(const cli_command *self, const cli_args *args, fit_args *a
     a->reference_path = cli_get(self, args, "--reference");
     a->attitude_path = cli_get(self, args, "--attitude");
     a->attitude_max_gap = 1.0;
+    a->against_readings = cli_get(self, args, "--against-readings");
+    a->against_max_gap = 1.0;
     a->json = cli_get(self, args, "--json") != NULL;
     a->force = cli_get(self, args, "--force") != NULL;
     a->keep_outliers = cli_get(self, args, "--keep-outliers") != NULL;
@@ -144,6 +151,10 @@ static int parse_args(const cli_command *self, const cli_args *args, fit_args *a
              cli_get_number(self, args, "--attitude-offset", &a->attitude_offset)) < 0 ||
         (a->have_attitude_gap =
              cli_get_number(self, args, "--attitude-max-gap", &a->attitude_max_gap)) < 0 ||
+        (a->have_against_offset =
+             cli_get_number(self, args, "--against-offset", &a->against_offset)) < 0 ||
+        (a->have_against_gap =
+             cli_get_number(self, args, "--against-max-gap", &a->against_max_gap)) < 0 ||
         (a->have_max_lag = cli_get_number(self, args, "--max-lag", &a->max_lag)) < 0 ||
         (a->threads = cli_threads(self, args)) < 0)
         return CLI_USAGE;
@@ -350,6 +361,28 @@ static int read_attitude_log(const cli_command *self, fit_job *job)
     return CLI_OK;
 }
 
+/* --against-readings: the other magnetometer's recording, a sample file
+ * with its times. CLI_OK, or after saying why. */
+static int read_other(const cli_command *self, fit_job *job)
+{
+    const fit_args *a = &job->a;
+    if (!job->set.has_t)
+        return cli_usage_error(self,
+                               "%s has no t column: --against-readings joins the other's "
+                               "readings to each sample by its time",
+                               sample_display_name(a->input));
+    if (strcmp(a->against_readings, "-") == 0 && strcmp(a->input, "-") == 0)
+        return cli_usage_error(self, "only one of the files can be standard input");
+    if (read_set(job, a->against_readings, &a->format, &job->other, 0) != CLI_OK)
+        return CLI_FAILURE;
+    if (!job->other.has_t) {
+        cli_error("%s has no t column: the other's readings are joined by their times",
+                  sample_display_name(a->against_readings));
+        return CLI_FAILURE;
+    }
+    return CLI_OK;
+}
+
 /* A vector reference takes none of the scalar ones. */
 static int check_vector_file(const cli_command *self, const fit_job *job)
 {
@@ -492,7 +525,16 @@ static int set_options(fit_job *job)
     }
     if (a->against_path != NULL) {
         o->against = &job->against;
-        o->against_raw_nT = job->set.raw2;
+        o->against_raw_nT = a->against_readings == NULL ? job->set.raw2 : NULL;
+    }
+    if (a->against_readings != NULL) {
+        o->times_s = job->set.t;
+        o->against_log_count = job->other.count;
+        o->against_log_t_s = job->other.t;
+        o->against_log_raw_nT = job->other.raw;
+        o->against_log_offset_s = a->against_offset;
+        o->against_log_max_gap_s = a->against_max_gap;
+        o->against_log_name = sample_display_name(a->against_readings);
     }
     o->over_range = job->set.has_over ? job->set.over : NULL;
     o->reference_vectors_nT = job->set.has_ref_vector ? job->set.ref_vector : NULL;
@@ -747,7 +789,7 @@ static int write_report(FILE *out, const fit_job *job, const char *reference_tex
 static int publish(const fit_job *job, const char *text, const char *reference_text)
 {
     const fit_args *a = &job->a;
-    const char *inputs[4] = {NULL, NULL, NULL, NULL};
+    const char *inputs[5] = {NULL, NULL, NULL, NULL, NULL};
     outfile cal_out, report_out, *outputs[2];
     char message[768];
     size_t count = 0, read = 0;
@@ -758,6 +800,8 @@ static int publish(const fit_job *job, const char *text, const char *reference_t
         inputs[read++] = a->reference_path;
     if (a->attitude_path != NULL)
         inputs[read++] = a->attitude_path;
+    if (a->against_readings != NULL)
+        inputs[read++] = a->against_readings;
     if (cli_stop_signal) {
         cli_error("interrupted (%s); nothing written", cli_signal_name(cli_stop_signal));
         return CLI_FAILURE;
@@ -1029,6 +1073,12 @@ static void print_summary(FILE *out, const fit_job *job, const char *reference_t
                 "ArduPilot arms up to 90 (60 in x-y, 200 mG), PX4 up to 60\n",
                 angle_deg(c->consistency_angle_rms_rad), angle_deg(c->consistency_angle_max_rad),
                 angle_deg(c->consistency_xy_angle_max_rad), c->consistency_xy_length_max_nT);
+    if (c->against_log.used)
+        fprintf(out,
+                "  other       the readings %s, interpolated to the samples' times (%zu "
+                "entries, %+g s offset, gaps above %g s left out)\n",
+                c->against_log.file, c->against_log.entries, c->against_log.offset_s,
+                c->against_log.max_gap_s);
     if (c->attitude_log.used)
         fprintf(out,
                 "  attitude    the log %s, interpolated to the samples' times (%zu entries, "
@@ -1080,6 +1130,7 @@ static void free_job(fit_job *job)
     sample_set_free(&job->set);
     sample_set_free(&job->log);
     sample_set_free(&job->attitude_log);
+    sample_set_free(&job->other);
     free(job->outliers);
     free(job);
 }
@@ -1095,7 +1146,14 @@ static int choose_sensor(fit_job *job)
                   sample_display_name(a->input));
         return CLI_FAILURE;
     }
-    if ((a->sensor == 2 || (a->sensor == 1 && a->against_path != NULL)) && !job->set.has_raw2) {
+    if (a->against_readings != NULL && a->against_path == NULL) {
+        cli_error("--against-readings are the other magnetometer's: give its calibration, "
+                  "--against CAL");
+        return CLI_FAILURE;
+    }
+    if ((a->sensor == 2 ||
+         (a->sensor == 1 && a->against_path != NULL && a->against_readings == NULL)) &&
+        !job->set.has_raw2) {
         cli_error("%s has no second magnetometer (bx2, by2, bz2) for %s",
                   sample_display_name(a->input), a->sensor == 2 ? "--sensor 2" : "--against");
         return CLI_FAILURE;
@@ -1143,6 +1201,8 @@ static int run_fit(const cli_command *self, const cli_args *args)
         status = read_log(self, job);
     if (status == CLI_OK && job->a.attitude_path != NULL)
         status = read_attitude_log(self, job);
+    if (status == CLI_OK && job->a.against_readings != NULL)
+        status = read_other(self, job);
     if (status == CLI_OK)
         status = check_vector_file(self, job);
     if (status == CLI_OK)
@@ -1204,6 +1264,14 @@ static const cli_option fit_options[] = {
      "the other magnetometer's calibration: its corrected field is the reference, so the fit "
      "turns this one into its frame and says how consistent the two are (the other is the "
      "first, bx, by, bz; with --sensor 1, the second)"},
+    {"--against-readings", "FILE",
+     "with --against: the other magnetometer's readings in a file of their own (t, bx, by, "
+     "bz, on its own clock and rate), joined to the samples by t (cubic between its rows); "
+     "samples outside it or in its gaps are left out and counted"},
+    {"--against-offset", "SEC", "the other's clock plus SEC is the samples' (default 0)"},
+    {"--against-max-gap", "SEC",
+     "samples between two of the other's readings further apart than this are left out "
+     "(default 1)"},
     {"--max-lag", "SEC", "--estimate-lag looks this far either side of --lag (default 2)"},
     {"--reference", "FILE",
      "|B| at each sample from a scalar magnetometer's log (a t,ref file on its own clock and "
@@ -1244,7 +1312,8 @@ const cli_command cli_cmd_fit = {
     "                   [--model full|diagonal|offsets|planar-x|planar-y|planar-z|auto]\n"
     "                   [--field-ned N,E,D [--estimate-lag] [--lag SEC] [--max-lag SEC]]\n"
     "                   [--attitude FILE [--attitude-offset SEC] [--attitude-max-gap SEC]]\n"
-    "                   [--gyro] [--sensor 1|2|3] [--against CAL]\n"
+    "                   [--gyro] [--sensor 1|2|3] [--against CAL [--against-readings FILE\n"
+    "                   [--against-offset SEC] [--against-max-gap SEC]]]\n"
     "                   [--method batch|ekf] [--sigma NT] [--output FILE]\n"
     "                   [--report FILE.svg] [--keep-outliers] [--json] [--unit U]\n"
     "                   [--columns LETTERS] [--no-header]",

@@ -767,6 +767,8 @@ static int read_document(reader *r, json_t *root, fluxcal_calibration *c)
         read_accelerometer(root, c);
         if (c->version >= 4 && json_is_object(json_object_get(root, "attitude_log")))
             read_reference_log(json_object_get(root, "attitude_log"), &c->attitude_log);
+        if (c->version >= 4 && json_is_object(json_object_get(root, "against_log")))
+            read_reference_log(json_object_get(root, "against_log"), &c->against_log);
         for (i = 0; c->reference == FLUXCAL_REFERENCE_SENSOR && i < 4; i++) {
             json_t *v = json_object_get(o, figures[i].key);
             if (json_is_number(v) && json_number_value(v) >= 0.0 && isfinite(json_number_value(v)))

@@ -219,6 +219,8 @@ static void write_reference(doc *d, const fluxcal_calibration *c)
         write_reference_log(d, "reference_log", &c->reference_log);
     if (c->version >= 4 && c->attitude_log.used)
         write_reference_log(d, "attitude_log", &c->attitude_log);
+    if (c->version >= 4 && c->against_log.used)
+        write_reference_log(d, "against_log", &c->against_log);
 }
 
 static void write_parameters(doc *d, const fluxcal_calibration *c)

@@ -40,6 +40,15 @@ static void say_attitude_gaps(text_out *out, const fluxcal_calibration *c)
                     c->attitude_log.max_gap_s);
 }
 
+static void say_sensor_gaps(text_out *out, const fluxcal_calibration *c)
+{
+    text_out_format(out,
+                    "%zu of the %zu samples lie outside the other sensor's recording or inside "
+                    "its gaps longer than %g s; they were not fitted",
+                    c->against_log.dropped, c->against_log.dropped + c->samples,
+                    c->against_log.max_gap_s);
+}
+
 static void say_field_unused(text_out *out, const fluxcal_calibration *c)
 {
     (void)c;
@@ -339,6 +348,7 @@ static const warning_words table[] = {
     {FLUXCAL_WARN_LAG, "lag", say_lag},
     {FLUXCAL_WARN_SENSORS_DISAGREE, "sensors_disagree", say_sensors_disagree},
     {FLUXCAL_WARN_ATTITUDE_GAPS, "attitude_gaps", say_attitude_gaps},
+    {FLUXCAL_WARN_SENSOR_GAPS, "sensor_gaps", say_sensor_gaps},
     {FLUXCAL_WARN_INCONSISTENT, "inconsistent", say_inconsistent},
     {FLUXCAL_WARN_NO_HANDOVER, "no_handover", say_no_handover},
 };
@@ -533,7 +543,10 @@ static void refuse_few(text_out *out, const fluxcal_calibrate_result *r)
 {
     const fluxcal_calibration *c = &r->calibration;
     int attitude = r->version >= 7 && c->attitude_log.used && c->attitude_log.dropped > 0;
-    const fluxcal_reference_log *log = attitude ? &c->attitude_log : &c->reference_log;
+    int sensor = r->version >= 7 && c->against_log.used && c->against_log.dropped > 0;
+    const fluxcal_reference_log *log = attitude ? &c->attitude_log
+                                       : sensor ? &c->against_log
+                                                : &c->reference_log;
     if (!log->used || log->dropped == 0) {
         text_out_format(out, "too few samples to fit: %zu (at least %d, from many attitudes)",
                         r->samples, FLUXCAL_FIT_MIN_SAMPLES);
@@ -544,8 +557,11 @@ static void refuse_few(text_out *out, const fluxcal_calibrate_result *r)
                             c->temperature_outliers);
         return;
     }
-    text_out_format(out, "%zu of %zu samples lie within the %s log", r->samples,
-                    r->samples + log->dropped, attitude ? "attitude" : "reference");
+    text_out_format(out, "%zu of %zu samples lie within the %s", r->samples,
+                    r->samples + log->dropped,
+                    attitude ? "attitude log"
+                    : sensor ? "other sensor's recording"
+                             : "reference log");
     if (log->file[0] != '\0')
         text_out_format(out, " %s", log->file);
     text_out_format(out,
@@ -712,7 +728,9 @@ static const char *const option_problems[] = {
     "a gyro's kinematics are the reference: they take no other reference, reference log, "
     "attitude, other sensor, lag, reduced model or ekf method",
     "the attitude comes per reading or from a log, not both",
-    "an attitude log is joined to the readings by their times: give them"};
+    "an attitude log is joined to the readings by their times: give them",
+    "the other sensor's recording takes its calibration and the readings' times, and no raw "
+    "readings of it beside"};
 
 int fluxcal_calibrate_options_words(const fluxcal_calibrate_options *options, int with_reference,
                                     char *buffer, size_t size, size_t *needed)

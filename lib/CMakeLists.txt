@@ -4,6 +4,7 @@ set(FLUXCAL_SOURCES
   calibrate_ekf.c
   calibrate_accel.c
   calibrate_gyro.c
+  calibrate_against.c
   calibrate_lag.c
   calibrate_nine.c
   calibrate_stages.c

@@ -71,7 +71,7 @@ int fluxcal_calibrate_options_init(fluxcal_calibrate_options *options, unsigned 
     if (version >= 7)
         options->max_lag_s = 2.0;
     if (version >= 8)
-        options->attitude_log_max_gap_s = 1.0;
+        options->attitude_log_max_gap_s = options->against_log_max_gap_s = 1.0;
     return FLUXCAL_OK;
 }
 
@@ -116,6 +116,8 @@ static size_t accel_offset(const fluxcal_calibrate_options *options, size_t n)
 {
     size_t base = FLUXCAL_ALIGN_UP(calibrate_fit_workspace_size());
     size_t per_reading = 5 * sizeof(double) + sizeof(size_t) + 1;
+    if (options->version >= 8 && options->against_log_count > 0)
+        per_reading += calibrate_against_log_space_per_reading();
     if (options->version >= 7 && options->times_s != NULL &&
         (options->attitude_q != NULL || (options->version >= 8 && options->attitude_log_count > 0)))
         per_reading += calibrate_lag_space_per_reading();
@@ -190,15 +192,19 @@ static int first_not_finite(const fluxcal_calibrate_options *o, const char **mem
                    {"field_ned_nT", o->field_ned_nT[2]},
                    {"lag_s", o->lag_s},
                    {"max_lag_s", o->max_lag_s},
-                   {"attitude_log_offset_s", o->attitude_log_offset_s}};
+                   {"attitude_log_offset_s", o->attitude_log_offset_s},
+                   {"against_log_offset_s", o->against_log_offset_s}};
     size_t i;
     for (i = 0; i < sizeof numbers / sizeof numbers[0]; i++)
         if (!isfinite(numbers[i].value)) {
             *member = numbers[i].name;
             return 1;
         }
-    if (isnan(o->log_max_gap_s) || isnan(o->attitude_log_max_gap_s)) {
-        *member = isnan(o->log_max_gap_s) ? "log_max_gap_s" : "attitude_log_max_gap_s";
+    if (isnan(o->log_max_gap_s) || isnan(o->attitude_log_max_gap_s) ||
+        isnan(o->against_log_max_gap_s)) {
+        *member = isnan(o->log_max_gap_s)            ? "log_max_gap_s"
+                  : isnan(o->attitude_log_max_gap_s) ? "attitude_log_max_gap_s"
+                                                     : "against_log_max_gap_s";
         return 1;
     }
     return 0;
@@ -214,6 +220,7 @@ static int first_negative(const fluxcal_calibrate_options *o, unsigned int calle
               : o->unit_nT < 0.0                              ? "unit_nT"
               : o->max_lag_s < 0.0                            ? "max_lag_s"
               : o->attitude_log_max_gap_s < 0.0               ? "attitude_log_max_gap_s"
+              : o->against_log_max_gap_s < 0.0                ? "against_log_max_gap_s"
               : o->field_sigma_nT < 0.0 && caller_version < 4 ? "field_sigma_nT"
                                                               : NULL;
     return *member != NULL;
@@ -258,7 +265,10 @@ static int options_problem(const fluxcal_calibrate_options *o, unsigned int call
         return FLUXCAL_OPTIONS_REFERENCE_TWICE;
     if (o->log_count > 0 && o->times_s == NULL)
         return FLUXCAL_OPTIONS_LOG_TIMES;
-    if ((o->against == NULL) != (o->against_raw_nT == NULL))
+    if (o->against_log_count > 0 &&
+        (o->against_raw_nT != NULL || o->against == NULL || o->times_s == NULL))
+        return FLUXCAL_OPTIONS_AGAINST_LOG;
+    if ((o->against == NULL) != (o->against_raw_nT == NULL && o->against_log_count == 0))
         return FLUXCAL_OPTIONS_AGAINST_INCOMPLETE;
     if (o->against != NULL &&
         (o->field_nT > 0.0 || from_model || scalar_reference || o->reference_vectors_nT != NULL ||
@@ -278,7 +288,8 @@ static int options_problem(const fluxcal_calibrate_options *o, unsigned int call
         return FLUXCAL_OPTIONS_LAG_WITHOUT_ATTITUDE;
     if (lagged && o->times_s == NULL)
         return FLUXCAL_OPTIONS_LAG_WITHOUT_TIMES;
-    if (o->log_count == 0 && o->times_s != NULL && !has_attitude(o) && o->gyro_rad_s == NULL)
+    if (o->log_count == 0 && o->times_s != NULL && !has_attitude(o) && o->gyro_rad_s == NULL &&
+        o->against_log_count == 0)
         return FLUXCAL_OPTIONS_TIMES_WITHOUT_LOG;
     if (o->reference_vectors_nT != NULL && has_attitude(o))
         return FLUXCAL_OPTIONS_VECTOR_TWICE;
@@ -540,11 +551,17 @@ int fluxcal_calibrate(const fluxcal_calibrate_options *options, size_t n, const 
         else {
             double *refs =
                 (double *)((char *)workspace + FLUXCAL_ALIGN_UP(calibrate_fit_workspace_size()));
-            rc = fluxcal_calibration_correct_n(
-                o.against, n, o.against_raw_nT,
-                fluxcal_calibration_needs_temperature(o.against) ? o.temperature_C : NULL, refs);
-            job.vectors = refs;
             job.against = 1;
+            if (o.against_log_count > 0)
+                rc = calibrate_against_log(&job, refs, r);
+            else {
+                rc = fluxcal_calibration_correct_n(
+                    o.against, n, o.against_raw_nT,
+                    fluxcal_calibration_needs_temperature(o.against) ? o.temperature_C : NULL,
+                    refs);
+                job.vectors = refs;
+                job.against_raw = o.against_raw_nT;
+            }
         }
     }
     if (rc == FLUXCAL_OK && o.accel != NULL) {

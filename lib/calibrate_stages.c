@@ -387,10 +387,7 @@ static int reference_uncertainty(const calibrate_job *job, const fluxcal_vector_
         moved_x[a] += h;
         fluxcal_params_from_vector(&moved, moved_x);
         for (k = 0; k < job->n; k++)
-            fluxcal_correct(&moved,
-                            job->o->against_raw_nT +
-                                3 * (job->kept_index != NULL ? job->kept_index[k] : k),
-                            refs + 3 * k);
+            fluxcal_correct(&moved, job->against_raw + 3 * k, refs + 3 * k);
         fluxcal_vector_result_init(&refit, FLUXCAL_VECTOR_RESULT_VERSION);
         rc = fluxcal_vector_fit(vo, job->n, job->raw, refs, &refit);
         twelve_of(&refit, x);
@@ -398,7 +395,7 @@ static int reference_uncertainty(const calibrate_job *job, const fluxcal_vector_
             jac[i][a] = (x[i] - x0[i]) / h;
     }
     for (k = 0; k < job->n; k++) /* the references as they were */
-        fluxcal_correct(&other->params, job->o->against_raw_nT + 3 * k, refs + 3 * k);
+        fluxcal_correct(&other->params, job->against_raw + 3 * k, refs + 3 * k);
     if (rc != FLUXCAL_OK)
         return rc;
     for (i = 0; i < 12; i++)

@@ -25,8 +25,9 @@ typedef struct calibrate_job {
      * of it, for their covariance; 0 without */
     double lag_variance;
     double lag_jacobian[12];
-    void *accel_space; /* with an accelerometer: its part of the workspace, past the rest */
-    int against;       /* the vectors are another sensor's corrected field */
+    void *accel_space;         /* with an accelerometer: its part of the workspace, past the rest */
+    int against;               /* the vectors are another sensor's corrected field */
+    const double *against_raw; /* and its raw readings, one per fitted reading (3 each) */
 } calibrate_job;
 
 /* The workspace's first part: the fit's or the filter's, whichever is larger. */
@@ -63,6 +64,14 @@ int stage_accel(const calibrate_job *job, fluxcal_calibrate_result *r);
 /* Gyro-aided calibration (options' gyro_rad_s, calibrate_gyro.c), record
  * and all. */
 int stage_gyro(const calibrate_job *job, fluxcal_calibrate_result *r);
+/* The workspace another sensor's recording takes per reading given, past
+ * the readings' part. */
+size_t calibrate_against_log_space_per_reading(void);
+/* Another sensor's recording (options' against_log_*): the readings it
+ * covers, its raw readings at their times and its corrected field there
+ * (into refs, the readings' part of the workspace, then the rest), and job
+ * made of them; the record's against_log. */
+int calibrate_against_log(calibrate_job *job, double *refs, fluxcal_calibrate_result *r);
 /* The vector calibration (vector.h), record and all. */
 int stage_vector(const calibrate_job *job, fluxcal_calibrate_result *r);
 /* The nine parameters by the batch fit (with the model's choice) or the

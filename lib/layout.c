@@ -149,6 +149,7 @@ static const fluxcal_member calibration[] = {
     DOUBLE(fluxcal_calibration, consistency_xy_angle_max_rad),
     DOUBLE(fluxcal_calibration, consistency_xy_length_max_nT),
     NESTED(fluxcal_calibration, attitude_log, fluxcal_reference_log),
+    NESTED(fluxcal_calibration, against_log, fluxcal_reference_log),
 };
 
 static const fluxcal_member readings_check[] = {
@@ -209,6 +210,12 @@ static const fluxcal_member calibrate_options[] = {
     DOUBLE(fluxcal_calibrate_options, attitude_log_offset_s),
     DOUBLE(fluxcal_calibrate_options, attitude_log_max_gap_s),
     TEXT(fluxcal_calibrate_options, attitude_log_name),
+    SIZE(fluxcal_calibrate_options, against_log_count),
+    POINTER(fluxcal_calibrate_options, against_log_t_s),
+    POINTER(fluxcal_calibrate_options, against_log_raw_nT),
+    DOUBLE(fluxcal_calibrate_options, against_log_offset_s),
+    DOUBLE(fluxcal_calibrate_options, against_log_max_gap_s),
+    TEXT(fluxcal_calibrate_options, against_log_name),
 };
 
 static const fluxcal_member calibrate_result[] = {

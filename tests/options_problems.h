@@ -39,7 +39,8 @@ static const int options_problem_expected[][2] = {
     {FLUXCAL_OPTIONS_GYRO_WITHOUT_TIMES, FLUXCAL_ERR_INVALID_ARGUMENT},
     {FLUXCAL_OPTIONS_GYRO_ALONE, FLUXCAL_ERR_INVALID_ARGUMENT},
     {FLUXCAL_OPTIONS_ATTITUDE_TWICE, FLUXCAL_ERR_INVALID_ARGUMENT},
-    {FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES, FLUXCAL_ERR_INVALID_ARGUMENT}};
+    {FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES, FLUXCAL_ERR_INVALID_ARGUMENT},
+    {FLUXCAL_OPTIONS_AGAINST_LOG, FLUXCAL_ERR_INVALID_ARGUMENT}};
 
 #define OPTIONS_PROBLEM_CASES (sizeof options_problem_expected / sizeof options_problem_expected[0])
 
@@ -139,6 +140,9 @@ static inline void set_options_problem(int k, fluxcal_calibrate_options *o, doub
         break;
     case 29:
         o->attitude_log_t_s = o->attitude_log_q = arrays, o->attitude_log_count = 2;
+        break;
+    case 30:
+        o->against_log_t_s = o->against_log_raw_nT = arrays, o->against_log_count = 2;
         break;
     default:
         break;

@@ -245,8 +245,8 @@ static void test_struct_layouts(void **state)
         assert_true(end <= size && size - end < 8);
     }
     m = fluxcal_struct_layout("fluxcal_calibration", &count, NULL);
-    assert_string_equal(m[count - 1].name, "attitude_log");
-    assert_int_equal(m[count - 1].offset, offsetof(fluxcal_calibration, attitude_log));
+    assert_string_equal(m[count - 1].name, "against_log");
+    assert_int_equal(m[count - 1].offset, offsetof(fluxcal_calibration, against_log));
     assert_int_equal(m[count - 1].count, 1);
     for (i = 0; strcmp(m[i].name, "model_selection") != 0; i++)
         ;

@@ -173,6 +173,152 @@ static void test_mounting_sigma_holds(void **state)
         }
 }
 
+/* The joint model's Cramer-Rao bound, written here from the model alone:
+ * B2 = A K (R b_body + b + eps), eps ~ N(0, I) nT per axis, so the readings'
+ * covariance is (A K)(A K)^T and the Fisher information of the twelve
+ * (x order, then roll, pitch, yaw of R) is sum_k J_k^T [(A K)(A K)^T]^-1
+ * J_k, J_k the mean reading's derivative (central differences at the
+ * truth). The dependence of that covariance on the scale factors adds
+ * n tr(...) / 2, of relative size 1e-9: left out. */
+static void joint_bound(const vehicle *v, const double true_ned[3], double bound[12])
+{
+    double info[144] = {0.0}, inv[144], x0[12], w[9], ak[9];
+    fluxcal_params truth;
+    size_t k;
+    int i, j, m, a;
+    fluxcal_params_paper_table1(&truth);
+    fluxcal_params_to_vector(&truth, x0);
+    memcpy(x0 + 9, MOUNT_RAD, sizeof MOUNT_RAD);
+    {
+        /* (A K)(A K)^T's inverse: the columns of A K are the readings of unit fields less the
+         * zero field's */
+        fluxcal_params nob = truth;
+        double aat[9];
+        nob.bias_nT[0] = nob.bias_nT[1] = nob.bias_nT[2] = 0.0;
+        for (j = 0; j < 3; j++) {
+            double e[3] = {0.0, 0.0, 0.0}, col[3];
+            e[j] = 1.0;
+            fluxcal_forward(&nob, e, col);
+            for (i = 0; i < 3; i++)
+                ak[3 * i + j] = col[i];
+        }
+        for (i = 0; i < 3; i++)
+            for (j = 0; j < 3; j++) {
+                aat[3 * i + j] = 0.0;
+                for (m = 0; m < 3; m++)
+                    aat[3 * i + j] += ak[3 * i + m] * ak[3 * j + m];
+            }
+        {
+            double det = aat[0] * (aat[4] * aat[8] - aat[5] * aat[7]) -
+                         aat[1] * (aat[3] * aat[8] - aat[5] * aat[6]) +
+                         aat[2] * (aat[3] * aat[7] - aat[4] * aat[6]);
+            for (i = 0; i < 3; i++)
+                for (j = 0; j < 3; j++) {
+                    int r0 = (j + 1) % 3, r1 = (j + 2) % 3, c0 = (i + 1) % 3, c1 = (i + 2) % 3;
+                    w[3 * i + j] = (aat[3 * r0 + c0] * aat[3 * r1 + c1] -
+                                    aat[3 * r0 + c1] * aat[3 * r1 + c0]) /
+                                   det;
+                }
+        }
+    }
+    for (k = 0; k < v->n; k++) {
+        double body[3], qc[4], jac[36];
+        qc[0] = v->q[4 * k];
+        for (i = 1; i < 4; i++)
+            qc[i] = -v->q[4 * k + i];
+        fluxcal_rotate_by_quaternions(1, qc, true_ned, body);
+        for (j = 0; j < 12; j++) {
+            double xs[2][12], mean[2][3], h = j < 3 ? 1e-3 : 1e-7;
+            for (a = 0; a < 2; a++) {
+                fluxcal_params p;
+                double r[9], seen[3];
+                memcpy(xs[a], x0, sizeof x0);
+                xs[a][j] += a == 0 ? h : -h;
+                fluxcal_params_from_vector(&p, xs[a]);
+                scenario_rotation(xs[a] + 9, r);
+                for (i = 0; i < 3; i++)
+                    seen[i] = r[3 * i] * body[0] + r[3 * i + 1] * body[1] + r[3 * i + 2] * body[2];
+                fluxcal_forward(&p, seen, mean[a]);
+            }
+            for (i = 0; i < 3; i++)
+                jac[12 * i + j] = (mean[0][i] - mean[1][i]) / (2.0 * h);
+        }
+        for (i = 0; i < 12; i++)
+            for (j = 0; j < 12; j++)
+                for (m = 0; m < 3; m++)
+                    for (a = 0; a < 3; a++)
+                        info[12 * i + j] += jac[12 * m + i] * w[3 * m + a] * jac[12 * a + j];
+    }
+    /* the inverse by Gauss-Jordan (12 x 12, well conditioned in these units) */
+    for (i = 0; i < 144; i++)
+        inv[i] = i % 13 == 0 ? 1.0 : 0.0;
+    for (i = 0; i < 12; i++) {
+        double pivot = info[13 * i];
+        for (j = 0; j < 12; j++) {
+            info[12 * i + j] /= pivot;
+            inv[12 * i + j] /= pivot;
+        }
+        for (m = 0; m < 12; m++) {
+            double f = info[12 * m + i];
+            if (m == i)
+                continue;
+            for (j = 0; j < 12; j++) {
+                info[12 * m + j] -= f * info[12 * i + j];
+                inv[12 * m + j] -= f * inv[12 * i + j];
+            }
+        }
+    }
+    for (i = 0; i < 12; i++)
+        bound[i] = sqrt(inv[13 * i]);
+}
+
+/* The joint fit is at that bound: over 100 seeds of 300 readings (any
+ * attitude, exact field) each of the twelve's error over the bound's
+ * 1-sigma has an RMS of 0.8 to 1.25, and the 1-sigma the fit states is the
+ * bound's to 10 % (its noise is estimated). */
+static void test_attitude_at_the_bound(void **state)
+{
+    double sum[12] = {0.0}, worst_ratio = 1.0, low = HUGE_VAL, high = 0.0;
+    fluxcal_params truth;
+    double t[12];
+    unsigned long seed;
+    int i;
+    (void)state;
+    fluxcal_params_paper_table1(&truth);
+    fluxcal_params_to_vector(&truth, t);
+    memcpy(t + 9, MOUNT_RAD, sizeof MOUNT_RAD);
+    for (seed = 1; seed <= 100; seed++) {
+        vehicle v = fly(500 + seed, 300, 0, NED_NT);
+        fluxcal_calibrate_result r;
+        double bound[12], e[12], stated[12];
+        joint_bound(&v, NED_NT, bound);
+        assert_status(fit_vehicle(&v, NED_NT, 0.0, &r), FLUXCAL_OK);
+        fluxcal_params_to_vector(&r.params, e);
+        memcpy(e + 9, r.calibration.rotation_rad, sizeof r.calibration.rotation_rad);
+        memcpy(stated, r.stddev, 9 * sizeof(double));
+        memcpy(stated + 9, r.calibration.rotation_stddev_rad, 3 * sizeof(double));
+        for (i = 0; i < 12; i++) {
+            double ratio = stated[i] / bound[i];
+            sum[i] += (e[i] - t[i]) * (e[i] - t[i]) / (bound[i] * bound[i]);
+            if (fabs(ratio - 1.0) > fabs(worst_ratio - 1.0))
+                worst_ratio = ratio;
+        }
+        land(&v);
+    }
+    for (i = 0; i < 12; i++) {
+        double rms = sqrt(sum[i] / 100.0);
+        low = fmin(low, rms);
+        high = fmax(high, rms);
+        if (!(rms >= 0.8 && rms <= 1.25))
+            fail_msg("%s: RMS error over the Cramer-Rao bound %.3f",
+                     i < 9 ? fluxcal_param_name(i) : "a mounting angle", rms);
+    }
+    print_message("joint fit: RMS error over the bound %.3f to %.3f; stated 1-sigma over the "
+                  "bound, farthest from 1: %.3f\n",
+                  low, high, worst_ratio);
+    assert_true(fabs(worst_ratio - 1.0) < 0.1);
+}
+
 /* What cannot be had is refused, and named by the status. */
 static void test_attitude_refusals(void **state)
 {
@@ -645,6 +791,7 @@ int main(void)
         cmocka_unit_test(test_quaternion_from_euler),
         cmocka_unit_test(test_mounting_recovered),
         cmocka_unit_test(test_mounting_sigma_holds),
+        cmocka_unit_test(test_attitude_at_the_bound),
         cmocka_unit_test(test_attitude_refusals),
         cmocka_unit_test(test_spikes_listed),
         cmocka_unit_test(test_attitudes_between_samples),

@@ -472,7 +472,7 @@ static void test_refusals_in_words(void **state)
 static void test_options_problems_in_words(void **state)
 {
     fluxcal_calibrate_options o;
-    char words[FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES + 1][512];
+    char words[FLUXCAL_OPTIONS_AGAINST_LOG + 1][512];
     size_t needed, k;
     int p, q;
     (void)state;
@@ -510,7 +510,7 @@ static void test_options_problems_in_words(void **state)
             FLUXCAL_OK);
         assert_true(strlen(words[p]) > 10);
     }
-    for (p = 2; p <= FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES; p++)
+    for (p = 2; p <= FLUXCAL_OPTIONS_AGAINST_LOG; p++)
         for (q = 2; q < p; q++)
             assert_string_not_equal(words[p], words[q]);
 }

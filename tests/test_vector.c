@@ -193,6 +193,107 @@ static void test_second_magnetometer_against_the_first(void **state)
     assert_true(sqrt(z2 / 20) > 0.5 && sqrt(z2 / 20) < 1.6);
 }
 
+/* The two magnetometers' recordings in two files, each on its own clock
+ * and rate: the simulator's vehicle (a seed moves it alike at any rate)
+ * read at 10 Hz by the second sensor and at 25 Hz by the first, whose
+ * recording runs 50 s ahead and ends early. The second is turned into the
+ * first's frame as with the readings side by side, within both 1-sigmas;
+ * the readings past the first's recording are left out and said. */
+static void test_second_magnetometer_from_its_own_recording(void **state)
+{
+    const size_t n = 2000, m = 4000; /* 200 s at 10 Hz; 160 s at 25 Hz */
+    fluxcal_sim_options so;
+    fluxcal_sim_columns c;
+    fluxcal_sim *sim;
+    size_t size = fluxcal_sim_workspace_size(), got, k;
+    void *ws = malloc(size);
+    double *raw1 = malloc(3 * n * sizeof(double)), *raw2 = malloc(3 * n * sizeof(double));
+    double *t = malloc(n * sizeof(double)), *log_raw = malloc(3 * m * sizeof(double));
+    double *log_t = malloc(m * sizeof(double));
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_result first, side, joined;
+    fluxcal_calibration other;
+    int i;
+    (void)state;
+    assert_true(ws && raw1 && raw2 && t && log_raw && log_t);
+    fluxcal_sim_options_init(&so, FLUXCAL_SIM_OPTIONS_VERSION);
+    so.vehicle = FLUXCAL_SIM_TUMBLE;
+    so.seed = 21;
+    so.count = n;
+    so.second = 1;
+    so.second_mount_rad[2] = 90.0 * DEG;
+    assert_status(fluxcal_sim_init(ws, size, &so, &sim), FLUXCAL_OK);
+    fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
+    c.raw_nT = raw1;
+    c.raw2_nT = raw2;
+    c.t_s = t;
+    assert_status(fluxcal_sim_read_columns(sim, n, &c, &got), FLUXCAL_OK);
+    so.second = 0;
+    so.rate_hz = 25.0;
+    so.count = m;
+    assert_status(fluxcal_sim_init(ws, size, &so, &sim), FLUXCAL_OK);
+    fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
+    c.raw_nT = log_raw;
+    c.t_s = log_t;
+    assert_status(fluxcal_sim_read_columns(sim, m, &c, &got), FLUXCAL_OK);
+    for (k = 0; k < m; k++)
+        log_t[k] += 50.0;
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.field_nT = 50000.0;
+    assert_status(calibrate_with(&o, m, log_raw, NULL, &first), FLUXCAL_OK);
+    other = first.calibration;
+    /* side by side (the first's own readings at the same times) */
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.against = &other;
+    o.against_raw_nT = raw1;
+    assert_status(calibrate_with(&o, n, raw2, NULL, &side), FLUXCAL_OK);
+    /* and from the first's recording, joined by time */
+    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o.against = &other;
+    o.times_s = t;
+    o.against_log_count = m;
+    o.against_log_t_s = log_t;
+    o.against_log_raw_nT = log_raw;
+    o.against_log_offset_s = -50.0;
+    o.against_log_name = "first.csv";
+    assert_status(calibrate_with(&o, n, raw2, NULL, &joined), FLUXCAL_OK);
+    assert_int_equal(joined.calibration.reference, FLUXCAL_REFERENCE_SENSOR);
+    assert_true(joined.calibration.against_log.used);
+    assert_string_equal(joined.calibration.against_log.file, "first.csv");
+    /* the recording ends at 159.96 s: the readings after it are left out */
+    assert_true(joined.calibration.against_log.dropped >= 400 &&
+                joined.calibration.against_log.dropped <= 401);
+    assert_true(joined.warnings & FLUXCAL_WARN_SENSOR_GAPS);
+    for (i = 0; i < 3; i++) {
+        double expect = i == 2 ? 90.0 * DEG : 0.0;
+        assert_near(joined.calibration.rotation_rad[i], expect,
+                    4.0 * joined.calibration.rotation_stddev_rad[i] + 0.05 * DEG);
+        assert_near(joined.calibration.rotation_rad[i], side.calibration.rotation_rad[i],
+                    4.0 * joined.calibration.rotation_stddev_rad[i]);
+    }
+    assert_true(joined.calibration.consistency_angle_rms_rad < 0.01 * DEG);
+    print_message("joined by time: rotation %.5f %.5f %.5f deg (side by side %.5f %.5f %.5f)\n",
+                  joined.calibration.rotation_rad[0] / DEG,
+                  joined.calibration.rotation_rad[1] / DEG,
+                  joined.calibration.rotation_rad[2] / DEG, side.calibration.rotation_rad[0] / DEG,
+                  side.calibration.rotation_rad[1] / DEG, side.calibration.rotation_rad[2] / DEG);
+    /* a recording that misses the readings: refused, its span kept */
+    o.against_log_offset_s = 1000.0;
+    assert_status(calibrate_with(&o, n, raw2, NULL, &joined), FLUXCAL_ERR_TOO_FEW_SAMPLES);
+    assert_int_equal(joined.calibration.against_log.dropped, n);
+    o.against_log_offset_s = -50.0;
+    log_t[10] = log_t[9];
+    assert_status(calibrate_with(&o, n, raw2, NULL, &joined), FLUXCAL_ERR_INVALID_ARGUMENT);
+    o.against_raw_nT = raw1;
+    assert_int_equal(fluxcal_calibrate_options_problem(&o, 0, NULL), FLUXCAL_OPTIONS_AGAINST_LOG);
+    free(ws);
+    free(raw1);
+    free(raw2);
+    free(t);
+    free(log_raw);
+    free(log_t);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -201,6 +302,7 @@ int main(void)
         cmocka_unit_test(test_spikes_are_set_aside),
         cmocka_unit_test(test_refusals),
         cmocka_unit_test(test_second_magnetometer_against_the_first),
+        cmocka_unit_test(test_second_magnetometer_from_its_own_recording),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

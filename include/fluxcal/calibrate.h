@@ -241,6 +241,22 @@ typedef struct fluxcal_calibrate_options {
     double attitude_log_offset_s;
     double attitude_log_max_gap_s;
     const char *attitude_log_name;
+    /* version 8 too: the other sensor's raw readings (against) from a
+     * recording of its own instead of against_raw_nT: against_log_count
+     * readings (against_log_raw_nT, 3 each) at against_log_t_s (strictly
+     * increasing) on its clock, which plus against_log_offset_s is these
+     * readings' (times_s, required). Each reading's reference is the
+     * other's corrected field at its time: the other's raw readings there
+     * (cubic between them, as the field turns) corrected by its
+     * calibration, with this reading's temperature for a thermal one.
+     * Readings outside the recording or in its gaps longer than
+     * against_log_max_gap_s (default 1 s) are left out, and the record's
+     * against_log says how many (FLUXCAL_WARN_SENSOR_GAPS). */
+    size_t against_log_count;
+    const double *against_log_t_s, *against_log_raw_nT;
+    double against_log_offset_s;
+    double against_log_max_gap_s;
+    const char *against_log_name;
 } fluxcal_calibrate_options;
 
 typedef struct fluxcal_calibrate_result {
@@ -356,7 +372,10 @@ enum {
     FLUXCAL_OPTIONS_GYRO_ALONE = 26,           /* a gyro with another reference, a log,
                                                   an attitude, ekf, a model or a lag */
     FLUXCAL_OPTIONS_ATTITUDE_TWICE = 27,       /* attitude_q and an attitude log */
-    FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES = 28    /* an attitude log without the readings' times */
+    FLUXCAL_OPTIONS_ATTITUDE_LOG_TIMES = 28,   /* an attitude log without the readings' times */
+    FLUXCAL_OPTIONS_AGAINST_LOG = 29           /* the other's recording: with its raw readings
+                                                  too, without its calibration or the
+                                                  readings' times */
 };
 
 /* The first problem fluxcal_calibrate() would find in options (NULL: the

@@ -132,6 +132,9 @@ typedef enum fluxcal_model {
 #define FLUXCAL_WARN_SENSORS_DISAGREE 0x200000u
 /* readings outside the attitude log or in its gaps were left out (attitude_log.dropped) */
 #define FLUXCAL_WARN_ATTITUDE_GAPS 0x400000u
+/* readings outside the other sensor's recording or in its gaps were left out
+ * (against_log.dropped) */
+#define FLUXCAL_WARN_SENSOR_GAPS 0x800000u
 
 /* Models a comparison (FLUXCAL_MODEL_AUTO) weighs at most: all but auto. */
 #define FLUXCAL_MODEL_CANDIDATES 6
@@ -355,6 +358,8 @@ typedef struct fluxcal_calibration {
      * entries, the readings outside it or in its gaps left out, the clock
      * offset, the largest gap bridged and the spans; used 0 without one. */
     fluxcal_reference_log attitude_log;
+    /* And the other sensor's recording (options' against_log_*), alike. */
+    fluxcal_reference_log against_log;
 } fluxcal_calibration;
 
 /* The temperatures a reading may have, degC, exclusive: what the fit and

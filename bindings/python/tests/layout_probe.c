@@ -94,6 +94,12 @@ int main(void)
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_offset_s);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_max_gap_s);
     FIELD(fluxcal_calibrate_options, "CalibrateOptions", attitude_log_name);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", against_log_count);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", against_log_t_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", against_log_raw_nT);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", against_log_offset_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", against_log_max_gap_s);
+    FIELD(fluxcal_calibrate_options, "CalibrateOptions", against_log_name);
 
     SIZE(fluxcal_calibrate_result, "CalibrateResult");
     FIELD(fluxcal_calibrate_result, "CalibrateResult", version);
@@ -241,6 +247,7 @@ int main(void)
     CAL(consistency_xy_angle_max_rad);
     CAL(consistency_xy_length_max_nT);
     CAL(attitude_log);
+    CAL(against_log);
     SIZE(fluxcal_model_score, "ModelScore");
     FIELD(fluxcal_model_score, "ModelScore", model);
     FIELD(fluxcal_model_score, "ModelScore", status);

@@ -41,9 +41,10 @@ def test_structs_match_the_compiler():
     # the simulator's temperature; 1.6: the record's version 2, calibrate's version 5;
     # 1.7: calibrate's version 6 (the attitude); 1.8: the simulator's vehicle (8 + 4), the
     # lag (7), the accelerometer (9), a second magnetometer (6); 1.9: the gyro (3), the
-    # attitude log (6 + 1), the simulator's second magnetometer (4 + 1)
+    # attitude log (6 + 1), the simulator's second magnetometer (4 + 1), the other
+    # sensor's recording (6 + 1)
     assert checked == (3 + 12 + 12 + 14 + 6 + 34 + 31 + 6 + 7 + 10 + 63 + 6 + 9 + 7 +
-                       8 + 4 + 7 + 9 + 6 + 3 + 7 + 5)
+                       8 + 4 + 7 + 9 + 6 + 3 + 7 + 5 + 7)
 
 
 def test_constants_match_the_headers():

@@ -273,3 +273,18 @@ def test_the_simulator_carries_a_second_magnetometer():
     assert np.all(np.abs(second.bias_nT - truth) < 4 * second.stddev["bias_nT"])
     with pytest.raises(TypeError, match="second"):
         fluxcal.simulate(vehicle="tumble", second="yes")
+
+
+def test_a_second_magnetometer_from_its_own_recording():
+    both = fluxcal.simulate(vehicle="tumble", count=2000, seed=21, second=True,
+                            second_mount_deg=(0.0, 0.0, 90.0))
+    fast = fluxcal.simulate(vehicle="tumble", count=4000, seed=21, rate=25)
+    first = fluxcal.fit(fast.samples, field=50000)
+    cal = fluxcal.fit(both.samples2, times=both.t_s, against=(first, fast.samples),
+                      against_times=fast.t_s + 50.0, against_offset=-50.0,
+                      against_name="first.csv")
+    z = (np.array(cal.rotation_deg) - (0.0, 0.0, 90.0)) / np.array(cal.rotation_stddev_deg)
+    assert np.all(np.abs(z) < 5), z
+    assert cal.against_log["file"] == "first.csv" and 400 <= cal.against_log["dropped"] <= 401
+    with pytest.raises(ValueError, match="times"):
+        fluxcal.fit(both.samples2, against=(first, fast.samples), against_times=fast.t_s)

@@ -185,6 +185,9 @@ class Calibration:
     attitude_log = property(lambda self: self._document().get("attitude_log"), doc="""The
         log the attitude came from: the file's "attitude_log" object (file, entries,
         offset_s, max_gap_s, dropped); None otherwise.""")
+    against_log = property(lambda self: self._document().get("against_log"), doc="""The
+        other sensor's recording its field came from (fit's against_times): the file's
+        "against_log" object; None otherwise.""")
     consistency = property(lambda self: self._document().get("consistency"), doc="""Two
         magnetometers calibrated together (fit's against): the file's "consistency" object
         (angle_rms_deg, angle_max_deg, xy_angle_max_deg, xy_length_max_nT); None otherwise.""")

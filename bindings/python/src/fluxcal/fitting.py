@@ -50,7 +50,9 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         gyro: Optional[ArrayLike] = None,
         attitude_log: Optional[Tuple[ArrayLike, ArrayLike]] = None,
         attitude_offset: float = 0.0, attitude_max_gap: float = 1.0,
-        attitude_log_name: Optional[str] = None) -> Calibration:
+        attitude_log_name: Optional[str] = None, against_times: Optional[ArrayLike] = None,
+        against_offset: float = 0.0, against_max_gap: float = 1.0,
+        against_name: Optional[str] = None) -> Calibration:
     """Estimate the nine parameters from raw readings taken in many attitudes.
 
     samples:   (N, 3) raw readings in nT, N >= 10.
@@ -104,7 +106,13 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     against:   (calibration, raw) of another magnetometer beside this one, its
                raw (N, 3) readings taken with these: its corrected field is the
                reference, so this sensor is calibrated into its frame, and
-               ``Calibration.consistency`` says how well the two agree.
+               ``Calibration.consistency`` says how well the two agree. With
+               ``against_times`` (M,) its raw readings (M, 3) are a recording
+               of their own on its clock: joined to the samples' ``times``
+               (cubic between them), its clock plus ``against_offset`` being
+               theirs; samples outside it or between readings more than
+               ``against_max_gap`` s apart are left out
+               (``Calibration.against_log``).
     attitude_log: the vehicle's attitude from a log of its own, a pair
                (log_times_s, attitudes (M, 4) or (M, 3) as ``attitude``'s): the
                attitude at each sample's ``times`` interpolated from it, the log's
@@ -162,11 +170,19 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
         if not isinstance(other, Calibration):
             raise TypeError("against's first is the other sensor's Calibration")
         other_raw = _arrays.samples(other_raw, "against raw")
-        if other_raw.shape != raw.shape:
-            raise ValueError(f"against's raw must have the samples' shape {raw.shape}; got "
-                             f"{other_raw.shape}")
         o.against = ctypes.cast(ctypes.byref(other._record), ctypes.c_void_p)
-        o.against_raw_nT = _arrays.address(other_raw)
+        if against_times is None:
+            if other_raw.shape != raw.shape:
+                raise ValueError(f"against's raw must have the samples' shape {raw.shape}; "
+                                 f"got {other_raw.shape}")
+            o.against_raw_nT = _arrays.address(other_raw)
+        else:
+            other_t = _arrays.reference(against_times, other_raw.shape[0], "against_times")
+            o.against_log_count = other_raw.shape[0]
+            o.against_log_t_s, o.against_log_raw_nT = other_t.ctypes.data, other_raw.ctypes.data
+            o.against_log_offset_s = _arrays.number(against_offset, "against_offset")
+            o.against_log_max_gap_s = _arrays.number(against_max_gap, "against_max_gap")
+            arrays.append(other_t)
         arrays.append(other_raw)
     arrays += [vectors, temps] + _set_attitude(o, n, attitude, field_ned)
     o.reference_vectors_nT, o.temperature_C = _arrays.address(vectors), _arrays.address(temps)
@@ -182,8 +198,9 @@ def fit(samples: ArrayLike, field: Union[None, float, GeomagneticField] = None,
     if max_lag is not None:
         o.max_lag_s = _arrays.number(max_lag, "max_lag")
     names = [None if v is None else str(v).encode("utf-8")
-             for v in (input, reference_log_name, unit, attitude_log_name)]
-    o.input_name, o.reference_log_name, o.unit_name, o.attitude_log_name = names
+             for v in (input, reference_log_name, unit, attitude_log_name, against_name)]
+    (o.input_name, o.reference_log_name, o.unit_name, o.attitude_log_name,
+     o.against_log_name) = names
     outliers, o.outlier_indices = _buffer("outliers", n, np.uintp)
     o.outlier_capacity = n
     # (with room to set readings aside before the fit: calibrate.h)
