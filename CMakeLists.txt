@@ -20,7 +20,7 @@ project(fluxcal
 # incompatible change; the minor number counts added interfaces (one node
 # each in lib/libfluxcal.map).
 set(FLUXCAL_SOVERSION 1)
-set(FLUXCAL_ABI_VERSION 1.8.0)
+set(FLUXCAL_ABI_VERSION 1.9.0)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   # Debug information is kept so libabigail can read the ABI.

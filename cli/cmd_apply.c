@@ -3,6 +3,7 @@
  * constant memory. bx, by, bz are replaced by the corrected field at full
  * precision; every other column, comment and blank line passes through as
  * written. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -30,9 +31,13 @@ typedef struct apply_job {
     int ned;                     /* --ned: bn, be, bd after the row, from its attitude */
     int first; /* the corrected magnetometer's bx column: COL_BX, COL_BX2, COL_BX3 */
     /* --ned with a lag: every row's time and attitude, read before; the
-     * attitude at a row's time less the lag lies between rows */
+     * attitude at a row's time less the lag lies between rows. With
+     * --attitude, the log's, on the rows' clock; a row whose attitude would
+     * be bridged across a gap longer than track_gap gets none. */
     size_t track_n;
     double *track_t, *track_q;
+    double track_gap;
+    double track_offset; /* the log's clock plus this is the rows' */
 } apply_job;
 
 /* One chunk's corrected lines, until they are written in order. */
@@ -134,33 +139,26 @@ static int correct_line(void *context, void *slot_memory, const sample_item *ite
             p += n;
         }
     }
-    if (job->ned && job->track_n > 0) {
-        double at = item->value[COL_T] - cal->lag_s, q[4], n_e_d[3];
-        /* a row whose lagged attitude the file does not hold gets none */
-        if (at < job->track_t[0] || at > job->track_t[job->track_n - 1]) {
-            for (i = 0; i < 3; i++)
-                *p++ = reader->separator;
-        } else if (fluxcal_attitudes_at(job->track_n, job->track_t, job->track_q, 1, &at, q) !=
-                       FLUXCAL_OK ||
-                   fluxcal_rotate_by_quaternions(1, q, body, n_e_d) != FLUXCAL_OK) {
-            snprintf(reason, SAMPLE_REASON_MAX, "the attitude is not a rotation");
-            return -1;
-        } else
-            for (i = 0; i < 3; i++) {
-                *p++ = reader->separator;
-                p +=
-                    num_format(job->out_unit_nT == 1.0 ? n_e_d[i] : n_e_d[i] / job->out_unit_nT, p);
-            }
-    } else if (job->ned) {
-        double q[4], n_e_d[3];
-        row_attitude(reader, item, q);
-        if (fluxcal_rotate_by_quaternions(1, q, body, n_e_d) != FLUXCAL_OK) {
+    if (job->ned) {
+        double t = item->value[COL_T] - job->track_offset, q[4], n_e_d[3];
+        int rc;
+        if (job->track_n > 0)
+            rc = fluxcal_calibration_to_ned(cal, 1, body, &t, job->track_n, job->track_t,
+                                            job->track_q, job->track_gap, n_e_d);
+        else {
+            row_attitude(reader, item, q);
+            rc = fluxcal_calibration_to_ned(cal, 1, body, NULL, 1, NULL, q, HUGE_VAL, n_e_d);
+        }
+        if (rc != FLUXCAL_OK) {
             snprintf(reason, SAMPLE_REASON_MAX, "the attitude is not a rotation");
             return -1;
         }
+        /* a row whose attitude the track does not hold gets none */
         for (i = 0; i < 3; i++) {
             *p++ = reader->separator;
-            p += num_format(job->out_unit_nT == 1.0 ? n_e_d[i] : n_e_d[i] / job->out_unit_nT, p);
+            if (!isnan(n_e_d[i]))
+                p +=
+                    num_format(job->out_unit_nT == 1.0 ? n_e_d[i] : n_e_d[i] / job->out_unit_nT, p);
         }
     }
     *p++ = '\n';
@@ -220,9 +218,9 @@ static int applied_before(const sample_item *item)
 }
 
 /* --ned needs a calibration against the attitude and readings that carry
- * theirs; 1, or 0 after saying why. */
+ * theirs (or a log of it); 1, or 0 after saying why. */
 static int ned_possible(const fluxcal_calibration *cal, const char *cal_path,
-                        const sample_reader *reader)
+                        const sample_reader *reader, int log)
 {
     if (cal->reference != FLUXCAL_REFERENCE_ATTITUDE) {
         cli_error("--ned: %s is not an attitude-aided calibration (its corrected field is not in "
@@ -230,7 +228,11 @@ static int ned_possible(const fluxcal_calibration *cal, const char *cal_path,
                   cal_path);
         return 0;
     }
-    if (sample_reader_attitude(reader) == 0) {
+    if (log && reader->column[COL_T] < 0) {
+        cli_error("--attitude: %s has no t column to join the attitude log by", reader->name);
+        return 0;
+    }
+    if (!log && sample_reader_attitude(reader) == 0) {
         cli_error("--ned: %s has no attitude (qw, qx, qy, qz or roll, pitch, yaw) to turn the "
                   "field into NED with",
                   reader->name);
@@ -348,7 +350,10 @@ static int run_apply(const cli_command *self, const cli_args *args)
     const char *cal_path = cli_get(self, args, "--cal");
     const char *output = cli_get(self, args, "--output");
     const char *input = args->n_positional > 0 ? args->positional[0] : "-";
-    const char *inputs[3], *unit_name, *output_unit = cli_get(self, args, "--output-unit");
+    const char *inputs[4], *unit_name, *output_unit = cli_get(self, args, "--output-unit");
+    const char *attitude_path = cli_get(self, args, "--attitude");
+    double attitude_offset = 0.0;
+    int have_attitude_offset;
     char message[768], layout[200];
     sample_format format;
     const char *out_unit_name;
@@ -372,8 +377,12 @@ static int run_apply(const cli_command *self, const cli_args *args)
     if (cal_path == NULL)
         return cli_usage_error(self, "--cal FILE is required");
     if ((have_temperature = cli_get_number(self, args, "--temperature", &job.temperature)) < 0 ||
+        (have_attitude_offset = cli_get_number(self, args, "--attitude-offset", &attitude_offset)) <
+            0 ||
         (threads = cli_threads(self, args)) < 0)
         return CLI_USAGE;
+    if (have_attitude_offset && attitude_path == NULL)
+        return cli_usage_error(self, "--attitude-offset applies to --attitude FILE: give it");
     if (have_temperature && !sample_value_ok(COL_TEMP, job.temperature))
         return cli_usage_error(self, "--temperature must be in degC (above -273.15, below 1000)");
     if (cli_sample_format(self, args, &format, &unit_name) < 0)
@@ -389,6 +398,9 @@ static int run_apply(const cli_command *self, const cli_args *args)
     }
     if (cli_load_calibration(cal_path, &cal) != CLI_OK)
         return CLI_FAILURE;
+    /* the log's clock offset the fit took, unless given */
+    if (attitude_path != NULL && !have_attitude_offset && cal.attitude_log.used)
+        attitude_offset = cal.attitude_log.offset_s;
     job.cal = &cal;
     job.cal_path = cal_path;
     /* (before a byte is written) */
@@ -412,7 +424,8 @@ static int run_apply(const cli_command *self, const cli_args *args)
         return CLI_FAILURE;
     inputs[0] = input;
     inputs[1] = cal_path;
-    inputs[2] = NULL;
+    inputs[2] = attitude_path;
+    inputs[3] = NULL;
     if (sample_reader_init_format(&reader, fp, input, &format) < 0) {
         cli_error("%s", reader.message);
         cli_close_input(fp);
@@ -426,6 +439,12 @@ static int run_apply(const cli_command *self, const cli_args *args)
         return CLI_FAILURE;
     }
     job.ned = cli_get(self, args, "--ned") != NULL;
+    job.track_gap = HUGE_VAL;
+    if (attitude_path != NULL && !job.ned) {
+        cli_usage_error(self, "--attitude gives --ned its attitude: give --ned");
+        status = CLI_USAGE;
+        goto fail;
+    }
     job.first = COL_BX;
     if (cli_get(self, args, "--sensor") != NULL) {
         const char *which = cli_get(self, args, "--sensor");
@@ -479,7 +498,7 @@ static int run_apply(const cli_command *self, const cli_args *args)
             job.out_unit_nT = reader.format.unit_nT;
             out_unit_name = sample_reader_unit_name(&reader);
         }
-        if (job.ned && !ned_possible(&cal, cal_path, &reader))
+        if (job.ned && !ned_possible(&cal, cal_path, &reader, attitude_path != NULL))
             goto fail;
         if (job.first != COL_BX &&
             (reader.column[job.first] < 0 || reader.column[job.first + 1] < 0 ||
@@ -490,7 +509,18 @@ static int run_apply(const cli_command *self, const cli_args *args)
                       job.first == COL_BX2 ? "bx2, by2, bz2" : "bx3, by3, bz3");
             goto fail;
         }
-        if (job.ned && cal.has_lag && cal.lag_s != 0.0 && read_track(&job, input, &format) < 0)
+        if (attitude_path != NULL) {
+            sample_format log_format;
+            sample_format_init(&log_format);
+            log_format.attitude_log = 1;
+            if (read_track(&job, attitude_path, &log_format) < 0)
+                goto fail;
+            job.track_offset = attitude_offset;
+            job.track_gap = cal.attitude_log.used && cal.attitude_log.max_gap_s > 0.0
+                                ? cal.attitude_log.max_gap_s
+                                : 1.0;
+        } else if (job.ned && cal.has_lag && cal.lag_s != 0.0 &&
+                   read_track(&job, input, &format) < 0)
             goto fail;
         write_applied(out.fp, cal_path, &cal, job.out_unit_nT, out_unit_name);
         if (kind == SAMPLE_HEADER) {
@@ -574,6 +604,11 @@ static const cli_option apply_options[] = {
     {"--sensor", "N",
      "the magnetometer corrected: 1 (bx, by, bz; default), 2 (bx2, by2, bz2) or 3 (bx3, by3, "
      "bz3); the others' columns are copied as they are"},
+    {"--attitude", "FILE",
+     "with --ned: the attitude from a log of its own (t and qw,qx,qy,qz or roll,pitch,yaw), "
+     "as fit --attitude takes it; rows it does not cover get empty bn, be, bd"},
+    {"--attitude-offset", "SEC",
+     "the attitude log's clock plus SEC is the rows' (default: the calibration's)"},
     {"--ned", NULL,
      "for an attitude-aided calibration: also write the field in NED (columns bn, be, bd "
      "after the row's), turned by each row's attitude"},
@@ -588,7 +623,8 @@ static const cli_option apply_options[] = {
 const cli_command cli_cmd_apply = {
     "apply",
     "correct a sample file with a calibration",
-    "--cal FILE [INPUT|-] [--output FILE|-] [--unit U] [--output-unit U]",
+    "--cal FILE [INPUT|-] [--output FILE|-] [--unit U] [--output-unit U]\n"
+    "                   [--sensor 1|2|3] [--ned [--attitude FILE [--attitude-offset SEC]]]",
     "Replaces bx, by, bz in every row with the corrected field, written at full\n"
     "precision (the shortest text that reads back as the same double). Other\n"
     "columns, comment lines and blank lines pass through unchanged; one comment\n"

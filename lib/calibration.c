@@ -297,3 +297,68 @@ unsigned int fluxcal_readings_findings(const fluxcal_calibration *c,
         *ratio = r;
     return findings;
 }
+
+/* The last entry of t (n >= 2) at or before x, x within [t[0], t[n - 1]]. */
+static size_t entry_at_or_before(size_t n, const double *t, double x)
+{
+    size_t low = 0, high = n - 1;
+    while (high - low > 1) {
+        size_t mid = low + (high - low) / 2;
+        if (t[mid] <= x)
+            low = mid;
+        else
+            high = mid;
+    }
+    return low;
+}
+
+int fluxcal_calibration_to_ned(const fluxcal_calibration *c, size_t n, const double *body_nT,
+                               const double *times_s, size_t track_n, const double *track_t_s,
+                               const double *track_q, double max_gap_s, double *out_nT)
+{
+    size_t k;
+    int rc;
+    if (c == NULL || (n > 0 && (body_nT == NULL || out_nT == NULL || track_q == NULL)))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if ((rc = fluxcal_calibration_check(c)) != FLUXCAL_OK)
+        return rc;
+    if (c->reference != FLUXCAL_REFERENCE_ATTITUDE || isnan(max_gap_s))
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    if (times_s == NULL) {
+        if (track_n != n)
+            return FLUXCAL_ERR_INVALID_ARGUMENT;
+        return fluxcal_rotate_by_quaternions(n, track_q, body_nT, out_nT);
+    }
+    if (track_t_s == NULL || track_n < 2)
+        return FLUXCAL_ERR_INVALID_ARGUMENT;
+    for (k = 0; k < n; k++) {
+        double at = times_s[k] - (c->version >= 3 && c->has_lag > 0 ? c->lag_s : 0.0), q[4];
+        double *out = out_nT + 3 * k;
+        size_t i;
+        if (!isfinite(at))
+            return FLUXCAL_ERR_NONFINITE;
+        if (!(at >= track_t_s[0] && at <= track_t_s[track_n - 1])) {
+            out[0] = out[1] = out[2] = NAN;
+            continue;
+        }
+        i = entry_at_or_before(track_n, track_t_s, at);
+        /* (on an entry's time it is that entry's, whatever the gaps beside) */
+        if (at != track_t_s[i] && at != track_t_s[i + 1] &&
+            track_t_s[i + 1] - track_t_s[i] > max_gap_s) {
+            out[0] = out[1] = out[2] = NAN;
+            continue;
+        }
+        /* the entries the cubic takes, around the reading's interval: the
+         * same answer as the whole track's, without reading all of it for
+         * each reading */
+        {
+            size_t from = i > 0 ? i - 1 : 0, to = i + 2 < track_n ? i + 2 : track_n - 1;
+            rc = fluxcal_attitudes_at(to - from + 1, track_t_s + from, track_q + 4 * from, 1, &at,
+                                      q);
+        }
+        if (rc != FLUXCAL_OK ||
+            (rc = fluxcal_rotate_by_quaternions(1, q, body_nT + 3 * k, out)) != FLUXCAL_OK)
+            return rc;
+    }
+    return FLUXCAL_OK;
+}

@@ -598,6 +598,45 @@ static void test_attitude_log(void **state)
     assert_int_equal(r.samples + dropped, f.n);
     assert_true(r.warnings & FLUXCAL_WARN_ATTITUDE_GAPS);
     assert_near(r.calibration.attitude_log.log_first_s, f.t[first], 1e-9);
+    /* the corrected field into NED by the log: the field itself where the
+     * log covers a reading, NaN where it does not */
+    {
+        double *body = malloc(3 * f.n * sizeof(double)), *ned = malloc(3 * f.n * sizeof(double));
+        double *on_log_clock = malloc(f.n * sizeof(double)), sum = 0.0;
+        size_t covered = 0;
+        assert_true(body && ned && on_log_clock);
+        /* (the readings' times on the log's, as the fit took them) */
+        for (k = 0; k < f.n; k++)
+            on_log_clock[k] = f.t[k] - -1000.0;
+        assert_status(fluxcal_calibration_correct_n(&r.calibration, f.n, f.raw, NULL, body),
+                      FLUXCAL_OK);
+        assert_status(fluxcal_calibration_to_ned(&r.calibration, f.n, body, on_log_clock, entries,
+                                                 log_t, log_q, 1.0, ned),
+                      FLUXCAL_OK);
+        for (k = 0; k < f.n; k++) {
+            if (isnan(ned[3 * k]))
+                continue;
+            covered++;
+            for (i = 0; i < 3; i++)
+                sum += (ned[3 * k + i] - f.ned[i]) * (ned[3 * k + i] - f.ned[i]);
+        }
+        assert_int_equal(covered, r.samples);
+        assert_true(sqrt(sum / (3.0 * (double)covered)) < 2.0);
+        assert_true(isnan(ned[0]) && isnan(ned[3 * 1010]));
+        /* per reading, no times: the readings' own attitudes */
+        assert_status(fluxcal_calibration_to_ned(&r.calibration, f.n, body, NULL, f.n, NULL, f.q,
+                                                 HUGE_VAL, ned),
+                      FLUXCAL_OK);
+        assert_near(ned[0], f.ned[0], 10.0);
+        /* only an attitude-aided record turns into NED */
+        r.calibration.reference = FLUXCAL_REFERENCE_VECTOR;
+        assert_status(fluxcal_calibration_to_ned(&r.calibration, f.n, body, NULL, f.n, NULL, f.q,
+                                                 HUGE_VAL, ned),
+                      FLUXCAL_ERR_INVALID_ARGUMENT);
+        free(body);
+        free(ned);
+        free(on_log_clock);
+    }
     /* the same mounting as from the readings' own attitudes, within both 1-sigmas */
     fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
     o.attitude_q = f.q;

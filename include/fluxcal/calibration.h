@@ -398,6 +398,25 @@ FLUXCAL_API int fluxcal_calibration_correct_n(const fluxcal_calibration *calibra
                                               const double *raw_nT, const double *temperature_C,
                                               double *out_nT);
 
+/* An attitude-aided record's corrected field (body frame: n x 3, as
+ * fluxcal_calibration_correct_n() gives it) in NED, turned by each
+ * reading's attitude as the fit took it: with times_s NULL, track_q holds
+ * one attitude per reading (track_n = n, track_t_s NULL); with the
+ * readings' times, the attitude at times_s[k] less the record's lag,
+ * interpolated from track_n attitudes track_q at track_t_s (strictly
+ * increasing, on the readings' clock: the readings' own, or a log's with
+ * its offset added) as fluxcal_attitudes_at() does (which checks the four
+ * entries around each reading, not the whole track, so that a reading at
+ * a time costs the same as the whole file at once). A reading whose
+ * attitude the track does not hold (outside it, or between two entries
+ * more than max_gap_s apart; HUGE_VAL: no limit) gets NaN. out_nT may be
+ * body_nT. FLUXCAL_ERR_INVALID_ARGUMENT for a record of another reference
+ * or a track that is not one, _NONFINITE. Since 1.9. */
+FLUXCAL_API int fluxcal_calibration_to_ned(const fluxcal_calibration *calibration, size_t n,
+                                           const double *body_nT, const double *times_s,
+                                           size_t track_n, const double *track_t_s,
+                                           const double *track_q, double max_gap_s, double *out_nT);
+
 /* The record's figures on these readings, by fluxcal_evaluate() with its
  * parameters: held-out data, or the readings an online filter took in
  * (fluxcal_ekf_calibration() has none). samples, raw_rms_nT,

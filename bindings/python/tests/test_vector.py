@@ -288,3 +288,24 @@ def test_a_second_magnetometer_from_its_own_recording():
     assert cal.against_log["file"] == "first.csv" and 400 <= cal.against_log["dropped"] <= 401
     with pytest.raises(ValueError, match="times"):
         fluxcal.fit(both.samples2, against=(first, fast.samples), against_times=fast.t_s)
+
+
+def test_the_field_in_ned_as_the_cli_gives_it(tmp_path):
+    run = fluxcal.simulate(vehicle="aircraft", mount_deg=(2.0, -1.5, 3.0), count=1500, seed=9)
+    ned = run.field_ned_nT[0]
+    cal = fluxcal.fit(run.samples, attitude=run.attitude, field_ned=ned)
+    out = cal.to_ned(cal.apply(run.samples), run.attitude)
+    assert np.sqrt(np.mean((out - ned) ** 2)) < 3.0
+    inside = slice(100, 1400)
+    log = (run.t_s[inside] + 250.0, run.attitude[inside])
+    joined = fluxcal.fit(run.samples, times=run.t_s, field_ned=ned, attitude_log=log,
+                         attitude_offset=-250.0)
+    out = joined.to_ned(joined.apply(run.samples), times=run.t_s, attitude_log=log)
+    covered = ~np.isnan(out[:, 0])
+    assert covered.sum() == 1300 - 1 or covered.sum() == 1300
+    assert np.sqrt(np.mean((out[covered] - ned) ** 2)) < 3.0
+    with pytest.raises(ValueError, match="give one"):
+        cal.to_ned(cal.apply(run.samples))
+    plain = fluxcal.fit(run.samples, field=50000)
+    with pytest.raises(ValueError, match="to_ned"):
+        plain.to_ned(plain.apply(run.samples), run.attitude)

@@ -151,6 +151,8 @@ PROTOTYPES = {
     "fluxcal_calibration_check": (c_int, [_C]),
     "fluxcal_calibration_needs_temperature": (c_int, [_C]),
     "fluxcal_calibration_correct_n": (c_int, [_C, c_size_t, _V, _V, _V]),
+    "fluxcal_calibration_to_ned": (c_int, [_C, c_size_t, _V, _V, c_size_t, _V, _V, c_double,
+                                           _V]),
     "fluxcal_calibration_evaluate": (c_int, [_C, c_size_t, _V, _V, c_double]),
     "fluxcal_readings_check_init": (c_int, [c_void_p, c_uint]),
     "fluxcal_calibration_check_readings": (c_int, [_C, c_size_t, _V, _V, _V]),

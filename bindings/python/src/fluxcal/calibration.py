@@ -319,6 +319,50 @@ class Calibration:
             self._check_readings(array, rows, temps, strict)
         return corrected
 
+    def to_ned(self, corrected: ArrayLike, attitude: Optional[ArrayLike] = None, *,
+               times: Optional[ArrayLike] = None,
+               attitude_log: Optional[Tuple[ArrayLike, ArrayLike]] = None,
+               attitude_offset: Optional[float] = None) -> np.ndarray:
+        """An attitude-aided calibration's corrected field (``apply``'s, in the
+        body frame, (N, 3)) in NED, turned by each reading's attitude as the
+        fit took it (fluxcal_calibration_to_ned; ``fluxcal-cli apply --ned``):
+        ``attitude`` per reading ((N, 4) quaternions or (N, 3) roll, pitch,
+        yaw in degrees), with ``times`` (N,) at the readings' times less the
+        calibration's lag; or from ``attitude_log`` (log_times_s, attitudes)
+        with ``times``, its clock plus ``attitude_offset`` (default the
+        calibration's) being theirs. Readings the attitude does not cover get
+        NaN."""
+        from .fitting import _quaternions  # (fitting imports this module)
+        body = _arrays.samples(corrected, "corrected")
+        n = body.shape[0]
+        t = None if times is None else _arrays.reference(times, n, "times")
+        if (attitude is None) == (attitude_log is None):
+            raise ValueError("to_ned takes the attitude per reading or from a log: give one")
+        if attitude is not None:
+            track_t, track_q = t, _quaternions(n, attitude)
+        else:
+            try:
+                log_t, log_q = attitude_log
+            except (TypeError, ValueError):
+                raise TypeError("attitude_log must be a pair (log_times_s, attitudes)") from None
+            if t is None:
+                raise ValueError("an attitude log is joined to the readings by their times: "
+                                 "give times")
+            log_t = _arrays._real(log_t, "attitude_log times")
+            offset = attitude_offset if attitude_offset is not None else \
+                (self.attitude_log or {}).get("offset_s", 0.0)
+            # (the readings' times on the log's clock, as the fit took them)
+            t = t - _arrays.number(offset, "attitude_offset")
+            track_t, track_q = log_t, _quaternions(log_t.shape[0], log_q)
+        out = np.empty_like(body)
+        gap = (self.attitude_log or {}).get("max_gap_s", 1.0) if attitude_log is not None \
+            else float("inf")
+        check(_native.lib.fluxcal_calibration_to_ned(
+            ctypes.byref(self._record), n, _arrays.address(body), _arrays.address(t),
+            track_q.shape[0], _arrays.address(track_t), _arrays.address(track_q), gap,
+            _arrays.address(out)), "to_ned (an attitude-aided calibration, unit attitudes)")
+        return out
+
     def _check_readings(self, array: np.ndarray, rows: int, temps, strict: bool) -> None:
         seen, r = _native.fresh(_native.READINGS_CHECK), ctypes.byref(self._record)
         _native.lib.fluxcal_calibration_check_readings(r, rows, _arrays.address(array),
