@@ -123,6 +123,13 @@ int fluxcal_device_open(const char *uri, const fluxcal_device_options *options,
     return FLUXCAL_DEVICE_ERR_USAGE;
 }
 
+static void fill_nan(double *column, size_t count)
+{
+    size_t k;
+    for (k = 0; column != NULL && k < count; k++)
+        column[k] = NAN;
+}
+
 /* The back-end's read, for both front doors. */
 static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *temperature_C,
                         unsigned char *over_range, double *attitude_q, double *accel, double *gyro,
@@ -141,35 +148,16 @@ static int read_backend(fluxcal_device *dev, fluxcal_reading *out, double *tempe
     dev->second_now = dev->has_second ? second : NULL;
     status = dev->backend->read(dev, dev->priv, out, dev->has_temperature ? temperature_C : NULL,
                                 max, timeout_ms, got, message, size);
-    if (attitude_q != NULL && !dev->has_attitude) {
-        size_t k;
-        for (k = 0; k < 4 * *got; k++)
-            attitude_q[k] = NAN;
-    }
-    if (accel != NULL && !dev->has_accel) {
-        size_t k;
-        for (k = 0; k < 3 * *got; k++)
-            accel[k] = NAN;
-    }
-    if (gyro != NULL && !dev->has_gyro) {
-        size_t k;
-        for (k = 0; k < 3 * *got; k++)
-            gyro[k] = NAN;
-    }
-    if (second != NULL && !dev->has_second) {
-        size_t k;
-        for (k = 0; k < 3 * *got; k++)
-            second[k] = NAN;
-    }
+    /* the columns a device does not measure: NaN */
+    fill_nan(dev->has_attitude ? NULL : attitude_q, 4 * *got);
+    fill_nan(dev->has_accel ? NULL : accel, 3 * *got);
+    fill_nan(dev->has_gyro ? NULL : gyro, 3 * *got);
+    fill_nan(dev->has_second ? NULL : second, 3 * *got);
     dev->attitude_now = NULL;
     dev->accel_now = NULL;
     dev->gyro_now = NULL;
     dev->second_now = NULL;
-    if (temperature_C != NULL && !dev->has_temperature) {
-        size_t k;
-        for (k = 0; k < *got; k++)
-            temperature_C[k] = NAN;
-    }
+    fill_nan(dev->has_temperature ? NULL : temperature_C, *got);
     dev->over_range_now = NULL;
     dev->counters[FLUXCAL_DEVICE_READINGS] += *got;
     return status;

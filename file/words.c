@@ -22,31 +22,29 @@ void file_say_parameters(text_out *out, unsigned int mask)
         }
 }
 
-static void say_reference_gaps(text_out *out, const fluxcal_calibration *c)
+/* The readings a log (what) did not cover, left out. */
+static void say_log_gaps(text_out *out, const fluxcal_calibration *c,
+                         const fluxcal_reference_log *log, const char *what)
 {
     text_out_format(out,
-                    "%zu of the %zu samples lie outside the reference log or inside its gaps "
-                    "longer than %g s; they were not fitted",
-                    c->reference_log.dropped, c->reference_log.dropped + c->samples,
-                    c->reference_log.max_gap_s);
+                    "%zu of the %zu samples lie outside the %s or inside its gaps longer than %g "
+                    "s; they were not fitted",
+                    log->dropped, log->dropped + c->samples, what, log->max_gap_s);
+}
+
+static void say_reference_gaps(text_out *out, const fluxcal_calibration *c)
+{
+    say_log_gaps(out, c, &c->reference_log, "reference log");
 }
 
 static void say_attitude_gaps(text_out *out, const fluxcal_calibration *c)
 {
-    text_out_format(out,
-                    "%zu of the %zu samples lie outside the attitude log or inside its gaps "
-                    "longer than %g s; they were not fitted",
-                    c->attitude_log.dropped, c->attitude_log.dropped + c->samples,
-                    c->attitude_log.max_gap_s);
+    say_log_gaps(out, c, &c->attitude_log, "attitude log");
 }
 
 static void say_sensor_gaps(text_out *out, const fluxcal_calibration *c)
 {
-    text_out_format(out,
-                    "%zu of the %zu samples lie outside the other sensor's recording or inside "
-                    "its gaps longer than %g s; they were not fitted",
-                    c->against_log.dropped, c->against_log.dropped + c->samples,
-                    c->against_log.max_gap_s);
+    say_log_gaps(out, c, &c->against_log, "other sensor's recording");
 }
 
 static void say_field_unused(text_out *out, const fluxcal_calibration *c)

@@ -27,20 +27,6 @@ static int check_recording(const fluxcal_calibrate_options *o)
     return FLUXCAL_OK;
 }
 
-/* The entry at or before x, by bisection (x within the recording). */
-static size_t entry_before(size_t n, const double *t, double x)
-{
-    size_t low = 0, high = n - 1;
-    while (high - low > 1) {
-        size_t mid = low + (high - low) / 2;
-        if (t[mid] <= x)
-            low = mid;
-        else
-            high = mid;
-    }
-    return low;
-}
-
 /* The recording's raw reading at x (its clock): a cubic Hermite between
  * entries i and i + 1 with tangents from their neighbours (one-sided at the
  * ends); 0, or -1 when x is outside it or its interval is a gap. */
@@ -52,7 +38,7 @@ static int raw_at(const fluxcal_calibrate_options *o, double x, double out[3])
     int a;
     if (!(x >= t[0] && x <= t[n - 1]))
         return -1;
-    i = entry_before(n, t, x);
+    i = fluxcal_entry_before(t, n, x);
     if (i + 1 >= n)
         i = n - 2;
     h = t[i + 1] - t[i];

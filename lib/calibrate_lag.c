@@ -201,21 +201,6 @@ static int estimate(lag_trial *t, double center, double reach, double interval, 
     return FLUXCAL_OK;
 }
 
-/* The last entry of the source at or before time x (its clock), by
- * bisection; x within its span. */
-static size_t entry_before(const attitude_source *src, double x)
-{
-    size_t low = 0, high = src->n - 1;
-    while (high - low > 1) {
-        size_t mid = low + (high - low) / 2;
-        if (src->t[mid] <= x)
-            low = mid;
-        else
-            high = mid;
-    }
-    return low;
-}
-
 /* The readings whose attitude the source holds at every lag within reach
  * of lag, outside its gaps, into the space's index; their count. */
 static size_t within_reach(const calibrate_job *job, const lag_space *space,
@@ -228,7 +213,8 @@ static size_t within_reach(const calibrate_job *job, const lag_space *space,
         size_t i;
         int inside = low >= src->t[0] && high <= src->t[src->n - 1];
         if (inside && src->max_gap < HUGE_VAL)
-            for (i = entry_before(src, low); i + 1 < src->n && src->t[i] < high; i++)
+            for (i = fluxcal_entry_before(src->t, src->n, low); i + 1 < src->n && src->t[i] < high;
+                 i++)
                 if (src->t[i + 1] - src->t[i] > src->max_gap) {
                     inside = 0;
                     break;

@@ -298,20 +298,6 @@ unsigned int fluxcal_readings_findings(const fluxcal_calibration *c,
     return findings;
 }
 
-/* The last entry of t (n >= 2) at or before x, x within [t[0], t[n - 1]]. */
-static size_t entry_at_or_before(size_t n, const double *t, double x)
-{
-    size_t low = 0, high = n - 1;
-    while (high - low > 1) {
-        size_t mid = low + (high - low) / 2;
-        if (t[mid] <= x)
-            low = mid;
-        else
-            high = mid;
-    }
-    return low;
-}
-
 int fluxcal_calibration_to_ned(const fluxcal_calibration *c, size_t n, const double *body_nT,
                                const double *times_s, size_t track_n, const double *track_t_s,
                                const double *track_q, double max_gap_s, double *out_nT)
@@ -341,7 +327,9 @@ int fluxcal_calibration_to_ned(const fluxcal_calibration *c, size_t n, const dou
             out[0] = out[1] = out[2] = NAN;
             continue;
         }
-        i = entry_at_or_before(track_n, track_t_s, at);
+        i = fluxcal_entry_before(track_t_s, track_n, at);
+        if (i + 1 == track_n)
+            i--;
         /* (on an entry's time it is that entry's, whatever the gaps beside) */
         if (at != track_t_s[i] && at != track_t_s[i + 1] &&
             track_t_s[i + 1] - track_t_s[i] > max_gap_s) {

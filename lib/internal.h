@@ -56,6 +56,9 @@ int fluxcal_scaled_spd(size_t n, const double *a, double lambda, const double *b
 
 /* Roll, pitch, yaw of a rotation r = Rz(yaw) Ry(pitch) Rx(roll). */
 void fluxcal_euler_of_rotation(const double r[9], double rpy[3]);
+/* The last of m rising times at or before t (t within [times[0],
+ * times[m - 1]], m >= 2), by bisection. */
+size_t fluxcal_entry_before(const double *times, size_t m, double t);
 /* exp([t]x), the turn by |t| about t (Rodrigues), row-major. */
 void fluxcal_rotation_exp(const double t[3], double out[9]);
 /* The parameters whose K^-1 A^-1 is the upper-triangular w (row-major,

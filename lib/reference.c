@@ -1,9 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "internal.h"
 
-/* The last entry at or before t (the log's times, m of them, t within
- * [times[0], times[m - 1]]). */
-static size_t entry_before(const double *times, size_t m, double t)
+size_t fluxcal_entry_before(const double *times, size_t m, double t)
 {
     size_t lo = 0, hi = m - 1;
     while (hi - lo > 1) {
@@ -48,7 +46,7 @@ int fluxcal_reference_at(size_t m, const double *log_t_s, const double *log_nT, 
         size_t at;
         if (!(t >= log_t_s[0] && t <= log_t_s[m - 1]))
             continue;
-        at = entry_before(log_t_s, m, t);
+        at = fluxcal_entry_before(log_t_s, m, t);
         if (t == log_t_s[at]) {
             value = log_nT[at];
         } else {

@@ -554,6 +554,18 @@ static void test_attitudes_between_samples(void **state)
     land_flight(&half);
 }
 
+/* A flight's readings with their times against an attitude log. */
+static void log_options(fluxcal_calibrate_options *o, const flight *f, size_t entries,
+                        const double *log_t, const double *log_q)
+{
+    fluxcal_calibrate_options_init(o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
+    o->times_s = f->t;
+    memcpy(o->field_ned_nT, f->ned, sizeof o->field_ned_nT);
+    o->attitude_log_count = entries;
+    o->attitude_log_t_s = log_t;
+    o->attitude_log_q = log_q;
+}
+
 /* The attitude from a log of its own: an INS logging at half the readings'
  * rate on a clock 1000 s ahead, over the middle of the flight only, and
  * with a gap. The readings outside it or in the gap are left out and
@@ -579,12 +591,7 @@ static void test_attitude_log(void **state)
         log_t[k] = f.t[at] + 1000.0;
         memcpy(log_q + 4 * k, f.q + 4 * at, 4 * sizeof(double));
     }
-    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
-    o.times_s = f.t;
-    memcpy(o.field_ned_nT, f.ned, sizeof o.field_ned_nT);
-    o.attitude_log_count = entries;
-    o.attitude_log_t_s = log_t;
-    o.attitude_log_q = log_q;
+    log_options(&o, &f, entries, log_t, log_q);
     o.attitude_log_offset_s = -1000.0;
     o.attitude_log_name = "ins.csv";
     assert_status(calibrate_with(&o, f.n, f.raw, NULL, &r), FLUXCAL_OK);
@@ -650,12 +657,7 @@ static void test_attitude_log(void **state)
                     4.0 * r.calibration.rotation_stddev_rad[i]);
     }
     /* no overlap: refused, both spans named */
-    fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
-    o.times_s = f.t;
-    memcpy(o.field_ned_nT, f.ned, sizeof o.field_ned_nT);
-    o.attitude_log_count = entries;
-    o.attitude_log_t_s = log_t;
-    o.attitude_log_q = log_q;
+    log_options(&o, &f, entries, log_t, log_q);
     assert_status(calibrate_with(&o, f.n, f.raw, NULL, &r), FLUXCAL_ERR_TOO_FEW_SAMPLES);
     assert_int_equal(r.calibration.attitude_log.dropped, f.n);
     assert_true(r.calibration.attitude_log.log_first_s > r.calibration.attitude_log.last_s);
