@@ -958,8 +958,9 @@ static void print_outliers(FILE *out, const fluxcal_calibration *c)
         fprintf(out, "  outliers           none judged (too few readings to tell one from the "
                      "noise)\n");
     else if (c->kind == FLUXCAL_KIND_VECTOR)
-        fprintf(out, "  outliers           %zu set aside (vector residual beyond %.4g nT)\n",
-                c->outliers_count, c->outlier_limit_nT);
+        fprintf(out, "  outliers           %zu set aside (%s residual beyond %.4g nT)\n",
+                c->outliers_count, c->method == FLUXCAL_METHOD_GYRO ? "turn" : "vector",
+                c->outlier_limit_nT);
     else if (c->method == FLUXCAL_METHOD_BATCH && c->outliers_count == 0)
         fprintf(out, "  outliers           none (no residual beyond %.4g nT)\n",
                 c->outlier_limit_nT);

@@ -852,9 +852,11 @@ int stage_gyro(const calibrate_job *job, fluxcal_calibrate_result *r)
     if (rc == FLUXCAL_OK)
         estimate_noise(&f, o->noise_nT * f.scale);
     if (rc == FLUXCAL_OK && level != HUGE_VAL) {
+        /* the limit on the corrected field's turn residual, in nT */
+        moduli(&f, &corrected, &about_centre);
         aside = aside_readings(&f, NULL, 0);
         r->outliers = aside;
-        r->outlier_limit_nT = f.limit / f.scale;
+        r->outlier_limit_nT = f.limit * (field > 0.0 ? field : about_centre) / corrected;
         if (fluxcal_too_many_outliers(aside, job->n))
             return FLUXCAL_ERR_OUTLIERS;
     }
@@ -923,7 +925,7 @@ int stage_gyro(const calibrate_job *job, fluxcal_calibrate_result *r)
     r->residual_rms_nT = sqrt(cost / (double)used) * to_nT;
     /* the readings' noise the weights came from, per axis */
     r->sigma_nT = sqrt(f.reading_variance) / f.scale;
-    if (r->outliers > 0)
+    if (level != HUGE_VAL)
         r->outlier_limit_nT = f.limit * to_nT;
     r->field_nT = scaled_to;
     r->samples = job->n;
