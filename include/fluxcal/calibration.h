@@ -404,8 +404,9 @@ FLUXCAL_API int fluxcal_calibration_correct_n(const fluxcal_calibration *calibra
  * one attitude per reading (track_n = n, track_t_s NULL); with the
  * readings' times, the attitude at times_s[k] less the record's lag,
  * interpolated from track_n attitudes track_q at track_t_s (strictly
- * increasing, on the readings' clock: the readings' own, or a log's with
- * its offset added) as fluxcal_attitudes_at() does (which checks the four
+ * increasing, on the clock of times_s: for a log of its own, the
+ * readings' times less its offset, as the fit took them) as
+ * fluxcal_attitudes_at() does (which checks the four
  * entries around each reading, not the whole track, so that a reading at
  * a time costs the same as the whole file at once). A reading whose
  * attitude the track does not hold (outside it, or between two entries
