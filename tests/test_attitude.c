@@ -682,6 +682,31 @@ static void test_attitude_log(void **state)
     land_flight(&f);
 }
 
+/* The lag is found over an attitude log as over the readings' own: a
+ * flight whose readings lag its INS by 0.2 s, the INS logged apart. */
+static void test_lag_over_an_attitude_log(void **state)
+{
+    flight f = fly_sim(13, 1500, 0.2);
+    double *log_t = malloc(f.n * sizeof(double));
+    fluxcal_calibrate_options o;
+    fluxcal_calibrate_result r;
+    size_t k;
+    (void)state;
+    assert_non_null(log_t);
+    for (k = 0; k < f.n; k++)
+        log_t[k] = f.t[k] + 300.0;
+    log_options(&o, &f, f.n, log_t, f.q);
+    o.attitude_log_offset_s = -300.0;
+    o.estimate_lag = 1;
+    assert_status(calibrate_with(&o, f.n, f.raw, NULL, &r), FLUXCAL_OK);
+    assert_true(r.calibration.has_lag == 1 && r.calibration.lag_estimated);
+    assert_near(r.calibration.lag_s, 0.2, 0.01);
+    assert_near(r.calibration.lag_s, 0.2, 4.0 * r.calibration.lag_stddev_s);
+    assert_true(r.calibration.attitude_log.used);
+    free(log_t);
+    land_flight(&f);
+}
+
 /* The lag estimated over 20 flights of 1500 readings (10 Hz): to a tenth of
  * a reading's interval every time, its 1-sigma holding (RMS z of the lag and
  * of the mounting's yaw, which a lag is most like), and the record keeps
@@ -837,6 +862,7 @@ int main(void)
         cmocka_unit_test(test_spikes_listed),
         cmocka_unit_test(test_attitudes_between_samples),
         cmocka_unit_test(test_attitude_log),
+        cmocka_unit_test(test_lag_over_an_attitude_log),
         cmocka_unit_test(test_lag_recovered),
         cmocka_unit_test(test_unfitted_lag_warned),
         cmocka_unit_test(test_accelerometer_alignment),
