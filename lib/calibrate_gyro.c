@@ -821,78 +821,124 @@ static double jackknife_widen(const gyro_fit *f, double field, double cov[144], 
     return largest;
 }
 
+/* The fit itself: the start, the refinement, the rounds of setting
+ * aside and the noise; the readings set aside counted (r). */
+static int fit_state(gyro_fit *f, fluxcal_calibrate_result *r, double *level)
+{
+    const calibrate_job *job = f->job;
+    const fluxcal_calibrate_options *o = job->o;
+    double field = o->field_nT > 0.0 ? o->field_nT : 0.0, corrected, about_centre;
+    size_t intervals, aside;
+    int rc;
+    if ((rc = check_inputs(job, &intervals)) != FLUXCAL_OK)
+        return rc;
+    f->job = job;
+    f->scale = 1.0 / calibrate_raw_radius(job->n, job->raw);
+    f->limit = HUGE_VAL;
+    if (!(f->scale > 0.0) || !isfinite(f->scale))
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    if ((rc = linear_start(f)) != FLUXCAL_OK || (rc = refine(f, STEPS)) != FLUXCAL_OK)
+        return rc;
+    *level = fluxcal_outlier_level(o->keep_outliers, o->outlier_sigmas, intervals);
+    if (*level != HUGE_VAL && (rc = robust_rounds(f, *level)) != FLUXCAL_OK)
+        return rc;
+    estimate_noise(f, o->noise_nT * f->scale);
+    if (*level == HUGE_VAL)
+        return FLUXCAL_OK;
+    /* the limit on the corrected field's turn residual, in nT */
+    moduli(f, &corrected, &about_centre);
+    aside = aside_readings(f, NULL, 0);
+    r->outliers = aside;
+    r->outlier_limit_nT = f->limit * (field > 0.0 ? field : about_centre) / corrected;
+    return fluxcal_too_many_outliers(aside, job->n) ? FLUXCAL_ERR_OUTLIERS : FLUXCAL_OK;
+}
+
+/* The twelve (q: the nine and roll, pitch, yaw; rot) and their covariance
+ * and 1-sigma, the state's covariance (for the gyro's bias) into
+ * state_cov; the intervals used. */
+static int twelve_of(gyro_fit *f, fluxcal_calibrate_result *r, double q[12], double rot[9],
+                     double *scaled_to, double state_cov[NP * NP], double cov[144],
+                     double stddev[12])
+{
+    const fluxcal_calibrate_options *o = f->job->o;
+    double field = o->field_nT > 0.0 ? o->field_nT : 0.0, cost, t, evidence, v[12], share;
+    size_t used;
+    int rc, i;
+    if ((rc = state_covariance(f, state_cov, &used, &cost)) != FLUXCAL_OK)
+        return rc;
+    if (state_calibration(f, f->theta, field, q, rot, &r->params, scaled_to) != 0)
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    /* a Student t for few intervals, as the nine's noise */
+    t = fluxcal_dof_widening(3.0 * (double)used - NP);
+    for (i = 0; i < NP * NP; i++)
+        state_cov[i] *= t * t;
+    if (carry(f, field, state_cov, cov) != 0)
+        return FLUXCAL_ERR_UNOBSERVABLE;
+    r->correlation_widening = jackknife_widen(f, field, cov, &evidence);
+    if (evidence > JACKKNIFE_WARN)
+        r->warnings |= FLUXCAL_WARN_CORRELATED;
+    for (i = 0; i < 12; i++)
+        stddev[i] = sqrt(fmax(cov[13 * i], 0.0));
+    /* the scale comes from the corrected readings' mean modulus, whose own
+     * spread over the readings is one more error along (b, -k, 0), as a
+     * field off by as much; then the field's own 1-sigma */
+    for (i = 0; i < 12; i++)
+        v[i] = i < 3 ? q[i] : i < 6 ? -q[i] : 0.0;
+    share = modulus_spread(f) / sqrt((double)f->job->n);
+    if (field > 0.0 && o->field_sigma_nT > 0.0)
+        share = hypot(share, o->field_sigma_nT / field);
+    calibrate_add_field_share(12, v, share, cov, stddev);
+    return FLUXCAL_OK;
+}
+
+/* The figures in nT: the raw readings' own turn residual (no correction,
+ * no bias) and the fit's, the noise and the outlier limit. */
+static void figures(const gyro_fit *f, double scaled_to, double level, fluxcal_calibrate_result *r)
+{
+    double corrected, about_centre, to_nT, identity[NT], cost = 0.0, raw_cost = 0.0;
+    size_t k, used = 0;
+    moduli(f, &corrected, &about_centre);
+    to_nT = scaled_to / corrected;
+    memset(identity, 0, sizeof identity);
+    identity[0] = identity[4] = identity[8] = 1.0;
+    for (k = 0; k + 1 < f->job->n; k++) {
+        double res[3], zero[3] = {0.0, 0.0, 0.0};
+        if (!counted(f, k))
+            continue;
+        interval(f, identity, zero, k, res, NULL, NULL);
+        raw_cost += res[0] * res[0] + res[1] * res[1] + res[2] * res[2];
+        interval(f, f->theta, f->bias, k, res, NULL, NULL);
+        cost += res[0] * res[0] + res[1] * res[1] + res[2] * res[2];
+        used++;
+    }
+    r->raw_rms_nT = sqrt(raw_cost / (double)used) / f->scale;
+    r->residual_rms_nT = sqrt(cost / (double)used) * to_nT;
+    /* the readings' noise per axis, as the covariance took it */
+    r->sigma_nT = sqrt(f->reading_variance) / f->scale;
+    if (level != HUGE_VAL)
+        r->outlier_limit_nT = f->limit * to_nT;
+    r->field_nT = scaled_to;
+}
+
 int stage_gyro(const calibrate_job *job, fluxcal_calibrate_result *r)
 {
     const fluxcal_calibrate_options *o = job->o;
     fluxcal_calibration *cal = &r->calibration;
     gyro_fit f;
-    double state_cov[NP * NP], cov[144], stddev[12], q[12], rot[9], identity[NT];
-    double field = o->field_nT > 0.0 ? o->field_nT : 0.0, scaled_to, corrected, about_centre;
-    double cost, raw_cost = 0.0, to_nT, level, evidence, t;
-    size_t intervals, used, k, aside;
+    double state_cov[NP * NP], cov[144], stddev[12], q[12], rot[9], scaled_to, level = HUGE_VAL;
     int rc, i, j;
     r->method = FLUXCAL_METHOD_GYRO;
-    r->reference = field > 0.0 ? FLUXCAL_REFERENCE_CONSTANT : FLUXCAL_REFERENCE_RELATIVE;
+    r->reference = o->field_nT > 0.0 ? FLUXCAL_REFERENCE_CONSTANT : FLUXCAL_REFERENCE_RELATIVE;
     cal->kind = FLUXCAL_KIND_VECTOR;
-    if ((rc = check_inputs(job, &intervals)) != FLUXCAL_OK)
-        return rc;
     memset(&f, 0, sizeof f);
     f.job = job;
-    f.scale = 1.0 / calibrate_raw_radius(job->n, job->raw);
-    f.limit = HUGE_VAL;
-    if (!(f.scale > 0.0) || !isfinite(f.scale))
-        rc = FLUXCAL_ERR_UNOBSERVABLE;
+    rc = fit_state(&f, r, &level);
     if (rc == FLUXCAL_OK)
-        rc = linear_start(&f);
-    if (rc == FLUXCAL_OK)
-        rc = refine(&f, STEPS);
-    level = fluxcal_outlier_level(o->keep_outliers, o->outlier_sigmas, intervals);
-    if (rc == FLUXCAL_OK && level != HUGE_VAL)
-        rc = robust_rounds(&f, level);
-    if (rc == FLUXCAL_OK)
-        estimate_noise(&f, o->noise_nT * f.scale);
-    if (rc == FLUXCAL_OK && level != HUGE_VAL) {
-        /* the limit on the corrected field's turn residual, in nT */
-        moduli(&f, &corrected, &about_centre);
-        aside = aside_readings(&f, NULL, 0);
-        r->outliers = aside;
-        r->outlier_limit_nT = f.limit * (field > 0.0 ? field : about_centre) / corrected;
-        if (fluxcal_too_many_outliers(aside, job->n))
-            return FLUXCAL_ERR_OUTLIERS;
-    }
-    if (rc == FLUXCAL_OK)
-        rc = state_covariance(&f, state_cov, &used, &cost);
-    if (rc == FLUXCAL_OK && state_calibration(&f, f.theta, field, q, rot, &r->params, &scaled_to))
-        rc = FLUXCAL_ERR_UNOBSERVABLE;
-    if (rc == FLUXCAL_OK) {
-        /* a Student t for few intervals, as the nine's noise */
-        t = fluxcal_dof_widening(3.0 * (double)used - NP);
-        for (i = 0; i < NP * NP; i++)
-            state_cov[i] *= t * t;
-        if (carry(&f, field, state_cov, cov) != 0)
-            rc = FLUXCAL_ERR_UNOBSERVABLE;
-    }
+        rc = twelve_of(&f, r, q, rot, &scaled_to, state_cov, cov, stddev);
     if (rc == FLUXCAL_ERR_UNOBSERVABLE)
         r->unobservable = FLUXCAL_PARAM_ALL;
     if (rc != FLUXCAL_OK)
         return rc;
-    r->correlation_widening = jackknife_widen(&f, field, cov, &evidence);
-    if (evidence > JACKKNIFE_WARN)
-        r->warnings |= FLUXCAL_WARN_CORRELATED;
-    for (i = 0; i < 12; i++)
-        stddev[i] = sqrt(fmax(cov[13 * i], 0.0));
-    {
-        /* the scale comes from the corrected readings' mean modulus, whose
-         * own spread over the readings is one more error along (b, -k, 0),
-         * as a field off by as much; then the field's own 1-sigma */
-        double v[12], spread = modulus_spread(&f), share;
-        for (i = 0; i < 12; i++)
-            v[i] = i < 3 ? q[i] : i < 6 ? -q[i] : 0.0;
-        share = spread / sqrt((double)job->n);
-        if (r->reference == FLUXCAL_REFERENCE_CONSTANT && o->field_sigma_nT > 0.0)
-            share = hypot(share, o->field_sigma_nT / field);
-        calibrate_add_field_share(12, v, share, cov, stddev);
-    }
     for (i = 0; i < 9; i++) {
         r->stddev[i] = stddev[i];
         for (j = 0; j < 9; j++)
@@ -905,29 +951,7 @@ int stage_gyro(const calibrate_job *job, fluxcal_calibrate_result *r)
     memcpy(cal->rotation, rot, sizeof rot);
     memcpy(cal->rotation_rad, q + 9, sizeof cal->rotation_rad);
     memcpy(cal->rotation_stddev_rad, stddev + 9, sizeof cal->rotation_stddev_rad);
-    /* the figures in nT: the raw readings' own kinematic residual (no
-     * correction, no bias), and the fit's */
-    moduli(&f, &corrected, &about_centre);
-    to_nT = scaled_to / corrected;
-    memset(identity, 0, sizeof identity);
-    identity[0] = identity[4] = identity[8] = 1.0;
-    cost = 0.0;
-    for (k = 0; k + 1 < job->n; k++) {
-        double res[3], zero[3] = {0.0, 0.0, 0.0};
-        if (!counted(&f, k))
-            continue;
-        interval(&f, identity, zero, k, res, NULL, NULL);
-        raw_cost += res[0] * res[0] + res[1] * res[1] + res[2] * res[2];
-        interval(&f, f.theta, f.bias, k, res, NULL, NULL);
-        cost += res[0] * res[0] + res[1] * res[1] + res[2] * res[2];
-    }
-    r->raw_rms_nT = sqrt(raw_cost / (double)used) / f.scale;
-    r->residual_rms_nT = sqrt(cost / (double)used) * to_nT;
-    /* the readings' noise the weights came from, per axis */
-    r->sigma_nT = sqrt(f.reading_variance) / f.scale;
-    if (level != HUGE_VAL)
-        r->outlier_limit_nT = f.limit * to_nT;
-    r->field_nT = scaled_to;
+    figures(&f, scaled_to, level, r);
     r->samples = job->n;
     r->iterations = f.steps;
     {
