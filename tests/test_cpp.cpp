@@ -273,6 +273,21 @@ void test_attitude_through_the_options(void **)
         assert_true(std::fabs(c.record().params.bias_nT[i] - bias[i]) < 1.0);
         assert_true(std::fabs(c.record().rotation[4 * i] - 1.0) < 1e-4);
     }
+    // into NED, as the C call gives it
+    {
+        std::vector<double> body = c.correct(raw), want(3 * n), times(n);
+        assert_int_equal(fluxcal_calibration_to_ned(&c.record(), n, body.data(), nullptr, n,
+                                                    nullptr, q.data(), HUGE_VAL, want.data()),
+                         FLUXCAL_OK);
+        assert_true(c.to_ned(body, q) == want);
+        assert_true(std::fabs(want[2] - ned[2]) < 5.0);
+        for (std::size_t k = 0; k < n; k++)
+            times[k] = 0.1 * static_cast<double>(k);
+        std::vector<double> tracked = c.to_ned(body, times, times, q, HUGE_VAL);
+        assert_true(std::fabs(tracked[3] - want[3]) < 1e-9);
+        assert_int_equal(status_of([&] { c.to_ned(body, std::vector<double>(3)); }),
+                         FLUXCAL_ERR_INVALID_ARGUMENT);
+    }
     options.attitude_q = nullptr;
     try {
         fluxcal::calibrate(options, n, raw.data());

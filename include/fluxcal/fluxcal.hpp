@@ -26,6 +26,7 @@
 #ifndef FLUXCAL_FLUXCAL_HPP
 #define FLUXCAL_FLUXCAL_HPP
 
+#include <cmath>
 #include <cstddef>
 #include <memory>
 #include <stdexcept>
@@ -345,6 +346,37 @@ class calibration
         const double none = 0.0; // read for no reading: the column is given, and empty
         std::vector<double> out(raw_nT.size());
         correct(n, raw_nT.data(), n > 0 ? temperature_C.data() : &none, out.data());
+        return out;
+    }
+
+    // An attitude-aided calibration's corrected field in NED
+    // (fluxcal_calibration_to_ned): one attitude (qw qx qy qz) per reading...
+    std::vector<double> to_ned(const std::vector<double> &body_nT,
+                               const std::vector<double> &attitude_q) const
+    {
+        std::size_t n = readings_in(body_nT);
+        if (attitude_q.size() != 4 * n)
+            throw error(FLUXCAL_ERR_INVALID_ARGUMENT, "one attitude (4 numbers) for each reading");
+        std::vector<double> out(body_nT.size());
+        detail::check(fluxcal_calibration_to_ned(&record_, n, body_nT.data(), nullptr, n, nullptr,
+                                                 attitude_q.data(), HUGE_VAL, out.data()));
+        return out;
+    }
+    // ... or the readings' times and a track of attitudes on their clock,
+    // NaN where it holds none.
+    std::vector<double> to_ned(const std::vector<double> &body_nT,
+                               const std::vector<double> &times_s,
+                               const std::vector<double> &track_t_s,
+                               const std::vector<double> &track_q, double max_gap_s) const
+    {
+        std::size_t n = readings_in(body_nT);
+        if (times_s.size() != n || track_q.size() != 4 * track_t_s.size())
+            throw error(FLUXCAL_ERR_INVALID_ARGUMENT,
+                        "one time for each reading, one attitude for each track time");
+        std::vector<double> out(body_nT.size());
+        detail::check(fluxcal_calibration_to_ned(&record_, n, body_nT.data(), times_s.data(),
+                                                 track_t_s.size(), track_t_s.data(), track_q.data(),
+                                                 max_gap_s, out.data()));
         return out;
     }
 
