@@ -748,6 +748,9 @@ static int read_document(reader *r, json_t *root, fluxcal_calibration *c)
         (rc = read_unit(r, root, c)) != FLUXCAL_OK)
         return rc;
     read_warnings(root, c);
+    /* a record without the logs cannot say what they left out */
+    if (c->version < 4)
+        c->warnings &= ~(FLUXCAL_WARN_ATTITUDE_GAPS | FLUXCAL_WARN_SENSOR_GAPS);
     if (c->version >= 2)
         read_screening(root, c);
     else

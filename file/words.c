@@ -39,12 +39,14 @@ static void say_reference_gaps(text_out *out, const fluxcal_calibration *c)
 
 static void say_attitude_gaps(text_out *out, const fluxcal_calibration *c)
 {
-    say_log_gaps(out, c, &c->attitude_log, "attitude log");
+    if (c->version >= 4) /* (an older record has no log to read) */
+        say_log_gaps(out, c, &c->attitude_log, "attitude log");
 }
 
 static void say_sensor_gaps(text_out *out, const fluxcal_calibration *c)
 {
-    say_log_gaps(out, c, &c->against_log, "other sensor's recording");
+    if (c->version >= 4)
+        say_log_gaps(out, c, &c->against_log, "other sensor's recording");
 }
 
 static void say_field_unused(text_out *out, const fluxcal_calibration *c)

@@ -544,6 +544,10 @@ static void test_read_fills_each_programs_record(void **state)
     c.has_lag = c.lag_estimated = 1;
     c.lag_s = 0.25;
     c.lag_stddev_s = 0.001;
+    /* a version 4 warning about a log a version 3 record cannot hold */
+    c.attitude_log.used = 1;
+    c.attitude_log.dropped = 7;
+    c.warnings |= FLUXCAL_WARN_ATTITUDE_GAPS;
     assert_status(fluxcal_calibration_write(&c, NULL, 0, &needed), FLUXCAL_ERR_BUFFER_TOO_SMALL);
     text = malloc(needed);
     assert_non_null(text);
@@ -559,6 +563,9 @@ static void test_read_fills_each_programs_record(void **state)
                            sizeof message),
                       FLUXCAL_OK);
         assert_int_equal(((fluxcal_calibration *)(void *)record)->version, programs[p].version);
+        assert_int_equal(((fluxcal_calibration *)(void *)record)->warnings &
+                             FLUXCAL_WARN_ATTITUDE_GAPS,
+                         programs[p].version >= 4 ? FLUXCAL_WARN_ATTITUDE_GAPS : 0);
         for (k = programs[p].size; k < sizeof(fluxcal_calibration) + 64; k++)
             assert_int_equal(record[k], 0xA5);
     }
