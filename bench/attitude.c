@@ -68,6 +68,7 @@ int main(int argc, char **argv)
         unsigned long fitted = 0;
         for (seed = 1; seed <= seeds; seed++) {
             fluxcal_sim_options so;
+            fluxcal_sim_columns c;
             fluxcal_calibrate_options o;
             fluxcal_calibrate_result res;
             scenario_rng rng;
@@ -81,7 +82,13 @@ int main(int argc, char **argv)
             so.lag_s = rows[r].lag_s;
             for (i = 0; i < 3; i++)
                 so.mount_rad[i] = mount_deg[i] * DEG;
-            if (scenario_flight(&so, raw, q, t, ned, sensor, NULL) != 0)
+            fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
+            c.raw_nT = raw;
+            c.attitude_q = q;
+            c.t_s = t;
+            c.field_ned_nT = ned;
+            c.true_nT = sensor;
+            if (scenario_flight(&so, &c) != 0)
                 return 1;
             scenario_rng_seed(&rng, 7000 + seed);
             for (i = 0; i < 3; i++)

@@ -22,6 +22,7 @@ target_link_libraries(test_calibrate PRIVATE fluxcal_scenarios)
 target_link_libraries(test_calibration PRIVATE fluxcal_scenarios)
 target_link_libraries(test_vector PRIVATE fluxcal_scenarios)
 target_link_libraries(test_attitude PRIVATE fluxcal_scenarios)
+target_link_libraries(test_gyro PRIVATE fluxcal_scenarios)
 target_link_libraries(test_thermal PRIVATE fluxcal_scenarios)
 # A hang (the observability test's degenerate numbers) fails, not stalls.
 set_tests_properties(observability PROPERTIES TIMEOUT 60)

@@ -471,6 +471,7 @@ typedef struct flight {
 static flight fly_at(unsigned long seed, size_t n, double lag_s, double rate_hz)
 {
     fluxcal_sim_options so;
+    fluxcal_sim_columns c;
     flight f;
     int i;
     fluxcal_sim_options_init(&so, FLUXCAL_SIM_OPTIONS_VERSION);
@@ -487,7 +488,12 @@ static flight fly_at(unsigned long seed, size_t n, double lag_s, double rate_hz)
     f.t = malloc(n * sizeof(double));
     f.ned = malloc(3 * n * sizeof(double));
     assert_true(f.raw && f.q && f.t && f.ned);
-    assert_int_equal(scenario_flight(&so, f.raw, f.q, f.t, f.ned, NULL, NULL), 0);
+    fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
+    c.raw_nT = f.raw;
+    c.attitude_q = f.q;
+    c.t_s = f.t;
+    c.field_ned_nT = f.ned;
+    assert_int_equal(scenario_flight(&so, &c), 0);
     return f;
 }
 
@@ -807,6 +813,7 @@ static void test_accelerometer_alignment(void **state)
     for (v = 0; v < 2; v++)
         for (s = 0; s < 20; s++) {
             fluxcal_sim_options so;
+            fluxcal_sim_columns c;
             fluxcal_calibrate_options o;
             size_t n = 1500;
             double *raw = malloc(3 * n * sizeof(double)), *accel = malloc(3 * n * sizeof(double));
@@ -819,7 +826,10 @@ static void test_accelerometer_alignment(void **state)
                 so.mount_rad[i] = MOUNT_RAD[i];
                 so.accel_mount_rad[i] = accel_mount[i];
             }
-            assert_int_equal(scenario_flight(&so, raw, NULL, NULL, NULL, NULL, accel), 0);
+            fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
+            c.raw_nT = raw;
+            c.accel_m_s2 = accel;
+            assert_int_equal(scenario_flight(&so, &c), 0);
             fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
             o.field_nT = 50000.0;
             o.accel = accel;

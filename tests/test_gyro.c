@@ -8,6 +8,8 @@
  * refused, and bad rates or times are named. */
 #include "support.h"
 
+#include "scenario.h"
+
 static const double MOUNT_RAD[3] = {0.03, -0.02, 0.05};
 static const double GYRO_BIAS[3] = {0.01, -0.005, 0.0};
 
@@ -20,19 +22,15 @@ static ride drive(unsigned long seed, size_t n, int vehicle, double gyro_noise)
 {
     fluxcal_sim_options so;
     fluxcal_sim_columns col;
-    fluxcal_sim *sim;
     ride v;
-    void *ws = malloc(fluxcal_sim_workspace_size());
-    size_t got, k;
+    size_t k;
     int i;
-    assert_non_null(ws);
     fluxcal_sim_options_init(&so, FLUXCAL_SIM_OPTIONS_VERSION);
     so.count = n;
     so.seed = seed;
     so.vehicle = vehicle;
     so.gyro_noise_rad_s = gyro_noise;
     memcpy(so.mount_rad, MOUNT_RAD, sizeof so.mount_rad);
-    assert_status(fluxcal_sim_init(ws, fluxcal_sim_workspace_size(), &so, &sim), FLUXCAL_OK);
     v.n = n;
     v.raw = malloc(3 * n * sizeof *v.raw);
     v.t = malloc(n * sizeof *v.t);
@@ -42,12 +40,10 @@ static ride drive(unsigned long seed, size_t n, int vehicle, double gyro_noise)
     col.raw_nT = v.raw;
     col.t_s = v.t;
     col.gyro_rad_s = v.gyro;
-    assert_status(fluxcal_sim_read_columns(sim, n, &col, &got), FLUXCAL_OK);
-    assert_int_equal(got, n);
+    assert_int_equal(scenario_flight(&so, &col), 0);
     for (k = 0; k < n; k++)
         for (i = 0; i < 3; i++)
             v.gyro[3 * k + i] += GYRO_BIAS[i];
-    free(ws);
     return v;
 }
 

@@ -204,9 +204,7 @@ static void test_second_magnetometer_from_its_own_recording(void **state)
     const size_t n = 2000, m = 4000; /* 200 s at 10 Hz; 160 s at 25 Hz */
     fluxcal_sim_options so;
     fluxcal_sim_columns c;
-    fluxcal_sim *sim;
-    size_t size = fluxcal_sim_workspace_size(), got, k;
-    void *ws = malloc(size);
+    size_t k;
     double *raw1 = malloc(3 * n * sizeof(double)), *raw2 = malloc(3 * n * sizeof(double));
     double *t = malloc(n * sizeof(double)), *log_raw = malloc(3 * m * sizeof(double));
     double *log_t = malloc(m * sizeof(double));
@@ -215,27 +213,25 @@ static void test_second_magnetometer_from_its_own_recording(void **state)
     fluxcal_calibration other;
     int i;
     (void)state;
-    assert_true(ws && raw1 && raw2 && t && log_raw && log_t);
+    assert_true(raw1 && raw2 && t && log_raw && log_t);
     fluxcal_sim_options_init(&so, FLUXCAL_SIM_OPTIONS_VERSION);
     so.vehicle = FLUXCAL_SIM_TUMBLE;
     so.seed = 21;
     so.count = n;
     so.second = 1;
     so.second_mount_rad[2] = 90.0 * DEG;
-    assert_status(fluxcal_sim_init(ws, size, &so, &sim), FLUXCAL_OK);
     fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
     c.raw_nT = raw1;
     c.raw2_nT = raw2;
     c.t_s = t;
-    assert_status(fluxcal_sim_read_columns(sim, n, &c, &got), FLUXCAL_OK);
+    assert_int_equal(scenario_flight(&so, &c), 0);
     so.second = 0;
     so.rate_hz = 25.0;
     so.count = m;
-    assert_status(fluxcal_sim_init(ws, size, &so, &sim), FLUXCAL_OK);
     fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
     c.raw_nT = log_raw;
     c.t_s = log_t;
-    assert_status(fluxcal_sim_read_columns(sim, m, &c, &got), FLUXCAL_OK);
+    assert_int_equal(scenario_flight(&so, &c), 0);
     for (k = 0; k < m; k++)
         log_t[k] += 50.0;
     fluxcal_calibrate_options_init(&o, FLUXCAL_CALIBRATE_OPTIONS_VERSION);
@@ -286,7 +282,6 @@ static void test_second_magnetometer_from_its_own_recording(void **state)
     assert_status(calibrate_with(&o, n, raw2, NULL, &joined), FLUXCAL_ERR_INVALID_ARGUMENT);
     o.against_raw_nT = raw1;
     assert_int_equal(fluxcal_calibrate_options_problem(&o, 0, NULL), FLUXCAL_OPTIONS_AGAINST_LOG);
-    free(ws);
     free(raw1);
     free(raw2);
     free(t);

@@ -441,25 +441,16 @@ void scenario_thermal_sweep(size_t n, uint64_t seed, double t_lo, double t_hi, d
     }
 }
 
-int scenario_flight(const fluxcal_sim_options *options, double *raw, double *attitude_q,
-                    double *t_s, double *field_ned_nT, double *true_nT, double *accel_m_s2)
+int scenario_flight(const fluxcal_sim_options *options, const fluxcal_sim_columns *columns)
 {
     size_t size = fluxcal_sim_workspace_size(), got = 0;
     void *ws = malloc(size);
-    fluxcal_sim_columns c;
     fluxcal_sim *sim;
     int ok;
     if (ws == NULL)
         return -1;
-    fluxcal_sim_columns_init(&c, FLUXCAL_SIM_COLUMNS_VERSION);
-    c.raw_nT = raw;
-    c.attitude_q = attitude_q;
-    c.t_s = t_s;
-    c.field_ned_nT = field_ned_nT;
-    c.true_nT = true_nT;
-    c.accel_m_s2 = accel_m_s2;
     ok = fluxcal_sim_init(ws, size, options, &sim) == FLUXCAL_OK &&
-         fluxcal_sim_read_columns(sim, options->count, &c, &got) == FLUXCAL_OK &&
+         fluxcal_sim_read_columns(sim, options->count, columns, &got) == FLUXCAL_OK &&
          got == options->count;
     free(ws);
     return ok ? 0 : -1;

@@ -109,12 +109,10 @@ void log_run_free(log_run *run);
 extern const double scenario_mount_deg[3];
 void scenario_rotation(const double rpy[3], double r[9]);
 void scenario_coil(size_t n, uint64_t seed, double noise, double *raw, double *ref);
-/* The core simulator's run of options (a vehicle's, options version 3):
- * options->count readings into raw, and into each of the other columns not
- * NULL: the attitude (4 each), the times, the field in NED, the true field
- * in the sensor's frame, the accelerometer (3 each). 0, or -1. */
-int scenario_flight(const fluxcal_sim_options *options, double *raw, double *attitude_q,
-                    double *t_s, double *field_ned_nT, double *true_nT, double *accel_m_s2);
+/* The core simulator's run of options (a vehicle's, options version 3 or
+ * later): options->count readings into the columns given (their raw_nT
+ * required, the others where not NULL). 0, or -1. */
+int scenario_flight(const fluxcal_sim_options *options, const fluxcal_sim_columns *columns);
 /* The plain linear least-squares fit of B2 = M B_ref + c to n readings, as
  * a peer would write it, and its mean squared held-out vector error
  * |M^-1 (B2 - c) - B_ref|^2 over m others. */
