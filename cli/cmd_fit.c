@@ -287,6 +287,35 @@ static int read_set(fit_job *job, const char *path, const sample_format *format,
     return rc < 0 ? CLI_FAILURE : CLI_OK;
 }
 
+/* A set's roll, pitch, yaw (degrees) as quaternions, in place; what names
+ * its rows ("sample", "entry") in the refusal. CLI_OK, or after saying why. */
+static int quaternions_in_place(sample_set *set, const char *path, const char *what)
+{
+    size_t k;
+    if (set->has_attitude != 3)
+        return CLI_OK;
+    for (k = 0; k < set->count; k++) {
+        double q[4];
+        if (fluxcal_quaternions_from_euler_deg(1, set->attitude + 4 * k, q) != FLUXCAL_OK) {
+            cli_error("%s: %s %zu: roll, pitch, yaw are not an attitude", sample_display_name(path),
+                      what, k + 1);
+            return CLI_FAILURE;
+        }
+        memcpy(set->attitude + 4 * k, q, sizeof q);
+    }
+    return CLI_OK;
+}
+
+/* Whether more than one of the files read is standard input. */
+static int stdin_twice(const fit_args *a)
+{
+    const char *paths[4] = {a->input, a->reference_path, a->attitude_path, a->against_readings};
+    int i, taken = 0;
+    for (i = 0; i < 4; i++)
+        taken += paths[i] != NULL && strcmp(paths[i], "-") == 0;
+    return taken > 1;
+}
+
 /* fit --reference: the log, which the core interpolates to every reading's
  * time. CLI_OK, or an exit status after saying why. */
 static int read_log(const cli_command *self, fit_job *job)
@@ -323,7 +352,6 @@ static int read_attitude_log(const cli_command *self, fit_job *job)
 {
     const fit_args *a = &job->a;
     sample_format format;
-    size_t k;
     if (!job->set.has_t)
         return cli_usage_error(self,
                                "%s has no t column: --attitude joins the log to each sample "
@@ -334,9 +362,7 @@ static int read_attitude_log(const cli_command *self, fit_job *job)
                                "%s has an attitude of its own; --attitude would replace it: "
                                "give one of the two",
                                sample_display_name(a->input));
-    if (strcmp(a->attitude_path, "-") == 0 &&
-        (strcmp(a->input, "-") == 0 ||
-         (a->reference_path != NULL && strcmp(a->reference_path, "-") == 0)))
+    if (stdin_twice(a))
         return cli_usage_error(self, "only one of the files can be standard input");
     sample_format_init(&format);
     format.attitude_log = 1;
@@ -347,18 +373,7 @@ static int read_attitude_log(const cli_command *self, fit_job *job)
                   sample_display_name(a->attitude_path));
         return CLI_FAILURE;
     }
-    if (job->attitude_log.has_attitude == 3)
-        for (k = 0; k < job->attitude_log.count; k++) {
-            double q[4];
-            if (fluxcal_quaternions_from_euler_deg(1, job->attitude_log.attitude + 4 * k, q) !=
-                FLUXCAL_OK) {
-                cli_error("%s: entry %zu: roll, pitch, yaw are not an attitude",
-                          sample_display_name(a->attitude_path), k + 1);
-                return CLI_FAILURE;
-            }
-            memcpy(job->attitude_log.attitude + 4 * k, q, sizeof q);
-        }
-    return CLI_OK;
+    return quaternions_in_place(&job->attitude_log, a->attitude_path, "entry");
 }
 
 /* --against-readings: the other magnetometer's recording, a sample file
@@ -371,7 +386,7 @@ static int read_other(const cli_command *self, fit_job *job)
                                "%s has no t column: --against-readings joins the other's "
                                "readings to each sample by its time",
                                sample_display_name(a->input));
-    if (strcmp(a->against_readings, "-") == 0 && strcmp(a->input, "-") == 0)
+    if (stdin_twice(a))
         return cli_usage_error(self, "only one of the files can be standard input");
     if (read_set(job, a->against_readings, &a->format, &job->other, 0) != CLI_OK)
         return CLI_FAILURE;
@@ -439,17 +454,8 @@ static int attitude_options(fit_job *job)
 {
     fluxcal_calibrate_options *o = &job->options;
     const fit_args *a = &job->a;
-    size_t k;
-    if (job->set.has_attitude == 3)
-        for (k = 0; k < job->set.count; k++) {
-            double q[4];
-            if (fluxcal_quaternions_from_euler_deg(1, job->set.attitude + 4 * k, q) != FLUXCAL_OK) {
-                cli_error("%s: sample %zu: roll, pitch, yaw are not an attitude",
-                          sample_display_name(a->input), k + 1);
-                return CLI_FAILURE;
-            }
-            memcpy(job->set.attitude + 4 * k, q, sizeof q);
-        }
+    if (quaternions_in_place(&job->set, a->input, "sample") != CLI_OK)
+        return CLI_FAILURE;
     o->attitude_q = job->set.attitude;
     /* the readings' times, for a lag (asked for, or only looked for) */
     o->times_s = job->set.has_t ? job->set.t : NULL;
