@@ -49,6 +49,19 @@ def _out(values, shape=None, scale=None) -> np.ndarray:
     return array
 
 
+def _quaternions(n: int, attitude) -> np.ndarray:
+    q = _arrays._real(attitude, "attitude")
+    if q.shape == (n, 3):
+        rpy, q = q, np.empty((n, 4))
+        check(_native.lib.fluxcal_quaternions_from_euler_deg(n, _arrays.address(rpy),
+                                                             _arrays.address(q)),
+              "attitude (roll, pitch, yaw in degrees: -180 to 180, -90 to 90, -360 to 360)")
+    elif q.shape != (n, 4):
+        raise ValueError(f"attitude must have shape ({n}, 4), qw qx qy qz, or ({n}, 3), roll "
+                         f"pitch yaw in degrees; got shape {q.shape}")
+    return q
+
+
 class Calibration:
     """Calibration parameters as fluxcal finds them, with what a
     calibration file records about them.
@@ -332,7 +345,6 @@ class Calibration:
         with ``times``, its clock plus ``attitude_offset`` (default the
         calibration's) being theirs. Readings the attitude does not cover get
         NaN."""
-        from .fitting import _quaternions  # (fitting imports this module)
         body = _arrays.samples(corrected, "corrected")
         n = body.shape[0]
         t = None if times is None else _arrays.reference(times, n, "times")

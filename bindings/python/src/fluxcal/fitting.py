@@ -12,8 +12,8 @@ from typing import Optional, Tuple, Union
 import numpy as np
 
 from . import _arrays, _native
-from .calibration import Calibration, _frozen_indices, _index
-from .errors import CalibrationWarning, OutliersError, UnobservableError, check, error
+from .calibration import Calibration, _frozen_indices, _index, _quaternions
+from .errors import CalibrationWarning, OutliersError, UnobservableError, error
 from .geomag import GeomagneticField
 from .model import ArrayLike
 
@@ -242,19 +242,6 @@ def _set_attitude(o, n: int, attitude, field_ned) -> list:
         else:
             raise ValueError(f"field_ned must have shape (3,) or ({n}, 3); got {ned.shape}")
     return kept
-
-
-def _quaternions(n: int, attitude) -> np.ndarray:
-    q = _arrays._real(attitude, "attitude")
-    if q.shape == (n, 3):
-        rpy, q = q, np.empty((n, 4))
-        check(_native.lib.fluxcal_quaternions_from_euler_deg(n, _arrays.address(rpy),
-                                                             _arrays.address(q)),
-              "attitude (roll, pitch, yaw in degrees: -180 to 180, -90 to 90, -360 to 360)")
-    elif q.shape != (n, 4):
-        raise ValueError(f"attitude must have shape ({n}, 4), qw qx qy qz, or ({n}, 3), roll "
-                         f"pitch yaw in degrees; got shape {q.shape}")
-    return q
 
 
 def _set_field(o, field, field_sigma) -> None:
