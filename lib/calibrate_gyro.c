@@ -364,6 +364,7 @@ static size_t accumulate(const gyro_fit *f, double normal[NP * NP], double gradi
     double jac[3 * NP], previous_jac[3 * NP], r[3];
     noise_parts parts, previous;
     size_t k, used = 0;
+    int last_counted = 0;
     int i, j, m, n2;
     memset(normal, 0, NP * NP * sizeof *normal);
     memset(gradient, 0, NP * sizeof *gradient);
@@ -373,8 +374,10 @@ static size_t accumulate(const gyro_fit *f, double normal[NP * NP], double gradi
         memset(moments, 0, sizeof *moments);
     *cost = 0.0;
     for (k = 0; k + 1 < f->job->n; k++) {
-        int after_last = used > 0 && counted(f, k - 1);
-        if (!counted(f, k))
+        /* (whether the interval before was counted, from the last turn) */
+        int after_last = last_counted;
+        last_counted = counted(f, k);
+        if (!last_counted)
             continue;
         interval(f, f->theta, f->bias, k, r, jac, &parts);
         if (moments != NULL)
